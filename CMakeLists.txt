@@ -1,0 +1,43 @@
+cmake_minimum_required(VERSION 3.20)
+# C is enabled on purpose: Debian's VTK config (pulled in by PCL) asks for MPI::MPI_C.
+project(pivotal VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+option(PIVOTAL_BUILD_TESTS "Build the GoogleTest suites" ON)
+option(PIVOTAL_BUILD_BENCH "Build the benchmarks in bench/" OFF)
+option(PIVOTAL_WERROR "Treat warnings as errors" OFF)
+option(PIVOTAL_ASAN "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(PIVOTAL_TSAN "Build with ThreadSanitizer" OFF)
+
+list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
+include(PivotalWarnings)
+include(PivotalSanitizers)
+
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(nlohmann_json 3.10 REQUIRED)
+find_package(pugixml REQUIRED)
+
+# Version and git revision go into every output the program writes.
+find_package(Git QUIET)
+set(PIVOTAL_GIT_REVISION "unknown")
+if(GIT_FOUND AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/.git)
+  execute_process(COMMAND ${GIT_EXECUTABLE} rev-parse --short=12 HEAD
+    WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}
+    OUTPUT_VARIABLE PIVOTAL_GIT_REVISION OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
+endif()
+
+add_subdirectory(libcal)
+add_subdirectory(pipeline)
+add_subdirectory(apps)
+
+if(PIVOTAL_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(PIVOTAL_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()

@@ -1,0 +1,9 @@
+find_package(CLI11 REQUIRED)
+add_executable(pivotal
+  main.cpp
+  cli_common.cpp
+  cmd_calibrate.cpp
+  cmd_simulate.cpp
+)
+target_link_libraries(pivotal PRIVATE pivotal::pipeline CLI11::CLI11 nlohmann_json::nlohmann_json)
+pivotal_set_warnings(pivotal)

@@ -1,0 +1,70 @@
+// pivotal calibrate RECORDING [options] -o tool.json [-o stylus.xml] [--report report.json]
+#include <iostream>
+
+#include <CLI/CLI.hpp>
+
+#include "cli_common.h"
+#include "pivotal/io/atomic_file.h"
+#include "pivotal/pipeline/calibration.h"
+
+namespace pivotal::app {
+
+int RunCalibrate(int argc, char** argv) {
+  CLI::App app{"Pivot calibration: the tip offset p (sensor frame) and pivot point q from a recording of the "
+               "pointer pivoting in a divot, with residuals, coverage, uncertainty and quality gates.",
+               "pivotal calibrate"};
+  pipeline::CalibrationInput in;
+  cal::PivotOptions opt;
+  std::vector<std::string> outputs;
+  std::string report;
+  std::string method = cal::toString(opt.method);
+  app.add_option("recording", in.source.path, "PLUS .igs.mha/.seq.mha/.mhd, a pose table, or 4x4 matrix text/folder")
+      ->required();
+  app.add_option("--format", in.source.format, "auto|plus|table|matrix")
+      ->check(CLI::IsMember({"auto", "plus", "table", "matrix"}))
+      ->capture_default_str();
+  app.add_option("--columns", in.source.columns, "table layout, e.g. x,y,z,qx,qy,qz,qw or time,x,y,z,qw,qx,qy,qz");
+  app.add_option("--units", in.source.units, "position units of a table: mm|cm|m|in (default mm; Polhemus layouts in)");
+  app.add_option("--tool", in.tool, "tool name (Stylus reads StylusToTracker) or exact pose name");
+  app.add_option("--reference", in.reference, "express poses relative to this tool (e.g. Reference)");
+  app.add_option("--method", method, "robust|lsq|two-step|sphere")
+      ->check(CLI::IsMember({"robust", "lsq", "two-step", "sphere"}))
+      ->capture_default_str();
+  app.add_option("--threshold-mm", opt.threshold_mm, "inlier threshold of the robust method (0: from the data)")
+      ->capture_default_str();
+  app.add_option("--tip-radius-mm", in.tip_radius_mm, "radius of the ball tip, carried into the tool file")
+      ->capture_default_str();
+  app.add_option("--max-rms-mm", opt.max_rms_mm, "quality gate: largest RMS residual")->capture_default_str();
+  app.add_option("--min-coverage-deg", opt.min_coverage_deg, "quality gate: smallest rotation coverage")
+      ->capture_default_str();
+  app.add_flag("--slip-gate", opt.slip_gate, "fail the calibration when the slip check finds a slip");
+  app.add_option("--seed", opt.seed, "seed of the robust method")->capture_default_str();
+  app.add_option("-o,--output", outputs, "tool.json and/or PLUS stylus.xml (by extension)")->required();
+  app.add_option("--report", report, "report.json with per-sample residuals");
+  app.add_flag("-q,--quiet", "no summary on stderr");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e) == 0 ? kExitOk : kExitBadInput;
+  }
+  return guarded("calibrate", [&] {
+    opt.method = *cal::parsePivotMethod(method);
+    if (in.tip_radius_mm < 0) throw std::invalid_argument("--tip-radius-mm must be >= 0");
+    for (const auto& o : outputs) {
+      const std::string ext = io::outputExtension(o);
+      if (ext != ".json" && ext != ".xml")
+        throw std::invalid_argument("-o " + o + ": unknown output type '" + ext + "' (use .json or .xml)");
+    }
+    const pipeline::CalibrationRun run = pipeline::runCalibration(in, opt);
+    // A refused calibration has no tip offset: writing a tool file would
+    // hand the digitizer a zero offset. The report is written either way.
+    if (run.result.solved)
+      for (const auto& o : outputs) pipeline::writeCalibrationOutput(run, o);
+    if (!report.empty()) io::writeFileAtomic(report, pipeline::reportJson(run));
+    if (app.count("--quiet") == 0) std::cerr << pipeline::humanSummary(run, opt);
+    if (!run.result.solved) std::cerr << "pivotal calibrate: no tool file written (calibration refused)\n";
+    return run.result.passed() ? kExitOk : kExitFailed;
+  });
+}
+
+}  // namespace pivotal::app

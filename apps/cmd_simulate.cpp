@@ -1,0 +1,128 @@
+// pivotal simulate pivot -o recording.igs.mha [--truth truth.json] [settings]
+#include <iostream>
+
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include "cli_common.h"
+#include "pivotal/cal/simulate.h"
+#include "pivotal/io/atomic_file.h"
+#include "pivotal/io/plus_writer.h"
+#include "pivotal/pipeline/version.h"
+
+namespace pivotal::app {
+namespace {
+
+nlohmann::json vec(const Eigen::Vector3d& v) { return nlohmann::json::array({v.x(), v.y(), v.z()}); }
+
+int simulatePivotCommand(const cal::PivotSimOptions& o, const std::string& motion, const std::string& out,
+                         const std::string& truth_path, const std::string& tool) {
+  const cal::PivotSimulation sim = cal::simulatePivot(o);
+  // Written beside the target and renamed when complete.
+  const std::string tmp = out + ".partial";
+  {
+    io::PlusSequenceWriter writer(tmp, {tool + "ToTracker"});
+    io::Frame frame;
+    frame.tools.resize(1);
+    for (const auto& s : sim.samples) {
+      frame.index = s.index;
+      frame.timestamp_s = s.timestamp_s;
+      frame.tools[0].status = s.status;
+      frame.tools[0].tracker_from_tool.linear() = s.rotation;
+      frame.tools[0].tracker_from_tool.translation() = s.position;
+      writer.write(frame);
+    }
+    writer.close();
+  }
+  if (std::rename(tmp.c_str(), out.c_str()) != 0) throw std::runtime_error("cannot rename " + tmp + " to " + out);
+
+  if (!truth_path.empty()) {
+    nlohmann::json t;
+    t["kind"] = "pivot";
+    t["tool"] = tool;
+    t["frame"] = "tracker";
+    t["tip_offset_mm"] = vec(sim.tip_offset_mm);
+    t["pivot_point_mm"] = vec(sim.pivot_point_mm);
+    nlohmann::json outliers = nlohmann::json::array();
+    nlohmann::json invalid = nlohmann::json::array();
+    for (std::size_t i = 0; i < sim.samples.size(); ++i) {
+      if (sim.is_outlier[i] != 0) outliers.push_back(i);
+      if (sim.samples[i].status != PoseStatus::kOk) invalid.push_back(i);
+    }
+    t["outlier_frames"] = outliers;
+    t["invalid_frames"] = invalid;
+    t["settings"] = {{"samples", o.samples},
+                     {"rate_hz", o.rate_hz},
+                     {"motion", motion},
+                     {"cone_deg", o.cone_deg},
+                     {"spin_deg", o.spin_deg},
+                     {"position_noise_mm", o.position_noise_mm},
+                     {"orientation_noise_deg", o.orientation_noise_deg},
+                     {"outlier_fraction", o.outlier_fraction},
+                     {"outlier_min_mm", o.outlier_min_mm},
+                     {"outlier_max_mm", o.outlier_max_mm},
+                     {"invalid_fraction", o.invalid_fraction},
+                     {"slip_mm", o.slip_mm},
+                     {"slip_at", o.slip_at},
+                     {"seed", o.seed}};
+    t["recording"] = out;
+    t["pivotal_version"] = version();
+    io::writeFileAtomic(truth_path, t.dump(2) + "\n");
+  }
+  std::cerr << "pivotal simulate pivot: wrote " << sim.samples.size() << " frames to " << out
+            << (truth_path.empty() ? "" : " and the truth to " + truth_path) << "\n";
+  return kExitOk;
+}
+
+}  // namespace
+
+int RunSimulate(int argc, char** argv) {
+  CLI::App app{"Synthetic recordings with known ground truth.", "pivotal simulate"};
+  app.require_subcommand(1);
+  auto* pivot = app.add_subcommand("pivot", "a pointer pivoting in a divot, written as a PLUS .igs.mha");
+  cal::PivotSimOptions o;
+  std::string out;
+  std::string truth;
+  std::string tool = "Stylus";
+  std::string motion = "cone";
+  std::vector<double> tip;
+  std::vector<double> pivot_point;
+  pivot->add_option("-o,--output", out, "recording to write (.igs.mha)")->required();
+  pivot->add_option("--truth", truth, "truth JSON to write");
+  pivot->add_option("--tool", tool, "tool name; the pose is written as <tool>ToTracker")->capture_default_str();
+  pivot->add_option("--samples", o.samples, "number of frames")->capture_default_str();
+  pivot->add_option("--rate-hz", o.rate_hz, "frame rate")->capture_default_str();
+  pivot->add_option("--motion", motion, "cone|one-axis|still")
+      ->check(CLI::IsMember({"cone", "one-axis", "still"}))
+      ->capture_default_str();
+  pivot->add_option("--cone-deg", o.cone_deg, "largest tilt from upright")->capture_default_str();
+  pivot->add_option("--spin-deg", o.spin_deg, "turning about the shaft, ±")->capture_default_str();
+  pivot->add_option("--tip-offset-mm", tip, "true tip offset p (3 numbers)")->expected(3);
+  pivot->add_option("--pivot-point-mm", pivot_point, "true pivot point q (3 numbers)")->expected(3);
+  pivot->add_option("--position-noise-mm", o.position_noise_mm, "per-axis σ")->capture_default_str();
+  pivot->add_option("--orientation-noise-deg", o.orientation_noise_deg, "per-axis σ")->capture_default_str();
+  pivot->add_option("--outlier-fraction", o.outlier_fraction, "poses with the tip out of the divot")
+      ->capture_default_str();
+  pivot->add_option("--outlier-min-mm", o.outlier_min_mm, "smallest outlier displacement")->capture_default_str();
+  pivot->add_option("--outlier-max-mm", o.outlier_max_mm, "largest outlier displacement")->capture_default_str();
+  pivot->add_option("--invalid-fraction", o.invalid_fraction, "frames reported invalid")->capture_default_str();
+  pivot->add_option("--slip-mm", o.slip_mm, "the divot point jumps by this much")->capture_default_str();
+  pivot->add_option("--slip-at", o.slip_at, "where the slip happens, as a fraction of the recording")
+      ->capture_default_str();
+  pivot->add_option("--seed", o.seed, "RNG seed")->capture_default_str();
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e) == 0 ? kExitOk : kExitBadInput;
+  }
+  return guarded("simulate", [&] {
+    if (tip.size() == 3) o.tip_offset_mm = Eigen::Vector3d(tip[0], tip[1], tip[2]);
+    if (pivot_point.size() == 3) o.pivot_point_mm = Eigen::Vector3d(pivot_point[0], pivot_point[1], pivot_point[2]);
+    o.motion = motion == "one-axis" ? cal::PivotMotion::kOneAxis
+               : motion == "still"  ? cal::PivotMotion::kStill
+                                    : cal::PivotMotion::kCone;
+    return simulatePivotCommand(o, motion, out, truth, tool);
+  });
+}
+
+}  // namespace pivotal::app

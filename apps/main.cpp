@@ -1,0 +1,81 @@
+// pivotal: one binary, one subcommand per stage (COLMAP-style dispatch table).
+#include <cstring>
+#include <iostream>
+#include <string>
+
+#include "cli_common.h"
+#include "pivotal/pipeline/version.h"
+
+namespace pivotal::app {
+int RunCalibrate(int argc, char** argv);
+int RunSimulate(int argc, char** argv);
+}  // namespace pivotal::app
+
+namespace {
+
+struct Command {
+  const char* name;
+  int (*run)(int, char**);
+  const char* help;
+};
+
+constexpr Command kCommands[] = {
+    {"calibrate", pivotal::app::RunCalibrate, "pivot calibration of a tracked pointer from a recording"},
+    {"simulate", pivotal::app::RunSimulate, "synthetic recordings with known ground truth"},
+};
+
+void usage(std::ostream& out) {
+  out << "pivotal " << pivotal::version() << " — a tracked pointer as a calibrated 3D digitizer\n\n"
+      << "usage: pivotal <command> [options]   (pivotal <command> --help for its options)\n\ncommands:\n";
+  for (const auto& c : kCommands) out << "  " << c.name << std::string(12 - std::strlen(c.name), ' ') << c.help << "\n";
+}
+
+// Edit distance for "did you mean".
+std::size_t distance(const std::string& a, const std::string& b) {
+  std::vector<std::size_t> row(b.size() + 1);
+  for (std::size_t j = 0; j <= b.size(); ++j) row[j] = j;
+  for (std::size_t i = 1; i <= a.size(); ++i) {
+    std::size_t diag = row[0];
+    row[0] = i;
+    for (std::size_t j = 1; j <= b.size(); ++j) {
+      const std::size_t up = row[j];
+      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diag + (a[i - 1] == b[j - 1] ? 0u : 1u)});
+      diag = up;
+    }
+  }
+  return row[b.size()];
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc < 2) {
+    usage(std::cerr);
+    return pivotal::app::kExitBadInput;
+  }
+  const std::string name = argv[1];
+  if (name == "--help" || name == "-h" || name == "help") {
+    usage(std::cout);
+    return pivotal::app::kExitOk;
+  }
+  if (name == "--version") {
+    std::cout << "pivotal " << pivotal::version() << " (" << pivotal::gitRevision() << ")\n";
+    return pivotal::app::kExitOk;
+  }
+  for (const auto& c : kCommands)
+    if (name == c.name) return c.run(argc - 1, argv + 1);
+  std::cerr << "pivotal: error: unknown command '" << name << "'";
+  const Command* best = nullptr;
+  std::size_t best_d = 3;
+  for (const auto& c : kCommands) {
+    const std::size_t d = distance(name, c.name);
+    if (d < best_d) {
+      best_d = d;
+      best = &c;
+    }
+  }
+  if (best != nullptr) std::cerr << "; did you mean '" << best->name << "'?";
+  std::cerr << "\n";
+  usage(std::cerr);
+  return pivotal::app::kExitBadInput;
+}

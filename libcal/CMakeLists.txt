@@ -1,0 +1,16 @@
+# libcal: the calibration stage. Eigen and the standard library only; no PCL,
+# no io.
+add_library(pivotal_cal
+  src/pose.cpp
+  src/pivot_lsq.cpp
+  src/pivot_alt.cpp
+  src/pivot_robust.cpp
+  src/pivot_quality.cpp
+  src/pivot.cpp
+  src/simulate.cpp
+)
+add_library(pivotal::cal ALIAS pivotal_cal)
+target_include_directories(pivotal_cal PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+find_package(Threads REQUIRED)
+target_link_libraries(pivotal_cal PUBLIC Eigen3::Eigen PRIVATE Threads::Threads)
+pivotal_set_warnings(pivotal_cal)

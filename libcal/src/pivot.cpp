@@ -1,0 +1,270 @@
+#include "pivotal/cal/pivot.h"
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+#include <stdexcept>
+
+#include <Eigen/Eigenvalues>
+
+#include "pivot_methods.h"
+#include "pivotal/cal/pivot_lsq.h"
+#include "pivotal/cal/pivot_quality.h"
+
+namespace pivotal::cal {
+namespace {
+
+std::string fmt(double v, int precision = 1) {
+  std::ostringstream s;
+  s.setf(std::ios::fixed);
+  s.precision(precision);
+  s << v;
+  return s.str();
+}
+
+std::string fmtDirection(const Eigen::Vector3d& v) {
+  // Sign chosen so the largest component is positive: a direction, not an arrow.
+  Eigen::Index k = 0;
+  v.cwiseAbs().maxCoeff(&k);
+  const Eigen::Vector3d d = v(k) < 0 ? Eigen::Vector3d(-v) : v;
+  return "(" + fmt(d.x(), 2) + ", " + fmt(d.y(), 2) + ", " + fmt(d.z(), 2) + ")";
+}
+
+// Advice for a direction of p that saw little rotation, in the words a
+// technician acts on. The eigenvector is the axis the rotations were mostly
+// about; if it is the shaft, the pointer was hardly tilted at all.
+std::string coverageAdvice(const Eigen::Vector3d& direction, const Eigen::Vector3d& tip_offset,
+                           double coverage_deg, double advised_deg) {
+  const double half = coverage_deg / 2.0;
+  const double along_shaft =
+      tip_offset.norm() > 0 ? std::abs(direction.dot(tip_offset.normalized())) : 0.0;
+  std::string what = along_shaft > 0.87
+                         ? "the pointer was hardly tilted away from its shaft axis"
+                         : "the pointer was tilted mostly in one plane";
+  return what + ": the tip offset along sensor direction " + fmtDirection(direction) +
+         " saw rotation equivalent to only ±" + fmt(half, 0) + "°; pivot it further, about ±" +
+         fmt(advised_deg / 2.0, 0) + "° each way (forward/back and left/right; turning about the shaft is not needed)";
+}
+
+}  // namespace
+
+const char* toString(PivotMethod method) {
+  switch (method) {
+    case PivotMethod::kRobust: return "robust";
+    case PivotMethod::kLeastSquares: return "lsq";
+    case PivotMethod::kTwoStep: return "two-step";
+    case PivotMethod::kSphere: return "sphere";
+  }
+  return "unknown";
+}
+
+std::optional<PivotMethod> parsePivotMethod(const std::string& name) {
+  for (const auto m : {PivotMethod::kRobust, PivotMethod::kLeastSquares, PivotMethod::kTwoStep,
+                       PivotMethod::kSphere})
+    if (name == toString(m)) return m;
+  return std::nullopt;
+}
+
+std::string PivotOptions::check() const {
+  if (!(threshold_mm >= 0.0)) return "threshold_mm must be >= 0 (0: derived from the data)";
+  if (!(threshold_sigmas > 0.0)) return "threshold_sigmas must be > 0";
+  if (!(min_threshold_mm >= 0.0)) return "min_threshold_mm must be >= 0";
+  if (hypotheses < 1) return "hypotheses must be >= 1";
+  if (!(orthonormal_tolerance > 0.0 && orthonormal_tolerance < 0.5))
+    return "orthonormal_tolerance must be in (0, 0.5)";
+  if (!(max_rms_mm > 0.0)) return "max_rms_mm must be > 0";
+  if (!(min_coverage_deg >= 0.0)) return "min_coverage_deg must be >= 0";
+  if (recommended_samples < 0) return "recommended_samples must be >= 0";
+  if (!(advised_span_deg >= 0.0)) return "advised_span_deg must be >= 0";
+  if (!(warn_coverage_deg >= 0.0)) return "warn_coverage_deg must be >= 0";
+  if (!(min_observable_deg > 0.0)) return "min_observable_deg must be > 0";
+  if (slip_chunks < 0) return "slip_chunks must be >= 0";
+  if (!(slip_tolerance_mm > 0.0)) return "slip_tolerance_mm must be > 0";
+  return {};
+}
+
+PivotResult calibratePivot(const std::vector<PivotSample>& samples, const PivotOptions& options) {
+  if (const std::string problem = options.check(); !problem.empty())
+    throw std::invalid_argument("pivot calibration settings: " + problem);
+
+  PivotResult result;
+  result.method = options.method;
+  const std::size_t total = samples.size();
+  result.samples_total = total;
+  result.status.resize(total);
+  result.residual_mm.assign(total, std::numeric_limits<double>::quiet_NaN());
+  result.inlier.assign(total, 0);
+
+  // Rotation checks: re-orthonormalize what is close, flag the rest.
+  std::vector<Eigen::Matrix3d> rotations;
+  std::vector<Eigen::Vector3d> positions;
+  std::vector<std::size_t> origin;
+  rotations.reserve(total);
+  positions.reserve(total);
+  origin.reserve(total);
+  for (std::size_t i = 0; i < total; ++i) {
+    PoseStatus st = samples[i].status;
+    Eigen::Matrix3d r = samples[i].rotation;
+    if (st == PoseStatus::kOk && !samples[i].position.allFinite()) st = PoseStatus::kNonFinite;
+    if (st == PoseStatus::kOk) st = sanitizeRotation(r, options.orthonormal_tolerance);
+    result.status[i] = st;
+    if (st != PoseStatus::kOk) continue;
+    rotations.push_back(r);
+    positions.push_back(samples[i].position);
+    origin.push_back(i);
+  }
+  const std::size_t usable = rotations.size();
+  result.samples_usable = usable;
+  result.samples_invalid = total - usable;
+  if (usable == 0) {
+    result.refusal = total == 0 ? "no poses in the recording"
+                                : "no usable pose: all " + std::to_string(total) +
+                                      " frames are invalid (source status not OK, NaN, or bad rotation)";
+    return result;
+  }
+  if (usable < 3) {
+    result.refusal = "only " + std::to_string(usable) +
+                     " usable poses; pivot calibration needs at least 3 (the protocol asks for 20 or more)";
+    return result;
+  }
+  const SampleArrays arrays{rotations.data(), positions.data(), usable};
+
+  // Observability over all usable poses: rotation about one axis only leaves
+  // the tip offset along that axis unobservable.
+  {
+    const PivotAccumulator all = accumulate(arrays.rotations, arrays.positions, usable);
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(all.coverageMatrix());
+    const Eigen::Vector3d cov_deg = coverageDegrees(eig.eigenvalues(), usable);
+    if (!(cov_deg(0) >= options.min_observable_deg) || !(cov_deg(0) >= 0.01 * cov_deg(2))) {
+      result.coverage_eigenvalues = eig.eigenvalues();
+      result.coverage_directions = eig.eigenvectors();
+      result.coverage_deg = cov_deg;
+      result.refusal = cov_deg(2) < options.min_observable_deg
+                           ? "the pointer hardly rotated (largest coverage " + fmt(cov_deg(2), 2) +
+                                 "°): the tip offset cannot be observed; pivot it about ±45° each way"
+                           : "rotation about one axis only: the tip offset along sensor direction " +
+                                 fmtDirection(eig.eigenvectors().col(0)) +
+                                 " is not observed (coverage " + fmt(cov_deg(0), 2) + "° against " +
+                                 fmt(cov_deg(2), 1) + "° about the others); tilt the pointer in a cone, not about one axis";
+      return result;
+    }
+  }
+
+  // Fit.
+  PivotFit fit;
+  std::vector<char> used(usable, 1);
+  switch (options.method) {
+    case PivotMethod::kLeastSquares: {
+      const auto sol = solve(accumulate(arrays.rotations, arrays.positions, usable));
+      if (!sol) {
+        result.refusal = "the least-squares system is singular";
+        return result;
+      }
+      fit = PivotFit{sol->tip_offset, sol->pivot_point};
+      break;
+    }
+    case PivotMethod::kTwoStep: {
+      const auto f = detail::twoStepFit(arrays);
+      if (!f) {
+        result.refusal = "the two-step system is singular";
+        return result;
+      }
+      fit = *f;
+      break;
+    }
+    case PivotMethod::kSphere: {
+      const auto f = detail::sphereFit(arrays);
+      if (!f) {
+        result.refusal = "the sphere fit failed (positions do not span a sphere)";
+        return result;
+      }
+      fit = *f;
+      break;
+    }
+    case PivotMethod::kRobust: {
+      detail::RobustFit rf = detail::robustFit(arrays, options);
+      if (!rf.failure.empty()) {
+        result.refusal = "robust calibration found no consensus: " + rf.failure;
+        return result;
+      }
+      fit = rf.fit;
+      used = std::move(rf.inlier);
+      result.threshold_mm = rf.threshold_mm;
+      result.scale_mm = rf.scale_mm;
+      break;
+    }
+  }
+  result.solved = true;
+  result.tip_offset_mm = fit.tip_offset;
+  result.pivot_point_mm = fit.pivot_point;
+
+  // Quality over the samples used.
+  const PivotAccumulator sums = accumulate(arrays.rotations, arrays.positions, usable, used.data());
+  {
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(sums.coverageMatrix());
+    result.coverage_eigenvalues = eig.eigenvalues();
+    result.coverage_directions = eig.eigenvectors();
+    result.coverage_deg = coverageDegrees(eig.eigenvalues(), sums.count());
+  }
+  result.condition_number = designConditionNumber(sums);
+  const PivotCovariance cov = pivotCovariance(arrays, used.data(), fit);
+  result.covariance = cov.sandwich;
+  result.covariance_isotropic = cov.isotropic;
+  result.residual_covariance_sensor = cov.residual_sensor;
+  result.pivot_point_sd_mm = cov.sandwich.diagonal().head<3>().cwiseMax(0.0).cwiseSqrt();
+  result.tip_offset_sd_mm = cov.sandwich.diagonal().tail<3>().cwiseMax(0.0).cwiseSqrt();
+
+  std::vector<double> residuals;
+  residualDistances(arrays, fit, residuals);
+  double sum = 0.0;
+  double sum2 = 0.0;
+  double max = 0.0;
+  std::size_t n_used = 0;
+  for (std::size_t k = 0; k < usable; ++k) {
+    result.residual_mm[origin[k]] = residuals[k];
+    result.inlier[origin[k]] = used[k];
+    if (used[k] == 0) continue;
+    ++n_used;
+    sum += residuals[k];
+    sum2 += residuals[k] * residuals[k];
+    max = std::max(max, residuals[k]);
+  }
+  result.samples_used = n_used;
+  result.samples_rejected = usable - n_used;
+  result.rms_error_mm = std::sqrt(sum2 / static_cast<double>(n_used));
+  result.mean_error_mm = sum / static_cast<double>(n_used);
+  result.max_error_mm = max;
+  result.rotation_span_deg = rotationSpanDegrees(arrays, used.data());
+  result.slip = slipCheck(arrays, used.data(), fit, options);
+
+  // Warnings, in words the user can act on.
+  if (result.samples_invalid > 0)
+    result.warnings.push_back(std::to_string(result.samples_invalid) + " of " + std::to_string(total) +
+                              " frames had no usable pose and were skipped");
+  if (n_used < static_cast<std::size_t>(options.recommended_samples))
+    result.warnings.push_back("only " + std::to_string(n_used) + " poses were used; the protocol asks for at least " +
+                              std::to_string(options.recommended_samples));
+  for (int k = 0; k < 3; ++k)
+    if (result.coverage_deg(k) < options.warn_coverage_deg)
+      result.warnings.push_back(coverageAdvice(result.coverage_directions.col(k), fit.tip_offset,
+                                               result.coverage_deg(k), options.advised_span_deg));
+  if (result.samples_rejected > 0 && options.method == PivotMethod::kRobust)
+    result.warnings.push_back(std::to_string(result.samples_rejected) + " poses were rejected as outliers (residual > " +
+                              fmt(result.threshold_mm, 2) + " mm)");
+  if (result.slip.slipped)
+    result.warnings.push_back("the tip seems to have moved in the divot: the pivot point of one part of the recording is " +
+                              fmt(result.slip.max_shift_mm, 2) + " mm from the overall one; hold the tip firmly in the divot and record again");
+
+  // Gates.
+  if (!(result.rms_error_mm <= options.max_rms_mm))
+    result.gate_failures.push_back("RMS error " + fmt(result.rms_error_mm, 2) + " mm exceeds the limit of " +
+                                   fmt(options.max_rms_mm, 2) + " mm");
+  if (!(result.coverage_deg(0) >= options.min_coverage_deg))
+    result.gate_failures.push_back("rotation coverage " + fmt(result.coverage_deg(0), 1) + "° is below the minimum of " +
+                                   fmt(options.min_coverage_deg, 1) + "°");
+  if (options.slip_gate && result.slip.slipped)
+    result.gate_failures.push_back("the tip slipped in the divot (shift " + fmt(result.slip.max_shift_mm, 2) + " mm)");
+  return result;
+}
+
+}  // namespace pivotal::cal

@@ -1,0 +1,35 @@
+#pragma once
+// The solvers behind calibratePivot (internal to libcal).
+
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "pivotal/cal/pivot.h"
+#include "pivotal/cal/pivot_quality.h"
+
+namespace pivotal::cal::detail {
+
+/// Two-step: (R_i − R_j) p = x_j − x_i over pairs half the recording apart,
+/// then q = mean(x_i + R_i p).
+std::optional<PivotFit> twoStepFit(const SampleArrays& s);
+
+/// Sphere: the sensor positions lie on a sphere about q of radius |p|. An
+/// algebraic fit (centred) refined by Gauss–Newton on the geometric distance,
+/// then p = mean(R_iᵀ(q − x_i)).
+std::optional<PivotFit> sphereFit(const SampleArrays& s);
+
+struct RobustFit {
+  PivotFit fit;
+  std::vector<char> inlier;
+  double threshold_mm = 0.0;
+  double scale_mm = 0.0;
+  std::string failure;  ///< non-empty when no consensus was found
+};
+
+/// LMedS (or MSAC when a threshold is given) over minimal 3-pose sets, then
+/// least squares on the inliers, re-estimating the scale until the inlier set
+/// settles.
+RobustFit robustFit(const SampleArrays& s, const PivotOptions& options);
+
+}  // namespace pivotal::cal::detail

@@ -1,0 +1,114 @@
+#include "pivotal/cal/simulate.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+#include <random>
+#include <stdexcept>
+
+#include <Eigen/Geometry>
+
+namespace pivotal::cal {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+constexpr double kDeg = kPi / 180.0;
+
+// Sensor orientation with the shaft (the direction from the tip to the sensor,
+// −p in the sensor frame) pointing up the tracker's −z axis, so the pointer
+// stands in the divot with the sensor above it.
+Eigen::Matrix3d uprightRotation(const Eigen::Vector3d& tip_offset) {
+  const Eigen::Vector3d shaft_sensor = (-tip_offset).normalized();
+  return Eigen::Quaterniond::FromTwoVectors(shaft_sensor, Eigen::Vector3d(0, 0, -1)).toRotationMatrix();
+}
+
+}  // namespace
+
+std::string PivotSimOptions::check() const {
+  if (samples < 1) return "samples must be >= 1";
+  if (!(rate_hz > 0.0)) return "rate_hz must be > 0";
+  if (!(tip_offset_mm.norm() > 0.0)) return "tip_offset_mm must not be zero";
+  if (!(cone_deg >= 0.0 && cone_deg < 90.0)) return "cone_deg must be in [0, 90)";
+  if (!(spin_deg >= 0.0 && spin_deg <= 180.0)) return "spin_deg must be in [0, 180]";
+  if (!(position_noise_mm >= 0.0)) return "position_noise_mm must be >= 0";
+  if (!(orientation_noise_deg >= 0.0)) return "orientation_noise_deg must be >= 0";
+  if (!(outlier_fraction >= 0.0 && outlier_fraction < 1.0)) return "outlier_fraction must be in [0, 1)";
+  if (!(outlier_min_mm >= 0.0 && outlier_max_mm >= outlier_min_mm))
+    return "outlier_min_mm/outlier_max_mm must satisfy 0 <= min <= max";
+  if (!(invalid_fraction >= 0.0 && invalid_fraction < 1.0)) return "invalid_fraction must be in [0, 1)";
+  if (!(slip_at >= 0.0 && slip_at <= 1.0)) return "slip_at must be in [0, 1]";
+  return {};
+}
+
+PivotSimulation simulatePivot(const PivotSimOptions& o) {
+  if (const std::string problem = o.check(); !problem.empty())
+    throw std::invalid_argument("pivot simulation settings: " + problem);
+  std::mt19937_64 rng(o.seed);
+  std::normal_distribution<double> gauss(0.0, 1.0);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+
+  PivotSimulation sim;
+  sim.tip_offset_mm = o.tip_offset_mm;
+  sim.pivot_point_mm = o.pivot_point_mm;
+  const auto n = static_cast<std::size_t>(o.samples);
+  sim.samples.resize(n);
+  sim.is_outlier.assign(n, 0);
+
+  // Which samples are outliers and which are invalid: exact counts, random places.
+  std::vector<std::size_t> order(n);
+  std::iota(order.begin(), order.end(), std::size_t{0});
+  std::shuffle(order.begin(), order.end(), rng);
+  const auto n_out = static_cast<std::size_t>(std::llround(o.outlier_fraction * static_cast<double>(n)));
+  const auto n_inv = std::min(n - n_out, static_cast<std::size_t>(std::llround(o.invalid_fraction * static_cast<double>(n))));
+  for (std::size_t k = 0; k < n_out; ++k) sim.is_outlier[order[k]] = 1;
+
+  const Eigen::Matrix3d upright = uprightRotation(o.tip_offset_mm);
+  const Eigen::Vector3d shaft_sensor = (-o.tip_offset_mm).normalized();
+  const double phase = 2.0 * kPi * unit(rng);
+  const Eigen::Vector3d fixed_axis(std::cos(phase), std::sin(phase), 0.0);
+  const auto slip_index = static_cast<std::size_t>(o.slip_at * static_cast<double>(n));
+  for (std::size_t i = 0; i < n; ++i) {
+    const double u = n > 1 ? static_cast<double>(i) / static_cast<double>(n - 1) : 0.0;
+    // A smooth pivoting motion as a person makes it: circling the divot three
+    // times while the tilt breathes between a quarter and all of the cone.
+    Eigen::Matrix3d tilt = Eigen::Matrix3d::Identity();
+    if (o.motion == PivotMotion::kCone) {
+      const double azimuth = 2.0 * kPi * 3.0 * u + phase;
+      const double angle = o.cone_deg * kDeg * (0.625 + 0.375 * std::sin(2.0 * kPi * 5.0 * u));
+      tilt = Eigen::AngleAxisd(angle, Eigen::Vector3d(std::cos(azimuth), std::sin(azimuth), 0.0)).toRotationMatrix();
+    } else if (o.motion == PivotMotion::kOneAxis) {
+      const double angle = o.cone_deg * kDeg * std::sin(2.0 * kPi * 3.0 * u);
+      tilt = Eigen::AngleAxisd(angle, fixed_axis).toRotationMatrix();
+    }
+    const double spin = o.motion == PivotMotion::kCone ? o.spin_deg * kDeg * std::sin(2.0 * kPi * 2.0 * u + 1.0) : 0.0;
+    const Eigen::Matrix3d r_true = tilt * upright * Eigen::AngleAxisd(spin, shaft_sensor).toRotationMatrix();
+    Eigen::Vector3d q = o.pivot_point_mm;
+    if (o.slip_mm > 0.0 && i >= slip_index) q += Eigen::Vector3d(o.slip_mm, 0.0, 0.0);
+    Eigen::Vector3d x = q - r_true * o.tip_offset_mm;
+
+    // Tracker noise: orientation as a small rotation in the sensor frame, then
+    // position; both isotropic per axis.
+    const Eigen::Vector3d w(gauss(rng), gauss(rng), gauss(rng));
+    const Eigen::Vector3d dx(gauss(rng), gauss(rng), gauss(rng));
+    Eigen::Matrix3d r_meas = r_true;
+    if (o.orientation_noise_deg > 0.0) {
+      const Eigen::Vector3d omega = w * (o.orientation_noise_deg * kDeg);
+      r_meas = r_true * Eigen::AngleAxisd(omega.norm(), omega.normalized()).toRotationMatrix();
+    }
+    x += dx * o.position_noise_mm;
+    if (sim.is_outlier[i] != 0) {
+      Eigen::Vector3d dir(gauss(rng), gauss(rng), gauss(rng));
+      dir.normalize();
+      x += dir * (o.outlier_min_mm + (o.outlier_max_mm - o.outlier_min_mm) * unit(rng));
+    }
+    PivotSample& s = sim.samples[i];
+    s.rotation = r_meas;
+    s.position = x;
+    s.index = static_cast<std::int64_t>(i);
+    s.timestamp_s = o.start_time_s + static_cast<double>(i) / o.rate_hz;
+  }
+  for (std::size_t k = n_out; k < n_out + n_inv; ++k) sim.samples[order[k]].status = PoseStatus::kInvalid;
+  return sim;
+}
+
+}  // namespace pivotal::cal

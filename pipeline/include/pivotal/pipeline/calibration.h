@@ -1,0 +1,49 @@
+#pragma once
+// The calibration stage end to end: read a recording, calibrate, write the
+// tool file, the PLUS XML and the report.
+
+#include <string>
+#include <vector>
+
+#include "pivotal/cal/pivot.h"
+#include "pivotal/io/open_source.h"
+
+namespace pivotal::pipeline {
+
+struct CalibrationInput {
+  io::SourceSpec source;
+  std::string tool;        ///< --tool (may be empty for one-tool sources)
+  std::string reference;   ///< --reference (empty: tracker frame)
+  double tip_radius_mm = 0.0;
+};
+
+struct CalibrationRun {
+  cal::PivotResult result;
+  std::vector<cal::PivotSample> samples;
+  std::string tool_name;          ///< "Stylus" (from the pose name "StylusToTracker")
+  std::string tool_pose_name;     ///< "StylusToTracker"
+  std::string frame;              ///< "tracker" or the reference's name
+  std::string source_description;
+  std::string format_note;        ///< what `auto` picked
+  std::vector<std::string> source_warnings;
+  double tip_radius_mm = 0.0;
+};
+
+/// Reads the whole recording's poses of the tool and calibrates. Throws
+/// io::InputError on unreadable input.
+CalibrationRun runCalibration(const CalibrationInput& input, const cal::PivotOptions& options);
+
+/// tool.json: the keys documented in the README (tool, method, tip_offset_mm, ...).
+std::string toolJson(const CalibrationRun& run);
+/// report.json: tool.json's keys plus per-sample rows.
+std::string reportJson(const CalibrationRun& run);
+/// A PLUS CoordinateDefinitions element StylusTip → tool, as PLUS writes it.
+std::string plusXml(const CalibrationRun& run);
+/// The human summary printed to stderr.
+std::string humanSummary(const CalibrationRun& run, const cal::PivotOptions& options);
+
+/// Writes one output chosen by its extension (.json tool file, .xml PLUS).
+/// Throws io::InputError on an unknown extension or a write failure.
+void writeCalibrationOutput(const CalibrationRun& run, const std::string& path);
+
+}  // namespace pivotal::pipeline

@@ -1,0 +1,35 @@
+#include "pivotal/pipeline/calibration.h"
+
+#include "pivotal/io/tool_stream.h"
+
+namespace pivotal::pipeline {
+
+CalibrationRun runCalibration(const CalibrationInput& input, const cal::PivotOptions& options) {
+  CalibrationRun run;
+  io::SourceSpec spec = input.source;
+  if (!input.tool.empty() && spec.tool_name == "Tool") spec.tool_name = input.tool;
+  auto source = io::openSource(spec, &run.format_note);
+  run.source_description = source->describe();
+  io::ToolStream stream(std::move(source), input.tool, input.reference);
+  run.tool_pose_name = stream.toolPoseName();
+  run.frame = stream.frameName();
+  const auto to = run.tool_pose_name.find("To");
+  run.tool_name = to == std::string::npos || to == 0 ? run.tool_pose_name : run.tool_pose_name.substr(0, to);
+  run.tip_radius_mm = input.tip_radius_mm;
+
+  io::TrackedPose pose;
+  while (stream.next(pose)) {
+    cal::PivotSample s;
+    s.rotation = pose.pose.linear();
+    s.position = pose.pose.translation();
+    s.timestamp_s = pose.timestamp_s;
+    s.index = pose.index;
+    s.status = pose.status;
+    run.samples.push_back(s);
+  }
+  run.source_warnings = stream.source().warnings();
+  run.result = cal::calibratePivot(run.samples, options);
+  return run;
+}
+
+}  // namespace pivotal::pipeline

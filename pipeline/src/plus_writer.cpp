@@ -1,0 +1,135 @@
+#include "pivotal/io/plus_writer.h"
+
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+#include <stdexcept>
+
+#include "pivotal/io/error.h"
+#include "text_scan.h"
+
+namespace pivotal::io {
+
+namespace {
+
+// The header PLUS and 3D Slicer accept for a tracking-only sequence: an image
+// of 0 x 0 pixels per frame, so no image bytes follow ElementDataFile.
+constexpr const char* kHeaderStart =
+    "ObjectType = Image\n"
+    "NDims = 3\n"
+    "AnatomicalOrientation = RAI\n"
+    "BinaryData = True\n"
+    "BinaryDataByteOrderMSB = False\n"
+    "CenterOfRotation = 0 0 0\n"
+    "CompressedData = False\n"
+    "DimSize = 0 0 ";
+constexpr const char* kHeaderEnd =
+    "Kinds = domain domain list\n"
+    "ElementNumberOfChannels = 1\n"
+    "ElementSpacing = 1 1 1\n"
+    "ElementType = MET_UCHAR\n"
+    "Offset = 0 0 0\n"
+    "TransformMatrix = 1 0 0 0 1 0 0 0 1\n"
+    "UltrasoundImageOrientation = XX\n"
+    "UltrasoundImageType = XX\n";
+// Room for any frame count, so DimSize is rewritten in place (as PLUS does).
+constexpr int kCountWidth = 20;
+
+bool hasToBeforeCapital(const std::string& name) {
+  for (std::size_t i = 1; i + 2 < name.size(); ++i)
+    if (name[i] == 'T' && name[i + 1] == 'o' && name[i + 2] >= 'A' && name[i + 2] <= 'Z') return true;
+  return false;
+}
+
+}  // namespace
+
+std::string plusTransformField(const std::string& pose_name) {
+  return hasToBeforeCapital(pose_name) ? pose_name + "Transform" : pose_name + "ToTrackerTransform";
+}
+
+PlusSequenceWriter::PlusSequenceWriter(std::string path, std::vector<std::string> pose_names)
+    : path_(std::move(path)) {
+  for (const std::string& name : pose_names) fields_.push_back(plusTransformField(name));
+  out_.open(path_, std::ios::binary | std::ios::trunc);
+  if (!out_) throwInputError(path_, 0, std::string("cannot open for writing: ") + std::strerror(errno));
+  open_ = true;
+  out_ << kHeaderStart;
+  dimsize_offset_ = out_.tellp();
+  out_ << std::string(kCountWidth, ' ') << '\n' << kHeaderEnd;
+  rewriteDimSize();
+  check("write");
+}
+
+PlusSequenceWriter::~PlusSequenceWriter() {
+  try {
+    close();
+  } catch (...) {  // NOLINT(bugprone-empty-catch): a destructor must not throw; close() reports
+  }
+}
+
+void PlusSequenceWriter::check(const char* what) {
+  if (!out_) throwInputError(path_, 0, std::string(what) + " failed: " + std::strerror(errno));
+}
+
+void PlusSequenceWriter::write(const Frame& frame) {
+  if (!open_) throw std::logic_error("PlusSequenceWriter::write after close");
+  if (frame.tools.size() != fields_.size())
+    throw std::invalid_argument("PlusSequenceWriter::write: frame has " + std::to_string(frame.tools.size()) +
+                                " tools, the writer " + std::to_string(fields_.size()));
+  char prefix[48];
+  std::snprintf(prefix, sizeof(prefix), "Seq_Frame%04lld_", static_cast<long long>(frames_));
+  char number[32];
+  text_.clear();
+  for (std::size_t t = 0; t < fields_.size(); ++t) {
+    const ToolSample& s = frame.tools[t];
+    text_ += prefix;
+    text_ += fields_[t];
+    text_ += " =";
+    for (int r = 0; r < 4; ++r)
+      for (int c = 0; c < 4; ++c) {
+        text_ += ' ';
+        text_ += detail::formatDouble(s.tracker_from_tool.matrix()(r, c), number);
+      }
+    text_ += '\n';
+    text_ += prefix;
+    text_ += fields_[t];
+    text_ += s.status == PoseStatus::kOk ? "Status = OK\n" : "Status = INVALID\n";
+  }
+  text_ += prefix;
+  text_ += "Timestamp = ";
+  text_ += detail::formatDouble(frame.timestamp_s, number);
+  text_ += '\n';
+  text_ += prefix;
+  text_ += "ImageStatus = INVALID\n";
+  out_.write(text_.data(), static_cast<std::streamsize>(text_.size()));
+  check("write");
+  ++frames_;
+}
+
+void PlusSequenceWriter::rewriteDimSize() {
+  const std::streamoff end = out_.tellp();
+  std::string count = std::to_string(frames_);
+  count.resize(kCountWidth, ' ');
+  out_.seekp(dimsize_offset_);
+  out_.write(count.data(), kCountWidth);
+  out_.seekp(end);
+}
+
+void PlusSequenceWriter::flush() {
+  if (!open_) return;
+  // A file cut short after this point still declares the frames it holds.
+  rewriteDimSize();
+  out_.flush();
+  check("flush");
+}
+
+void PlusSequenceWriter::close() {
+  if (!open_) return;
+  open_ = false;
+  rewriteDimSize();
+  out_ << "ElementDataFile = LOCAL\n";
+  out_.close();
+  check("close");
+}
+
+}  // namespace pivotal::io

@@ -1,0 +1,170 @@
+#pragma once
+// Streaming line scanning and number parsing shared by the text readers.
+// Files are read in large chunks into two reused buffers, so memory stays
+// flat whatever the file size; lines are handed out as views into them.
+
+#include <charconv>
+#include <cstddef>
+#include <cstdint>
+#include <cstdio>
+#include <memory>
+#include <string>
+#include <string_view>
+#include <system_error>
+
+namespace pivotal::io::detail {
+
+/// Yields the lines of a text file one at a time. A view stays valid until the
+/// next call to next(), nextBlock() or open(). Lines come without their end of
+/// line (LF or CRLF) and without trailing spaces and tabs; a UTF-8 byte order
+/// mark at the start is skipped; a last line without a newline is still a line.
+///
+/// Two buffers take turns: while lines are taken from one, the next chunk of
+/// the file is read into the other, by a background thread for large files,
+/// so that the kernel's copy of the data overlaps the parsing. A line cut by
+/// the chunk boundary is moved to the front of the next buffer, which keeps
+/// room for one line of max_line bytes there.
+class LineReader {
+ public:
+  static constexpr std::size_t kDefaultChunk = std::size_t{4} << 20;    ///< [bytes] per read
+  static constexpr std::size_t kDefaultMaxLine = std::size_t{1} << 20;  ///< [bytes] longest line
+
+  explicit LineReader(std::size_t chunk = kDefaultChunk, std::size_t max_line = kDefaultMaxLine);
+  ~LineReader();
+  LineReader(const LineReader&) = delete;
+  LineReader& operator=(const LineReader&) = delete;
+
+  /// Opens `path` (closing any file open before, keeping the buffer). Throws
+  /// InputError naming the path when it cannot be opened.
+  void open(const std::string& path);
+  void close();
+
+  /// The next line, or false at the end of the file. Throws InputError naming
+  /// file and line for a line longer than max_line, or one holding a NUL byte
+  /// (a binary file given as text).
+  bool next(std::string_view& line);
+
+  /// Every complete line buffered now, as one view (reading first when the
+  /// buffer holds no complete line), so that a caller can parse them in bulk;
+  /// false at the end of the file. The view ends just after a
+  /// '\n' or at the end of the file (then lastLineTerminated() is false), and
+  /// stops before a line holding a NUL byte (the next call reports it). Line
+  /// numbers do not advance: the caller reports the lines it used with
+  /// countLines().
+  bool nextBlock(std::string_view& block);
+  void countLines(std::int64_t n) { line_number_ += n; }
+
+  /// 1-based number of the line last returned (0 before the first).
+  [[nodiscard]] std::int64_t lineNumber() const { return line_number_; }
+  /// False when the line last returned was cut off by the end of the file
+  /// (no newline after it): the sign of a recording that was interrupted.
+  [[nodiscard]] bool lastLineTerminated() const { return terminated_; }
+  [[nodiscard]] std::uint64_t fileSize() const { return file_size_; }
+  [[nodiscard]] const std::string& path() const { return path_; }
+
+ private:
+  struct Prefetch;
+
+  bool refill();
+  [[noreturn]] void fail(const std::string& what) const;
+  [[noreturn]] void failLongLine();
+  [[nodiscard]] char* buffer() const { return buffers_[current_].get(); }
+
+  std::size_t chunk_;
+  std::size_t max_line_;
+  std::unique_ptr<char[]> buffers_[2];  // each: max_line_ bytes of room for a cut line, then a chunk
+  std::size_t current_ = 0;             // the buffer lines are taken from
+  std::unique_ptr<Prefetch> prefetch_;  // the reading thread, for large files
+  std::FILE* file_ = nullptr;
+  std::string path_;
+  std::size_t begin_ = 0;       // first unread byte in buffer()
+  std::size_t end_ = 0;         // one past the last valid byte in buffer()
+  std::size_t scanned_ = 0;     // bytes from begin_ already searched for '\n'
+  std::size_t nul_ = SIZE_MAX;  // position of the first NUL byte in buffer(), if any
+  std::uint64_t file_size_ = 0;
+  std::int64_t line_number_ = 0;
+  bool eof_ = false;
+  bool at_start_ = true;
+  bool terminated_ = true;
+};
+
+inline bool isBlank(char c) { return c == ' ' || c == '\t'; }
+
+/// strtod for what from_chars calls out of range (1e400 → inf, 1e-400 → 0).
+double parseOutOfRange(const char* p, const char* end);
+
+/// Parses one number starting exactly at `p` (std::from_chars: accepts -0,
+/// exponents such as 2.8e-005, nan and inf; also a leading '+'). Returns the
+/// position after it, or nullptr when `p` does not start a number.
+inline const char* parseDouble(const char* p, const char* end, double& value) {
+  // from_chars refuses a leading '+', which some writers emit.
+  if (p < end && *p == '+' && end - p > 1 && p[1] != '-' && p[1] != '+') ++p;
+  const std::from_chars_result r = std::from_chars(p, end, value);
+  if (r.ec == std::errc()) return r.ptr;
+  if (r.ec == std::errc::result_out_of_range) {
+    value = parseOutOfRange(p, r.ptr);
+    return r.ptr;
+  }
+  return nullptr;
+}
+
+/// Result of reading a list of numbers from a text field.
+struct NumberList {
+  int count = 0;              ///< numbers read (at most max + 1, to detect too many)
+  std::string_view bad;       ///< the first token that is not a number, if any
+};
+
+/// Reads the numbers of `text` into `out` (room for `max`; one more is counted
+/// but not stored so that "too many" can be told). Numbers are separated by
+/// spaces/tabs and, when `commas` is set, by one comma. Inline: it runs for
+/// every line of a recording.
+inline NumberList parseNumbers(std::string_view text, double* out, int max, bool commas) {
+  NumberList result;
+  const char* p = text.data();
+  const char* const end = p + text.size();
+  const auto separator = [commas](char c) { return isBlank(c) || (commas && c == ','); };
+  while (p < end && isBlank(*p)) ++p;
+  while (p < end) {
+    double v = 0.0;
+    const char* q = nullptr;
+    // The "0 0 0 1" of every 4x4 (and "-0") are a quarter of a recording's
+    // numbers and cost from_chars as much as long ones.
+    if (static_cast<unsigned>(*p - '0') < 10 && (p + 1 == end || separator(p[1]))) {
+      v = *p - '0';
+      q = p + 1;
+    } else if (*p == '-' && end - p >= 2 && p[1] == '0' && (p + 2 == end || separator(p[2]))) {
+      v = -0.0;
+      q = p + 2;
+    } else {
+      q = parseDouble(p, end, v);
+    }
+    if (q == nullptr || (q < end && !separator(*q))) {
+      const char* stop = p;
+      while (stop < end && !separator(*stop)) ++stop;
+      if (stop == p) ++stop;
+      result.bad = std::string_view(p, static_cast<std::size_t>(stop - p));
+      return result;
+    }
+    if (result.count < max) out[result.count] = v;
+    if (++result.count > max) return result;
+    p = q;
+    while (p < end && isBlank(*p)) ++p;
+    if (commas && p < end && *p == ',') {
+      ++p;
+      while (p < end && isBlank(*p)) ++p;
+    }
+  }
+  return result;
+}
+
+/// `text` without leading and trailing spaces/tabs.
+std::string_view trim(std::string_view text);
+
+/// Lower-case copy (ASCII), for extensions and keywords.
+std::string toLower(std::string_view text);
+
+/// Shortest text that reads back as exactly `value` (std::to_chars), in plain
+/// notation for 1e-5 <= |value| < 1e15.
+std::string_view formatDouble(double value, char (&buffer)[32]);
+
+}  // namespace pivotal::io::detail

@@ -1,0 +1,32 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# Tests find the real recordings at ../shared/data beside the project, unless
+# PIVOTAL_SHARED_DATA points elsewhere; tests that need them skip with a reason
+# when the folder is absent.
+set(PIVOTAL_SHARED_DATA "${CMAKE_SOURCE_DIR}/../shared/data" CACHE PATH "Real recordings for tests")
+
+function(pivotal_add_test name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;LIBS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gtest GTest::gtest_main)
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_compile_definitions(${name} PRIVATE
+    PIVOTAL_SHARED_DATA="${PIVOTAL_SHARED_DATA}"
+    PIVOTAL_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+    PIVOTAL_BINARY="$<TARGET_FILE:pivotal>")
+  pivotal_set_warnings(${name})
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+endfunction()
+
+pivotal_add_test(test_cal SOURCES
+  test_pose.cpp test_pivot_lsq.cpp test_pivot_methods.cpp test_pivot_quality.cpp
+  test_pivot_uncertainty.cpp
+  LIBS pivotal::cal)
+pivotal_add_test(test_real SOURCES test_pivot_real.cpp LIBS pivotal::pipeline)
+pivotal_add_test(test_io SOURCES
+  test_plus_reader.cpp test_plus_writer.cpp test_table_reader.cpp test_matrix_reader.cpp
+  test_open_source.cpp
+  LIBS pivotal::pipeline)
+pivotal_add_test(test_cli SOURCES test_cli.cpp LIBS pivotal::pipeline nlohmann_json::nlohmann_json)
+add_dependencies(test_cli pivotal)

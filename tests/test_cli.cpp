@@ -1,0 +1,151 @@
+// The `pivotal` binary as a user runs it: exit codes, outputs, messages.
+#include <sys/wait.h>
+
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "test_util.h"
+
+namespace {
+
+struct CliRun {
+  int code = -1;
+  std::string output;  // stdout and stderr together
+};
+
+CliRun pivotal(const std::string& args) {
+  const std::string cmd = std::string(PIVOTAL_BINARY) + " " + args + " 2>&1";
+  CliRun r;
+  FILE* p = popen(cmd.c_str(), "r");
+  if (p == nullptr) return r;
+  char buf[4096];
+  std::size_t n = 0;
+  while ((n = fread(buf, 1, sizeof buf, p)) > 0) r.output.append(buf, n);
+  const int status = pclose(p);
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return r;
+}
+
+nlohmann::json readJson(const std::string& path) {
+  std::ifstream in(path);
+  return nlohmann::json::parse(in);
+}
+
+bool exists(const std::string& path) { return std::filesystem::exists(path); }
+
+class Cli : public ::testing::Test {
+ protected:
+  pivotal::test::TempDir dir;
+  std::string simulate(const std::string& name, const std::string& extra = "") {
+    const std::string rec = dir.file(name + ".igs.mha");
+    const CliRun r = pivotal("simulate pivot -o " + rec + " --truth " + dir.file(name + ".truth.json") + " " + extra);
+    EXPECT_EQ(r.code, 0) << r.output;
+    return rec;
+  }
+};
+
+TEST_F(Cli, SimulateThenCalibrateRecoversTheTruth) {
+  const std::string rec = simulate("demo", "--samples 400 --outlier-fraction 0.1 --seed 3");
+  const CliRun r = pivotal("calibrate " + rec + " --tool Stylus -o " + dir.file("tool.json") + " -o " +
+                        dir.file("stylus.xml") + " --report " + dir.file("report.json"));
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("PASSED"), std::string::npos) << r.output;
+  const auto tool = readJson(dir.file("tool.json"));
+  const auto truth = readJson(dir.file("demo.truth.json"));
+  for (const char* key : {"tool", "method", "tip_offset_mm", "pivot_point_mm", "tip_offset_sd_mm", "pivot_point_sd_mm",
+                          "rms_error_mm", "mean_error_mm", "max_error_mm", "samples_total", "samples_used",
+                          "samples_rejected", "rotation_span_deg", "coverage_deg", "condition_number",
+                          "tip_radius_mm", "warnings"})
+    EXPECT_TRUE(tool.contains(key)) << key;
+  EXPECT_EQ(tool["tool"], "Stylus");
+  EXPECT_EQ(tool["method"], "robust");
+  EXPECT_EQ(tool["samples_total"], 400);
+  // The 40 injected outliers, and at most a few noise-tail inliers.
+  EXPECT_GE(tool["samples_rejected"].get<int>(), 40);
+  EXPECT_LE(tool["samples_rejected"].get<int>(), 44);
+  for (int k = 0; k < 3; ++k) {
+    const double sd = tool["tip_offset_sd_mm"][k];
+    EXPECT_NEAR(tool["tip_offset_mm"][k].get<double>(), truth["tip_offset_mm"][k].get<double>(), 5 * sd + 1e-3);
+  }
+  const auto report = readJson(dir.file("report.json"));
+  ASSERT_EQ(report["samples"].size(), 400u);
+  EXPECT_TRUE(report["samples"][0].contains("residual_mm"));
+  EXPECT_TRUE(report["samples"][0].contains("inlier"));
+  EXPECT_TRUE(report["samples"][0].contains("timestamp_s"));
+  std::ifstream xml(dir.file("stylus.xml"));
+  const std::string text((std::istreambuf_iterator<char>(xml)), std::istreambuf_iterator<char>());
+  EXPECT_NE(text.find("From=\"StylusTip\" To=\"Stylus\""), std::string::npos) << text;
+  EXPECT_NE(text.find("Matrix=\"1 0 0 "), std::string::npos) << text;
+}
+
+TEST_F(Cli, FailedGateExitsOneAndStillWritesTheReport) {
+  const std::string rec = simulate("bad", "--outlier-fraction 0.3");
+  const CliRun r = pivotal("calibrate " + rec + " --method lsq -o " + dir.file("tool.json") + " --report " +
+                        dir.file("report.json"));
+  EXPECT_EQ(r.code, 1) << r.output;
+  EXPECT_NE(r.output.find("FAILED: RMS error"), std::string::npos) << r.output;
+  EXPECT_TRUE(exists(dir.file("report.json")));
+  EXPECT_EQ(readJson(dir.file("tool.json"))["passed"], false);
+}
+
+TEST_F(Cli, RefusalWritesNoToolFile) {
+  const std::string rec = simulate("axis", "--motion one-axis");
+  const CliRun r = pivotal("calibrate " + rec + " -o " + dir.file("tool.json") + " --report " + dir.file("report.json"));
+  EXPECT_EQ(r.code, 1) << r.output;
+  EXPECT_NE(r.output.find("one axis only"), std::string::npos) << r.output;
+  EXPECT_FALSE(exists(dir.file("tool.json")));
+  EXPECT_EQ(readJson(dir.file("report.json"))["solved"], false);
+}
+
+TEST_F(Cli, MissingFileIsBadInputNamingIt) {
+  const CliRun r = pivotal("calibrate " + dir.file("nope.igs.mha") + " -o " + dir.file("t.json"));
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.output.find("nope.igs.mha"), std::string::npos) << r.output;
+}
+
+TEST_F(Cli, UnknownToolListsWhatTheFileHas) {
+  const std::string rec = simulate("x");
+  const CliRun r = pivotal("calibrate " + rec + " --tool Probe -o " + dir.file("t.json"));
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.output.find("StylusToTracker"), std::string::npos) << r.output;
+}
+
+TEST_F(Cli, UsageErrors) {
+  EXPECT_EQ(pivotal("").code, 2);
+  EXPECT_EQ(pivotal("--help").code, 0);
+  EXPECT_EQ(pivotal("calibrate --help").code, 0);
+  EXPECT_EQ(pivotal("simulate pivot --help").code, 0);
+  const CliRun typo = pivotal("calibrat x");
+  EXPECT_EQ(typo.code, 2);
+  EXPECT_NE(typo.output.find("did you mean 'calibrate'"), std::string::npos) << typo.output;
+  EXPECT_EQ(pivotal("calibrate").code, 2);
+  EXPECT_EQ(pivotal("calibrate x.mha -o t.json --method ransac").code, 2);
+  EXPECT_EQ(pivotal("calibrate x.mha -o t.json --bogus").code, 2);
+  const CliRun ext = pivotal("calibrate x.mha -o t.txt");
+  EXPECT_EQ(ext.code, 2);
+  EXPECT_NE(ext.output.find("t.txt"), std::string::npos);
+}
+
+TEST_F(Cli, RealTableThroughTheCommandLine) {
+  PIVOTAL_REQUIRE_SHARED("lsqrrecipes/pivot_clean.txt");
+  const std::string file = (pivotal::test::sharedData() / "lsqrrecipes" / "pivot_clean.txt").string();
+  const CliRun r = pivotal("calibrate " + file + " --columns x,y,z,qx,qy,qz,qw --method lsq -o " + dir.file("t.json"));
+  ASSERT_EQ(r.code, 0) << r.output;
+  const auto tool = readJson(dir.file("t.json"));
+  EXPECT_NEAR(tool["tip_offset_mm"][2].get<double>(), -156.865, 5e-4);
+  EXPECT_NEAR(tool["rms_error_mm"].get<double>(), 0.511, 5e-4);
+}
+
+TEST_F(Cli, SevenColumnTableWithoutLayoutAsksForColumns) {
+  PIVOTAL_REQUIRE_SHARED("lsqrrecipes/pivot_clean.txt");
+  const std::string file = (pivotal::test::sharedData() / "lsqrrecipes" / "pivot_clean.txt").string();
+  const CliRun r = pivotal("calibrate " + file + " -o " + dir.file("t.json"));
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.output.find("--columns"), std::string::npos) << r.output;
+}
+
+}  // namespace
