@@ -176,7 +176,9 @@ TEST(PivotQuality, FewSamplesAndLowCoverageWarn) {
   o.samples = 12;
   o.cone_deg = 12;
   o.spin_deg = 0;
-  const auto r = pc::calibratePivot(simulate(o).samples);
+  pc::PivotOptions po;
+  po.method = pc::PivotMethod::kLeastSquares;  // all 12 poses used, whatever the noise
+  const auto r = pc::calibratePivot(simulate(o).samples, po);
   ASSERT_TRUE(r.solved) << r.refusal;
   EXPECT_TRUE(contains(r.warnings, "only 12 poses were used; the protocol asks for at least 20"));
   EXPECT_TRUE(contains(r.warnings, "about ±45° each way"));
@@ -224,6 +226,42 @@ TEST(PivotQuality, RmsGateIsConfigurable) {
   EXPECT_FALSE(r.passed());
   po.max_rms_mm = 5.0;
   EXPECT_TRUE(pc::calibratePivot(sim.samples, po).passed());
+}
+
+}  // namespace
+
+namespace {
+
+TEST(PivotQuality, AdviceSaysWhichWayToTilt) {
+  // Tilted ±40° forward/back (about x) but only ±6° sideways (about y): the
+  // tip offset along x is poorly observed, and the advice says the pointer
+  // was tilted in one plane.
+  std::vector<pc::PivotSample> s;
+  for (int i = 0; i < 400; ++i) {
+    const double u = i / 399.0;
+    const double ax = 40.0 * std::sin(2 * M_PI * 3 * u) * M_PI / 180.0;
+    const double ay = 6.0 * std::cos(2 * M_PI * 5 * u) * M_PI / 180.0;
+    pc::PivotSample p;
+    p.rotation = (Eigen::AngleAxisd(ax, Eigen::Vector3d::UnitX()) * Eigen::AngleAxisd(ay, Eigen::Vector3d::UnitY()))
+                     .toRotationMatrix();
+    p.position = Eigen::Vector3d(10, 20, -900) - p.rotation * Eigen::Vector3d(0, 0, -150);
+    s.push_back(p);
+  }
+  const auto r = pc::calibratePivot(s);
+  ASSERT_TRUE(r.solved) << r.refusal;
+  EXPECT_TRUE(contains(r.warnings, "tilted mostly in one plane")) << r.warnings.size();
+  EXPECT_NEAR(std::abs(r.coverage_directions.col(0).x()), 1.0, 0.05);
+  EXPECT_FALSE(contains(r.warnings, "hardly pivoted"));
+}
+
+TEST(PivotQuality, HardlyPivotedGivesOneMessage) {
+  pc::PivotSimOptions o;
+  o.cone_deg = 12;
+  o.spin_deg = 0;
+  const auto r = pc::calibratePivot(simulate(o).samples);
+  ASSERT_TRUE(r.solved);
+  EXPECT_TRUE(contains(r.warnings, "hardly pivoted"));
+  EXPECT_FALSE(contains(r.warnings, "tilted mostly in one plane"));
 }
 
 }  // namespace

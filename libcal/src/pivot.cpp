@@ -244,10 +244,18 @@ PivotResult calibratePivot(const std::vector<PivotSample>& samples, const PivotO
   if (n_used < static_cast<std::size_t>(options.recommended_samples))
     result.warnings.push_back("only " + std::to_string(n_used) + " poses were used; the protocol asks for at least " +
                               std::to_string(options.recommended_samples));
-  for (int k = 0; k < 3; ++k)
-    if (result.coverage_deg(k) < options.warn_coverage_deg)
-      result.warnings.push_back(coverageAdvice(result.coverage_directions.col(k), fit.tip_offset,
-                                               result.coverage_deg(k), options.advised_span_deg));
+  if (result.coverage_deg(2) < options.warn_coverage_deg) {
+    // Every direction is short of rotation: one message, not three.
+    result.warnings.push_back("the pointer was hardly pivoted: rotation coverage is only " +
+                              fmt(result.coverage_deg(0), 0) + "°/" + fmt(result.coverage_deg(1), 0) + "°/" +
+                              fmt(result.coverage_deg(2), 0) + "° (equivalent full tilt spans); pivot it further, about ±" +
+                              fmt(options.advised_span_deg / 2.0, 0) + "° each way (forward/back and left/right)");
+  } else {
+    for (int k = 0; k < 3; ++k)
+      if (result.coverage_deg(k) < options.warn_coverage_deg)
+        result.warnings.push_back(coverageAdvice(result.coverage_directions.col(k), fit.tip_offset,
+                                                 result.coverage_deg(k), options.advised_span_deg));
+  }
   if (result.samples_rejected > 0 && options.method == PivotMethod::kRobust)
     result.warnings.push_back(std::to_string(result.samples_rejected) + " poses were rejected as outliers (residual > " +
                               fmt(result.threshold_mm, 2) + " mm)");

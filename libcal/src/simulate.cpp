@@ -11,6 +11,17 @@
 namespace pivotal::cal {
 namespace {
 
+// Draws in a fixed order: the order in which function arguments are evaluated
+// is unspecified, so `Vector3d(g(), g(), g())` differs between compilers.
+template <typename Dist, typename Rng>
+Eigen::Vector3d draw3(Dist& dist, Rng& rng) {
+  Eigen::Vector3d v;
+  v.x() = dist(rng);
+  v.y() = dist(rng);
+  v.z() = dist(rng);
+  return v;
+}
+
 constexpr double kPi = 3.14159265358979323846;
 constexpr double kDeg = kPi / 180.0;
 
@@ -88,8 +99,8 @@ PivotSimulation simulatePivot(const PivotSimOptions& o) {
 
     // Tracker noise: orientation as a small rotation in the sensor frame, then
     // position; both isotropic per axis.
-    const Eigen::Vector3d w(gauss(rng), gauss(rng), gauss(rng));
-    const Eigen::Vector3d dx(gauss(rng), gauss(rng), gauss(rng));
+    const Eigen::Vector3d w = draw3(gauss, rng);
+    const Eigen::Vector3d dx = draw3(gauss, rng);
     Eigen::Matrix3d r_meas = r_true;
     if (o.orientation_noise_deg > 0.0) {
       const Eigen::Vector3d omega = w * (o.orientation_noise_deg * kDeg);
@@ -97,7 +108,7 @@ PivotSimulation simulatePivot(const PivotSimOptions& o) {
     }
     x += dx * o.position_noise_mm;
     if (sim.is_outlier[i] != 0) {
-      Eigen::Vector3d dir(gauss(rng), gauss(rng), gauss(rng));
+      Eigen::Vector3d dir = draw3(gauss, rng);
       dir.normalize();
       x += dir * (o.outlier_min_mm + (o.outlier_max_mm - o.outlier_min_mm) * unit(rng));
     }

@@ -41,8 +41,11 @@ struct PivotOptions {
   /// from a robust scale estimate of the residuals.
   double threshold_mm = 0.0;
   /// With a derived threshold: inliers lie within this many robust sigmas
-  /// (per-axis σ; 4.0 ≈ the 99.9 % point of a 3D Gaussian's distance).
-  double threshold_sigmas = 4.0;
+  /// (per-axis σ from the median distance). 5.0 is past the 99.99 % point of
+  /// an isotropic 3D Gaussian's distance; the margin covers orientation noise,
+  /// which makes real residuals anisotropic (4.0 rejected 3.7 % of a clean
+  /// real recording).
+  double threshold_sigmas = 5.0;
   /// Smallest derived threshold [mm], so that a near-perfect simulation does
   /// not reject its own rounding noise.
   double min_threshold_mm = 0.05;
