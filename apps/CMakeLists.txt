@@ -3,7 +3,12 @@ add_executable(pivotal
   main.cpp
   cli_common.cpp
   cmd_calibrate.cpp
+  cmd_calibrate_live.cpp
+  cmd_digitize.cpp
+  source_options.cpp
+  cmd_record.cpp
   cmd_simulate.cpp
+  cmd_simulate_session.cpp
 )
 target_link_libraries(pivotal PRIVATE pivotal::pipeline CLI11::CLI11 nlohmann_json::nlohmann_json)
 pivotal_set_warnings(pivotal)

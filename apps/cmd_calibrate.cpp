@@ -4,6 +4,9 @@
 #include <CLI/CLI.hpp>
 
 #include "cli_common.h"
+#include "source_options.h"
+#include "cmd_calibrate_live.h"
+#include "pivotal/io/igtl_source.h"
 #include "pivotal/io/atomic_file.h"
 #include "pivotal/pipeline/calibration.h"
 
@@ -18,13 +21,9 @@ int RunCalibrate(int argc, char** argv) {
   std::vector<std::string> outputs;
   std::string report;
   std::string method = cal::toString(opt.method);
-  app.add_option("recording", in.source.path, "PLUS .igs.mha/.seq.mha/.mhd, a pose table, or 4x4 matrix text/folder")
-      ->required();
-  app.add_option("--format", in.source.format, "auto|plus|table|matrix")
-      ->check(CLI::IsMember({"auto", "plus", "table", "matrix"}))
-      ->capture_default_str();
-  app.add_option("--columns", in.source.columns, "table layout, e.g. x,y,z,qx,qy,qz,qw or time,x,y,z,qw,qx,qy,qz");
-  app.add_option("--units", in.source.units, "position units of a table: mm|cm|m|in (default mm; Polhemus layouts in)");
+  addSourceOptions(app, in.source,
+                   "PLUS .igs.mha/.seq.mha/.mhd/.seq.nrrd, NDI CSV, a pose table, 4x4 matrix text/folder, or "
+                   "igtl://HOST:PORT (live)");
   app.add_option("--tool", in.tool, "tool name (Stylus reads StylusToTracker) or exact pose name");
   app.add_option("--reference", in.reference, "express poses relative to this tool (e.g. Reference)");
   app.add_option("--method", method, "robust|lsq|two-step|sphere")
@@ -42,12 +41,14 @@ int RunCalibrate(int argc, char** argv) {
   app.add_option("-o,--output", outputs, "tool.json and/or PLUS stylus.xml (by extension)")->required();
   app.add_option("--report", report, "report.json with per-sample residuals");
   app.add_flag("-q,--quiet", "no summary on stderr");
+  LiveCalibrateArgs live;  // RECORDING igtl://HOST:PORT calibrates live
+  addLiveCalibrateOptions(app, live);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     return app.exit(e) == 0 ? kExitOk : kExitBadInput;
   }
-  return guarded("calibrate", [&] {
+  return guarded("calibrate", [&]() -> int {
     opt.method = *cal::parsePivotMethod(method);
     if (in.tip_radius_mm < 0) throw std::invalid_argument("--tip-radius-mm must be >= 0");
     for (const auto& o : outputs) {
@@ -55,6 +56,9 @@ int RunCalibrate(int argc, char** argv) {
       if (ext != ".json" && ext != ".xml")
         throw std::invalid_argument("-o " + o + ": unknown output type '" + ext + "' (use .json or .xml)");
     }
+    if (io::isIgtlAddress(in.source.path))
+      return runLiveCalibrate(in, opt, live, outputs, report, app.count("--quiet") > 0);
+    rejectLiveOptions(live);
     const pipeline::CalibrationRun run = pipeline::runCalibration(in, opt);
     // A refused calibration has no tip offset: writing a tool file would
     // hand the digitizer a zero offset. The report is written either way.

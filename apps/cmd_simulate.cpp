@@ -5,6 +5,7 @@
 #include <nlohmann/json.hpp>
 
 #include "cli_common.h"
+#include "cmd_simulate_session.h"
 #include "pivotal/cal/simulate.h"
 #include "pivotal/io/atomic_file.h"
 #include "pivotal/io/plus_writer.h"
@@ -110,12 +111,14 @@ int RunSimulate(int argc, char** argv) {
   pivot->add_option("--slip-at", o.slip_at, "where the slip happens, as a fraction of the recording")
       ->capture_default_str();
   pivot->add_option("--seed", o.seed, "RNG seed")->capture_default_str();
+  const auto session = addSessionCommands(app);  // landmarks, sweep, phantom
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     return app.exit(e) == 0 ? kExitOk : kExitBadInput;
   }
   return guarded("simulate", [&] {
+    if (const int rc = runSessionCommands(*session); rc >= 0) return rc;
     if (tip.size() == 3) o.tip_offset_mm = Eigen::Vector3d(tip[0], tip[1], tip[2]);
     if (pivot_point.size() == 3) o.pivot_point_mm = Eigen::Vector3d(pivot_point[0], pivot_point[1], pivot_point[2]);
     o.motion = motion == "one-axis" ? cal::PivotMotion::kOneAxis

@@ -8,6 +8,8 @@
 
 namespace pivotal::app {
 int RunCalibrate(int argc, char** argv);
+int RunDigitize(int argc, char** argv);
+int RunRecord(int argc, char** argv);
 int RunSimulate(int argc, char** argv);
 }  // namespace pivotal::app
 
@@ -21,6 +23,8 @@ struct Command {
 
 constexpr Command kCommands[] = {
     {"calibrate", pivotal::app::RunCalibrate, "pivot calibration of a tracked pointer from a recording"},
+    {"digitize", pivotal::app::RunDigitize, "tip points: labelled landmarks or surface sweeps"},
+    {"record", pivotal::app::RunRecord, "record any source into a PLUS sequence metafile"},
     {"simulate", pivotal::app::RunSimulate, "synthetic recordings with known ground truth"},
 };
 

@@ -3,7 +3,8 @@
 // Generates, once per run, two PLUS sequence metafiles (pivotal's writer:
 // round-trip digits; PLUS's style: 6 digits), a pose table and a 4x4 matrix
 // file of about $PIVOTAL_BENCH_MB megabytes each (default 100) in a
-// temporary folder, then reads each through openSource. Every reader
+// temporary folder, then reads each through openSource; also an NDI
+// Track CSV export (3 tools, 4 markers each) and a PLUS .seq.nrrd. Every reader
 // benchmark reports MB/s, frames/s and `vs_wc`: the time `wc -l` takes on the
 // same file (best of 3, timed right after the reading, as the machine's speed
 // drifts) divided by the reader's mean time (the target for PLUS is >= 0.25).
@@ -122,6 +123,61 @@ void writeMatrices(const std::string& path, double bytes) {
   std::fclose(f);
 }
 
+// An NDI Track CSV export: 3 tools with 4 markers each, about 5% of the
+// poses missing (sentinel values), quaternions with 7 decimals as NDI writes.
+void writeNdi(const std::string& path, double bytes) {
+  std::mt19937_64 rng(11);
+  std::FILE* f = std::fopen(path.c_str(), "wb");
+  std::fprintf(f, "Tools,Port 0x01: Probe s/n:3E4C880C,Frame,Time [sec],Face,State,Q0,Qx,Qy,Qz,Tx,Ty,Tz,Error,"
+                  "Markers,State,Tx,Ty,Tz,State,Tx,Ty,Tz,State,Tx,Ty,Tz,State,Tx,Ty,Tz\n");
+  const char* labels[3] = {"Port 0x01: Probe s/n:3E4C880C", "Port 0x02: Reference s/n:3E4C8811",
+                           "Port 0x03: Pointer s/n:3E4C8812"};
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  double written = 0.0;
+  for (long i = 0; written < bytes; ++i) {
+    written += std::fprintf(f, "3");
+    const double t = 1778067471.318767388 + static_cast<double>(i) / 60.0;
+    for (const char* label : labels) {
+      if (u(rng) < 0.05) {
+        written += std::fprintf(f, ",%s,%ld,%.9f,0,Missing,-3.697314E28,-3.697314E28,-3.697314E28,-3.697314E28,"
+                                   "-3.697314E28,-3.697314E28,-3.697314E28,0,4", label, 650512279 + i, t);
+        for (int m = 0; m < 4; ++m) written += std::fprintf(f, ",Missing,,,");
+        continue;
+      }
+      const pivotal::Pose pose = randomPose(rng);
+      const Eigen::Quaterniond q(pose.linear());
+      const Eigen::Vector3d x = pose.translation();
+      written += std::fprintf(f, ",%s,%ld,%.9f,1,OK,%.7f,%.7f,%.7f,%.7f,%.2f,%.2f,%.2f,0.1234,4", label, 650512279 + i, t,
+                              q.w(), q.x(), q.y(), q.z(), x.x(), x.y(), x.z());
+      for (int m = 0; m < 4; ++m)
+        written += std::fprintf(f, ",OK,%.2f,%.2f,%.2f", x.x() + 10.0 * m, x.y() - 5.0 * m, x.z() + 2.0 * m);
+    }
+    written += std::fprintf(f, "\n");
+  }
+  std::fclose(f);
+}
+
+// A PLUS .seq.nrrd: the frame fields of writePlusShort as `key:=value` header
+// lines, then a blank line and (gzip) image bytes that the reader never reads.
+void writeNrrd(const std::string& path, double bytes) {
+  std::mt19937_64 rng(12);
+  std::FILE* f = std::fopen(path.c_str(), "wb");
+  std::fprintf(f, "NRRD0004\ntype: unsigned char\ndimension: 3\nsizes: 1 1 0\nkinds: domain domain list\n"
+                  "encoding: gzip\n");
+  double written = 0.0;
+  for (long i = 0; written < bytes; ++i) {
+    for (const char* tool : {"Reference", "Stylus"}) {
+      const Eigen::Matrix4d m = randomPose(rng).matrix();
+      written += std::fprintf(f, "Seq_Frame%04ld_%sToTrackerTransform:=", i, tool);
+      for (int k = 0; k < 16; ++k) written += std::fprintf(f, k == 0 ? "%g" : " %g", m(k / 4, k % 4));
+      written += std::fprintf(f, "\nSeq_Frame%04ld_%sToTrackerTransformStatus:=%s\n", i, tool, i % 20 == 0 ? "INVALID" : "OK");
+    }
+    written += std::fprintf(f, "Seq_Frame%04ld_Timestamp:=%.6f\n", i, 7415.68 + 0.02 * static_cast<double>(i));
+  }
+  std::fprintf(f, "\n\x1f\x8b\x08");
+  std::fclose(f);
+}
+
 struct BenchFile {
   std::string path;
   std::string columns;
@@ -147,7 +203,7 @@ class Corpus {
     static Corpus corpus;
     return corpus;
   }
-  BenchFile plus, plus_short, table, matrix;
+  BenchFile plus, plus_short, table, matrix, ndi, nrrd;
 
  private:
   Corpus() {
@@ -165,7 +221,11 @@ class Corpus {
     if (!keep_ || !fs::exists(plus_short.path)) writePlusShort(plus_short.path, bytes);
     if (!keep_ || !fs::exists(table.path)) writeTable(table.path, bytes);
     if (!keep_ || !fs::exists(matrix.path)) writeMatrices(matrix.path, bytes);
-    for (BenchFile* f : {&plus, &plus_short, &table, &matrix}) f->bytes = static_cast<double>(fs::file_size(f->path));
+    ndi.path = (dir_ / "track.csv").string();
+    nrrd.path = (dir_ / "sequence.seq.nrrd").string();
+    if (!keep_ || !fs::exists(ndi.path)) writeNdi(ndi.path, bytes);
+    if (!keep_ || !fs::exists(nrrd.path)) writeNrrd(nrrd.path, bytes);
+    for (BenchFile* f : {&plus, &plus_short, &table, &matrix, &ndi, &nrrd}) f->bytes = static_cast<double>(fs::file_size(f->path));
   }
   ~Corpus() {
     std::error_code ec;
@@ -215,6 +275,10 @@ void BM_TableRead(benchmark::State& state) { readAll(state, Corpus::get().table)
 void BM_TableWcL(benchmark::State& state) { runWc(state, Corpus::get().table); }
 void BM_MatrixRead(benchmark::State& state) { readAll(state, Corpus::get().matrix); }
 void BM_MatrixWcL(benchmark::State& state) { runWc(state, Corpus::get().matrix); }
+void BM_NdiCsvRead(benchmark::State& state) { readAll(state, Corpus::get().ndi); }
+void BM_NdiCsvWcL(benchmark::State& state) { runWc(state, Corpus::get().ndi); }
+void BM_NrrdRead(benchmark::State& state) { readAll(state, Corpus::get().nrrd); }
+void BM_NrrdWcL(benchmark::State& state) { runWc(state, Corpus::get().nrrd); }
 
 BENCHMARK(BM_PlusRead)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(2.0);
 BENCHMARK(BM_PlusWcL)->Unit(benchmark::kMillisecond)->UseRealTime();
@@ -224,6 +288,10 @@ BENCHMARK(BM_TableRead)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(2
 BENCHMARK(BM_TableWcL)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_MatrixRead)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(2.0);
 BENCHMARK(BM_MatrixWcL)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_NdiCsvRead)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(2.0);
+BENCHMARK(BM_NdiCsvWcL)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_NrrdRead)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(2.0);
+BENCHMARK(BM_NrrdWcL)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 }  // namespace
 

@@ -10,3 +10,8 @@ if(PIVOTAL_TSAN)
   add_compile_options(-fsanitize=thread -fno-omit-frame-pointer)
   add_link_options(-fsanitize=thread)
 endif()
+if(PIVOTAL_BUILD_FUZZERS)
+  # Coverage instrumentation for every target; only the fuzz executables link
+  # libFuzzer's main.
+  add_compile_options(-fsanitize=fuzzer-no-link)
+endif()

@@ -7,6 +7,8 @@ packages=(
   build-essential cmake ninja-build git
   libeigen3-dev nlohmann-json3-dev libcli11-dev libpugixml-dev
   libgtest-dev libgmock-dev libbenchmark-dev
+  libpcl-dev
+  libopenigtlink-dev
 )
 if [ "${PIVOTAL_EXTRA_PACKAGES:-}" != "" ]; then
   # shellcheck disable=SC2206

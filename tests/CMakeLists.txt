@@ -30,3 +30,19 @@ pivotal_add_test(test_io SOURCES
   LIBS pivotal::pipeline)
 pivotal_add_test(test_cli SOURCES test_cli.cpp LIBS pivotal::pipeline nlohmann_json::nlohmann_json)
 add_dependencies(test_cli pivotal)
+# The digitizing stage: tool files, landmarks, sweeps, markups, `pivotal digitize`.
+pivotal_add_test(test_digitize SOURCES test_digitize.cpp test_tool_file.cpp test_markups.cpp test_digitize_real.cpp
+  LIBS pivotal::pipeline nlohmann_json::nlohmann_json)
+add_dependencies(test_digitize pivotal)
+# Recorded tracker formats (NDI Track CSV, Polhemus tables) and `pivotal record`.
+pivotal_add_test(test_recorded SOURCES test_ndi_csv.cpp test_polhemus.cpp test_nrrd.cpp LIBS pivotal::pipeline)
+pivotal_add_test(test_record SOURCES test_record.cpp igtl_test_server.cpp
+  LIBS pivotal::pipeline pivotal::openigtlink)
+add_dependencies(test_record pivotal)
+pivotal_add_test(test_cloud_io SOURCES test_cloud_io.cpp test_mesh_io.cpp LIBS pivotal::pipeline)
+pivotal_add_test(test_simulate_session SOURCES test_simulate_session.cpp LIBS pivotal::pipeline)
+add_dependencies(test_simulate_session pivotal)
+# The live OpenIGTLink source against a test server on 127.0.0.1.
+pivotal_add_test(test_igtl SOURCES test_igtl.cpp test_live_calibration.cpp igtl_test_server.cpp
+  LIBS pivotal::pipeline pivotal::openigtlink nlohmann_json::nlohmann_json)
+add_dependencies(test_igtl pivotal)

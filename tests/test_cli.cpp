@@ -8,32 +8,15 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "cli_test_util.h"
 #include "test_util.h"
 
 namespace {
 
-struct CliRun {
-  int code = -1;
-  std::string output;  // stdout and stderr together
-};
+using pivotal::test::CliRun;
+CliRun pivotal(const std::string& args) { return pivotal::test::runPivotal(args); }
 
-CliRun pivotal(const std::string& args) {
-  const std::string cmd = std::string(PIVOTAL_BINARY) + " " + args + " 2>&1";
-  CliRun r;
-  FILE* p = popen(cmd.c_str(), "r");
-  if (p == nullptr) return r;
-  char buf[4096];
-  std::size_t n = 0;
-  while ((n = fread(buf, 1, sizeof buf, p)) > 0) r.output.append(buf, n);
-  const int status = pclose(p);
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
-}
-
-nlohmann::json readJson(const std::string& path) {
-  std::ifstream in(path);
-  return nlohmann::json::parse(in);
-}
+nlohmann::json readJson(const std::string& path) { return pivotal::test::readJsonFile(path); }
 
 bool exists(const std::string& path) { return std::filesystem::exists(path); }
 

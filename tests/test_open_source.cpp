@@ -105,8 +105,8 @@ TEST(OpenSource, PathProblems) {
   writeFile(dir.file("a.mha"), kPlus);
   PIVOTAL_EXPECT_INPUT_ERROR(open(dir.file("a.mha"), nullptr, "hdf5"), dir.file("a.mha") + ": ", "unknown format 'hdf5'");
   PIVOTAL_EXPECT_INPUT_ERROR(open(dir.file("a.mha"), nullptr, "table"), dir.file("a.mha") + ": ", "give --columns");
-  writeFile(dir.file("b.seq.nrrd"), "NRRD0004\n");
-  PIVOTAL_EXPECT_INPUT_ERROR(open(dir.file("b.seq.nrrd")), dir.file("b.seq.nrrd") + ": ", "not supported yet");
+  writeFile(dir.file("b.seq.nrrd"), "NRRD?\n");
+  PIVOTAL_EXPECT_INPUT_ERROR(open(dir.file("b.seq.nrrd")), dir.file("b.seq.nrrd") + ":1: ", "NRRD magic line");
   SourceSpec spec;
   spec.path = dir.file("a.mha");
   spec.units = "in";

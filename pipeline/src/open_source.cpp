@@ -3,7 +3,10 @@
 #include <filesystem>
 
 #include "pivotal/io/error.h"
+#include "pivotal/io/igtl_source.h"
 #include "pivotal/io/matrix_reader.h"
+#include "pivotal/io/ndi_csv_reader.h"
+#include "pivotal/io/nrrd_reader.h"
 #include "pivotal/io/plus_reader.h"
 #include "pivotal/io/table_reader.h"
 #include "text_scan.h"
@@ -19,10 +22,14 @@ constexpr int kSniffLines = 8;
 // What the first lines of a text file look like.
 struct Sniff {
   bool plus_header = false;   // first line `ObjectType = ...`
+  bool ndi_header = false;    // first line `Tools,...` (NDI Track CSV export)
+  bool nrrd_magic = false;    // first line `NRRD0004` (PLUS .seq.nrrd)
   int numbers = 0;            // numbers per line when all sniffed lines agree
 };
 
-Sniff sniff(const std::string& path) {
+// With a layout given (`layout_given`), lines that do not fit are left for
+// the table reader, whose message names the line and the layout.
+Sniff sniff(const std::string& path, bool layout_given) {
   detail::LineReader lines(std::size_t{64} << 10);
   lines.open(path);
   Sniff s;
@@ -37,7 +44,16 @@ Sniff sniff(const std::string& path) {
       s.plus_header = true;
       return s;
     }
+    if (seen == 0 && text.compare(0, 4, "NRRD") == 0) {
+      s.nrrd_magic = true;
+      return s;
+    }
+    if (seen == 0 && text.compare(0, 6, "Tools,") == 0) {
+      s.ndi_header = true;
+      return s;
+    }
     const detail::NumberList n = detail::parseNumbers(text, v, 64, true);
+    if (layout_given && (!n.bad.empty() || (seen > 0 && n.count != s.numbers))) return s;
     if (!n.bad.empty())
       throwInputError(path, lines.lineNumber(), "cannot tell the format: '" + std::string(n.bad) +
                                                     "' is not a number (give --format)");
@@ -59,11 +75,29 @@ void requireFile(const std::string& path, bool folder, const char* what) {
   if (folder) throwInputError(path, 0, std::string("is a folder, expected ") + what);
 }
 
+// A live OpenIGTLink client; the file-only settings do not apply.
+std::unique_ptr<FrameSource> openIgtl(const SourceSpec& spec, std::string* picked) {
+  IgtlOptions o;
+  parseIgtlAddress(spec.path, o);
+  if (!spec.format.empty() && spec.format != "auto" && spec.format != "igtl")
+    throwInputError(spec.path, 0, "--format " + spec.format + " does not apply to a live igtl:// source");
+  o.tools = spec.live_tools;
+  o.max_skew_ms = spec.max_skew_ms;
+  o.max_frames = spec.max_frames;
+  o.duration_s = spec.duration_s;
+  o.idle_timeout_s = spec.idle_timeout_s;
+  o.connect_timeout_s = spec.connect_timeout_s;
+  o.stop = spec.stop;
+  if (picked != nullptr) *picked = "live OpenIGTLink client (igtl:// address)";
+  return std::make_unique<IgtlSource>(o);
+}
+
 }  // namespace
 
 std::unique_ptr<FrameSource> openSource(const SourceSpec& spec, std::string* picked) {
   const std::string& path = spec.path;
   if (path.empty()) throwInputError("(source)", 0, "no path given");
+  if (isIgtlAddress(path)) return openIgtl(spec, picked);
   std::error_code ec;
   const fs::file_status st = fs::status(path, ec);
   if (!fs::exists(st)) throwInputError(path, 0, "no such file or folder");
@@ -96,18 +130,35 @@ std::unique_ptr<FrameSource> openSource(const SourceSpec& spec, std::string* pic
     return std::make_unique<MatrixReader>(path, spec.tool_name);
   };
 
+  const auto nrrd = [&](const std::string& reason) -> std::unique_ptr<FrameSource> {
+    requireFile(path, folder, "a PLUS .seq.nrrd file");
+    noUnits("PLUS .seq.nrrd files");
+    note("PLUS sequence NRRD (" + reason + ")");
+    return std::make_unique<NrrdSequenceReader>(path);
+  };
+  const auto ndi = [&](const std::string& reason) -> std::unique_ptr<FrameSource> {
+    requireFile(path, folder, "an NDI Track CSV export");
+    noUnits("NDI Track CSV exports");
+    note("NDI Track CSV export (" + reason + ")");
+    return std::make_unique<NdiCsvReader>(path);
+  };
+
   if (format == "plus") return plus("--format plus");
+  if (format == "ndi") return ndi("--format ndi");
+  if (format == "nrrd") return nrrd("--format nrrd");
   if (format == "table") return table("--format table");
   if (format == "matrix") return matrix("--format matrix");
-  if (format != "auto") throwInputError(path, 0, "unknown format '" + spec.format + "' (auto, plus, table or matrix)");
+  if (format != "auto") throwInputError(path, 0, "unknown format '" + spec.format + "' (auto, plus, nrrd, ndi, table or matrix)");
 
   if (folder) return matrix("a folder: one matrix per file");
   const std::string ext = detail::toLower(fs::path(path).extension().string());
   if (ext == ".mha" || ext == ".mhd") return plus("extension " + ext);
-  if (ext == ".nrrd") throwInputError(path, 0, "PLUS .seq.nrrd files are not supported yet");
+  if (ext == ".nrrd" || ext == ".nhdr") return nrrd("extension " + ext);
   if (fs::file_size(path, ec) == 0 && !ec) throwInputError(path, 0, "empty file");
-  const Sniff s = sniff(path);
+  const Sniff s = sniff(path, !spec.columns.empty());
   if (s.plus_header) return plus("first line ObjectType = ...");
+  if (s.ndi_header) return ndi("first line Tools,...");
+  if (s.nrrd_magic) return nrrd("first line NRRD...");
   if (!spec.columns.empty()) return table("--columns given");
   if (s.numbers == 4) return matrix("lines of 4 numbers");
   throwInputError(path, 0, "cannot tell the column layout: " + std::to_string(s.numbers) +

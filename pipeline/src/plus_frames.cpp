@@ -1,5 +1,6 @@
 #include "plus_frames.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 
@@ -22,6 +23,42 @@ PoseStatus checkPose(Pose& pose) {
 }
 
 }  // namespace
+
+std::vector<FieldSpec> classifyFields(const std::vector<HeldField>& held, std::vector<std::string>& tools) {
+  const auto toolIndex = [&tools](std::string_view name) {
+    const auto it = std::find(tools.begin(), tools.end(), name);
+    if (it != tools.end()) return static_cast<std::size_t>(it - tools.begin());
+    tools.emplace_back(name);
+    return tools.size() - 1;
+  };
+  std::vector<FieldSpec> fields;
+  std::vector<std::size_t> old_status;  // `XStatus` fields, resolved once all tools are known
+  for (const HeldField& h : held) {
+    const std::string_view name = h.name;
+    FieldSpec f{h.name, FieldKind::kIgnored, 0};
+    double v[16];
+    if (detail::endsWith(name, "TransformStatus")) {
+      f = {h.name, FieldKind::kStatus, toolIndex(name.substr(0, name.size() - 15))};
+    } else if (detail::endsWith(name, "Transform")) {
+      f = {h.name, FieldKind::kTransform, toolIndex(name.substr(0, name.size() - 9))};
+    } else if (name == "Timestamp") {
+      f.kind = FieldKind::kTimestamp;
+    } else if (name == "FrameNumber" || name == "UnfilteredTimestamp" || name == "ImageStatus") {
+      // Known per-frame fields pivotal has no use for.
+    } else if (const auto n = detail::parseNumbers(h.value, v, 16, false); n.bad.empty() && n.count == 16) {
+      f = {h.name, FieldKind::kTransform, toolIndex(name)};
+    } else if (detail::endsWith(name, "Status")) {
+      old_status.push_back(fields.size());
+    }
+    fields.push_back(std::move(f));
+  }
+  for (const std::size_t i : old_status) {
+    const std::string_view base = std::string_view(fields[i].name).substr(0, fields[i].name.size() - 6);
+    const auto it = std::find(tools.begin(), tools.end(), base);
+    if (it != tools.end()) fields[i] = {fields[i].name, FieldKind::kStatus, static_cast<std::size_t>(it - tools.begin())};
+  }
+  return fields;
+}
 
 void PlusFrameAssembler::startFrame(std::int64_t number, std::int64_t line_no) {
   number_ = number;

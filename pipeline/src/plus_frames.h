@@ -21,6 +21,18 @@ struct LineError : std::runtime_error {
   std::int64_t line;
 };
 
+/// A frame field line of frame 0 kept until the field kinds are known.
+struct HeldField {
+  std::string text, name, value;
+  std::int64_t line = 0;
+};
+
+/// Field kinds from frame 0 (FORMATS.md): `<Pose>Transform` and
+/// `<Pose>TransformStatus` name a tool's pose; old files write a transform
+/// without the suffix (recognized by its 16 numbers) and `<Pose>Status`.
+/// Tools found are appended to `tools`. Shared by the .mha and .seq.nrrd readers.
+std::vector<FieldSpec> classifyFields(const std::vector<HeldField>& held, std::vector<std::string>& tools);
+
 /// A field of a later frame that frame 0 did not have (ignored, reported once).
 struct UnknownField {
   std::string name;

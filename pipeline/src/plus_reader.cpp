@@ -15,54 +15,7 @@ using detail::FieldSpec;
 using detail::FrameFieldLine;
 using detail::SplitResult;
 
-namespace {
-
-// A frame field line of frame 0 kept until the field kinds are known.
-struct HeldField {
-  std::string text, name, value;
-  std::int64_t line = 0;
-};
-
-/// Field kinds from frame 0 (FORMATS.md): `<Pose>Transform` and
-/// `<Pose>TransformStatus` name a tool's pose; old files write a transform
-/// without the suffix (recognized by its 16 numbers) and `<Pose>Status`.
-std::vector<FieldSpec> classify(const std::vector<HeldField>& held, std::vector<std::string>& tools) {
-  const auto toolIndex = [&tools](std::string_view name) {
-    const auto it = std::find(tools.begin(), tools.end(), name);
-    if (it != tools.end()) return static_cast<std::size_t>(it - tools.begin());
-    tools.emplace_back(name);
-    return tools.size() - 1;
-  };
-  std::vector<FieldSpec> fields;
-  std::vector<std::size_t> old_status;  // `XStatus` fields, resolved once all tools are known
-  for (const HeldField& h : held) {
-    const std::string_view name = h.name;
-    FieldSpec f{h.name, FieldKind::kIgnored, 0};
-    double v[16];
-    if (detail::endsWith(name, "TransformStatus")) {
-      f = {h.name, FieldKind::kStatus, toolIndex(name.substr(0, name.size() - 15))};
-    } else if (detail::endsWith(name, "Transform")) {
-      f = {h.name, FieldKind::kTransform, toolIndex(name.substr(0, name.size() - 9))};
-    } else if (name == "Timestamp") {
-      f.kind = FieldKind::kTimestamp;
-    } else if (name == "FrameNumber" || name == "UnfilteredTimestamp" || name == "ImageStatus") {
-      // Known per-frame fields pivotal has no use for.
-    } else if (const auto n = detail::parseNumbers(h.value, v, 16, false); n.bad.empty() && n.count == 16) {
-      f = {h.name, FieldKind::kTransform, toolIndex(name)};
-    } else if (detail::endsWith(name, "Status")) {
-      old_status.push_back(fields.size());
-    }
-    fields.push_back(std::move(f));
-  }
-  for (const std::size_t i : old_status) {
-    const std::string_view base = std::string_view(fields[i].name).substr(0, fields[i].name.size() - 6);
-    const auto it = std::find(tools.begin(), tools.end(), base);
-    if (it != tools.end()) fields[i] = {fields[i].name, FieldKind::kStatus, static_cast<std::size_t>(it - tools.begin())};
-  }
-  return fields;
-}
-
-}  // namespace
+using detail::HeldField;
 
 struct PlusSequenceReader::Impl {
   std::string path;
@@ -159,7 +112,7 @@ void PlusSequenceReader::Impl::readHeader() {
     }
     if (key == "DimSize") readDimSize(value);
   }
-  fields = classify(held, tools);
+  fields = detail::classifyFields(held, tools);
   timed_field = std::any_of(fields.begin(), fields.end(), [](const FieldSpec& f) { return f.kind == FieldKind::kTimestamp; });
   frames = std::make_unique<detail::PlusFrameAssembler>(&fields, tools.size());
   for (const HeldField& h : held) feedLine(h.text, h.line);

@@ -10,7 +10,7 @@ namespace pivotal::io {
 namespace {
 
 constexpr const char* kTokens =
-    "x y z, qw qx qy qz (q0 = qw), r11..r33, azimuth|az elevation|el roll|ro, time|t, frame, station, _|skip";
+    "x y z, qw qx qy qz (q0 = qw), r11..r33, azimuth|az elevation|el roll|ro, time|t, frame, station, trigger, _|skip";
 
 // The slot a layout token fills, or nullptr for an unused column.
 int* slotOf(TableLayout& l, const std::string& token, bool& known) {
@@ -29,6 +29,7 @@ int* slotOf(TableLayout& l, const std::string& token, bool& known) {
   if (token == "time" || token == "t") return &l.time;
   if (token == "frame") return &l.frame;
   if (token == "station") return &l.station;
+  if (token == "trigger") return &l.trigger;
   if (token.size() == 3 && token[0] == 'r' && token[1] >= '1' && token[1] <= '3' && token[2] >= '1' &&
       token[2] <= '3')
     return &l.r[static_cast<std::size_t>((token[1] - '1') * 3 + (token[2] - '1'))];

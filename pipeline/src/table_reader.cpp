@@ -19,6 +19,7 @@ struct Row {
   double time = 0.0;   // from the time column, else the frame column
   bool timed = false;
   double frame_value = 0.0;  // the frame column, 0 without one
+  std::optional<double> trigger;  // the trigger column, if any
   ToolSample sample;
   std::int64_t line = 0;
 };
@@ -84,6 +85,12 @@ struct TableReader::Impl {
       if (text.empty() || text.front() == '#') continue;
       const detail::NumberList n = detail::parseNumbers(text, v, kMaxColumns, true);
       const std::int64_t at = lines.lineNumber();
+      // A last line without newline that does not parse was cut by an
+      // interrupted recording: dropped with a warning, not an error.
+      if (!lines.lastLineTerminated() && (!n.bad.empty() || n.count != layout.columns)) {
+        warnings.push_back(path + ":" + std::to_string(at) + ": the last line was cut off and is ignored");
+        return false;
+      }
       if (!n.bad.empty())
         throwInputError(path, at, "'" + std::string(n.bad) + "' is not a number" +
                                       (at == 1 ? " (a header line? start it with #)" : ""));
@@ -95,6 +102,7 @@ struct TableReader::Impl {
       row.timed = layout.time >= 0 || layout.frame >= 0;
       row.time = layout.time >= 0 ? v[layout.time] : layout.frame >= 0 ? v[layout.frame] : 0.0;
       row.frame_value = layout.frame >= 0 ? v[layout.frame] : 0.0;
+      if (layout.trigger >= 0) row.trigger = v[layout.trigger];
       row.station = 0;
       if (layout.station >= 0) {
         const double st = v[layout.station];
@@ -156,6 +164,7 @@ struct TableReader::Impl {
     frame.index = emitted++;
     frame.line = row.line;
     frame.timestamp_s = row.timed ? row.time : static_cast<double>(frame.index);
+    frame.trigger = row.trigger;
     const double frame_value = row.frame_value;
     std::size_t last = toolOf(row.station);
     frame.tools[last] = row.sample;

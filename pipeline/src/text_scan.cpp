@@ -97,9 +97,7 @@ struct LineReader::Prefetch {
 };
 
 LineReader::LineReader(std::size_t chunk, std::size_t max_line)
-    : chunk_(std::max<std::size_t>(chunk, 4096)), max_line_(max_line) {
-  for (auto& b : buffers_) b.reset(new char[max_line_ + chunk_]);
-}
+    : chunk_limit_(std::max<std::size_t>(chunk, 4096)), max_line_limit_(max_line) {}
 
 LineReader::~LineReader() { close(); }
 
@@ -129,6 +127,17 @@ void LineReader::open(const std::string& path) {
   std::setvbuf(file_, nullptr, _IONBF, 0);
   file_size_ = std::filesystem::file_size(path, ec);
   if (ec) file_size_ = 0;
+  // Buffers sized to the file: a small file (a config, a fuzz input) does not
+  // pay for megabytes it cannot fill. A line cannot be longer than the file.
+  const std::size_t need = file_size_ > 0 ? static_cast<std::size_t>(file_size_) + 1 : SIZE_MAX;
+  const std::size_t chunk = std::min(chunk_limit_, std::max<std::size_t>(need, 4096));
+  const std::size_t max_line = std::min(max_line_limit_, std::max<std::size_t>(need, 4096));
+  if (chunk != chunk_ || max_line != max_line_ || !buffers_[0]) {
+    chunk_ = chunk;
+    max_line_ = max_line;
+    for (auto& b : buffers_) b.reset(new char[max_line_ + chunk_]);
+  }
+  begin_ = end_ = max_line_;
   if (file_size_ >= kPrefetchFrom) {
     prefetch_ = std::make_unique<Prefetch>(file_);
     prefetch_->request(buffers_[1].get() + max_line_, chunk_);
@@ -140,7 +149,7 @@ void LineReader::fail(const std::string& what) const { throwInputError(path_, li
 // Lines are bounded so that memory is: a file without newlines is not text.
 void LineReader::failLongLine() {
   ++line_number_;
-  fail("line longer than " + std::to_string(max_line_ >> 20) + " MiB: not a text recording?");
+  fail("line longer than " + std::to_string(max_line_limit_ >> 20) + " MiB: not a text recording?");
 }
 
 // Moves on to the other buffer: its chunk is read (or waited for), the

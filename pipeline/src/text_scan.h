@@ -70,8 +70,10 @@ class LineReader {
   [[noreturn]] void failLongLine();
   [[nodiscard]] char* buffer() const { return buffers_[current_].get(); }
 
-  std::size_t chunk_;
-  std::size_t max_line_;
+  std::size_t chunk_limit_;     // configured chunk size
+  std::size_t max_line_limit_;  // configured longest line
+  std::size_t chunk_ = 0;       // in use for the open file (at most the limit)
+  std::size_t max_line_ = 0;
   std::unique_ptr<char[]> buffers_[2];  // each: max_line_ bytes of room for a cut line, then a chunk
   std::size_t current_ = 0;             // the buffer lines are taken from
   std::unique_ptr<Prefetch> prefetch_;  // the reading thread, for large files

@@ -25,6 +25,9 @@ struct Frame {
   double timestamp_s = 0.0;    ///< the source's own time [s] (double: epoch times)
   std::int64_t line = 0;       ///< first line of this frame in the file (0: not a text file)
   std::vector<ToolSample> tools;
+  /// A switch or foot-pedal value recorded with the frame (≠ 0: pressed);
+  /// empty when the source records none.
+  std::optional<double> trigger;
 };
 
 /// A source yields frames in time order, one at a time; it never loads a whole

@@ -1,8 +1,11 @@
 #pragma once
 // Opening a recording by format name or by looking at it.
 
+#include <atomic>
+#include <cstdint>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "pivotal/io/frame_source.h"
 
@@ -11,10 +14,20 @@ namespace pivotal::io {
 /// What the user said about a source on the command line or in a config.
 struct SourceSpec {
   std::string path;                 ///< file or folder
-  std::string format = "auto";      ///< auto | plus | table | matrix
+  std::string format = "auto";      ///< auto | plus | nrrd | ndi | table | matrix
   std::string columns;              ///< table layout, e.g. "x,y,z,qx,qy,qz,qw" (table only)
   std::string units;                ///< mm | cm | m | in; empty: the layout's default (mm)
   std::string tool_name = "Tool";   ///< name given to the single tool of a table or matrix source
+
+  // Live sources only (path igtl://HOST[:PORT], default port 18944); the
+  // meaning of each field is that of io::IgtlOptions (igtl_source.h).
+  std::vector<std::string> live_tools;  ///< tools to carry: the primary tool first, then e.g. the reference
+  double max_skew_ms = 50.0;            ///< [ms] partner poses further from the primary's time are stale; 0: no limit
+  std::int64_t max_frames = 0;          ///< stop after this many frames; 0: no limit
+  double duration_s = 0.0;              ///< [s] stop after this long; 0: no limit
+  double idle_timeout_s = 0.0;          ///< [s] stop after this long without a message; 0: wait
+  double connect_timeout_s = 10.0;      ///< [s] keep retrying a server that is not up yet
+  const std::atomic<bool>* stop = nullptr;  ///< set (e.g. by a SIGINT handler) to end the stream cleanly
 };
 
 /// Opens the source. `picked`, when given, receives a one-line note of what

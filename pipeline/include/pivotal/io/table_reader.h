@@ -25,6 +25,7 @@ struct TableLayout {
   int time = -1;                    ///< [s]
   int frame = -1;
   int station = -1;
+  int trigger = -1;                 ///< a switch or pedal column (≠ 0: pressed)
   Rotation rotation = Rotation::kQuaternion;
   /// The unit positions are in when the user names none: inches for a
   /// Polhemus (Euler) layout, millimetres otherwise (FORMATS.md).
@@ -33,7 +34,7 @@ struct TableLayout {
 
 /// Parses a comma-separated layout such as "x,y,z,qx,qy,qz,qw". Tokens: x y z,
 /// qw qx qy qz (any order; q0 = qw), r11..r33, azimuth|az elevation|el roll|ro,
-/// time|t, frame, station, and _ or skip for an unused column. Throws
+/// time|t, frame, station, trigger, and _ or skip for an unused column. Throws
 /// InputError, naming `where`, when the layout cannot give one pose per line.
 TableLayout parseTableLayout(const std::string& columns, const std::string& where);
 

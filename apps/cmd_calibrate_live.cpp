@@ -1,0 +1,80 @@
+#include "cmd_calibrate_live.h"
+
+#include <atomic>
+#include <csignal>
+#include <iostream>
+
+#include "cli_common.h"
+#include "pivotal/io/atomic_file.h"
+
+namespace pivotal::app {
+
+namespace {
+
+// DESIGN.md: the first Ctrl-C stops collecting and finishes (exit 0); a
+// second one, or SIGTERM, aborts after writing what there is (130 / 143).
+// The handler only stores to lock-free atomics (async-signal-safe).
+std::atomic<bool> g_stop{false};
+std::atomic<int> g_abort{0};
+
+extern "C" void onLiveSignal(int signal) {
+  if (signal == SIGTERM) g_abort.store(143);
+  else if (g_stop.load()) g_abort.store(130);
+  g_stop.store(true);
+}
+
+void installHandlers() {
+  struct sigaction action {};
+  action.sa_handler = onLiveSignal;
+  sigemptyset(&action.sa_mask);
+  sigaction(SIGINT, &action, nullptr);
+  sigaction(SIGTERM, &action, nullptr);
+}
+
+}  // namespace
+
+void addLiveCalibrateOptions(CLI::App& app, LiveCalibrateArgs& a) {
+  pipeline::LiveCalibrationSettings& s = a.settings;
+  const auto add = [&](CLI::Option* o) { a.options.push_back(o->capture_default_str()->group("Live (igtl://) options")); };
+  add(app.add_option("--record", s.record_path, "live: write every received frame to this .igs.mha"));
+  add(app.add_option("--target-samples", s.target_samples, "live: stop once this many samples are accepted..."));
+  add(app.add_option("--target-coverage-deg", s.target_coverage_deg, "live: ...the smallest coverage reaches this..."));
+  add(app.add_option("--target-rms-mm", s.target_rms_mm, "live: ...and the RMS residual is at most this"));
+  add(app.add_option("--time-limit", s.time_limit_s, "live: stop collecting after this many seconds (0: none)"));
+  add(app.add_option("--min-pose-change-deg", s.min_pose_change_deg,
+                     "live: accept a pose rotated this much from the last accepted one..."));
+  add(app.add_option("--min-pose-change-mm", s.min_pose_change_mm, "live: ...or moved this much"));
+  add(app.add_option("--max-skew-ms", a.max_skew_ms,
+                     "live: a reference pose further than this from the tool's is stale (0: no limit)"));
+  add(app.add_option("--idle-timeout", a.idle_timeout_s, "live: stop after this many seconds without a message (0: wait)"));
+  add(app.add_option("--connect-timeout", a.connect_timeout_s, "live: keep retrying the server for this many seconds"));
+}
+
+void rejectLiveOptions(const LiveCalibrateArgs& args) {
+  for (const CLI::Option* o : args.options)
+    if (o->count() > 0) throw std::invalid_argument(o->get_name() + " applies to a live igtl:// source only");
+}
+
+int runLiveCalibrate(pipeline::CalibrationInput in, const cal::PivotOptions& options, const LiveCalibrateArgs& args,
+                     const std::vector<std::string>& outputs, const std::string& report, bool quiet) {
+  if (in.tool.empty()) throw std::invalid_argument("a live source needs --tool (e.g. --tool Stylus)");
+  in.source.max_skew_ms = args.max_skew_ms;
+  in.source.idle_timeout_s = args.idle_timeout_s;
+  in.source.connect_timeout_s = args.connect_timeout_s;
+  in.source.stop = &g_stop;
+  installHandlers();
+  std::cerr << "pivotal calibrate: collecting from " << in.source.path << " (Ctrl-C finishes)\n";
+  const pipeline::LiveCalibrationOutcome out = pipeline::runLiveCalibration(in, options, args.settings, std::cerr);
+  const pipeline::CalibrationRun& run = out.run;
+  if (run.result.solved)
+    for (const auto& o : outputs) pipeline::writeCalibrationOutput(run, o);
+  if (!report.empty()) io::writeFileAtomic(report, pipeline::reportJson(run));
+  if (!quiet) std::cerr << pipeline::humanSummary(run, options);
+  std::cerr << "pivotal calibrate: stopped (" << out.stop_reason << "), targets "
+            << (out.targets_met ? "met" : "not met") << "\n";
+  if (!run.result.solved) std::cerr << "pivotal calibrate: no tool file written (calibration refused)\n";
+  if (const int code = g_abort.load(); code != 0) return code;
+  return run.result.passed() ? kExitOk : kExitFailed;
+}
+
+}  // namespace pivotal::app

@@ -1,0 +1,114 @@
+// pivotal digitize SOURCE --tool-file FILE --tool NAME [--reference NAME] --mode landmarks|sweep -o OUT [-o OUT2 ...]
+#include <iostream>
+
+#include <CLI/CLI.hpp>
+
+#include "cli_common.h"
+#include "pivotal/io/atomic_file.h"
+#include "pivotal/pipeline/digitize_run.h"
+#include "source_options.h"
+
+namespace pivotal::app {
+namespace {
+
+// "t0:t1,t2:t3" → pairs; throws std::invalid_argument naming the option.
+std::vector<std::pair<double, double>> parseRanges(const std::vector<std::string>& items, const std::string& option) {
+  std::vector<std::pair<double, double>> out;
+  for (const std::string& item : items) {
+    const std::size_t colon = item.find(':');
+    try {
+      if (colon == std::string::npos) throw std::invalid_argument("no colon");
+      std::size_t used_a = 0, used_b = 0;
+      const std::string a = item.substr(0, colon), b = item.substr(colon + 1);
+      const double lo = std::stod(a, &used_a), hi = std::stod(b, &used_b);
+      if (used_a != a.size() || used_b != b.size()) throw std::invalid_argument("trailing text");
+      out.emplace_back(lo, hi);
+    } catch (const std::exception&) {
+      throw std::invalid_argument(option + ": '" + item + "' is not FROM:TO");
+    }
+  }
+  return out;
+}
+
+}  // namespace
+
+int RunDigitize(int argc, char** argv) {
+  CLI::App app{"Digitizing: every pose becomes a tip point g = x + R p, in the tracker frame or a reference "
+               "tool's; landmarks are dwells of the pivoting tip (or trigger presses, or given ranges), sweeps "
+               "are filtered point clouds.",
+               "pivotal digitize"};
+  pipeline::DigitizeInput in;
+  std::vector<std::string> outputs, ranges, frame_ranges;
+  std::string report, mode = "landmarks", trigger = "dwell";
+  pipeline::LandmarkSettings& lm = in.landmarks;
+  pipeline::SweepSettings& sw = in.sweep;
+  pipeline::PairingSettings& pair = in.pairing;
+  addSourceOptions(app, in.source, "PLUS .igs.mha/.seq.mha/.mhd, NDI CSV, a pose table, or 4x4 matrix text/folder");
+  app.add_option("--tool-file", in.tool_file, "tool.json from pivotal calibrate, or a PLUS XML calibration")
+      ->required();
+  app.add_option("--tool", in.tool, "the pointer: tool name (Stylus reads StylusToTracker) or exact pose name");
+  app.add_option("--reference", in.reference, "express points in this tool's frame (e.g. Reference)");
+  app.add_option("--mode", mode, "landmarks|sweep")->check(CLI::IsMember({"landmarks", "sweep"}))->required();
+  app.add_option("--labels", lm.labels, "landmark labels in touch order, e.g. A,B,C")->delimiter(',');
+  app.add_option("-o,--output", outputs,
+                 "outputs by extension: landmarks .mrk.json .fcsv .json .pcd .ply; sweeps .pcd .ply")
+      ->required();
+  app.add_option("--report", report, "report.json with counts, covariances and the dwells that were not landmarks");
+  app.add_flag("--ascii", "write .pcd/.ply as ASCII (default: PCD binary_compressed, PLY binary)");
+  app.add_flag("-q,--quiet", "no summary on stderr");
+  auto* g = "Landmarks";
+  app.add_option("--trigger", trigger, "landmark trigger: dwell (the tip pivoting in place) or column (a table's trigger column)")
+      ->check(CLI::IsMember({"dwell", "column"}))->capture_default_str()->group(g);
+  app.add_option("--ranges", ranges, "landmarks from time ranges t0:t1,... [s]")->delimiter(',')->group(g);
+  app.add_option("--frame-ranges", frame_ranges, "landmarks from frame ranges a:b,... (inclusive)")->delimiter(',')->group(g);
+  app.add_option("--dwell-tolerance-mm", lm.dwell_tolerance_mm, "the tip stays within this of the dwell's mean")
+      ->capture_default_str()->group(g);
+  app.add_option("--min-dwell-s", lm.min_dwell_s, "shortest dwell")->capture_default_str()->group(g);
+  app.add_option("--min-frames", lm.min_frames, "fewest usable frames in a landmark")->capture_default_str()->group(g);
+  app.add_option("--min-pivot-deg", lm.min_pivot_deg, "rotation the pointer must pivot during a dwell (0: off)")
+      ->capture_default_str()->group(g);
+  app.add_option("--max-gap-s", lm.max_gap_s, "a longer run of unusable frames ends a dwell")->capture_default_str()->group(g);
+  const auto* s = "Sweeps";
+  app.add_option("--min-spacing-mm", sw.min_spacing_mm, "minimum distance between kept points")->capture_default_str()->group(s);
+  app.add_option("--max-speed-mm-s", sw.max_speed_mm_s, "drop points where the tip moves faster (0: no limit)")
+      ->capture_default_str()->group(s);
+  app.add_option("--dwell-radius-mm", sw.dwell_radius_mm, "dwell suppression radius")->capture_default_str()->group(s);
+  app.add_option("--dwell-time-s", sw.dwell_time_s, "keep no more points after the tip stayed this long (0: off)")
+      ->capture_default_str()->group(s);
+  const auto* t = "Time";
+  app.add_option("--tool-time-offset-s", pair.tool_time_offset_s, "added to the pointer's timestamps (PLUS LocalTimeOffsetSec)")
+      ->capture_default_str()->group(t);
+  app.add_option("--reference-time-offset-s", pair.reference_time_offset_s, "added to the reference's timestamps")
+      ->capture_default_str()->group(t);
+  app.add_option("--max-pairing-gap-s", pair.max_pairing_gap_s, "widest reference gap an interpolation may bridge")
+      ->capture_default_str()->group(t);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e) == 0 ? kExitOk : kExitBadInput;
+  }
+  return guarded("digitize", [&] {
+    in.mode = mode == "sweep" ? pipeline::DigitizeMode::kSweep : pipeline::DigitizeMode::kLandmarks;
+    if (in.source.path.rfind("igtl://", 0) == 0)
+      throw std::invalid_argument("live sources (igtl://) are not supported by digitize yet: record first "
+                                  "(pivotal record) and digitize the recording");
+    if (!ranges.empty() && !frame_ranges.empty()) throw std::invalid_argument("give --ranges or --frame-ranges, not both");
+    if (!ranges.empty() || !frame_ranges.empty()) {
+      lm.trigger = ranges.empty() ? pipeline::LandmarkTrigger::kFrameRanges : pipeline::LandmarkTrigger::kTimeRanges;
+      lm.ranges = ranges.empty() ? parseRanges(frame_ranges, "--frame-ranges") : parseRanges(ranges, "--ranges");
+    } else if (trigger == "column") {
+      lm.trigger = pipeline::LandmarkTrigger::kTriggerColumn;
+    }
+    for (const auto& o : outputs) pipeline::checkDigitizeOutput(in.mode, o);
+    const pipeline::DigitizeRun run = pipeline::runDigitize(in);
+    const io::CloudEncoding enc = app.count("--ascii") > 0 ? io::CloudEncoding::kAscii : io::CloudEncoding::kBinaryCompressed;
+    // Landmarks are written even when their count does not match the labels:
+    // the report and the confidences say which to keep.
+    for (const auto& o : outputs) pipeline::writeDigitizeOutput(run, o, enc);
+    if (!report.empty()) io::writeFileAtomic(report, pipeline::digitizeReportJson(run));
+    if (app.count("--quiet") == 0) std::cerr << pipeline::digitizeSummary(run);
+    return pipeline::digitizeSucceeded(run) ? kExitOk : kExitFailed;
+  });
+}
+
+}  // namespace pivotal::app

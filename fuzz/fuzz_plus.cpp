@@ -1,0 +1,14 @@
+// PLUS sequence metafile reader (.igs.mha) on arbitrary bytes.
+#include "fuzz_util.h"
+#include "pivotal/io/plus_reader.h"
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+  static const std::string path = pivotal::fuzz::scratchFile(".igs.mha");
+  pivotal::fuzz::writeScratch(path, data, size);
+  try {
+    pivotal::io::PlusSequenceReader reader(path);
+    pivotal::fuzz::drain(reader);
+  } catch (const pivotal::io::InputError&) {
+  }
+  return 0;
+}

@@ -1,0 +1,81 @@
+#pragma once
+// The live source: an OpenIGTLink client (FORMATS.md, "OpenIGTLink (live)")
+// reading TRANSFORM, TDATA and QTDATA messages from PlusServer or 3D Slicer.
+
+#include <atomic>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "pivotal/io/frame_source.h"
+
+namespace pivotal::io {
+
+/// Settings of a live OpenIGTLink source; `SourceSpec` carries them from the
+/// command line or a config.
+struct IgtlOptions {
+  std::string host = "127.0.0.1";
+  int port = 18944;                  ///< OpenIGTLink's default port
+  /// Tools to carry, primary first (a frame is emitted per primary message).
+  /// A bare name `Stylus` is the pose `StylusToTracker` and matches devices
+  /// (or TDATA elements) named `Stylus` or `StylusToTracker`; a name with
+  /// `To` (`StylusToReference`) matches that device exactly.
+  std::vector<std::string> tools;
+  double max_skew_ms = 50.0;         ///< [ms] older partner poses are kStale; 0: no limit (Slicer sends only on change)
+  std::int64_t max_frames = 0;       ///< stop after this many frames; 0: no limit
+  double duration_s = 0.0;           ///< [s] stop after this long; 0: no limit
+  double idle_timeout_s = 0.0;       ///< [s] stop after this long without a message; 0: wait forever
+  double connect_timeout_s = 10.0;   ///< [s] retry a server that is not up for this long
+  double reconnect_timeout_s = 30.0; ///< [s] after losing the server, give up after this long
+  bool request_tdata = true;         ///< send STT_TDATA and STT_QTDATA after connecting
+  const std::atomic<bool>* stop = nullptr;  ///< set by a signal handler: end cleanly
+};
+
+/// Messages the source could not use, by reason; each is counted and skipped.
+struct IgtlCounts {
+  std::int64_t messages = 0;        ///< headers received
+  std::int64_t used = 0;            ///< messages that updated a carried tool
+  std::int64_t bad_crc = 0;         ///< body CRC did not match the header's
+  std::int64_t bad_size = 0;        ///< body size impossible for its type, or above the cap
+  std::int64_t bad_header = 0;      ///< header version other than 1
+  std::int64_t unknown_type = 0;    ///< a type pivotal does not read (body skipped)
+  std::int64_t bad_pose = 0;        ///< rotation not orthonormal or NaN (kept as invalid)
+  std::int64_t reconnects = 0;      ///< connections re-established after a loss
+};
+
+/// Parses `igtl://HOST[:PORT]` into `options` (host and port only). Throws
+/// InputError naming the address when it is malformed.
+void parseIgtlAddress(const std::string& address, IgtlOptions& options);
+
+/// True for a source path of the form igtl://...
+bool isIgtlAddress(const std::string& path);
+
+class IgtlSource : public FrameSource {
+ public:
+  /// Connects (retrying until connect_timeout_s). Throws InputError naming
+  /// the igtl:// address when no tool is named or no server answers.
+  explicit IgtlSource(IgtlOptions options);
+  ~IgtlSource() override;
+
+  [[nodiscard]] const std::vector<std::string>& tools() const override { return names_; }
+  /// Blocks until the next primary-tool message, or returns false once a
+  /// stopping condition holds (max frames, duration, idle timeout, stop flag,
+  /// server lost beyond reconnect_timeout_s).
+  bool next(Frame& frame) override;
+  [[nodiscard]] std::vector<std::string> warnings() const override;
+  [[nodiscard]] std::string describe() const override { return address_; }
+
+  [[nodiscard]] const IgtlCounts& counts() const;
+  /// Why the stream ended ("", "max frames", "duration", "idle timeout",
+  /// "stopped", "server lost").
+  [[nodiscard]] const std::string& endReason() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+  std::vector<std::string> names_;
+  std::string address_;
+};
+
+}  // namespace pivotal::io

@@ -1,0 +1,35 @@
+#include "cloud_text.h"
+
+#include <cstdio>
+#include <nlohmann/json.hpp>
+
+namespace pivotal::io::detail {
+
+std::string metadataJson(const CloudMetadata& m) {
+  const nlohmann::json j = {
+      {"frame", m.frame}, {"tip_radius_mm", m.tip_radius_mm}, {"tool", m.tool}, {"source", m.source}};
+  return j.dump();
+}
+
+// PCL's PLY writer prints double properties in ASCII with 6 significant
+// digits whatever precision it is given (an epoch timestamp loses its
+// seconds), and refuses a cloud without points; ASCII PLY and empty clouds
+// are therefore written here: a header and one line per point, 17 digits.
+std::string plyOfOurOwn(const std::vector<CloudPoint>& points, const CloudMetadata& meta, bool ascii) {
+  std::string out = std::string("ply\nformat ") + (ascii ? "ascii" : "binary_little_endian") + " 1.0\n" +
+                    "comment pivotal " + metadataJson(meta) + "\nelement vertex " + std::to_string(points.size()) +
+                    "\nproperty float x\nproperty float y\nproperty float z\nproperty double timestamp\n"
+                    "property double frame\nproperty float distance\nend_header\n";
+  char line[256];
+  for (const CloudPoint& p : points) {
+    std::snprintf(line, sizeof line, "%.9g %.9g %.9g %.17g %.17g %.9g\n",
+                  static_cast<double>(static_cast<float>(p.position_mm.x())),
+                  static_cast<double>(static_cast<float>(p.position_mm.y())),
+                  static_cast<double>(static_cast<float>(p.position_mm.z())), p.timestamp_s,
+                  static_cast<double>(p.frame), static_cast<double>(p.distance_mm));
+    out += line;
+  }
+  return out;
+}
+
+}  // namespace pivotal::io::detail

@@ -1,0 +1,65 @@
+#pragma once
+// One OpenIGTLink connection: reads one message at a time through
+// libopenigtlink, checks what the library trusts blindly (body sizes,
+// versions), and decodes TRANSFORM, TDATA and QTDATA into poses.
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "pivotal/cal/pose.h"
+#include "pivotal/io/igtl_source.h"
+
+namespace pivotal::io::detail {
+
+struct IgtlPose {
+  std::string name;                    ///< device name (TRANSFORM) or element name (TDATA/QTDATA)
+  Pose tracker_from_tool = Pose::Identity();
+  PoseStatus status = PoseStatus::kOk;
+};
+
+struct IgtlMessage {
+  std::string type;                    ///< "TRANSFORM", "TDATA", "QTDATA"
+  std::string device;
+  double timestamp_s = 0.0;            ///< header timestamp (0: the sender set none)
+  bool is_list = false;                ///< TDATA/QTDATA: a snapshot of every visible tool
+  std::vector<IgtlPose> poses;
+};
+
+enum class ReadResult {
+  kMessage,   ///< `message` holds poses
+  kTimeout,   ///< nothing arrived within the wait (or a signal interrupted it)
+  kSkipped,   ///< a message was read and counted as unusable
+  kLost,      ///< the connection closed, stalled mid-message, or lost sync
+};
+
+/// A body larger than this is refused: no tracking message comes near it,
+/// and the header's BODY_SIZE must never size an allocation by itself.
+inline constexpr std::uint64_t kMaxBodyBytes = std::uint64_t{16} << 20;
+
+class IgtlLink {
+ public:
+  IgtlLink();
+  ~IgtlLink();
+  IgtlLink(const IgtlLink&) = delete;
+  IgtlLink& operator=(const IgtlLink&) = delete;
+
+  /// One connection attempt; true when connected.
+  bool connect(const std::string& host, int port);
+  void close();
+  [[nodiscard]] bool connected() const;
+
+  /// Asks for TDATA and QTDATA streams (STT_TDATA, STT_QTDATA).
+  void requestTrackingData();
+
+  /// Waits up to `wait_ms` for a message to start, then reads it whole.
+  /// `why` receives the reason on kSkipped and kLost.
+  ReadResult read(IgtlMessage& message, int wait_ms, IgtlCounts& counts, std::string& why);
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace pivotal::io::detail

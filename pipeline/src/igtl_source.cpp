@@ -1,0 +1,247 @@
+#include "pivotal/io/igtl_source.h"
+
+#include <algorithm>
+#include <chrono>
+#include <csignal>
+#include <cmath>
+#include <cstdio>
+#include <map>
+#include <thread>
+
+#include "igtl_link.h"
+#include "pivotal/io/error.h"
+
+namespace pivotal::io {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+constexpr int kPollMs = 50;            // longest wait between checks of the stop conditions
+constexpr std::size_t kMaxNotes = 20;  // warnings kept per kind (a flapping server must not grow memory)
+
+double secondsSince(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
+double wallSeconds() {
+  return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
+}
+
+bool hasTo(const std::string& name) {
+  for (std::size_t i = 1; i + 2 < name.size(); ++i)
+    if (name[i] == 'T' && name[i + 1] == 'o' && name[i + 2] >= 'A' && name[i + 2] <= 'Z') return true;
+  return false;
+}
+
+}  // namespace
+
+struct IgtlSource::Impl {
+  struct Tool {
+    std::vector<std::string> devices;  // names that feed this tool
+    Pose pose = Pose::Identity();
+    PoseStatus status = PoseStatus::kMissing;
+    double time_s = 0.0;
+    std::string list_device;           // set while last fed by a TDATA/QTDATA snapshot of this device
+  };
+  IgtlOptions options;
+  std::string address;
+  detail::IgtlLink link;
+  detail::IgtlMessage message;
+  IgtlCounts counts;
+  std::vector<Tool> tools;
+  std::map<std::string, int> device_index;     // device name -> tool, -1: not carried
+  std::map<std::string, std::int64_t> ignored;  // devices not carried, bounded
+  std::vector<std::string> notes;
+  std::string end_reason;
+  std::int64_t frames = 0;
+  Clock::time_point opened = Clock::now();
+  Clock::time_point last_message = Clock::now();
+  bool zero_time_noted = false;
+
+  void note(const std::string& text) {
+    if (notes.size() < kMaxNotes) notes.push_back(text);
+    else if (notes.size() == kMaxNotes) notes.push_back("further notes left out");
+  }
+
+  int toolOf(const std::string& device) {
+    const auto it = device_index.find(device);
+    if (it != device_index.end()) return it->second;
+    int found = -1;
+    for (std::size_t i = 0; i < tools.size() && found < 0; ++i)
+      for (const std::string& d : tools[i].devices)
+        if (d == device) found = static_cast<int>(i);
+    if (device_index.size() < 256) device_index.emplace(device, found);
+    return found;
+  }
+
+  // Why the stream should end now, or "".
+  std::string stopReason() const {
+    if (options.stop != nullptr && options.stop->load()) return "stopped";
+    if (options.max_frames > 0 && frames >= options.max_frames) return "max frames";
+    if (options.duration_s > 0 && secondsSince(opened) >= options.duration_s) return "duration";
+    if (options.idle_timeout_s > 0 && secondsSince(last_message) >= options.idle_timeout_s) return "idle timeout";
+    return {};
+  }
+
+  // Connects, retrying with backoff (50 ms doubling to 1 s) until `limit_s`
+  // or a stop condition; false when it gave up.
+  bool connect(double limit_s) {
+    const Clock::time_point start = Clock::now();
+    int backoff_ms = 50;
+    while (true) {
+      if (link.connect(options.host, options.port)) {
+        if (options.request_tdata) link.requestTrackingData();
+        return true;
+      }
+      if (!stopReason().empty() || secondsSince(start) >= limit_s) return false;
+      std::this_thread::sleep_for(std::chrono::milliseconds(backoff_ms));
+      backoff_ms = std::min(backoff_ms * 2, 1000);
+    }
+  }
+
+  // Updates the carried tools from a message; true when it fed the primary tool.
+  bool apply(const detail::IgtlMessage& m) {
+    double t = m.timestamp_s;
+    if (t == 0.0) {
+      // No timestamp from the sender: the time of arrival is all there is.
+      if (!zero_time_noted) note("the server sends no timestamps: frames carry the time of arrival");
+      zero_time_noted = true;
+      t = wallSeconds();
+    }
+    bool primary = false, used = false;
+    std::vector<char> present(tools.size(), 0);
+    for (const detail::IgtlPose& p : m.poses) {
+      const int i = toolOf(p.name);
+      if (i < 0) {
+        if (ignored.size() < 64 || ignored.count(p.name) != 0) ++ignored[p.name];
+        continue;
+      }
+      Tool& tool = tools[static_cast<std::size_t>(i)];
+      tool.pose = p.tracker_from_tool;
+      tool.status = p.status;
+      tool.time_s = t;
+      tool.list_device = m.is_list ? m.device : std::string();
+      present[static_cast<std::size_t>(i)] = 1;
+      primary = primary || i == 0;
+      used = true;
+    }
+    // A TDATA/QTDATA snapshot leaves out the tools it cannot see (FORMATS.md).
+    if (m.is_list)
+      for (std::size_t i = 0; i < tools.size(); ++i)
+        if (present[i] == 0 && tools[i].list_device == m.device) {
+          tools[i].status = PoseStatus::kInvalid;
+          tools[i].time_s = t;
+        }
+    if (used) ++counts.used;
+    return primary;
+  }
+
+  void fill(Frame& frame) {
+    frame.index = frames++;
+    frame.line = 0;
+    frame.timestamp_s = tools[0].time_s;
+    frame.tools.resize(tools.size());
+    for (std::size_t i = 0; i < tools.size(); ++i) {
+      ToolSample& s = frame.tools[i];
+      s.tracker_from_tool = tools[i].pose;
+      s.status = tools[i].status;
+      const double skew_ms = std::abs(tools[i].time_s - frame.timestamp_s) * 1e3;
+      if (i > 0 && s.status == PoseStatus::kOk && options.max_skew_ms > 0 && skew_ms > options.max_skew_ms)
+        s.status = PoseStatus::kStale;
+    }
+  }
+};
+
+IgtlSource::IgtlSource(IgtlOptions options) : impl_(std::make_unique<Impl>()) {
+  address_ = "igtl://" + options.host + ":" + std::to_string(options.port);
+  if (options.tools.empty())
+    throwInputError(address_, 0, "name the tool (--tool): a live source carries only the tools it is asked for");
+  for (const std::string& name : options.tools) {
+    Impl::Tool tool;
+    if (hasTo(name)) {
+      tool.devices = {name};
+      names_.push_back(name);
+    } else {
+      tool.devices = {name, name + "ToTracker"};
+      names_.push_back(name + "ToTracker");
+    }
+    impl_->tools.push_back(tool);
+  }
+  // libopenigtlink sends without MSG_NOSIGNAL: a server that closes while we
+  // send would otherwise kill the process with SIGPIPE.
+  struct sigaction old {};
+  if (sigaction(SIGPIPE, nullptr, &old) == 0 && old.sa_handler == SIG_DFL) std::signal(SIGPIPE, SIG_IGN);
+  impl_->options = std::move(options);
+  impl_->address = address_;
+  if (!impl_->connect(impl_->options.connect_timeout_s)) {
+    if (impl_->stopReason() == "stopped") return;  // interrupted while waiting: an empty stream
+    char tried[32];
+    std::snprintf(tried, sizeof tried, "%.1f", impl_->options.connect_timeout_s);
+    throwInputError(address_, 0, std::string("no OpenIGTLink server answers (tried for ") + tried + " s)");
+  }
+  impl_->opened = impl_->last_message = Clock::now();
+}
+
+IgtlSource::~IgtlSource() = default;
+
+bool IgtlSource::next(Frame& frame) {
+  Impl& d = *impl_;
+  if (!d.end_reason.empty()) return false;
+  std::string why;
+  while (true) {
+    const std::string stop = d.stopReason();
+    if (!stop.empty()) {
+      d.end_reason = stop;
+      d.link.close();
+      return false;
+    }
+    if (!d.link.connected()) {
+      const Clock::time_point lost = Clock::now();
+      if (!d.connect(d.options.reconnect_timeout_s)) {
+        const std::string reason = d.stopReason();
+        d.end_reason = reason.empty() ? "server lost" : reason;
+        d.note("connection lost and not restored within " + std::to_string(secondsSince(lost)) + " s");
+        return false;
+      }
+      ++d.counts.reconnects;
+      d.note("reconnected after a gap of " + std::to_string(secondsSince(lost)) + " s");
+    }
+    switch (d.link.read(d.message, kPollMs, d.counts, why)) {
+      case detail::ReadResult::kTimeout:
+        continue;
+      case detail::ReadResult::kSkipped:
+        d.last_message = Clock::now();
+        continue;
+      case detail::ReadResult::kLost:
+        d.note("connection lost: " + why);
+        d.link.close();
+        continue;
+      case detail::ReadResult::kMessage:
+        d.last_message = Clock::now();
+        if (!d.apply(d.message)) continue;
+        d.fill(frame);
+        return true;
+    }
+  }
+}
+
+std::vector<std::string> IgtlSource::warnings() const {
+  const Impl& d = *impl_;
+  std::vector<std::string> out = d.notes;
+  const IgtlCounts& c = d.counts;
+  const std::int64_t bad = c.bad_crc + c.bad_size + c.bad_header + c.unknown_type;
+  if (bad > 0)
+    out.push_back("skipped " + std::to_string(bad) + " of " + std::to_string(c.messages) + " messages (bad CRC " +
+                  std::to_string(c.bad_crc) + ", bad body size " + std::to_string(c.bad_size) + ", header version " +
+                  std::to_string(c.bad_header) + ", other types " + std::to_string(c.unknown_type) + ")");
+  if (c.bad_pose > 0) out.push_back(std::to_string(c.bad_pose) + " poses with an unusable rotation");
+  if (!d.ignored.empty()) {
+    std::string names;
+    for (const auto& [name, n] : d.ignored) names += (names.empty() ? "" : ", ") + name + " (" + std::to_string(n) + ")";
+    out.push_back("devices not asked for: " + names);
+  }
+  return out;
+}
+
+const IgtlCounts& IgtlSource::counts() const { return impl_->counts; }
+const std::string& IgtlSource::endReason() const { return impl_->end_reason; }
+
+}  // namespace pivotal::io

@@ -1,0 +1,122 @@
+// readMesh: picks the reader by extension (case-insensitive), then applies
+// what every format shares: index checks, unit conversion, degenerate
+// triangles counted and left out, and the refusal of a mesh with no triangles.
+#include "pivotal/io/mesh_io.h"
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cctype>
+#include <filesystem>
+
+#include "mesh_formats.h"
+#include "pivotal/io/error.h"
+
+namespace pivotal::io {
+
+namespace detail {
+
+std::string spaceTag(const std::string& text) {
+  if (text.find("SPACE=LPS") != std::string::npos) return "LPS";
+  if (text.find("SPACE=RAS") != std::string::npos) return "RAS";
+  return {};
+}
+
+}  // namespace detail
+
+namespace {
+
+std::string lowerExtension(const std::string& path) {
+  std::string ext = std::filesystem::path(path).extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  return ext;
+}
+
+// Relative to the mesh's size: a triangle whose area is below this fraction
+// of its longest edge squared has (near-)collinear vertices.
+constexpr double kDegenerateRatio = 1e-12;
+
+void finish(const std::string& path, Mesh& mesh, double scale) {
+  const auto nv = static_cast<long long>(mesh.vertices.size());
+  for (auto& v : mesh.vertices) {
+    if (!v.allFinite()) throwInputError(path, 0, "mesh has a non-finite vertex");
+    v *= scale;
+  }
+  std::vector<Eigen::Vector3i> kept;
+  kept.reserve(mesh.triangles.size());
+  for (std::size_t t = 0; t < mesh.triangles.size(); ++t) {
+    const Eigen::Vector3i& tri = mesh.triangles[t];
+    for (int k = 0; k < 3; ++k)
+      if (tri[k] < 0 || tri[k] >= nv)
+        throwInputError(path, 0,
+                        "triangle " + std::to_string(t) + " refers to vertex " + std::to_string(tri[k]) + " of " +
+                            std::to_string(nv));
+    const Eigen::Vector3d& a = mesh.vertices[static_cast<std::size_t>(tri[0])];
+    const Eigen::Vector3d& b = mesh.vertices[static_cast<std::size_t>(tri[1])];
+    const Eigen::Vector3d& c = mesh.vertices[static_cast<std::size_t>(tri[2])];
+    const double longest = std::max({(b - a).squaredNorm(), (c - b).squaredNorm(), (a - c).squaredNorm()});
+    const double area2 = (b - a).cross(c - a).norm();
+    if (tri[0] == tri[1] || tri[1] == tri[2] || tri[0] == tri[2] || !(area2 > kDegenerateRatio * longest)) {
+      ++mesh.degenerate_triangles;
+      continue;
+    }
+    kept.push_back(tri);
+  }
+  mesh.triangles.swap(kept);
+  if (mesh.triangles.empty())
+    throwInputError(
+        path, 0,
+        mesh.degenerate_triangles > 0
+            ? "mesh has no usable triangles (" + std::to_string(mesh.degenerate_triangles) + " degenerate ones only)"
+            : std::string("mesh has no triangles"));
+}
+
+}  // namespace
+
+std::string MeshReadOptions::check() const {
+  if (millimetresPerUnit(units) == 0.0) return "units '" + units + "' is not one of mm, cm, m, in";
+  return {};
+}
+
+double millimetresPerUnit(const std::string& units) {
+  if (units == "mm") return 1.0;
+  if (units == "cm") return 10.0;
+  if (units == "m") return 1000.0;
+  if (units == "in") return 25.4;
+  return 0.0;
+}
+
+Mesh readMesh(const std::string& path, const MeshReadOptions& options) {
+  if (const std::string problem = options.check(); !problem.empty()) throwInputError(path, 0, problem);
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec)) throwInputError(path, 0, "no such mesh file");
+  Mesh mesh;
+  mesh.path = path;
+  const std::string ext = lowerExtension(path);
+  if (ext == ".stl")
+    detail::readStl(path, mesh);
+  else if (ext == ".ply")
+    detail::readPlyMesh(path, mesh);
+  else if (ext == ".obj")
+    detail::readObjMesh(path, mesh);
+  else if (ext == ".vtk")
+    detail::readVtkMesh(path, mesh);
+  else
+    throwInputError(path, 0, "unknown mesh extension '" + ext + "' (use .stl, .ply, .obj or .vtk)");
+  finish(path, mesh, millimetresPerUnit(options.units));
+  return mesh;
+}
+
+double boundingBoxExtent(const Mesh& mesh) {
+  if (mesh.vertices.empty()) return 0.0;
+  Eigen::Vector3d lo = mesh.vertices.front(), hi = lo;
+  for (const auto& v : mesh.vertices) {
+    lo = lo.cwiseMin(v);
+    hi = hi.cwiseMax(v);
+  }
+  return (hi - lo).maxCoeff();
+}
+
+bool probablyWrongUnits(const Mesh& mesh) { return boundingBoxExtent(mesh) < 1.0; }
+
+}  // namespace pivotal::io

@@ -1,0 +1,178 @@
+// Clouds on disk: PCD (binary_compressed, binary, ASCII) and PLY (binary,
+// ASCII) round trips of every field, metadata, foreign files with only x, y, z,
+// and hostile files that must give InputError, not a crash.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+#include <random>
+
+#include "io_test_util.h"
+#include "pivotal/io/cloud_io.h"
+#include "test_util.h"
+
+namespace pivotal::io {
+namespace {
+
+using test::TempDir;
+using test::writeFile;
+
+std::vector<CloudPoint> randomCloud(std::size_t n, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(-500.0, 500.0);
+  std::vector<CloudPoint> pts(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    // float-representable coordinates, so equality after the float round trip is exact
+    pts[i].position_mm =
+        Eigen::Vector3f(static_cast<float>(u(rng)), static_cast<float>(u(rng)), static_cast<float>(u(rng) - 1000.0))
+            .cast<double>();
+    pts[i].timestamp_s = 1778067471.318767388 + 0.0123456789 * static_cast<double>(i);  // epoch seconds
+    pts[i].frame = static_cast<std::int64_t>(650512279 + 3 * i);
+    pts[i].distance_mm = i % 5 == 0 ? std::numeric_limits<float>::quiet_NaN() : static_cast<float>(u(rng) / 100.0);
+  }
+  return pts;
+}
+
+void expectSame(const std::vector<CloudPoint>& a, const std::vector<CloudPoint>& b) {
+  ASSERT_EQ(a.size(), b.size());
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    EXPECT_EQ(a[i].position_mm, b[i].position_mm) << i;
+    EXPECT_EQ(std::memcmp(&a[i].timestamp_s, &b[i].timestamp_s, sizeof(double)), 0)
+        << "timestamp not bit-exact at " << i;
+    EXPECT_EQ(a[i].frame, b[i].frame) << i;
+    if (std::isnan(a[i].distance_mm))
+      EXPECT_TRUE(std::isnan(b[i].distance_mm)) << i;
+    else
+      EXPECT_EQ(a[i].distance_mm, b[i].distance_mm) << i;
+  }
+}
+
+struct Case {
+  const char* name;
+  const char* ext;
+  CloudEncoding encoding;
+};
+
+void PrintTo(const Case& c, std::ostream* os) { *os << c.name; }  // not the struct's padding bytes
+
+class CloudRoundTrip : public ::testing::TestWithParam<Case> {};
+
+TEST_P(CloudRoundTrip, EveryFieldAndMetadataSurvive) {
+  TempDir dir;
+  const std::string path = dir.file(std::string("cloud") + GetParam().ext);
+  const auto pts = randomCloud(1000, 42);
+  CloudMetadata meta;
+  meta.frame = "Reference";
+  meta.tip_radius_mm = 1.5;
+  meta.tool = "Stylus";
+  meta.source = "sweep \"A\"\nline two.igs.mha";  // quotes and a newline must not break the header
+  writeCloud(path, pts, meta, GetParam().encoding);
+  CloudMetadata back;
+  const auto read = readCloud(path, &back);
+  expectSame(pts, read);
+  EXPECT_EQ(back.frame, "Reference");
+  EXPECT_EQ(back.tip_radius_mm, 1.5);
+  EXPECT_EQ(back.tool, "Stylus");
+  EXPECT_EQ(back.source, meta.source);
+  // No temporary file left beside the target.
+  std::size_t files = 0;
+  for ([[maybe_unused]] const auto& e : std::filesystem::directory_iterator(dir.path())) ++files;
+  EXPECT_EQ(files, 1u);
+}
+
+INSTANTIATE_TEST_SUITE_P(Formats, CloudRoundTrip,
+                         ::testing::Values(Case{"PcdCompressed", ".pcd", CloudEncoding::kBinaryCompressed},
+                                           Case{"PcdBinary", ".pcd", CloudEncoding::kBinary},
+                                           Case{"PcdAscii", ".pcd", CloudEncoding::kAscii},
+                                           Case{"PlyBinary", ".ply", CloudEncoding::kBinaryCompressed},
+                                           Case{"PlyAscii", ".PLY", CloudEncoding::kAscii}),
+                         [](const auto& param_info) { return std::string(param_info.param.name); });
+
+TEST(CloudIo, DefaultPcdIsBinaryCompressedAndPlyBinaryWithFieldsAsVertexProperties) {
+  TempDir dir;
+  writeCloud(dir.file("a.pcd"), randomCloud(10, 1), {});
+  writeCloud(dir.file("a.ply"), randomCloud(10, 1), {});
+  const std::string pcd = test::readFile(dir.file("a.pcd"));
+  EXPECT_NE(pcd.find("DATA binary_compressed"), std::string::npos);
+  EXPECT_NE(pcd.find("FIELDS x y z timestamp frame distance"), std::string::npos);
+  EXPECT_NE(pcd.find("# pivotal {"), std::string::npos);
+  const std::string ply = test::readFile(dir.file("a.ply"));
+  EXPECT_NE(ply.find("format binary_little_endian 1.0"), std::string::npos);
+  EXPECT_NE(ply.find("property double timestamp"), std::string::npos);
+  EXPECT_NE(ply.find("property double frame"), std::string::npos);
+  EXPECT_NE(ply.find("property float distance"), std::string::npos);
+  EXPECT_NE(ply.find("comment pivotal {"), std::string::npos);
+}
+
+TEST(CloudIo, EmptyCloudRoundTrips) {
+  TempDir dir;
+  for (const char* name : {"e.pcd", "e.ply"}) {
+    writeCloud(dir.file(name), {}, {});
+    EXPECT_TRUE(readCloud(dir.file(name)).empty()) << name;
+  }
+}
+
+TEST(CloudIo, ForeignCloudsWithOnlyXyzRead) {
+  TempDir dir;
+  writeFile(dir.file("f.pcd"),
+            "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 2\nHEIGHT 1\n"
+            "VIEWPOINT 0 0 0 1 0 0 0\nPOINTS 2\nDATA ascii\n1 2 3\n4.5 5 -6\n");
+  writeFile(dir.file("f.ply"),
+            "ply\nformat ascii 1.0\nelement vertex 2\nproperty double x\nproperty double y\n"
+            "property double z\nproperty uchar red\nend_header\n1 2 3 255\n4.5 5 -6 0\n");
+  for (const char* name : {"f.pcd", "f.ply"}) {
+    CloudMetadata meta;
+    const auto pts = readCloud(dir.file(name), &meta);
+    ASSERT_EQ(pts.size(), 2u) << name;
+    EXPECT_EQ(pts[1].position_mm, Eigen::Vector3d(4.5, 5, -6)) << name;
+    EXPECT_EQ(pts[1].frame, -1);
+    EXPECT_TRUE(std::isnan(pts[1].distance_mm));
+    EXPECT_EQ(meta.frame, "tracker");
+  }
+}
+
+TEST(CloudIo, HostileFilesGiveInputError) {
+  TempDir dir;
+  const std::string pcd_head = "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\n";
+  const std::vector<std::pair<std::string, std::string>> files = {
+      {"empty.pcd", ""},
+      {"empty.ply", ""},
+      {"header_only.pcd", pcd_head + "WIDTH 1000\nHEIGHT 1\nPOINTS 1000\nDATA binary\n"},
+      {"no_data_line.pcd", pcd_head + "WIDTH 1\n"},
+      {"too_many.pcd",
+       pcd_head + "WIDTH 1000000000\nHEIGHT 1\nPOINTS 1000000000\nDATA binary\n" + std::string(24, 'x')},
+      {"compressed_lie.pcd",
+       pcd_head + "WIDTH 10\nHEIGHT 1\nPOINTS 10\nDATA binary_compressed\n" + std::string(8, '\xff')},
+      {"no_xyz.pcd", "FIELDS a b c\nSIZE 4 4 4\nTYPE F F F\nWIDTH 1\nPOINTS 1\nDATA ascii\n1 2 3\n"},
+      {"bad_size.pcd", "FIELDS x y z\nSIZE 4 4 3\nTYPE F F F\nWIDTH 1\nPOINTS 1\nDATA ascii\n1 2 3\n"},
+      {"header_only.ply",
+       "ply\nformat binary_little_endian 1.0\nelement vertex 100\nproperty float x\nproperty float y\nproperty float "
+       "z\nend_header\n"},
+      {"huge.ply",
+       "ply\nformat binary_little_endian 1.0\nelement vertex 1000000000000\nproperty float x\nproperty float "
+       "y\nproperty float z\nend_header\n" +
+           std::string(12, '\0')},
+      {"bad_list.ply",
+       "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nproperty float z\n"
+       "element face 1\nproperty list float int vertex_indices\nend_header\n0 0 0\n3 0 0 0\n"},
+      {"list_no_name.ply",
+       "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nproperty float z\n"
+       "element face 1\nproperty list uchar int\nend_header\n0 0 0\n3 0 0 0\n"},
+      {"no_magic.ply", "plyx\nformat ascii 1.0\nend_header\n"},
+      {"not_ended.ply", "ply\nformat ascii 1.0\nelement vertex 1\n"},
+      {"unknown.xyz", "1 2 3\n"},
+  };
+  for (const auto& [name, content] : files) {
+    writeFile(dir.file(name), content);
+    const std::string message = test::inputErrorOf([&] { readCloud(dir.file(name)); });
+    EXPECT_EQ(message.rfind(dir.file(name), 0), 0u) << name << ": " << message;
+  }
+}
+
+TEST(CloudIo, UnknownExtensionOnWriteIsRefused) {
+  TempDir dir;
+  PIVOTAL_EXPECT_INPUT_ERROR(writeCloud(dir.file("a.xyz"), randomCloud(2, 3), {}), dir.file("a.xyz"), "extension");
+}
+
+}  // namespace
+}  // namespace pivotal::io

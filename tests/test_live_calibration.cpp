@@ -1,0 +1,235 @@
+// Live calibration end to end: the test server streams a simulated pivot
+// (known truth) over OpenIGTLink on 127.0.0.1; the calibration must stop by
+// itself on its targets and recover the truth within its reported uncertainty.
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+
+#include <chrono>
+#include <thread>
+
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+
+#include <fcntl.h>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "igtl_test_server.h"
+#include "io_test_util.h"
+#include "pivotal/cal/simulate.h"
+#include "pivotal/pipeline/live_calibration.h"
+#include "test_util.h"
+
+namespace pivotal::test {
+namespace {
+
+cal::PivotSimulation simulation() {
+  cal::PivotSimOptions o;
+  o.samples = 1500;
+  o.rate_hz = 40.0;
+  o.position_noise_mm = 0.1;
+  o.orientation_noise_deg = 0.05;
+  o.seed = 33;
+  return cal::simulatePivot(o);
+}
+
+std::vector<IgtlStep> pivotScript(const cal::PivotSimulation& sim) {
+  std::vector<IgtlStep> script;
+  for (const cal::PivotSample& s : sim.samples) {
+    IgtlStep step;
+    step.device = "StylusToTracker";
+    step.pose.linear() = s.rotation;
+    step.pose.translation() = s.position;
+    step.timestamp_s = s.timestamp_s;
+    script.push_back(step);
+  }
+  return script;
+}
+
+TEST(LiveCalibration, CollectorAcceptsOnlyPosesThatChangedEnough) {
+  pipeline::PivotCollector c(3.0, 5.0);
+  cal::PivotSample s;
+  EXPECT_TRUE(c.offer(s));
+  EXPECT_FALSE(c.offer(s));  // the same pose again
+  s.position.x() = 4.9;
+  EXPECT_FALSE(c.offer(s));
+  s.position.x() = 5.1;
+  EXPECT_TRUE(c.offer(s));
+  s.rotation = Eigen::AngleAxisd(3.1 * 3.14159265358979323846 / 180.0, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  EXPECT_TRUE(c.offer(s));
+  s.status = PoseStatus::kStale;
+  s.position.x() = 100.0;
+  EXPECT_FALSE(c.offer(s));
+  EXPECT_EQ(c.samples().size(), 3u);
+}
+
+TEST(LiveCalibration, StopsOnItsTargetsAndRecoversTheTruth) {
+  const cal::PivotSimulation sim = simulation();
+  IgtlTestServer server(pivotScript(sim), 0, 1000);
+  TempDir dir;
+  pipeline::CalibrationInput in;
+  in.source.path = server.address();
+  in.source.idle_timeout_s = 2.0;
+  in.tool = "Stylus";
+  pipeline::LiveCalibrationSettings settings;
+  settings.target_samples = 60;
+  settings.target_coverage_deg = 50.0;
+  settings.target_rms_mm = 0.5;
+  settings.time_limit_s = 20.0;
+  settings.record_path = dir.file("live.igs.mha");
+  std::ostringstream progress;
+  const auto out = pipeline::runLiveCalibration(in, cal::PivotOptions{}, settings, progress);
+
+  EXPECT_EQ(out.stop_reason, "targets met") << progress.str();
+  EXPECT_TRUE(out.targets_met);
+  EXPECT_LT(out.frames_received, static_cast<std::int64_t>(sim.samples.size()));  // stopped by itself
+  EXPECT_NE(progress.str().find("coverage"), std::string::npos);
+  const cal::PivotResult& r = out.run.result;
+  ASSERT_TRUE(r.solved);
+  EXPECT_GE(r.samples_used, 60u);
+  for (int k = 0; k < 3; ++k) {
+    EXPECT_NEAR(r.tip_offset_mm(k), sim.tip_offset_mm(k), 4.0 * r.tip_offset_sd_mm(k) + 1e-3) << k;
+    EXPECT_NEAR(r.pivot_point_mm(k), sim.pivot_point_mm(k), 4.0 * r.pivot_point_sd_mm(k) + 1e-3) << k;
+  }
+  EXPECT_EQ(out.run.tool_pose_name, "StylusToTracker");
+
+  // The recording holds every frame received, and reads back.
+  io::SourceSpec spec;
+  spec.path = settings.record_path;
+  auto rec = io::openSource(spec);
+  const auto frames = readAll(*rec);
+  ASSERT_EQ(static_cast<std::int64_t>(frames.size()), out.frames_received);
+  EXPECT_NEAR(frames.front().timestamp_s, sim.samples.front().timestamp_s, 1e-6);
+}
+
+TEST(LiveCalibration, CliWritesTheToolFileAndExitsZero) {
+  const cal::PivotSimulation sim = simulation();
+  IgtlTestServer server(pivotScript(sim), 0, 1000);
+  TempDir dir;
+  const std::string cmd = std::string(PIVOTAL_BINARY) + " calibrate " + server.address() +
+                          " --tool Stylus --target-samples 50 --target-coverage-deg 40 --target-rms-mm 0.6"
+                          " --time-limit 20 --idle-timeout 2 -o " + dir.file("tool.json") + " --record " +
+                          dir.file("rec.igs.mha") + " 2>&1";
+  FILE* p = popen(cmd.c_str(), "r");
+  ASSERT_NE(p, nullptr);
+  std::string output;
+  char buf[4096];
+  std::size_t n = 0;
+  while ((n = fread(buf, 1, sizeof buf, p)) > 0) output.append(buf, n);
+  const int status = pclose(p);
+  ASSERT_TRUE(WIFEXITED(status)) << output;
+  EXPECT_EQ(WEXITSTATUS(status), 0) << output;
+  EXPECT_NE(output.find("targets met"), std::string::npos) << output;
+  std::ifstream in(dir.file("tool.json"));
+  ASSERT_TRUE(in.good()) << output;
+  const nlohmann::json tool = nlohmann::json::parse(in);
+  EXPECT_EQ(tool.at("tool_pose"), "StylusToTracker");
+  EXPECT_TRUE(tool.at("passed").get<bool>());
+  for (int k = 0; k < 3; ++k)
+    EXPECT_NEAR(tool.at("tip_offset_mm").at(k).get<double>(), sim.tip_offset_mm(k),
+                4.0 * tool.at("tip_offset_sd_mm").at(k).get<double>() + 1e-3);
+  EXPECT_TRUE(std::filesystem::exists(dir.file("rec.igs.mha")));
+}
+
+// Starts `pivotal ARGS...` with stdout and stderr into `log`; returns its pid.
+pid_t spawnPivotal(const std::vector<std::string>& args, const std::string& log) {
+  std::vector<std::string> all = {PIVOTAL_BINARY};
+  all.insert(all.end(), args.begin(), args.end());
+  std::vector<char*> argv;
+  for (std::string& a : all) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  posix_spawn_file_actions_addopen(&actions, 1, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  posix_spawn_file_actions_adddup2(&actions, 1, 2);
+  pid_t pid = -1;
+  if (posix_spawn(&pid, PIVOTAL_BINARY, &actions, nullptr, argv.data(), environ) != 0) pid = -1;
+  posix_spawn_file_actions_destroy(&actions);
+  return pid;
+}
+
+// Exit code of `pid`, waiting at most `limit_s` (then it is killed: -1).
+int waitExit(pid_t pid, double limit_s) {
+  const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(limit_s);
+  int status = 0;
+  while (waitpid(pid, &status, WNOHANG) == 0) {
+    if (std::chrono::steady_clock::now() > end) {
+      kill(pid, SIGKILL);
+      waitpid(pid, &status, 0);
+      return -1;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+// A paced stream (200 Hz) with targets it cannot reach: only a signal ends it.
+struct InterruptedRun {
+  int code = -1;
+  std::string log;
+  bool tool_written = false;
+  bool passed = false;
+  std::int64_t recorded = 0;
+};
+
+InterruptedRun interrupt(int signal) {
+  const cal::PivotSimulation sim = simulation();
+  std::vector<IgtlStep> script = pivotScript(sim);
+  for (std::size_t i = 0; i < script.size(); ++i) script[i].at_us = 5000 * static_cast<std::int64_t>(i);
+  IgtlTestServer server(script, 0, 0);
+  TempDir dir;
+  const pid_t pid = spawnPivotal({"calibrate", server.address(), "--tool", "Stylus", "--target-samples", "100000",
+                                  "--time-limit", "30", "-o", dir.file("tool.json"), "--record",
+                                  dir.file("rec.igs.mha")},
+                                 dir.file("log.txt"));
+  InterruptedRun r;
+  if (pid <= 0) return r;
+  std::this_thread::sleep_for(std::chrono::milliseconds(2000));
+  kill(pid, signal);
+  r.code = waitExit(pid, 15.0);
+  r.log = readFile(dir.file("log.txt"));
+  r.tool_written = std::filesystem::exists(dir.file("tool.json"));
+  if (r.tool_written) r.passed = nlohmann::json::parse(readFile(dir.file("tool.json"))).at("passed").get<bool>();
+  io::SourceSpec spec;
+  spec.path = dir.file("rec.igs.mha");
+  if (std::filesystem::exists(spec.path)) {
+    auto rec = io::openSource(spec);
+    r.recorded = static_cast<std::int64_t>(readAll(*rec).size());
+  }
+  return r;
+}
+
+TEST(LiveCalibration, FirstCtrlCFinishesWithCompleteOutputs) {
+  const InterruptedRun r = interrupt(SIGINT);
+  ASSERT_TRUE(r.tool_written) << r.log;
+  EXPECT_EQ(r.code, r.passed ? 0 : 1) << r.log;  // finished normally: the gates decide
+  EXPECT_NE(r.log.find("stopped (stopped)"), std::string::npos) << r.log;
+  EXPECT_GT(r.recorded, 100);  // about 2 s at 200 Hz, all of it in the recording
+}
+
+TEST(LiveCalibration, SigtermAbortsAfterWritingWhatItHas) {
+  const InterruptedRun r = interrupt(SIGTERM);
+  EXPECT_EQ(r.code, 143) << r.log;
+  EXPECT_TRUE(r.tool_written) << r.log;
+  EXPECT_GT(r.recorded, 100);
+}
+
+TEST(LiveCalibration, LiveOptionsAreRefusedForFiles) {
+  const std::string cmd = std::string(PIVOTAL_BINARY) + " calibrate " + PIVOTAL_SOURCE_DIR +
+                          "/testdata/pivot_demo.igs.mha --tool Stylus --target-samples 5 -o /nonexistent/t.json 2>&1";
+  FILE* p = popen(cmd.c_str(), "r");
+  ASSERT_NE(p, nullptr);
+  std::string output;
+  char buf[4096];
+  std::size_t n = 0;
+  while ((n = fread(buf, 1, sizeof buf, p)) > 0) output.append(buf, n);
+  const int status = pclose(p);
+  EXPECT_EQ(WEXITSTATUS(status), 2) << output;
+  EXPECT_NE(output.find("--target-samples applies to a live igtl:// source only"), std::string::npos) << output;
+}
+
+}  // namespace
+}  // namespace pivotal::test
