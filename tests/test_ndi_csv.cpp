@@ -10,6 +10,7 @@
 #include "io_test_util.h"
 #include "pivotal/io/ndi_csv_reader.h"
 #include "pivotal/io/open_source.h"
+#include "pivotal/io/tool_stream.h"
 #include "test_util.h"
 
 namespace pivotal::io {
@@ -257,6 +258,35 @@ TEST(NdiCsv, SameToolNameOnTwoPortsIsToldApartByPort) {
                                      okGroup("Port 0x02: Probe", 1, "1.0", rng, 0).text + "\n");
   NdiCsvReader reader(dir.file("two.csv"));
   EXPECT_EQ(reader.tools(), (std::vector<std::string>{"ProbeToTracker", "ProbePort02ToTracker"}));
+}
+
+}  // namespace
+}  // namespace pivotal::io
+
+namespace pivotal::io {
+namespace {
+
+TEST(NdiCsv, ToolsArePickedByPortOrByName) {
+  test::TempDir dir;
+  std::mt19937_64 rng(3);
+  std::string text = kHeader + "\n";
+  std::vector<Group> probe, ref;
+  for (long i = 0; i < 5; ++i) {
+    probe.push_back(okGroup(kProbe, 100 + i, "1778067471.5", rng, 0));
+    ref.push_back(okGroup(kRef, 100 + i, "1778067471.5", rng, 0));
+    text += "2," + probe.back().text + "," + ref.back().text + "\n";
+  }
+  writeFile(dir.file("track.csv"), text);
+  for (const std::string name : {"Port02", "0x02", "Port 0x02", "2", "Reference", "ReferenceToTracker"}) {
+    ToolStream stream(std::make_unique<NdiCsvReader>(dir.file("track.csv")), name);
+    EXPECT_EQ(stream.toolPoseName(), "ReferenceToTracker") << name;
+    TrackedPose pose;
+    ASSERT_TRUE(stream.next(pose)) << name;
+    expectPoseNear(pose.pose, ref[0].pose, 1e-12);
+  }
+  ToolStream first(std::make_unique<NdiCsvReader>(dir.file("track.csv")), "Port01");
+  EXPECT_EQ(first.toolPoseName(), "JJHProbeToTracker");
+  EXPECT_THROW(ToolStream(std::make_unique<NdiCsvReader>(dir.file("track.csv")), "Port03"), InputError);
 }
 
 }  // namespace

@@ -179,3 +179,18 @@ std::string NdiCsvReader::describe() const {
 }
 
 }  // namespace pivotal::io
+
+namespace pivotal::io {
+
+std::vector<std::string> NdiCsvReader::toolAliases(std::size_t index) const {
+  const Impl& m = *impl_;
+  if (index >= m.labels.size()) return {};
+  const detail::NdiPortLabel label = detail::splitPortLabel(m.labels[index]);
+  std::vector<std::string> out{portName(label.port), "Port " + label.port, label.port};
+  char* end = nullptr;
+  const long n = std::strtol(label.port.c_str(), &end, 0);
+  if (!label.port.empty() && end != nullptr && *end == '\0') out.push_back(std::to_string(n));
+  return out;
+}
+
+}  // namespace pivotal::io

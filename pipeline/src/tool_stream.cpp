@@ -1,5 +1,6 @@
 #include "pivotal/io/tool_stream.h"
 
+#include <algorithm>
 #include <stdexcept>
 
 #include "pivotal/io/error.h"
@@ -52,7 +53,16 @@ ToolStream::ToolStream(std::unique_ptr<FrameSource> source, const std::string& t
   if (tool.empty() && names.size() != 1)
     throwInputError(where, 0, "name the tool (--tool): the source has " + listNames(names));
   const std::string tool_name = tool.empty() ? names[0] : tool;
-  tool_index_ = resolveTool(names, tool_name, where);
+  tool_index_ = names.size();
+  // Aliases (an NDI port) only when no pose name matches.
+  const bool named = std::find(names.begin(), names.end(), tool_name) != names.end() ||
+                     std::find(names.begin(), names.end(), tool_name + "ToTracker") != names.end() ||
+                     std::find(names.begin(), names.end(), tool_name + "ToReference") != names.end();
+  if (!named)
+    for (std::size_t i = 0; i < names.size() && tool_index_ == names.size(); ++i)
+      for (const std::string& alias : source_->toolAliases(i))
+        if (alias == tool_name) tool_index_ = i;
+  if (tool_index_ == names.size()) tool_index_ = resolveTool(names, tool_name, where);
   tool_pose_name_ = names[tool_index_];
   if (reference.empty()) return;
 

@@ -50,6 +50,10 @@ class FrameSource {
   /// (e.g. "file ends after 812 of 1000 declared frames: recovered").
   [[nodiscard]] virtual std::vector<std::string> warnings() const { return {}; }
 
+  /// Other names the user may give for tool `index` (e.g. an NDI port:
+  /// `Port01`, `0x01`), tried only when no pose name matches.
+  [[nodiscard]] virtual std::vector<std::string> toolAliases(std::size_t /*index*/) const { return {}; }
+
   /// Human-readable description: format and path.
   [[nodiscard]] virtual std::string describe() const = 0;
 

@@ -37,6 +37,8 @@ class NdiCsvReader final : public FrameSource {
   bool next(Frame& frame) override;
   [[nodiscard]] std::vector<std::string> warnings() const override;
   [[nodiscard]] std::string describe() const override;
+  /// The port of the tool: `Port01`, `Port 0x01`, `0x01`, `1` for port 0x01.
+  [[nodiscard]] std::vector<std::string> toolAliases(std::size_t index) const override;
 
  private:
   struct Impl;
