@@ -62,7 +62,10 @@ std::vector<Segment> triggerSegments(const std::vector<TipSample>& s) {
 std::vector<Segment> rangeSegments(const std::vector<TipSample>& s, const LandmarkSettings& set) {
   std::vector<Segment> out;
   const bool frames = set.trigger == LandmarkTrigger::kFrameRanges;
-  for (const auto& [lo, hi] : set.ranges) {
+  for (const auto& range : set.ranges) {
+    // Plain copies: lambdas may not capture structured bindings before C++20.
+    const double lo = range.first;
+    const double hi = range.second;
     const auto key = [&](const TipSample& x) { return frames ? static_cast<double>(x.index) : x.t; };
     const auto b = std::find_if(s.begin(), s.end(), [&](const TipSample& x) { return key(x) >= lo; });
     const auto e = std::find_if(b, s.end(), [&](const TipSample& x) { return key(x) > hi; });

@@ -237,7 +237,7 @@ std::vector<std::string> NrrdSequenceReader::warnings() const {
 
 std::string NrrdSequenceReader::describe() const {
   const Impl& m = *impl_;
-  std::string d = "PLUS sequence NRRD " + m.path + " (" + std::to_string(m.tools.size()) + " tools";
+  std::string d = "PLUS sequence NRRD " + m.path + " (" + std::to_string(m.tools.size()) + (m.tools.size() == 1 ? " tool" : " tools");
   if (const auto declared = declaredFrames()) d += ", " + std::to_string(*declared) + " frames declared";
   d += ", image data " + m.encoding + (m.data_file.empty() ? "" : " in " + m.data_file) + ", not read";
   if (!m.timed_field && !m.fields.empty()) d += "; no Timestamp field: time = frame index [s]";

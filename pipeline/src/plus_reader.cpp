@@ -217,7 +217,7 @@ std::vector<std::string> PlusSequenceReader::warnings() const {
 
 std::string PlusSequenceReader::describe() const {
   const Impl& m = *impl_;
-  std::string d = "PLUS sequence metafile " + m.path + " (" + std::to_string(m.tools.size()) + " tools";
+  std::string d = "PLUS sequence metafile " + m.path + " (" + std::to_string(m.tools.size()) + (m.tools.size() == 1 ? " tool" : " tools");
   if (m.declared) d += ", " + std::to_string(*m.declared) + " frames declared";
   if (!m.timed_field && !m.fields.empty()) d += "; no Timestamp field: time = frame index [s]";
   return d + ")";
