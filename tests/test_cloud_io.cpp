@@ -162,8 +162,10 @@ TEST(CloudIo, HostileFilesGiveInputError) {
       {"not_ended.ply", "ply\nformat ascii 1.0\nelement vertex 1\n"},
       {"unknown.xyz", "1 2 3\n"},
   };
-  for (const auto& [name, content] : files) {
-    writeFile(dir.file(name), content);
+  for (const auto& file : files) {
+    // Named copies: lambdas may not capture structured bindings before C++20.
+    const std::string& name = file.first;
+    writeFile(dir.file(name), file.second);
     const std::string message = test::inputErrorOf([&] { readCloud(dir.file(name)); });
     EXPECT_EQ(message.rfind(dir.file(name), 0), 0u) << name << ": " << message;
   }

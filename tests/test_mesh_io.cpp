@@ -78,9 +78,11 @@ TEST(MeshIo, HostileStlFilesGiveInputErrorsNamingTheFile) {
        "0\nendloop\nendfacet\nendsolid\n",
        "vertex"},
   };
-  for (const auto& [name, content, what] : cases) {
-    writeFile(dir.file(name), content);
-    PIVOTAL_EXPECT_INPUT_ERROR(readMesh(dir.file(name)), dir.file(name), what);
+  for (const auto& c : cases) {
+    // Named copies: lambdas may not capture structured bindings before C++20.
+    const std::string& name = std::get<0>(c);
+    writeFile(dir.file(name), std::get<1>(c));
+    PIVOTAL_EXPECT_INPUT_ERROR(readMesh(dir.file(name)), dir.file(name), std::get<2>(c));
   }
   // The ASCII error names the line.
   PIVOTAL_EXPECT_INPUT_ERROR(readMesh(dir.file("ascii_bad.stl")), dir.file("ascii_bad.stl") + ":4:", "vertex");
@@ -146,8 +148,9 @@ TEST(MeshIo, HostileObjPlyVtkGiveInputError) {
       {"empty.vtk", ""},
       {"mesh.xyz", "0 0 0\n"},
   };
-  for (const auto& [name, content] : cases) {
-    writeFile(dir.file(name), content);
+  for (const auto& c : cases) {
+    const std::string& name = c.first;
+    writeFile(dir.file(name), c.second);
     const std::string message = test::inputErrorOf([&] { readMesh(dir.file(name)); });
     EXPECT_EQ(message.rfind(dir.file(name), 0), 0u) << name << ": " << message;
   }
