@@ -43,6 +43,8 @@ add_library(pivotal_pipeline
   src/markups_read.cpp
   src/digitize_run.cpp
   src/digitize_output.cpp
+  src/triangle_distance.cpp
+  src/mesh_index.cpp
 )
 add_library(pivotal::pipeline ALIAS pivotal_pipeline)
 target_include_directories(pivotal_pipeline PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
@@ -68,3 +70,8 @@ add_library(pivotal::openigtlink ALIAS pivotal_openigtlink)
 target_include_directories(pivotal_openigtlink SYSTEM INTERFACE ${OpenIGTLink_INCLUDE_DIRS})
 target_link_libraries(pivotal_openigtlink INTERFACE ${PIVOTAL_OPENIGTLINK_LIBRARY} Threads::Threads)
 target_link_libraries(pivotal_pipeline PRIVATE pivotal::openigtlink)
+# Closest points on meshes: Embree 3's BVH (rtcPointQuery), parallel batches
+# with oneTBB. Both PRIVATE: mesh_index.h hides them behind a pimpl.
+find_package(embree 3 REQUIRED)
+find_package(TBB REQUIRED)
+target_link_libraries(pivotal_pipeline PRIVATE embree TBB::tbb)

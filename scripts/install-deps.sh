@@ -9,6 +9,7 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   libpcl-dev
   libopenigtlink-dev
+  libembree-dev libtbb-dev
 )
 if [ "${PIVOTAL_EXTRA_PACKAGES:-}" != "" ]; then
   # shellcheck disable=SC2206

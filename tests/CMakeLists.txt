@@ -46,3 +46,5 @@ add_dependencies(test_simulate_session pivotal)
 pivotal_add_test(test_igtl SOURCES test_igtl.cpp test_live_calibration.cpp igtl_test_server.cpp
   LIBS pivotal::pipeline pivotal::openigtlink nlohmann_json::nlohmann_json)
 add_dependencies(test_igtl pivotal)
+# Registration to meshes: closest points on triangles, surface ICP.
+pivotal_add_test(test_register_surface SOURCES test_mesh_index.cpp LIBS pivotal::pipeline)
