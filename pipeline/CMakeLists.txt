@@ -45,6 +45,9 @@ add_library(pivotal_pipeline
   src/digitize_output.cpp
   src/triangle_distance.cpp
   src/mesh_index.cpp
+  src/surface_registration.cpp
+  src/surface_init.cpp
+  src/weak_directions.cpp
 )
 add_library(pivotal::pipeline ALIAS pivotal_pipeline)
 target_include_directories(pivotal_pipeline PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include

@@ -47,4 +47,4 @@ pivotal_add_test(test_igtl SOURCES test_igtl.cpp test_live_calibration.cpp igtl_
   LIBS pivotal::pipeline pivotal::openigtlink nlohmann_json::nlohmann_json)
 add_dependencies(test_igtl pivotal)
 # Registration to meshes: closest points on triangles, surface ICP.
-pivotal_add_test(test_register_surface SOURCES test_mesh_index.cpp LIBS pivotal::pipeline)
+pivotal_add_test(test_register_surface SOURCES test_mesh_index.cpp test_surface_registration.cpp LIBS pivotal::pipeline)

@@ -9,6 +9,7 @@
 
 #include "pivotal/pipeline/mesh_index.h"
 #include "pivotal/pipeline/simulate_session.h"
+#include "surface_test_util.h"
 #include "test_util.h"
 
 namespace pivotal::pipeline {
@@ -50,19 +51,7 @@ double bruteMesh(const io::Mesh& m, const Eigen::Vector3d& p) {
 
 // An open, wavy height-field patch of 2·n² triangles over [0, 50]² mm.
 io::Mesh makePatch(int n) {
-  io::Mesh m;
-  for (int i = 0; i <= n; ++i)
-    for (int j = 0; j <= n; ++j) {
-      const double x = 50.0 * i / n, y = 50.0 * j / n;
-      m.vertices.emplace_back(x, y, 3.0 * std::sin(x / 8.0) * std::cos(y / 11.0));
-    }
-  auto id = [n](int i, int j) { return i * (n + 1) + j; };
-  for (int i = 0; i < n; ++i)
-    for (int j = 0; j < n; ++j) {
-      m.triangles.emplace_back(id(i, j), id(i + 1, j), id(i + 1, j + 1));
-      m.triangles.emplace_back(id(i, j), id(i + 1, j + 1), id(i, j + 1));
-    }
-  return m;
+  return test::heightFieldMesh(n, 50.0, [](double x, double y) { return 3.0 * std::sin(x / 8.0) * std::cos(y / 11.0); });
 }
 
 // Queries of every kind around a mesh: near the surface, exactly on edges and

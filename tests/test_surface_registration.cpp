@@ -1,0 +1,345 @@
+// Surface registration against known transforms: simulated sweeps (session
+// simulator) over the procedural phantom and the real LegoPhantom.stl, and
+// sampled sweeps over meshes built here (a plane, a cylinder) for the
+// degenerate cases. Accuracy, robustness to lift-offs and off-mesh points,
+// convergence basin, uncertainty consistency (NEES), tip radius, joint
+// landmarks and the global start.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <random>
+
+#include "pivotal/pipeline/mesh_index.h"
+#include "pivotal/pipeline/surface_registration.h"
+#include "surface_test_util.h"
+#include "test_util.h"
+
+namespace pivotal::pipeline {
+namespace {
+
+using test::errorVector;
+using test::sessionSweep;
+using test::transformError;
+
+constexpr double kDeg = 3.14159265358979323846 / 180.0;
+
+const io::Mesh& phantom() {
+  static const io::Mesh mesh = makePhantomMesh(60, 72);
+  return mesh;
+}
+const MeshIndex& phantomIndex() {
+  static const MeshIndex index(phantom());
+  return index;
+}
+
+// The truth moved by `angle_deg` about a random axis and `shift_mm` in a random direction.
+Eigen::Matrix4d perturbed(const Eigen::Isometry3d& truth, double angle_deg, double shift_mm, std::mt19937_64& rng) {
+  std::normal_distribution<double> g(0.0, 1.0);
+  const double ax = g(rng), ay = g(rng), az = g(rng);
+  const double tx = g(rng), ty = g(rng), tz = g(rng);
+  Eigen::Isometry3d d = Eigen::Isometry3d::Identity();
+  d.linear() = Eigen::AngleAxisd(angle_deg * kDeg, Eigen::Vector3d(ax, ay, az).normalized()).toRotationMatrix();
+  d.translation() = shift_mm * Eigen::Vector3d(tx, ty, tz).normalized();
+  // Rotate about the phantom's centre, as an initial guess would be off.
+  const Eigen::Isometry3d about = Eigen::Translation3d(Eigen::Vector3d(0, 0, 0)) * d;
+  return (about * truth).matrix();
+}
+
+io::Mesh planeMesh(int n, double size) {
+  return test::heightFieldMesh(n, size, [](double, double) { return 0.0; });
+}
+
+io::Mesh cylinderMesh(double radius, double length, int segments, int rings) {
+  io::Mesh m;
+  for (int r = 0; r <= rings; ++r)
+    for (int s = 0; s < segments; ++s) {
+      const double a = 2.0 * 3.14159265358979323846 * s / segments;
+      m.vertices.emplace_back(radius * std::cos(a), radius * std::sin(a), length * r / rings);
+    }
+  auto id = [segments](int r, int s) { return r * segments + (s % segments); };
+  for (int r = 0; r < rings; ++r)
+    for (int s = 0; s < segments; ++s) {
+      m.triangles.emplace_back(id(r, s), id(r, s + 1), id(r + 1, s + 1));
+      m.triangles.emplace_back(id(r, s), id(r + 1, s + 1), id(r + 1, s));
+    }
+  return m;
+}
+
+// A noisy sweep over the square [lo, hi]² of the plane z = 0, in the reference frame.
+std::vector<Eigen::Vector3d> planarSweep(const Eigen::Isometry3d& truth, int count, double lo, double hi,
+                                         double sigma, std::mt19937_64& rng) {
+  std::uniform_real_distribution<double> u(lo, hi);
+  std::normal_distribution<double> g(0.0, sigma);
+  std::vector<Eigen::Vector3d> pts;
+  for (int i = 0; i < count; ++i) {
+    const double x = u(rng), y = u(rng), nz = g(rng);
+    pts.push_back(truth.inverse() * Eigen::Vector3d(x, y, nz));
+  }
+  return pts;
+}
+
+SurfaceRegistrationSettings defaults() { return {}; }
+
+TEST(SurfaceRegistration, SettingsAreChecked) {
+  SurfaceRegistrationSettings s;
+  EXPECT_TRUE(s.check().empty());
+  s.kernel = "cauchy";
+  EXPECT_NE(s.check().find("kernel"), std::string::npos);
+  s = {};
+  s.levels = {3};
+  EXPECT_FALSE(s.check().empty());
+  s = {};
+  s.tip_radius_mm = -1.0;
+  EXPECT_FALSE(s.check().empty());
+  EXPECT_THROW(registerSurface(phantomIndex(), {Eigen::Vector3d::Zero()}, Eigen::Matrix4d::Identity(), defaults()),
+               std::invalid_argument);
+}
+
+TEST(SurfaceRegistration, NoisySweepOverPhantomIsAccurate) {
+  for (std::uint64_t seed = 1; seed <= 3; ++seed) {
+    const auto sweep = sessionSweep(phantom(), 0.1, 0.0, seed);
+    std::mt19937_64 rng(seed);
+    const auto r = registerSurface(phantomIndex(), sweep.points, perturbed(sweep.model_from_reference, 5.0, 5.0, rng),
+                                   defaults());
+    const auto [rot, tra] = transformError(r.model_from_reference, sweep.model_from_reference);
+    EXPECT_TRUE(r.converged) << seed;
+    EXPECT_LT(rot, 0.05) << seed;
+    EXPECT_LT(tra, 0.1) << seed;
+    // Residuals are the normal component of 0.1 mm isotropic noise.
+    EXPECT_NEAR(r.rms_mm, 0.1, 0.03) << seed;
+    EXPECT_GT(r.inlier_fraction, 0.85) << seed;
+    EXPECT_LE(r.median_mm, r.p95_mm);
+    EXPECT_LE(r.p95_mm, r.max_mm);
+    EXPECT_LT(std::abs(r.signed_mean_mm), 0.02) << seed;
+    EXPECT_TRUE(r.weak_directions.empty()) << r.weak_directions.front();
+    EXPECT_EQ(r.signed_distance_mm.size(), sweep.points.size());
+  }
+}
+
+TEST(SurfaceRegistration, RealLegoPhantom) {
+  PIVOTAL_REQUIRE_SHARED("plus/LegoPhantom.stl");
+  const io::Mesh mesh = io::readMesh((test::sharedData() / "plus/LegoPhantom.stl").string());
+  const MeshIndex index(mesh);
+  for (std::uint64_t seed = 1; seed <= 2; ++seed) {
+    const auto sweep = sessionSweep(mesh, 0.1, 0.0, seed, 0.0, 60);  // the bricks need wide coverage
+    std::mt19937_64 rng(seed);
+    const auto r =
+        registerSurface(index, sweep.points, perturbed(sweep.model_from_reference, 5.0, 5.0, rng), defaults());
+    const auto [rot, tra] = transformError(r.model_from_reference, sweep.model_from_reference);
+    EXPECT_LT(rot, 0.05) << seed;
+    EXPECT_LT(tra, 0.1) << seed;
+  }
+}
+
+TEST(SurfaceRegistration, LiftOffsAndOffMeshPointsDoNotPull) {
+  for (std::uint64_t seed = 11; seed <= 13; ++seed) {
+    const auto clean = sessionSweep(phantom(), 0.1, 0.0, seed);
+    const auto dirty = sessionSweep(phantom(), 0.1, 0.2, seed);  // the same clean points + 20% outliers
+    std::mt19937_64 rng(seed);
+    const Eigen::Matrix4d start = perturbed(clean.model_from_reference, 5.0, 5.0, rng);
+    const auto rc = registerSurface(phantomIndex(), clean.points, start, defaults());
+    const auto rd = registerSurface(phantomIndex(), dirty.points, start, defaults());
+    const auto [rot_c, tra_c] = transformError(rc.model_from_reference, clean.model_from_reference);
+    const auto [rot_d, tra_d] = transformError(rd.model_from_reference, dirty.model_from_reference);
+    EXPECT_LE(rot_d, std::max(2.0 * rot_c, rot_c + 0.01)) << seed << " clean " << rot_c;
+    EXPECT_LE(tra_d, std::max(2.0 * tra_c, tra_c + 0.02)) << seed << " clean " << tra_c;
+    // Most outliers are rejected, most clean points kept.
+    std::size_t out_used = 0, out_far = 0, in_used = 0, in_total = 0;
+    for (std::size_t i = 0; i < dirty.points.size(); ++i) {
+      const bool far = std::abs(rd.signed_distance_mm[i]) > 1.0;
+      if (dirty.outlier[i]) {
+        out_far += far;
+        out_used += far && rd.inlier[i];
+      } else {
+        ++in_total;
+        in_used += rd.inlier[i];
+      }
+    }
+    EXPECT_EQ(out_used, 0u) << "outliers more than 1 mm off the surface kept";
+    EXPECT_GT(out_far, 0u);
+    EXPECT_GT(static_cast<double>(in_used), 0.85 * static_cast<double>(in_total));
+  }
+}
+
+TEST(SurfaceRegistration, ConvergesFromStartsWithin15DegAnd15mm) {
+  const int trials = test::scaled(40, 20);
+  int ok = 0;
+  for (int k = 0; k < trials; ++k) {
+    const auto seed = static_cast<std::uint64_t>(100 + k);
+    const auto sweep = sessionSweep(phantom(), 0.1, 0.1, seed);
+    std::mt19937_64 rng(seed);
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    const double angle = 15.0 * u(rng);
+    const double shift = 15.0 * u(rng);
+    const auto r = registerSurface(phantomIndex(), sweep.points,
+                                   perturbed(sweep.model_from_reference, angle, shift, rng), defaults());
+    const auto [rot, tra] = transformError(r.model_from_reference, sweep.model_from_reference);
+    ok += rot < 0.1 && tra < 0.2;
+  }
+  EXPECT_GE(ok, static_cast<int>(std::ceil(0.95 * trials))) << ok << " of " << trials;
+}
+
+TEST(SurfaceRegistration, ReportedUncertaintyMatchesActualError) {
+  // NEES = εᵀ Σ⁻¹ ε over seeds: χ² with 6 degrees of freedom when Σ is right.
+  const int trials = test::scaled(40, 20);
+  double nees = 0.0;
+  Eigen::Matrix<double, 6, 1> z2 = Eigen::Matrix<double, 6, 1>::Zero();
+  for (int k = 0; k < trials; ++k) {
+    const auto seed = static_cast<std::uint64_t>(500 + k);
+    const auto sweep = sessionSweep(phantom(), 0.2, 0.0, seed);
+    std::mt19937_64 rng(seed);
+    const auto r = registerSurface(phantomIndex(), sweep.points, perturbed(sweep.model_from_reference, 3.0, 3.0, rng),
+                                   defaults());
+    const auto e = errorVector(r.model_from_reference, sweep.model_from_reference);
+    nees += e.dot(r.covariance.ldlt().solve(e));
+    z2 += e.cwiseAbs2().cwiseQuotient(r.covariance.diagonal());
+  }
+  nees /= trials;
+  z2 /= trials;
+  std::printf("mean NEES %.2f (6 expected), per-axis mean z² %.2f %.2f %.2f %.2f %.2f %.2f\n", nees, z2(0), z2(1),
+              z2(2), z2(3), z2(4), z2(5));
+  // 40 trials: the mean of χ²₆ has a standard deviation of 0.55, of χ²₁ 0.22.
+  EXPECT_GT(nees, 6.0 * 0.6) << "covariance too pessimistic";
+  EXPECT_LT(nees, 6.0 * 1.4) << "covariance too optimistic";
+  for (int i = 0; i < 6; ++i) {
+    EXPECT_GT(z2(i), 0.4) << i;
+    EXPECT_LT(z2(i), 2.0) << i;
+  }
+}
+
+TEST(SurfaceRegistration, TipRadiusIsAccountedFor) {
+  const double radius = 1.5;
+  const auto sweep = sessionSweep(phantom(), 0.0, 0.0, 3, radius);
+  std::mt19937_64 rng(3);
+  const Eigen::Matrix4d start = perturbed(sweep.model_from_reference, 4.0, 4.0, rng);
+  SurfaceRegistrationSettings s;
+  s.tip_radius_mm = radius;
+  const auto r = registerSurface(phantomIndex(), sweep.points, start, s);
+  const auto [rot, tra] = transformError(r.model_from_reference, sweep.model_from_reference);
+  EXPECT_LT(rot, 1e-3);
+  EXPECT_LT(tra, 1e-3);
+  EXPECT_LT(r.rms_mm, 1e-3);
+  // Not exactly 0 everywhere: where the surface is concave, a ball centre
+  // placed one radius along one face's normal is nearer to the next face.
+  EXPECT_LT(r.max_mm, 0.02);
+  EXPECT_LT(r.median_mm, 1e-4);
+  // Ignoring the radius leaves the sweep outside the surface and the transform off.
+  const auto ignored = registerSurface(phantomIndex(), sweep.points, start, defaults());
+  const auto [rot_i, tra_i] = transformError(ignored.model_from_reference, sweep.model_from_reference);
+  EXPECT_GT(ignored.signed_mean_mm, 0.5);
+  EXPECT_GT(tra_i, 0.3);
+  std::printf("tip radius ignored: signed mean %.3f mm, rms %.3f mm, error %.3f deg %.3f mm\n", ignored.signed_mean_mm,
+              ignored.rms_mm, rot_i, tra_i);
+}
+
+TEST(SurfaceRegistration, PlanarSweepWarnsWhichDirectionsAreWeak) {
+  const io::Mesh plane = planeMesh(40, 100.0);
+  const MeshIndex index(plane);
+  Eigen::Isometry3d truth = Eigen::Isometry3d::Identity();
+  truth.linear() = Eigen::AngleAxisd(0.3, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+  truth.translation() = Eigen::Vector3d(10, -20, 30);
+  std::mt19937_64 rng(4);
+  const auto pts = planarSweep(truth, 800, 25.0, 75.0, 0.05, rng);
+  const auto r = registerSurface(index, pts, perturbed(truth, 2.0, 2.0, rng), defaults());
+  ASSERT_EQ(r.weak_directions.size(), 2u);
+  EXPECT_EQ(r.weak_directions[0], "translation in the plane perpendicular to z");
+  EXPECT_EQ(r.weak_directions[1].rfind("rotation about z through", 0), 0u) << r.weak_directions[1];
+  bool warned = false;
+  for (const auto& w : r.warnings) warned |= w.find("does not constrain") != std::string::npos;
+  EXPECT_TRUE(warned);
+  // The constrained directions still come out: the plane is z = 0.
+  for (std::size_t i = 0; i < pts.size(); i += 50)
+    EXPECT_NEAR((Eigen::Isometry3d(r.model_from_reference) * pts[i]).z(), (truth * pts[i]).z(), 0.05);
+  // Unconstrained directions get a large reported uncertainty.
+  EXPECT_GT(std::sqrt(r.covariance_at_centroid(2, 2)), 1.0);  // rotation about z [rad]
+}
+
+TEST(SurfaceRegistration, CylinderSweepWarnsAboutItsAxis) {
+  const io::Mesh tube = cylinderMesh(25.0, 200.0, 96, 40);
+  const MeshIndex index(tube);
+  Eigen::Isometry3d truth = Eigen::Isometry3d::Identity();
+  truth.linear() = Eigen::AngleAxisd(-0.5, Eigen::Vector3d(0, 1, 1).normalized()).toRotationMatrix();
+  truth.translation() = Eigen::Vector3d(-5, 40, 12);
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> a(0.0, 3.0), z(60.0, 140.0);
+  std::normal_distribution<double> g(0.0, 0.05);
+  std::vector<Eigen::Vector3d> pts;
+  for (int i = 0; i < 800; ++i) {
+    const double t = a(rng), h = z(rng), dr = g(rng);
+    pts.push_back(truth.inverse() * Eigen::Vector3d((25.0 + dr) * std::cos(t), (25.0 + dr) * std::sin(t), h));
+  }
+  const auto r = registerSurface(index, pts, perturbed(truth, 1.0, 1.0, rng), defaults());
+  ASSERT_EQ(r.weak_directions.size(), 2u) << r.weak_directions.front();
+  EXPECT_EQ(r.weak_directions[0], "translation along z");
+  EXPECT_EQ(r.weak_directions[1].rfind("rotation about z through (", 0), 0u) << r.weak_directions[1];
+  // The axis passes through x = y = 0.
+  double x = 99.0, y = 99.0;
+  ASSERT_EQ(std::sscanf(r.weak_directions[1].c_str(), "rotation about z through (%lf, %lf", &x, &y), 2);
+  EXPECT_NEAR(x, 0.0, 0.5);
+  EXPECT_NEAR(y, 0.0, 0.5);
+}
+
+TEST(SurfaceRegistration, JointLandmarksConstrainAPlanarSweep) {
+  const io::Mesh plane = planeMesh(40, 100.0);
+  const MeshIndex index(plane);
+  Eigen::Isometry3d truth = Eigen::Isometry3d::Identity();
+  truth.linear() = Eigen::AngleAxisd(0.7, Eigen::Vector3d(-1, 2, 0.5).normalized()).toRotationMatrix();
+  truth.translation() = Eigen::Vector3d(3, 2, 1);
+  std::mt19937_64 rng(6);
+  const auto pts = planarSweep(truth, 1500, 20.0, 80.0, 0.1, rng);
+  std::normal_distribution<double> g(0.0, 0.1);
+  std::vector<LandmarkPair> lms;
+  const Eigen::Vector3d corners[3] = {{10, 10, 0}, {90, 15, 0}, {40, 90, 0}};
+  for (int k = 0; k < 3; ++k) {
+    const double ex = g(rng), ey = g(rng), ez = g(rng);
+    lms.push_back({"L" + std::to_string(k + 1), truth.inverse() * (corners[k] + 3.0 * Eigen::Vector3d(ex, ey, ez)),
+                   corners[k], 1.0});
+  }
+  SurfaceRegistrationSettings s;
+  s.landmark_sigma_mm = 0.3;
+  const auto r = registerSurface(index, pts, perturbed(truth, 3.0, 3.0, rng), s, lms);
+  const auto [rot, tra] = transformError(r.model_from_reference, truth);
+  EXPECT_LT(rot, 1.0);
+  EXPECT_LT(tra, 2.0);
+  ASSERT_EQ(r.landmark_residual_mm.size(), 3u);
+  EXPECT_GT(r.landmark_rms_mm, 0.0);
+  // The plane pins rotation about x and y and translation along z; the
+  // landmarks give the rest: both contribute to both blocks.
+  EXPECT_GT(r.landmark_share_translation.x(), 0.99);
+  EXPECT_GT(r.landmark_share_translation.y(), 0.99);
+  EXPECT_LT(r.landmark_share_translation.z(), 0.05);
+  EXPECT_GT(r.landmark_share_rotation.z(), 0.99);
+  EXPECT_LT(r.landmark_share_rotation.x(), 0.05);
+  // The joint covariance is finite in every direction.
+  EXPECT_LT(std::sqrt(r.covariance_at_centroid(2, 2)) / kDeg, 5.0);
+}
+
+TEST(SurfaceRegistration, GlobalStartOnAFullSweep) {
+  // Points over the whole phantom, in an arbitrary pose: no initial guess.
+  std::mt19937_64 rng(8);
+  std::uniform_int_distribution<std::size_t> v(0, phantom().vertices.size() - 1);
+  int ok = 0;
+  const int trials = 4;
+  for (int k = 0; k < trials; ++k) {
+    Eigen::Isometry3d truth = Eigen::Isometry3d::Identity();
+    std::normal_distribution<double> g(0.0, 1.0);
+    const double ax = g(rng), ay = g(rng), az = g(rng);
+    truth.linear() = Eigen::AngleAxisd(2.5 * (k + 1) / trials, Eigen::Vector3d(ax, ay, az).normalized()).toRotationMatrix();
+    truth.translation() = Eigen::Vector3d(100.0 * k, -50, 20);
+    std::vector<Eigen::Vector3d> pts;
+    for (int i = 0; i < 1500; ++i) {
+      const Eigen::Vector3d p = phantom().vertices[v(rng)];
+      const double nx = g(rng), ny = g(rng), nz = g(rng);
+      pts.push_back(truth.inverse() * (p + 0.1 * Eigen::Vector3d(nx, ny, nz)));
+    }
+    const auto r = registerSurfaceGlobal(phantomIndex(), phantom(), pts, defaults());
+    const auto [rot, tra] = transformError(r.model_from_reference, truth);
+    EXPECT_EQ(r.init, "global");
+    ok += rot < 0.1 && tra < 0.2;
+  }
+  EXPECT_EQ(ok, trials);
+}
+
+}  // namespace
+}  // namespace pivotal::pipeline
