@@ -7,6 +7,7 @@ add_executable(pivotal
   cmd_digitize.cpp
   source_options.cpp
   cmd_record.cpp
+  cmd_register.cpp
   cmd_simulate.cpp
   cmd_simulate_session.cpp
 )

@@ -10,6 +10,7 @@ namespace pivotal::app {
 int RunCalibrate(int argc, char** argv);
 int RunDigitize(int argc, char** argv);
 int RunRecord(int argc, char** argv);
+int RunRegister(int argc, char** argv);
 int RunSimulate(int argc, char** argv);
 }  // namespace pivotal::app
 
@@ -25,6 +26,7 @@ constexpr Command kCommands[] = {
     {"calibrate", pivotal::app::RunCalibrate, "pivot calibration of a tracked pointer from a recording"},
     {"digitize", pivotal::app::RunDigitize, "tip points: labelled landmarks or surface sweeps"},
     {"record", pivotal::app::RunRecord, "record any source into a PLUS sequence metafile"},
+    {"register", pivotal::app::RunRegister, "landmarks and/or a sweep onto a model: transform and accuracy"},
     {"simulate", pivotal::app::RunSimulate, "synthetic recordings with known ground truth"},
 };
 

@@ -43,6 +43,11 @@ add_library(pivotal_pipeline
   src/markups_read.cpp
   src/digitize_run.cpp
   src/digitize_output.cpp
+  src/landmark_registration.cpp
+  src/landmark_files.cpp
+  src/itk_transform.cpp
+  src/register_run.cpp
+  src/register_output.cpp
 )
 add_library(pivotal::pipeline ALIAS pivotal_pipeline)
 target_include_directories(pivotal_pipeline PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include

@@ -46,3 +46,7 @@ add_dependencies(test_simulate_session pivotal)
 pivotal_add_test(test_igtl SOURCES test_igtl.cpp test_live_calibration.cpp igtl_test_server.cpp
   LIBS pivotal::pipeline pivotal::openigtlink nlohmann_json::nlohmann_json)
 add_dependencies(test_igtl pivotal)
+# The registration stage: landmark registration, its files, ITK transforms, `pivotal register`.
+pivotal_add_test(test_register SOURCES test_register_landmarks.cpp test_register_files.cpp test_register_cli.cpp
+  LIBS pivotal::pipeline nlohmann_json::nlohmann_json)
+add_dependencies(test_register pivotal)

@@ -1,7 +1,9 @@
 // Reading labelled points: Slicer .mrk.json and .fcsv, and pivotal's own
 // landmark JSON, each with the space it declares.
 
+#include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <fstream>
 #include <sstream>
 
@@ -48,6 +50,12 @@ std::string stringAt(const json& obj, const char* key, const std::string& path, 
   if (!obj.contains(key)) return {};
   if (!obj[key].is_string()) throwInputError(path, 0, ptr + "/" + key + ": expected a string");
   return obj[key].get<std::string>();
+}
+
+double optionalNumber(const json& obj, const char* key, const std::string& path, const std::string& ptr) {
+  if (!obj.contains(key) || obj[key].is_null()) return std::numeric_limits<double>::quiet_NaN();
+  if (!obj[key].is_number()) throwInputError(path, 0, ptr + "/" + key + ": expected a number");
+  return obj[key].get<double>();
 }
 
 MarkupSet readMrkJson(const std::string& path) {
@@ -100,7 +108,10 @@ MarkupSet readLandmarkJson(const std::string& path) {
     const std::string ptr = "/landmarks/" + std::to_string(i);
     if (!l.is_object()) throwInputError(path, 0, ptr + ": expected an object");
     if (!l.contains("position_mm")) throwInputError(path, 0, ptr + "/position_mm: missing");
-    set.points.push_back({stringAt(l, "label", path, ptr), position(l["position_mm"], path, ptr + "/position_mm"), {}});
+    MarkupPoint p{stringAt(l, "label", path, ptr), position(l["position_mm"], path, ptr + "/position_mm"), {}};
+    p.uncertainty_mm = optionalNumber(l, "uncertainty_mm", path, ptr);
+    p.systematic_uncertainty_mm = optionalNumber(l, "systematic_uncertainty_mm", path, ptr);
+    set.points.push_back(p);
   }
   return set;
 }
@@ -180,6 +191,61 @@ MarkupSet readFcsv(const std::string& path) {
   return set;
 }
 
+// label,x,y,z per line; a first line that is not numbers is a header naming
+// the columns (label or name, x, y, z, in any order). No declared space.
+MarkupSet readLandmarkCsv(const std::string& path) {
+  std::istringstream in(slurp(path));
+  MarkupSet set;
+  int cl = 0, cx = 1, cy = 2, cz = 3;
+  bool first = true;
+  std::string line;
+  for (std::int64_t n = 1; std::getline(in, line); ++n) {
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    if (n == 1 && line.rfind("\xEF\xBB\xBF", 0) == 0) line.erase(0, 3);  // UTF-8 BOM
+    const std::string text(detail::trim(line));
+    if (text.empty() || text[0] == '#') continue;
+    std::vector<std::string> f = splitCsv(line, path, n);
+    for (std::string& v : f) v = std::string(detail::trim(v));
+    const auto number = [&](int c, double* out) {
+      if (c < 0 || static_cast<std::size_t>(c) >= f.size()) return false;
+      const std::string& v = f[static_cast<std::size_t>(c)];
+      char* end = nullptr;
+      *out = std::strtod(v.c_str(), &end);
+      return !v.empty() && *end == '\0' && std::isfinite(*out);
+    };
+    double x = 0, y = 0, z = 0;
+    if (first) {
+      first = false;
+      if (!number(cx, &x)) {  // a header row
+        cl = cx = cy = cz = -1;
+        for (std::size_t i = 0; i < f.size(); ++i) {
+          const std::string h = detail::toLower(f[i]);
+          const int ii = static_cast<int>(i);
+          if (h == "label" || h == "name") cl = ii;
+          else if (h == "x" || h == "x_mm") cx = ii;
+          else if (h == "y" || h == "y_mm") cy = ii;
+          else if (h == "z" || h == "z_mm") cz = ii;
+        }
+        if (cl < 0 || cx < 0 || cy < 0 || cz < 0)
+          throwInputError(path, n, "header row must name the columns label, x, y and z");
+        continue;
+      }
+    }
+    const std::size_t need = static_cast<std::size_t>(std::max({cl, cx, cy, cz})) + 1;
+    if (f.size() < need)
+      throwInputError(path, n, "expected " + std::to_string(need) + " fields (label,x,y,z), got " + std::to_string(f.size()));
+    const char* names[] = {"x", "y", "z"};
+    const int cols[] = {cx, cy, cz};
+    double* outs[] = {&x, &y, &z};
+    for (int k = 0; k < 3; ++k)
+      if (!number(cols[k], outs[k]))
+        throwInputError(path, n, std::string("column ") + names[k] + ": '" + f[static_cast<std::size_t>(cols[k])] +
+                                     "' is not a number");
+    set.points.push_back({f[static_cast<std::size_t>(cl)], Eigen::Vector3d(x, y, z), {}});
+  }
+  return set;
+}
+
 }  // namespace
 
 MarkupSet readMarkups(const std::string& path) {
@@ -187,7 +253,8 @@ MarkupSet readMarkups(const std::string& path) {
   if (ext == ".mrk.json") return readMrkJson(path);
   if (ext == ".fcsv") return readFcsv(path);
   if (ext == ".json") return readLandmarkJson(path);
-  throwInputError(path, 0, "unknown landmark file type '" + ext + "' (.mrk.json, .fcsv or .json)");
+  if (ext == ".csv") return readLandmarkCsv(path);
+  throwInputError(path, 0, "unknown landmark file type '" + ext + "' (.mrk.json, .fcsv, .json or .csv)");
 }
 
 }  // namespace pivotal::io

@@ -3,6 +3,7 @@
 // Slicer markups") and in pivotal's own landmark JSON, for the digitizing
 // stage to write and the registration stage to read.
 
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -14,6 +15,9 @@ struct MarkupPoint {
   std::string label;
   Eigen::Vector3d position_mm = Eigen::Vector3d::Zero();
   std::string description;
+  /// pivotal's landmark JSON only (`uncertainty_mm`, `systematic_uncertainty_mm`), else NaN.
+  double uncertainty_mm = std::numeric_limits<double>::quiet_NaN();
+  double systematic_uncertainty_mm = std::numeric_limits<double>::quiet_NaN();
 };
 
 struct MarkupSet {
@@ -36,8 +40,9 @@ void writeMarkupsJson(const std::string& path, const MarkupSet& set);
 void writeFcsv(const std::string& path, const MarkupSet& set);
 
 /// Reads `.mrk.json`, `.fcsv` (v4.11 columns or Slicer 3's label,x,y,z,sel,vis;
-/// CoordinateSystem 0/1/RAS/LPS, absent = RAS) or pivotal's landmark `.json`,
-/// by extension. Throws InputError naming the file and line or JSON pointer.
+/// CoordinateSystem 0/1/RAS/LPS, absent = RAS), pivotal's landmark `.json` or
+/// a `.csv` of label,x,y,z (a header row naming label|name, x, y, z allowed;
+/// no declared space), by extension. Throws InputError naming the file and line or JSON pointer.
 MarkupSet readMarkups(const std::string& path);
 
 }  // namespace pivotal::io

@@ -1,0 +1,59 @@
+// pivotal register [--landmarks DIGITIZED --model-landmarks MODEL] [--sweep CLOUD --mesh MESH] [--init M.txt] -o OUT ...
+#include <iostream>
+
+#include <CLI/CLI.hpp>
+
+#include "cli_common.h"
+#include "pivotal/pipeline/register_run.h"
+
+namespace pivotal::app {
+
+int RunRegister(int argc, char** argv) {
+  CLI::App app{"Registration: where the model is in the reference frame (model_from_reference), from labelled "
+               "landmarks (paired points) and/or a surface sweep onto a mesh, with FRE, FLE, predicted TRE, "
+               "leave-one-out errors and the transform's uncertainty.",
+               "pivotal register"};
+  pipeline::RegisterInput in;
+  std::vector<std::string> outputs;
+  double fle = -1.0;
+  app.add_option("--landmarks", in.landmarks, "digitized landmarks: what pivotal digitize wrote (.json, .mrk.json, .fcsv), or .csv");
+  app.add_option("--model-landmarks", in.model_landmarks, "the same labels on the model: .mrk.json, .fcsv, .json, .csv label,x,y,z");
+  app.add_option("--sweep", in.sweep, "surface sweep cloud (.pcd, .ply) from pivotal digitize --mode sweep");
+  app.add_option("--mesh", in.mesh, "reference mesh (.stl, .ply, .obj, .vtk); also gives the default TRE targets");
+  app.add_option("--mesh-units", in.mesh_units, "unit of the mesh's numbers: mm, cm, m, in")->capture_default_str();
+  app.add_option("--init", in.init, "starting model_from_reference for surface registration: 4 rows of 4 numbers");
+  app.add_option("--tool-file", in.tool_file, "tool.json (tip offset covariance: the systematic TRE part; tip radius)");
+  app.add_option("--tool", in.tool, "tool name when the tool file is a PLUS XML with several");
+  app.add_option("--targets", in.targets, "TRE targets in model space (any landmark file); default: mesh centroid and "
+                                          "bounding-box corners, or the landmarks' centroid");
+  app.add_flag("--scale", in.scale, "similarity transform (rigid + one scale)");
+  app.add_option("--fle-mm", fle, "fiducial localisation error (RMS 3D) [mm]; default: estimated from FRE");
+  app.add_option("--collinearity-threshold", in.collinearity_threshold,
+                 "refuse when line_spread_ratio (RMS distance from the best-fit line / RMS spread along it) is below")
+      ->capture_default_str();
+  app.add_option("--confidence", in.confidence_level, "level of the FLE interval")->capture_default_str();
+  app.add_option("-o,--output", outputs, "outputs by extension: registration .json; ITK transform .tfm/.txt for 3D "
+                                         "Slicer; registered landmarks .mrk.json")
+      ->required();
+  app.add_flag("-q,--quiet", "no summary on stderr");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e) == 0 ? kExitOk : kExitBadInput;
+  }
+  return guarded("register", [&] {
+    if (app.count("--fle-mm") > 0) {
+      if (!(fle > 0.0)) throw std::invalid_argument("--fle-mm must be positive");
+      in.fle_mm = fle;
+    }
+    if (!(in.confidence_level > 0.0 && in.confidence_level < 1.0))
+      throw std::invalid_argument("--confidence must lie between 0 and 1");
+    for (const auto& o : outputs) pipeline::checkRegisterOutput(o);
+    const pipeline::RegisterRun run = pipeline::runRegistration(in);
+    for (const auto& o : outputs) pipeline::writeRegisterOutput(run, o);
+    if (app.count("--quiet") == 0) std::cerr << pipeline::registrationSummary(run);
+    return run.solved ? kExitOk : kExitFailed;
+  });
+}
+
+}  // namespace pivotal::app

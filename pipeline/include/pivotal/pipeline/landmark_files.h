@@ -1,0 +1,30 @@
+#pragma once
+// Landmark files for registration, each converted to the side's one space:
+// model landmarks to the model space (LPS: the numbers of a mesh file as
+// written, which 3D Slicer reads as LPS), digitized landmarks to tracker-side
+// numbers (what Slicer shows unchanged in RAS, DESIGN.md).
+
+#include <string>
+#include <vector>
+
+#include "pivotal/pipeline/landmark_registration.h"
+
+namespace pivotal::pipeline {
+
+enum class LandmarkSide {
+  kModel,      ///< declared RAS flipped to LPS; no declared space (JSON, CSV): as written
+  kDigitized,  ///< declared LPS flipped to RAS (tracker-side numbers); no declared space: as written
+};
+
+struct LandmarkFile {
+  std::vector<LabeledPoint> points;  ///< in the side's space
+  std::string declared_space;        ///< "RAS", "LPS" or "" as the file says
+  std::string frame;                 ///< pivotal's landmark JSON: "tracker" or the reference's name
+};
+
+/// `.mrk.json`, `.fcsv`, pivotal's landmark `.json` (what `pivotal digitize`
+/// writes) or `.csv` label,x,y,z (header row allowed). Throws io::InputError
+/// naming the file and line or JSON pointer.
+LandmarkFile readLandmarkFile(const std::string& path, LandmarkSide side = LandmarkSide::kModel);
+
+}  // namespace pivotal::pipeline

@@ -1,0 +1,143 @@
+// The registration stage: inputs, landmark registration, and the seam where
+// surface registration joins.
+
+#include "pivotal/pipeline/register_run.h"
+
+#include <cmath>
+#include <sstream>
+#include <stdexcept>
+
+#include "pivotal/io/error.h"
+#include "pivotal/io/matrix_reader.h"
+#include "pivotal/io/mesh_io.h"
+#include "pivotal/io/tool_file.h"
+#include "pivotal/pipeline/landmark_files.h"
+
+namespace pivotal::pipeline {
+namespace {
+
+// TRE targets of a mesh: its surface (area-weighted) centroid and the 8
+// corners of its bounding box, in the model space.
+std::vector<std::pair<std::string, Eigen::Vector3d>> meshTargets(const io::Mesh& mesh) {
+  Eigen::Vector3d c = Eigen::Vector3d::Zero();
+  double area = 0.0;
+  for (const Eigen::Vector3i& t : mesh.triangles) {
+    const Eigen::Vector3d& a = mesh.vertices[static_cast<std::size_t>(t[0])];
+    const Eigen::Vector3d& b = mesh.vertices[static_cast<std::size_t>(t[1])];
+    const Eigen::Vector3d& d = mesh.vertices[static_cast<std::size_t>(t[2])];
+    const double w = 0.5 * (b - a).cross(d - a).norm();
+    c += w * (a + b + d) / 3.0;
+    area += w;
+  }
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
+  for (const Eigen::Vector3d& v : mesh.vertices) {
+    lo = lo.cwiseMin(v);
+    hi = hi.cwiseMax(v);
+  }
+  std::vector<std::pair<std::string, Eigen::Vector3d>> out;
+  out.emplace_back("mesh centroid", c / area);
+  for (int k = 0; k < 8; ++k) {
+    const Eigen::Vector3d p((k & 1) ? hi.x() : lo.x(), (k & 2) ? hi.y() : lo.y(), (k & 4) ? hi.z() : lo.z());
+    out.emplace_back(std::string("bbox corner ") + ((k & 1) ? "x+" : "x-") + ((k & 2) ? "y+" : "y-") +
+                         ((k & 4) ? "z+" : "z-"),
+                     p);
+  }
+  return out;
+}
+
+}  // namespace
+
+Eigen::Matrix4d readTransformMatrix(const std::string& path) {
+  io::MatrixReader reader(path, "Init");
+  io::Frame frame;
+  if (!reader.next(frame)) io::throwInputError(path, 0, "no 4x4 matrix in the file");
+  const io::ToolSample& s = frame.tools.at(0);
+  if (s.status != PoseStatus::kOk)
+    io::throwInputError(path, frame.line, std::string("not a rigid transform (") + toString(s.status) + ")");
+  io::Frame more;
+  if (reader.next(more)) io::throwInputError(path, more.line, "more than one matrix (expected one model_from_reference)");
+  return s.tracker_from_tool.matrix();
+}
+
+RegisterRun runRegistration(const RegisterInput& input) {
+  RegisterRun run;
+  run.input = input;
+  const bool with_landmarks = !input.landmarks.empty() || !input.model_landmarks.empty();
+  const bool with_surface = !input.sweep.empty();
+  if (!input.landmarks.empty() != !input.model_landmarks.empty())
+    throw std::invalid_argument("--landmarks and --model-landmarks go together");
+  if (with_surface && input.mesh.empty()) throw std::invalid_argument("--sweep needs --mesh");
+  if (!with_landmarks && !with_surface)
+    throw std::invalid_argument("nothing to register: give --landmarks with --model-landmarks, or --sweep with --mesh");
+  if (!(input.collinearity_threshold >= 0.0)) throw std::invalid_argument("--collinearity-threshold must be >= 0");
+  if (!std::isnan(input.fle_mm) && !(input.fle_mm > 0.0)) throw std::invalid_argument("--fle-mm must be positive");
+
+  if (!input.init.empty()) run.init = readTransformMatrix(input.init);
+  std::optional<io::ToolCalibration> tool;
+  if (!input.tool_file.empty()) {
+    tool = io::readToolFile(input.tool_file, input.tool);
+    run.tip_radius_mm = tool->tip_radius_mm;
+    for (const auto& w : tool->warnings) run.warnings.push_back(input.tool_file + ": " + w);
+  }
+  std::optional<io::Mesh> mesh;
+  if (!input.mesh.empty()) {
+    io::MeshReadOptions mo;
+    mo.units = input.mesh_units;
+    if (const std::string problem = mo.check(); !problem.empty()) throw std::invalid_argument("--mesh-units: " + problem);
+    mesh = io::readMesh(input.mesh, mo);
+    // One model space: LPS, as Slicer reads a mesh without a SPACE tag.
+    if (mesh->declared_space == "RAS")
+      for (Eigen::Vector3d& v : mesh->vertices) v = Eigen::Vector3d(-v.x(), -v.y(), v.z());
+    if (io::probablyWrongUnits(*mesh))
+      run.warnings.push_back(input.mesh + ": less than 1 mm across; is it in metres? (--mesh-units m)");
+  }
+
+  if (with_landmarks) {
+    const LandmarkFile dig = readLandmarkFile(input.landmarks, LandmarkSide::kDigitized);
+    const LandmarkFile mod = readLandmarkFile(input.model_landmarks, LandmarkSide::kModel);
+    run.digitized = dig.points;
+    run.reference_frame = dig.frame;
+    LandmarkRegistrationOptions opt;
+    opt.allow_scale = input.scale;
+    opt.fle_mm = input.fle_mm;
+    opt.collinearity_threshold = input.collinearity_threshold;
+    opt.collinearity_warning = std::max(opt.collinearity_warning, input.collinearity_threshold);
+    opt.confidence_level = input.confidence_level;
+    if (tool && tool->has_covariance) opt.tip_offset_covariance_mm2 = tool->tip_offset_covariance_mm2;
+    if (!input.targets.empty()) {
+      for (const LabeledPoint& p : readLandmarkFile(input.targets, LandmarkSide::kModel).points)
+        opt.targets.emplace_back(p.label, p.position_mm);
+      if (opt.targets.empty()) io::throwInputError(input.targets, 0, "no targets in the file");
+    } else if (mesh) {
+      opt.targets = meshTargets(*mesh);
+    }
+    if (run.tip_radius_mm > 0.0)
+      run.warnings.push_back("tip radius " + std::to_string(run.tip_radius_mm) +
+                             " mm: digitized landmarks are ball centres; model landmarks on the surface (not in divots) "
+                             "sit one radius away along the normal, which adds to FRE");
+    try {
+      run.landmarks = registerLandmarks(dig.points, mod.points, opt);
+    } catch (const RegistrationRefused& e) {
+      run.refusal = e.what();
+      run.method = input.scale ? "landmarks-similarity" : "landmarks";
+      return run;
+    }
+    run.model_from_reference = run.landmarks->model_from_reference;
+    run.covariance = run.landmarks->covariance;
+    run.method = input.scale ? "landmarks-similarity" : "landmarks";
+    for (const auto& w : run.landmarks->warnings) run.warnings.push_back(w);
+    run.solved = true;
+  }
+  if (with_surface) {
+    // Surface registration (sweep onto mesh) joins here: initialised from the
+    // landmark result when there is one, else from run.init, it fills the
+    // surface part of the run and replaces model_from_reference, covariance
+    // and method.
+    throw std::invalid_argument("surface registration (--sweep) is not built in this version");
+  }
+  if (run.init && with_landmarks)
+    run.warnings.push_back("--init is the starting point of surface registration; the landmark registration needs none");
+  return run;
+}
+
+}  // namespace pivotal::pipeline
