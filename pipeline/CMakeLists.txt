@@ -43,6 +43,11 @@ add_library(pivotal_pipeline
   src/markups_read.cpp
   src/digitize_run.cpp
   src/digitize_output.cpp
+  src/landmark_registration.cpp
+  src/landmark_files.cpp
+  src/itk_transform.cpp
+  src/register_run.cpp
+  src/register_output.cpp
   src/triangle_distance.cpp
   src/mesh_index.cpp
   src/surface_registration.cpp
