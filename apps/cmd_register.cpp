@@ -1,9 +1,11 @@
 // pivotal register [--landmarks DIGITIZED --model-landmarks MODEL] [--sweep CLOUD --mesh MESH] [--init M.txt] -o OUT ...
 #include <iostream>
+#include <sstream>
 
 #include <CLI/CLI.hpp>
 
 #include "cli_common.h"
+#include "pivotal/io/atomic_file.h"
 #include "pivotal/pipeline/register_run.h"
 
 namespace pivotal::app {
@@ -32,6 +34,29 @@ int RunRegister(int argc, char** argv) {
                  "refuse when line_spread_ratio (RMS distance from the best-fit line / RMS spread along it) is below")
       ->capture_default_str();
   app.add_option("--confidence", in.confidence_level, "level of the FLE interval")->capture_default_str();
+  // Surface registration (ICP to the mesh).
+  double tip_radius = -1.0;
+  std::string levels;
+  app.add_option("--tip-radius-mm", tip_radius, "ball tip radius [mm]; default: the tool file's, else the sweep's");
+  app.add_option("--max-iterations", in.surface.max_iterations, "ICP steps per coarse-to-fine level")->capture_default_str();
+  app.add_option("--min-rotation-deg", in.surface.min_rotation_change_deg, "converged below this rotation step [deg]")
+      ->capture_default_str();
+  app.add_option("--min-translation-mm", in.surface.min_translation_change_mm,
+                 "converged below this translation step [mm]")
+      ->capture_default_str();
+  app.add_option("--kernel", in.surface.kernel, "robust weight: tukey or huber")->capture_default_str();
+  app.add_option("--kernel-width", in.surface.kernel_width, "kernel width in robust scales (Tukey 4.685, Huber 1.345)")
+      ->capture_default_str();
+  app.add_option("--trim", in.surface.trim_fraction,
+                 "worst fraction of residuals left out (never within 3 robust scales)")
+      ->capture_default_str();
+  app.add_option("--levels", levels, "coarse-to-fine sweep points per level, comma-separated, 0 = all (default 1000,5000,0)");
+  app.add_option("--landmark-weight", in.surface.landmark_weight,
+                 "weight of the landmarks in the joint landmarks + sweep registration")
+      ->capture_default_str();
+  app.add_flag("--landmarks-init-only", "use the landmarks to start the surface registration only, not jointly");
+  app.add_flag("--global", in.global_init, "global start (principal axes + short ICPs) even with landmarks or --init");
+  app.add_option("--threads", in.surface.threads, "closest-point search threads (0: all cores)")->capture_default_str();
   app.add_option("-o,--output", outputs, "outputs by extension: registration .json; ITK transform .tfm/.txt for 3D "
                                          "Slicer; registered landmarks .mrk.json")
       ->required();
@@ -48,7 +73,33 @@ int RunRegister(int argc, char** argv) {
     }
     if (!(in.confidence_level > 0.0 && in.confidence_level < 1.0))
       throw std::invalid_argument("--confidence must lie between 0 and 1");
-    for (const auto& o : outputs) pipeline::checkRegisterOutput(o);
+    if (app.count("--tip-radius-mm") > 0) {
+      if (!(tip_radius >= 0.0)) throw std::invalid_argument("--tip-radius-mm must be >= 0");
+      in.tip_radius_mm = tip_radius;
+    }
+    if (app.count("--landmarks-init-only") > 0) in.joint = false;
+    if (!levels.empty()) {
+      in.surface.levels.clear();
+      std::stringstream ss(levels);
+      for (std::string item; std::getline(ss, item, ',');) {
+        std::size_t used = 0;
+        int n = 0;
+        try {
+          n = std::stoi(item, &used);
+        } catch (const std::exception&) {
+          used = 0;
+        }
+        if (used == 0 || used != item.size()) throw std::invalid_argument("--levels: '" + item + "' is not a count");
+        in.surface.levels.push_back(n);
+      }
+    }
+    if (const std::string why = in.surface.check(); !why.empty()) throw std::invalid_argument("surface settings: " + why);
+    for (const auto& o : outputs) {
+      pipeline::checkRegisterOutput(o);
+      const std::string ext = io::outputExtension(o);
+      if ((ext == ".pcd" || ext == ".ply") && in.sweep.empty())
+        throw std::invalid_argument("output '" + o + "': a registered sweep needs --sweep");
+    }
     const pipeline::RegisterRun run = pipeline::runRegistration(in);
     for (const auto& o : outputs) pipeline::writeRegisterOutput(run, o);
     if (app.count("--quiet") == 0) std::cerr << pipeline::registrationSummary(run);

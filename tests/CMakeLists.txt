@@ -51,4 +51,6 @@ pivotal_add_test(test_register SOURCES test_register_landmarks.cpp test_register
   LIBS pivotal::pipeline nlohmann_json::nlohmann_json)
 add_dependencies(test_register pivotal)
 # Registration to meshes: closest points on triangles, surface ICP.
-pivotal_add_test(test_register_surface SOURCES test_mesh_index.cpp test_surface_registration.cpp LIBS pivotal::pipeline)
+pivotal_add_test(test_register_surface SOURCES test_mesh_index.cpp test_surface_registration.cpp test_register_sweep_cli.cpp
+  LIBS pivotal::pipeline nlohmann_json::nlohmann_json)
+add_dependencies(test_register_surface pivotal)

@@ -22,12 +22,7 @@ using test::readJsonFile;
 using test::runPivotal;
 using json = nlohmann::json;
 
-Eigen::Matrix4d matrixOf(const json& rows) {
-  Eigen::Matrix4d m;
-  for (int r = 0; r < 4; ++r)
-    for (int c = 0; c < 4; ++c) m(r, c) = rows.at(static_cast<std::size_t>(r)).at(static_cast<std::size_t>(c)).get<double>();
-  return m;
-}
+using test::matrixOf;
 
 class RegisterCli : public ::testing::Test {
  protected:
@@ -35,17 +30,7 @@ class RegisterCli : public ::testing::Test {
 
   // A tool file with the simulator's true tip offset.
   std::string toolFileFrom(const json& truth, double tip_sd_mm = 0.0) {
-    json t;
-    t["tool"] = "Stylus";
-    t["tip_offset_mm"] = truth["tip_offset_mm"];
-    t["tip_radius_mm"] = truth["tip_radius_mm"];
-    t["solved"] = true;
-    t["passed"] = true;
-    const double v = tip_sd_mm * tip_sd_mm / 3.0;
-    t["tip_offset_covariance_mm2"] = json::array({json::array({v, 0, 0}), json::array({0, v, 0}), json::array({0, 0, v})});
-    const std::string path = dir.file("tool.json");
-    test::writeFile(path, t.dump());
-    return path;
+    return test::writeTruthToolFile(truth, dir.file("tool.json"), tip_sd_mm);
   }
 
   // The truth's model landmarks as a Slicer .mrk.json (LPS), labels in another case.

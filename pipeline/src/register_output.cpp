@@ -87,6 +87,37 @@ json landmarksObject(const RegisterRun& run) {
   return j;
 }
 
+json surfaceObject(const RegisterRun& run) {
+  const SurfaceRegistrationResult& r = *run.surface;
+  json j;
+  j["converged"] = r.converged;
+  j["iterations"] = r.iterations;
+  j["points_used"] = r.points_used;
+  j["points_total"] = r.signed_distance_mm.size();
+  j["inlier_fraction"] = num(r.inlier_fraction);
+  j["rms_mm"] = num(r.rms_mm);
+  j["mean_mm"] = num(r.mean_mm);
+  j["median_mm"] = num(r.median_mm);
+  j["p95_mm"] = num(r.p95_mm);
+  j["max_mm"] = num(r.max_mm);
+  j["signed_mean_mm"] = num(r.signed_mean_mm);
+  j["robust_scale_mm"] = num(r.robust_scale_mm);
+  j["tip_radius_mm"] = run.tip_radius_mm;
+  j["weak_directions"] = strings(r.weak_directions);
+  json eig = json::array();
+  for (int k = 0; k < 6; ++k) eig.push_back(num(r.information_eigenvalues(k)));
+  j["information_eigenvalues"] = eig;
+  j["init"] = r.init;
+  j["kernel"] = run.input.surface.kernel;
+  j["trim_fraction"] = run.input.surface.trim_fraction;
+  if (!r.landmark_residual_mm.empty()) {
+    j["landmark_rms_mm"] = num(r.landmark_rms_mm);
+    j["landmark_share_rotation"] = vec(r.landmark_share_rotation);
+    j["landmark_share_translation"] = vec(r.landmark_share_translation);
+  }
+  return j;
+}
+
 io::MarkupSet registeredMarkups(const RegisterRun& run) {
   io::MarkupSet set;
   set.space = run.model_space;
@@ -117,14 +148,20 @@ std::string registrationJson(const RegisterRun& run) {
   j["model_space"] = run.model_space;
   j["reference_frame"] = run.reference_frame;
   j["landmarks"] = run.landmarks ? landmarksObject(run) : json(nullptr);
-  j["surface"] = nullptr;
+  j["surface"] = run.surface ? surfaceObject(run) : json(nullptr);
   if (run.solved) {
     json sd;
     const Eigen::Vector3d rot = run.covariance.topLeftCorner<3, 3>().diagonal().cwiseMax(0.0).cwiseSqrt() * kRadToDeg;
     const Eigen::Vector3d tr = run.covariance.bottomRightCorner<3, 3>().diagonal().cwiseMax(0.0).cwiseSqrt();
     sd["rotation_deg"] = vec(rot);
     sd["translation_mm"] = vec(tr);
-    if (run.landmarks) {
+    if (run.surface) {
+      // At the sweep's centroid: what the sweep measures, free of the lever
+      // arm to the reference frame's origin.
+      sd["centroid_mm"] = vec(run.surface->centroid_model_mm);
+      sd["translation_at_centroid_mm"] =
+          vec(run.surface->covariance_at_centroid.bottomRightCorner<3, 3>().diagonal().cwiseMax(0.0).cwiseSqrt());
+    } else if (run.landmarks) {
       sd["centroid_mm"] = vec(run.landmarks->centroid_mm);
       sd["translation_at_centroid_mm"] = vec(run.landmarks->translation_sd_at_centroid_mm);
     }
@@ -176,15 +213,24 @@ std::string registrationSummary(const RegisterRun& run) {
         << (r.flagged ? "  <- stands out" : "") << "\n";
     if (l.scale != 1.0) s << "  scale " << l.scale << "\n";
   }
+  if (run.surface) {
+    const SurfaceRegistrationResult& r = *run.surface;
+    s << "  surface: " << r.points_used << " of " << r.signed_distance_mm.size() << " points used, "
+      << (r.converged ? "converged" : "NOT converged") << " in " << r.iterations << " iterations (start: " << r.init
+      << ")\n"
+      << "  distance to the mesh: RMS " << r.rms_mm << " mm, median " << r.median_mm << ", 95% " << r.p95_mm
+      << ", max " << r.max_mm << ", signed mean " << r.signed_mean_mm << "\n";
+  }
   for (const auto& w : run.warnings) s << "  warning: " << w << "\n";
   return s.str();
 }
 
 void checkRegisterOutput(const std::string& path) {
   const std::string ext = io::outputExtension(path);
-  if (ext == ".json" || ext == ".tfm" || ext == ".txt" || ext == ".mrk.json") return;
+  if (ext == ".json" || ext == ".tfm" || ext == ".txt" || ext == ".mrk.json" || ext == ".pcd" || ext == ".ply") return;
   throw std::invalid_argument("output '" + path + "': unknown type '" + ext +
-                              "' (registration .json, ITK transform .tfm/.txt, registered landmarks .mrk.json)");
+                              "' (registration .json, ITK transform .tfm/.txt, registered landmarks .mrk.json, "
+                              "registered sweep .pcd/.ply)");
 }
 
 void writeRegisterOutput(const RegisterRun& run, const std::string& path) {
@@ -199,6 +245,12 @@ void writeRegisterOutput(const RegisterRun& run, const std::string& path) {
     io::writeItkTransform(path, io::slicerNodeFromModelFromReference(run.model_from_reference));
   } else if (ext == ".mrk.json") {
     io::writeMarkupsJson(path, registeredMarkups(run));
+  } else if (ext == ".pcd" || ext == ".ply") {
+    if (!run.surface) throw std::invalid_argument("output '" + path + "': a registered sweep needs --sweep");
+    io::CloudMetadata meta = run.sweep_meta;
+    meta.frame = "model (" + run.model_space + ")";
+    meta.source = run.input.sweep + " registered to " + run.input.mesh;
+    io::writeCloud(path, run.registered_sweep, meta);
   }
 }
 

@@ -12,6 +12,7 @@
 #include "pivotal/io/mesh_io.h"
 #include "pivotal/io/tool_file.h"
 #include "pivotal/pipeline/landmark_files.h"
+#include "pivotal/pipeline/mesh_index.h"
 
 namespace pivotal::pipeline {
 namespace {
@@ -43,6 +44,85 @@ std::vector<std::pair<std::string, Eigen::Vector3d>> meshTargets(const io::Mesh&
                      p);
   }
   return out;
+}
+
+// Surface registration of the sweep onto the mesh: started from the landmark
+// registration when there is one (and joint with those landmarks), else from
+// --init, else from a global start; replaces the transform and covariance.
+void registerSweep(const RegisterInput& input, const io::Mesh& mesh, bool have_tool, RegisterRun& run) {
+  if (input.scale) throw std::invalid_argument("--scale is for landmarks only: the surface registration is rigid");
+  const std::vector<io::CloudPoint> cloud = io::readCloud(input.sweep, &run.sweep_meta);
+  std::vector<Eigen::Vector3d> points;
+  points.reserve(cloud.size());
+  for (const auto& p : cloud)
+    if (p.position_mm.allFinite()) points.push_back(p.position_mm);
+  if (points.size() < 6)
+    io::throwInputError(input.sweep, 0, std::to_string(points.size()) + " finite points (at least 6 needed)");
+  if (points.size() < cloud.size())
+    run.warnings.push_back(input.sweep + ": " + std::to_string(cloud.size() - points.size()) +
+                           " points are not finite and were left out");
+  if (!run.reference_frame.empty() && !run.sweep_meta.frame.empty() && run.reference_frame != run.sweep_meta.frame)
+    run.warnings.push_back("the landmarks are in frame '" + run.reference_frame + "' but the sweep in '" +
+                           run.sweep_meta.frame + "'");
+  if (run.reference_frame.empty()) run.reference_frame = run.sweep_meta.frame;
+
+  SurfaceRegistrationSettings settings = input.surface;
+  if (!std::isnan(input.tip_radius_mm)) {
+    run.tip_radius_mm = input.tip_radius_mm;
+  } else if (!have_tool) {
+    run.tip_radius_mm = run.sweep_meta.tip_radius_mm;
+  } else if (run.sweep_meta.tip_radius_mm != run.tip_radius_mm) {
+    run.warnings.push_back("the tool file's tip radius (" + std::to_string(run.tip_radius_mm) +
+                           " mm) differs from the sweep's (" + std::to_string(run.sweep_meta.tip_radius_mm) +
+                           " mm); the tool file's is used");
+  }
+  settings.tip_radius_mm = run.tip_radius_mm;
+  if (const std::string why = settings.check(); !why.empty()) throw std::invalid_argument("surface registration: " + why);
+
+  std::vector<LandmarkPair> pairs;
+  if (run.landmarks && input.joint) {
+    for (const LandmarkResidual& r : run.landmarks->per_landmark) pairs.push_back({r.label, r.digitized_mm, r.model_mm, 1.0});
+    // FLE is an RMS 3D error: per axis σ = FLE / √3.
+    if (run.landmarks->fle_mm > 0.0) settings.landmark_sigma_mm = run.landmarks->fle_mm / std::sqrt(3.0);
+  }
+  const MeshIndex index(mesh);
+  SurfaceRegistrationResult res;
+  if (!input.global_init && run.landmarks) {
+    res = registerSurface(index, points, run.model_from_reference, settings, pairs);
+    res.init = "landmarks";
+  } else if (!input.global_init && run.init) {
+    res = registerSurface(index, points, *run.init, settings, pairs);
+    res.init = "given";
+  } else {
+    res = registerSurfaceGlobal(index, mesh, points, settings);
+    if (!pairs.empty()) {  // then joint, from the global result
+      res = registerSurface(index, points, res.model_from_reference, settings, pairs);
+      res.init = "global";
+    }
+  }
+  for (const auto& w : res.warnings) run.warnings.push_back("surface: " + w);
+  if (res.points_used < 6) {
+    run.solved = false;
+    run.refusal = "surface registration failed: " + std::to_string(res.points_used) + " of " +
+                  std::to_string(points.size()) + " sweep points fit the mesh";
+    run.surface = res;
+    return;
+  }
+  run.model_from_reference = res.model_from_reference;
+  run.covariance = res.covariance;
+  run.method = run.landmarks ? (pairs.empty() ? run.method + "+surface" : run.method + "+surface-joint") : "surface";
+  run.solved = true;
+  // The registered sweep, in the model space, with e_i per point.
+  const Eigen::Isometry3d T(res.model_from_reference);
+  std::size_t k = 0;
+  for (const auto& p : cloud) {
+    if (!p.position_mm.allFinite()) continue;
+    io::CloudPoint q = p;
+    q.position_mm = T * p.position_mm;
+    q.distance_mm = static_cast<float>(res.signed_distance_mm[k++]);
+    run.registered_sweep.push_back(q);
+  }
+  run.surface = std::move(res);
 }
 
 }  // namespace
@@ -88,8 +168,12 @@ RegisterRun runRegistration(const RegisterInput& input) {
     // One model space: LPS, as Slicer reads a mesh without a SPACE tag.
     if (mesh->declared_space == "RAS")
       for (Eigen::Vector3d& v : mesh->vertices) v = Eigen::Vector3d(-v.x(), -v.y(), v.z());
-    if (io::probablyWrongUnits(*mesh))
+    if (io::probablyWrongUnits(*mesh)) {
+      // A sweep in mm against a mesh in metres cannot register: refuse then.
+      if (with_surface)
+        io::throwInputError(input.mesh, 0, "the mesh is less than 1 mm across: it is probably in metres (--mesh-units m)");
       run.warnings.push_back(input.mesh + ": less than 1 mm across; is it in metres? (--mesh-units m)");
+    }
   }
 
   if (with_landmarks) {
@@ -128,14 +212,8 @@ RegisterRun runRegistration(const RegisterInput& input) {
     for (const auto& w : run.landmarks->warnings) run.warnings.push_back(w);
     run.solved = true;
   }
-  if (with_surface) {
-    // Surface registration (sweep onto mesh) joins here: initialised from the
-    // landmark result when there is one, else from run.init, it fills the
-    // surface part of the run and replaces model_from_reference, covariance
-    // and method.
-    throw std::invalid_argument("surface registration (--sweep) is not built in this version");
-  }
-  if (run.init && with_landmarks)
+  if (with_surface) registerSweep(input, *mesh, tool.has_value(), run);
+  if (run.init && with_landmarks && !with_surface)
     run.warnings.push_back("--init is the starting point of surface registration; the landmark registration needs none");
   return run;
 }

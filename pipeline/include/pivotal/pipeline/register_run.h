@@ -11,7 +11,9 @@
 
 #include <Eigen/Core>
 
+#include "pivotal/io/cloud_io.h"
 #include "pivotal/pipeline/landmark_registration.h"
+#include "pivotal/pipeline/surface_registration.h"
 
 namespace pivotal::pipeline {
 
@@ -29,6 +31,13 @@ struct RegisterInput {
   double fle_mm = std::numeric_limits<double>::quiet_NaN();  ///< --fle-mm (NaN: estimated)
   double collinearity_threshold = 0.05;                        ///< --collinearity-threshold
   double confidence_level = 0.95;                              ///< --confidence (FLE interval)
+  /// Surface registration settings (--max-iterations, --kernel, --trim, ...);
+  /// its tip_radius_mm is replaced by the tool file's, else the cloud's.
+  SurfaceRegistrationSettings surface;
+  /// --tip-radius-mm: overrides the tool file and the cloud (NaN: not given).
+  double tip_radius_mm = std::numeric_limits<double>::quiet_NaN();
+  bool global_init = false;  ///< --global: a global start even when landmarks or --init are given
+  bool joint = true;         ///< with landmarks and a sweep: register both together (false: landmarks only init)
 };
 
 struct RegisterRun {
@@ -46,6 +55,11 @@ struct RegisterRun {
   std::string model_space = "LPS";
   double tip_radius_mm = 0.0;
   std::optional<Eigen::Matrix4d> init;  ///< --init, read and checked
+  /// The surface registration, when a sweep was given.
+  std::optional<SurfaceRegistrationResult> surface;
+  /// The sweep in the model space with its signed distance (distance_mm).
+  std::vector<io::CloudPoint> registered_sweep;
+  io::CloudMetadata sweep_meta;
   std::vector<std::string> warnings;
 };
 
@@ -59,12 +73,15 @@ std::string registrationJson(const RegisterRun& run);
 /// The human summary printed to stderr.
 std::string registrationSummary(const RegisterRun& run);
 
-/// Checks an output's extension before any work: .json, .tfm/.txt, .mrk.json.
+/// Checks an output's extension before any work: .json, .tfm/.txt, .mrk.json,
+/// and with a sweep .pcd/.ply.
 /// Throws std::invalid_argument naming the path.
 void checkRegisterOutput(const std::string& path);
 /// Writes one output by extension: .json registration.json; .tfm/.txt the
 /// ITK transform for Slicer; .mrk.json the digitized landmarks in the model
-/// space (LPS). Only registration.json is written for an unsolved run.
+/// space (LPS); .pcd/.ply the registered sweep in the model space, with its
+/// signed distance per point. Only registration.json is written for an
+/// unsolved run.
 void writeRegisterOutput(const RegisterRun& run, const std::string& path);
 
 /// A 4×4 model_from_reference from text (4 rows of 4 numbers, last 0 0 0 1,

@@ -1,0 +1,132 @@
+// `pivotal register --sweep` end to end: simulate a sweep session, digitize
+// it, register the cloud to the mesh from a perturbed start (and jointly with
+// landmarks), and compare with the simulator's truth; the registered cloud
+// carries its signed distances; a mesh in metres is refused with a hint.
+
+#include <cmath>
+#include <fstream>
+
+#include <Eigen/Geometry>
+#include <gtest/gtest.h>
+
+#include "cli_test_util.h"
+#include "io_test_util.h"
+#include "pivotal/io/cloud_io.h"
+#include "pivotal/io/mesh_io.h"
+#include "register_test_util.h"
+#include "test_util.h"
+
+namespace pivotal {
+namespace {
+
+using test::CliRun;
+using test::readJsonFile;
+using test::runPivotal;
+using json = nlohmann::json;
+
+using test::matrixOf;
+
+std::string phantomStl() { return std::string(PIVOTAL_SOURCE_DIR) + "/testdata/phantom.stl"; }
+
+class RegisterSweepCli : public ::testing::Test {
+ protected:
+  test::TempDir dir;
+  json truth;
+  std::string tool, sweep;
+
+  void SetUp() override {
+    const std::string rec = dir.file("sweep.igs.mha"), truth_path = dir.file("truth.json");
+    CliRun r = runPivotal("simulate sweep --mesh " + phantomStl() + " -o " + rec + " --truth " + truth_path +
+                          " --strokes 16 --tip-radius-mm 1.5 --position-noise-mm 0.1 --orientation-noise-deg 0.05 "
+                          "--seed 3");
+    ASSERT_EQ(r.code, 0) << r.output;
+    truth = readJsonFile(truth_path);
+    tool = test::writeTruthToolFile(truth, dir.file("tool.json"));
+    sweep = dir.file("sweep.pcd");
+    r = runPivotal("digitize " + rec + " --tool-file " + tool + " --tool Stylus --reference Reference --mode sweep -o " +
+                   sweep + " -q");
+    ASSERT_EQ(r.code, 0) << r.output;
+  }
+
+  // The truth moved by 8 degrees and 6 mm.
+  std::string perturbedInit() {
+    Eigen::Isometry3d d = Eigen::Isometry3d::Identity();
+    d.linear() = Eigen::AngleAxisd(8.0 * M_PI / 180.0, Eigen::Vector3d(1, -2, 0.5).normalized()).toRotationMatrix();
+    d.translation() = Eigen::Vector3d(3.0, -4.0, 3.0);
+    const Eigen::Matrix4d m = d.matrix() * matrixOf(truth["model_from_reference"]);
+    const std::string path = dir.file("init.txt");
+    std::ofstream out(path);
+    out.precision(17);
+    for (int r = 0; r < 4; ++r) out << m(r, 0) << " " << m(r, 1) << " " << m(r, 2) << " " << m(r, 3) << "\n";
+    return path;
+  }
+};
+
+TEST_F(RegisterSweepCli, SweepFromAGivenStartRecoversTheTruth) {
+  const std::string reg = dir.file("registration.json"), ply = dir.file("registered.ply"), pcd = dir.file("registered.pcd");
+  const CliRun r = runPivotal("register --sweep " + sweep + " --mesh " + phantomStl() + " --tool-file " + tool +
+                              " --init " + perturbedInit() + " -o " + reg + " -o " + ply + " -o " + pcd);
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("distance to the mesh"), std::string::npos) << r.output;
+  const json j = readJsonFile(reg);
+  EXPECT_EQ(j["method"], "surface");
+  const json& s = j["surface"];
+  for (const char* key : {"converged", "iterations", "points_used", "inlier_fraction", "rms_mm", "mean_mm", "median_mm",
+                          "p95_mm", "max_mm", "signed_mean_mm", "weak_directions", "init"})
+    EXPECT_TRUE(s.contains(key)) << key;
+  EXPECT_TRUE(s["converged"].get<bool>());
+  EXPECT_EQ(s["init"], "given");
+  EXPECT_DOUBLE_EQ(j["tip_radius_mm"].get<double>(), 1.5);
+  // Tip noise of 0.1 mm per axis plus orientation noise over a 160 mm shaft.
+  EXPECT_LT(s["rms_mm"].get<double>(), 0.4);
+  EXPECT_LT(std::abs(s["signed_mean_mm"].get<double>()), 0.05) << "the tip radius is accounted for";
+  const Eigen::Matrix<double, 6, 1> e =
+      test::transformError(matrixOf(j["model_from_reference"]), matrixOf(truth["model_from_reference"]));
+  EXPECT_LT(e.head<3>().norm() * 180.0 / M_PI, 0.1) << e.transpose();
+  EXPECT_LT(e.tail<3>().norm(), 0.3) << e.transpose();
+  EXPECT_TRUE(j["transform_sd"]["translation_at_centroid_mm"].is_array());
+
+  // The registered clouds: model frame, signed distance per point.
+  for (const std::string& path : {ply, pcd}) {
+    io::CloudMetadata meta;
+    const auto pts = io::readCloud(path, &meta);
+    EXPECT_EQ(pts.size(), s["points_total"].get<std::size_t>()) << path;
+    EXPECT_NE(meta.frame.find("model"), std::string::npos) << path;
+    std::size_t small = 0;
+    for (const auto& p : pts) small += std::isfinite(p.distance_mm) && std::abs(p.distance_mm) < 1.0f;
+    // The digitized sweep keeps the lift-offs; the points used lie on the surface.
+    EXPECT_GE(static_cast<double>(small), 0.9 * s["points_used"].get<double>()) << path;
+  }
+}
+
+TEST_F(RegisterSweepCli, MeshInMetresIsRefusedWithAHint) {
+  const std::string reg = dir.file("registration.json");
+  const CliRun r = runPivotal("register --sweep " + sweep + " --mesh " + phantomStl() +
+                              " --mesh-units in --init " + perturbedInit() + " -o " + reg);
+  EXPECT_EQ(r.code, 0) << "inches make a larger mesh, which is not refused: " << r.output;
+  // Simulate a model saved in metres: the mm mesh read as metres-to-mm of 1/1000.
+  io::Mesh small = io::readMesh(phantomStl());
+  for (auto& v : small.vertices) v /= 1000.0;
+  const std::string metres = dir.file("metres.stl");
+  io::writeMeshStl(metres, small);
+  const CliRun bad = runPivotal("register --sweep " + sweep + " --mesh " + metres + " -o " + reg);
+  EXPECT_EQ(bad.code, 2) << bad.output;
+  EXPECT_NE(bad.output.find("--mesh-units m"), std::string::npos) << bad.output;
+  const CliRun good = runPivotal("register --sweep " + sweep + " --mesh " + metres + " --mesh-units m --init " +
+                                 perturbedInit() + " -o " + reg + " -q");
+  EXPECT_EQ(good.code, 0) << good.output;
+}
+
+TEST_F(RegisterSweepCli, BadSurfaceOptions) {
+  const std::string reg = dir.file("registration.json");
+  EXPECT_EQ(runPivotal("register --sweep " + sweep + " -o " + reg).code, 2);
+  EXPECT_EQ(runPivotal("register --sweep " + sweep + " --mesh " + phantomStl() + " --kernel cauchy -o " + reg).code, 2);
+  EXPECT_EQ(runPivotal("register --sweep " + sweep + " --mesh " + phantomStl() + " --levels 100,x -o " + reg).code, 2);
+  EXPECT_EQ(runPivotal("register --sweep " + sweep + " --mesh " + phantomStl() + " --trim 0.95 -o " + reg).code, 2);
+  const CliRun r = runPivotal("register --landmarks " + reg + " --model-landmarks " + reg + " -o " + dir.file("x.ply"));
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.output.find("needs --sweep"), std::string::npos) << r.output;
+}
+
+}  // namespace
+}  // namespace pivotal
