@@ -236,7 +236,7 @@ MeshIndex::MeshIndex(const io::Mesh& mesh) : impl_(std::make_unique<Impl>()) {
   impl.device = rtcNewDevice(nullptr);
   if (!impl.device) throw std::runtime_error("mesh index: Embree device could not be created");
   impl.scene = rtcNewScene(impl.device);
-  rtcSetSceneBuildQuality(impl.scene, RTC_BUILD_QUALITY_HIGH);
+  rtcSetSceneBuildQuality(impl.scene, RTC_BUILD_QUALITY_MEDIUM);
   RTCGeometry geom = rtcNewGeometry(impl.device, RTC_GEOMETRY_TYPE_TRIANGLE);
   auto* vb = static_cast<float*>(rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3,
                                                          3 * sizeof(float), impl.vertices.size()));

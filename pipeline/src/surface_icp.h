@@ -49,7 +49,7 @@ class IcpState {
                      Eigen::Matrix<double, 6, 1>& b) const;
   /// Gauss-Newton steps on `subset` from T (updated); r holds the residuals at the end.
   LevelOutcome runLevel(Eigen::Isometry3d& T, const std::vector<std::size_t>& subset, int max_iterations,
-                        Residuals& r) const;
+                        Residuals& r, double anneal_start_mm) const;
 
   static Eigen::Matrix<double, 6, 6> inverse(const Eigen::Matrix<double, 6, 6>& H, double radius);
   static Eigen::Matrix<double, 6, 1> solve(const Eigen::Matrix<double, 6, 6>& H, const Eigen::Matrix<double, 6, 1>& b,

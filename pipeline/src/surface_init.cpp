@@ -90,7 +90,7 @@ SurfaceRegistrationResult registerSurfaceGlobal(const MeshIndex& index, const io
       T.linear() = R;
       T.translation() = model.mean - R * sweep.mean;
       detail::Residuals r;
-      const auto outcome = icp.runLevel(T, subset, global.candidate_iterations, r);
+      const auto outcome = icp.runLevel(T, subset, global.candidate_iterations, r, quick.anneal_start_mm);
       if (outcome.failed) continue;
       std::vector<double> a;
       for (const double e : r.e)

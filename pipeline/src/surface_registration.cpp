@@ -179,15 +179,19 @@ Vec6 IcpState::solve(const Mat6& H, const Vec6& b, double radius) {
 }
 
 LevelOutcome IcpState::runLevel(Eigen::Isometry3d& T, const std::vector<std::size_t>& subset, int max_iterations,
-                                Residuals& r) const {
+                                Residuals& r, double anneal_start_mm) const {
   LevelOutcome out;
-  std::vector<double> bounds;
-  bool bounded = false;
+  // A finer level's first search needs no more than a few kernel widths:
+  // farther points get no weight anyway (they are found again at the end).
+  const double first_bound = anneal_start_mm < s_.anneal_start_mm ? 2.0 * s_.kernel_width * anneal_start_mm
+                                                                  : std::numeric_limits<double>::infinity();
+  std::vector<double> bounds(subset.size(), first_bound);
+  bool bounded = std::isfinite(first_bound);
   const double min_rot = s_.min_rotation_change_deg * 3.14159265358979323846 / 180.0;
   for (int it = 0; it < max_iterations; ++it) {
     // Annealed kernel: wide at first so that a wrong early correspondence is
     // not locked in, narrowing geometrically to the data's robust scale.
-    const double floor = s_.anneal_start_mm * std::pow(s_.anneal_factor, it);
+    const double floor = anneal_start_mm * std::pow(s_.anneal_factor, it);
     evaluate(T, subset, bounded ? &bounds : nullptr, r, floor);
     const bool annealed = r.kernel_scale <= r.scale;
     const Normal n = normalEquations(r);
@@ -273,12 +277,17 @@ SurfaceRegistrationResult registerSurface(const MeshIndex& mesh, const std::vect
   Eigen::Isometry3d T(initial);
   detail::Residuals r;
   std::size_t last_count = 0;
-  bool converged = false;
+  bool converged = false, first_level = true;
   for (const int level : settings.levels) {
     const auto subset = detail::spreadSubset(points_reference.size(), level);
     if (subset.size() == last_count) continue;  // the same level again
     last_count = subset.size();
-    const auto outcome = icp.runLevel(T, subset, settings.max_iterations, r);
+    // The first level anneals from anneal_start_mm, the finer ones from 4x
+    // the scale the previous one ended with.
+    const auto outcome = icp.runLevel(T, subset, settings.max_iterations, r,
+                                      first_level ? settings.anneal_start_mm
+                                                  : std::min(settings.anneal_start_mm, 4.0 * r.scale));
+    first_level = false;
     res.iterations += outcome.iterations;
     converged = outcome.converged;
     if (outcome.failed) {
@@ -292,7 +301,18 @@ SurfaceRegistrationResult registerSurface(const MeshIndex& mesh, const std::vect
 
   // The whole sweep at the final transform: statistics, covariance, weak directions.
   const auto all = detail::spreadSubset(points_reference.size(), 0);
-  icp.evaluate(T, all, nullptr, r);
+  if (last_count != all.size()) {
+    icp.evaluate(T, all, nullptr, r);
+  } else {
+    // The finest level was the whole sweep, evaluated at T already: only the
+    // points its bounded search did not reach need an unbounded one (they
+    // keep weight 0: they lie beyond the kernel).
+    for (std::size_t j = 0; j < all.size(); ++j) {
+      if (r.closest[j].found()) continue;
+      r.closest[j] = mesh.closest(r.query[j]);
+      if (r.closest[j].found()) r.e[j] = r.closest[j].signed_distance - settings.tip_radius_mm;
+    }
+  }
   res.signed_distance_mm = r.e;
   res.inlier.assign(all.size(), 0);
   res.robust_scale_mm = r.scale;
