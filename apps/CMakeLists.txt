@@ -5,6 +5,7 @@ add_executable(pivotal
   cmd_calibrate.cpp
   cmd_calibrate_live.cpp
   cmd_digitize.cpp
+  live_signals.cpp
   source_options.cpp
   cmd_record.cpp
   cmd_simulate.cpp

@@ -1,37 +1,12 @@
 #include "cmd_calibrate_live.h"
 
-#include <atomic>
-#include <csignal>
 #include <iostream>
 
 #include "cli_common.h"
+#include "live_signals.h"
 #include "pivotal/io/atomic_file.h"
 
 namespace pivotal::app {
-
-namespace {
-
-// DESIGN.md: the first Ctrl-C stops collecting and finishes (exit 0); a
-// second one, or SIGTERM, aborts after writing what there is (130 / 143).
-// The handler only stores to lock-free atomics (async-signal-safe).
-std::atomic<bool> g_stop{false};
-std::atomic<int> g_abort{0};
-
-extern "C" void onLiveSignal(int signal) {
-  if (signal == SIGTERM) g_abort.store(143);
-  else if (g_stop.load()) g_abort.store(130);
-  g_stop.store(true);
-}
-
-void installHandlers() {
-  struct sigaction action {};
-  action.sa_handler = onLiveSignal;
-  sigemptyset(&action.sa_mask);
-  sigaction(SIGINT, &action, nullptr);
-  sigaction(SIGTERM, &action, nullptr);
-}
-
-}  // namespace
 
 void addLiveCalibrateOptions(CLI::App& app, LiveCalibrateArgs& a) {
   pipeline::LiveCalibrationSettings& s = a.settings;
@@ -61,10 +36,13 @@ int runLiveCalibrate(pipeline::CalibrationInput in, const cal::PivotOptions& opt
   in.source.max_skew_ms = args.max_skew_ms;
   in.source.idle_timeout_s = args.idle_timeout_s;
   in.source.connect_timeout_s = args.connect_timeout_s;
-  in.source.stop = &g_stop;
-  installHandlers();
+  in.source.stop = liveStopFlag();
+  installLiveSignalHandlers();
+  SignalTestHook hook;
+  pipeline::LiveCalibrationSettings settings = args.settings;
+  settings.on_frame = [&hook](std::int64_t frames) { hook.check(frames); };
   std::cerr << "pivotal calibrate: collecting from " << in.source.path << " (Ctrl-C finishes)\n";
-  const pipeline::LiveCalibrationOutcome out = pipeline::runLiveCalibration(in, options, args.settings, std::cerr);
+  const pipeline::LiveCalibrationOutcome out = pipeline::runLiveCalibration(in, options, settings, std::cerr);
   const pipeline::CalibrationRun& run = out.run;
   if (run.result.solved)
     for (const auto& o : outputs) pipeline::writeCalibrationOutput(run, o);
@@ -73,7 +51,7 @@ int runLiveCalibrate(pipeline::CalibrationInput in, const cal::PivotOptions& opt
   std::cerr << "pivotal calibrate: stopped (" << out.stop_reason << "), targets "
             << (out.targets_met ? "met" : "not met") << "\n";
   if (!run.result.solved) std::cerr << "pivotal calibrate: no tool file written (calibration refused)\n";
-  if (const int code = g_abort.load(); code != 0) return code;
+  if (const int code = liveAbortCode(); code != 0) return code;
   return run.result.passed() ? kExitOk : kExitFailed;
 }
 

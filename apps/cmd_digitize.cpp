@@ -1,9 +1,11 @@
-// pivotal digitize SOURCE --tool-file FILE --tool NAME [--reference NAME] --mode landmarks|sweep -o OUT [-o OUT2 ...]
+// pivotal digitize SOURCE|igtl://HOST:PORT --tool-file FILE --tool NAME [--reference NAME] --mode landmarks|sweep -o OUT [-o OUT2 ...]
 #include <iostream>
 
 #include <CLI/CLI.hpp>
 
 #include "cli_common.h"
+#include "live_signals.h"
+#include "pivotal/io/igtl_source.h"
 #include "pivotal/io/atomic_file.h"
 #include "pivotal/pipeline/digitize_run.h"
 #include "source_options.h"
@@ -82,16 +84,32 @@ int RunDigitize(int argc, char** argv) {
       ->capture_default_str()->group(t);
   app.add_option("--max-pairing-gap-s", pair.max_pairing_gap_s, "widest reference gap an interpolation may bridge")
       ->capture_default_str()->group(t);
+  const auto* live = "Live (igtl://) options";
+  std::vector<CLI::Option*> live_options;
+  const auto add_live = [&](CLI::Option* o) { live_options.push_back(o->capture_default_str()->group(live)); };
+  add_live(app.add_option("--max-frames", in.source.max_frames, "live: stop after N frames (0: no limit)")
+               ->check(CLI::NonNegativeNumber));
+  add_live(app.add_option("--duration", in.source.duration_s, "live: stop after S seconds (0: no limit)")
+               ->check(CLI::NonNegativeNumber));
+  add_live(app.add_option("--max-skew-ms", in.source.max_skew_ms,
+                          "live: a reference pose further than this from the pointer's is stale (0: no limit)"));
+  add_live(app.add_option("--idle-timeout", in.source.idle_timeout_s, "live: stop after S seconds without a message (0: wait)"));
+  add_live(app.add_option("--connect-timeout", in.source.connect_timeout_s, "live: keep retrying the server for S seconds"));
+  add_live(app.add_option("--reconnect-timeout", in.source.reconnect_timeout_s,
+                          "live: after losing the server, give up after S seconds"));
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     return app.exit(e) == 0 ? kExitOk : kExitBadInput;
   }
-  return guarded("digitize", [&] {
+  return guarded("digitize", [&]() -> int {
     in.mode = mode == "sweep" ? pipeline::DigitizeMode::kSweep : pipeline::DigitizeMode::kLandmarks;
-    if (in.source.path.rfind("igtl://", 0) == 0)
-      throw std::invalid_argument("live sources (igtl://) are not supported by digitize yet: record first "
-                                  "(pivotal record) and digitize the recording");
+    const bool is_live = io::isIgtlAddress(in.source.path);
+    if (!is_live)
+      for (const CLI::Option* o : live_options)
+        if (o->count() > 0) throw std::invalid_argument(o->get_name() + " applies to a live igtl:// source only");
+    if (is_live && trigger == "column")
+      throw std::invalid_argument("--trigger column: a live source records no trigger column");
     if (!ranges.empty() && !frame_ranges.empty()) throw std::invalid_argument("give --ranges or --frame-ranges, not both");
     if (!ranges.empty() || !frame_ranges.empty()) {
       lm.trigger = ranges.empty() ? pipeline::LandmarkTrigger::kFrameRanges : pipeline::LandmarkTrigger::kTimeRanges;
@@ -100,13 +118,33 @@ int RunDigitize(int argc, char** argv) {
       lm.trigger = pipeline::LandmarkTrigger::kTriggerColumn;
     }
     for (const auto& o : outputs) pipeline::checkDigitizeOutput(in.mode, o);
-    const pipeline::DigitizeRun run = pipeline::runDigitize(in);
     const io::CloudEncoding enc = app.count("--ascii") > 0 ? io::CloudEncoding::kAscii : io::CloudEncoding::kBinaryCompressed;
     // Landmarks are written even when their count does not match the labels:
-    // the report and the confidences say which to keep.
-    for (const auto& o : outputs) pipeline::writeDigitizeOutput(run, o, enc);
-    if (!report.empty()) io::writeFileAtomic(report, pipeline::digitizeReportJson(run));
+    // the report and the confidences say which to keep. Every write is an
+    // atomic rename, so each output is complete whenever it exists.
+    const auto write_all = [&](const pipeline::DigitizeRun& run) {
+      for (const auto& o : outputs) pipeline::writeDigitizeOutput(run, o, enc);
+      if (!report.empty()) io::writeFileAtomic(report, pipeline::digitizeReportJson(run));
+    };
+    SignalTestHook hook;
+    if (is_live) {
+      // Live: write as it goes (DESIGN.md interrupts: the first Ctrl-C
+      // finishes, a second one or SIGTERM aborts after writing).
+      in.source.stop = liveStopFlag();
+      installLiveSignalHandlers();
+      in.checkpoint = write_all;
+      in.on_frame = [&hook](std::int64_t frames) { hook.check(frames); };
+      std::cerr << "pivotal digitize: capturing from " << in.source.path << " (Ctrl-C finishes)\n";
+    }
+    const pipeline::DigitizeRun run = pipeline::runDigitize(in);
+    write_all(run);
     if (app.count("--quiet") == 0) std::cerr << pipeline::digitizeSummary(run);
+    if (is_live) {
+      std::cerr << "pivotal digitize: stopped (" << run.end_reason << ")\n";
+      if (const int code = liveAbortCode(); code != 0) return code;
+      // A capture the server cut short keeps its points but is not a success.
+      if (run.end_reason == "server lost") return kExitFailed;
+    }
     return pipeline::digitizeSucceeded(run) ? kExitOk : kExitFailed;
   });
 }

@@ -1,72 +1,17 @@
 // pivotal record SOURCE [--tool NAME] [--reference NAME] [--max-frames N] [--duration S] -o recording.igs.mha
-#include <atomic>
-#include <csignal>
-#include <cstdlib>
 #include <iostream>
 #include <string>
 
 #include <CLI/CLI.hpp>
 
 #include "cli_common.h"
+#include "live_signals.h"
 #include "pivotal/io/atomic_file.h"
 #include "pivotal/io/open_source.h"
 #include "pivotal/pipeline/record.h"
 
 namespace pivotal::app {
 namespace {
-
-// Signals seen so far; the handler only counts (async-signal-safe), the
-// recording loop reads the counts between frames (DESIGN.md, "User-facing
-// contract": first Ctrl-C finishes, a second one or SIGTERM aborts).
-volatile std::sig_atomic_t g_interrupts = 0;
-volatile std::sig_atomic_t g_terminated = 0;
-// Also handed to the source (SourceSpec::stop), so that a live source waiting
-// for a message ends its stream instead of blocking the stop.
-std::atomic<bool> g_stop{false};
-
-extern "C" void onSignal(int signal) {
-  g_stop.store(true);
-  if (signal == SIGTERM) {
-    g_terminated = 1;
-  } else if (g_interrupts < 2) {
-    g_interrupts = static_cast<std::sig_atomic_t>(g_interrupts + 1);
-  }
-}
-
-void installHandlers() {
-  struct sigaction action {};
-  action.sa_handler = onSignal;
-  sigemptyset(&action.sa_mask);
-  action.sa_flags = 0;  // no SA_RESTART: a blocking read in a live source returns EINTR
-  sigaction(SIGINT, &action, nullptr);
-  sigaction(SIGTERM, &action, nullptr);
-}
-
-// Test hook: PIVOTAL_TEST_RAISE_AFTER_FRAMES=N raises the signals listed in
-// PIVOTAL_TEST_RAISE (INT, INT,INT or TERM; default INT) once N frames are
-// written, so that the tests exercise the real handlers at a known point.
-struct RaiseHook {
-  std::int64_t after = -1;
-  std::string signals = "INT";
-  bool done = false;
-
-  RaiseHook() {
-    if (const char* n = std::getenv("PIVOTAL_TEST_RAISE_AFTER_FRAMES")) after = std::atoll(n);
-    if (const char* s = std::getenv("PIVOTAL_TEST_RAISE")) signals = s;
-  }
-  void check(std::int64_t frames) {
-    if (done || after < 0 || frames < after) return;
-    done = true;
-    std::size_t at = 0;
-    while (at <= signals.size()) {
-      const std::size_t comma = signals.find(',', at);
-      const std::string name = signals.substr(at, comma == std::string::npos ? std::string::npos : comma - at);
-      std::raise(name == "TERM" ? SIGTERM : SIGINT);
-      if (comma == std::string::npos) break;
-      at = comma + 1;
-    }
-  }
-};
 
 }  // namespace
 
@@ -110,16 +55,16 @@ int RunRecord(int argc, char** argv) {
     if (!opt.tool.empty() && !opt.reference.empty()) spec.live_tools.push_back(opt.reference);
     spec.max_frames = opt.max_frames;
     spec.duration_s = opt.duration_s;
-    spec.stop = &g_stop;
-    installHandlers();
+    spec.stop = liveStopFlag();
+    installLiveSignalHandlers();
     std::string picked;
     auto source = io::openSource(spec, &picked);
     if (!quiet) std::cerr << "pivotal record: reading " << source->describe() << (picked.empty() ? "" : " — " + picked) << "\n";
-    RaiseHook hook;
+    SignalTestHook hook;
     const pipeline::RecordResult r = pipeline::recordSource(std::move(source), opt, [&hook](std::int64_t frames) {
       hook.check(frames);
-      if (g_terminated != 0 || g_interrupts >= 2) return pipeline::StopRequest::kAbort;
-      if (g_interrupts == 1) return pipeline::StopRequest::kFinish;
+      if (liveAbortCode() != 0) return pipeline::StopRequest::kAbort;
+      if (liveStopFlag()->load()) return pipeline::StopRequest::kFinish;
       return pipeline::StopRequest::kNone;
     });
     if (!quiet) {
@@ -131,7 +76,7 @@ int RunRecord(int argc, char** argv) {
                 << "\n";
     }
     if (!r.aborted) return kExitOk;
-    return g_terminated != 0 ? 128 + SIGTERM : 128 + SIGINT;
+    return liveAbortCode();
   });
 }
 

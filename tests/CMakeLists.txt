@@ -43,6 +43,6 @@ pivotal_add_test(test_cloud_io SOURCES test_cloud_io.cpp test_mesh_io.cpp LIBS p
 pivotal_add_test(test_simulate_session SOURCES test_simulate_session.cpp LIBS pivotal::pipeline)
 add_dependencies(test_simulate_session pivotal)
 # The live OpenIGTLink source against a test server on 127.0.0.1.
-pivotal_add_test(test_igtl SOURCES test_igtl.cpp test_live_calibration.cpp igtl_test_server.cpp
+pivotal_add_test(test_igtl SOURCES test_igtl.cpp test_live_calibration.cpp test_live_digitize.cpp igtl_test_server.cpp
   LIBS pivotal::pipeline pivotal::openigtlink nlohmann_json::nlohmann_json)
 add_dependencies(test_igtl pivotal)

@@ -162,7 +162,7 @@ TEST_F(DigitizeCli, WritesEveryOutputAndExitCodes) {
   EXPECT_FALSE(std::filesystem::exists(dir.file("b.pcd")));
   r = pivotalCli("digitize igtl://localhost:18944 --tool-file " + tool + " --mode sweep -o " + dir.file("b.pcd"));
   EXPECT_EQ(r.code, 2);
-  EXPECT_NE(r.output.find("not supported"), std::string::npos);
+  EXPECT_NE(r.output.find("a live source needs --tool"), std::string::npos) << r.output;
 }
 
 }  // namespace

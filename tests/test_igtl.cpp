@@ -10,6 +10,7 @@
 #include "io_test_util.h"
 #include "pivotal/io/igtl_source.h"
 #include "pivotal/io/open_source.h"
+#include "pivotal/io/tool_stream.h"
 
 namespace pivotal::test {
 namespace {
@@ -83,6 +84,42 @@ TEST(IgtlSource, FramesEqualTheSequenceSent) {
   ASSERT_EQ(sent.size(), 2u);
   EXPECT_EQ(sent[0], "STT_TDATA");
   EXPECT_EQ(sent[1], "STT_QTDATA");
+}
+
+// DESIGN.md, "Naming tools": `--tool Stylus` finds a device that only ever
+// sends StylusToReference, and the pose is named after it.
+TEST(IgtlSource, BareToolNameFindsADeviceSendingToolToReference) {
+  std::vector<IgtlStep> script;
+  for (int i = 0; i < 30; ++i) script.push_back(transform(i, i % 3 == 0 ? "ReferenceToTracker" : "StylusToReference"));
+  IgtlTestServer server(script);
+  IgtlSource source(options(server));
+  EXPECT_EQ(source.tools(), std::vector<std::string>{"StylusToReference"});
+  std::vector<int> ids;
+  for (int i = 0; i < 30; ++i)
+    if (i % 3 != 0) ids.push_back(i);
+  expectSequence(readAll(source), ids);
+  // Through the CLI's path: calibration and digitizing resolve `Stylus` to it.
+  IgtlTestServer again(script);
+  io::SourceSpec spec;
+  spec.path = again.address();
+  spec.live_tools = {"Stylus"};
+  spec.idle_timeout_s = 0.5;
+  io::ToolStream stream(io::openSource(spec), "Stylus");
+  EXPECT_EQ(stream.toolPoseName(), "StylusToReference");
+  io::TrackedPose p;
+  int n = 0;
+  while (stream.next(p)) ++n;
+  EXPECT_EQ(n, 20);
+}
+
+TEST(IgtlSource, BareToolNamePrefersToolToTrackerWhenThatComesFirst) {
+  std::vector<IgtlStep> script;
+  for (int i = 0; i < 10; ++i) script.push_back(transform(i, "StylusToTracker"));
+  for (int i = 10; i < 20; ++i) script.push_back(transform(i, "StylusToReference"));  // a different frame: not mixed in
+  IgtlTestServer server(script);
+  IgtlSource source(options(server));
+  EXPECT_EQ(source.tools(), std::vector<std::string>{"StylusToTracker"});
+  expectSequence(readAll(source), range(0, 10));
 }
 
 TEST(IgtlSource, ReconnectsAfterTheServerDropsTheConnection) {

@@ -17,6 +17,7 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "cli_test_util.h"
 #include "igtl_test_server.h"
 #include "io_test_util.h"
 #include "pivotal/cal/simulate.h"
@@ -134,38 +135,6 @@ TEST(LiveCalibration, CliWritesTheToolFileAndExitsZero) {
   EXPECT_TRUE(std::filesystem::exists(dir.file("rec.igs.mha")));
 }
 
-// Starts `pivotal ARGS...` with stdout and stderr into `log`; returns its pid.
-pid_t spawnPivotal(const std::vector<std::string>& args, const std::string& log) {
-  std::vector<std::string> all = {PIVOTAL_BINARY};
-  all.insert(all.end(), args.begin(), args.end());
-  std::vector<char*> argv;
-  for (std::string& a : all) argv.push_back(a.data());
-  argv.push_back(nullptr);
-  posix_spawn_file_actions_t actions;
-  posix_spawn_file_actions_init(&actions);
-  posix_spawn_file_actions_addopen(&actions, 1, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  posix_spawn_file_actions_adddup2(&actions, 1, 2);
-  pid_t pid = -1;
-  if (posix_spawn(&pid, PIVOTAL_BINARY, &actions, nullptr, argv.data(), environ) != 0) pid = -1;
-  posix_spawn_file_actions_destroy(&actions);
-  return pid;
-}
-
-// Exit code of `pid`, waiting at most `limit_s` (then it is killed: -1).
-int waitExit(pid_t pid, double limit_s) {
-  const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(limit_s);
-  int status = 0;
-  while (waitpid(pid, &status, WNOHANG) == 0) {
-    if (std::chrono::steady_clock::now() > end) {
-      kill(pid, SIGKILL);
-      waitpid(pid, &status, 0);
-      return -1;
-    }
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  }
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-}
-
 // A paced stream (200 Hz) with targets it cannot reach: only a signal ends it.
 struct InterruptedRun {
   int code = -1;
@@ -175,7 +144,7 @@ struct InterruptedRun {
   std::int64_t recorded = 0;
 };
 
-InterruptedRun interrupt(int signal) {
+InterruptedRun interrupt(int signal, const std::vector<std::string>& env = {}) {
   const cal::PivotSimulation sim = simulation();
   std::vector<IgtlStep> script = pivotScript(sim);
   for (std::size_t i = 0; i < script.size(); ++i) script[i].at_us = 5000 * static_cast<std::int64_t>(i);
@@ -184,11 +153,13 @@ InterruptedRun interrupt(int signal) {
   const pid_t pid = spawnPivotal({"calibrate", server.address(), "--tool", "Stylus", "--target-samples", "100000",
                                   "--time-limit", "30", "-o", dir.file("tool.json"), "--record",
                                   dir.file("rec.igs.mha")},
-                                 dir.file("log.txt"));
+                                 dir.file("log.txt"), env);
   InterruptedRun r;
   if (pid <= 0) return r;
-  std::this_thread::sleep_for(std::chrono::milliseconds(2000));
-  kill(pid, signal);
+  if (signal != 0) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(2000));
+    kill(pid, signal);
+  }
   r.code = waitExit(pid, 15.0);
   r.log = readFile(dir.file("log.txt"));
   r.tool_written = std::filesystem::exists(dir.file("tool.json"));
@@ -215,6 +186,15 @@ TEST(LiveCalibration, SigtermAbortsAfterWritingWhatItHas) {
   EXPECT_EQ(r.code, 143) << r.log;
   EXPECT_TRUE(r.tool_written) << r.log;
   EXPECT_GT(r.recorded, 100);
+}
+
+TEST(LiveCalibration, SecondCtrlCAbortsWith130AfterWritingWhatItHas) {
+  // The test hook raises SIGINT twice once 300 frames are in (about 1.5 s).
+  const InterruptedRun r = interrupt(0, {"PIVOTAL_TEST_RAISE_AFTER_FRAMES=300", "PIVOTAL_TEST_RAISE=INT,INT"});
+  EXPECT_EQ(r.code, 130) << r.log;
+  EXPECT_TRUE(r.tool_written) << r.log;
+  EXPECT_EQ(r.recorded, 300) << r.log;
+  EXPECT_NE(r.log.find("stopped (stopped)"), std::string::npos) << r.log;
 }
 
 TEST(LiveCalibration, LiveOptionsAreRefusedForFiles) {

@@ -11,6 +11,7 @@
 #include "pivotal/io/ndi_csv_reader.h"
 #include "pivotal/io/open_source.h"
 #include "pivotal/io/tool_stream.h"
+#include "pivotal/pipeline/tip_stream.h"
 #include "test_util.h"
 
 namespace pivotal::io {
@@ -266,17 +267,23 @@ TEST(NdiCsv, SameToolNameOnTwoPortsIsToldApartByPort) {
 namespace pivotal::io {
 namespace {
 
-TEST(NdiCsv, ToolsArePickedByPortOrByName) {
-  test::TempDir dir;
-  std::mt19937_64 rng(3);
+// `frames` rows of the probe and the reference into `path`.
+void writeTwoTools(const std::string& path, long frames, std::uint64_t seed, std::vector<Group>& probe,
+                   std::vector<Group>& ref) {
+  std::mt19937_64 rng(seed);
   std::string text = kHeader + "\n";
-  std::vector<Group> probe, ref;
-  for (long i = 0; i < 5; ++i) {
+  for (long i = 0; i < frames; ++i) {
     probe.push_back(okGroup(kProbe, 100 + i, "1778067471.5", rng, 0));
     ref.push_back(okGroup(kRef, 100 + i, "1778067471.5", rng, 0));
     text += "2," + probe.back().text + "," + ref.back().text + "\n";
   }
-  writeFile(dir.file("track.csv"), text);
+  writeFile(path, text);
+}
+
+TEST(NdiCsv, ToolsArePickedByPortOrByName) {
+  test::TempDir dir;
+  std::vector<Group> probe, ref;
+  writeTwoTools(dir.file("track.csv"), 5, 3, probe, ref);
   for (const std::string name : {"Port02", "0x02", "Port 0x02", "2", "Reference", "ReferenceToTracker"}) {
     ToolStream stream(std::make_unique<NdiCsvReader>(dir.file("track.csv")), name);
     EXPECT_EQ(stream.toolPoseName(), "ReferenceToTracker") << name;
@@ -287,6 +294,29 @@ TEST(NdiCsv, ToolsArePickedByPortOrByName) {
   ToolStream first(std::make_unique<NdiCsvReader>(dir.file("track.csv")), "Port01");
   EXPECT_EQ(first.toolPoseName(), "JJHProbeToTracker");
   EXPECT_THROW(ToolStream(std::make_unique<NdiCsvReader>(dir.file("track.csv")), "Port03"), InputError);
+}
+
+// Digitizing resolves tools as calibration does: NDI ports name the pointer
+// and the reference too.
+TEST(NdiCsv, DigitizingPicksToolAndReferenceByPort) {
+  test::TempDir dir;
+  std::vector<Group> probe, ref;
+  writeTwoTools(dir.file("track.csv"), 3, 4, probe, ref);
+  for (const std::string tool : {"Port01", "0x01", "JJHProbe"}) {
+    pipeline::TipStream stream(std::make_unique<NdiCsvReader>(dir.file("track.csv")), tool, "Port02", {});
+    EXPECT_EQ(stream.toolPoseName(), "JJHProbeToReference") << tool;
+    EXPECT_EQ(stream.frameName(), "Reference") << tool;
+    pipeline::PairedPose p;
+    for (std::size_t i = 0; i < 3; ++i) {
+      ASSERT_TRUE(stream.next(p)) << tool;
+      ASSERT_EQ(p.status, PoseStatus::kOk);
+      expectPoseNear(p.frame_from_tool, Pose(ref[i].pose.inverse() * probe[i].pose), 1e-9);
+    }
+  }
+  pipeline::TipStream alone(std::make_unique<NdiCsvReader>(dir.file("track.csv")), "2", "", {});
+  EXPECT_EQ(alone.toolPoseName(), "ReferenceToTracker");
+  EXPECT_THROW(pipeline::TipStream(std::make_unique<NdiCsvReader>(dir.file("track.csv")), "Port03", "", {}),
+               InputError);
 }
 
 }  // namespace

@@ -13,8 +13,7 @@ CalibrationRun runCalibration(const CalibrationInput& input, const cal::PivotOpt
   io::ToolStream stream(std::move(source), input.tool, input.reference);
   run.tool_pose_name = stream.toolPoseName();
   run.frame = stream.frameName();
-  const auto to = run.tool_pose_name.find("To");
-  run.tool_name = to == std::string::npos || to == 0 ? run.tool_pose_name : run.tool_pose_name.substr(0, to);
+  run.tool_name = io::toolPart(run.tool_pose_name);
   run.tip_radius_mm = input.tip_radius_mm;
 
   io::TrackedPose pose;

@@ -1,8 +1,13 @@
 // Running the digitizing stage and summarising it for a person.
 
+#include <chrono>
+#include <memory>
 #include <sstream>
+#include <stdexcept>
 
+#include "pivotal/io/igtl_source.h"
 #include "pivotal/io/tool_file.h"
+#include "pivotal/io/tool_stream.h"
 #include "pivotal/pipeline/digitize_run.h"
 
 namespace pivotal::pipeline {
@@ -16,10 +21,14 @@ std::string fmt(int digits, double v) {
   return s.str();
 }
 
-std::string toolNameOf(const std::string& tool) {
-  // The tool part of an exact pose name, for picking a PLUS XML element.
-  const std::size_t to = tool.rfind("To");
-  return to != std::string::npos && to > 0 && to + 2 < tool.size() ? tool.substr(0, to) : tool;
+// The warnings every run (and every checkpoint) ends with.
+void addClosingWarnings(DigitizeRun& run, const StreamCounts& counts, const std::vector<std::string>& stage,
+                        io::FrameSource& source) {
+  for (const auto& w : stage) run.warnings.push_back(w);
+  for (const auto& w : source.warnings()) run.warnings.push_back(w);
+  if (counts.invalid + counts.unpaired > 0)
+    run.warnings.push_back(std::to_string(counts.invalid) + " frames without a usable pose, " +
+                           std::to_string(counts.unpaired) + " without a reference pose near in time: no point");
 }
 
 }  // namespace
@@ -31,9 +40,24 @@ DigitizeRun runDigitize(const DigitizeInput& in) {
   run.pairing = in.pairing;
   if (in.mode == DigitizeMode::kLandmarks) in.landmarks.check();
   else in.sweep.check();
-  run.tool = io::readToolFile(in.tool_file, toolNameOf(in.tool));
+  // A live source calls back while it waits, so that what arrived is flushed
+  // even when the stream falls silent; the checkpoint exists once the stream does.
+  std::function<void()> flush_if_due;
+  io::SourceSpec spec = in.source;
+  if (io::isIgtlAddress(spec.path) && in.tool.empty())
+    throw std::invalid_argument("a live source needs --tool (e.g. --tool Stylus)");
+  if (io::isIgtlAddress(spec.path) && spec.live_tools.empty()) {
+    spec.live_tools = {in.tool};
+    if (!in.reference.empty()) spec.live_tools.push_back(in.reference);
+  }
+  if (in.checkpoint) spec.on_wait = [&flush_if_due] {
+    if (flush_if_due) flush_if_due();
+  };
+  TipStream stream(io::openSource(spec, &run.format_note), in.tool, in.reference, in.pairing);
+  // The PLUS XML element is picked by the resolved tool (an NDI port alias
+  // or an exact pose name both give `Stylus`); no --tool: the only element.
+  run.tool = io::readToolFile(in.tool_file, in.tool.empty() ? std::string() : io::toolPart(stream.toolPoseName()));
   run.warnings = run.tool.warnings;
-  TipStream stream(io::openSource(in.source, &run.format_note), in.tool, in.reference, in.pairing);
   run.tool_pose_name = stream.toolPoseName();
   run.frame = stream.frameName();
   run.source_description = stream.source().describe();
@@ -41,20 +65,48 @@ DigitizeRun runDigitize(const DigitizeInput& in) {
   if (!in.reference.empty() && !run.interpolated &&
       in.pairing.tool_time_offset_s != in.pairing.reference_time_offset_s)
     run.warnings.push_back("the source pairs " + run.tool_pose_name + " itself: time offsets only shift timestamps");
-  const StreamCounts* counts = nullptr;
-  if (in.mode == DigitizeMode::kLandmarks) {
-    run.landmarks = digitizeLandmarks(stream, run.tool, in.landmarks);
-    counts = &run.landmarks.counts;
-    for (const auto& w : run.landmarks.warnings) run.warnings.push_back(w);
-  } else {
-    run.sweep = digitizeSweep(stream, run.tool, in.sweep);
-    counts = &run.sweep.counts;
-    for (const auto& w : run.sweep.warnings) run.warnings.push_back(w);
+
+  std::unique_ptr<LandmarkDigitizer> landmarks;
+  std::unique_ptr<SweepDigitizer> sweep;
+  if (in.mode == DigitizeMode::kLandmarks) landmarks = std::make_unique<LandmarkDigitizer>(run.tool, in.landmarks);
+  else sweep = std::make_unique<SweepDigitizer>(run.tool, in.sweep);
+  // Fills `out` with the result so far (the final one moves the cloud out).
+  const auto complete = [&](DigitizeRun& out, bool final) {
+    if (landmarks) {
+      out.landmarks = landmarks->result();
+      addClosingWarnings(out, out.landmarks.counts, out.landmarks.warnings, stream.source());
+    } else {
+      out.sweep = final ? sweep->take() : sweep->result();
+      addClosingWarnings(out, out.sweep.counts, out.sweep.warnings, stream.source());
+    }
+  };
+  using Clock = std::chrono::steady_clock;
+  Clock::time_point last_checkpoint = Clock::now();
+  bool dirty = false;
+  flush_if_due = [&] {
+    if (!dirty || std::chrono::duration<double>(Clock::now() - last_checkpoint).count() < in.checkpoint_interval_s)
+      return;
+    DigitizeRun so_far = run;
+    complete(so_far, false);
+    in.checkpoint(so_far);
+    dirty = false;
+    last_checkpoint = Clock::now();
+  };
+  PairedPose p;
+  std::int64_t frames = 0;
+  while (stream.next(p)) {
+    if (landmarks) landmarks->add(p);
+    else sweep->add(p);
+    ++frames;
+    if (in.on_frame) in.on_frame(frames);
+    if (in.checkpoint) {
+      dirty = true;
+      flush_if_due();
+    }
   }
-  for (const auto& w : stream.source().warnings()) run.warnings.push_back(w);
-  if (counts->invalid + counts->unpaired > 0)
-    run.warnings.push_back(std::to_string(counts->invalid) + " frames without a usable pose, " +
-                           std::to_string(counts->unpaired) + " without a reference pose near in time: no point");
+  flush_if_due = nullptr;
+  complete(run, true);
+  if (const auto* live = dynamic_cast<const io::IgtlSource*>(&stream.source())) run.end_reason = live->endReason();
   return run;
 }
 

@@ -10,6 +10,7 @@
 
 #include "igtl_link.h"
 #include "pivotal/io/error.h"
+#include "pivotal/io/tool_stream.h"
 
 namespace pivotal::io {
 
@@ -25,11 +26,7 @@ double wallSeconds() {
   return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
 }
 
-bool hasTo(const std::string& name) {
-  for (std::size_t i = 1; i + 2 < name.size(); ++i)
-    if (name[i] == 'T' && name[i + 1] == 'o' && name[i + 2] >= 'A' && name[i + 2] <= 'Z') return true;
-  return false;
-}
+bool hasTo(const std::string& name) { return toolPart(name) != name; }
 
 }  // namespace
 
@@ -40,6 +37,7 @@ struct IgtlSource::Impl {
     PoseStatus status = PoseStatus::kMissing;
     double time_s = 0.0;
     std::string list_device;           // set while last fed by a TDATA/QTDATA snapshot of this device
+    std::string fed_by;                // the device (or element) that fed the last pose
   };
   IgtlOptions options;
   std::string address;
@@ -55,6 +53,7 @@ struct IgtlSource::Impl {
   Clock::time_point opened = Clock::now();
   Clock::time_point last_message = Clock::now();
   bool zero_time_noted = false;
+  bool primed = false;  // the primary's first message is applied but its frame not yet delivered
 
   void note(const std::string& text) {
     if (notes.size() < kMaxNotes) notes.push_back(text);
@@ -119,6 +118,7 @@ struct IgtlSource::Impl {
       tool.status = p.status;
       tool.time_s = t;
       tool.list_device = m.is_list ? m.device : std::string();
+      tool.fed_by = p.name;
       present[static_cast<std::size_t>(i)] = 1;
       primary = primary || i == 0;
       used = true;
@@ -132,6 +132,48 @@ struct IgtlSource::Impl {
         }
     if (used) ++counts.used;
     return primary;
+  }
+
+  // Reads until a message feeds the primary tool (true) or the stream ends
+  // (false, end_reason set).
+  bool advance() {
+    if (!end_reason.empty()) return false;
+    std::string why;
+    while (true) {
+      const std::string stop = stopReason();
+      if (!stop.empty()) {
+        end_reason = stop;
+        link.close();
+        return false;
+      }
+      if (!link.connected()) {
+        const Clock::time_point lost = Clock::now();
+        if (!connect(options.reconnect_timeout_s)) {
+          const std::string reason = stopReason();
+          end_reason = reason.empty() ? "server lost" : reason;
+          note("connection lost and not restored within " + std::to_string(secondsSince(lost)) + " s");
+          return false;
+        }
+        ++counts.reconnects;
+        note("reconnected after a gap of " + std::to_string(secondsSince(lost)) + " s");
+      }
+      switch (link.read(message, kPollMs, counts, why)) {
+        case detail::ReadResult::kTimeout:
+          if (options.on_wait) options.on_wait();
+          continue;
+        case detail::ReadResult::kSkipped:
+          last_message = Clock::now();
+          continue;
+        case detail::ReadResult::kLost:
+          note("connection lost: " + why);
+          link.close();
+          continue;
+        case detail::ReadResult::kMessage:
+          last_message = Clock::now();
+          if (apply(message)) return true;
+          continue;
+      }
+    }
   }
 
   void fill(Frame& frame) {
@@ -165,6 +207,11 @@ IgtlSource::IgtlSource(IgtlOptions options) : impl_(std::make_unique<Impl>()) {
     }
     impl_->tools.push_back(tool);
   }
+  // A bare primary name also finds a device that sends `NAMEToReference`
+  // (DESIGN.md, "Naming tools"); which one the server has is known only
+  // from its first message, so the pose is named once that arrived.
+  const bool bare_primary = !hasTo(options.tools[0]);
+  if (bare_primary) impl_->tools[0].devices.push_back(options.tools[0] + "ToReference");
   // libopenigtlink sends without MSG_NOSIGNAL: a server that closes while we
   // send would otherwise kill the process with SIGPIPE.
   struct sigaction old {};
@@ -178,49 +225,31 @@ IgtlSource::IgtlSource(IgtlOptions options) : impl_(std::make_unique<Impl>()) {
     throwInputError(address_, 0, std::string("no OpenIGTLink server answers (tried for ") + tried + " s)");
   }
   impl_->opened = impl_->last_message = Clock::now();
+  if (bare_primary && impl_->advance()) {
+    Impl::Tool& primary = impl_->tools[0];
+    const std::string& name = impl_->options.tools[0];
+    if (primary.fed_by == name + "ToReference") {
+      names_[0] = primary.fed_by;
+      primary.devices = {primary.fed_by};
+    } else {
+      primary.devices = {name, name + "ToTracker"};
+    }
+    impl_->device_index.clear();
+    impl_->primed = true;
+  }
 }
 
 IgtlSource::~IgtlSource() = default;
 
 bool IgtlSource::next(Frame& frame) {
   Impl& d = *impl_;
-  if (!d.end_reason.empty()) return false;
-  std::string why;
-  while (true) {
-    const std::string stop = d.stopReason();
-    if (!stop.empty()) {
-      d.end_reason = stop;
-      d.link.close();
-      return false;
-    }
-    if (!d.link.connected()) {
-      const Clock::time_point lost = Clock::now();
-      if (!d.connect(d.options.reconnect_timeout_s)) {
-        const std::string reason = d.stopReason();
-        d.end_reason = reason.empty() ? "server lost" : reason;
-        d.note("connection lost and not restored within " + std::to_string(secondsSince(lost)) + " s");
-        return false;
-      }
-      ++d.counts.reconnects;
-      d.note("reconnected after a gap of " + std::to_string(secondsSince(lost)) + " s");
-    }
-    switch (d.link.read(d.message, kPollMs, d.counts, why)) {
-      case detail::ReadResult::kTimeout:
-        continue;
-      case detail::ReadResult::kSkipped:
-        d.last_message = Clock::now();
-        continue;
-      case detail::ReadResult::kLost:
-        d.note("connection lost: " + why);
-        d.link.close();
-        continue;
-      case detail::ReadResult::kMessage:
-        d.last_message = Clock::now();
-        if (!d.apply(d.message)) continue;
-        d.fill(frame);
-        return true;
-    }
+  if (d.primed) {
+    d.primed = false;
+  } else if (!d.advance()) {
+    return false;
   }
+  d.fill(frame);
+  return true;
 }
 
 std::vector<std::string> IgtlSource::warnings() const {

@@ -99,29 +99,48 @@ void LandmarkSettings::check() const {
       throw std::invalid_argument("range " + fmt(lo, 3) + ":" + fmt(hi, 3) + " is empty or not finite");
 }
 
-LandmarkResult digitizeLandmarks(TipStream& stream, const io::ToolCalibration& tool, const LandmarkSettings& set) {
-  set.check();
-  LandmarkResult r;
+struct LandmarkDigitizer::State {
+  io::ToolCalibration tool;
+  LandmarkSettings set;
   std::vector<TipSample> samples;
-  PairedPose p;
+  StreamCounts counts;
   std::int64_t press = -1, presses = 0;
   bool any_trigger = false;
   double skew_sum = 0.0;
-  while (stream.next(p)) {
-    ++r.counts.frames;
-    any_trigger = any_trigger || p.trigger.has_value();
-    const bool pressed = p.trigger.has_value() && *p.trigger != 0.0;
-    press = pressed ? (press >= 0 ? press : presses++) : -1;
-    if (p.status != PoseStatus::kOk) {
-      ++(p.status == PoseStatus::kStale ? r.counts.unpaired : r.counts.invalid);
-      continue;
-    }
-    r.counts.skew_max_s = std::max(r.counts.skew_max_s, p.skew_s);
-    skew_sum += p.skew_s;
-    samples.push_back({p.index, p.timestamp_s, p.frame_from_tool * tool.tip_offset_mm, p.frame_from_tool.linear(), press});
+};
+
+LandmarkDigitizer::LandmarkDigitizer(const io::ToolCalibration& tool, const LandmarkSettings& set)
+    : d_(std::make_unique<State>()) {
+  set.check();
+  d_->tool = tool;
+  d_->set = set;
+}
+
+LandmarkDigitizer::~LandmarkDigitizer() = default;
+
+void LandmarkDigitizer::add(const PairedPose& p) {
+  State& d = *d_;
+  ++d.counts.frames;
+  d.any_trigger = d.any_trigger || p.trigger.has_value();
+  const bool pressed = p.trigger.has_value() && *p.trigger != 0.0;
+  d.press = pressed ? (d.press >= 0 ? d.press : d.presses++) : -1;
+  if (p.status != PoseStatus::kOk) {
+    ++(p.status == PoseStatus::kStale ? d.counts.unpaired : d.counts.invalid);
+    return;
   }
-  if (!samples.empty()) r.counts.skew_mean_s = skew_sum / static_cast<double>(samples.size());
-  if (set.trigger == LandmarkTrigger::kTriggerColumn && !any_trigger)
+  d.counts.skew_max_s = std::max(d.counts.skew_max_s, p.skew_s);
+  d.skew_sum += p.skew_s;
+  d.samples.push_back({p.index, p.timestamp_s, p.frame_from_tool * d.tool.tip_offset_mm, p.frame_from_tool.linear(), d.press});
+}
+
+LandmarkResult LandmarkDigitizer::result() const {
+  const State& d = *d_;
+  const LandmarkSettings& set = d.set;
+  const std::vector<TipSample>& samples = d.samples;
+  LandmarkResult r;
+  r.counts = d.counts;
+  if (!samples.empty()) r.counts.skew_mean_s = d.skew_sum / static_cast<double>(samples.size());
+  if (set.trigger == LandmarkTrigger::kTriggerColumn && !d.any_trigger)
     throw std::invalid_argument("trigger mode: the source records no trigger (give a table a 'trigger' column)");
 
   const std::vector<Segment> segments = set.trigger == LandmarkTrigger::kDwell          ? dwellSegments(samples, set)
@@ -149,7 +168,7 @@ LandmarkResult digitizeLandmarks(TipStream& stream, const io::ToolCalibration& t
       continue;
     }
     Landmark l;
-    detail::landmarkStatistics(samples, b, e, tool.tip_offset_covariance_mm2, set.outlier_factor, l);
+    detail::landmarkStatistics(samples, b, e, d.tool.tip_offset_covariance_mm2, set.outlier_factor, l);
     l.confidence = confidenceOf(l, set);
     r.landmarks.push_back(l);
   }
@@ -163,6 +182,13 @@ LandmarkResult digitizeLandmarks(TipStream& stream, const io::ToolCalibration& t
                                                                   : "the last labels are unused") + ")");
   if (r.landmarks.empty()) r.warnings.push_back("no landmark found");
   return r;
+}
+
+LandmarkResult digitizeLandmarks(TipStream& stream, const io::ToolCalibration& tool, const LandmarkSettings& set) {
+  LandmarkDigitizer digitizer(tool, set);
+  PairedPose p;
+  while (stream.next(p)) digitizer.add(p);
+  return digitizer.result();
 }
 
 }  // namespace pivotal::pipeline

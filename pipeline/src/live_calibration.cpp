@@ -120,14 +120,14 @@ LiveCalibrationOutcome runLiveCalibration(const CalibrationInput& input, const c
   io::ToolStream stream(std::move(tee_owner), input.tool, input.reference);
   run.tool_pose_name = stream.toolPoseName();
   run.frame = stream.frameName();
-  const auto to = run.tool_pose_name.find("To");
-  run.tool_name = to == std::string::npos || to == 0 ? run.tool_pose_name : run.tool_pose_name.substr(0, to);
+  run.tool_name = io::toolPart(run.tool_pose_name);
   run.tip_radius_mm = input.tip_radius_mm;
 
   PivotCollector collector(settings.min_pose_change_deg, settings.min_pose_change_mm);
   io::TrackedPose pose;
   while (stream.next(pose)) {
     ++out.frames_received;
+    if (settings.on_frame) settings.on_frame(out.frames_received);
     cal::PivotSample s;
     s.rotation = pose.pose.linear();
     s.position = pose.pose.translation();

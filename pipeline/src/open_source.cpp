@@ -87,7 +87,9 @@ std::unique_ptr<FrameSource> openIgtl(const SourceSpec& spec, std::string* picke
   o.duration_s = spec.duration_s;
   o.idle_timeout_s = spec.idle_timeout_s;
   o.connect_timeout_s = spec.connect_timeout_s;
+  o.reconnect_timeout_s = spec.reconnect_timeout_s;
   o.stop = spec.stop;
+  o.on_wait = spec.on_wait;
   if (picked != nullptr) *picked = "live OpenIGTLink client (igtl:// address)";
   return std::make_unique<IgtlSource>(o);
 }

@@ -7,17 +7,6 @@
 #include "pivotal/io/tool_stream.h"
 
 namespace pivotal::pipeline {
-namespace {
-
-// `Stylus` of `StylusToTracker`; names without "To" are themselves. (The
-// same rule as io::ToolStream's naming, which it keeps private.)
-std::string toolPart(const std::string& name) {
-  for (std::size_t i = name.size() >= 3 ? name.size() - 3 : 0; i >= 1 && i + 2 < name.size(); --i)
-    if (name[i] == 'T' && name[i + 1] == 'o' && name[i + 2] >= 'A' && name[i + 2] <= 'Z') return name.substr(0, i);
-  return name;
-}
-
-}  // namespace
 
 void PairingSettings::check() const {
   if (!std::isfinite(tool_time_offset_s)) throw std::invalid_argument("tool time offset must be finite");
@@ -30,29 +19,14 @@ TipStream::TipStream(std::unique_ptr<io::FrameSource> source, const std::string&
     : source_(std::move(source)), settings_(settings) {
   if (!source_) throw std::invalid_argument("TipStream: no source");
   settings_.check();
-  const std::vector<std::string>& names = source_->tools();
-  const std::string where = source_->describe();
-  if (tool.empty() && names.size() != 1)
-    io::throwInputError(where, 0, "name the tool (--tool): the source has " + std::to_string(names.size()) + " tools");
-  const std::string tool_name = tool.empty() ? names[0] : tool;
-  tool_index_ = io::resolveTool(names, tool_name, where);
-  tool_pose_name_ = names[tool_index_];
-  if (reference.empty()) return;
-  const std::string ref = toolPart(reference);
-  frame_name_ = ref;
-  const std::string direct = toolPart(tool_name) + "To" + ref;
-  for (std::size_t i = 0; i < names.size(); ++i)
-    if (names[i] == direct) {  // already paired by the source: offsets only shift time
-      tool_index_ = i;
-      tool_pose_name_ = direct;
-      return;
-    }
-  reference_index_ = io::resolveTool(names, reference, where);
-  if (reference_index_ == tool_index_)
-    io::throwInputError(where, 0, "tool and reference are the same pose (" + names[tool_index_] + ")");
-  use_reference_ = true;
-  interpolate_ = settings_.tool_time_offset_s != settings_.reference_time_offset_s;
-  tool_pose_name_ = toolPart(names[tool_index_]) + "To" + ref;
+  const io::ToolSelection sel = io::selectTool(*source_, tool, reference);
+  tool_index_ = sel.tool_index;
+  reference_index_ = sel.reference_index;
+  use_reference_ = sel.use_reference;
+  tool_pose_name_ = sel.tool_pose_name;
+  frame_name_ = sel.frame_name;
+  // A source that pairs the tool with the reference itself: offsets only shift time.
+  interpolate_ = use_reference_ && settings_.tool_time_offset_s != settings_.reference_time_offset_s;
 }
 
 bool TipStream::readFrame() {

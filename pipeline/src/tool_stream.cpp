@@ -1,6 +1,7 @@
 #include "pivotal/io/tool_stream.h"
 
 #include <algorithm>
+#include <optional>
 #include <stdexcept>
 
 #include "pivotal/io/error.h"
@@ -22,84 +23,98 @@ std::size_t lastTo(const std::string& name) {
   return std::string::npos;
 }
 
-// The tool part of a pose name: `Stylus` of `StylusToTracker` (or the name).
-std::string toolPart(const std::string& name) {
-  const std::size_t at = lastTo(name);
-  return at == std::string::npos ? name : name.substr(0, at);
-}
-
-// The frame a pose is expressed in: `Tracker` of `StylusToTracker`; names
-// without "To" (old PLUS fields) are tracker poses.
-std::string parentPart(const std::string& name) {
-  const std::size_t at = lastTo(name);
-  return at == std::string::npos ? "Tracker" : name.substr(at + 2);
+std::optional<std::size_t> findPose(const std::vector<std::string>& names, const std::string& pose) {
+  for (std::size_t i = 0; i < names.size(); ++i)
+    if (names[i] == pose) return i;
+  return std::nullopt;
 }
 
 }  // namespace
 
+std::string toolPart(const std::string& pose_name) {
+  const std::size_t at = lastTo(pose_name);
+  return at == std::string::npos ? pose_name : pose_name.substr(0, at);
+}
+
+std::string parentPart(const std::string& pose_name) {
+  const std::size_t at = lastTo(pose_name);
+  return at == std::string::npos ? "Tracker" : pose_name.substr(at + 2);
+}
+
 std::size_t resolveTool(const std::vector<std::string>& available, const std::string& requested,
                         const std::string& source_description) {
   for (const std::string& candidate : {requested, requested + "ToTracker", requested + "ToReference"})
-    for (std::size_t i = 0; i < available.size(); ++i)
-      if (available[i] == candidate) return i;
+    if (const auto i = findPose(available, candidate)) return *i;
   throwInputError(source_description, 0, "no tool '" + requested + "' (the source has: " + listNames(available) + ")");
+}
+
+std::size_t resolveTool(const FrameSource& source, const std::string& requested) {
+  const std::vector<std::string>& names = source.tools();
+  for (const std::string& candidate : {requested, requested + "ToTracker", requested + "ToReference"})
+    if (const auto i = findPose(names, candidate)) return *i;
+  for (std::size_t i = 0; i < names.size(); ++i)
+    for (const std::string& alias : source.toolAliases(i))
+      if (alias == requested) return i;
+  return resolveTool(names, requested, source.describe());  // throws, listing the names
+}
+
+ToolSelection selectTool(const FrameSource& source, const std::string& tool, const std::string& reference) {
+  const std::vector<std::string>& names = source.tools();
+  const std::string where = source.describe();
+  if (tool.empty() && names.size() != 1)
+    throwInputError(where, 0, "name the tool (--tool): the source has " + listNames(names));
+  ToolSelection sel;
+  sel.tool_index = resolveTool(source, tool.empty() ? names[0] : tool);
+  sel.tool_pose_name = names[sel.tool_index];
+  if (reference.empty()) return sel;
+
+  // A source that carries TOOLToREFERENCE itself (PLUS does) is used directly.
+  const std::string tool_part = toolPart(sel.tool_pose_name);
+  const auto direct = [&](const std::string& ref) {
+    const auto i = findPose(names, tool_part + "To" + ref);
+    if (i) {
+      sel.tool_index = *i;
+      sel.tool_pose_name = names[*i];
+      sel.frame_name = ref;
+    }
+    return i.has_value();
+  };
+  if (direct(toolPart(reference))) return sel;
+  sel.reference_index = resolveTool(source, reference);
+  const std::string ref = toolPart(names[sel.reference_index]);
+  if (direct(ref)) return sel;
+  const std::string& tool_pose = names[sel.tool_index];
+  const std::string& ref_pose = names[sel.reference_index];
+  if (sel.reference_index == sel.tool_index)
+    throwInputError(where, 0, "tool and reference are the same pose (" + tool_pose + ")");
+  if (parentPart(tool_pose) != parentPart(ref_pose))
+    throwInputError(where, 0, "cannot express " + tool_pose + " relative to " + ref_pose +
+                                  ": they are poses in different frames");
+  sel.use_reference = true;
+  sel.frame_name = ref;
+  sel.tool_pose_name = tool_part + "To" + ref;
+  return sel;
 }
 
 ToolStream::ToolStream(std::unique_ptr<FrameSource> source, const std::string& tool, const std::string& reference)
     : source_(std::move(source)) {
   if (!source_) throw std::invalid_argument("ToolStream: no source");
-  const std::vector<std::string>& names = source_->tools();
-  const std::string where = source_->describe();
-  if (tool.empty() && names.size() != 1)
-    throwInputError(where, 0, "name the tool (--tool): the source has " + listNames(names));
-  const std::string tool_name = tool.empty() ? names[0] : tool;
-  tool_index_ = names.size();
-  // Aliases (an NDI port) only when no pose name matches.
-  const bool named = std::find(names.begin(), names.end(), tool_name) != names.end() ||
-                     std::find(names.begin(), names.end(), tool_name + "ToTracker") != names.end() ||
-                     std::find(names.begin(), names.end(), tool_name + "ToReference") != names.end();
-  if (!named)
-    for (std::size_t i = 0; i < names.size() && tool_index_ == names.size(); ++i)
-      for (const std::string& alias : source_->toolAliases(i))
-        if (alias == tool_name) tool_index_ = i;
-  if (tool_index_ == names.size()) tool_index_ = resolveTool(names, tool_name, where);
-  tool_pose_name_ = names[tool_index_];
-  if (reference.empty()) return;
-
-  const std::string ref = toolPart(reference);
-  frame_name_ = ref;
-  const std::string direct = toolPart(tool_name) + "To" + ref;
-  for (std::size_t i = 0; i < names.size(); ++i)
-    if (names[i] == direct) {
-      tool_index_ = i;
-      tool_pose_name_ = direct;
-      return;
-    }
-  reference_index_ = resolveTool(names, reference, where);
-  const std::string& tool_pose = names[tool_index_];
-  const std::string& ref_pose = names[reference_index_];
-  if (reference_index_ == tool_index_)
-    throwInputError(where, 0, "tool and reference are the same pose (" + tool_pose + ")");
-  if (parentPart(tool_pose) != parentPart(ref_pose))
-    throwInputError(where, 0, "cannot express " + tool_pose + " relative to " + ref_pose +
-                                  ": they are poses in different frames");
-  use_reference_ = true;
-  tool_pose_name_ = toolPart(tool_pose) + "To" + ref;
+  selection_ = selectTool(*source_, tool, reference);
 }
 
 bool ToolStream::next(TrackedPose& out) {
   if (!source_->next(frame_)) return false;
   out.index = frame_.index;
   out.timestamp_s = frame_.timestamp_s;
-  const ToolSample& tool = frame_.tools[tool_index_];
-  if (!use_reference_) {
+  const ToolSample& tool = frame_.tools[selection_.tool_index];
+  if (!selection_.use_reference) {
     out.pose = tool.tracker_from_tool;
     out.status = tool.status;
     return true;
   }
   // reference_from_tool = reference_from_tracker * tracker_from_tool; when
   // either pose is unusable the result carries that pose's reason (the tool's first).
-  const ToolSample& ref = frame_.tools[reference_index_];
+  const ToolSample& ref = frame_.tools[selection_.reference_index];
   out.status = tool.status != PoseStatus::kOk ? tool.status : ref.status;
   out.pose = out.status == PoseStatus::kOk
                  ? Pose(ref.tracker_from_tool.inverse(Eigen::Isometry) * tool.tracker_from_tool)

@@ -4,6 +4,7 @@
 
 #include <atomic>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -20,7 +21,10 @@ struct IgtlOptions {
   /// Tools to carry, primary first (a frame is emitted per primary message).
   /// A bare name `Stylus` is the pose `StylusToTracker` and matches devices
   /// (or TDATA elements) named `Stylus` or `StylusToTracker`; a name with
-  /// `To` (`StylusToReference`) matches that device exactly.
+  /// `To` (`StylusToReference`) matches that device exactly. A bare primary
+  /// name also matches `StylusToReference`: the constructor then waits for
+  /// the primary's first message and names the pose after the device that
+  /// sent it.
   std::vector<std::string> tools;
   double max_skew_ms = 50.0;         ///< [ms] older partner poses are kStale; 0: no limit (Slicer sends only on change)
   std::int64_t max_frames = 0;       ///< stop after this many frames; 0: no limit
@@ -30,6 +34,9 @@ struct IgtlOptions {
   double reconnect_timeout_s = 30.0; ///< [s] after losing the server, give up after this long
   bool request_tdata = true;         ///< send STT_TDATA and STT_QTDATA after connecting
   const std::atomic<bool>* stop = nullptr;  ///< set by a signal handler: end cleanly
+  /// Called on the reading thread whenever a wait for a message timed out
+  /// (about every 50 ms of silence), so that a caller can flush what it has.
+  std::function<void()> on_wait;
 };
 
 /// Messages the source could not use, by reason; each is counted and skipped.

@@ -3,6 +3,7 @@
 
 #include <atomic>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -27,7 +28,9 @@ struct SourceSpec {
   double duration_s = 0.0;              ///< [s] stop after this long; 0: no limit
   double idle_timeout_s = 0.0;          ///< [s] stop after this long without a message; 0: wait
   double connect_timeout_s = 10.0;      ///< [s] keep retrying a server that is not up yet
+  double reconnect_timeout_s = 30.0;    ///< [s] after losing the server, give up after this long
   const std::atomic<bool>* stop = nullptr;  ///< set (e.g. by a SIGINT handler) to end the stream cleanly
+  std::function<void()> on_wait;        ///< called while a live source waits for a message (IgtlOptions::on_wait)
 };
 
 /// Opens the source. `picked`, when given, receives a one-line note of what

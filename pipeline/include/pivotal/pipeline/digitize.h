@@ -4,6 +4,7 @@
 // dwells of the tip, sweeps are filtered point streams.
 
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <utility>
 #include <vector>
@@ -80,8 +81,27 @@ struct LandmarkResult {
   std::vector<std::string> warnings;
 };
 
-/// Reads the whole stream and finds the landmarks. Keeps the usable poses in
-/// memory (about 100 bytes a frame), which a landmark session of minutes fits.
+/// Landmark mode one pose at a time, so that a live capture can look at the
+/// landmarks found so far. Keeps the usable poses in memory (about 100 bytes
+/// a frame), which a landmark session of minutes fits.
+class LandmarkDigitizer {
+ public:
+  /// Throws std::invalid_argument on bad settings.
+  LandmarkDigitizer(const io::ToolCalibration& tool, const LandmarkSettings& s);
+  ~LandmarkDigitizer();
+  LandmarkDigitizer(const LandmarkDigitizer&) = delete;
+  LandmarkDigitizer& operator=(const LandmarkDigitizer&) = delete;
+  void add(const PairedPose& p);
+  /// The landmarks in the poses so far. Throws std::invalid_argument in
+  /// trigger mode when the source records no trigger.
+  [[nodiscard]] LandmarkResult result() const;
+
+ private:
+  struct State;
+  std::unique_ptr<State> d_;
+};
+
+/// Reads the whole stream and finds the landmarks (a loop over LandmarkDigitizer).
 LandmarkResult digitizeLandmarks(TipStream& stream, const io::ToolCalibration& tool, const LandmarkSettings& s);
 
 struct SweepSettings {
@@ -101,7 +121,31 @@ struct SweepResult {
   std::vector<std::string> warnings;
 };
 
-/// Streams the poses into a cloud; memory grows with the kept points only.
+/// Sweep mode one pose at a time; memory grows with the kept points only.
+class SweepDigitizer {
+ public:
+  /// Throws std::invalid_argument on bad settings.
+  SweepDigitizer(const io::ToolCalibration& tool, const SweepSettings& s);
+  void add(const PairedPose& p);
+  /// The cloud and statistics so far (a copy).
+  [[nodiscard]] SweepResult result() const;
+  /// Moves the cloud out; the digitizer is spent afterwards.
+  [[nodiscard]] SweepResult take();
+
+ private:
+  void finish(SweepResult& r) const;
+
+  SweepSettings s_;
+  Eigen::Vector3d tip_mm_;
+  SweepResult r_;
+  Eigen::Vector3d prev_ = Eigen::Vector3d::Zero(), kept_ = Eigen::Vector3d::Zero(), anchor_ = Eigen::Vector3d::Zero();
+  double t_prev_ = 0.0, t_anchor_ = 0.0, skew_sum_ = 0.0, speed2_sum_ = 0.0;
+  double spacing2_ = 0.0, radius2_ = 0.0, max_speed2_ = 0.0;
+  bool has_prev_ = false, has_kept_ = false;
+  std::int64_t ok_ = 0, speeds_ = 0;
+};
+
+/// Streams the poses into a cloud (a loop over SweepDigitizer).
 SweepResult digitizeSweep(TipStream& stream, const io::ToolCalibration& tool, const SweepSettings& s);
 
 }  // namespace pivotal::pipeline

@@ -2,6 +2,8 @@
 // The digitizing stage end to end: open the source, read the tool file,
 // digitize landmarks or a sweep, write the outputs and the report.
 
+#include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -13,6 +15,8 @@ namespace pivotal::pipeline {
 
 enum class DigitizeMode { kLandmarks, kSweep };
 
+struct DigitizeRun;
+
 struct DigitizeInput {
   io::SourceSpec source;
   std::string tool;        ///< --tool
@@ -22,6 +26,15 @@ struct DigitizeInput {
   PairingSettings pairing;
   LandmarkSettings landmarks;
   SweepSettings sweep;
+  /// Called with the run so far whenever new frames arrived and at least
+  /// checkpoint_interval_s of wall time passed since the last call (also
+  /// while a live source waits for a message), so that a live capture can
+  /// write its outputs as it goes. Empty: no checkpoints.
+  std::function<void(const DigitizeRun&)> checkpoint;
+  double checkpoint_interval_s = 0.5;  ///< [s]
+  /// Called after every frame with the number of frames so far (progress; the
+  /// CLI's test hook raises a signal from here).
+  std::function<void(std::int64_t)> on_frame;
 };
 
 struct DigitizeRun {
@@ -36,6 +49,9 @@ struct DigitizeRun {
   LandmarkResult landmarks;    ///< landmark mode
   SweepResult sweep;           ///< sweep mode
   std::vector<std::string> warnings;  ///< tool file, source and stage warnings
+  /// Live sources: why the stream ended ("stopped", "max frames", "duration",
+  /// "idle timeout", "server lost"); empty for recordings.
+  std::string end_reason;
 };
 
 /// Throws io::InputError on unreadable input, std::invalid_argument on bad settings.

@@ -4,6 +4,7 @@
 // produces the same CalibrationRun (tool.json, report) as offline calibration.
 
 #include <cstdint>
+#include <functional>
 #include <iosfwd>
 #include <string>
 #include <vector>
@@ -25,6 +26,9 @@ struct LiveCalibrationSettings {
   std::string record_path;             ///< every received frame goes here (.igs.mha); empty: no recording
 
   [[nodiscard]] std::string check() const;  ///< empty when usable
+  /// Called after every received frame with the count so far (the CLI's
+  /// test hook raises a signal from here).
+  std::function<void(std::int64_t)> on_frame;
 };
 
 /// Accepts a pose only when it differs enough from the last accepted one, so
