@@ -83,15 +83,21 @@ void TipStream::resolve(PairedPose& p) const {
 
 bool TipStream::next(PairedPose& out) {
   if (!interpolate_) {
-    if (!readFrame()) return false;
-    out = pending_.front();
-    pending_.pop_front();
-    if (use_reference_) {
-      // Same frame: reference_from_tool = reference_from_tracker * tracker_from_tool.
-      const RefSample& r = refs_.front();
-      if (out.status == PoseStatus::kOk && !r.ok) out.status = PoseStatus::kInvalid;
-      if (out.status == PoseStatus::kOk) out.frame_from_tool = Pose(r.pose.inverse(Eigen::Isometry) * out.frame_from_tool);
-      refs_.pop_front();
+    // Same frame, straight from the source (no queue: the hot path of a sweep).
+    if (!source_->next(frame_)) return false;
+    const io::ToolSample& tool = frame_.tools[tool_index_];
+    out.index = frame_.index;
+    out.timestamp_s = frame_.timestamp_s + settings_.tool_time_offset_s;
+    out.status = tool.status;
+    out.skew_s = 0.0;
+    out.trigger = frame_.trigger;
+    if (use_reference_ && out.status == PoseStatus::kOk) {
+      // reference_from_tool = reference_from_tracker * tracker_from_tool.
+      const io::ToolSample& r = frame_.tools[reference_index_];
+      if (r.status != PoseStatus::kOk) out.status = PoseStatus::kInvalid;
+      else out.frame_from_tool = Pose(r.tracker_from_tool.inverse(Eigen::Isometry) * tool.tracker_from_tool);
+    } else if (out.status == PoseStatus::kOk) {
+      out.frame_from_tool = tool.tracker_from_tool;
     }
     if (out.status != PoseStatus::kOk) out.frame_from_tool = Pose::Identity();
     return true;
