@@ -97,6 +97,13 @@ void LandmarkSettings::check() const {
   for (const auto& [lo, hi] : ranges)
     if (!(std::isfinite(lo) && std::isfinite(hi) && lo <= hi))
       throw std::invalid_argument("range " + fmt(lo, 3) + ":" + fmt(hi, 3) + " is empty or not finite");
+  for (std::size_t i = 0; i < labels.size(); ++i) {
+    if (labels[i].empty()) throw std::invalid_argument("label " + std::to_string(i + 1) + " is empty");
+    for (std::size_t j = 0; j < i; ++j)
+      if (labels[j] == labels[i])
+        throw std::invalid_argument("label '" + labels[i] + "' is given twice (labels " + std::to_string(j + 1) +
+                                    " and " + std::to_string(i + 1) + "): landmarks are told apart by label");
+  }
 }
 
 struct LandmarkDigitizer::State {

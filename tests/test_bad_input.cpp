@@ -1,0 +1,421 @@
+// The bad-input catalogue (issue 7): one row per bad input, each with the
+// exit code `pivotal` must give and a substring its one-line message must
+// hold (the file, the line or JSON pointer, what is wrong). Rows that no
+// command reads yet (markups, clouds) call the reader and expect an
+// InputError with the message (exit code 2 stands for that).
+//
+// Adding rows: append to a section below or add a section function and list
+// it in allRows(). In `args`, {f} is the row's file, {d} the scratch folder
+// and {igtl} the address of a test server that plays `server`.
+#include <cmath>
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "cli_test_util.h"
+#include "igtl_test_server.h"
+#include "io_test_util.h"
+#include "pivotal/io/cloud_io.h"
+#include "pivotal/io/error.h"
+#include "pivotal/io/markups_io.h"
+#include "pivotal/io/mesh_io.h"
+#include "test_util.h"
+
+namespace pivotal::test {
+namespace {
+
+struct BadInput {
+  std::string name;     ///< test name (letters, digits, _)
+  std::string file;     ///< file written in the scratch folder; empty: none
+  std::string content;  ///< its bytes
+  std::string args;     ///< `pivotal` arguments, or @markups / @cloud / @mesh: the reader on {f}
+  int exit_code = 2;
+  std::string message;  ///< expected substring of the output
+  std::vector<IgtlStep> server = {};  ///< played by a test server at {igtl}
+};
+
+// ---------------------------------------------------------------- helpers
+
+const std::string kCal = "calibrate {f} --tool Stylus -o {d}/t.json";
+const std::string kRecord = "record {f} -o {d}/r.igs.mha";
+const std::string kTable = "calibrate {f} --format table --columns x,y,z,qw,qx,qy,qz -o {d}/t.json";
+const std::string kMatrix = "calibrate {f} --format matrix -o {d}/t.json";
+const std::string kDigitize = std::string("digitize ") + PIVOTAL_SOURCE_DIR +
+                              "/testdata/sweep_demo.igs.mha --tool Stylus --mode sweep -o {d}/s.pcd --tool-file {f}";
+const std::string kMeshSim = "simulate landmarks --mesh {f} -o {d}/sim.igs.mha";
+
+std::string plusFrame(int i, const std::string& matrix, const std::string& status = "OK") {
+  const std::string n = "Seq_Frame" + std::string(i < 10 ? "000" : "00") + std::to_string(i) + "_";
+  return n + "StylusToTrackerTransform = " + matrix + "\n" + n + "StylusToTrackerTransformStatus = " + status + "\n" +
+         n + "Timestamp = " + std::to_string(1 + i) + "\n";
+}
+
+std::string plusHeader(const std::string& frames_declared) {
+  return "ObjectType = Image\nNDims = 3\nDimSize = 1 1 " + frames_declared +
+         "\nElementType = MET_UCHAR\nUltrasoundImageOrientation = MF\n";
+}
+
+const std::string kIdentity = "1 0 0 1 0 1 0 2 0 0 1 3 0 0 0 1";
+
+std::string binaryJunk(std::size_t n) {
+  std::string s(n, '\0');
+  for (std::size_t i = 0; i < n; ++i) s[i] = static_cast<char>((i * 131 + 7) % 256);
+  return s;
+}
+
+const std::string kNdiHeader =
+    "Tools,Port 0x01: Probe s/n:1,Frame,Time [sec],Face,State,Q0,Qx,Qy,Qz,Tx,Ty,Tz,Error,Markers\n";
+std::string ndiRow(int frame, const std::string& q_and_t, const std::string& error = "0.1") {
+  return "1,Port 0x01: Probe s/n:1," + std::to_string(frame) + ",1778067471." + std::to_string(frame) + ",1,OK," +
+         q_and_t + "," + error + ",0\n";
+}
+
+const std::string kNrrdHead =
+    "NRRD0004\ntype: unsigned char\ndimension: 3\nsizes: 1 1 2\nkinds: domain domain list\nencoding: raw\n";
+std::string nrrdFrame(int i, const std::string& matrix) {
+  const std::string n = "Seq_Frame000" + std::to_string(i) + "_";
+  return n + "StylusToTrackerTransform:=" + matrix + "\n" + n + "StylusToTrackerTransformStatus:=OK\n" + n +
+         "Timestamp:=" + std::to_string(i) + "\n";
+}
+
+std::string stlTriangle(const std::string& a, const std::string& b, const std::string& c) {
+  return " facet normal 0 0 1\n  outer loop\n   vertex " + a + "\n   vertex " + b + "\n   vertex " + c +
+         "\n  endloop\n endfacet\n";
+}
+
+std::string binaryStl(std::uint32_t declared, std::uint32_t present) {
+  std::string s(80, ' ');
+  s.append(reinterpret_cast<const char*>(&declared), 4);
+  for (std::uint32_t t = 0; t < present; ++t) {
+    const float v[12] = {0, 0, 1, 0, 0, 0, 10, 0, 0, 0, 10, 0};
+    s.append(reinterpret_cast<const char*>(v), sizeof v);
+    s.append(2, '\0');
+  }
+  return s;
+}
+
+const std::string kPlyHead = "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+                             "property float z\n";
+
+IgtlStep igtlTransform(int i) {
+  IgtlStep s;
+  s.pose = testPose(i);
+  s.timestamp_s = 1000.0 + 0.01 * i;
+  return s;
+}
+
+// ---------------------------------------------------------------- sections
+
+std::vector<BadInput> plusRows() {
+  return {
+      {"PlusEmptyFile", "e.igs.mha", "", kCal, 2, "{f}: empty"},
+      {"PlusHeaderOnly", "h.igs.mha", plusHeader("0") + "ElementDataFile = LOCAL\n", kCal, 2, "{f}"},
+      {"PlusTruncatedLastLine", "t.igs.mha",
+       plusHeader("2") + plusFrame(0, kIdentity) + "Seq_Frame0001_StylusToTrackerTransform = 1 0 0 1 0 1", kRecord, 0,
+       "recovered"},
+      {"PlusNaNInAPose", "n.igs.mha",
+       plusHeader("1") + plusFrame(0, "1 0 0 nan 0 1 0 2 0 0 1 3 0 0 0 1") + "ElementDataFile = LOCAL\n", kRecord, 0,
+       "with a pose not OK"},
+      {"PlusInfInAPose", "i.igs.mha",
+       plusHeader("1") + plusFrame(0, "1 0 0 inf 0 1 0 2 0 0 1 3 0 0 0 1") + "ElementDataFile = LOCAL\n", kRecord, 0,
+       "with a pose not OK"},
+      {"PlusNonOrthonormalRotation", "o.igs.mha",
+       plusHeader("1") + plusFrame(0, "2 0 0 1 0 1 0 2 0 0 1 3 0 0 0 1") + "ElementDataFile = LOCAL\n", kRecord, 0,
+       "(1 with a pose not OK)"},
+      {"PlusMatrixWithFifteenNumbers", "f.igs.mha",
+       plusHeader("1") + plusFrame(0, "1 0 0 1 0 1 0 2 0 0 1 3 0 0 0") + "ElementDataFile = LOCAL\n", kCal, 2,
+       "{f}:6"},
+      {"PlusDimSizeClaimsTenToTheTwelveFrames", "d.igs.mha",
+       plusHeader("1000000000000") + plusFrame(0, kIdentity) + plusFrame(1, kIdentity) + "ElementDataFile = LOCAL\n",
+       kRecord, 0, "wrote 2 frames"},
+      {"PlusBinaryFileGivenAsText", "b.igs.mha", binaryJunk(4096), kCal, 2, "{f}"},
+      {"PlusNoSuchTool", "s.igs.mha", plusHeader("1") + plusFrame(0, kIdentity) + "ElementDataFile = LOCAL\n",
+       "calibrate {f} --tool Needle -o {d}/t.json", 2, "no tool 'Needle'"},
+      {"PlusMissingFile", "", "", "calibrate {d}/absent.igs.mha --tool Stylus -o {d}/t.json", 2, "absent.igs.mha"},
+      {"PlusDirectoryInsteadOfFile", "", "", "calibrate {d} --format plus --tool Stylus -o {d}/t.json", 2, "{d}"},
+  };
+}
+
+std::vector<BadInput> nrrdRows() {
+  return {
+      {"NrrdEmptyFile", "e.seq.nrrd", "", kCal, 2, "{f}"},
+      {"NrrdMagicOnly", "m.seq.nrrd", "NRRD0004\n", kCal, 2, "{f}"},
+      {"NrrdBadMagic", "b.seq.nrrd", "NRRDxx04\ntype: float\n\n", kCal, 2, "{f}:1"},
+      {"NrrdTruncatedLastLine", "t.seq.nrrd", kNrrdHead + nrrdFrame(0, kIdentity) + "Seq_Frame0001_StylusToTr",
+       kRecord, 0, "wrote 1 frames"},
+      {"NrrdSizesClaimTenToTheTwelveFrames", "d.seq.nrrd",
+       "NRRD0004\ntype: unsigned char\ndimension: 3\nsizes: 1 1 1000000000000\nencoding: raw\n" +
+           nrrdFrame(0, kIdentity) + nrrdFrame(1, kIdentity) + "\n",
+       kRecord, 0, "wrote 2 frames"},
+      {"NrrdNaNInAPose", "n.seq.nrrd", kNrrdHead + nrrdFrame(0, "nan 0 0 1 0 1 0 2 0 0 1 3 0 0 0 1") + "\n", kRecord,
+       0, "(1 with a pose not OK)"},
+      {"NrrdBinaryFileGivenAsText", "x.seq.nrrd", "NRRD0004\n" + binaryJunk(2048), kCal, 2, "{f}"},
+  };
+}
+
+std::vector<BadInput> ndiRows() {
+  const std::string ok = "1.0,0,0,0,10.00,20.00,-1500.00";
+  return {
+      {"NdiEmptyFile", "e.csv", "", kCal, 2, "{f}"},
+      {"NdiHeaderOnly", "h.csv", kNdiHeader, "calibrate {f} -o {d}/t.json", 2, "{f} (0 tools"},
+      {"NdiTruncatedLastLine", "t.csv", kNdiHeader + ndiRow(1, ok) + "1,Port 0x01: Probe s/n:1,2,177806",
+       "record {f} -o {d}/r.igs.mha", 0, "wrote 1 frames"},
+      {"NdiZeroLengthQuaternion", "z.csv", kNdiHeader + ndiRow(1, "0,0,0,0,10.00,20.00,-1500.00"),
+       "record {f} -o {d}/r.igs.mha", 0, "(1 with a pose not OK)"},
+      {"NdiNaNPosition", "n.csv", kNdiHeader + ndiRow(1, "1.0,0,0,0,nan,20.00,-1500.00"),
+       "record {f} -o {d}/r.igs.mha", 0, "(1 with a pose not OK)"},
+      {"NdiToolCountDisagreesWithTheRow", "c.csv", kNdiHeader + "3," + ndiRow(1, ok).substr(2),
+       "record {f} -o {d}/r.igs.mha", 2, "{f}:2"},
+      {"NdiBinaryFileGivenAsText", "b.csv", binaryJunk(3000), "calibrate {f} --format ndi -o {d}/t.json", 2, "{f}"},
+      {"NdiUnknownPort", "p.csv", kNdiHeader + ndiRow(1, ok), "calibrate {f} --tool Port07 -o {d}/t.json", 2,
+       "no tool 'Port07'"},
+  };
+}
+
+std::vector<BadInput> tableRows() {
+  return {
+      {"TableEmptyFile", "e.txt", "", kTable, 2, "{f}"},
+      {"TableHeaderOnly", "h.txt", "x y z qw qx qy qz\n", kTable, 2, "{f}:1: 'x' is not a number"},
+      {"TableTruncatedLastLine", "t.txt", "1 2 3 1 0 0 0\n4 5 6 1 0",
+       "record {f} --format table --columns x,y,z,qw,qx,qy,qz -o {d}/r.igs.mha", 0,
+       "{f}:2: the last line was cut off"},
+      {"TableShortLineInTheMiddle", "m.txt", "1 2 3 1 0 0 0\n4 5 6 1 0\n7 8 9 1 0 0 0\n", kTable, 2,
+       "{f}:2: expected 7 numbers"},
+      {"TableNaN", "n.txt", "1 2 nan 1 0 0 0\n", "record {f} --format table --columns x,y,z,qw,qx,qy,qz -o {d}/r.igs.mha",
+       0, "(1 with a pose not OK)"},
+      {"TableInf", "i.txt", "1 2 inf 1 0 0 0\n", "record {f} --format table --columns x,y,z,qw,qx,qy,qz -o {d}/r.igs.mha",
+       0, "(1 with a pose not OK)"},
+      {"TableZeroLengthQuaternion", "z.txt", "1 2 3 0 0 0 0\n",
+       "record {f} --format table --columns x,y,z,qw,qx,qy,qz -o {d}/r.igs.mha", 0, "(1 with a pose not OK)"},
+      {"TableNonOrthonormalMatrix", "o.txt", "1 2 3 2 0 0 0 1 0 0 0 1\n",
+       "record {f} --format table --columns x,y,z,r11,r12,r13,r21,r22,r23,r31,r32,r33 -o {d}/r.igs.mha", 0,
+       "(1 with a pose not OK)"},
+      {"TableNotANumber", "w.txt", "1 2 three 1 0 0 0\n", kTable, 2, "{f}:1"},
+      {"TableWrongUnits", "u.txt", "1 2 3 1 0 0 0\n", kTable + " --units furlong", 2, "furlong"},
+      {"TableUnknownColumn", "c.txt", "1 2 3 1 0 0 0\n",
+       "calibrate {f} --format table --columns x,y,z,qw,qx,qy,qq -o {d}/t.json", 2, "qq"},
+      {"TableBinaryFileGivenAsText", "b.txt", binaryJunk(2048), kTable, 2, "{f}"},
+  };
+}
+
+std::vector<BadInput> matrixRows() {
+  return {
+      {"MatrixEmptyFile", "e.mat", "", kMatrix, 2, "{f}"},
+      {"MatrixTruncatedMatrix", "t.mat", "1 0 0 1\n0 1 0 2\n0 0 1 3\n0 0 0", kMatrix, 2, "{f}:4"},
+      {"MatrixNonOrthonormal", "o.mat", "3 0 0 1\n0 1 0 2\n0 0 1 3\n0 0 0 1\n",
+       "record {f} --format matrix -o {d}/r.igs.mha", 0, "(1 with a pose not OK)"},
+      {"MatrixNaN", "n.mat", "nan 0 0 1\n0 1 0 2\n0 0 1 3\n0 0 0 1\n", "record {f} --format matrix -o {d}/r.igs.mha",
+       0, "(1 with a pose not OK)"},
+      {"MatrixBinaryFileGivenAsText", "b.mat", binaryJunk(1024), kMatrix, 2, "{f}"},
+  };
+}
+
+std::vector<BadInput> toolFileRows() {
+  return {
+      {"ToolFileEmpty", "e.json", "", kDigitize, 2, "{f}: empty tool file"},
+      {"ToolFileNotJson", "n.json", "{\"tip_offset_mm\": [1, 2, 3]", kDigitize, 2, "{f}: not valid JSON"},
+      {"ToolFileOffsetOfTwoNumbers", "s.json", R"({"tip_offset_mm": [1, 2]})", kDigitize, 2, "{f}: /tip_offset_mm"},
+      {"ToolFileNaNAsString", "a.json", R"({"tip_offset_mm": [1, "NaN", 3]})", kDigitize, 2, "/tip_offset_mm/1"},
+      {"ToolFileRefusedCalibration", "r.json", R"({"solved": false, "tip_offset_mm": [1, 2, 3]})", kDigitize, 2,
+       "{f}: /solved"},
+      {"ToolFileCovarianceNotSymmetric", "c.json",
+       R"({"tip_offset_mm": [1, 2, 3], "tip_offset_covariance_mm2": [[1, 2, 0], [0, 1, 0], [0, 0, 1]]})", kDigitize, 2,
+       "/tip_offset_covariance_mm2"},
+      {"ToolFileNegativeTipRadius", "t.json", R"({"tip_offset_mm": [1, 2, 3], "tip_radius_mm": -1})", kDigitize, 2,
+       "{f}: /tip_radius_mm"},
+      {"ToolFileXmlWithoutTipTransform", "x.xml", "<PlusConfiguration><CoordinateDefinitions/></PlusConfiguration>",
+       kDigitize, 2, "{f}"},
+      {"ToolFileXmlMatrixOfFifteenNumbers", "m.xml",
+       "<PlusConfiguration><CoordinateDefinitions><Transform From=\"StylusTip\" To=\"Stylus\" "
+       "Matrix=\"1 0 0 1 0 1 0 2 0 0 1 3 0 0 0\"/></CoordinateDefinitions></PlusConfiguration>",
+       kDigitize, 2, "Matrix: expected 16 finite numbers"},
+      {"ToolFileXmlNotWellFormed", "w.xml", "<PlusConfiguration><Transform From=\"StylusTip\"", kDigitize, 2, "{f}"},
+      {"ToolFileBinary", "b.json", binaryJunk(512), kDigitize, 2, "{f}"},
+  };
+}
+
+std::vector<BadInput> meshRows() {
+  const std::string tri = stlTriangle("0 0 0", "10 0 0", "0 10 0");
+  return {
+      {"MeshEmptyStl", "e.stl", "", kMeshSim, 2, "{f}"},
+      {"MeshBinaryStlClaimsABillionTriangles", "c.stl", binaryStl(1000000000u, 2), kMeshSim, 2, "{f}"},
+      {"MeshAsciiStlTruncated", "t.stl", "solid x\n" + tri.substr(0, 50), kMeshSim, 2, "{f}"},
+      {"MeshStlNaNVertex", "n.stl", "solid x\n" + stlTriangle("0 0 0", "nan 0 0", "0 10 0") + "endsolid x\n", kMeshSim,
+       2, "{f}:5"},
+      {"MeshWithNoTriangles", "none.ply", kPlyHead + "element face 0\nproperty list uchar int vertex_indices\n"
+                                                     "end_header\n0 0 0\n1 0 0\n0 1 0\n",
+       kMeshSim, 2, "{f}"},
+      {"MeshOnlyDegenerateTriangles", "deg.stl",
+       "solid x\n" + stlTriangle("0 0 0", "1 1 1", "2 2 2") + stlTriangle("0 0 0", "0 0 0", "5 0 0") + "endsolid x\n",
+       kMeshSim, 2, "{f}"},
+      {"MeshPlyFaceIndexOutOfRange", "r.ply", kPlyHead + "element face 1\nproperty list uchar int vertex_indices\n"
+                                                      "end_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 7\n",
+       kMeshSim, 2, "{f}"},
+      {"MeshPlyMalformedListProperty", "l.ply", kPlyHead + "element face 1\nproperty list uchar\n"
+                                                        "end_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n",
+       kMeshSim, 2, "{f}"},
+      {"MeshObjFaceIndexOutOfRange", "r.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n", kMeshSim, 2, "{f}"},
+      {"MeshVtkBinaryJunk", "b.vtk", "# vtk DataFile Version 3.0\nx\nBINARY\n" + binaryJunk(800), kMeshSim, 2, "{f}"},
+      {"MeshUnknownExtension", "m.3ds", "solid", kMeshSim, 2, "unknown mesh extension"},
+      {"MeshWrongUnits", "u.stl", "solid x\n" + tri + "endsolid x\n", kMeshSim + " --units furlong", 2, "furlong"},
+  };
+}
+
+std::vector<BadInput> libraryRows() {
+  return {
+      {"MarkupsEmptyMrkJson", "e.mrk.json", "", "@markups", 2, "{f}"},
+      {"MarkupsJsonWithoutMarkups", "n.mrk.json", R"({"@schema": "x"})", "@markups", 2, "{f}"},
+      {"MarkupsPositionOfTwoNumbers", "p.mrk.json",
+       R"({"markups": [{"type": "Fiducial", "coordinateSystem": "LPS", "controlPoints": [{"label": "A", "position": [1, 2]}]}]})",
+       "@markups", 2, "/markups/0/controlPoints/0/position"},
+      {"MarkupsFcsvTruncatedLastLine", "t.fcsv",
+       "# Markups fiducial file version = 4.11\n# CoordinateSystem = LPS\n"
+       "# columns = id,x,y,z,ow,ox,oy,oz,vis,sel,lock,label,desc,associatedNodeID\n"
+       "vtkMRMLMarkupsFiducialNode_0,1,2,3,0,0,0,1,1,1,0,A,,\nvtkMRMLMarkupsFiducialNode_1,4,5",
+       "@markups", 2, "{f}:5"},
+      {"MarkupsFcsvNaN", "n.fcsv",
+       "# Markups fiducial file version = 4.11\n# CoordinateSystem = RAS\n"
+       "# columns = id,x,y,z,ow,ox,oy,oz,vis,sel,lock,label,desc,associatedNodeID\n"
+       "vtkMRMLMarkupsFiducialNode_0,1,nan,3,0,0,0,1,1,1,0,A,,\n",
+       "@markups", 2, "{f}:4"},
+      {"MarkupsFcsvUnknownCoordinateSystem", "c.fcsv",
+       "# Markups fiducial file version = 4.11\n# CoordinateSystem = XYZ\n"
+       "# columns = id,x,y,z,ow,ox,oy,oz,vis,sel,lock,label,desc,associatedNodeID\n"
+       "vtkMRMLMarkupsFiducialNode_0,1,2,3,0,0,0,1,1,1,0,A,,\n",
+       "@markups", 2, "{f}:2"},
+      {"CloudEmptyPcd", "e.pcd", "", "@cloud", 2, "{f}"},
+      {"CloudPcdHeaderOnly", "h.pcd",
+       "VERSION .7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 1\nHEIGHT 1\nPOINTS 1\nDATA ascii\n", "@cloud",
+       2, "{f}"},
+      {"CloudPcdClaimsABillionPoints", "c.pcd",
+       "VERSION .7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 1000000000\nHEIGHT 1\n"
+       "POINTS 1000000000\nDATA binary\n" + std::string(24, '\0'),
+       "@cloud", 2, "{f}"},
+      {"CloudPlyWithoutXyz", "n.ply", "ply\nformat ascii 1.0\nelement vertex 1\nproperty float a\nend_header\n1\n",
+       "@cloud", 2, "{f}"},
+      {"CloudBinaryJunk", "b.ply", binaryJunk(600), "@cloud", 2, "{f}"},
+  };
+}
+
+std::vector<BadInput> cliRows() {
+  const std::string rec = plusHeader("1") + plusFrame(0, kIdentity) + "ElementDataFile = LOCAL\n";
+  const std::string tool = R"({"tip_offset_mm": [1, 2, 3]})";
+  return {
+      {"CliUnknownSubcommand", "", "", "frobnicate", 2, "frobnicate"},
+      {"CliCalibrateWithoutOutput", "r.igs.mha", rec, "calibrate {f} --tool Stylus", 2, "--output"},
+      {"CliCalibrateOutputExtension", "r.igs.mha", rec, "calibrate {f} --tool Stylus -o {d}/t.txt", 2, "t.txt"},
+      {"CliDigitizeBadMode", "t.json", tool, "digitize {d}/x.igs.mha --tool-file {f} --mode wander -o {d}/s.pcd", 2,
+       "--mode"},
+      {"CliDigitizeDuplicateLabels", "t.json", tool,
+       "digitize {d}/x.igs.mha --tool-file {f} --mode landmarks --labels A,B,A -o {d}/l.json", 2,
+       "label 'A' is given twice"},
+      {"CliDigitizeSweepToFcsv", "t.json", tool, "digitize {d}/x.igs.mha --tool-file {f} --mode sweep -o {d}/s.fcsv", 2,
+       "s.fcsv"},
+      {"CliRecordNegativeMaxFrames", "r.igs.mha", rec, "record {f} --max-frames -3 -o {d}/o.igs.mha", 2,
+       "--max-frames"},
+      {"CliRecordOutputExtension", "r.igs.mha", rec, "record {f} -o {d}/o.csv", 2, "o.csv"},
+      {"CliUnknownFormat", "r.igs.mha", rec, "calibrate {f} --format mp4 -o {d}/t.json", 2, "mp4"},
+      {"CliLiveOptionForAFile", "r.igs.mha", rec, "calibrate {f} --tool Stylus --idle-timeout 3 -o {d}/t.json", 2,
+       "applies to a live igtl:// source only"},
+  };
+}
+
+std::vector<BadInput> igtlRows() {
+  IgtlStep huge;
+  huge.kind = IgtlStep::kHugeBody;
+  IgtlStep bad_crc;
+  bad_crc.kind = IgtlStep::kBadCrc;
+  std::vector<IgtlStep> with_huge = {igtlTransform(0), huge};
+  for (int i = 1; i < 5; ++i) with_huge.push_back(igtlTransform(i));
+  std::vector<IgtlStep> with_crc = {igtlTransform(0), bad_crc, igtlTransform(1)};
+  const std::string rec = "record {igtl} --tool Stylus --idle-timeout 0.5 --connect-timeout 5 -o {d}/r.igs.mha";
+  return {
+      {"IgtlBodySizeNearTwoToTheSixtyThree", "", "", rec, 0, "bad body size 1", with_huge},
+      {"IgtlBadCrc", "", "", rec, 0, "bad CRC 1", with_crc},
+      {"IgtlNoServer", "", "", "record igtl://127.0.0.1:1 --tool Stylus --connect-timeout 0.2 -o {d}/r.igs.mha", 2,
+       "igtl://127.0.0.1:1: no OpenIGTLink server answers"},
+      {"IgtlMalformedAddress", "", "", "record igtl://host:99999 --tool Stylus -o {d}/r.igs.mha", 2, "igtl://host:99999"},
+  };
+}
+
+std::vector<BadInput> allRows() {
+  std::vector<BadInput> all;
+  for (const auto& section : {plusRows(), nrrdRows(), ndiRows(), tableRows(), matrixRows(), toolFileRows(), meshRows(),
+                              libraryRows(), cliRows(), igtlRows()})
+    all.insert(all.end(), section.begin(), section.end());
+  return all;
+}
+
+// ---------------------------------------------------------------- the test
+
+std::string replaceAll(std::string s, const std::string& key, const std::string& value) {
+  for (std::size_t at = s.find(key); at != std::string::npos; at = s.find(key, at + value.size()))
+    s.replace(at, key.size(), value);
+  return s;
+}
+
+// What a library row's reader says: "" when it accepted the file.
+std::string libraryError(const std::string& kind, const std::string& path) {
+  try {
+    if (kind == "@markups") (void)io::readMarkups(path);
+    else if (kind == "@cloud") (void)io::readCloud(path);
+    else if (kind == "@mesh") (void)io::readMesh(path);
+    else return "unknown library row " + kind;
+  } catch (const io::InputError& e) {
+    return std::string("InputError: ") + e.what();
+  }
+  return {};
+}
+
+void PrintTo(const BadInput& row, std::ostream* os) { *os << row.name; }
+
+class BadInputCatalogue : public ::testing::TestWithParam<BadInput> {};
+
+TEST_P(BadInputCatalogue, ClearErrorAndExitCode) {
+  const BadInput& row = GetParam();
+  TempDir dir;
+  const std::string d = dir.path().string();
+  const std::string f = row.file.empty() ? std::string() : dir.file(row.file);
+  if (!row.file.empty()) writeFile(f, row.content);
+  std::unique_ptr<IgtlTestServer> server;
+  if (!row.server.empty()) server = std::make_unique<IgtlTestServer>(row.server, 0, 300);
+  const auto fill = [&](std::string s) {
+    s = replaceAll(std::move(s), "{f}", f);
+    s = replaceAll(std::move(s), "{d}", d);
+    return server ? replaceAll(std::move(s), "{igtl}", server->address()) : s;
+  };
+  const std::string expected = fill(row.message);
+  if (row.args.rfind('@', 0) == 0) {
+    const std::string error = libraryError(row.args, f);
+    EXPECT_EQ(error.rfind("InputError: ", 0), 0u) << "accepted: " << row.file;
+    EXPECT_NE(error.find(expected), std::string::npos) << error << "\nexpected: " << expected;
+    return;
+  }
+  const CliRun r = runPivotal(fill(row.args));
+  EXPECT_EQ(r.signal, 0) << r.output;
+  EXPECT_EQ(r.code, row.exit_code) << r.output;
+  EXPECT_NE(r.output.find(expected), std::string::npos) << r.output << "\nexpected: " << expected;
+  if (row.exit_code == 2) {
+    // One line that says what is wrong (usage errors are CLI11's own), and
+    // no output left behind.
+    if (row.name.rfind("Cli", 0) != 0) {
+      EXPECT_NE(r.output.find(": error: "), std::string::npos) << r.output;
+    }
+    for (const std::string out : {"t.json", "s.pcd", "l.json", "sim.igs.mha"}) {
+      if (out == row.file) continue;
+      EXPECT_FALSE(std::filesystem::exists(dir.file(out))) << out;
+    }
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Rows, BadInputCatalogue, ::testing::ValuesIn(allRows()),
+                         [](const ::testing::TestParamInfo<BadInput>& row) { return row.param.name; });
+
+TEST(BadInputCatalogue, HasAtLeastSixtyRows) { EXPECT_GE(allRows().size(), 60u); }
+
+}  // namespace
+}  // namespace pivotal::test
