@@ -46,7 +46,7 @@ add_dependencies(test_simulate_session pivotal)
 pivotal_add_test(test_igtl SOURCES test_igtl.cpp test_live_calibration.cpp test_live_digitize.cpp igtl_test_server.cpp
   LIBS pivotal::pipeline pivotal::openigtlink nlohmann_json::nlohmann_json)
 add_dependencies(test_igtl pivotal)
-# The bad-input catalogue: every reader and the CLI on bad input (issue 7).
-pivotal_add_test(test_bad_input SOURCES test_bad_input.cpp igtl_test_server.cpp
+# The bad-input catalogue (every reader and the CLI on bad input) and write faults (issue 7).
+pivotal_add_test(test_bad_input SOURCES test_bad_input.cpp test_faults.cpp igtl_test_server.cpp
   LIBS pivotal::pipeline pivotal::openigtlink nlohmann_json::nlohmann_json)
 add_dependencies(test_bad_input pivotal)

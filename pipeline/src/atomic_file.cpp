@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cerrno>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <random>
@@ -13,6 +14,17 @@
 #include "pivotal/io/error.h"
 
 namespace pivotal::io {
+namespace {
+
+// Fault tests: PIVOTAL_TEST_FAIL_WRITES_AFTER=N makes every write below fail
+// with ENOSPC once N bytes of the file are written, as a full disk does
+// (tests/test_faults.cpp). -1: no fault.
+long long failWritesAfter() {
+  const char* v = std::getenv("PIVOTAL_TEST_FAIL_WRITES_AFTER");
+  return v != nullptr && *v != '\0' ? std::atoll(v) : -1;
+}
+
+}  // namespace
 
 void writeFileAtomic(const std::string& path, const std::string& content) {
   namespace fs = std::filesystem;
@@ -27,8 +39,18 @@ void writeFileAtomic(const std::string& path, const std::string& content) {
   const char* p = content.data();
   std::size_t left = content.size();
   int err = 0;
+  const long long fail_after = failWritesAfter();
   while (left > 0) {
-    const ssize_t n = ::write(fd, p, left);
+    std::size_t chunk = left;
+    if (fail_after >= 0) {
+      const auto written = static_cast<long long>(content.size() - left);
+      if (written >= fail_after) {
+        err = ENOSPC;
+        break;
+      }
+      chunk = std::min(left, static_cast<std::size_t>(fail_after - written));
+    }
+    const ssize_t n = ::write(fd, p, chunk);
     if (n < 0) {
       if (errno == EINTR) continue;
       err = errno;
