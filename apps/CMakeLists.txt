@@ -9,6 +9,7 @@ add_executable(pivotal
   cmd_record.cpp
   cmd_simulate.cpp
   cmd_simulate_session.cpp
+  cmd_run.cpp
 )
 target_link_libraries(pivotal PRIVATE pivotal::pipeline CLI11::CLI11 nlohmann_json::nlohmann_json)
 pivotal_set_warnings(pivotal)

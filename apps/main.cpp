@@ -4,6 +4,7 @@
 #include <string>
 
 #include "cli_common.h"
+#include "pivotal/pipeline/run_config.h"
 #include "pivotal/pipeline/version.h"
 
 namespace pivotal::app {
@@ -11,6 +12,8 @@ int RunCalibrate(int argc, char** argv);
 int RunDigitize(int argc, char** argv);
 int RunRecord(int argc, char** argv);
 int RunSimulate(int argc, char** argv);
+int RunRun(int argc, char** argv);
+int RunValidate(int argc, char** argv);
 }  // namespace pivotal::app
 
 namespace {
@@ -25,6 +28,8 @@ constexpr Command kCommands[] = {
     {"calibrate", pivotal::app::RunCalibrate, "pivot calibration of a tracked pointer from a recording"},
     {"digitize", pivotal::app::RunDigitize, "tip points: labelled landmarks or surface sweeps"},
     {"record", pivotal::app::RunRecord, "record any source into a PLUS sequence metafile"},
+    {"run", pivotal::app::RunRun, "the whole pipeline from a config, for every subject of a study"},
+    {"validate", pivotal::app::RunValidate, "check run configs without running them"},
     {"simulate", pivotal::app::RunSimulate, "synthetic recordings with known ground truth"},
 };
 
@@ -32,22 +37,6 @@ void usage(std::ostream& out) {
   out << "pivotal " << pivotal::version() << " — a tracked pointer as a calibrated 3D digitizer\n\n"
       << "usage: pivotal <command> [options]   (pivotal <command> --help for its options)\n\ncommands:\n";
   for (const auto& c : kCommands) out << "  " << c.name << std::string(12 - std::strlen(c.name), ' ') << c.help << "\n";
-}
-
-// Edit distance for "did you mean".
-std::size_t distance(const std::string& a, const std::string& b) {
-  std::vector<std::size_t> row(b.size() + 1);
-  for (std::size_t j = 0; j <= b.size(); ++j) row[j] = j;
-  for (std::size_t i = 1; i <= a.size(); ++i) {
-    std::size_t diag = row[0];
-    row[0] = i;
-    for (std::size_t j = 1; j <= b.size(); ++j) {
-      const std::size_t up = row[j];
-      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diag + (a[i - 1] == b[j - 1] ? 0u : 1u)});
-      diag = up;
-    }
-  }
-  return row[b.size()];
 }
 
 }  // namespace
@@ -72,7 +61,7 @@ int main(int argc, char** argv) {
   const Command* best = nullptr;
   std::size_t best_d = 3;
   for (const auto& c : kCommands) {
-    const std::size_t d = distance(name, c.name);
+    const std::size_t d = pivotal::pipeline::editDistance(name, c.name);
     if (d < best_d) {
       best_d = d;
       best = &c;

@@ -43,6 +43,14 @@ add_library(pivotal_pipeline
   src/markups_read.cpp
   src/digitize_run.cpp
   src/digitize_output.cpp
+  src/config_fields.cpp
+  src/run_config.cpp
+  src/file_hash.cpp
+  src/library_versions.cpp
+  src/truth_compare.cpp
+  src/report_svg.cpp
+  src/report_html.cpp
+  src/batch_run.cpp
 )
 add_library(pivotal::pipeline ALIAS pivotal_pipeline)
 target_include_directories(pivotal_pipeline PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
@@ -68,3 +76,9 @@ add_library(pivotal::openigtlink ALIAS pivotal_openigtlink)
 target_include_directories(pivotal_openigtlink SYSTEM INTERFACE ${OpenIGTLink_INCLUDE_DIRS})
 target_link_libraries(pivotal_openigtlink INTERFACE ${PIVOTAL_OPENIGTLINK_LIBRARY} Threads::Threads)
 target_link_libraries(pivotal_pipeline PRIVATE pivotal::openigtlink)
+# Batch runs: subjects in parallel with oneTBB, SHA-256 of inputs with OpenSSL.
+find_package(TBB REQUIRED)
+find_package(OpenSSL REQUIRED)
+target_link_libraries(pivotal_pipeline PRIVATE TBB::tbb OpenSSL::Crypto)
+target_compile_definitions(pivotal_pipeline PRIVATE
+  PIVOTAL_OPENIGTLINK_VERSION="${OpenIGTLink_VERSION_MAJOR}.${OpenIGTLink_VERSION_MINOR}.${OpenIGTLink_VERSION_PATCH}")

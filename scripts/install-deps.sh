@@ -9,7 +9,12 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   libpcl-dev
   libopenigtlink-dev
+  libtbb-dev libssl-dev
 )
+# The HTML report's browser test (headless Chromium); the demo does not need it.
+if [ "${PIVOTAL_NO_TEST_PACKAGES:-}" != "1" ]; then
+  packages+=(chromium)
+fi
 if [ "${PIVOTAL_EXTRA_PACKAGES:-}" != "" ]; then
   # shellcheck disable=SC2206
   packages+=(${PIVOTAL_EXTRA_PACKAGES})

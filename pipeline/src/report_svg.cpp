@@ -1,0 +1,338 @@
+#include "report_svg.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <sstream>
+
+namespace pivotal::pipeline::svg {
+namespace {
+
+std::string num(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.1f", v);
+  return buf;
+}
+
+std::string label(double v) {
+  char buf[32];
+  const double a = std::abs(v);
+  std::snprintf(buf, sizeof buf, a >= 100 ? "%.0f" : a >= 10 ? "%.1f" : "%.2f", v);
+  return buf;
+}
+
+// A "nice" step for about n ticks over [lo, hi].
+double tickStep(double lo, double hi, int n) {
+  const double span = std::max(hi - lo, 1e-12);
+  const double raw = span / n;
+  const double mag = std::pow(10.0, std::floor(std::log10(raw)));
+  for (double m : {1.0, 2.0, 5.0, 10.0})
+    if (raw <= m * mag) return m * mag;
+  return 10.0 * mag;
+}
+
+struct Frame {
+  double w = 540, h = 240, left = 56, right = 12, top = 12, bottom = 40;
+  double x0 = 0, x1 = 1, y0 = 0, y1 = 1;
+  [[nodiscard]] double px(double x) const { return left + (x - x0) / (x1 - x0) * (w - left - right); }
+  [[nodiscard]] double py(double y) const { return h - bottom - (y - y0) / (y1 - y0) * (h - top - bottom); }
+};
+
+std::string axes(const Frame& f, const std::string& x_label, const std::string& y_label) {
+  std::ostringstream o;
+  o << "<g class=\"axes\">";
+  o << "<line x1=\"" << num(f.left) << "\" y1=\"" << num(f.h - f.bottom) << "\" x2=\"" << num(f.w - f.right)
+    << "\" y2=\"" << num(f.h - f.bottom) << "\"/>";
+  o << "<line x1=\"" << num(f.left) << "\" y1=\"" << num(f.top) << "\" x2=\"" << num(f.left) << "\" y2=\""
+    << num(f.h - f.bottom) << "\"/>";
+  const double sx = tickStep(f.x0, f.x1, 6), sy = tickStep(f.y0, f.y1, 5);
+  for (double t = std::ceil(f.x0 / sx) * sx; t <= f.x1 + 1e-9; t += sx)
+    o << "<text x=\"" << num(f.px(t)) << "\" y=\"" << num(f.h - f.bottom + 14) << "\" text-anchor=\"middle\">"
+      << label(t) << "</text>";
+  for (double t = std::ceil(f.y0 / sy) * sy; t <= f.y1 + 1e-9; t += sy)
+    o << "<text x=\"" << num(f.left - 4) << "\" y=\"" << num(f.py(t) + 4) << "\" text-anchor=\"end\">" << label(t)
+      << "</text><line class=\"grid\" x1=\"" << num(f.left) << "\" y1=\"" << num(f.py(t)) << "\" x2=\""
+      << num(f.w - f.right) << "\" y2=\"" << num(f.py(t)) << "\"/>";
+  o << "<text x=\"" << num((f.left + f.w - f.right) / 2) << "\" y=\"" << num(f.h - 6)
+    << "\" text-anchor=\"middle\">" << escape(x_label) << "</text>";
+  o << "<text transform=\"translate(12," << num((f.top + f.h - f.bottom) / 2) << ") rotate(-90)\" text-anchor=\"middle\">"
+    << escape(y_label) << "</text></g>";
+  return o.str();
+}
+
+std::string open(const std::string& id, const Frame& f) {
+  return "<svg id=\"" + escape(id) + "\" class=\"figure\" xmlns=\"http://www.w3.org/2000/svg\" viewBox=\"0 0 " +
+         num(f.w) + " " + num(f.h) + "\" width=\"" + num(f.w) + "\" height=\"" + num(f.h) + "\">";
+}
+
+// Diverging colour for a signed distance: blue (inside) - white - red (outside).
+std::string colour(double d, double range) {
+  if (!std::isfinite(d)) return "#888";
+  const double t = std::clamp(d / range, -1.0, 1.0);
+  int r = 255, g = 255, b = 255;
+  if (t < 0) {
+    r = static_cast<int>(255 * (1 + t));
+    g = static_cast<int>(255 * (1 + 0.6 * t));
+  } else {
+    g = static_cast<int>(255 * (1 - 0.8 * t));
+    b = static_cast<int>(255 * (1 - t));
+  }
+  char buf[16];
+  std::snprintf(buf, sizeof buf, "#%02x%02x%02x", r, g, b);
+  return buf;
+}
+
+}  // namespace
+
+std::string escape(const std::string& text) {
+  std::string o;
+  for (char c : text) {
+    switch (c) {
+      case '&': o += "&amp;"; break;
+      case '<': o += "&lt;"; break;
+      case '>': o += "&gt;"; break;
+      case '"': o += "&quot;"; break;
+      default: o += c;
+    }
+  }
+  return o;
+}
+
+std::string scatter(const std::string& id, const std::vector<Dot>& dots, const std::string& x_label,
+                    const std::string& y_label, double line_y, const std::string& line_label) {
+  Frame f;
+  if (!dots.empty()) {
+    f.x0 = f.x1 = dots.front().x;
+    f.y1 = 0;
+    for (const Dot& d : dots) {
+      f.x0 = std::min(f.x0, d.x);
+      f.x1 = std::max(f.x1, d.x);
+      f.y1 = std::max(f.y1, d.y);
+    }
+  }
+  if (std::isfinite(line_y)) f.y1 = std::max(f.y1, line_y);
+  f.y1 = f.y1 > 0 ? f.y1 * 1.05 : 1.0;
+  if (f.x1 <= f.x0) f.x1 = f.x0 + 1;
+  std::ostringstream o;
+  o << open(id, f) << axes(f, x_label, y_label);
+  for (const Dot& d : dots)
+    o << "<circle class=\"" << d.cls << "\" cx=\"" << num(f.px(d.x)) << "\" cy=\"" << num(f.py(d.y))
+      << "\" r=\"2.2\"><title>" << escape(d.tip) << "</title></circle>";
+  if (std::isfinite(line_y))
+    o << "<line class=\"limit\" x1=\"" << num(f.left) << "\" y1=\"" << num(f.py(line_y)) << "\" x2=\""
+      << num(f.w - f.right) << "\" y2=\"" << num(f.py(line_y)) << "\"/><text class=\"limit-label\" x=\""
+      << num(f.w - f.right - 4) << "\" y=\"" << num(f.py(line_y) - 4) << "\" text-anchor=\"end\">"
+      << escape(line_label) << "</text>";
+  o << "</svg>";
+  return o.str();
+}
+
+std::string histogram(const std::string& id, const std::vector<double>& values, const std::vector<std::string>& classes,
+                      int bins, const std::string& x_label, bool symmetric) {
+  Frame f;
+  std::vector<double> v;
+  for (double x : values)
+    if (std::isfinite(x)) v.push_back(x);
+  std::vector<double> sorted = v;
+  std::sort(sorted.begin(), sorted.end());
+  double lo = 0, hi = 1;
+  if (!sorted.empty()) {
+    // The 99th percentile bounds the axis so one wild value does not squash the rest.
+    lo = symmetric ? sorted.front() : 0.0;
+    hi = sorted[std::min(sorted.size() - 1, sorted.size() * 99 / 100)];
+    if (symmetric) {
+      const double a = std::max(std::abs(sorted[sorted.size() / 100]), std::abs(hi));
+      lo = -a;
+      hi = a;
+    }
+  }
+  if (hi <= lo) hi = lo + 1;
+  std::vector<std::string> kinds;
+  for (const auto& c : classes)
+    if (std::find(kinds.begin(), kinds.end(), c) == kinds.end()) kinds.push_back(c);
+  if (kinds.empty()) kinds.push_back("in");
+  std::vector<std::vector<int>> count(kinds.size(), std::vector<int>(static_cast<std::size_t>(bins), 0));
+  for (std::size_t i = 0; i < values.size(); ++i) {
+    if (!std::isfinite(values[i])) continue;
+    const double t = (values[i] - lo) / (hi - lo);
+    const int b = std::clamp(static_cast<int>(t * bins), 0, bins - 1);
+    const std::string& c = i < classes.size() ? classes[i] : kinds.front();
+    const auto k = static_cast<std::size_t>(std::find(kinds.begin(), kinds.end(), c) - kinds.begin());
+    ++count[k][static_cast<std::size_t>(b)];
+  }
+  int peak = 1;
+  for (int b = 0; b < bins; ++b) {
+    int s = 0;
+    for (const auto& c : count) s += c[static_cast<std::size_t>(b)];
+    peak = std::max(peak, s);
+  }
+  f.x0 = lo;
+  f.x1 = hi;
+  f.y0 = 0;
+  f.y1 = peak * 1.05;
+  std::ostringstream o;
+  o << open(id, f) << axes(f, x_label, "count");
+  const double bw = (hi - lo) / bins;
+  for (int b = 0; b < bins; ++b) {
+    int base = 0;
+    for (std::size_t k = 0; k < kinds.size(); ++k) {
+      const int n = count[k][static_cast<std::size_t>(b)];
+      if (n == 0) continue;
+      const double x = lo + b * bw;
+      o << "<rect class=\"" << kinds[k] << "\" x=\"" << num(f.px(x)) << "\" y=\"" << num(f.py(base + n))
+        << "\" width=\"" << num(std::max(1.0, f.px(x + bw) - f.px(x) - 1)) << "\" height=\""
+        << num(f.py(base) - f.py(base + n)) << "\"><title>" << label(x) << " to " << label(x + bw) << ": " << n << " "
+        << escape(kinds[k]) << "</title></rect>";
+      base += n;
+    }
+  }
+  o << "</svg>";
+  return o.str();
+}
+
+std::string bars(const std::string& id, const std::vector<std::string>& labels, const std::vector<Series>& series,
+                 const std::string& unit, double marker, const std::string& marker_label) {
+  Frame f;
+  const double bar_h = 9, group_gap = 8;
+  f.left = 90;
+  f.top = 24;
+  f.h = f.top + f.bottom + static_cast<double>(labels.size()) * (bar_h * static_cast<double>(series.size()) + group_gap);
+  double hi = marker > 0 ? marker : 0.0;
+  for (const auto& s : series)
+    for (double v : s.values)
+      if (std::isfinite(v)) hi = std::max(hi, v);
+  f.x0 = 0;
+  f.x1 = hi > 0 ? hi * 1.1 : 1.0;
+  std::ostringstream o;
+  o << open(id, f);
+  // Axis along x only (the y "axis" is the labels).
+  const double sx = tickStep(f.x0, f.x1, 6);
+  for (double t = 0; t <= f.x1 + 1e-9; t += sx)
+    o << "<line class=\"grid\" x1=\"" << num(f.px(t)) << "\" y1=\"" << num(f.top) << "\" x2=\"" << num(f.px(t))
+      << "\" y2=\"" << num(f.h - f.bottom) << "\"/><text x=\"" << num(f.px(t)) << "\" y=\"" << num(f.h - f.bottom + 14)
+      << "\" text-anchor=\"middle\">" << label(t) << "</text>";
+  o << "<text x=\"" << num((f.left + f.w) / 2) << "\" y=\"" << num(f.h - 6) << "\" text-anchor=\"middle\">"
+    << escape(unit) << "</text>";
+  double x_legend = f.left;
+  for (const auto& s : series) {
+    o << "<rect class=\"" << s.cls << "\" x=\"" << num(x_legend) << "\" y=\"4\" width=\"10\" height=\"10\"/><text x=\""
+      << num(x_legend + 14) << "\" y=\"13\">" << escape(s.name) << "</text>";
+    x_legend += 24 + 6.5 * static_cast<double>(s.name.size());
+  }
+  for (std::size_t i = 0; i < labels.size(); ++i) {
+    const double y0 = f.top + static_cast<double>(i) * (bar_h * static_cast<double>(series.size()) + group_gap);
+    o << "<text x=\"" << num(f.left - 6) << "\" y=\"" << num(y0 + bar_h * static_cast<double>(series.size()) / 2 + 4)
+      << "\" text-anchor=\"end\">" << escape(labels[i]) << "</text>";
+    for (std::size_t k = 0; k < series.size(); ++k) {
+      const double v = i < series[k].values.size() ? series[k].values[i] : std::nan("");
+      if (!std::isfinite(v)) continue;
+      o << "<rect class=\"" << series[k].cls << "\" x=\"" << num(f.left) << "\" y=\""
+        << num(y0 + static_cast<double>(k) * bar_h) << "\" width=\"" << num(std::max(0.5, f.px(v) - f.left))
+        << "\" height=\"" << num(bar_h - 1) << "\"><title>" << escape(labels[i]) << " " << escape(series[k].name)
+        << ": " << label(v) << " " << escape(unit) << "</title></rect>";
+    }
+  }
+  if (marker > 0)
+    o << "<line class=\"limit\" x1=\"" << num(f.px(marker)) << "\" y1=\"" << num(f.top) << "\" x2=\""
+      << num(f.px(marker)) << "\" y2=\"" << num(f.h - f.bottom) << "\"/><text class=\"limit-label\" x=\""
+      << num(f.px(marker) + 3) << "\" y=\"" << num(f.top + 10) << "\">" << escape(marker_label) << "</text>";
+  o << "</svg>";
+  return o.str();
+}
+
+std::string views(const std::string& id, const std::vector<Eigen::Vector3d>& vertices,
+                  const std::vector<Eigen::Vector3i>& triangles, const std::vector<Eigen::Vector3d>& points,
+                  const std::vector<double>& distance_mm, double range) {
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::max()), hi = -lo;
+  for (const auto& v : vertices) {
+    lo = lo.cwiseMin(v);
+    hi = hi.cwiseMax(v);
+  }
+  for (const auto& p : points) {
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
+  }
+  if (vertices.empty() && points.empty()) lo = hi = Eigen::Vector3d::Zero();
+  const Eigen::Vector3d pad = (hi - lo) * 0.04 + Eigen::Vector3d::Constant(1.0);
+  lo -= pad;
+  hi += pad;
+  const int axes_of[3][2] = {{0, 1}, {0, 2}, {1, 2}};  // top (x, y), front (x, z), side (y, z)
+  const char* names[3] = {"top (x right, y up)", "front (x right, z up)", "side (y right, z up)"};
+  const double cell = 3.0;  // px per silhouette cell
+  const double size = 250;  // px per view
+  std::ostringstream o;
+  o << "<svg id=\"" << escape(id) << "\" class=\"figure\" xmlns=\"http://www.w3.org/2000/svg\" viewBox=\"0 0 "
+    << num(3 * size + 40) << " " << num(size + 60) << "\" width=\"" << num(3 * size + 40) << "\" height=\""
+    << num(size + 60) << "\">";
+  const double extent = std::max({hi.x() - lo.x(), hi.y() - lo.y(), hi.z() - lo.z(), 1e-9});
+  const double scale = size / extent;
+  const int n = static_cast<int>(size / cell);
+  for (int v = 0; v < 3; ++v) {
+    const int a = axes_of[v][0], b = axes_of[v][1];
+    const double ox = 10 + v * (size + 10), oy = 20;
+    auto X = [&](const Eigen::Vector3d& p) { return ox + (p[a] - lo[a]) * scale; };
+    auto Y = [&](const Eigen::Vector3d& p) { return oy + size - (p[b] - lo[b]) * scale; };
+    o << "<g class=\"view\" id=\"" << escape(id) << "-" << v << "\"><text x=\"" << num(ox) << "\" y=\"14\">"
+      << names[v] << "</text><rect class=\"frame\" x=\"" << num(ox) << "\" y=\"" << num(oy) << "\" width=\""
+      << num(size) << "\" height=\"" << num(size) << "\"/>";
+    // The mesh's silhouette: triangles rasterized into cells, drawn as runs.
+    std::vector<char> grid(static_cast<std::size_t>(n * n), 0);
+    for (const auto& t : triangles) {
+      const Eigen::Vector2d p0((vertices[t[0]][a] - lo[a]) * scale / cell, (vertices[t[0]][b] - lo[b]) * scale / cell);
+      const Eigen::Vector2d p1((vertices[t[1]][a] - lo[a]) * scale / cell, (vertices[t[1]][b] - lo[b]) * scale / cell);
+      const Eigen::Vector2d p2((vertices[t[2]][a] - lo[a]) * scale / cell, (vertices[t[2]][b] - lo[b]) * scale / cell);
+      const int x0 = std::max(0, static_cast<int>(std::floor(std::min({p0.x(), p1.x(), p2.x()}))));
+      const int x1 = std::min(n - 1, static_cast<int>(std::floor(std::max({p0.x(), p1.x(), p2.x()}))));
+      const int y0 = std::max(0, static_cast<int>(std::floor(std::min({p0.y(), p1.y(), p2.y()}))));
+      const int y1 = std::min(n - 1, static_cast<int>(std::floor(std::max({p0.y(), p1.y(), p2.y()}))));
+      const double area = (p1 - p0).x() * (p2 - p0).y() - (p1 - p0).y() * (p2 - p0).x();
+      for (int y = y0; y <= y1; ++y)
+        for (int x = x0; x <= x1; ++x) {
+          const Eigen::Vector2d c(x + 0.5, y + 0.5);
+          auto edge = [](const Eigen::Vector2d& p, const Eigen::Vector2d& q, const Eigen::Vector2d& r) {
+            return (q - p).x() * (r - p).y() - (q - p).y() * (r - p).x();
+          };
+          const double e0 = edge(p0, p1, c), e1 = edge(p1, p2, c), e2 = edge(p2, p0, c);
+          const bool inside = area >= 0 ? (e0 >= 0 && e1 >= 0 && e2 >= 0) : (e0 <= 0 && e1 <= 0 && e2 <= 0);
+          if (inside || (x == x0 && y == y0 && x0 == x1 && y0 == y1)) grid[static_cast<std::size_t>(y * n + x)] = 1;
+        }
+    }
+    o << "<g class=\"mesh\">";
+    for (int y = 0; y < n; ++y) {
+      int x = 0;
+      while (x < n) {
+        if (grid[static_cast<std::size_t>(y * n + x)] == 0) {
+          ++x;
+          continue;
+        }
+        const int start = x;
+        while (x < n && grid[static_cast<std::size_t>(y * n + x)] != 0) ++x;
+        o << "<rect x=\"" << num(ox + start * cell) << "\" y=\"" << num(oy + size - (y + 1) * cell) << "\" width=\""
+          << num((x - start) * cell) << "\" height=\"" << num(cell) << "\"/>";
+      }
+    }
+    o << "</g><g class=\"points\">";
+    const std::size_t stride = std::max<std::size_t>(1, points.size() / 2500);
+    for (std::size_t i = 0; i < points.size(); i += stride) {
+      const double d = i < distance_mm.size() ? distance_mm[i] : std::nan("");
+      o << "<circle cx=\"" << num(X(points[i])) << "\" cy=\"" << num(Y(points[i])) << "\" r=\"1.6\" fill=\""
+        << colour(d, range) << "\"/>";
+    }
+    o << "</g></g>";
+  }
+  // Colour bar.
+  const double bx = 10, by = size + 34, bw = 240;
+  for (int k = 0; k < 24; ++k) {
+    const double d = -range + (2 * range) * (k + 0.5) / 24;
+    o << "<rect x=\"" << num(bx + k * bw / 24) << "\" y=\"" << num(by) << "\" width=\"" << num(bw / 24 + 0.5)
+      << "\" height=\"10\" fill=\"" << colour(d, range) << "\"/>";
+  }
+  o << "<text x=\"" << num(bx) << "\" y=\"" << num(by + 22) << "\">" << label(-range) << " mm (inside)</text><text x=\""
+    << num(bx + bw) << "\" y=\"" << num(by + 22) << "\" text-anchor=\"end\">+" << label(range)
+    << " mm (outside)</text><text x=\"" << num(bx + bw + 16) << "\" y=\"" << num(by + 9)
+    << "\">signed distance of each point to the mesh; grey: not computed</text></svg>";
+  return o.str();
+}
+
+}  // namespace pivotal::pipeline::svg
