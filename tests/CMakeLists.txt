@@ -46,3 +46,7 @@ add_dependencies(test_simulate_session pivotal)
 pivotal_add_test(test_igtl SOURCES test_igtl.cpp test_live_calibration.cpp igtl_test_server.cpp
   LIBS pivotal::pipeline pivotal::openigtlink nlohmann_json::nlohmann_json)
 add_dependencies(test_igtl pivotal)
+# Config-driven batch runs: configs, the runner, run.json, the HTML report (and its browser test).
+pivotal_add_test(test_run SOURCES test_run_config.cpp test_batch_run.cpp test_report_html.cpp
+  LIBS pivotal::pipeline nlohmann_json::nlohmann_json)
+add_dependencies(test_run pivotal)
