@@ -11,6 +11,7 @@ namespace pivotal::app {
 int RunCalibrate(int argc, char** argv);
 int RunDigitize(int argc, char** argv);
 int RunRecord(int argc, char** argv);
+int RunRegister(int argc, char** argv);
 int RunSimulate(int argc, char** argv);
 int RunRun(int argc, char** argv);
 int RunValidate(int argc, char** argv);
@@ -30,6 +31,7 @@ constexpr Command kCommands[] = {
     {"record", pivotal::app::RunRecord, "record any source into a PLUS sequence metafile"},
     {"run", pivotal::app::RunRun, "the whole pipeline from a config, for every subject of a study"},
     {"validate", pivotal::app::RunValidate, "check run configs without running them"},
+    {"register", pivotal::app::RunRegister, "landmarks and/or a sweep onto a model: transform and accuracy"},
     {"simulate", pivotal::app::RunSimulate, "synthetic recordings with known ground truth"},
 };
 

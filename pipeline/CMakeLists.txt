@@ -51,6 +51,11 @@ add_library(pivotal_pipeline
   src/report_svg.cpp
   src/report_html.cpp
   src/batch_run.cpp
+  src/landmark_registration.cpp
+  src/landmark_files.cpp
+  src/itk_transform.cpp
+  src/register_run.cpp
+  src/register_output.cpp
 )
 add_library(pivotal::pipeline ALIAS pivotal_pipeline)
 target_include_directories(pivotal_pipeline PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include

@@ -50,3 +50,7 @@ add_dependencies(test_igtl pivotal)
 pivotal_add_test(test_run SOURCES test_run_config.cpp test_batch_run.cpp test_report_html.cpp
   LIBS pivotal::pipeline nlohmann_json::nlohmann_json)
 add_dependencies(test_run pivotal)
+# The registration stage: landmark registration, its files, ITK transforms, `pivotal register`.
+pivotal_add_test(test_register SOURCES test_register_landmarks.cpp test_register_files.cpp test_register_cli.cpp
+  LIBS pivotal::pipeline nlohmann_json::nlohmann_json)
+add_dependencies(test_register pivotal)
