@@ -7,6 +7,7 @@
 #include "cli_common.h"
 #include "pivotal/io/atomic_file.h"
 #include "pivotal/io/mesh_io.h"
+#include "pivotal/io/markups_io.h"
 #include "pivotal/pipeline/simulate_session.h"
 
 namespace pivotal::app {
@@ -17,7 +18,7 @@ struct SessionCommands {
   CLI::App* phantom = nullptr;
   pipeline::SessionSimOptions o;
   pipeline::SessionNames names;
-  std::string mesh, out, truth, units = "mm";
+  std::string mesh, out, truth, model_landmarks, units = "mm";
   std::vector<double> model_from_reference, tip, points;
   std::vector<std::string> labels;
   int count = 6, rings = 100, segments = 120;
@@ -80,6 +81,14 @@ int runSession(const SessionCommands& s, bool landmarks) {
   }
   pipeline::writeSessionRecording(s.out, sim, names);
   if (!s.truth.empty()) io::writeFileAtomic(s.truth, pipeline::sessionTruthJson(sim, o, names));
+  if (!s.model_landmarks.empty()) {
+    // The landmarks as the model knows them: the mesh's numbers, which 3D
+    // Slicer (and pivotal register) read as LPS.
+    io::MarkupSet model;
+    model.space = "LPS";
+    for (const auto& l : sim.landmarks) model.points.push_back({l.label, l.model_mm, ""});
+    io::writeMarkupsJson(s.model_landmarks, model);
+  }
   std::cerr << "pivotal simulate " << names.kind << ": wrote " << sim.frames.size() << " frames to " << s.out
             << (s.truth.empty() ? "" : " and the truth to " + s.truth) << "\n";
   return kExitOk;
@@ -93,6 +102,8 @@ std::shared_ptr<SessionCommands> addSessionCommands(CLI::App& app) {
       app.add_subcommand("landmarks", "a pointer dwelling on landmarks of a mesh while pivoting, as .igs.mha");
   addShared(s->landmarks, *s);
   s->landmarks->add_option("--landmarks", s->points, "landmarks as model points: x y z x y z ...");
+  s->landmarks->add_option("--model-landmarks", s->model_landmarks,
+                           "write the landmarks' model points as a Slicer .mrk.json (LPS)");
   s->landmarks->add_option("--labels", s->labels, "labels in touch order, A,B,C")->delimiter(',');
   s->landmarks->add_option("--count", s->count, "landmarks to pick (well spread) when --landmarks is not given")
       ->capture_default_str();

@@ -1,24 +1,37 @@
 #!/usr/bin/env bash
 # The main job on the data pivotal ships: installs what is missing, builds,
-# and calibrates the simulated pivot recording in testdata/, printing the
-# result next to the truth the simulator recorded.
+# and runs the whole pipeline from configs/demo.json on the simulated
+# recordings in testdata/ (pivot calibration with outliers, a landmark session
+# registered to the phantom's model landmarks, a sweep with a moving
+# reference), then prints where the report is and the estimated errors next to
+# the true ones. Fails when a stage or a quality gate fails, or when an
+# estimate disagrees with the truth.
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
-bash "$root/scripts/install-deps.sh"
+PIVOTAL_NO_TEST_PACKAGES=1 bash "$root/scripts/install-deps.sh"
 bash "$root/scripts/build.sh" -- pivotal
 out="$root/out/demo"
-mkdir -p "$out"
 bin="${PIVOTAL_BUILD_DIR:-$root/build}/apps/pivotal"
 set +e
-"$bin" calibrate "$root/testdata/pivot_demo.igs.mha" --tool Stylus \
-  -o "$out/tool.json" -o "$out/stylus.xml" --report "$out/report.json"
+"$bin" run "$root/configs/demo.json" --out "$out" --force
 code=$?
 set -e
+truth="$out/phantom/truth.json"
 echo
-echo "tool file:   $out/tool.json"
-echo "PLUS XML:    $out/stylus.xml"
-echo "report:      $out/report.json"
-echo "truth:       $root/testdata/pivot_demo.truth.json"
-grep -E '"(tip_offset_mm|pivot_point_mm)"' -A 4 "$root/testdata/pivot_demo.truth.json" | tr -s ' \n' ' ' | sed 's/--/\n/g'
-echo
-exit $code
+echo "report:      $out/phantom/report.html   (study index: $out/index.html)"
+echo "provenance:  $out/phantom/run.json"
+echo "truth check: $truth"
+if [ -f "$truth" ]; then
+  # Estimated vs true, one line each (the report shows them side by side).
+  grep -E '"(tip_offset_error_mm|tip_offset_estimated_sd_mm|rms_error_mm|rms_estimated_sd_mm|true_tre_rms_mm|all_within_tolerance)"' \
+    "$truth" | sed 's/^ */  /; s/,$//'
+fi
+if [ "$code" -ne 0 ]; then
+  echo "demo: pivotal run failed (exit $code)" >&2
+  exit "$code"
+fi
+if ! grep -q '"all_within_tolerance": true' "$truth"; then
+  echo "demo: an estimate disagrees with the truth (see $truth)" >&2
+  exit 1
+fi
+echo "demo: every stage passed and every estimate agrees with the truth"

@@ -5,6 +5,7 @@
 #include <oneapi/tbb/parallel_for.h>
 #include <oneapi/tbb/task_arena.h>
 
+#include <algorithm>
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
@@ -102,6 +103,9 @@ class SubjectRunner {
   }
   void stageCalibration(StageOutcome& st, std::string& tool_file);
   void stageSession(const SessionConfig& sc, const std::string& tool_file, StageOutcome& st);
+  void stageRegistration(const SessionConfig& sc, const std::string& tool_file, StageOutcome& st);
+  /// The file a session wrote its points to, for registration.
+  [[nodiscard]] std::string sessionPoints(const SessionConfig& sc) const;
   json manifest(const std::string& status, const json& inputs, const std::string& config_sha) const;
 
   const StudyConfig& study_;
@@ -172,7 +176,11 @@ void SubjectRunner::stageSession(const SessionConfig& sc, const std::string& too
   const fs::path d = dir_ / sc.name;
   const bool landmarks = sc.mode == DigitizeMode::kLandmarks;
   const io::CloudEncoding enc = study_.outputs.ascii ? io::CloudEncoding::kAscii : io::CloudEncoding::kBinaryCompressed;
-  for (const std::string& ext : landmarks ? study_.outputs.landmark_formats : study_.outputs.sweep_formats) {
+  std::vector<std::string> formats = landmarks ? study_.outputs.landmark_formats : study_.outputs.sweep_formats;
+  // Registration reads landmarks.json (the digitized landmarks with their uncertainties).
+  if (landmarks && sc.registers() && std::find(formats.begin(), formats.end(), ".json") == formats.end())
+    formats.push_back(".json");
+  for (const std::string& ext : formats) {
     const std::string name = (landmarks ? "landmarks" : "sweep") + ext;
     writeDigitizeOutput(run, (d / name).string(), enc);
     st.outputs.push_back(sc.name + "/" + name);
@@ -199,6 +207,64 @@ void SubjectRunner::stageSession(const SessionConfig& sc, const std::string& too
     st.status = "failed";
     st.message = "empty sweep";
   }
+}
+
+std::string SubjectRunner::sessionPoints(const SessionConfig& sc) const {
+  const fs::path d = dir_ / sc.name;
+  if (sc.mode == DigitizeMode::kLandmarks) return (d / "landmarks.json").string();
+  return (d / ("sweep" + study_.outputs.sweep_formats.front())).string();
+}
+
+// One registration per registered session: a landmarks session onto its model
+// landmarks; a sweep onto its mesh, started from the landmarks (and their
+// model landmarks) of the session it is initialised from. Writes
+// registration.json, model.tfm (ITK, for 3D Slicer) and, for landmarks,
+// landmarks_model.mrk.json into the session's folder.
+void SubjectRunner::stageRegistration(const SessionConfig& sc, const std::string& tool_file, StageOutcome& st) {
+  RegisterInput in = sc.registration;
+  in.tool_file = tool_file;
+  in.tool = s_.tool.name;
+  in.mesh = sc.mesh;
+  in.mesh_units = sc.mesh_units;
+  if (sc.mode == DigitizeMode::kLandmarks) {
+    in.landmarks = sessionPoints(sc);
+    in.model_landmarks = sc.model_landmarks;
+  } else {
+    in.sweep = sessionPoints(sc);
+    for (const SessionConfig& o : s_.sessions)
+      if (o.name == sc.initialise_from) {
+        in.landmarks = sessionPoints(o);
+        in.model_landmarks = o.model_landmarks;
+      }
+  }
+  const RegisterRun run = runRegistration(in);
+  const fs::path d = dir_ / sc.name;
+  std::vector<std::string> names{"registration.json"};
+  if (run.solved) {
+    names.push_back("model.tfm");
+    if (sc.mode == DigitizeMode::kLandmarks) names.push_back("landmarks_model.mrk.json");
+  }
+  for (const std::string& n : names) {
+    writeRegisterOutput(run, (d / n).string());
+    st.outputs.push_back(sc.name + "/" + n);
+  }
+  if (!run.solved) {
+    st.status = "failed";
+    st.message = "registration refused: " + run.refusal;
+    return;
+  }
+  const json reg = json::parse(registrationJson(run));
+  const json lm = reg.value("landmarks", json());
+  if (lm.is_object()) {
+    double worst = 0.0;
+    for (const auto& t : lm.value("predicted_tre_mm", json::array()))
+      worst = std::max(worst, t.value("tre_with_tip_offset_mm", t.value("tre_mm", 0.0)));
+    st.figures = "FRE " + fmt(3, lm.value("fre_rms_mm", 0.0)) + " mm, predicted TRE up to " + fmt(2, worst) + " mm";
+  }
+  const json surf = reg.value("surface", json());
+  if (surf.is_object())
+    st.figures += (st.figures.empty() ? "" : "; ") + std::string("surface rms ") + fmt(3, surf.value("rms_mm", 0.0)) +
+                  " mm";
 }
 
 json SubjectRunner::manifest(const std::string& status, const json& inputs, const std::string& config_sha) const {
@@ -236,6 +302,7 @@ SubjectOutcome SubjectRunner::run() {
   config_ = resolvedSubjectJson(s_, study_.outputs);
   const std::string config_sha = io::sha256Hex(config_);
   total_ = static_cast<int>(s_.sessions.size()) + (s_.tool.calibrates() ? 1 : 0) + 1;
+  for (const SessionConfig& sc : s_.sessions) total_ += sc.registers() ? 1 : 0;
   step("inputs");
   // Provenance first: the inputs' hashes decide whether this subject may be skipped.
   json inputs = json::array();
@@ -302,15 +369,33 @@ SubjectOutcome SubjectRunner::run() {
     }
     finishStage(st);
   }
-  // Registration of sessions to meshes and model landmarks is a later stage.
+  // Registrations, once every session is digitized (a sweep starts from a landmarks session's result).
   for (const SessionConfig& sc : s_.sessions) {
-    if (interrupted || (sc.model_landmarks.empty() && sc.mesh.empty())) continue;
-    out_.stages.push_back({sc.name + ":registration", "registration", "not_run",
-                           "the registration stage is not part of this build", "", {}});
+    if (interrupted || !sc.registers()) continue;
+    StageOutcome st{sc.name + ":registration", "registration", "ok", "", "", {}};
+    const auto digitized = std::find_if(out_.stages.begin(), out_.stages.end(), [&](const StageOutcome& o) {
+      return o.name == sc.name || o.name == sc.initialise_from;
+    });
+    bool inputs_ok = digitized != out_.stages.end();
+    for (const StageOutcome& o : out_.stages)
+      if ((o.name == sc.name || o.name == sc.initialise_from) && o.status != "ok") inputs_ok = false;
+    if (!inputs_ok) {
+      st.status = "not_run";
+      st.message = "its digitized points are missing or failed";
+      out_.stages.push_back(st);
+      continue;
+    }
+    step(st.name);
+    try {
+      stageRegistration(sc, tool_file, st);
+    } catch (const std::exception& e) {
+      st.status = "error";
+      st.message = e.what();
+    }
+    finishStage(st);
   }
   std::string status = "complete";
   for (const auto& st : out_.stages) {
-    if (st.kind == "registration" && st.status == "not_run") continue;
     if (st.status == "error") status = "error";
     else if ((st.status == "failed" || st.status == "not_run") && status == "complete") status = "failed";
   }

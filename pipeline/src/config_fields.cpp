@@ -1,6 +1,7 @@
 #include "config_fields.h"
 
 #include <algorithm>
+#include <cmath>
 #include <limits>
 
 namespace pivotal::pipeline {
@@ -99,6 +100,15 @@ void Reader::num(const char* key, double& out, const char* unit) {
   }
   const std::string u = unit[0] != '\0' ? std::string(" in ") + unit + " (the unit is part of the key's name)" : "";
   issues_.add(at(key), "expected a number" + u + ", got " + describeValue(*v));
+}
+
+void Reader::optionalNum(const char* key, double& out, const char* unit) {
+  const json* v = child(key);
+  if (v != nullptr && v->is_null()) {
+    out = std::nan("");
+    return;
+  }
+  if (v != nullptr) num(key, out, unit);
 }
 
 void Reader::integer(const char* key, int& out) {

@@ -54,6 +54,8 @@ class Reader {
   [[nodiscard]] std::string at(const std::string& key) const { return childPointer(pointer_, key); }
 
   void num(const char* key, double& out, const char* unit);
+  /// A number, or null for "not given" (NaN).
+  void optionalNum(const char* key, double& out, const char* unit);
   void integer(const char* key, int& out);
   void unsignedInteger(const char* key, std::uint64_t& out);
   void flag(const char* key, bool& out);
@@ -90,6 +92,9 @@ class Writer {
  public:
   json out = json::object();
   void num(const char* key, double& v, const char*) { out[key] = v; }
+  void optionalNum(const char* key, double& v, const char*) {
+    out[key] = std::isnan(v) ? json(nullptr) : json(v);
+  }
   void integer(const char* key, int& v) { out[key] = v; }
   void unsignedInteger(const char* key, std::uint64_t& v) { out[key] = v; }
   void flag(const char* key, bool& v) { out[key] = v; }
@@ -178,6 +183,16 @@ void visit(V& v, io::SourceSpec& s) {
   v.text("columns", s.columns);
   v.text("units", s.units);
   v.text("tool_name", s.tool_name);
+}
+
+/// `registration` section of a session: the settings of RegisterInput.
+template <typename V>
+void visit(V& v, RegisterInput& r) {
+  v.flag("scale", r.scale);
+  v.optionalNum("fle_mm", r.fle_mm, "mm");
+  v.num("collinearity_threshold", r.collinearity_threshold, "");
+  v.num("confidence_level", r.confidence_level, "");
+  v.text("targets", r.targets);
 }
 
 /// `outputs` section.

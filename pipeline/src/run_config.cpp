@@ -5,6 +5,7 @@
 #include <glob.h>
 
 #include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -64,6 +65,7 @@ json absolutizeTool(json tool, const fs::path& base) {
 json absolutizeSession(json s, const fs::path& base) {
   absolutizeSource(s, "source", base);
   for (const char* k : {"truth", "mesh", "model_landmarks"}) absolutizeKey(s, k, base);
+  if (s.is_object() && s.contains("registration")) absolutizeKey(s["registration"], "targets", base);
   return s;
 }
 
@@ -182,6 +184,7 @@ SessionConfig readSession(const json& j, const std::string& pointer, Issues& iss
   readSection(r, "pairing", s.pairing);
   readSection(r, "landmarks", s.landmarks);
   readSection(r, "sweep", s.sweep);
+  readSection(r, "registration", s.registration);
   r.text("truth", s.truth);
   r.text("mesh", s.mesh);
   r.text("mesh_units", s.mesh_units);
@@ -196,6 +199,12 @@ SessionConfig readSession(const json& j, const std::string& pointer, Issues& iss
     issues.add(r.at("mesh_units"), "expected a unit of length: mm, cm, m or in, got \"" + s.mesh_units + "\"");
   if (s.mode == DigitizeMode::kSweep && !s.model_landmarks.empty())
     issues.add(r.at("model_landmarks"), "model landmarks belong to a landmarks session, not a sweep");
+  if (!(s.registration.collinearity_threshold >= 0.0))
+    issues.add(r.at("registration") + "/collinearity_threshold", "must be >= 0");
+  if (!std::isnan(s.registration.fle_mm) && !(s.registration.fle_mm > 0.0))
+    issues.add(r.at("registration") + "/fle_mm", "must be > 0 mm, or null to estimate it");
+  if (!(s.registration.confidence_level > 0.0 && s.registration.confidence_level < 1.0))
+    issues.add(r.at("registration") + "/confidence_level", "must lie between 0 and 1");
   if (!s.initialise_from.empty() && s.mesh.empty())
     issues.add(r.at("initialise_from"), "a session initialised from another is registered to a mesh: give 'mesh'");
   return s;
@@ -352,6 +361,7 @@ void checkInputs(SubjectConfig& s, const json& raw_sessions, Issues& issues) {
     const json raw = raw_sessions.is_array() && i < raw_sessions.size() ? raw_sessions[i] : json();
     checkSource(sc.source, sourcePointer(raw, p), t.name, s.reference, issues);
     if (!sc.truth.empty()) checkFile(sc.truth, p + "/truth", issues);
+    if (!sc.registration.targets.empty()) checkFile(sc.registration.targets, p + "/registration/targets", issues);
     if (!sc.mesh.empty()) {
       const std::size_t before = issues.list.size();
       checkFile(sc.mesh, p + "/mesh", issues);
@@ -491,6 +501,8 @@ StudyConfig parseStudyConfig(const std::string& text, const std::string& path, c
       issues.add(config::childPointer("/outputs/sweep_formats", k), e.what());
     }
   }
+  if (study.outputs.sweep_formats.empty())
+    issues.add("/outputs/sweep_formats", "give at least one cloud format (.pcd or .ply)");
   std::map<std::string, std::string> seen;
   for (auto& [subject, raw] : parsed) {
     const std::string where = subject.pointer.empty() ? subject.config_file : subject.pointer;
@@ -563,6 +575,7 @@ json sessionJson(const SessionConfig& session, bool with_settings) {
   j["mesh_units"] = s.mesh_units;
   j["model_landmarks"] = s.model_landmarks;
   j["initialise_from"] = s.initialise_from;
+  j["registration"] = sectionJson(s.registration);
   return j;
 }
 

@@ -229,6 +229,11 @@ std::string truthSummary(const std::string& comparison_json) {
   }
   const json sessions = j.value("sessions", json::object());
   for (const auto& [name, v] : sessions.items()) {
+    if (v.contains("registration")) {
+      std::snprintf(buf, sizeof buf, "; %s registration true TRE rms %.3f mm", name.c_str(),
+                    v["registration"].value("true_tre_rms_mm", 0.0));
+      s += buf;
+    }
     if (v.contains("landmarks_matched")) {
       std::snprintf(buf, sizeof buf, "; %s true rms %.3f mm (est. %.3f)", name.c_str(), v.value("rms_error_mm", 0.0),
                     v.value("rms_estimated_sd_mm", 0.0));

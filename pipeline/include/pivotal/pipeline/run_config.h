@@ -13,6 +13,7 @@
 #include "pivotal/io/error.h"
 #include "pivotal/io/open_source.h"
 #include "pivotal/pipeline/digitize_run.h"
+#include "pivotal/pipeline/register_run.h"
 
 namespace pivotal::pipeline {
 
@@ -42,6 +43,15 @@ struct SessionConfig {
   std::string mesh_units = "mm";  ///< mm | cm | m | in
   std::string model_landmarks;    ///< model-side landmarks (.mrk.json, .fcsv, landmark .json)
   std::string initialise_from;    ///< a landmarks session whose registration starts this one's
+  /// `registration` settings: RegisterInput's scale, fle_mm (null: estimated),
+  /// collinearity_threshold, confidence_level and targets; its file fields
+  /// (landmarks, sweep, mesh, tool_file, ...) are filled in by the runner.
+  RegisterInput registration;
+  /// This session is registered: a landmarks session with model_landmarks,
+  /// or a sweep with a mesh.
+  [[nodiscard]] bool registers() const {
+    return mode == DigitizeMode::kLandmarks ? !model_landmarks.empty() : !mesh.empty();
+  }
 };
 
 /// What each subject writes.
