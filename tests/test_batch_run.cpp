@@ -6,6 +6,7 @@
 #include <regex>
 #include <sstream>
 
+#include <Eigen/Core>
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
@@ -265,6 +266,32 @@ TEST(BatchRun, BadConfigIsRefusedBeforeAnythingRuns) {
             std::string::npos)
       << r.output;
   EXPECT_FALSE(fs::exists(dir.path() / "out"));
+}
+
+TEST(BatchRun, RealRecordingsConfig) {
+  PIVOTAL_REQUIRE_SHARED("lsqrrecipes/pivot_clean.txt");
+  PIVOTAL_REQUIRE_SHARED("plus/ReferenceToRASCalibration.igs.mha");
+  test::TempDir dir;
+  const fs::path out = dir.path() / "real";
+  const std::string cfg = std::string(PIVOTAL_SOURCE_DIR) + "/configs/real_data.json";
+  // The config names ../shared/data beside the project; elsewhere it does not apply.
+  if (fs::absolute(test::sharedData()).lexically_normal() !=
+      (fs::path(PIVOTAL_SOURCE_DIR) / "../shared/data").lexically_normal())
+    GTEST_SKIP() << "configs/real_data.json reads ../shared/data beside the project";
+  const test::CliRun r = test::runPivotal("run " + cfg + " --jobs 2 --out " + out.string());
+  ASSERT_EQ(r.code, 0) << r.output;
+  // The published least-squares answer of the clean recording, and the robust
+  // estimate of the outlier recording within half a millimetre of it.
+  const Eigen::Vector3d published(-17.7799, 1.1113, -156.865);
+  for (const char* subject : {"lsqr_clean", "lsqr_outliers"}) {
+    const json tool = test::readJsonFile((out / subject / "calibration/tool.json").string());
+    const Eigen::Vector3d p(tool["tip_offset_mm"][0].get<double>(), tool["tip_offset_mm"][1].get<double>(),
+                            tool["tip_offset_mm"][2].get<double>());
+    EXPECT_LT((p - published).norm(), std::string(subject) == "lsqr_clean" ? 0.01 : 0.5) << subject;
+  }
+  const json lm = test::readJsonFile((out / "plus_water_tank/landmarks/landmarks.json").string());
+  EXPECT_EQ(lm["landmarks"].size(), 2u);
+  EXPECT_EQ(lm["frame"], "Reference");
 }
 
 }  // namespace
