@@ -43,13 +43,21 @@ pivotal_add_test(test_cloud_io SOURCES test_cloud_io.cpp test_mesh_io.cpp LIBS p
 pivotal_add_test(test_simulate_session SOURCES test_simulate_session.cpp LIBS pivotal::pipeline)
 add_dependencies(test_simulate_session pivotal)
 # The live OpenIGTLink source against a test server on 127.0.0.1.
-pivotal_add_test(test_igtl SOURCES test_igtl.cpp test_live_calibration.cpp igtl_test_server.cpp
+pivotal_add_test(test_igtl SOURCES test_igtl.cpp test_live_calibration.cpp test_live_digitize.cpp igtl_test_server.cpp
   LIBS pivotal::pipeline pivotal::openigtlink nlohmann_json::nlohmann_json)
 add_dependencies(test_igtl pivotal)
+# Config-driven batch runs: configs, the runner, run.json, the HTML report (and its browser test).
+pivotal_add_test(test_run SOURCES test_run_config.cpp test_batch_run.cpp test_report_html.cpp
+  LIBS pivotal::pipeline nlohmann_json::nlohmann_json)
+add_dependencies(test_run pivotal)
 # The registration stage: landmark registration, its files, ITK transforms, `pivotal register`.
 pivotal_add_test(test_register SOURCES test_register_landmarks.cpp test_register_files.cpp test_register_cli.cpp
   LIBS pivotal::pipeline nlohmann_json::nlohmann_json)
 add_dependencies(test_register pivotal)
+# The bad-input catalogue (every reader and the CLI on bad input) and write faults (issue 7).
+pivotal_add_test(test_bad_input SOURCES test_bad_input.cpp test_faults.cpp igtl_test_server.cpp
+  LIBS pivotal::pipeline pivotal::openigtlink nlohmann_json::nlohmann_json)
+add_dependencies(test_bad_input pivotal)
 # Registration to meshes: closest points on triangles, surface ICP.
 pivotal_add_test(test_register_surface SOURCES test_mesh_index.cpp test_surface_registration.cpp test_register_sweep_cli.cpp
   LIBS pivotal::pipeline nlohmann_json::nlohmann_json)
