@@ -121,8 +121,9 @@ TEST_F(RegisterCli, SimulatedSessionRecoversTheTruth) {
 
 TEST_F(RegisterCli, ShippedDemoWithMeshTargetsAndToolFile) {
   // testdata/landmarks_demo: a 1.5 mm ball tip touching surface landmarks, so
-  // the digitized ball centres sit 1.5 mm off the model landmarks: FRE shows it,
-  // FLE is estimated from it, and the reported uncertainty covers the error.
+  // the digitized ball centres sit 1.5 mm off the model landmarks; with the
+  // mesh the model landmarks are moved out by the radius along its normal, so
+  // FRE is the tracker noise, and the reported uncertainty covers the error.
   const std::string base = std::string(PIVOTAL_SOURCE_DIR) + "/testdata/";
   const json truth = readJsonFile(base + "landmarks_demo.truth.json");
   const std::string tool = toolFileFrom(truth, 0.2);
@@ -140,11 +141,11 @@ TEST_F(RegisterCli, ShippedDemoWithMeshTargetsAndToolFile) {
   for (const json& t : lm["predicted_tre_mm"])
     EXPECT_NEAR(t["tre_with_tip_offset_mm"].get<double>(), std::hypot(t["tre_mm"].get<double>(), 0.2), 1e-9);
   EXPECT_DOUBLE_EQ(j["tip_radius_mm"].get<double>(), 1.5);
-  EXPECT_GT(lm["fre_rms_mm"].get<double>(), 1.0);
-  EXPECT_LT(lm["fre_rms_mm"].get<double>(), 2.0);
+  EXPECT_DOUBLE_EQ(lm["tip_radius_compensated_mm"].get<double>(), 1.5);
+  EXPECT_LT(lm["fre_rms_mm"].get<double>(), 0.5) << "the tip radius is compensated";
   bool radius_warning = false;
   for (const json& w : j["warnings"]) radius_warning |= w.get<std::string>().find("ball centres") != std::string::npos;
-  EXPECT_TRUE(radius_warning) << j["warnings"].dump();
+  EXPECT_FALSE(radius_warning) << j["warnings"].dump();
   const Eigen::Matrix<double, 6, 1> e = test::transformError(matrixOf(j["model_from_reference"]), matrixOf(truth["model_from_reference"]));
   for (int k = 0; k < 3; ++k) {
     EXPECT_LT(std::abs(e[k]) * 180.0 / M_PI, 3.0 * j["transform_sd"]["rotation_deg"][static_cast<std::size_t>(k)].get<double>());

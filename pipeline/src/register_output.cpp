@@ -46,6 +46,7 @@ json landmarksObject(const RegisterRun& run) {
   j["scale"] = l.scale;
   j["scale_sd"] = l.scale_sd;
   j["fre_rms_mm"] = l.fre_rms_mm;
+  j["tip_radius_compensated_mm"] = run.tip_radius_compensated_mm;
   j["fre_max_mm"] = l.fre_max_mm;
   json per = json::array();
   for (const LandmarkResidual& r : l.per_landmark) {

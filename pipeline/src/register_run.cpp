@@ -195,12 +195,24 @@ RegisterRun runRegistration(const RegisterInput& input) {
     } else if (mesh) {
       opt.targets = meshTargets(*mesh);
     }
-    if (run.tip_radius_mm > 0.0)
+    LandmarkFile model = mod;
+    if (run.tip_radius_mm > 0.0 && mesh) {
+      // Digitized landmarks are ball centres, one radius outside the surface
+      // the model landmarks lie on: move each model landmark out by the
+      // radius along the mesh's outward normal at its closest point.
+      const MeshIndex index(*mesh);
+      for (LabeledPoint& p : model.points) {
+        const ClosestPoint c = index.closest(p.position_mm);
+        if (c.found()) p.position_mm = c.point + run.tip_radius_mm * c.gradient;
+      }
+      run.tip_radius_compensated_mm = run.tip_radius_mm;
+    } else if (run.tip_radius_mm > 0.0) {
       run.warnings.push_back("tip radius " + std::to_string(run.tip_radius_mm) +
                              " mm: digitized landmarks are ball centres; model landmarks on the surface (not in divots) "
                              "sit one radius away along the normal, which adds to FRE");
+    }
     try {
-      run.landmarks = registerLandmarks(dig.points, mod.points, opt);
+      run.landmarks = registerLandmarks(dig.points, model.points, opt);
     } catch (const RegistrationRefused& e) {
       run.refusal = e.what();
       run.method = input.scale ? "landmarks-similarity" : "landmarks";

@@ -54,6 +54,9 @@ struct RegisterRun {
   std::string reference_frame;          ///< the digitized file's frame ("Reference", "tracker", or "")
   std::string model_space = "LPS";
   double tip_radius_mm = 0.0;
+  /// With a mesh and a ball tip: the radius the model landmarks were moved
+  /// out by along the mesh's outward normal (0: not compensated).
+  double tip_radius_compensated_mm = 0.0;
   std::optional<Eigen::Matrix4d> init;  ///< --init, read and checked
   /// The surface registration, when a sweep was given.
   std::optional<SurfaceRegistrationResult> surface;
