@@ -17,6 +17,7 @@ endfunction()
 pivotal_add_fuzzer(fuzz_plus SOURCES fuzz_plus.cpp LIBS pivotal::pipeline)
 pivotal_add_fuzzer(fuzz_table SOURCES fuzz_table.cpp LIBS pivotal::pipeline)
 pivotal_add_fuzzer(fuzz_matrix SOURCES fuzz_matrix.cpp LIBS pivotal::pipeline)
+pivotal_add_fuzzer(fuzz_landmarks SOURCES fuzz_landmarks.cpp LIBS pivotal::pipeline)
 
 get_property(all_fuzzers GLOBAL PROPERTY PIVOTAL_FUZZERS)
 add_custom_target(fuzzers DEPENDS ${all_fuzzers})

@@ -20,6 +20,7 @@ seed_shared() {  # target -> extra seed files from the real data
   case "$1" in
     fuzz_plus) ls "$shared"/plus/*.mha 2>/dev/null || true ;;
     fuzz_table) for f in "$shared"/lsqrrecipes/*.txt; do [ -f "$f" ] && echo "$f"; done ;;
+    fuzz_landmarks) ls "$shared"/plus/*.fcsv 2>/dev/null || true ;;
     *) ;;
   esac
 }
@@ -37,6 +38,9 @@ for bin in "$build"/fuzz/fuzz_*; do
     if [ "$name" = fuzz_table ]; then
       # The table target reads its layout from the first line.
       { echo "x,y,z,qx,qy,qz,qw"; cat "$f"; } > "$corpus/shared_$(basename "$f")"
+    elif [ "$name" = fuzz_landmarks ]; then
+      # The landmark target reads the format from the first byte (1: .fcsv).
+      { printf '\001'; cat "$f"; } > "$corpus/shared_$(basename "$f")"
     else
       cp "$f" "$corpus/shared_$(basename "$f")"
     fi

@@ -210,6 +210,8 @@ TEST(LandmarkRegistration, FleEstimateAndIntervalOverSeeds) {
       sum2 += r.fle_mm * r.fle_mm;
       if (r.fle_ci_low_mm <= fle && fle <= r.fle_ci_high_mm) ++covered;
     }
+    RecordProperty("fle_ratio_n" + std::to_string(n), std::to_string(std::sqrt(sum2 / trials) / fle));
+    RecordProperty("coverage_n" + std::to_string(n), std::to_string(static_cast<double>(covered) / trials));
     EXPECT_NEAR(std::sqrt(sum2 / trials) / fle, 1.0, 0.05) << n;
     EXPECT_NEAR(static_cast<double>(covered) / trials, 0.95, 0.025) << n;
   }
@@ -242,8 +244,10 @@ TEST(LandmarkRegistration, TransformSdConsistentWithActualError) {
     }
     const Eigen::Matrix<double, 6, 1> rms = (z2 / trials).cwiseSqrt();
     for (int k = 0; k < 6; ++k)
-      // Estimated FLE: σ itself is uncertain (12 dof), which widens z a little.
-      EXPECT_NEAR(rms[k], given ? 1.0 : 1.05, 0.1) << (given ? "given " : "estimated ") << k;
+      RecordProperty((given ? "z_rms_given_" : "z_rms_estimated_") + std::to_string(k), std::to_string(rms[k]));
+    for (int k = 0; k < 6; ++k)
+      // Estimated FLE: z is then Student-t with ν = 3N − 6 = 12 dof, RMS √(ν/(ν−2)).
+      EXPECT_NEAR(rms[k], given ? 1.0 : std::sqrt(12.0 / 10.0), 0.08) << (given ? "given " : "estimated ") << k;
   }
 }
 
@@ -262,6 +266,7 @@ TEST(LandmarkRegistration, TransformCovarianceMahalanobis) {
     const Eigen::Matrix<double, 6, 1> e = test::transformError(r.model_from_reference, mfr);
     d2 += e.dot(r.covariance.ldlt().solve(e));
   }
+  RecordProperty("mahalanobis_mean", std::to_string(d2 / trials));
   EXPECT_NEAR(d2 / trials / 6.0, 1.0, 0.08);  // E[χ²₆] = 6
 }
 
@@ -354,6 +359,12 @@ TEST(LandmarkRegistration, Refusals) {
   std::vector<LabeledPoint> empty = p.model;
   empty[0].label = "  ";
   EXPECT_NE(refusalOf(p.digitized, empty).find("has no label"), std::string::npos);
+  // Numbers no tracker gives (metres read as micrometres, sentinels).
+  std::vector<LabeledPoint> far = p.model;
+  far[2].position_mm.x() = 3.7e28;
+  EXPECT_NE(refusalOf(p.digitized, far).find("more than 10 km"), std::string::npos);
+  far[2].position_mm.x() = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_NE(refusalOf(p.digitized, far).find("no finite position"), std::string::npos);
   // Bad options are a usage error, not a refusal.
   LandmarkRegistrationOptions bad;
   bad.fle_mm = -1.0;

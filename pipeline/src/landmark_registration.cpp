@@ -19,6 +19,7 @@ namespace pivotal::pipeline {
 namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+constexpr double kMaxCoordinateMm = 1e7;  // beyond this, squares lose the precision the fit needs
 
 std::string fmt(double v, int digits = 3) {
   std::ostringstream s;
@@ -155,6 +156,9 @@ LandmarkRegistrationResult registerLandmarks(const std::vector<LabeledPoint>& di
                                   " has no label (landmarks are matched by label)");
       if (!pts[i].position_mm.allFinite())
         throw RegistrationRefused(std::string(side) + " landmark '" + pts[i].label + "' has no finite position");
+      if (pts[i].position_mm.cwiseAbs().maxCoeff() > kMaxCoordinateMm)
+        throw RegistrationRefused(std::string(side) + " landmark '" + pts[i].label +
+                                  "' lies more than 10 km from the origin: check the units");
       if (!map.emplace(key, i).second)
         throw RegistrationRefused(std::string("duplicate ") + side + " label '" + pts[i].label +
                                   "' (labels are compared without case and surrounding spaces)");
@@ -324,6 +328,7 @@ LandmarkRegistrationResult registerLandmarks(const std::vector<LabeledPoint>& di
       // Exact data (no noise at all) has no scale to compare with.
       if (!(denom > 1e-18) && l.loo_error_mm < 1e-6) continue;
       l.loo_score = l.loo_error_mm * l.loo_error_mm / std::max(denom, 1e-300);
+      if (!std::isfinite(l.loo_score)) continue;
       if (r.fle_estimated)
         l.loo_p_value = boost::math::cdf(boost::math::complement(boost::math::fisher_f(3, dof), l.loo_score));
       else
