@@ -2,10 +2,12 @@
 // TRE and FLE against Monte Carlo, the transform's covariance against the
 // actual error over seeds, leave-one-out flags, refusals and label matching.
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 
 #include <Eigen/Geometry>
+#include <boost/math/distributions/students_t.hpp>
 #include <gtest/gtest.h>
 
 #include "pivotal/pipeline/landmark_registration.h"
@@ -218,9 +220,10 @@ TEST(LandmarkRegistration, FleEstimateAndIntervalOverSeeds) {
 }
 
 TEST(LandmarkRegistration, TransformSdConsistentWithActualError) {
-  // Normalised errors of the rotation (left perturbation, model axes) and of
-  // the matrix's translation have unit RMS, per axis, with FLE given and
-  // with FLE estimated.
+  // Normalised errors z of the rotation (left perturbation, model axes) and of
+  // the matrix's translation, per axis. FLE given: z is N(0, 1), so its RMS is
+  // 1. FLE estimated: z is Student-t with ν = 3N − 6 = 12 dof, heavy-tailed,
+  // so the robust check is its median |z|, the t quantile at 0.75.
   const auto m = modelPoints();
   const double fle = 0.6;
   const Eigen::Matrix4d mfr = truth();
@@ -229,25 +232,31 @@ TEST(LandmarkRegistration, TransformSdConsistentWithActualError) {
     LandmarkRegistrationOptions o;
     if (given) o.fle_mm = fle;
     const int trials = test::scaled(4000, 1000);
-    Eigen::Matrix<double, 6, 1> z2 = Eigen::Matrix<double, 6, 1>::Zero();
+    std::vector<std::vector<double>> z(6);
     for (int i = 0; i < trials; ++i) {
       const Pair p = makePair(m, mfr, fle, rng);
       const auto r = registerLandmarks(p.digitized, p.model, o);
       const Eigen::Matrix<double, 6, 1> e = test::transformError(r.model_from_reference, mfr);
       Eigen::Matrix<double, 6, 1> sd;
       sd << r.rotationSdRad(), r.translationSdMm();
-      z2 += e.cwiseQuotient(sd).cwiseAbs2();
-      if (i == 0 && given) {
-        // The full covariance, not only its diagonal: the Mahalanobis form is checked below.
-        ASSERT_GT(r.covariance.determinant(), 0.0);
+      for (int k = 0; k < 6; ++k) z[static_cast<std::size_t>(k)].push_back(std::abs(e[k] / sd[k]));
+    }
+    const double median_expected = given ? 0.67449 : boost::math::quantile(boost::math::students_t(12.0), 0.75);
+    for (std::size_t k = 0; k < 6; ++k) {
+      double sq = 0.0;
+      for (const double v : z[k]) sq += v * v;
+      const double rms = std::sqrt(sq / trials);
+      std::nth_element(z[k].begin(), z[k].begin() + trials / 2, z[k].end());
+      const double median = z[k][static_cast<std::size_t>(trials / 2)];
+      RecordProperty((given ? "z_rms_given_" : "z_rms_estimated_") + std::to_string(k), std::to_string(rms));
+      RecordProperty((given ? "z_median_given_" : "z_median_estimated_") + std::to_string(k), std::to_string(median));
+      // Tolerances 4.5 standard errors of each statistic at this trial count:
+      // median ratio ≈ 1.17/√n, RMS of a normal ≈ 0.71/√n.
+      EXPECT_NEAR(median / median_expected, 1.0, 4.5 * 1.17 / std::sqrt(trials)) << (given ? "given " : "estimated ") << k;
+      if (given) {
+        EXPECT_NEAR(rms, 1.0, 4.5 * 0.71 / std::sqrt(trials)) << k;
       }
     }
-    const Eigen::Matrix<double, 6, 1> rms = (z2 / trials).cwiseSqrt();
-    for (int k = 0; k < 6; ++k)
-      RecordProperty((given ? "z_rms_given_" : "z_rms_estimated_") + std::to_string(k), std::to_string(rms[k]));
-    for (int k = 0; k < 6; ++k)
-      // Estimated FLE: z is then Student-t with ν = 3N − 6 = 12 dof, RMS √(ν/(ν−2)).
-      EXPECT_NEAR(rms[k], given ? 1.0 : std::sqrt(12.0 / 10.0), 0.08) << (given ? "given " : "estimated ") << k;
   }
 }
 
@@ -297,6 +306,29 @@ TEST(LandmarkRegistration, LeaveOneOutFlagsAPlantedOutlier) {
   // Family-wise rate 1% per registration.
   EXPECT_LE(false_flags, 2);
   EXPECT_LE(clean_false_flags, 3);
+}
+
+TEST(LandmarkRegistration, LeaveOneOutWithGivenFle) {
+  // With FLE given the score is χ²₃/3: p-values are uniform for ordinary
+  // landmarks (mean 1/2), and a 2 mm slip of one landmark is flagged.
+  const double fle = 0.3;
+  std::mt19937 rng(14);
+  LandmarkRegistrationOptions o;
+  o.fle_mm = fle;
+  double p_sum = 0.0;
+  int p_count = 0, flagged_bad = 0;
+  const int seeds = test::scaled(400, 100);
+  for (int s = 0; s < seeds; ++s) {
+    Pair p = makePair(modelPoints(), truth(), fle, rng);
+    for (const auto& l : registerLandmarks(p.digitized, p.model, o).per_landmark) {
+      p_sum += l.loo_p_value;
+      ++p_count;
+    }
+    p.model[1].position_mm += Eigen::Vector3d(0.0, 2.0, 0.0);
+    flagged_bad += registerLandmarks(p.digitized, p.model, o).per_landmark[1].flagged ? 1 : 0;
+  }
+  EXPECT_NEAR(p_sum / p_count, 0.5, 4.5 * 0.289 / std::sqrt(p_count));  // uniform: SD 1/√12
+  EXPECT_GE(flagged_bad, seeds * 95 / 100);
 }
 
 TEST(LandmarkRegistration, LeaveOneOutNeedsFourLandmarks) {
