@@ -190,6 +190,12 @@ TEST_F(RegisterCli, OptionsScaleFleTargets) {
   j = readJsonFile(reg);
   EXPECT_EQ(j["method"], "landmarks");
   EXPECT_GT(j["landmarks"]["fre_rms_mm"].get<double>(), 0.1);
+  // Three landmarks: no leave-one-out, said so.
+  test::writeFile(dir.file("d3.csv"), "A,0,0,0\nB,80,5,3\nC,10,60,-4\n");
+  r = runPivotal("register --landmarks " + dir.file("d3.csv") + " --model-landmarks " + dir.file("d3.csv") + " -o " + reg);
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find(", leave-one-out n/a"), std::string::npos) << r.output;
+  EXPECT_TRUE(readJsonFile(reg)["landmarks"]["per_landmark"][0]["loo_error_mm"].is_null());
 }
 
 TEST_F(RegisterCli, RefusalWritesTheReasonOnly) {

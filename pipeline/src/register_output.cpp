@@ -171,9 +171,14 @@ std::string registrationSummary(const RegisterRun& run) {
     for (const TargetTre& t : l.predicted_tre)
       s << "  predicted TRE at " << t.target << ": " << t.tre_mm << " mm (with tip offset " << t.tre_with_tip_offset_mm
         << ")\n";
-    for (const LandmarkResidual& r : l.per_landmark)
-      s << "    " << r.label << ": residual " << r.residual_mm << " mm, leave-one-out " << r.loo_error_mm << " mm"
-        << (r.flagged ? "  <- stands out" : "") << "\n";
+    for (const LandmarkResidual& r : l.per_landmark) {
+      s << "    " << r.label << ": residual " << r.residual_mm << " mm, leave-one-out ";
+      if (std::isfinite(r.loo_error_mm))
+        s << r.loo_error_mm << " mm" << (r.flagged ? "  <- stands out" : "");
+      else
+        s << "n/a";  // fewer than 4 landmarks, or the rest collinear
+      s << "\n";
+    }
     if (l.scale != 1.0) s << "  scale " << l.scale << "\n";
   }
   for (const auto& w : run.warnings) s << "  warning: " << w << "\n";
