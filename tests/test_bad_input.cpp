@@ -342,10 +342,32 @@ std::vector<BadInput> igtlRows() {
   };
 }
 
+// `pivotal register`: {f} is both the digitized and the model landmark file.
+std::vector<BadInput> registrationRows() {
+  const std::string reg = "register --landmarks {f} --model-landmarks {f} -o {d}/r.json";
+  return {
+      {"RegisterTwoLandmarks", "two.csv", "A,0,0,0\nB,80,5,3\n", reg, 1, "at least 3 are needed"},
+      {"RegisterCollinearLandmarks", "line.csv", "A,0,0,0\nB,40,0,0\nC,80,0,0\n", reg, 1, "collinearity_threshold"},
+      {"RegisterDuplicateLabels", "dup.csv", "A,0,0,0\nB,80,5,3\n a ,10,60,-4\n", reg, 1, "duplicate digitized label"},
+      {"RegisterCsvNotANumber", "n.csv", "A,0,0,0\nB,80,x,3\nC,10,60,-4\n", reg, 2, "{f}:2: column y"},
+      {"RegisterCsvTooFewFields", "f.csv", "A,0,0\n", reg, 2, "{f}:1: expected 4 fields"},
+      {"RegisterMrkJsonUnknownSpace", "s.mrk.json", R"({"markups": [{"coordinateSystem": "XYZ"}]})", reg, 2,
+       "{f}: /markups/0/coordinateSystem"},
+      {"RegisterLandmarkJsonBadPosition", "p.json", R"({"landmarks": [{"label": "A", "position_mm": [1, 2]}]})", reg,
+       2, "{f}: /landmarks/0/position_mm"},
+      {"RegisterInitNotRigid", "i.txt", "2 0 0 1\n0 1 0 2\n0 0 1 3\n0 0 0 1\n",
+       "register --landmarks {d}/none.csv --model-landmarks {d}/none.csv --init {f} -o {d}/r.json", 2,
+       "{f}:1: not a rigid transform"},
+      {"RegisterInitTwoMatrices", "m.txt", "1 0 0 0\n0 1 0 0\n0 0 1 0\n0 0 0 1\n1 0 0 0\n0 1 0 0\n0 0 1 0\n0 0 0 1\n",
+       "register --landmarks {d}/none.csv --model-landmarks {d}/none.csv --init {f} -o {d}/r.json", 2,
+       "{f}:5: more than one matrix"},
+  };
+}
+
 std::vector<BadInput> allRows() {
   std::vector<BadInput> all;
   for (const auto& section : {plusRows(), nrrdRows(), ndiRows(), tableRows(), matrixRows(), toolFileRows(), meshRows(),
-                              libraryRows(), cliRows(), igtlRows()})
+                              libraryRows(), cliRows(), igtlRows(), registrationRows()})
     all.insert(all.end(), section.begin(), section.end());
   return all;
 }
