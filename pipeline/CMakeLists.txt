@@ -30,6 +30,7 @@ add_library(pivotal_pipeline
   src/mesh_io.cpp
   src/mesh_stl.cpp
   src/mesh_pcl.cpp
+  src/mesh_vtk.cpp
   src/simulate_mesh.cpp
   src/simulate_session.cpp
   src/simulate_output.cpp

@@ -5,14 +5,8 @@
 # reduced scale, same assertions), then replays the fuzz corpora.
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
-PIVOTAL_EXTRA_PACKAGES="clang-14 libclang-rt-14-dev ${PIVOTAL_EXTRA_PACKAGES:-}" bash "$root/scripts/install-deps.sh"
 build="${PIVOTAL_ASAN_BUILD_DIR:-$root/build-asan}"
-launcher=()
-if command -v ccache >/dev/null 2>&1; then launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache); fi
-CC=clang-14 CXX=clang++-14 cmake -S "$root" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
-  -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -gline-tables-only" -DCMAKE_C_FLAGS_RELWITHDEBINFO="-O1 -gline-tables-only" \
-  -DPIVOTAL_ASAN=ON -DPIVOTAL_BUILD_FUZZERS=ON -DPIVOTAL_BUILD_TESTS=ON -DPIVOTAL_BUILD_BENCH=OFF \
-  "${launcher[@]}" >/dev/null
+bash "$root/scripts/clang-tree.sh" "$build" -DPIVOTAL_ASAN=ON -DPIVOTAL_BUILD_FUZZERS=ON
 ninja -C "$build" -j "${PIVOTAL_JOBS:-2}"
 export ASAN_OPTIONS="detect_leaks=1:abort_on_error=1:halt_on_error=1"
 export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"

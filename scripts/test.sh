@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Installs what is missing, builds everything with warnings as errors, and
 # runs the whole test suite through CTest; then the same suite under
-# AddressSanitizer + UBSan and the fuzz targets (scripts/sanitize.sh).
+# AddressSanitizer + UBSan and the fuzz targets (scripts/sanitize.sh), then
+# ThreadSanitizer over pivotal's own threads (scripts/tsan.sh).
 # PIVOTAL_SKIP_SANITIZE=1 stops after the first pass.
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
@@ -10,4 +11,5 @@ bash "$root/scripts/build.sh" -DPIVOTAL_BUILD_TESTS=ON -DPIVOTAL_WERROR=ON
 (cd "${PIVOTAL_BUILD_DIR:-$root/build}" && ctest --output-on-failure -j "${PIVOTAL_JOBS:-2}" --timeout 900)
 if [ "${PIVOTAL_SKIP_SANITIZE:-0}" != "1" ]; then
   bash "$root/scripts/sanitize.sh"
+  bash "$root/scripts/tsan.sh"
 fi

@@ -160,6 +160,62 @@ TEST(MeshIo, HostileObjPlyVtkGiveInputError) {
   EXPECT_FALSE(bad.check().empty());
 }
 
+// VTK legacy meshes are read by our own reader: VTK's crashes on malformed
+// cell data (fuzz/regressions/mesh/vtk_bad_polygons_segv, found by fuzz_mesh).
+TEST(MeshIo, VtkLayoutsOfEveryVersionAndEncoding) {
+  TempDir dir;
+  // Version 5.1 (VTK 9, Slicer 5): OFFSETS and CONNECTIVITY; a quad becomes a fan.
+  writeFile(dir.file("v5.vtk"),
+            "# vtk DataFile Version 5.1\nvtk output\nASCII\nDATASET POLYDATA\nPOINTS 4 float\n"
+            "0 0 0 1 0 0 1 1 0 0 1 0\n\nMETADATA\nINFORMATION 0\n\nPOLYGONS 2 4\nOFFSETS vtktypeint64\n0 4\n"
+            "CONNECTIVITY vtktypeint64\n0 1 2 3\n\nPOINT_DATA 4\nNORMALS Normals float\n0 0 1 0 0 1 0 0 1 0 0 1\n");
+  const Mesh v5 = readMesh(dir.file("v5.vtk"));
+  ASSERT_EQ(v5.triangles.size(), 2u);
+  EXPECT_EQ(v5.triangles[1], Eigen::Vector3i(0, 2, 3));
+  // BINARY (big-endian), classic cells, a triangle strip of 4 points: 2 triangles.
+  std::string bin = "# vtk DataFile Version 3.0\nstrip\nBINARY\nDATASET POLYDATA\nPOINTS 4 float\n";
+  const auto be32 = [&bin](std::uint32_t u) {
+    for (int k = 3; k >= 0; --k) bin.push_back(static_cast<char>((u >> (8 * k)) & 0xffu));
+  };
+  const float coords[12] = {0, 0, 0, 10, 0, 0, 0, 10, 0, 10, 10, 0};
+  for (const float f : coords) {
+    std::uint32_t u = 0;
+    std::memcpy(&u, &f, 4);
+    be32(u);
+  }
+  bin += "\nTRIANGLE_STRIPS 1 5\n";
+  for (const std::uint32_t v : {4u, 0u, 1u, 2u, 3u}) be32(v);
+  bin += "\n";
+  writeFile(dir.file("strip.vtk"), bin);
+  const Mesh strip = readMesh(dir.file("strip.vtk"));
+  ASSERT_EQ(strip.triangles.size(), 2u);
+  EXPECT_EQ(strip.vertices[3], Eigen::Vector3d(10, 10, 0));
+  EXPECT_EQ(strip.triangles[1], Eigen::Vector3i(2, 1, 3));
+}
+
+TEST(MeshIo, MalformedVtkCellsAreAnInputErrorNotACrash) {
+  TempDir dir;
+  // The fuzzer's input (its first byte picked the .vtk format).
+  const std::string crash = test::readFile(std::string(PIVOTAL_SOURCE_DIR) + "/fuzz/regressions/mesh/vtk_bad_polygons_segv");
+  writeFile(dir.file("crash.vtk"), crash.substr(1));
+  PIVOTAL_EXPECT_INPUT_ERROR(readMesh(dir.file("crash.vtk")), dir.file("crash.vtk") + ":", "");
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"short.vtk", "POLYGONS 1 4\n3 0 1\n"},
+      {"over.vtk", "POLYGONS 1 4\n3 0 1 2 5\n"},
+      {"count.vtk", "POLYGONS 1 9\n3 0 1 2\n"},
+      {"word.vtk", "POLYGONS 1 4\n3 0 x 2\n"},
+      {"negative.vtk", "POLYGONS 1 4\n3 0 -1 2\n"},
+      {"offsets.vtk", "POLYGONS 2 3\nOFFSETS vtktypeint64\n0 5\nCONNECTIVITY vtktypeint64\n0 1 2\n"},
+      {"section.vtk", "CELLS 1 4\n3 0 1 2\n"},
+  };
+  for (const auto& c : cases) {
+    writeFile(dir.file(c.first), "# vtk DataFile Version 3.0\nx\nASCII\nDATASET POLYDATA\nPOINTS 3 float\n"
+                                 "0 0 0 1 0 0 0 1 0\n" + c.second);
+    const std::string message = test::inputErrorOf([&] { readMesh(dir.file(c.first)); });
+    EXPECT_EQ(message.rfind(dir.file(c.first) + ":", 0), 0u) << c.first << ": " << message;
+  }
+}
+
 TEST(MeshIoReal, LegoPhantomExactCountAndBoundingBox) {
   PIVOTAL_REQUIRE_SHARED("plus/LegoPhantom.stl");
   const Mesh m = readMesh((test::sharedData() / "plus/LegoPhantom.stl").string());

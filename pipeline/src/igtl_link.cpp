@@ -4,6 +4,7 @@
 #include <cstring>
 #include <iostream>
 #include <sstream>
+#include <vector>
 
 #include <igtlMessageHeader.h>
 #include <igtlClientSocket.h>
@@ -55,13 +56,136 @@ class QuietCerr {
 
 }  // namespace
 
-struct IgtlLink::Impl {
-  igtl::ClientSocket::Pointer socket;
+HeaderCheck checkHeader(const unsigned char* raw, IgtlCounts& counts) {
+  static_assert(kIgtlHeaderBytes == IGTL_HEADER_SIZE, "OpenIGTLink v1 header size");
+  ++counts.messages;
+  HeaderCheck c;
+  // The library keeps BODY_SIZE in an int (a size near 2^63 would wrap), so
+  // the size is checked on our own byte-swapped copy of the header first.
+  igtl_header h;
+  std::memcpy(&h, raw, IGTL_HEADER_SIZE);
+  igtl_header_convert_byte_order(&h);
+  c.body_size = h.body_size;
+  if (c.body_size > kMaxBodyBytes) {
+    ++counts.bad_size;
+    c.why = "body size " + std::to_string(c.body_size) + " bytes is impossible (cap 16 MiB): resynchronizing";
+    c.action = HeaderCheck::kResync;
+    return c;
+  }
+  const std::string type = fixedString(h.name, IGTL_HEADER_TYPE_SIZE);
+  c.action = HeaderCheck::kSkip;
+  if (h.version != IGTL_HEADER_VERSION) {
+    ++counts.bad_header;
+    c.why = "header version " + std::to_string(h.version) + " (only 1 is read)";
+    return c;
+  }
+  const bool is_transform = type == "TRANSFORM", is_tdata = type == "TDATA", is_qtdata = type == "QTDATA";
+  if (!is_transform && !is_tdata && !is_qtdata) {
+    ++counts.unknown_type;
+    c.why = "message type '" + type + "' is not read";
+    return c;
+  }
+  // The library's UnpackBody reads a fixed layout: a body of another size
+  // would make it read past the buffer.
+  const bool size_ok = is_transform ? c.body_size == IGTL_TRANSFORM_SIZE
+                       : is_tdata   ? c.body_size % IGTL_TDATA_ELEMENT_SIZE == 0
+                                    : c.body_size % IGTL_QTDATA_ELEMENT_SIZE == 0;
+  if (!size_ok) {
+    ++counts.bad_size;
+    c.why = type + " body of " + std::to_string(c.body_size) + " bytes";
+    return c;
+  }
+  c.action = HeaderCheck::kDecode;
+  return c;
+}
+
+struct IgtlDecoder::Impl {
   igtl::MessageHeader::Pointer header = igtl::MessageHeader::New();
   igtl::TransformMessage::Pointer transform = igtl::TransformMessage::New();
   igtl::TrackingDataMessage::Pointer tdata = igtl::TrackingDataMessage::New();
   igtl::QuaternionTrackingDataMessage::Pointer qtdata = igtl::QuaternionTrackingDataMessage::New();
   igtl::TimeStamp::Pointer stamp = igtl::TimeStamp::New();
+
+  // Copies the body into `message` (prepared from the header) and checks its CRC.
+  template <class Message>
+  bool body(Message& message, const unsigned char* bytes, std::uint64_t size) {
+    message->SetMessageHeader(header);
+    message->AllocatePack();
+    if (size > 0) std::memcpy(message->GetPackBodyPointer(), bytes, size);
+    return (message->Unpack(1) & igtl::MessageHeader::UNPACK_BODY) != 0;
+  }
+};
+
+IgtlDecoder::IgtlDecoder() : impl_(std::make_unique<Impl>()) {}
+IgtlDecoder::~IgtlDecoder() = default;
+
+ReadResult IgtlDecoder::decode(const unsigned char* raw, const unsigned char* bytes, std::uint64_t size,
+                               IgtlMessage& message, IgtlCounts& counts, std::string& why) {
+  Impl& d = *impl_;
+  d.header->InitPack();
+  std::memcpy(d.header->GetPackPointer(), raw, IGTL_HEADER_SIZE);
+  d.header->Unpack();
+  igtl_header h;
+  std::memcpy(&h, raw, IGTL_HEADER_SIZE);
+  igtl_header_convert_byte_order(&h);
+  const std::string type = fixedString(h.name, IGTL_HEADER_TYPE_SIZE);
+  const bool is_transform = type == "TRANSFORM", is_tdata = type == "TDATA";
+  message.type = type;
+  message.device = fixedString(h.device_name, IGTL_HEADER_NAME_SIZE);
+  message.is_list = !is_transform;
+  message.poses.clear();
+  d.header->GetTimeStamp(d.stamp);
+  message.timestamp_s = d.stamp->GetTimeStamp();
+  const bool crc_ok = is_transform ? d.body(d.transform, bytes, size)
+                      : is_tdata   ? d.body(d.tdata, bytes, size)
+                                   : d.body(d.qtdata, bytes, size);
+  if (!crc_ok) {
+    ++counts.bad_crc;
+    why = "CRC mismatch";
+    return ReadResult::kSkipped;
+  }
+  igtl::Matrix4x4 m;
+  if (is_transform) {
+    d.transform->GetMatrix(m);
+    message.poses.push_back({message.device, poseFromMatrix(m), PoseStatus::kOk});
+  } else if (is_tdata) {
+    igtl::TrackingDataElement::Pointer e;
+    for (int i = 0; i < d.tdata->GetNumberOfTrackingDataElements(); ++i) {
+      d.tdata->GetTrackingDataElement(i, e);
+      e->GetMatrix(m);
+      message.poses.push_back({fixedString(e->GetName(), IGTL_TDATA_LEN_NAME), poseFromMatrix(m), PoseStatus::kOk});
+    }
+  } else {
+    igtl::QuaternionTrackingDataElement::Pointer e;
+    for (int i = 0; i < d.qtdata->GetNumberOfQuaternionTrackingDataElements(); ++i) {
+      d.qtdata->GetQuaternionTrackingDataElement(i, e);
+      float q[4];  // qx qy qz w: scalar LAST (FORMATS.md)
+      float p[3];
+      e->GetQuaternion(q);
+      e->GetPosition(p);
+      IgtlPose pose{fixedString(e->GetName(), IGTL_QTDATA_LEN_NAME), Pose::Identity(), PoseStatus::kOk};
+      Eigen::Matrix3d rotation;
+      pose.status = rotationFromQuaternion(static_cast<double>(q[3]), static_cast<double>(q[0]),
+                                           static_cast<double>(q[1]), static_cast<double>(q[2]), rotation);
+      if (pose.status == PoseStatus::kOk) pose.tracker_from_tool.linear() = rotation;
+      pose.tracker_from_tool.translation() =
+          Eigen::Vector3d(static_cast<double>(p[0]), static_cast<double>(p[1]), static_cast<double>(p[2]));
+      message.poses.push_back(pose);
+    }
+  }
+  // float32 rotations are off orthonormal by up to ~1e-3 (DESIGN.md).
+  for (IgtlPose& pose : message.poses) {
+    if (pose.status == PoseStatus::kOk) pose.status = sanitizePose(pose.tracker_from_tool);
+    if (pose.status != PoseStatus::kOk) ++counts.bad_pose;
+  }
+  return ReadResult::kMessage;
+}
+
+struct IgtlLink::Impl {
+  igtl::ClientSocket::Pointer socket;
+  IgtlDecoder decoder;
+  unsigned char header[IGTL_HEADER_SIZE] = {};
+  std::vector<unsigned char> body;  // reused; at most kMaxBodyBytes (checked before it grows)
   int timeout_ms = -1;  // the socket's receive timeout now (setsockopt only on change)
 
   void setTimeout(int ms) {
@@ -86,23 +210,6 @@ struct IgtlLink::Impl {
       size -= chunk;
     }
     return true;
-  }
-
-  // Reads the body into `message` (prepared from the header) and checks its CRC.
-  template <class Message>
-  ReadResult body(Message& message, std::uint64_t size, IgtlCounts& counts, std::string& why) {
-    message->SetMessageHeader(header);
-    message->AllocatePack();
-    if (!receive(message->GetPackBodyPointer(), size)) {
-      why = "connection lost in the middle of a message";
-      return ReadResult::kLost;
-    }
-    if ((message->Unpack(1) & igtl::MessageHeader::UNPACK_BODY) == 0) {
-      ++counts.bad_crc;
-      why = "CRC mismatch";
-      return ReadResult::kSkipped;
-    }
-    return ReadResult::kMessage;
   }
 };
 
@@ -156,102 +263,28 @@ ReadResult IgtlLink::read(IgtlMessage& message, int wait_ms, IgtlCounts& counts,
   Impl& d = *impl_;
   // Wait for the first bytes with a short timeout (readFully = 0 returns
   // what one recv gives), so that a timeout never discards part of a header.
-  d.header->InitPack();
-  auto* raw = static_cast<unsigned char*>(d.header->GetPackPointer());
   d.setTimeout(std::max(1, wait_ms));
-  const int got = d.socket->Receive(raw, IGTL_HEADER_SIZE, 0);
+  const int got = d.socket->Receive(d.header, IGTL_HEADER_SIZE, 0);
   if (got < 0) return ReadResult::kTimeout;
   if (got == 0) {
     why = "server closed the connection";
     return ReadResult::kLost;
   }
   d.setTimeout(kMessageTimeoutMs);
-  if (got < IGTL_HEADER_SIZE && !d.receive(raw + got, static_cast<std::uint64_t>(IGTL_HEADER_SIZE - got))) {
+  if (got < IGTL_HEADER_SIZE && !d.receive(d.header + got, static_cast<std::uint64_t>(IGTL_HEADER_SIZE - got))) {
     why = "connection lost in the middle of a header";
     return ReadResult::kLost;
   }
-  ++counts.messages;
-
-  // The library keeps BODY_SIZE in an int (a size near 2^63 would wrap), so
-  // the size is checked on our own byte-swapped copy of the header first.
-  igtl_header h;
-  std::memcpy(&h, raw, IGTL_HEADER_SIZE);
-  igtl_header_convert_byte_order(&h);
-  const std::uint64_t size = h.body_size;
-  if (size > kMaxBodyBytes) {
-    ++counts.bad_size;
-    why = "body size " + std::to_string(size) + " bytes is impossible (cap 16 MiB): resynchronizing";
-    return ReadResult::kLost;  // the stream position is unknowable: reconnect
+  const HeaderCheck check = checkHeader(d.header, counts);
+  why = check.why;
+  if (check.action == HeaderCheck::kResync) return ReadResult::kLost;  // reconnect
+  if (check.action == HeaderCheck::kSkip) return d.skip(check.body_size) ? ReadResult::kSkipped : ReadResult::kLost;
+  d.body.resize(static_cast<std::size_t>(check.body_size));
+  if (!d.receive(d.body.data(), check.body_size)) {
+    why = "connection lost in the middle of a message";
+    return ReadResult::kLost;
   }
-  const std::string type = fixedString(h.name, IGTL_HEADER_TYPE_SIZE);
-  if (h.version != IGTL_HEADER_VERSION) {
-    ++counts.bad_header;
-    why = "header version " + std::to_string(h.version) + " (only 1 is read)";
-    return d.skip(size) ? ReadResult::kSkipped : ReadResult::kLost;
-  }
-  const bool is_transform = type == "TRANSFORM", is_tdata = type == "TDATA", is_qtdata = type == "QTDATA";
-  if (!is_transform && !is_tdata && !is_qtdata) {
-    ++counts.unknown_type;
-    why = "message type '" + type + "' is not read";
-    return d.skip(size) ? ReadResult::kSkipped : ReadResult::kLost;
-  }
-  // The library's UnpackBody reads a fixed layout: a body of another size
-  // would make it read past the buffer.
-  const bool size_ok = is_transform ? size == IGTL_TRANSFORM_SIZE
-                       : is_tdata   ? size % IGTL_TDATA_ELEMENT_SIZE == 0
-                                    : size % IGTL_QTDATA_ELEMENT_SIZE == 0;
-  if (!size_ok) {
-    ++counts.bad_size;
-    why = type + " body of " + std::to_string(size) + " bytes";
-    return d.skip(size) ? ReadResult::kSkipped : ReadResult::kLost;
-  }
-  d.header->Unpack();
-
-  message.type = type;
-  message.device = fixedString(h.device_name, IGTL_HEADER_NAME_SIZE);
-  message.is_list = !is_transform;
-  message.poses.clear();
-  d.header->GetTimeStamp(d.stamp);
-  message.timestamp_s = d.stamp->GetTimeStamp();
-  igtl::Matrix4x4 m;
-  ReadResult r = ReadResult::kMessage;
-  if (is_transform) {
-    if ((r = d.body(d.transform, size, counts, why)) != ReadResult::kMessage) return r;
-    d.transform->GetMatrix(m);
-    message.poses.push_back({message.device, poseFromMatrix(m), PoseStatus::kOk});
-  } else if (is_tdata) {
-    if ((r = d.body(d.tdata, size, counts, why)) != ReadResult::kMessage) return r;
-    igtl::TrackingDataElement::Pointer e;
-    for (int i = 0; i < d.tdata->GetNumberOfTrackingDataElements(); ++i) {
-      d.tdata->GetTrackingDataElement(i, e);
-      e->GetMatrix(m);
-      message.poses.push_back({e->GetName(), poseFromMatrix(m), PoseStatus::kOk});
-    }
-  } else {
-    if ((r = d.body(d.qtdata, size, counts, why)) != ReadResult::kMessage) return r;
-    igtl::QuaternionTrackingDataElement::Pointer e;
-    for (int i = 0; i < d.qtdata->GetNumberOfQuaternionTrackingDataElements(); ++i) {
-      d.qtdata->GetQuaternionTrackingDataElement(i, e);
-      float q[4];  // qx qy qz w: scalar LAST (FORMATS.md)
-      float p[3];
-      e->GetQuaternion(q);
-      e->GetPosition(p);
-      IgtlPose pose{e->GetName(), Pose::Identity(), PoseStatus::kOk};
-      Eigen::Matrix3d rotation;
-      pose.status = rotationFromQuaternion(static_cast<double>(q[3]), static_cast<double>(q[0]),
-                                           static_cast<double>(q[1]), static_cast<double>(q[2]), rotation);
-      if (pose.status == PoseStatus::kOk) pose.tracker_from_tool.linear() = rotation;
-      pose.tracker_from_tool.translation() =
-          Eigen::Vector3d(static_cast<double>(p[0]), static_cast<double>(p[1]), static_cast<double>(p[2]));
-      message.poses.push_back(pose);
-    }
-  }
-  // float32 rotations are off orthonormal by up to ~1e-3 (DESIGN.md).
-  for (IgtlPose& pose : message.poses) {
-    if (pose.status == PoseStatus::kOk) pose.status = sanitizePose(pose.tracker_from_tool);
-    if (pose.status != PoseStatus::kOk) ++counts.bad_pose;
-  }
-  return ReadResult::kMessage;
+  return d.decoder.decode(d.header, d.body.data(), check.body_size, message, counts, why);
 }
 
 }  // namespace pivotal::io::detail

@@ -38,6 +38,44 @@ enum class ReadResult {
 /// and the header's BODY_SIZE must never size an allocation by itself.
 inline constexpr std::uint64_t kMaxBodyBytes = std::uint64_t{16} << 20;
 
+/// Size of an OpenIGTLink version-1 header.
+inline constexpr std::size_t kIgtlHeaderBytes = 58;
+
+/// What a header says about the body that follows it.
+struct HeaderCheck {
+  enum Action {
+    kDecode,  ///< a TRANSFORM/TDATA/QTDATA body of a possible size: read and decode it
+    kSkip,    ///< a body to read past (counted: other type, header version, impossible size for the type)
+    kResync,  ///< BODY_SIZE above the cap: the stream position is unknowable
+  };
+  Action action = kResync;
+  std::uint64_t body_size = 0;
+  std::string why;
+};
+
+/// Checks a raw header (kIgtlHeaderBytes bytes, network byte order) before a
+/// byte of its body is read; counts what it refuses. The socket path and the
+/// fuzz target share it.
+HeaderCheck checkHeader(const unsigned char* header, IgtlCounts& counts);
+
+/// Decodes messages through libopenigtlink from raw bytes: a header that
+/// checkHeader accepted (kDecode) and its whole body.
+class IgtlDecoder {
+ public:
+  IgtlDecoder();
+  ~IgtlDecoder();
+  IgtlDecoder(const IgtlDecoder&) = delete;
+  IgtlDecoder& operator=(const IgtlDecoder&) = delete;
+
+  /// kMessage with the poses, or kSkipped (bad CRC, counted) with `why`.
+  ReadResult decode(const unsigned char* header, const unsigned char* body, std::uint64_t body_size,
+                    IgtlMessage& message, IgtlCounts& counts, std::string& why);
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
 class IgtlLink {
  public:
   IgtlLink();

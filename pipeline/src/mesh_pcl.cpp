@@ -1,11 +1,11 @@
-// PLY, OBJ and VTK legacy meshes through PCL (and the VTK readers it wraps),
+// PLY and OBJ meshes through PCL (and the VTK reader it wraps for OBJ),
 // after our own checks: PCL and VTK trust the counts in a header and allocate
 // what it claims, so every count is first checked against the file's size.
 // The only translation unit that includes PCL's mesh io.
 #include <pcl/PolygonMesh.h>
 #include <pcl/conversions.h>
 #include <pcl/io/ply_io.h>
-#include <pcl/io/vtk_lib_io.h>
+#include <pcl/io/vtk_lib_io.h>  // OBJ
 #include <pcl/point_types.h>
 
 #include <algorithm>
@@ -23,18 +23,6 @@ namespace pivotal::io::detail {
 
 namespace {
 
-std::string readWhole(const std::string& path, std::uintmax_t& size) {
-  std::error_code ec;
-  size = std::filesystem::file_size(path, ec);
-  if (ec) throwInputError(path, 0, "cannot read: " + ec.message());
-  if (size == 0) throwInputError(path, 0, "file is empty");
-  std::ifstream in(path, std::ios::binary);
-  std::string bytes(static_cast<std::size_t>(size), '\0');
-  in.read(bytes.data(), static_cast<std::streamsize>(size));
-  if (static_cast<std::uintmax_t>(in.gcount()) != size) throwInputError(path, 0, "cannot read the whole file");
-  return bytes;
-}
-
 void fromPolygonMesh(const std::string& path, const pcl::PolygonMesh& in, Mesh& mesh) {
   pcl::PointCloud<pcl::PointXYZ> cloud;
   pcl::fromPCLPointCloud2(in.cloud, cloud);
@@ -49,11 +37,19 @@ void fromPolygonMesh(const std::string& path, const pcl::PolygonMesh& in, Mesh& 
   if (mesh.triangles.empty()) throwInputError(path, 0, "mesh has no triangles");
 }
 
-bool allDigits(const std::string& s) {
-  return !s.empty() && s.size() < 19 && std::all_of(s.begin(), s.end(), ::isdigit);
-}
-
 }  // namespace
+
+std::string readWholeFile(const std::string& path, std::uintmax_t& size) {
+  std::error_code ec;
+  size = std::filesystem::file_size(path, ec);
+  if (ec) throwInputError(path, 0, "cannot read: " + ec.message());
+  if (size == 0) throwInputError(path, 0, "file is empty");
+  std::ifstream in(path, std::ios::binary);
+  std::string bytes(static_cast<std::size_t>(size), '\0');
+  in.read(bytes.data(), static_cast<std::streamsize>(size));
+  if (static_cast<std::uintmax_t>(in.gcount()) != size) throwInputError(path, 0, "cannot read the whole file");
+  return bytes;
+}
 
 void readPlyMesh(const std::string& path, Mesh& mesh) {
   const CloudHeader h = checkPlyFile(path);
@@ -71,7 +67,7 @@ void readPlyMesh(const std::string& path, Mesh& mesh) {
 
 void readObjMesh(const std::string& path, Mesh& mesh) {
   std::uintmax_t size = 0;
-  const std::string text = readWhole(path, size);
+  const std::string text = readWholeFile(path, size);
   if (text.find('\0') != std::string::npos) throwInputError(path, 0, "binary bytes in an OBJ (text) file");
   std::istringstream in(text);
   std::size_t v = 0, f = 0;
@@ -97,47 +93,6 @@ void readObjMesh(const std::string& path, Mesh& mesh) {
   if (v == 0 || f == 0) throwInputError(path, 0, "OBJ has no vertices or no faces");
   pcl::PolygonMesh pm;
   if (pcl::io::loadPolygonFileOBJ(path, pm) <= 0) throwInputError(path, 0, "could not read the OBJ mesh");
-  fromPolygonMesh(path, pm, mesh);
-}
-
-void readVtkMesh(const std::string& path, Mesh& mesh) {
-  std::uintmax_t size = 0;
-  const std::string bytes = readWhole(path, size);
-  std::istringstream in(bytes);
-  std::string line;
-  std::getline(in, line);
-  if (line.rfind("# vtk DataFile", 0) != 0) throwInputError(path, 1, "not a VTK legacy file");
-  std::getline(in, line);
-  mesh.declared_space = spaceTag(line);
-  std::getline(in, line);
-  std::getline(in, line);
-  if (line.find("POLYDATA") == std::string::npos) throwInputError(path, 4, "only VTK POLYDATA meshes are read");
-  // Every count on a keyword line (POINTS n, POLYGONS n m, an array's
-  // components x tuples) must fit the file: each item takes at least a byte.
-  std::int64_t line_no = 4;
-  bool points = false, cells = false;
-  while (std::getline(in, line)) {
-    ++line_no;
-    if (line.empty() || !std::isalpha(static_cast<unsigned char>(line[0]))) continue;
-    std::istringstream s(line);
-    std::vector<std::string> w;
-    for (std::string t; s >> t;) w.push_back(t);
-    if (w[0] == "POINTS") points = true;
-    if (w[0] == "POLYGONS" || w[0] == "TRIANGLE_STRIPS") cells = true;
-    std::vector<double> counts;
-    for (const auto& t : w)
-      if (allDigits(t)) counts.push_back(std::stod(t));
-    for (double c : counts)
-      if (c > static_cast<double>(size))
-        throwInputError(path, line_no,
-                        "count " + std::to_string(static_cast<long long>(c)) + " is more than the file holds");
-    if (counts.size() == 2 && w.size() == 4 && allDigits(w[1]) && allDigits(w[2]) &&
-        counts[0] * counts[1] > static_cast<double>(size))
-      throwInputError(path, line_no, "array size is more than the file holds");
-  }
-  if (!points || !cells) throwInputError(path, 0, "VTK file has no POINTS or no POLYGONS");
-  pcl::PolygonMesh pm;
-  if (pcl::io::loadPolygonFileVTK(path, pm) <= 0) throwInputError(path, 0, "could not read the VTK mesh");
   fromPolygonMesh(path, pm, mesh);
 }
 

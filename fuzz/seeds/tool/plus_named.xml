@@ -1,0 +1,1 @@
+<PlusConfiguration><CoordinateDefinitions><Transform From="Stylus" To="StylusTip" Matrix="1 0 0 1 0 1 0 2 0 0 1 -150 0 0 0 1" Error="0.3"/><Transform From="Reference" To="Tracker" Matrix="1 0 0 0 0 1 0 0 0 0 1 0 0 0 0 1"/></CoordinateDefinitions></PlusConfiguration>

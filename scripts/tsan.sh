@@ -1,0 +1,27 @@
+#!/usr/bin/env bash
+# ThreadSanitizer over pivotal's own threads: one clang-14 tree (build-tsan,
+# -O1 -gline-tables-only) with only the test binaries that exercise them: the
+# parallel pivot accumulation (test_cal, PivotLsq.*), the record flusher and
+# `pivotal record` (test_record), and the live OpenIGTLink client against the
+# threaded test server, live calibration and live digitizing (test_igtl).
+# Uninstrumented libraries are suppressed in scripts/tsan.supp.
+set -euo pipefail
+root="$(cd "$(dirname "$0")/.." && pwd)"
+build="${PIVOTAL_TSAN_BUILD_DIR:-$root/build-tsan}"
+bash "$root/scripts/clang-tree.sh" "$build" -DPIVOTAL_TSAN=ON -DPIVOTAL_BUILD_FUZZERS=OFF
+ninja -C "$build" -j "${PIVOTAL_JOBS:-2}" test_cal test_record test_igtl
+export TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1 suppressions=$root/scripts/tsan.supp"
+export PIVOTAL_TEST_SCALE="${PIVOTAL_TEST_SCALE:-0.25}"
+status=0
+run() {  # binary [gtest filter]
+  local started
+  started="$(date +%s)"
+  if ! "$build/tests/$1" --gtest_filter="${2:-*}" > "$build/tsan_$1.log" 2>&1; then
+    echo "TSAN FAILURE in $1:"; tail -80 "$build/tsan_$1.log"; status=1
+  fi
+  echo "== $1 ${2:-}: $(grep -c '^\[       OK' "$build/tsan_$1.log" || true) tests, $(( $(date +%s) - started )) s"
+}
+run test_cal 'PivotLsq.*'
+run test_record
+run test_igtl
+exit $status
