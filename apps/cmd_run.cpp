@@ -6,6 +6,7 @@
 #include <csignal>
 #include <cstdio>
 #include <iostream>
+#include <algorithm>
 #include <map>
 
 #include <CLI/CLI.hpp>
@@ -46,9 +47,11 @@ class Progress {
       it = bars_.emplace(p.subject, p).first;
     }
     if (p.finished) {
-      it->second.finished = true;
-      it->second.status = p.status;
-      it->second.done = it->second.total;
+      // A finished subject leaves the bars for one permanent line.
+      clear();
+      std::cerr << "pivotal run: " << p.subject << ": " << p.status << "\n";
+      bars_.erase(it);
+      order_.erase(std::find(order_.begin(), order_.end(), p.subject));
     } else {
       it->second = p;
     }
@@ -73,7 +76,7 @@ class Progress {
  private:
   void redraw() {
     clear();
-    // Only the subjects still running, and the last few finished, keep a line.
+    // One bar per subject still running.
     for (const std::string& name : order_) {
       const auto& b = bars_[name];
       const int width = 24;

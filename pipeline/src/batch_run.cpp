@@ -61,6 +61,7 @@ std::vector<Input> subjectInputs(const SubjectConfig& s) {
     if (!sc.truth.empty()) in.push_back({sc.name + " truth", sc.truth});
     if (!sc.mesh.empty()) in.push_back({sc.name + " mesh", sc.mesh});
     if (!sc.model_landmarks.empty()) in.push_back({sc.name + " model landmarks", sc.model_landmarks});
+    if (!sc.registration.targets.empty()) in.push_back({sc.name + " TRE targets", sc.registration.targets});
   }
   return in;
 }
