@@ -64,7 +64,7 @@ th{background:#f6f8fa;cursor:pointer} td.n{text-align:right;font-variant-numeric
 svg.figure{background:#fff;border:1px solid #d0d7de;border-radius:4px;margin:4px 8px 4px 0;font-size:11px}
 svg .axes line{stroke:#57606a} svg line.grid{stroke:#eaeef2} svg text{fill:#1b1f24}
 svg circle.in,svg rect.in{fill:#0969da} svg circle.out,svg rect.out{fill:#cf222e}
-svg rect.unc{fill:#8250df} svg rect.res{fill:#0969da} svg rect.loo{fill:#bf8700} svg rect.tre{fill:#1a7f37} svg rect.true{fill:#cf222e}
+svg rect.ttre{fill:#ff8182} svg rect.unc{fill:#8250df} svg rect.res{fill:#0969da} svg rect.loo{fill:#bf8700} svg rect.tre{fill:#1a7f37} svg rect.true{fill:#cf222e}
 svg line.limit{stroke:#cf222e;stroke-dasharray:4 3} svg text.limit-label{fill:#cf222e}
 svg .mesh rect{fill:#d0d7de} svg rect.frame{fill:none;stroke:#d0d7de}
 .figs{display:flex;flex-wrap:wrap} .truth{color:#cf222e} code{font-size:12px}
@@ -194,10 +194,12 @@ std::string landmarkSection(Context& c, const std::string& name, const Registrat
     return json();
   };
   std::vector<std::string> labels;
-  std::vector<double> unc, resid, loo, ptre, terr;
+  std::vector<double> unc, resid, loo, ptre, terr, ttre;
+  const json true_tre = truth.is_object() ? truth.value("registration", json::object()).value("true_tre_mm", json::array())
+                                          : json::array();
   o << "<table class=\"sortable\"><thead><tr><th>label</th><th>position [mm]</th><th>spread RMS [mm]</th>"
-       "<th>1σ [mm]</th><th>residual [mm]</th><th>leave-one-out [mm]</th><th>predicted TRE [mm]</th>"
-       "<th class=\"truth\">true error [mm]</th></tr></thead><tbody>";
+       "<th>1σ [mm]</th><th class=\"truth\">true error of the point [mm]</th><th>residual [mm]</th>"
+       "<th>leave-one-out [mm]</th><th>predicted TRE [mm]</th><th class=\"truth\">true TRE [mm]</th></tr></thead><tbody>";
   for (const auto& l : rep.value("landmarks", json::array())) {
     const std::string label = l.value("label", "");
     const json p = find(per, "label", label), t = find(tre, "target", label);
@@ -208,19 +210,22 @@ std::string landmarkSection(Context& c, const std::string& name, const Registrat
     loo.push_back(num(p, "loo_error_mm"));
     ptre.push_back(num(t, "tre_mm"));
     terr.push_back(num(te, "error_mm"));
+    ttre.push_back(num(find(true_tre, "target", label), "true_error_mm"));
     o << "<tr><td>" << escape(label) << "</td><td>" << triple(l["position_mm"], 2) << "</td><td class=\"n\">"
-      << f(num(l, "spread_rms_mm")) << "</td><td class=\"n\">" << f(unc.back()) << "</td><td class=\"n\">"
-      << f(resid.back()) << "</td><td class=\"n\">" << f(loo.back()) << "</td><td class=\"n\">" << f(ptre.back())
-      << "</td><td class=\"n truth\">" << f(terr.back()) << "</td></tr>";
+      << f(num(l, "spread_rms_mm")) << "</td><td class=\"n\">" << f(unc.back()) << "</td><td class=\"n truth\">"
+      << f(terr.back()) << "</td><td class=\"n\">" << f(resid.back()) << "</td><td class=\"n\">" << f(loo.back())
+      << "</td><td class=\"n\">" << f(ptre.back()) << "</td><td class=\"n truth\">" << f(ttre.back())
+      << "</td></tr>";
   }
   o << "</tbody></table>";
-  std::vector<svg::Series> series{{"1σ of the point", "unc", unc}};
+  std::vector<svg::Series> series{{"1σ", "unc", unc}};
+  if (truth.is_object()) series.push_back({"true err.", "true", terr});
   if (r.present) {
     series.push_back({"residual", "res", resid});
-    series.push_back({"leave-one-out", "loo", loo});
-    series.push_back({"predicted TRE", "tre", ptre});
+    series.push_back({"LOO", "loo", loo});
+    series.push_back({"pred. TRE", "tre", ptre});
+    if (!true_tre.empty()) series.push_back({"true TRE", "ttre", ttre});
   }
-  if (truth.is_object()) series.push_back({"true error", "true", terr});
   o << svg::bars("fig-landmarks-" + name, labels, series, "mm");
   for (const auto& nl : rep.value("not_landmarks", json::array()))
     c.warnings.emplace_back(name, "a pause of the pointer at frames " + std::to_string(nl.value("frame_first", 0)) +

@@ -214,11 +214,11 @@ std::string bars(const std::string& id, const std::vector<std::string>& labels, 
       << "\" text-anchor=\"middle\">" << label(t) << "</text>";
   o << "<text x=\"" << num((f.left + f.w) / 2) << "\" y=\"" << num(f.h - 6) << "\" text-anchor=\"middle\">"
     << escape(unit) << "</text>";
-  double x_legend = f.left;
+  double x_legend = 4;
   for (const auto& s : series) {
     o << "<rect class=\"" << s.cls << "\" x=\"" << num(x_legend) << "\" y=\"4\" width=\"10\" height=\"10\"/><text x=\""
       << num(x_legend + 14) << "\" y=\"13\">" << escape(s.name) << "</text>";
-    x_legend += 24 + 6.5 * static_cast<double>(s.name.size());
+    x_legend += 22 + 6.2 * static_cast<double>(s.name.size());
   }
   for (std::size_t i = 0; i < labels.size(); ++i) {
     const double y0 = f.top + static_cast<double>(i) * (bar_h * static_cast<double>(series.size()) + group_gap);
@@ -236,7 +236,8 @@ std::string bars(const std::string& id, const std::vector<std::string>& labels, 
   if (marker > 0)
     o << "<line class=\"limit\" x1=\"" << num(f.px(marker)) << "\" y1=\"" << num(f.top) << "\" x2=\""
       << num(f.px(marker)) << "\" y2=\"" << num(f.h - f.bottom) << "\"/><text class=\"limit-label\" x=\""
-      << num(f.px(marker) + 3) << "\" y=\"" << num(f.top + 10) << "\">" << escape(marker_label) << "</text>";
+      << num(f.px(marker) - 3) << "\" y=\"" << num(f.top - 2) << "\" text-anchor=\"end\">" << escape(marker_label)
+      << "</text>";
   o << "</svg>";
   return o.str();
 }
