@@ -9,8 +9,9 @@ set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 build="${PIVOTAL_TSAN_BUILD_DIR:-$root/build-tsan}"
 bash "$root/scripts/clang-tree.sh" "$build" -DPIVOTAL_TSAN=ON -DPIVOTAL_BUILD_FUZZERS=OFF
-ninja -C "$build" -j "${PIVOTAL_JOBS:-2}" test_cal test_record test_igtl
+# Set before building: gtest's test discovery runs the binaries at build time.
 export TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1 suppressions=$root/scripts/tsan.supp"
+ninja -C "$build" -j "${PIVOTAL_JOBS:-2}" test_cal test_record test_igtl
 export PIVOTAL_TEST_SCALE="${PIVOTAL_TEST_SCALE:-0.25}"
 status=0
 run() {  # binary [gtest filter]
