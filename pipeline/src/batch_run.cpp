@@ -330,6 +330,10 @@ SubjectOutcome SubjectRunner::run() {
                                   "), skipped; --force runs it again");
     return out_;
   }
+  // A run that dies without a trace (power cut, SIGKILL) must not leave the
+  // previous run.json claiming the outputs now half rewritten are complete.
+  std::error_code ec;
+  fs::remove(dir_ / "run.json", ec);
   bool interrupted = false;
   auto finishStage = [&](const StageOutcome& st) {
     out_.stages.push_back(st);
