@@ -30,6 +30,7 @@ add_library(pivotal_pipeline
   src/mesh_io.cpp
   src/mesh_stl.cpp
   src/mesh_pcl.cpp
+  src/mesh_vtk.cpp
   src/simulate_mesh.cpp
   src/simulate_session.cpp
   src/simulate_output.cpp
@@ -56,6 +57,11 @@ add_library(pivotal_pipeline
   src/itk_transform.cpp
   src/register_run.cpp
   src/register_output.cpp
+  src/triangle_distance.cpp
+  src/mesh_index.cpp
+  src/surface_registration.cpp
+  src/surface_init.cpp
+  src/weak_directions.cpp
 )
 add_library(pivotal::pipeline ALIAS pivotal_pipeline)
 target_include_directories(pivotal_pipeline PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
@@ -87,3 +93,7 @@ find_package(OpenSSL REQUIRED)
 target_link_libraries(pivotal_pipeline PRIVATE TBB::tbb OpenSSL::Crypto)
 target_compile_definitions(pivotal_pipeline PRIVATE
   PIVOTAL_OPENIGTLINK_VERSION="${OpenIGTLink_VERSION_MAJOR}.${OpenIGTLink_VERSION_MINOR}.${OpenIGTLink_VERSION_PATCH}")
+# Closest points on meshes: Embree 3's BVH (rtcPointQuery), parallel batches
+# with oneTBB. Both PRIVATE: mesh_index.h hides them behind a pimpl.
+find_package(embree 3 REQUIRED)
+target_link_libraries(pivotal_pipeline PRIVATE embree)

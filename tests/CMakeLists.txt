@@ -58,3 +58,7 @@ add_dependencies(test_register pivotal)
 pivotal_add_test(test_bad_input SOURCES test_bad_input.cpp test_faults.cpp igtl_test_server.cpp
   LIBS pivotal::pipeline pivotal::openigtlink nlohmann_json::nlohmann_json)
 add_dependencies(test_bad_input pivotal)
+# Registration to meshes: closest points on triangles, surface ICP.
+pivotal_add_test(test_register_surface SOURCES test_mesh_index.cpp test_surface_registration.cpp test_register_sweep_cli.cpp
+  LIBS pivotal::pipeline nlohmann_json::nlohmann_json)
+add_dependencies(test_register_surface pivotal)

@@ -22,12 +22,7 @@ using test::readJsonFile;
 using test::runPivotal;
 using json = nlohmann::json;
 
-Eigen::Matrix4d matrixOf(const json& rows) {
-  Eigen::Matrix4d m;
-  for (int r = 0; r < 4; ++r)
-    for (int c = 0; c < 4; ++c) m(r, c) = rows.at(static_cast<std::size_t>(r)).at(static_cast<std::size_t>(c)).get<double>();
-  return m;
-}
+using test::matrixOf;
 
 class RegisterCli : public ::testing::Test {
  protected:
@@ -35,17 +30,7 @@ class RegisterCli : public ::testing::Test {
 
   // A tool file with the simulator's true tip offset.
   std::string toolFileFrom(const json& truth, double tip_sd_mm = 0.0) {
-    json t;
-    t["tool"] = "Stylus";
-    t["tip_offset_mm"] = truth["tip_offset_mm"];
-    t["tip_radius_mm"] = truth["tip_radius_mm"];
-    t["solved"] = true;
-    t["passed"] = true;
-    const double v = tip_sd_mm * tip_sd_mm / 3.0;
-    t["tip_offset_covariance_mm2"] = json::array({json::array({v, 0, 0}), json::array({0, v, 0}), json::array({0, 0, v})});
-    const std::string path = dir.file("tool.json");
-    test::writeFile(path, t.dump());
-    return path;
+    return test::writeTruthToolFile(truth, dir.file("tool.json"), tip_sd_mm);
   }
 
   // The truth's model landmarks as a Slicer .mrk.json (LPS), labels in another case.
@@ -136,8 +121,9 @@ TEST_F(RegisterCli, SimulatedSessionRecoversTheTruth) {
 
 TEST_F(RegisterCli, ShippedDemoWithMeshTargetsAndToolFile) {
   // testdata/landmarks_demo: a 1.5 mm ball tip touching surface landmarks, so
-  // the digitized ball centres sit 1.5 mm off the model landmarks: FRE shows it,
-  // FLE is estimated from it, and the reported uncertainty covers the error.
+  // the digitized ball centres sit 1.5 mm off the model landmarks; with the
+  // mesh the model landmarks are moved out by the radius along its normal, so
+  // FRE is the tracker noise, and the reported uncertainty covers the error.
   const std::string base = std::string(PIVOTAL_SOURCE_DIR) + "/testdata/";
   const json truth = readJsonFile(base + "landmarks_demo.truth.json");
   const std::string tool = toolFileFrom(truth, 0.2);
@@ -155,11 +141,11 @@ TEST_F(RegisterCli, ShippedDemoWithMeshTargetsAndToolFile) {
   for (const json& t : lm["predicted_tre_mm"])
     EXPECT_NEAR(t["tre_with_tip_offset_mm"].get<double>(), std::hypot(t["tre_mm"].get<double>(), 0.2), 1e-9);
   EXPECT_DOUBLE_EQ(j["tip_radius_mm"].get<double>(), 1.5);
-  EXPECT_GT(lm["fre_rms_mm"].get<double>(), 1.0);
-  EXPECT_LT(lm["fre_rms_mm"].get<double>(), 2.0);
+  EXPECT_DOUBLE_EQ(lm["tip_radius_compensated_mm"].get<double>(), 1.5);
+  EXPECT_LT(lm["fre_rms_mm"].get<double>(), 0.5) << "the tip radius is compensated";
   bool radius_warning = false;
   for (const json& w : j["warnings"]) radius_warning |= w.get<std::string>().find("ball centres") != std::string::npos;
-  EXPECT_TRUE(radius_warning) << j["warnings"].dump();
+  EXPECT_FALSE(radius_warning) << j["warnings"].dump();
   const Eigen::Matrix<double, 6, 1> e = test::transformError(matrixOf(j["model_from_reference"]), matrixOf(truth["model_from_reference"]));
   for (int k = 0; k < 3; ++k) {
     EXPECT_LT(std::abs(e[k]) * 180.0 / M_PI, 3.0 * j["transform_sd"]["rotation_deg"][static_cast<std::size_t>(k)].get<double>());
@@ -190,6 +176,12 @@ TEST_F(RegisterCli, OptionsScaleFleTargets) {
   j = readJsonFile(reg);
   EXPECT_EQ(j["method"], "landmarks");
   EXPECT_GT(j["landmarks"]["fre_rms_mm"].get<double>(), 0.1);
+  // Three landmarks: no leave-one-out, said so.
+  test::writeFile(dir.file("d3.csv"), "A,0,0,0\nB,80,5,3\nC,10,60,-4\n");
+  r = runPivotal("register --landmarks " + dir.file("d3.csv") + " --model-landmarks " + dir.file("d3.csv") + " -o " + reg);
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find(", leave-one-out n/a"), std::string::npos) << r.output;
+  EXPECT_TRUE(readJsonFile(reg)["landmarks"]["per_landmark"][0]["loo_error_mm"].is_null());
 }
 
 TEST_F(RegisterCli, RefusalWritesTheReasonOnly) {
