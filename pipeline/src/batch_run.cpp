@@ -244,6 +244,7 @@ void SubjectRunner::stageRegistration(const SessionConfig& sc, const std::string
   if (run.solved) {
     names.push_back("model.tfm");
     if (sc.mode == DigitizeMode::kLandmarks) names.push_back("landmarks_model.mrk.json");
+    else names.push_back("registered.pcd");  // the sweep in the model frame, with signed distances
   }
   for (const std::string& n : names) {
     writeRegisterOutput(run, (d / n).string());

@@ -303,8 +303,11 @@ std::string registrationSection(Context& c, const std::string& name, const json&
       << triple(sd.value("translation_mm", json()), 3) << " mm.</p>";
   if (truth.is_object())
     o << "<p class=\"truth\">True error of the transform (simulation): rotation " << f(num(truth, "rotation_error_deg"))
-      << " deg, translation " << f(num(truth, "translation_error_mm")) << " mm; true target error RMS "
-      << f(num(truth, "true_tre_rms_mm")) << " mm at the true landmarks.</p>";
+      << " deg, translation " << f(num(truth, "translation_error_mm")) << " mm"
+      << (truth.contains("true_tre_rms_mm") ? "; true target error RMS " + f(num(truth, "true_tre_rms_mm")) +
+                                                  " mm at the true landmarks"
+                                            : std::string())
+      << ".</p>";
   const json lm = reg.value("landmarks", json());
   if (lm.is_object())
     o << "<p>Landmark fit: FRE RMS " << f(num(lm, "fre_rms_mm")) << " mm, FLE used " << f(num(lm, "fle_mm")) << " mm.</p>";

@@ -171,7 +171,7 @@ json registrationTruth(const json& truth, const fs::path& dir) {
     errs.push_back((e - g).norm());
   }
   j["true_tre_mm"] = tre;
-  j["true_tre_rms_mm"] = rms(errs);
+  if (!errs.empty()) j["true_tre_rms_mm"] = rms(errs);
   return j;
 }
 
@@ -230,8 +230,13 @@ std::string truthSummary(const std::string& comparison_json) {
   const json sessions = j.value("sessions", json::object());
   for (const auto& [name, v] : sessions.items()) {
     if (v.contains("registration")) {
-      std::snprintf(buf, sizeof buf, "; %s registration true TRE rms %.3f mm", name.c_str(),
-                    v["registration"].value("true_tre_rms_mm", 0.0));
+      const json& reg = v["registration"];
+      if (reg.contains("true_tre_rms_mm"))
+        std::snprintf(buf, sizeof buf, "; %s registration true TRE rms %.3f mm", name.c_str(),
+                      reg.value("true_tre_rms_mm", 0.0));
+      else
+        std::snprintf(buf, sizeof buf, "; %s registration true error %.3f deg, %.3f mm", name.c_str(),
+                      reg.value("rotation_error_deg", 0.0), reg.value("translation_error_mm", 0.0));
       s += buf;
     }
     if (v.contains("landmarks_matched")) {
