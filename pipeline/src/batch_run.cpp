@@ -244,6 +244,7 @@ void SubjectRunner::stageRegistration(const SessionConfig& sc, const std::string
   if (run.solved) {
     names.push_back("model.tfm");
     if (sc.mode == DigitizeMode::kLandmarks) names.push_back("landmarks_model.mrk.json");
+    else names.push_back("registered.pcd");  // the sweep in the model frame, with signed distances
   }
   for (const std::string& n : names) {
     writeRegisterOutput(run, (d / n).string());
@@ -330,6 +331,10 @@ SubjectOutcome SubjectRunner::run() {
                                   "), skipped; --force runs it again");
     return out_;
   }
+  // A run that dies without a trace (power cut, SIGKILL) must not leave the
+  // previous run.json claiming the outputs now half rewritten are complete.
+  std::error_code ec;
+  fs::remove(dir_ / "run.json", ec);
   bool interrupted = false;
   auto finishStage = [&](const StageOutcome& st) {
     out_.stages.push_back(st);
