@@ -211,7 +211,7 @@ TEST(RunConfig, DefaultsMergeUnderSessionsAndSubjectsOverrideTheTool) {
   j["sessions"][0]["landmarks"]["min_frames"] = 9;
   json subject = {{"name", "s1"}, {"sessions", j["sessions"]}, {"tool", {{"calibration", {{"max_rms_mm", 2.0}}}}}};
   j.erase("sessions");
-  j["subjects"] = {subject};
+  j["subjects"] = json::array({subject});  // not {subject}: one braced json may copy, not wrap
   const pipeline::StudyConfig s = pipeline::parseStudyConfig(j.dump(), dir.file("study.json"));
   const auto& lm = s.subjects[0].sessions[0].landmarks;
   EXPECT_DOUBLE_EQ(lm.dwell_tolerance_mm, 2.5);  // from the defaults
