@@ -110,22 +110,15 @@ TEST(LiveCalibration, CliWritesTheToolFileAndExitsZero) {
   const cal::PivotSimulation sim = simulation();
   IgtlTestServer server(pivotScript(sim), 0, 1000);
   TempDir dir;
-  const std::string cmd = std::string(PIVOTAL_BINARY) + " calibrate " + server.address() +
-                          " --tool Stylus --target-samples 50 --target-coverage-deg 40 --target-rms-mm 0.6"
-                          " --time-limit 20 --idle-timeout 2 -o " + dir.file("tool.json") + " --record " +
-                          dir.file("rec.igs.mha") + " 2>&1";
-  FILE* p = popen(cmd.c_str(), "r");
-  ASSERT_NE(p, nullptr);
-  std::string output;
-  char buf[4096];
-  std::size_t n = 0;
-  while ((n = fread(buf, 1, sizeof buf, p)) > 0) output.append(buf, n);
-  const int status = pclose(p);
-  ASSERT_TRUE(WIFEXITED(status)) << output;
-  EXPECT_EQ(WEXITSTATUS(status), 0) << output;
-  EXPECT_NE(output.find("targets met"), std::string::npos) << output;
+  const test::CliRun run = test::runPivotal("calibrate " + server.address() +
+                                             " --tool Stylus --target-samples 50 --target-coverage-deg 40"
+                                             " --target-rms-mm 0.6 --time-limit 20 --idle-timeout 2 -o " +
+                                             dir.file("tool.json") + " --record " + dir.file("rec.igs.mha"));
+  ASSERT_EQ(run.signal, 0) << run.output;
+  EXPECT_EQ(run.code, 0) << run.output;
+  EXPECT_NE(run.output.find("targets met"), std::string::npos) << run.output;
   std::ifstream in(dir.file("tool.json"));
-  ASSERT_TRUE(in.good()) << output;
+  ASSERT_TRUE(in.good()) << run.output;
   const nlohmann::json tool = nlohmann::json::parse(in);
   EXPECT_EQ(tool.at("tool_pose"), "StylusToTracker");
   EXPECT_TRUE(tool.at("passed").get<bool>());
@@ -198,17 +191,12 @@ TEST(LiveCalibration, SecondCtrlCAbortsWith130AfterWritingWhatItHas) {
 }
 
 TEST(LiveCalibration, LiveOptionsAreRefusedForFiles) {
-  const std::string cmd = std::string(PIVOTAL_BINARY) + " calibrate " + PIVOTAL_SOURCE_DIR +
-                          "/testdata/pivot_demo.igs.mha --tool Stylus --target-samples 5 -o /nonexistent/t.json 2>&1";
-  FILE* p = popen(cmd.c_str(), "r");
-  ASSERT_NE(p, nullptr);
-  std::string output;
-  char buf[4096];
-  std::size_t n = 0;
-  while ((n = fread(buf, 1, sizeof buf, p)) > 0) output.append(buf, n);
-  const int status = pclose(p);
-  EXPECT_EQ(WEXITSTATUS(status), 2) << output;
-  EXPECT_NE(output.find("--target-samples applies to a live igtl:// source only"), std::string::npos) << output;
+  const test::CliRun run = test::runPivotal("calibrate " + std::string(PIVOTAL_SOURCE_DIR) +
+                                             "/testdata/pivot_demo.igs.mha --tool Stylus --target-samples 5"
+                                             " -o /nonexistent/t.json");
+  EXPECT_EQ(run.code, 2) << run.output;
+  EXPECT_NE(run.output.find("--target-samples applies to a live igtl:// source only"), std::string::npos)
+      << run.output;
 }
 
 }  // namespace

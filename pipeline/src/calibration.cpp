@@ -4,6 +4,16 @@
 
 namespace pivotal::pipeline {
 
+cal::PivotSample pivotSample(const io::TrackedPose& pose) {
+  cal::PivotSample s;
+  s.rotation = pose.pose.linear();
+  s.position = pose.pose.translation();
+  s.timestamp_s = pose.timestamp_s;
+  s.index = pose.index;
+  s.status = pose.status;
+  return s;
+}
+
 CalibrationRun runCalibration(const CalibrationInput& input, const cal::PivotOptions& options) {
   CalibrationRun run;
   io::SourceSpec spec = input.source;
@@ -17,15 +27,7 @@ CalibrationRun runCalibration(const CalibrationInput& input, const cal::PivotOpt
   run.tip_radius_mm = input.tip_radius_mm;
 
   io::TrackedPose pose;
-  while (stream.next(pose)) {
-    cal::PivotSample s;
-    s.rotation = pose.pose.linear();
-    s.position = pose.pose.translation();
-    s.timestamp_s = pose.timestamp_s;
-    s.index = pose.index;
-    s.status = pose.status;
-    run.samples.push_back(s);
-  }
+  while (stream.next(pose)) run.samples.push_back(pivotSample(pose));
   run.source_warnings = stream.source().warnings();
   run.result = cal::calibratePivot(run.samples, options);
   return run;

@@ -128,12 +128,7 @@ LiveCalibrationOutcome runLiveCalibration(const CalibrationInput& input, const c
   while (stream.next(pose)) {
     ++out.frames_received;
     if (settings.on_frame) settings.on_frame(out.frames_received);
-    cal::PivotSample s;
-    s.rotation = pose.pose.linear();
-    s.position = pose.pose.translation();
-    s.timestamp_s = pose.timestamp_s;
-    s.index = pose.index;
-    s.status = pose.status;
+    const cal::PivotSample s = pivotSample(pose);
     if (s.status != PoseStatus::kOk) ++out.frames_unusable;
     if (!collector.offer(s)) continue;
     const std::size_t n = collector.samples().size();

@@ -8,7 +8,14 @@
 #include "pivotal/cal/pivot.h"
 #include "pivotal/io/open_source.h"
 
+namespace pivotal::io {
+struct TrackedPose;
+}
+
 namespace pivotal::pipeline {
+
+/// One tracked pose as a pivot sample (rotation, position, time, index, status).
+cal::PivotSample pivotSample(const io::TrackedPose& pose);
 
 struct CalibrationInput {
   io::SourceSpec source;
