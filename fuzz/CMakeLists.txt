@@ -23,6 +23,7 @@ pivotal_add_fuzzer(fuzz_ndi SOURCES fuzz_ndi.cpp LIBS pivotal::pipeline)
 pivotal_add_fuzzer(fuzz_markups SOURCES fuzz_markups.cpp LIBS pivotal::pipeline)
 pivotal_add_fuzzer(fuzz_tool SOURCES fuzz_tool.cpp LIBS pivotal::pipeline)
 pivotal_add_fuzzer(fuzz_mesh SOURCES fuzz_mesh.cpp LIBS pivotal::pipeline)
+pivotal_add_fuzzer(fuzz_config SOURCES fuzz_config.cpp LIBS pivotal::pipeline)
 # The OpenIGTLink message handling lives in pipeline/src (igtl_link.h).
 pivotal_add_fuzzer(fuzz_igtl SOURCES fuzz_igtl.cpp LIBS pivotal::pipeline)
 target_include_directories(fuzz_igtl PRIVATE ${PROJECT_SOURCE_DIR}/pipeline/src)

@@ -83,9 +83,21 @@ std::string lineColumn(const std::string& text, std::size_t byte) {
   return "line " + std::to_string(line) + ", column " + std::to_string(col);
 }
 
+// A config is a few kilobytes; a file far beyond that is not one, and a
+// device or pipe named as a subject file (/dev/zero) would never end.
+constexpr std::uintmax_t kMaxConfigBytes = std::uintmax_t{16} << 20;
+// Configs nest about six levels deep. Copying and merging JSON recurses, so a
+// hostile file of a million '[' must be refused before it reaches them.
+constexpr int kMaxConfigDepth = 64;
+
 std::string readText(const std::string& path) {
   std::error_code ec;
   if (fs::is_directory(path, ec)) io::throwInputError(path, 0, "is a folder, expected a config file");
+  if (fs::exists(path, ec) && !fs::is_regular_file(path, ec))
+    io::throwInputError(path, 0, "is not a regular file, expected a config file");
+  const std::uintmax_t bytes = fs::file_size(path, ec);
+  if (!ec && bytes > kMaxConfigBytes)
+    io::throwInputError(path, 0, "is " + std::to_string(bytes) + " bytes, more than a config file can be (16 MiB)");
   std::ifstream in(path, std::ios::binary);
   if (!in) io::throwInputError(path, 0, "cannot open the config file");
   std::ostringstream ss;
@@ -93,14 +105,23 @@ std::string readText(const std::string& path) {
   return ss.str();
 }
 
+struct TooDeep {};
+
 bool parseJson(const std::string& text, const std::string& file, json& out, Issues& issues) {
   try {
-    out = json::parse(text);
+    out = json::parse(text, [](int depth, json::parse_event_t, json&) {
+      if (depth > kMaxConfigDepth) throw TooDeep{};
+      return true;
+    });
     return true;
   } catch (const json::parse_error& e) {
     issues.list.push_back({file, "", "not valid JSON at " + lineColumn(text, e.byte) + " (" + e.what() + ")"});
-    return false;
+  } catch (const TooDeep&) {
+    issues.list.push_back({file, "", "nested deeper than " + std::to_string(kMaxConfigDepth) +
+                                         " levels: not a pivotal config"});
   }
+  out = json();
+  return false;
 }
 
 void readSource(const json& v, const std::string& pointer, Issues& issues, io::SourceSpec& spec) {
@@ -369,6 +390,19 @@ void checkInputs(SubjectConfig& s, const json& raw_sessions, Issues& issues) {
       std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
       if (issues.list.size() == before && ext != ".stl" && ext != ".ply" && ext != ".obj" && ext != ".vtk")
         issues.add(p + "/mesh", "unknown mesh type '" + ext + "' (use .stl, .ply, .obj or .vtk)");
+      // A sweep cannot register onto a mesh in metres read as millimetres
+      // (the runner refuses it): say so before the run.
+      if (issues.list.size() == before && sc.mode == DigitizeMode::kSweep) {
+        try {
+          io::MeshReadOptions mo;
+          mo.units = sc.mesh_units;
+          if (io::probablyWrongUnits(io::readMesh(sc.mesh, mo)))
+            issues.add(p + "/mesh", "less than 1 mm across in " + sc.mesh_units +
+                                        ": probably in metres (set \"mesh_units\": \"m\"): " + sc.mesh);
+        } catch (const std::exception& e) {
+          issues.add(p + "/mesh", e.what());
+        }
+      }
     }
     if (!sc.model_landmarks.empty()) {
       const std::size_t before = issues.list.size();
