@@ -14,17 +14,10 @@
 #include "pivotal/io/error.h"
 
 namespace pivotal::io {
-namespace {
-
-// Fault tests: PIVOTAL_TEST_FAIL_WRITES_AFTER=N makes every write below fail
-// with ENOSPC once N bytes of the file are written, as a full disk does
-// (tests/test_faults.cpp). -1: no fault.
-long long failWritesAfter() {
+long long testFailWritesAfter() {
   const char* v = std::getenv("PIVOTAL_TEST_FAIL_WRITES_AFTER");
   return v != nullptr && *v != '\0' ? std::atoll(v) : -1;
 }
-
-}  // namespace
 
 void writeFileAtomic(const std::string& path, const std::string& content) {
   namespace fs = std::filesystem;
@@ -39,7 +32,7 @@ void writeFileAtomic(const std::string& path, const std::string& content) {
   const char* p = content.data();
   std::size_t left = content.size();
   int err = 0;
-  const long long fail_after = failWritesAfter();
+  const long long fail_after = testFailWritesAfter();
   while (left > 0) {
     std::size_t chunk = left;
     if (fail_after >= 0) {

@@ -1,10 +1,12 @@
 #include "pivotal/io/plus_writer.h"
 
+#include <algorithm>
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
 #include <stdexcept>
 
+#include "pivotal/io/atomic_file.h"
 #include "pivotal/io/error.h"
 #include "text_scan.h"
 
@@ -48,16 +50,15 @@ std::string plusTransformField(const std::string& pose_name) {
 }
 
 PlusSequenceWriter::PlusSequenceWriter(std::string path, std::vector<std::string> pose_names)
-    : path_(std::move(path)) {
+    : path_(std::move(path)), fail_after_(testFailWritesAfter()) {
   for (const std::string& name : pose_names) fields_.push_back(plusTransformField(name));
   out_.open(path_, std::ios::binary | std::ios::trunc);
   if (!out_) throwInputError(path_, 0, std::string("cannot open for writing: ") + std::strerror(errno));
   open_ = true;
-  out_ << kHeaderStart;
-  dimsize_offset_ = out_.tellp();
-  out_ << std::string(kCountWidth, ' ') << '\n' << kHeaderEnd;
-  rewriteDimSize();
+  dimsize_offset_ = static_cast<std::streamoff>(std::strlen(kHeaderStart));
+  append(kHeaderStart + std::string(kCountWidth, ' ') + '\n' + kHeaderEnd);
   check("write");
+  rewriteDimSize();
 }
 
 PlusSequenceWriter::~PlusSequenceWriter() {
@@ -68,7 +69,25 @@ PlusSequenceWriter::~PlusSequenceWriter() {
 }
 
 void PlusSequenceWriter::check(const char* what) {
-  if (!out_) throwInputError(path_, 0, std::string(what) + " failed: " + std::strerror(errno));
+  if (out_) return;
+  const int err = errno;
+  failed_ = true;
+  throwInputError(path_, 0, std::string(what) + " failed: " + std::strerror(err));
+}
+
+void PlusSequenceWriter::append(const std::string& bytes) {
+  if (fail_after_ >= 0 && appended_ + static_cast<std::int64_t>(bytes.size()) > fail_after_) {
+    // The simulated full disk: what fits reaches the file, then ENOSPC.
+    const auto room = static_cast<std::size_t>(std::max<std::int64_t>(0, fail_after_ - appended_));
+    out_.write(bytes.data(), static_cast<std::streamsize>(room));
+    out_.flush();
+    appended_ += static_cast<std::int64_t>(room);
+    out_.setstate(std::ios::badbit);
+    errno = ENOSPC;
+    return;
+  }
+  out_.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+  appended_ += static_cast<std::int64_t>(bytes.size());
 }
 
 void PlusSequenceWriter::write(const Frame& frame) {
@@ -101,7 +120,7 @@ void PlusSequenceWriter::write(const Frame& frame) {
   text_ += '\n';
   text_ += prefix;
   text_ += "ImageStatus = INVALID\n";
-  out_.write(text_.data(), static_cast<std::streamsize>(text_.size()));
+  append(text_);
   check("write");
   ++frames_;
 }
@@ -126,8 +145,14 @@ void PlusSequenceWriter::flush() {
 void PlusSequenceWriter::close() {
   if (!open_) return;
   open_ = false;
+  if (failed_) {
+    // Cut short by a failed write: it stays without its closing line, which
+    // marks it as such to the reader.
+    out_.close();
+    return;
+  }
   rewriteDimSize();
-  out_ << "ElementDataFile = LOCAL\n";
+  append("ElementDataFile = LOCAL\n");
   out_.close();
   check("close");
 }

@@ -4,6 +4,7 @@
 #include <condition_variable>
 #include <cstdio>
 #include <filesystem>
+#include <memory>
 #include <mutex>
 #include <thread>
 
@@ -40,6 +41,7 @@ class FlushedWriter {
     writer_.close();
   }
   [[nodiscard]] std::int64_t frames() const { return writer_.framesWritten(); }
+  [[nodiscard]] bool failed() const { return writer_.failed(); }
 
  private:
   void run() {
@@ -160,11 +162,26 @@ RecordResult recordSource(std::unique_ptr<io::FrameSource> source, const RecordO
   const std::filesystem::path parent = std::filesystem::path(o.output).parent_path();
   if (!parent.empty()) std::filesystem::create_directories(parent, ec);
   RecordResult r;
+  std::unique_ptr<FlushedWriter> writer;
   try {
-    FlushedWriter writer(partial, feed.poses(), o.flush_interval_s);
-    r = record(feed, writer, o, poll);
-    writer.close();
+    writer = std::make_unique<FlushedWriter>(partial, feed.poses(), o.flush_interval_s);
+    r = record(feed, *writer, o, poll);
+    writer->close();
+  } catch (const io::InputError& e) {
+    // A write that failed (full disk) after frames were captured: those
+    // frames are the user's data, so the file cut short stays, under its
+    // .partial name (never the output name: it is not complete).
+    const bool keep = writer && writer->failed() && writer->frames() > 0;
+    writer.reset();
+    if (!keep) {
+      std::filesystem::remove(partial, ec);
+      throw;
+    }
+    io::throwInputError(o.output, 0, std::string("not written: ") + e.what() + "; the frames that reached the disk "
+                                     "are kept in " + partial + " (cut short; pivotal reads it back, recovering "
+                                     "its complete frames)");
   } catch (...) {
+    writer.reset();
     std::filesystem::remove(partial, ec);
     throw;
   }

@@ -12,6 +12,11 @@ namespace pivotal::io {
 /// failure (full disk, no permission), removing the temporary file.
 void writeFileAtomic(const std::string& path, const std::string& content);
 
+/// Fault tests: PIVOTAL_TEST_FAIL_WRITES_AFTER=N makes every file writer
+/// fail with ENOSPC once N bytes of a file are written, as a full disk does.
+/// -1 when unset.
+long long testFailWritesAfter();
+
 /// Lower-cased extension including compound PLUS ones: ".igs.mha", ".seq.mha",
 /// ".mrk.json", else the last one (".json", ".xml").
 std::string outputExtension(const std::string& path);

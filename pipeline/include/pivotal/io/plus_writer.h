@@ -40,6 +40,9 @@ class PlusSequenceWriter {
   void close();
 
   [[nodiscard]] std::int64_t framesWritten() const { return frames_; }
+  /// A write, flush or close failed (full disk): the file on disk is cut
+  /// short and is never completed.
+  [[nodiscard]] bool failed() const { return failed_; }
 
  private:
   std::string path_;
@@ -49,7 +52,11 @@ class PlusSequenceWriter {
   std::streamoff dimsize_offset_ = 0;
   std::int64_t frames_ = 0;
   bool open_ = false;
+  bool failed_ = false;
+  long long fail_after_ = -1;    // the full-disk fault of the tests (atomic_file.h)
+  std::int64_t appended_ = 0;    // bytes appended to the file
 
+  void append(const std::string& bytes);
   void rewriteDimSize();
   void check(const char* what);
 };
