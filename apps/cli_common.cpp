@@ -1,15 +1,22 @@
 #include "cli_common.h"
 
 #include <iostream>
+#include <sstream>
 #include <stdexcept>
+#include <vector>
+
+#include <CLI/CLI.hpp>
 
 #include "pivotal/io/error.h"
+#include "pivotal/pipeline/run_config.h"
 
 namespace pivotal::app {
 
 int guarded(const std::string& command, const std::function<int()>& body) {
   try {
     return body();
+  } catch (const UsageError& e) {
+    std::cerr << "pivotal " << command << ": error: " << e.what() << "; see 'pivotal " << command << " --help'\n";
   } catch (const io::InputError& e) {
     std::cerr << "pivotal " << command << ": error: " << e.what() << "\n";
   } catch (const std::invalid_argument& e) {
@@ -20,6 +27,61 @@ int guarded(const std::string& command, const std::function<int()>& body) {
     std::cerr << "pivotal " << command << ": error: " << e.what() << "\n";
   }
   return kExitBadInput;
+}
+
+namespace {
+
+// "The following argument was not expected: --thresold-mm" gains the
+// closest option the command has.
+std::string suggestion(const CLI::App& app, const std::string& message) {
+  const std::string marker = "not expected: ";
+  const auto at = message.find(marker);
+  if (at == std::string::npos) return {};
+  std::vector<std::string> names;
+  for (const CLI::Option* o : app.get_options())
+    for (const std::string& n : o->get_lnames()) names.push_back("--" + n);
+  std::istringstream words(message.substr(at + marker.size()));
+  for (std::string word; words >> word;) {
+    word = word.substr(0, word.find('='));
+    if (word.rfind("--", 0) != 0) continue;
+    const std::string near = pipeline::closestMatch(word, names);
+    if (!near.empty()) return "; did you mean '" + near + "' for '" + word + "'?";
+  }
+  return {};
+}
+
+}  // namespace
+
+CLI::Validator nonNegativeNumber() {
+  return CLI::Validator(
+      [](const std::string& value) -> std::string {
+        double v = 0.0;
+        if (!CLI::detail::lexical_cast(value, v)) return "'" + value + "' is not a number";
+        return v >= 0.0 ? std::string() : "must be >= 0, got " + value;
+      },
+      "NUMBER>=0", "NonNegative");
+}
+
+std::optional<int> parseCommandLine(CLI::App& app, const std::string& command, int argc, char** argv) {
+  try {
+    app.parse(argc, argv);
+    return std::nullopt;
+  } catch (const CLI::ParseError& e) {
+    if (e.get_exit_code() == static_cast<int>(CLI::ExitCodes::Success)) {
+      app.exit(e);  // --help (and --help-all): the help text, exit 0
+      return kExitOk;
+    }
+    // The subcommand that failed (pivotal simulate pivot ...) names the help to read.
+    std::string path = command;
+    const CLI::App* deepest = &app;
+    for (std::vector<CLI::App*> subs = app.get_subcommands(); !subs.empty(); subs = subs.front()->get_subcommands()) {
+      deepest = subs.front();
+      path += " " + deepest->get_name();
+    }
+    std::cerr << "pivotal " << command << ": error: " << e.what() << suggestion(*deepest, e.what()) << "; see 'pivotal "
+              << path << " --help'\n";
+    return kExitBadInput;
+  }
 }
 
 }  // namespace pivotal::app

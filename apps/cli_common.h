@@ -3,7 +3,14 @@
 // and the one place that turns exceptions into a one-line error.
 
 #include <functional>
+#include <optional>
+#include <stdexcept>
 #include <string>
+
+namespace CLI {
+class App;
+class Validator;
+}
 
 namespace pivotal::app {
 
@@ -13,8 +20,25 @@ enum ExitCode : int {
   kExitBadInput = 2,  ///< bad usage or bad input
 };
 
+/// Bad usage found after parsing (a value out of range, options that
+/// exclude each other): guarded() adds "see 'pivotal CMD --help'".
+class UsageError : public std::invalid_argument {
+ public:
+  using std::invalid_argument::invalid_argument;
+};
+
 /// Runs `body`, mapping io::InputError / std::invalid_argument / CLI errors to
 /// "pivotal CMD: error: ..." on stderr and exit 2.
 int guarded(const std::string& command, const std::function<int()>& body);
+
+/// Parses the command line with CLI11. Returns nothing when the command is to
+/// run, else its exit code: 0 after --help, 2 after a usage error, printed as
+/// "pivotal CMD: error: <what, naming the option>; see 'pivotal CMD --help'"
+/// (with the closest option for an unknown one).
+/// A check for options that take a number >= 0, whose message says so
+/// (CLI::NonNegativeNumber prints the largest double in full).
+CLI::Validator nonNegativeNumber();
+
+std::optional<int> parseCommandLine(CLI::App& app, const std::string& command, int argc, char** argv);
 
 }  // namespace pivotal::app

@@ -43,18 +43,14 @@ int RunCalibrate(int argc, char** argv) {
   app.add_flag("-q,--quiet", "no summary on stderr");
   LiveCalibrateArgs live;  // RECORDING igtl://HOST:PORT calibrates live
   addLiveCalibrateOptions(app, live);
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    return app.exit(e) == 0 ? kExitOk : kExitBadInput;
-  }
+  if (const auto code = parseCommandLine(app, "calibrate", argc, argv)) return *code;
   return guarded("calibrate", [&]() -> int {
     opt.method = *cal::parsePivotMethod(method);
-    if (in.tip_radius_mm < 0) throw std::invalid_argument("--tip-radius-mm must be >= 0");
+    if (in.tip_radius_mm < 0) throw UsageError("--tip-radius-mm must be >= 0");
     for (const auto& o : outputs) {
       const std::string ext = io::outputExtension(o);
       if (ext != ".json" && ext != ".xml")
-        throw std::invalid_argument("-o " + o + ": unknown output type '" + ext + "' (use .json or .xml)");
+        throw UsageError("-o " + o + ": unknown output type '" + ext + "' (use .json or .xml)");
     }
     if (io::isIgtlAddress(in.source.path))
       return runLiveCalibrate(in, opt, live, outputs, report, app.count("--quiet") > 0);

@@ -27,12 +27,12 @@ void addLiveCalibrateOptions(CLI::App& app, LiveCalibrateArgs& a) {
 
 void rejectLiveOptions(const LiveCalibrateArgs& args) {
   for (const CLI::Option* o : args.options)
-    if (o->count() > 0) throw std::invalid_argument(o->get_name() + " applies to a live igtl:// source only");
+    if (o->count() > 0) throw UsageError(o->get_name() + " applies to a live igtl:// source only");
 }
 
 int runLiveCalibrate(pipeline::CalibrationInput in, const cal::PivotOptions& options, const LiveCalibrateArgs& args,
                      const std::vector<std::string>& outputs, const std::string& report, bool quiet) {
-  if (in.tool.empty()) throw std::invalid_argument("a live source needs --tool (e.g. --tool Stylus)");
+  if (in.tool.empty()) throw UsageError("a live source needs --tool (e.g. --tool Stylus)");
   in.source.max_skew_ms = args.max_skew_ms;
   in.source.idle_timeout_s = args.idle_timeout_s;
   in.source.connect_timeout_s = args.connect_timeout_s;

@@ -26,7 +26,7 @@ std::vector<std::pair<double, double>> parseRanges(const std::vector<std::string
       if (used_a != a.size() || used_b != b.size()) throw std::invalid_argument("trailing text");
       out.emplace_back(lo, hi);
     } catch (const std::exception&) {
-      throw std::invalid_argument(option + ": '" + item + "' is not FROM:TO");
+      throw UsageError(option + ": '" + item + "' is not FROM:TO");
     }
   }
   return out;
@@ -88,29 +88,25 @@ int RunDigitize(int argc, char** argv) {
   std::vector<CLI::Option*> live_options;
   const auto add_live = [&](CLI::Option* o) { live_options.push_back(o->capture_default_str()->group(live)); };
   add_live(app.add_option("--max-frames", in.source.max_frames, "live: stop after N frames (0: no limit)")
-               ->check(CLI::NonNegativeNumber));
+               ->check(nonNegativeNumber()));
   add_live(app.add_option("--duration", in.source.duration_s, "live: stop after S seconds (0: no limit)")
-               ->check(CLI::NonNegativeNumber));
+               ->check(nonNegativeNumber()));
   add_live(app.add_option("--max-skew-ms", in.source.max_skew_ms,
                           "live: a reference pose further than this from the pointer's is stale (0: no limit)"));
   add_live(app.add_option("--idle-timeout", in.source.idle_timeout_s, "live: stop after S seconds without a message (0: wait)"));
   add_live(app.add_option("--connect-timeout", in.source.connect_timeout_s, "live: keep retrying the server for S seconds"));
   add_live(app.add_option("--reconnect-timeout", in.source.reconnect_timeout_s,
                           "live: after losing the server, give up after S seconds"));
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    return app.exit(e) == 0 ? kExitOk : kExitBadInput;
-  }
+  if (const auto code = parseCommandLine(app, "digitize", argc, argv)) return *code;
   return guarded("digitize", [&]() -> int {
     in.mode = mode == "sweep" ? pipeline::DigitizeMode::kSweep : pipeline::DigitizeMode::kLandmarks;
     const bool is_live = io::isIgtlAddress(in.source.path);
     if (!is_live)
       for (const CLI::Option* o : live_options)
-        if (o->count() > 0) throw std::invalid_argument(o->get_name() + " applies to a live igtl:// source only");
+        if (o->count() > 0) throw UsageError(o->get_name() + " applies to a live igtl:// source only");
     if (is_live && trigger == "column")
-      throw std::invalid_argument("--trigger column: a live source records no trigger column");
-    if (!ranges.empty() && !frame_ranges.empty()) throw std::invalid_argument("give --ranges or --frame-ranges, not both");
+      throw UsageError("--trigger column: a live source records no trigger column");
+    if (!ranges.empty() && !frame_ranges.empty()) throw UsageError("give --ranges or --frame-ranges, not both");
     if (!ranges.empty() || !frame_ranges.empty()) {
       lm.trigger = ranges.empty() ? pipeline::LandmarkTrigger::kFrameRanges : pipeline::LandmarkTrigger::kTimeRanges;
       lm.ranges = ranges.empty() ? parseRanges(frame_ranges, "--frame-ranges") : parseRanges(ranges, "--ranges");

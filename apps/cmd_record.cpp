@@ -31,24 +31,20 @@ int RunRecord(int argc, char** argv) {
   app.add_option("--units", spec.units, "position units of a table: mm|cm|m|in (default mm; Polhemus layouts in)");
   app.add_option("--tool", opt.tool, "record only this tool's pose (Stylus reads StylusToTracker), or an exact name");
   app.add_option("--reference", opt.reference, "with --tool: express the pose in this tool's frame");
-  app.add_option("--max-frames", opt.max_frames, "stop after N frames (0: no limit)")->check(CLI::NonNegativeNumber);
+  app.add_option("--max-frames", opt.max_frames, "stop after N frames (0: no limit)")->check(nonNegativeNumber());
   app.add_option("--duration", opt.duration_s, "stop after S seconds of source time or wall time (0: no limit)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(nonNegativeNumber());
   app.add_option("--max-skew-ms", spec.max_skew_ms, "live sources: pair poses within this time")->capture_default_str();
   app.add_option("--idle-timeout", spec.idle_timeout_s, "live sources: stop after S seconds without a message (0: wait)");
   app.add_option("--connect-timeout", spec.connect_timeout_s, "live sources: keep retrying a server for S seconds")
       ->capture_default_str();
   app.add_option("-o,--output", opt.output, "recording to write (.igs.mha or .seq.mha)")->required();
   app.add_flag("-q,--quiet", "no summary on stderr");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    return app.exit(e) == 0 ? kExitOk : kExitBadInput;
-  }
+  if (const auto code = parseCommandLine(app, "record", argc, argv)) return *code;
   return guarded("record", [&]() -> int {
     const std::string ext = io::outputExtension(opt.output);
     if (ext != ".igs.mha" && ext != ".seq.mha" && ext != ".mha")
-      throw std::invalid_argument("-o " + opt.output + ": a PLUS sequence metafile must end in .igs.mha, .seq.mha or .mha");
+      throw UsageError("-o " + opt.output + ": a PLUS sequence metafile must end in .igs.mha, .seq.mha or .mha");
     const bool quiet = app.count("--quiet") > 0;
     // The same limits go to the source: a live one then stops by itself.
     if (!opt.tool.empty()) spec.live_tools.push_back(opt.tool);

@@ -61,20 +61,16 @@ int RunRegister(int argc, char** argv) {
                                          "Slicer; registered landmarks .mrk.json")
       ->required();
   app.add_flag("-q,--quiet", "no summary on stderr");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    return app.exit(e) == 0 ? kExitOk : kExitBadInput;
-  }
+  if (const auto code = parseCommandLine(app, "register", argc, argv)) return *code;
   return guarded("register", [&] {
     if (app.count("--fle-mm") > 0) {
-      if (!(fle > 0.0)) throw std::invalid_argument("--fle-mm must be positive");
+      if (!(fle > 0.0)) throw UsageError("--fle-mm must be positive");
       in.fle_mm = fle;
     }
     if (!(in.confidence_level > 0.0 && in.confidence_level < 1.0))
-      throw std::invalid_argument("--confidence must lie between 0 and 1");
+      throw UsageError("--confidence must lie between 0 and 1");
     if (app.count("--tip-radius-mm") > 0) {
-      if (!(tip_radius >= 0.0)) throw std::invalid_argument("--tip-radius-mm must be >= 0");
+      if (!(tip_radius >= 0.0)) throw UsageError("--tip-radius-mm must be >= 0");
       in.tip_radius_mm = tip_radius;
     }
     if (app.count("--landmarks-init-only") > 0) in.joint = false;
@@ -89,16 +85,16 @@ int RunRegister(int argc, char** argv) {
         } catch (const std::exception&) {
           used = 0;
         }
-        if (used == 0 || used != item.size()) throw std::invalid_argument("--levels: '" + item + "' is not a count");
+        if (used == 0 || used != item.size()) throw UsageError("--levels: '" + item + "' is not a count");
         in.surface.levels.push_back(n);
       }
     }
-    if (const std::string why = in.surface.check(); !why.empty()) throw std::invalid_argument("surface settings: " + why);
+    if (const std::string why = in.surface.check(); !why.empty()) throw UsageError("surface settings: " + why);
     for (const auto& o : outputs) {
       pipeline::checkRegisterOutput(o);
       const std::string ext = io::outputExtension(o);
       if ((ext == ".pcd" || ext == ".ply") && in.sweep.empty())
-        throw std::invalid_argument("output '" + o + "': a registered sweep needs --sweep");
+        throw UsageError("output '" + o + "': a registered sweep needs --sweep");
     }
     const pipeline::RegisterRun run = pipeline::runRegistration(in);
     for (const auto& o : outputs) pipeline::writeRegisterOutput(run, o);

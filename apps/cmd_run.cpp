@@ -128,11 +128,7 @@ int RunValidate(int argc, char** argv) {
   app.add_option("CONFIG", configs, "study or subject config(s), JSON")->required();
   bool no_inputs = false;
   app.add_flag("--no-inputs", no_inputs, "check the configs only, not the input files they name");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    return app.exit(e) == 0 ? kExitOk : kExitBadInput;
-  }
+  if (const auto code = parseCommandLine(app, "validate", argc, argv)) return *code;
   return guarded("validate", [&] {
     bool ok = true;
     const auto studies = readConfigs(configs, !no_inputs, ok, true);
@@ -160,24 +156,20 @@ int RunRun(int argc, char** argv) {
   app.add_option("CONFIG", configs, "study or subject config(s), JSON");
   app.add_flag("--print-default-config", print_default, "print a complete config with every default and exit");
   app.add_option("--out", opt.out, "output folder (overrides each config's 'output')");
-  app.add_option("-j,--jobs", opt.jobs, "subjects run in parallel")->capture_default_str()->check(CLI::PositiveNumber);
+  app.add_option("-j,--jobs", opt.jobs, "subjects run in parallel")->capture_default_str()->check(CLI::Range(1, 4096));
   app.add_option("--shard", shard, "I/N: run subjects I, I+N, I+2N, ... (1-based), e.g. a cluster job array's task");
   app.add_flag("--force", opt.force, "run subjects again even when their inputs and config are unchanged");
   app.add_flag("-q,--quiet", "no progress and no summary; errors only");
   app.add_option("--log-level", level, "error|warn|info|debug")
       ->check(CLI::IsMember({"error", "warn", "info", "debug"}))
       ->capture_default_str();
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    return app.exit(e) == 0 ? kExitOk : kExitBadInput;
-  }
+  if (const auto code = parseCommandLine(app, "run", argc, argv)) return *code;
   if (print_default) {
     std::cout << pipeline::defaultConfigJson();
     return kExitOk;
   }
   return guarded("run", [&] {
-    if (configs.empty()) throw std::invalid_argument("give a CONFIG.json (or --print-default-config)");
+    if (configs.empty()) throw UsageError("give a CONFIG.json (or --print-default-config)");
     if (!shard.empty()) {
       const auto slash = shard.find('/');
       try {
@@ -187,10 +179,10 @@ int RunRun(int argc, char** argv) {
         opt.shard_count = std::stoi(shard.substr(slash + 1), &b);
         if (a != slash || b != shard.size() - slash - 1) throw std::invalid_argument("");
       } catch (const std::exception&) {
-        throw std::invalid_argument("--shard " + shard + ": expected I/N, e.g. 2/8");
+        throw UsageError("--shard " + shard + ": expected I/N, e.g. 2/8");
       }
       if (opt.shard_count < 1 || opt.shard_index < 1 || opt.shard_index > opt.shard_count)
-        throw std::invalid_argument("--shard " + shard + ": needs 1 <= I <= N");
+        throw UsageError("--shard " + shard + ": needs 1 <= I <= N");
     }
     const bool quiet = app.count("--quiet") > 0;
     bool ok = true;

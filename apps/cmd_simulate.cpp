@@ -112,11 +112,7 @@ int RunSimulate(int argc, char** argv) {
       ->capture_default_str();
   pivot->add_option("--seed", o.seed, "RNG seed")->capture_default_str();
   const auto session = addSessionCommands(app);  // landmarks, sweep, phantom
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    return app.exit(e) == 0 ? kExitOk : kExitBadInput;
-  }
+  if (const auto code = parseCommandLine(app, "simulate", argc, argv)) return *code;
   return guarded("simulate", [&] {
     if (const int rc = runSessionCommands(*session); rc >= 0) return rc;
     if (tip.size() == 3) o.tip_offset_mm = Eigen::Vector3d(tip[0], tip[1], tip[2]);

@@ -57,7 +57,7 @@ int runSession(const SessionCommands& s, bool landmarks) {
     o.model_from_reference.matrix() = m;
     Eigen::Matrix3d r = m.topLeftCorner<3, 3>();
     if (sanitizeRotation(r) != PoseStatus::kOk || m.row(3) != Eigen::RowVector4d(0, 0, 0, 1))
-      throw std::invalid_argument("--model-from-reference is not a rigid transform");
+      throw UsageError("--model-from-reference is not a rigid transform");
     o.model_from_reference.linear() = r;
   }
   io::MeshReadOptions mo;
@@ -71,7 +71,7 @@ int runSession(const SessionCommands& s, bool landmarks) {
   names.recording = s.out;
   pipeline::SessionSimulation sim;
   if (landmarks) {
-    if (s.points.size() % 3 != 0) throw std::invalid_argument("--landmarks takes 3 numbers per landmark");
+    if (s.points.size() % 3 != 0) throw UsageError("--landmarks takes 3 numbers per landmark");
     std::vector<Eigen::Vector3d> points;
     for (std::size_t i = 0; i + 2 < s.points.size(); i += 3)
       points.emplace_back(s.points[i], s.points[i + 1], s.points[i + 2]);

@@ -36,6 +36,7 @@ struct BadInput {
   int exit_code = 2;
   std::string message;  ///< expected substring of the output
   std::vector<IgtlStep> server = {};  ///< played by a test server at {igtl}
+  std::vector<std::pair<std::string, std::string>> more_files = {};  ///< other files (name, bytes) in {d}
 };
 
 // ---------------------------------------------------------------- helpers
@@ -358,16 +359,100 @@ std::vector<BadInput> registrationRows() {
       {"RegisterInitNotRigid", "i.txt", "2 0 0 1\n0 1 0 2\n0 0 1 3\n0 0 0 1\n",
        "register --landmarks {d}/none.csv --model-landmarks {d}/none.csv --init {f} -o {d}/r.json", 2,
        "{f}:1: not a rigid transform"},
+      {"RegisterSweepOntoAMeshInMetres", "tiny.stl",
+       "solid x\n" + stlTriangle("0 0 0", "0.2 0 0", "0 0.2 0") + "endsolid x\n",
+       "register --sweep {d}/none.pcd --mesh {f} -o {d}/r.json", 2,
+       "{f}: the mesh is less than 1 mm across: it is probably in metres (--mesh-units m)"},
       {"RegisterInitTwoMatrices", "m.txt", "1 0 0 0\n0 1 0 0\n0 0 1 0\n0 0 0 1\n1 0 0 0\n0 1 0 0\n0 0 1 0\n0 0 0 1\n",
        "register --landmarks {d}/none.csv --model-landmarks {d}/none.csv --init {f} -o {d}/r.json", 2,
        "{f}:5: more than one matrix"},
   };
 }
 
+// `pivotal validate` / `pivotal run` configs: {f} is the config.
+std::vector<BadInput> configRows() {
+  const std::string tool = R"("tool": {"name": "Stylus", "tool_file": "tool.json"})";
+  const auto study = [&](const std::string& session) {
+    return "{" + tool + R"(, "sessions": [)" + session + "]}";
+  };
+  const std::string sweep = R"({"name": "s", "mode": "sweep", "source": "s.igs.mha")";
+  const std::string lm = R"({"name": "l", "mode": "landmarks", "source": "l.igs.mha")";
+  const std::string tiny = "solid x\n" + stlTriangle("0 0 0", "0.2 0 0", "0 0.2 0") + "endsolid x\n";
+  return {
+      {"ConfigEmptyFile", "c.json", "", "validate {f}", 2, "{f}: not valid JSON at line 1"},
+      {"ConfigIsADirectory", "", "", "validate {d}", 2, "{d}: is a folder, expected a config file"},
+      {"RunConfigIsADirectory", "", "", "run {d} --out {d}/out", 2, "{d}: is a folder, expected a config file"},
+      {"ConfigSubjectGlobFindsADirectory", "c.json", R"({"subjects": ["."]})", "validate --no-inputs {f}", 2,
+       "/subjects/0: {d}/: is a folder, expected a config file"},
+      {"ConfigSubjectFileIsADevice", "c.json", R"({"subjects": ["/dev/zero"]})", "validate --no-inputs {f}", 2,
+       "/dev/zero: is not a regular file"},
+      {"ConfigSourceIsADirectory", "c.json",
+       study(R"({"name": "s", "mode": "sweep", "source": {"path": ".", "format": "plus"}})"), "validate {f}", 2,
+       "/sessions/0/source/path: is a folder, expected a file"},
+      {"ConfigTruncatedLastLine", "c.json", study(sweep + "}").substr(0, 60), "validate {f}", 2,
+       "{f}: not valid JSON at line 1"},
+      {"ConfigHeaderOnly", "c.json", "{}", "validate --no-inputs {f}", 2, "{f}: /: missing key 'subjects'"},
+      {"ConfigNaN", "c.json", study(sweep + R"(, "pairing": {"max_skew_ms": NaN}})"), "validate {f}", 2,
+       "{f}: not valid JSON at line 1"},
+      {"ConfigNestedTenThousandDeep", "c.json", std::string(10000, '[') + std::string(10000, ']'), "validate {f}", 2,
+       "nested deeper than 64 levels"},
+      {"ConfigBinaryFileGivenAsText", "c.json", binaryJunk(2000), "validate {f}", 2, "{f}: not valid JSON"},
+      {"ConfigWrongUnitsInAValue", "c.json", study(sweep + R"(, "mesh": "m.stl", "mesh_units": "furlong"})"),
+       "validate --no-inputs {f}", 2, "/sessions/0/mesh_units: expected a unit of length"},
+      {"ConfigWrongUnitsInAKey", "c.json",
+       "{" + tool.substr(0, tool.size() - 1) + R"(, "calibration": {"tip_radius_cm": 1}}, "sessions": [)" + sweep +
+           "}]}",
+       "validate --no-inputs {f}", 2, "did you mean 'tip_radius_mm'"},
+      {"ConfigDuplicateSessionNames", "c.json", study(sweep + "}, " + sweep + "}"), "validate --no-inputs {f}", 2,
+       "/sessions/1/name: a second session named \"s\""},
+      {"ConfigDuplicateLabels", "c.json", study(lm + R"(, "landmarks": {"labels": ["A", "B", "A"]}})"),
+       "validate --no-inputs {f}", 2, "label 'A' is given twice"},
+      {"ConfigMeshInMetres", "c.json", study(sweep + R"(, "mesh": "tiny.stl"})"), "validate {f}", 2,
+       "/sessions/0/mesh: less than 1 mm across in mm: probably in metres", {}, {{"tiny.stl", tiny}}},
+      {"RunMeshInMetres", "c.json", study(sweep + R"(, "mesh": "tiny.stl"})"), "run {f} --out {d}/out", 2,
+       "/sessions/0/mesh: less than 1 mm across in mm: probably in metres", {}, {{"tiny.stl", tiny}}},
+  };
+}
+
+// Usage errors: CLI11 parses, and every message names the option and the
+// help to read (checked for every Usage row).
+std::vector<BadInput> usageRows() {
+  const std::string rec = plusHeader("1") + plusFrame(0, kIdentity) + "ElementDataFile = LOCAL\n";
+  return {
+      {"UsageCalibrateUnknownOptionSuggestsTheClosest", "r.igs.mha", rec,
+       "calibrate {f} -o {d}/t.json --thresold-mm 3", 2, "did you mean '--threshold-mm' for '--thresold-mm'"},
+      {"UsageCalibrateNotANumber", "r.igs.mha", rec, "calibrate {f} -o {d}/t.json --seed abc", 2,
+       "Could not convert: --seed = abc"},
+      {"UsageCalibrateMethodNotAllowed", "r.igs.mha", rec, "calibrate {f} -o {d}/t.json --method fast", 2,
+       "--method: fast not in"},
+      {"UsageCalibrateNegativeTipRadius", "r.igs.mha", rec, "calibrate {f} -o {d}/t.json --tip-radius-mm -1", 2,
+       "--tip-radius-mm must be >= 0"},
+      {"UsageDigitizeMissingValue", "", "", "digitize {d}/x.igs.mha --mode sweep -o {d}/s.pcd --tool-file", 2,
+       "--tool-file"},
+      {"UsageDigitizeNegativeMaxFrames", "", "",
+       "digitize igtl://127.0.0.1:1 --tool-file {d}/t.json --mode sweep --max-frames -1 -o {d}/s.pcd", 2,
+       "--max-frames: must be >= 0, got -1"},
+      {"UsageRecordWithoutSource", "", "", "record -o {d}/r.igs.mha", 2, "is required"},
+      {"UsageRecordDurationNotANumber", "r.igs.mha", rec, "record {f} --duration soon -o {d}/o.igs.mha", 2,
+       "--duration: 'soon' is not a number"},
+      {"UsageRegisterNegativeFle", "", "",
+       "register --landmarks {d}/a.csv --model-landmarks {d}/b.csv --fle-mm -1 -o {d}/r.json", 2,
+       "--fle-mm must be positive"},
+      {"UsageRegisterUnknownOption", "", "", "register --landmark {d}/a.csv -o {d}/r.json", 2, "--landmark"},
+      {"UsageRunNoJobs", "", "", "run {d}/c.json --jobs 0", 2, "--jobs: Value 0 not in range 1 to 4096"},
+      {"UsageRunBadShard", "", "", "run {d}/c.json --shard 3", 2, "--shard 3: expected I/N"},
+      {"UsageValidateWithoutConfig", "", "", "validate", 2, "CONFIG is required"},
+      {"UsageSimulateWithoutSubcommand", "", "", "simulate", 2, "A subcommand is required"},
+      {"UsageSimulatePivotUnknownOption", "", "", "simulate pivot -o {d}/p.igs.mha --spin-dg 3", 2,
+       "did you mean '--spin-deg'"},
+  };
+}
+
 std::vector<BadInput> allRows() {
   std::vector<BadInput> all;
   for (const auto& section : {plusRows(), nrrdRows(), ndiRows(), tableRows(), matrixRows(), toolFileRows(), meshRows(),
-                              libraryRows(), cliRows(), igtlRows(), registrationRows()})
+                              libraryRows(), cliRows(), igtlRows(), registrationRows(), configRows(),
+                              usageRows()})
     all.insert(all.end(), section.begin(), section.end());
   return all;
 }
@@ -403,6 +488,7 @@ TEST_P(BadInputCatalogue, ClearErrorAndExitCode) {
   const std::string d = dir.path().string();
   const std::string f = row.file.empty() ? std::string() : dir.file(row.file);
   if (!row.file.empty()) writeFile(f, row.content);
+  for (const auto& [name, bytes] : row.more_files) writeFile(dir.file(name), bytes);
   std::unique_ptr<IgtlTestServer> server;
   if (!row.server.empty()) server = std::make_unique<IgtlTestServer>(row.server, 0, 300);
   const auto fill = [&](std::string s) {
@@ -421,12 +507,13 @@ TEST_P(BadInputCatalogue, ClearErrorAndExitCode) {
   EXPECT_EQ(r.signal, 0) << r.output;
   EXPECT_EQ(r.code, row.exit_code) << r.output;
   EXPECT_NE(r.output.find(expected), std::string::npos) << r.output << "\nexpected: " << expected;
+  if (row.name.rfind("Usage", 0) == 0) {
+    EXPECT_NE(r.output.find("; see 'pivotal " + row.args.substr(0, row.args.find(' ')) + " "), std::string::npos)
+        << r.output;
+  }
   if (row.exit_code == 2) {
-    // One line that says what is wrong (usage errors are CLI11's own), and
-    // no output left behind.
-    if (row.name.rfind("Cli", 0) != 0) {
-      EXPECT_NE(r.output.find(": error: "), std::string::npos) << r.output;
-    }
+    // One line that says what is wrong, and no output left behind.
+    EXPECT_NE(r.output.find(": error: "), std::string::npos) << r.output;
     for (const std::string out : {"t.json", "s.pcd", "l.json", "sim.igs.mha"}) {
       if (out == row.file) continue;
       EXPECT_FALSE(std::filesystem::exists(dir.file(out))) << out;
