@@ -62,3 +62,5 @@ add_dependencies(test_bad_input pivotal)
 pivotal_add_test(test_register_surface SOURCES test_mesh_index.cpp test_surface_registration.cpp test_register_sweep_cli.cpp
   LIBS pivotal::pipeline nlohmann_json::nlohmann_json)
 add_dependencies(test_register_surface pivotal)
+# Numerical robustness: far from the origin, small rotation spans, nearly collinear landmarks (issue 7).
+pivotal_add_test(test_numeric SOURCES test_numeric.cpp LIBS pivotal::pipeline)
