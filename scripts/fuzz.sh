@@ -16,7 +16,8 @@ seconds="${FUZZ_SECONDS:-0}"
 work="$(mktemp -d)"
 trap 'rm -rf "$work"' EXIT
 
-# Extra seeds from the real data, one "SELECTOR PATH" a line: targets whose
+# Extra seeds from the real data (and, for the config loader, the example
+# configs in configs/), one "SELECTOR PATH" a line: targets whose
 # first input byte picks the format get that byte in front of the file
 # (SELECTOR as octal escape, "-" for none; fuzz_table gets a layout line).
 seed_shared() {
@@ -26,6 +27,7 @@ seed_shared() {
     fuzz_markups) for f in "$shared"/plus/*.fcsv; do [ -f "$f" ] && echo "\\001 $f"; done ;;
     fuzz_landmarks) for f in "$shared"/plus/*.fcsv; do [ -f "$f" ] && echo "\\001 $f"; done ;;
     fuzz_mesh) for f in "$shared"/plus/*.stl; do [ -f "$f" ] && echo "\\000 $f"; done ;;
+    fuzz_config) for f in "$root"/configs/*.json; do [ -f "$f" ] && echo "- $f"; done ;;
     *) ;;
   esac
 }
@@ -39,6 +41,7 @@ runs_of() {
 }
 
 status=0
+summary=""
 for bin in "$build"/fuzz/fuzz_*; do
   [ -x "$bin" ] || continue
   name="$(basename "$bin")"
@@ -65,7 +68,10 @@ for bin in "$build"/fuzz/fuzz_*; do
     echo "FUZZ FAILURE in $name:"; tail -60 "$work/$name.log"; status=1
   else
     grep -E 'stat::number_of_executed_units|stat::peak_rss_mb' "$work/$name.log" | sed "s/^/  $name /" || true
+    summary="$summary ${name#fuzz_}=$(sed -n 's/^stat::number_of_executed_units: *//p' "$work/$name.log")"
     echo "  $name seconds: $(( $(date +%s) - started ))"
   fi
 done
+# One line for CI logs: executions per target (corpus replay included).
+echo "fuzz summary (executions per target):$summary"
 exit $status

@@ -9,6 +9,9 @@ root="$(cd "$(dirname "$0")/.." && pwd)"
 bash "$root/scripts/install-deps.sh"
 bash "$root/scripts/build.sh" -DPIVOTAL_BUILD_TESTS=ON -DPIVOTAL_WERROR=ON
 (cd "${PIVOTAL_BUILD_DIR:-$root/build}" && ctest --output-on-failure -j "${PIVOTAL_JOBS:-2}" --timeout 900)
+# One line for CI logs: the size of the bad-input catalogue (tests/test_bad_input.cpp).
+echo "bad-input catalogue: $("${PIVOTAL_BUILD_DIR:-$root/build}/tests/test_bad_input" --gtest_list_tests \
+  --gtest_filter='Rows/BadInputCatalogue.*' | grep -c '^  ') rows"
 if [ "${PIVOTAL_SKIP_SANITIZE:-0}" != "1" ]; then
   bash "$root/scripts/sanitize.sh"
   bash "$root/scripts/tsan.sh"

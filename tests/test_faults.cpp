@@ -82,6 +82,18 @@ TEST(WriteFaults, DigitizeCloudOnAFullDiskExitsTwoWithoutOutput) {
   EXPECT_EQ(filesIn(dir), 1u) << r.output;  // the tool file only: no temporary files left
 }
 
+TEST(WriteFaults, RegisterOnAFullDiskExitsTwoWithoutOutput) {
+  TempDir dir;
+  const std::string landmarks = dir.file("l.csv");
+  writeFile(landmarks, "A,0,0,0\nB,80,5,3\nC,10,60,-4\nD,-30,20,40\n");
+  const CliRun r = runPivotal("register --landmarks " + landmarks + " --model-landmarks " + landmarks + " -o " +
+                                  dir.file("r.json") + " -o " + dir.file("r.tfm"),
+                              "PIVOTAL_TEST_FAIL_WRITES_AFTER=10");
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("r.json: cannot write: No space left on device"), std::string::npos) << r.output;
+  EXPECT_EQ(filesIn(dir), 1u) << r.output;  // the landmarks only
+}
+
 // The DimSize count is rewritten at each flush; the rest of a partial file is
 // a byte prefix of the complete one.
 std::string withoutDimSize(std::string text) {
