@@ -8,8 +8,13 @@
 // sweep stage into a cloud (speed filter, dwell suppression, 0.5 mm
 // spacing: the tip moves 0.05 mm a frame, so about 10⁶ points are kept);
 // "landmarks" runs landmark mode. $PIVOTAL_BENCH_FRAMES overrides 10⁷.
+// Two controls: reading the poses a batch of 64 at a time, as digitizeSweep
+// reads them (so that the batching is not what makes the ratio), and the
+// sweep with transparent huge pages disabled for the process
+// (PR_SET_THP_DISABLE), which is what a kernel without them gives.
 
 #include <benchmark/benchmark.h>
+#include <sys/prctl.h>
 
 #include <cmath>
 #include <cstdlib>
@@ -96,8 +101,26 @@ void BM_ReadPoses(benchmark::State& state) {
   state.counters["frames/s"] = benchmark::Counter(static_cast<double>(n), benchmark::Counter::kIsIterationInvariantRate);
 }
 
+void BM_ReadPosesBatched(benchmark::State& state) {
+  const std::int64_t n = frameCount();
+  for (auto _ : state) {
+    pipeline::TipStream s(std::make_unique<RingSource>(n, ring().tool, ring().ref), "Stylus", "Reference", {});
+    std::vector<pipeline::PairedPose> batch(64);
+    double sum = 0.0;
+    for (std::size_t k = batch.size(); k == batch.size();) {
+      k = 0;
+      while (k < batch.size() && s.next(batch[k])) ++k;
+      for (std::size_t i = 0; i < k; ++i) sum += batch[i].frame_from_tool.translation().x();
+    }
+    benchmark::DoNotOptimize(sum);
+  }
+  state.counters["frames/s"] = benchmark::Counter(static_cast<double>(n), benchmark::Counter::kIsIterationInvariantRate);
+}
+
 void BM_DigitizeSweep(benchmark::State& state) {
   const std::int64_t n = frameCount();
+  const bool no_huge_pages = state.range(0) == 0;
+  if (no_huge_pages && ::prctl(PR_SET_THP_DISABLE, 1, 0, 0, 0) != 0) state.SkipWithError("PR_SET_THP_DISABLE failed");
   std::size_t kept = 0;
   for (auto _ : state) {
     pipeline::TipStream s(std::make_unique<RingSource>(n, ring().tool, ring().ref), "Stylus", "Reference", {});
@@ -107,6 +130,7 @@ void BM_DigitizeSweep(benchmark::State& state) {
   }
   state.counters["frames/s"] = benchmark::Counter(static_cast<double>(n), benchmark::Counter::kIsIterationInvariantRate);
   state.counters["points"] = static_cast<double>(kept);
+  if (no_huge_pages) ::prctl(PR_SET_THP_DISABLE, 0, 0, 0, 0);
 }
 
 void BM_DigitizeLandmarks(benchmark::State& state) {
@@ -120,7 +144,9 @@ void BM_DigitizeLandmarks(benchmark::State& state) {
 }
 
 BENCHMARK(BM_ReadPoses)->Unit(benchmark::kMillisecond)->Iterations(3);
-BENCHMARK(BM_DigitizeSweep)->Unit(benchmark::kMillisecond)->Iterations(3);
+BENCHMARK(BM_ReadPosesBatched)->Unit(benchmark::kMillisecond)->Iterations(3);
+BENCHMARK(BM_DigitizeSweep)->Unit(benchmark::kMillisecond)->Iterations(3)->Arg(1)->ArgName("huge_pages");
+BENCHMARK(BM_DigitizeSweep)->Unit(benchmark::kMillisecond)->Iterations(3)->Arg(0)->ArgName("huge_pages");
 BENCHMARK(BM_DigitizeLandmarks)->Unit(benchmark::kMillisecond)->Iterations(3);
 
 }  // namespace

@@ -32,6 +32,7 @@ pivotal_add_test(test_cli SOURCES test_cli.cpp LIBS pivotal::pipeline nlohmann_j
 add_dependencies(test_cli pivotal)
 # The digitizing stage: tool files, landmarks, sweeps, markups, `pivotal digitize`.
 pivotal_add_test(test_digitize SOURCES test_digitize.cpp test_tool_file.cpp test_markups.cpp test_digitize_real.cpp
+  test_sweep_reference.cpp
   LIBS pivotal::pipeline nlohmann_json::nlohmann_json)
 add_dependencies(test_digitize pivotal)
 # Recorded tracker formats (NDI Track CSV, Polhemus tables) and `pivotal record`.

@@ -1,12 +1,44 @@
 // Sweep mode: the pointer stroked over a surface; tip points stream into a
 // cloud through a speed filter, dwell suppression and a spacing filter.
 
+#include <sys/mman.h>
+
+#include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <stdexcept>
+#include <vector>
 
 #include "pivotal/pipeline/digitize.h"
 
 namespace pivotal::pipeline {
+
+namespace {
+
+// Grows the cloud by doubling into a fresh buffer that is advised for
+// transparent huge pages before anything touches it. A million kept points
+// are 48 MB: in 4 KiB pages, 12 000 first-touch page faults per buffer, which
+// on a virtual machine cost as much as reading the poses of the whole sweep
+// (BENCHMARK.md, "Digitizing"). The advice is only a hint: where the kernel
+// has no transparent huge pages it does nothing, and the cloud is the same.
+// std::vector's own growth leaves no moment between allocating the new
+// buffer and touching it, hence reserve, advise, copy here.
+[[gnu::noinline]] void grow(std::vector<io::CloudPoint>& points) {
+  std::vector<io::CloudPoint> bigger;
+  bigger.reserve(std::max<std::size_t>(4096, 2 * points.capacity()));
+#ifdef MADV_HUGEPAGE
+  constexpr std::uintptr_t kHuge = std::uintptr_t{2} << 20;
+  const auto begin = reinterpret_cast<std::uintptr_t>(bigger.data());
+  const std::uintptr_t end = begin + bigger.capacity() * sizeof(io::CloudPoint);
+  const std::uintptr_t first = (begin + kHuge - 1) & ~(kHuge - 1);
+  const std::uintptr_t last = end & ~(kHuge - 1);
+  if (last > first) ::madvise(reinterpret_cast<void*>(first), last - first, MADV_HUGEPAGE);
+#endif
+  bigger.insert(bigger.end(), points.begin(), points.end());
+  points.swap(bigger);
+}
+
+}  // namespace
 
 void SweepSettings::check() const {
   if (!(min_spacing_mm >= 0.0)) throw std::invalid_argument("minimum spacing must be >= 0 mm");
@@ -23,77 +55,103 @@ SweepDigitizer::SweepDigitizer(const io::ToolCalibration& tool, const SweepSetti
   max_speed2_ = s.max_speed_mm_s * s.max_speed_mm_s;
 }
 
-void SweepDigitizer::add(const PairedPose& p) {
-  ++r_.counts.frames;
-  if (p.status != PoseStatus::kOk) {
-    ++(p.status == PoseStatus::kStale ? r_.counts.unpaired : r_.counts.invalid);
-    return;
+void SweepDigitizer::add(const PairedPose* poses, std::size_t n) {
+  // The state lives in a local over the loop, so that the compiler keeps it
+  // in registers: as members, each store to it might alias the poses'
+  // doubles and would be reloaded.
+  State st = st_;
+  const bool speed_limit = s_.max_speed_mm_s > 0.0;
+  const bool dwell_limit = s_.dwell_time_s > 0.0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const PairedPose& p = poses[i];
+    ++st.counts.frames;
+    if (p.status != PoseStatus::kOk) {
+      ++(p.status == PoseStatus::kStale ? st.counts.unpaired : st.counts.invalid);
+      continue;
+    }
+    ++st.ok;
+    st.skew_sum += p.skew_s;
+    st.counts.skew_max_s = std::max(st.counts.skew_max_s, p.skew_s);
+    const Eigen::Vector3d g = p.frame_from_tool * tip_mm_;  // Eq. 1
+    // Speed against the previous usable frame, whether it was kept or not;
+    // squared distances throughout (no square root per frame).
+    const double dt = p.timestamp_s - st.t_prev;
+    bool fast = false;
+    if (st.has_prev && dt > 0.0) {
+      const double d2 = (g - st.prev).squaredNorm();
+      st.speed2_sum += d2 / (dt * dt);
+      ++st.speeds;
+      fast = speed_limit && d2 > max_speed2_ * dt * dt;
+    }
+    st.prev = g;
+    st.t_prev = p.timestamp_s;
+    st.has_prev = true;
+    if (fast) {
+      ++st.dropped_speed;
+      continue;
+    }
+    if (!st.has_kept || (g - st.anchor).squaredNorm() > radius2_) {
+      st.anchor = g;
+      st.t_anchor = p.timestamp_s;
+    } else if (dwell_limit && p.timestamp_s - st.t_anchor > s_.dwell_time_s) {
+      ++st.dropped_dwell;
+      continue;
+    }
+    if (st.has_kept && (g - st.kept).squaredNorm() < spacing2_) {
+      ++st.dropped_spacing;
+      continue;
+    }
+    if (points_.size() == points_.capacity()) grow(points_);
+    io::CloudPoint& cp = points_.emplace_back();
+    cp.position_mm = g;
+    cp.timestamp_s = p.timestamp_s;
+    cp.frame = p.index;
+    st.kept = g;
+    st.has_kept = true;
   }
-  ++ok_;
-  skew_sum_ += p.skew_s;
-  r_.counts.skew_max_s = std::max(r_.counts.skew_max_s, p.skew_s);
-  const Eigen::Vector3d g = p.frame_from_tool * tip_mm_;  // Eq. 1
-  // Speed against the previous usable frame, whether it was kept or not;
-  // squared distances throughout (no square root per frame).
-  const double dt = p.timestamp_s - t_prev_;
-  bool fast = false;
-  if (has_prev_ && dt > 0.0) {
-    const double d2 = (g - prev_).squaredNorm();
-    speed2_sum_ += d2 / (dt * dt);
-    ++speeds_;
-    fast = s_.max_speed_mm_s > 0.0 && d2 > max_speed2_ * dt * dt;
-  }
-  prev_ = g;
-  t_prev_ = p.timestamp_s;
-  has_prev_ = true;
-  if (fast) {
-    ++r_.dropped_speed;
-    return;
-  }
-  if ((g - anchor_).squaredNorm() > radius2_ || r_.points.empty()) {
-    anchor_ = g;
-    t_anchor_ = p.timestamp_s;
-  } else if (s_.dwell_time_s > 0.0 && p.timestamp_s - t_anchor_ > s_.dwell_time_s) {
-    ++r_.dropped_dwell;
-    return;
-  }
-  if (has_kept_ && (g - kept_).squaredNorm() < spacing2_) {
-    ++r_.dropped_spacing;
-    return;
-  }
-  io::CloudPoint& cp = r_.points.emplace_back();
-  cp.position_mm = g;
-  cp.timestamp_s = p.timestamp_s;
-  cp.frame = p.index;
-  kept_ = g;
-  has_kept_ = true;
+  st_ = st;
 }
 
 void SweepDigitizer::finish(SweepResult& r) const {
-  if (ok_ > 0) r.counts.skew_mean_s = skew_sum_ / static_cast<double>(ok_);
-  if (speeds_ > 0) r.speed_rms_mm_s = std::sqrt(speed2_sum_ / static_cast<double>(speeds_));
+  r.counts = st_.counts;
+  r.dropped_spacing = st_.dropped_spacing;
+  r.dropped_speed = st_.dropped_speed;
+  r.dropped_dwell = st_.dropped_dwell;
+  if (st_.ok > 0) r.counts.skew_mean_s = st_.skew_sum / static_cast<double>(st_.ok);
+  if (st_.speeds > 0) r.speed_rms_mm_s = std::sqrt(st_.speed2_sum / static_cast<double>(st_.speeds));
   r.skew_error_mm = r.speed_rms_mm_s * r.counts.skew_mean_s;
-  if (r.counts.frames > 0 && ok_ == 0) r.warnings.push_back("no frame with a usable pose");
+  if (r.counts.frames > 0 && st_.ok == 0) r.warnings.push_back("no frame with a usable pose");
   if (r.skew_error_mm > 0.5)
     r.warnings.push_back("pairing skew may cost about " + std::to_string(r.skew_error_mm) + " mm at this tip speed");
 }
 
 SweepResult SweepDigitizer::result() const {
-  SweepResult r = r_;
+  SweepResult r;
+  r.points = points_;
   finish(r);
   return r;
 }
 
 SweepResult SweepDigitizer::take() {
-  SweepResult r = std::move(r_);
+  SweepResult r;
+  r.points = std::move(points_);
   finish(r);
   return r;
 }
 
 SweepResult digitizeSweep(TipStream& stream, const io::ToolCalibration& tool, const SweepSettings& s) {
   SweepDigitizer digitizer(tool, s);
-  PairedPose p;
-  while (stream.next(p)) digitizer.add(p);
+  // Poses are read a batch at a time, then filtered. One at a time, each
+  // frame's filters wait on the pose arithmetic of that frame's read; over a
+  // batch the processor overlaps independent frames (BENCHMARK.md,
+  // "Digitizing"). 64 poses are 11 KB, well inside the L1 cache.
+  std::vector<PairedPose> batch(64);
+  for (;;) {
+    std::size_t n = 0;
+    while (n < batch.size() && stream.next(batch[n])) ++n;
+    digitizer.add(batch.data(), n);
+    if (n < batch.size()) break;
+  }
   return digitizer.take();
 }
 

@@ -3,6 +3,7 @@
 // g = x + R p (Eq. 1), in the tracker frame or the reference's; landmarks are
 // dwells of the tip, sweeps are filtered point streams.
 
+#include <cstddef>
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -126,23 +127,34 @@ class SweepDigitizer {
  public:
   /// Throws std::invalid_argument on bad settings.
   SweepDigitizer(const io::ToolCalibration& tool, const SweepSettings& s);
-  void add(const PairedPose& p);
+  void add(const PairedPose& p) { add(&p, 1); }
+  /// `n` consecutive poses, as n calls of add(p) but cheaper per pose (see
+  /// digitizeSweep).
+  void add(const PairedPose* poses, std::size_t n);
   /// The cloud and statistics so far (a copy).
   [[nodiscard]] SweepResult result() const;
   /// Moves the cloud out; the digitizer is spent afterwards.
   [[nodiscard]] SweepResult take();
 
  private:
+  /// What the filters carry from frame to frame.
+  struct State {
+    StreamCounts counts;
+    std::int64_t dropped_spacing = 0, dropped_speed = 0, dropped_dwell = 0;
+    Eigen::Vector3d prev = Eigen::Vector3d::Zero();    ///< tip at the last usable frame
+    Eigen::Vector3d kept = Eigen::Vector3d::Zero();    ///< the last kept point
+    Eigen::Vector3d anchor = Eigen::Vector3d::Zero();  ///< where the current dwell started
+    double t_prev = 0.0, t_anchor = 0.0, skew_sum = 0.0, speed2_sum = 0.0;
+    bool has_prev = false, has_kept = false;
+    std::int64_t ok = 0, speeds = 0;
+  };
   void finish(SweepResult& r) const;
 
   SweepSettings s_;
   Eigen::Vector3d tip_mm_;
-  SweepResult r_;
-  Eigen::Vector3d prev_ = Eigen::Vector3d::Zero(), kept_ = Eigen::Vector3d::Zero(), anchor_ = Eigen::Vector3d::Zero();
-  double t_prev_ = 0.0, t_anchor_ = 0.0, skew_sum_ = 0.0, speed2_sum_ = 0.0;
   double spacing2_ = 0.0, radius2_ = 0.0, max_speed2_ = 0.0;
-  bool has_prev_ = false, has_kept_ = false;
-  std::int64_t ok_ = 0, speeds_ = 0;
+  State st_;
+  std::vector<io::CloudPoint> points_;
 };
 
 /// Streams the poses into a cloud (a loop over SweepDigitizer).
