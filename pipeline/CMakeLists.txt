@@ -40,6 +40,7 @@ add_library(pivotal_pipeline
   src/landmarks.cpp
   src/landmark_stats.cpp
   src/sweep.cpp
+  src/huge_pages.cpp
   src/markups_write.cpp
   src/markups_read.cpp
   src/digitize_run.cpp

@@ -26,46 +26,67 @@ long long failWritesAfter() {
 
 }  // namespace
 
-void writeFileAtomic(const std::string& path, const std::string& content) {
+AtomicFileWriter::AtomicFileWriter(const std::string& path) : path_(path), fail_after_(failWritesAfter()) {
   namespace fs = std::filesystem;
   const fs::path target(path);
   std::error_code ec;
   if (target.has_parent_path()) fs::create_directories(target.parent_path(), ec);
   if (fs::is_directory(target, ec)) throwInputError(path, 0, "is a directory, expected a file to write");
-  const std::string tmp =
-      path + ".tmp." + std::to_string(::getpid()) + "." + std::to_string(std::random_device{}() & 0xffffu);
-  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  if (fd < 0) throwInputError(path, 0, std::string("cannot write: ") + std::strerror(errno));
-  const char* p = content.data();
-  std::size_t left = content.size();
-  int err = 0;
-  const long long fail_after = failWritesAfter();
+  tmp_ = path + ".tmp." + std::to_string(::getpid()) + "." + std::to_string(std::random_device{}() & 0xffffu);
+  fd_ = ::open(tmp_.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd_ < 0) throwInputError(path, 0, std::string("cannot write: ") + std::strerror(errno));
+}
+
+AtomicFileWriter::~AtomicFileWriter() {
+  if (fd_ >= 0) {
+    ::close(fd_);
+    std::remove(tmp_.c_str());
+  }
+}
+
+void AtomicFileWriter::fail(int err) {
+  ::close(fd_);
+  fd_ = -1;
+  std::remove(tmp_.c_str());
+  throwInputError(path_, 0, std::string("cannot write: ") + std::strerror(err));
+}
+
+void AtomicFileWriter::append(const char* p, std::size_t left) {
+  if (fd_ < 0) throwInputError(path_, 0, "cannot write: the file is already closed");
   while (left > 0) {
     std::size_t chunk = left;
-    if (fail_after >= 0) {
-      const auto written = static_cast<long long>(content.size() - left);
-      if (written >= fail_after) {
-        err = ENOSPC;
-        break;
-      }
-      chunk = std::min(left, static_cast<std::size_t>(fail_after - written));
+    if (fail_after_ >= 0) {
+      if (written_ >= fail_after_) fail(ENOSPC);
+      chunk = std::min(left, static_cast<std::size_t>(fail_after_ - written_));
     }
-    const ssize_t n = ::write(fd, p, chunk);
+    const ssize_t n = ::write(fd_, p, chunk);
     if (n < 0) {
       if (errno == EINTR) continue;
-      err = errno;
-      break;
+      fail(errno);
     }
     p += n;
     left -= static_cast<std::size_t>(n);
+    written_ += n;
   }
-  if (err == 0 && ::fsync(fd) != 0) err = errno;
-  if (::close(fd) != 0 && err == 0) err = errno;
-  if (err == 0 && std::rename(tmp.c_str(), path.c_str()) != 0) err = errno;
+}
+
+void AtomicFileWriter::commit() {
+  if (fd_ < 0) throwInputError(path_, 0, "cannot write: the file is already closed");
+  if (::fsync(fd_) != 0) fail(errno);
+  const int fd = fd_;
+  fd_ = -1;
+  int err = ::close(fd) != 0 ? errno : 0;
+  if (err == 0 && std::rename(tmp_.c_str(), path_.c_str()) != 0) err = errno;
   if (err != 0) {
-    std::remove(tmp.c_str());
-    throwInputError(path, 0, std::string("cannot write: ") + std::strerror(err));
+    std::remove(tmp_.c_str());
+    throwInputError(path_, 0, std::string("cannot write: ") + std::strerror(err));
   }
+}
+
+void writeFileAtomic(const std::string& path, const std::string& content) {
+  AtomicFileWriter out(path);
+  out.append(content.data(), content.size());
+  out.commit();
 }
 
 std::string outputExtension(const std::string& path) {

@@ -1,6 +1,6 @@
 // The one translation unit that includes PCL's cloud io (slow to compile: keep
-// everything else out of it). Clouds go through a project point type
-// registered with PCL, written by PCL's PCD and PLY writers; reading goes
+// everything else out of it). Clouds are laid out as a PCLPointCloud2 and
+// written by PCL's PCD and PLY writers; reading goes
 // through PCL after cloud_check has vetted the header, and picks the fields
 // out of the generic PCLPointCloud2 so that a foreign cloud with only x, y, z
 // (of any numeric type) reads as well as our own.
@@ -9,64 +9,156 @@
 #include <pcl/PCLPointCloud2.h>
 #include <pcl/io/pcd_io.h>
 #include <pcl/io/ply_io.h>
-#include <pcl/point_cloud.h>
-#include <pcl/point_types.h>
-#include <pcl/register_point_struct.h>
 #include <unistd.h>
 
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <exception>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <ostream>
 #include <random>
+#include <streambuf>
 
 #include "cloud_check.h"
 #include "cloud_text.h"
+#include "huge_pages.h"
 #include "pivotal/io/atomic_file.h"
 #include "pivotal/io/error.h"
-
-namespace pivotal::io::pcl_types {
-/// A digitized tip point as PCL sees it. `frame` is a double, not an int64:
-/// PLY has no 64-bit integer type and older PCL (as in CloudCompare builds)
-/// has no 8-byte integer PCD fields; a double holds every frame index below
-/// 2^53 exactly.
-struct EIGEN_ALIGN16 DigitizedPoint {
-  PCL_ADD_POINT4D;
-  double timestamp;
-  double frame;
-  float distance;
-  PCL_MAKE_ALIGNED_OPERATOR_NEW
-};
-}  // namespace pivotal::io::pcl_types
-
-POINT_CLOUD_REGISTER_POINT_STRUCT(pivotal::io::pcl_types::DigitizedPoint,
-                                  (float, x, x)(float, y, y)(float, z, z)(double, timestamp,
-                                                                          timestamp)(double, frame,
-                                                                                     frame)(float, distance, distance))
 
 namespace pivotal::io {
 
 namespace {
 
-using pcl_types::DigitizedPoint;
+// The fields of a written cloud, packed: 32 bytes a point (a PCL point type
+// pads to 48, which a binary PCD carries as `_` fields). `frame` is a
+// double, not an int64: PLY has no 64-bit integer type and older PCL (as in
+// CloudCompare builds) has no 8-byte integer PCD fields; a double holds
+// every frame index below 2^53 exactly.
+struct FieldSpec {
+  const char* name;
+  std::uint32_t offset;
+  std::uint8_t type;
+};
+constexpr FieldSpec kFields[] = {{"x", 0, pcl::PCLPointField::FLOAT32},
+                                 {"y", 4, pcl::PCLPointField::FLOAT32},
+                                 {"z", 8, pcl::PCLPointField::FLOAT32},
+                                 {"timestamp", 12, pcl::PCLPointField::FLOAT64},
+                                 {"frame", 20, pcl::PCLPointField::FLOAT64},
+                                 {"distance", 28, pcl::PCLPointField::FLOAT32}};
+constexpr std::uint32_t kPointStep = 32;
 
-// PCL writes to a path, and has no place for our metadata: it writes a
-// temporary file, the metadata line goes into its header (PCD `#` comment
-// after the first line, PLY `comment` after the format line; readers skip
-// both), and the result is written atomically over the target.
-void finishWithMetadata(const std::string& path, const std::string& tmp, bool pcd, const CloudMetadata& meta) {
+pcl::PCLPointCloud2 blobOf(const std::vector<CloudPoint>& points) {
+  pcl::PCLPointCloud2 blob;
+  for (const FieldSpec& f : kFields) {
+    pcl::PCLPointField field;
+    field.name = f.name;
+    field.offset = f.offset;
+    field.datatype = f.type;
+    field.count = 1;
+    blob.fields.push_back(field);
+  }
+  blob.width = static_cast<std::uint32_t>(points.size());
+  blob.height = 1;
+  blob.point_step = kPointStep;
+  blob.row_step = kPointStep * blob.width;
+  blob.is_dense = false;  // distance may be NaN
+  blob.data.reserve(std::size_t{kPointStep} * points.size());
+  detail::adviseHugePages(blob.data.data(), blob.data.capacity());
+  blob.data.resize(std::size_t{kPointStep} * points.size());
+  std::uint8_t* at = blob.data.data();
+  for (const CloudPoint& p : points) {
+    const float xyz[3] = {static_cast<float>(p.position_mm.x()), static_cast<float>(p.position_mm.y()),
+                          static_cast<float>(p.position_mm.z())};
+    const double frame = static_cast<double>(p.frame);
+    std::memcpy(at, xyz, sizeof xyz);
+    std::memcpy(at + 12, &p.timestamp_s, 8);
+    std::memcpy(at + 20, &frame, 8);
+    std::memcpy(at + 28, &p.distance_mm, 4);
+    at += kPointStep;
+  }
+  return blob;
+}
+
+// PCL has no place for our metadata line: it goes into the header as it
+// passes through this buffer on its way to the atomic file (PCD: a `#`
+// comment after the first line; PLY: a `comment` after the format line;
+// readers skip both). Errors are kept and rethrown by finish(), so that
+// none crosses PCL's code.
+class MetadataInserter final : public std::streambuf {
+ public:
+  MetadataInserter(AtomicFileWriter& out, std::string line, int after_lines)
+      : out_(out), line_(std::move(line)), lines_left_(after_lines), buffer_(std::size_t{1} << 20) {
+    setp(buffer_.data(), buffer_.data() + buffer_.size());
+  }
+  /// Flushes, then throws what went wrong (also a header without the line).
+  void finish(const std::string& path) {
+    flush();
+    if (error_) std::rethrow_exception(error_);
+    if (lines_left_ > 0) throwInputError(path, 0, "PCL wrote an unexpected header");
+  }
+
+ protected:
+  int_type overflow(int_type c) override {
+    if (!flush()) return traits_type::eof();
+    if (!traits_type::eq_int_type(c, traits_type::eof())) {
+      *pptr() = traits_type::to_char_type(c);
+      pbump(1);
+    }
+    return traits_type::not_eof(c);
+  }
+  int sync() override { return flush() ? 0 : -1; }
+
+ private:
+  bool flush() {
+    if (error_) return false;
+    const char* p = pbase();
+    std::size_t n = static_cast<std::size_t>(pptr() - pbase());
+    try {
+      while (lines_left_ > 0 && n > 0) {
+        const auto* nl = static_cast<const char*>(std::memchr(p, '\n', n));
+        if (nl == nullptr) break;
+        const std::size_t head = static_cast<std::size_t>(nl - p) + 1;
+        out_.append(p, head);
+        p += head;
+        n -= head;
+        if (--lines_left_ == 0) out_.append(line_.data(), line_.size());
+      }
+      out_.append(p, n);
+    } catch (...) {
+      error_ = std::current_exception();
+      return false;
+    }
+    setp(buffer_.data(), buffer_.data() + buffer_.size());
+    return true;
+  }
+
+  AtomicFileWriter& out_;
+  std::string line_;
+  int lines_left_;
+  std::vector<char> buffer_;
+  std::exception_ptr error_;
+};
+
+std::string metadataLine(bool pcd, const CloudMetadata& meta) {
+  return (pcd ? "# pivotal " : "comment pivotal ") + detail::metadataJson(meta) + "\n";
+}
+
+// PCL's writers that only take a path write a temporary file; it streams
+// through the inserter into the target.
+void copyWithMetadata(const std::string& path, const std::string& tmp, bool pcd, const CloudMetadata& meta) {
   std::ifstream in(tmp, std::ios::binary);
-  std::string content((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  AtomicFileWriter out(path);
+  MetadataInserter buf(out, metadataLine(pcd, meta), pcd ? 1 : 2);
+  std::ostream os(&buf);
+  os << in.rdbuf();
   in.close();
   std::remove(tmp.c_str());
-  std::size_t at = content.find('\n');
-  if (!pcd && at != std::string::npos) at = content.find('\n', at + 1);  // after "format ..."
-  if (at == std::string::npos) throwInputError(path, 0, "PCL wrote an unexpected header");
-  const std::string line = (pcd ? "# pivotal " : "comment pivotal ") + detail::metadataJson(meta) + "\n";
-  content.insert(at + 1, line);
-  writeFileAtomic(path, content);
+  buf.finish(path);
+  if (!os) throwInputError(path, 0, "cannot read back what PCL wrote");
+  out.commit();
 }
 
 double fieldValue(const std::uint8_t* at, std::uint8_t type) {
@@ -198,49 +290,44 @@ void writeCloud(const std::string& path, const std::vector<CloudPoint>& points, 
     writeFileAtomic(path, detail::plyOfOurOwn(points, meta, encoding == CloudEncoding::kAscii));
     return;
   }
-  pcl::PointCloud<DigitizedPoint> cloud;
-  cloud.resize(points.size());
-  for (std::size_t i = 0; i < points.size(); ++i) {
-    DigitizedPoint& d = cloud[i];
-    d.x = static_cast<float>(points[i].position_mm.x());
-    d.y = static_cast<float>(points[i].position_mm.y());
-    d.z = static_cast<float>(points[i].position_mm.z());
-    d.data[3] = 1.0F;
-    d.timestamp = points[i].timestamp_s;
-    d.frame = static_cast<double>(points[i].frame);
-    d.distance = points[i].distance_mm;
-  }
-  cloud.width = static_cast<std::uint32_t>(points.size());
-  cloud.height = 1;
-  cloud.is_dense = false;  // distance may be NaN
-  std::error_code ec;
-  const std::filesystem::path target(path);
-  if (target.has_parent_path()) std::filesystem::create_directories(target.parent_path(), ec);
-  const std::string tmp =
-      path + ".pcl." + std::to_string(::getpid()) + "." + std::to_string(std::random_device{}() & 0xffffu);
-  int rc = 0;
-  pcl::PCLPointCloud2 blob;
-  pcl::toPCLPointCloud2(cloud, blob);
-  if (ext == ".pcd" && points.empty()) {
+  const pcl::PCLPointCloud2 blob = blobOf(points);
+  const bool pcd = ext == ".pcd";
+  if (pcd && points.empty()) {
     // PCL's writers refuse a cloud without points, yet "nothing digitized" is
     // a valid answer: PCL's own header, and no data.
     std::string header =
         pcl::PCDWriter().generateHeaderBinary(blob, Eigen::Vector4f::Zero(), Eigen::Quaternionf::Identity());
     if (header.find("DATA ") == std::string::npos) header += "DATA binary\n";
     const std::size_t at = header.find('\n');
-    header.insert(at + 1, "# pivotal " + detail::metadataJson(meta) + "\n");
+    header.insert(at + 1, metadataLine(true, meta));
     writeFileAtomic(path, header);
     return;
   }
-  if (ext == ".pcd") {
+  if (pcd && encoding == CloudEncoding::kBinaryCompressed) {
+    // The default: PCL compresses into a stream, straight into the target.
+    AtomicFileWriter out(path);
+    MetadataInserter buf(out, metadataLine(true, meta), 1);
+    std::ostream os(&buf);
+    const int rc =
+        pcl::PCDWriter().writeBinaryCompressed(os, blob, Eigen::Vector4f::Zero(), Eigen::Quaternionf::Identity());
+    buf.finish(path);
+    if (rc != 0 || !os) throwInputError(path, 0, "PCL could not write the cloud");
+    out.commit();
+    return;
+  }
+  std::error_code ec;
+  const std::filesystem::path target(path);
+  if (target.has_parent_path()) std::filesystem::create_directories(target.parent_path(), ec);
+  const std::string tmp =
+      path + ".pcl." + std::to_string(::getpid()) + "." + std::to_string(std::random_device{}() & 0xffffu);
+  int rc = 0;
+  if (pcd) {
     pcl::PCDWriter w;
     // 17 significant digits: doubles (epoch timestamps) survive ASCII exactly.
     if (encoding == CloudEncoding::kAscii)
       rc = w.writeASCII(tmp, blob, Eigen::Vector4f::Zero(), Eigen::Quaternionf::Identity(), 17);
-    else if (encoding == CloudEncoding::kBinary || points.empty())
-      rc = w.writeBinary(tmp, blob);
     else
-      rc = w.writeBinaryCompressed(tmp, blob);
+      rc = w.writeBinary(tmp, blob);
   } else {
     pcl::PLYWriter w;  // binary: PCL writes double properties exactly
     rc = w.writeBinary(tmp, blob, Eigen::Vector4f::Zero(), Eigen::Quaternionf::Identity(), false);
@@ -249,7 +336,7 @@ void writeCloud(const std::string& path, const std::vector<CloudPoint>& points, 
     std::remove(tmp.c_str());
     throwInputError(path, 0, "PCL could not write the cloud");
   }
-  finishWithMetadata(path, tmp, ext == ".pcd", meta);
+  copyWithMetadata(path, tmp, pcd, meta);
 }
 
 std::vector<CloudPoint> readCloud(const std::string& path, CloudMetadata* meta) {

@@ -1,39 +1,26 @@
 // Sweep mode: the pointer stroked over a surface; tip points stream into a
 // cloud through a speed filter, dwell suppression and a spacing filter.
 
-#include <sys/mman.h>
-
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <stdexcept>
 #include <vector>
 
+#include "huge_pages.h"
 #include "pivotal/pipeline/digitize.h"
 
 namespace pivotal::pipeline {
 
 namespace {
 
-// Grows the cloud by doubling into a fresh buffer that is advised for
-// transparent huge pages before anything touches it. A million kept points
-// are 48 MB: in 4 KiB pages, 12 000 first-touch page faults per buffer, which
-// on a virtual machine cost as much as reading the poses of the whole sweep
-// (BENCHMARK.md, "Digitizing"). The advice is only a hint: where the kernel
-// has no transparent huge pages it does nothing, and the cloud is the same.
-// std::vector's own growth leaves no moment between allocating the new
-// buffer and touching it, hence reserve, advise, copy here.
+// Grows the cloud by doubling, into a fresh buffer advised for huge pages
+// before anything touches it (std::vector's own growth leaves no moment
+// between allocating the new buffer and touching it).
 [[gnu::noinline]] void grow(std::vector<io::CloudPoint>& points) {
   std::vector<io::CloudPoint> bigger;
   bigger.reserve(std::max<std::size_t>(4096, 2 * points.capacity()));
-#ifdef MADV_HUGEPAGE
-  constexpr std::uintptr_t kHuge = std::uintptr_t{2} << 20;
-  const auto begin = reinterpret_cast<std::uintptr_t>(bigger.data());
-  const std::uintptr_t end = begin + bigger.capacity() * sizeof(io::CloudPoint);
-  const std::uintptr_t first = (begin + kHuge - 1) & ~(kHuge - 1);
-  const std::uintptr_t last = end & ~(kHuge - 1);
-  if (last > first) ::madvise(reinterpret_cast<void*>(first), last - first, MADV_HUGEPAGE);
-#endif
+  io::detail::adviseHugePages(bigger.data(), bigger.capacity() * sizeof(io::CloudPoint));
   bigger.insert(bigger.end(), points.begin(), points.end());
   points.swap(bigger);
 }

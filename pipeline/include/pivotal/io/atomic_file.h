@@ -3,9 +3,31 @@
 // it only once complete, so an interrupted run never leaves a truncated file
 // that looks complete.
 
+#include <cstddef>
 #include <string>
 
 namespace pivotal::io {
+
+/// A file written atomically in pieces: append() as often as needed, then
+/// commit() renames it over the target. Destroyed without commit() (an
+/// exception on the way), it removes its temporary file. Creates missing
+/// parent folders. Throws InputError naming the path on any failure.
+class AtomicFileWriter {
+ public:
+  explicit AtomicFileWriter(const std::string& path);
+  ~AtomicFileWriter();
+  AtomicFileWriter(const AtomicFileWriter&) = delete;
+  AtomicFileWriter& operator=(const AtomicFileWriter&) = delete;
+  void append(const char* data, std::size_t n);
+  void commit();  ///< flush to disk, rename over the target
+
+ private:
+  [[noreturn]] void fail(int err);
+  std::string path_, tmp_;
+  int fd_ = -1;
+  long long written_ = 0;
+  long long fail_after_ = -1;
+};
 
 /// Writes `content` to `path` atomically (temporary file, flush, rename).
 /// Creates missing parent folders. Throws InputError naming the path on any
