@@ -53,7 +53,9 @@ class PlusSequenceWriter {
   std::int64_t frames_ = 0;
   bool open_ = false;
   bool failed_ = false;
-  long long fail_after_ = -1;    // the full-disk fault of the tests (atomic_file.h)
+  // The full-disk fault of the tests (atomic_file.h). Not an AtomicFileWriter:
+  // a recording must outlive a crash as it is, with DimSize rewritten in place.
+  long long fail_after_ = -1;
   std::int64_t appended_ = 0;    // bytes appended to the file
 
   void append(const std::string& bytes);
