@@ -7,10 +7,8 @@
 // against the true transform (rotation [deg], translation [mm]) and the RMS
 // distance of the registered sweep to the true surface.
 //
-// Also: closest-point queries per second on a 1M-triangle mesh with 2
-// threads, random order unbounded against sweep order with bounded radii (as
-// ICP queries); the success rate from starts out to 45°/45 mm next to PCL's
-// ICP; the global start's success rate. Open3D is not a Debian 12 package
+// Also: the success rate from starts out to 45°/45 mm next to PCL's ICP; the
+// global start's success rate. (Closest-point queries per second: bench_closest.) Open3D is not a Debian 12 package
 // installed here (libopen3d-dev), so it is not compared.
 
 #include <benchmark/benchmark.h>
@@ -215,62 +213,6 @@ void BM_Register_PclIcpWithNormals(benchmark::State& state) {
   report(state, s, est);
 }
 BENCHMARK(BM_Register_PclIcpWithNormals)->Unit(benchmark::kMillisecond)->Iterations(1);
-
-// Closest points on a 1M-triangle mesh, 2 threads, 2·10⁵ queries near the surface.
-struct QueryScene {
-  io::Mesh mesh;
-  std::vector<Eigen::Vector3d> coherent, random;
-  std::vector<double> bounds;
-};
-const QueryScene& queryScene() {
-  static const QueryScene q = [] {
-    QueryScene s;
-    s.mesh = pipeline::makePhantomMesh(700, 715);  // 1.0M triangles
-    const pipeline::detail::MeshGeometry geo(s.mesh);
-    std::mt19937_64 rng(3);
-    std::normal_distribution<double> g(0.0, 0.5);
-    // A sweep-like path: strokes of nearby points (each 0.3 mm from the last).
-    auto p = geo.sample(rng).point;
-    for (int i = 0; i < 200000; ++i) {
-      if (i % 200 == 0) p = geo.sample(rng).point;
-      const double a = g(rng), b = g(rng), c = g(rng);
-      p += 0.3 * Eigen::Vector3d(a, b, c).normalized();
-      s.coherent.push_back(p + Eigen::Vector3d(0.1 * a, 0.1 * b, 0.1 * c));
-    }
-    s.random = s.coherent;
-    std::shuffle(s.random.begin(), s.random.end(), rng);
-    // Bounds as ICP has them: the previous distance plus the step's motion.
-    const pipeline::MeshIndex index(s.mesh);
-    std::vector<pipeline::ClosestPoint> out;
-    index.closest(s.coherent, {}, out, 2);
-    for (const auto& c : out) s.bounds.push_back(c.distance + 0.05);
-    return s;
-  }();
-  return q;
-}
-
-void BM_Closest1M(benchmark::State& state) {
-  const QueryScene& q = queryScene();
-  static const pipeline::MeshIndex index(q.mesh);
-  const bool coherent = state.range(0) == 1;
-  std::vector<pipeline::ClosestPoint> out;
-  for (auto _ : state) {
-    index.closest(coherent ? q.coherent : q.random, coherent ? q.bounds : std::vector<double>{}, out, 2);
-    benchmark::DoNotOptimize(out.data());
-  }
-  state.SetItemsProcessed(state.iterations() * static_cast<std::int64_t>(q.coherent.size()));
-  state.SetLabel(coherent ? "sweep order, bounded" : "random order, unbounded");
-}
-BENCHMARK(BM_Closest1M)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->MinTime(1.0);
-
-void BM_IndexBuild1M(benchmark::State& state) {
-  const QueryScene& q = queryScene();
-  for (auto _ : state) {
-    const pipeline::MeshIndex index(q.mesh);
-    benchmark::DoNotOptimize(&index);
-  }
-}
-BENCHMARK(BM_IndexBuild1M)->Unit(benchmark::kMillisecond)->Iterations(2);
 
 // Success (rotation < 0.1°, translation < 0.2 mm at the sweep's centroid)
 // from random starts at the given angle and shift, pivotal vs PCL ICP (point

@@ -59,6 +59,7 @@ add_library(pivotal_pipeline
   src/register_output.cpp
   src/triangle_distance.cpp
   src/mesh_index.cpp
+  src/mesh_index_vtk.cpp
   src/surface_registration.cpp
   src/surface_init.cpp
   src/weak_directions.cpp
@@ -93,7 +94,24 @@ find_package(OpenSSL REQUIRED)
 target_link_libraries(pivotal_pipeline PRIVATE TBB::tbb OpenSSL::Crypto)
 target_compile_definitions(pivotal_pipeline PRIVATE
   PIVOTAL_OPENIGTLINK_VERSION="${OpenIGTLink_VERSION_MAJOR}.${OpenIGTLink_VERSION_MINOR}.${OpenIGTLink_VERSION_PATCH}")
-# Closest points on meshes: Embree 3's BVH (rtcPointQuery), parallel batches
-# with oneTBB. Both PRIVATE: mesh_index.h hides them behind a pimpl.
-find_package(embree 3 REQUIRED)
-target_link_libraries(pivotal_pipeline PRIVATE embree)
+# Closest points on meshes (mesh_index*.cpp), parallel batches with oneTBB.
+# Two BVH backends, chosen at run time: VTK's static cell locator, always
+# built (VTK comes with PCL), and Embree 3's rtcPointQuery, the default and
+# the fast one, when CMake finds Embree (PIVOTAL_WITH_EMBREE=OFF leaves it
+# out). All PRIVATE: mesh_index.h hides them behind a pimpl.
+find_package(VTK 9 REQUIRED COMPONENTS CommonCore CommonDataModel)
+target_link_libraries(pivotal_pipeline PRIVATE VTK::CommonCore VTK::CommonDataModel)
+option(PIVOTAL_WITH_EMBREE "Closest points through Embree 3 when it is found" ON)
+set(PIVOTAL_HAVE_EMBREE 0)
+if(PIVOTAL_WITH_EMBREE)
+  find_package(embree 3 QUIET)
+  if(embree_FOUND)
+    set(PIVOTAL_HAVE_EMBREE 1)
+    target_sources(pivotal_pipeline PRIVATE src/mesh_index_embree.cpp)
+    target_link_libraries(pivotal_pipeline PRIVATE embree)
+  endif()
+endif()
+if(NOT PIVOTAL_HAVE_EMBREE)
+  message(STATUS "pivotal: closest points through VTK's static cell locator only (no Embree 3)")
+endif()
+set_source_files_properties(src/mesh_index.cpp PROPERTIES COMPILE_DEFINITIONS PIVOTAL_HAVE_EMBREE=${PIVOTAL_HAVE_EMBREE})

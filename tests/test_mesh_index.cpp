@@ -1,7 +1,9 @@
-// Exact closest points on meshes (Embree BVH + our triangle test) against a
-// brute-force search over every triangle with an independent point-triangle
-// distance (plane projection, else the nearest of the three edges), on random
-// points near and far, points on edges and vertices, an open patch and slivers.
+// Exact closest points on meshes, through each BVH backend (Embree 3, VTK's
+// static cell locator) with our triangle test, against a brute-force search
+// over every triangle with an independent point-triangle distance (plane
+// projection, else the nearest of the three edges), on random points near
+// and far, points on edges and vertices, an open patch and slivers; bounded
+// and hinted batches; one surface registration through either backend.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -9,6 +11,7 @@
 
 #include "pivotal/pipeline/mesh_index.h"
 #include "pivotal/pipeline/simulate_session.h"
+#include "pivotal/pipeline/surface_registration.h"
 #include "surface_test_util.h"
 #include "test_util.h"
 
@@ -79,8 +82,9 @@ std::vector<Eigen::Vector3d> queries(const io::Mesh& m, std::mt19937_64& rng, in
   return out;
 }
 
-void expectMatchesBruteForce(const io::Mesh& m, int count, std::uint64_t seed) {
-  const MeshIndex index(m);
+void expectMatchesBruteForce(const io::Mesh& m, int count, std::uint64_t seed, MeshIndexBackend backend) {
+  const MeshIndex index(m, {backend});
+  ASSERT_EQ(index.backend(), backend);
   std::mt19937_64 rng(seed);
   const auto qs = queries(m, rng, count);
   std::vector<ClosestPoint> batch;
@@ -103,13 +107,33 @@ void expectMatchesBruteForce(const io::Mesh& m, int count, std::uint64_t seed) {
   }
 }
 
-TEST(MeshIndex, ClosedPhantomMatchesBruteForce) {
-  expectMatchesBruteForce(makePhantomMesh(30, 36), pivotal::test::scaled(600, 120), 11);
+// Every test runs through every backend this build has.
+class MeshIndexBackends : public ::testing::TestWithParam<MeshIndexBackend> {
+ protected:
+  [[nodiscard]] MeshIndexOptions options() const { return {GetParam()}; }
+};
+
+std::vector<MeshIndexBackend> builtBackends() {
+  std::vector<MeshIndexBackend> out;
+  for (const auto b : {MeshIndexBackend::kEmbree, MeshIndexBackend::kVtk})
+    if (meshIndexBackendAvailable(b)) out.push_back(b);
+  return out;
 }
 
-TEST(MeshIndex, OpenPatchMatchesBruteForce) { expectMatchesBruteForce(makePatch(20), pivotal::test::scaled(600, 120), 12); }
+INSTANTIATE_TEST_SUITE_P(Each, MeshIndexBackends, ::testing::ValuesIn(builtBackends()),
+                         [](const ::testing::TestParamInfo<MeshIndexBackend>& p) {
+                           return std::string(meshIndexBackendName(p.param));
+                         });
 
-TEST(MeshIndex, SliversMatchBruteForce) {
+TEST_P(MeshIndexBackends, ClosedPhantomMatchesBruteForce) {
+  expectMatchesBruteForce(makePhantomMesh(30, 36), pivotal::test::scaled(600, 120), 11, GetParam());
+}
+
+TEST_P(MeshIndexBackends, OpenPatchMatchesBruteForce) {
+  expectMatchesBruteForce(makePatch(20), pivotal::test::scaled(600, 120), 12, GetParam());
+}
+
+TEST_P(MeshIndexBackends, SliversMatchBruteForce) {
   // Fans of very thin triangles (aspect ratio ~1e5) and a needle.
   io::Mesh m;
   m.vertices.emplace_back(0.0, 0.0, 0.0);
@@ -120,14 +144,27 @@ TEST(MeshIndex, SliversMatchBruteForce) {
   m.vertices.emplace_back(50.0, 10.0, 1e-7);
   m.vertices.emplace_back(100.0, 10.0, 0.0);  // collinear-ish: a needle
   m.triangles.emplace_back(base, base + 1, base + 2);
-  expectMatchesBruteForce(m, pivotal::test::scaled(600, 120), 13);
+  expectMatchesBruteForce(m, pivotal::test::scaled(600, 120), 13, GetParam());
 }
 
-TEST(MeshIndex, SignIsInsideOutsideOnAClosedMesh) {
+TEST_P(MeshIndexBackends, DegenerateTrianglesMatchBruteForce) {
+  // Zero-area triangles (repeated and collinear corners) beside a sound one,
+  // and a mesh of nothing but a collinear triangle.
+  io::Mesh m;
+  m.vertices = {{0, 0, 0}, {10, 0, 0}, {0, 10, 0}, {20, 5, 3}, {30, 5, 3}, {40, 5, 3}};
+  m.triangles = {Eigen::Vector3i(0, 1, 2), Eigen::Vector3i(3, 4, 5), Eigen::Vector3i(3, 3, 4)};
+  expectMatchesBruteForce(m, pivotal::test::scaled(300, 60), 14, GetParam());
+  io::Mesh needle;
+  needle.vertices = {{0, 0, 0}, {5, 5, 5}, {10, 10, 10}};
+  needle.triangles = {Eigen::Vector3i(0, 1, 2)};
+  expectMatchesBruteForce(needle, pivotal::test::scaled(120, 30), 15, GetParam());
+}
+
+TEST_P(MeshIndexBackends, SignIsInsideOutsideOnAClosedMesh) {
   // The phantom is star-shaped about the origin: s·v is inside for s < 1 and
   // outside for s > 1 for every surface point v.
   const io::Mesh m = makePhantomMesh(40, 48);
-  const MeshIndex index(m);
+  const MeshIndex index(m, options());
   EXPECT_TRUE(index.closed());
   EXPECT_FALSE(index.flippedWinding());
   std::mt19937_64 rng(5);
@@ -143,14 +180,14 @@ TEST(MeshIndex, SignIsInsideOutsideOnAClosedMesh) {
   // The same mesh wound inward gives the same signs (the normals are flipped).
   io::Mesh inward = m;
   for (auto& t : inward.triangles) std::swap(t[1], t[2]);
-  const MeshIndex flipped(inward);
+  const MeshIndex flipped(inward, options());
   EXPECT_TRUE(flipped.flippedWinding());
   EXPECT_LT(flipped.closest(0.5 * m.vertices[7]).signed_distance, 0.0);
   EXPECT_GT(flipped.closest(1.5 * m.vertices[7]).signed_distance, 0.0);
 }
 
-TEST(MeshIndex, OpenPatchSignAndBoundary) {
-  const MeshIndex index(makePatch(10));
+TEST_P(MeshIndexBackends, OpenPatchSignAndBoundary) {
+  const MeshIndex index(makePatch(10), options());
   EXPECT_FALSE(index.closed());
   const ClosestPoint above = index.closest({25.0, 25.0, 10.0});
   EXPECT_GT(above.signed_distance, 0.0);  // the patch winds with +z normals
@@ -162,9 +199,9 @@ TEST(MeshIndex, OpenPatchSignAndBoundary) {
   EXPECT_NEAR(beyond.point.x(), 50.0, 1e-9);
 }
 
-TEST(MeshIndex, BoundedQueries) {
+TEST_P(MeshIndexBackends, BoundedQueries) {
   const io::Mesh m = makePhantomMesh(30, 36);
-  const MeshIndex index(m);
+  const MeshIndex index(m, options());
   std::mt19937_64 rng(21);
   const auto qs = queries(m, rng, 300);
   std::vector<double> bounds;
@@ -184,22 +221,95 @@ TEST(MeshIndex, BoundedQueries) {
   EXPECT_THROW(index.closest(qs, {1.0}, bounded), std::invalid_argument);
 }
 
-TEST(MeshIndex, RejectsBadMeshes) {
+TEST_P(MeshIndexBackends, HintsNeverChangeTheAnswer) {
+  // Hints too small (half the distance), exact, generous, zero, negative,
+  // NaN and infinite: every answer is the unbounded one, and the searches
+  // that found nothing within their hint are counted.
+  const io::Mesh m = makePhantomMesh(30, 36);
+  const MeshIndex index(m, options());
+  std::mt19937_64 rng(22);
+  const auto qs = queries(m, rng, 420);
+  std::vector<ClosestPoint> unbounded, hinted;
+  index.closest(qs, {}, unbounded, 2);
+  std::vector<double> hints;
+  std::size_t too_small = 0;
+  for (std::size_t i = 0; i < qs.size(); ++i) {
+    const double d = unbounded[i].distance;
+    switch (i % 7) {
+      case 0: hints.push_back(0.5 * d); too_small += d > 0.0; break;
+      case 1: hints.push_back(d); break;
+      case 2: hints.push_back(1.5 * d + 1.0); break;
+      case 3: hints.push_back(0.0); too_small += d > 0.0; break;
+      case 4: hints.push_back(-1.0); break;
+      case 5: hints.push_back(std::nan("")); break;
+      default: hints.push_back(std::numeric_limits<double>::infinity()); break;
+    }
+  }
+  const std::size_t retried = index.closestWithHints(qs, hints, hinted, 2);
+  for (std::size_t i = 0; i < qs.size(); ++i) {
+    ASSERT_TRUE(hinted[i].found()) << i;
+    EXPECT_EQ(hinted[i].distance, unbounded[i].distance) << i;
+    EXPECT_EQ(hinted[i].triangle, unbounded[i].triangle) << i;
+    EXPECT_EQ(hinted[i].signed_distance, unbounded[i].signed_distance) << i;
+  }
+  EXPECT_EQ(retried, too_small);
+  EXPECT_EQ(index.closestWithHints(qs, {}, hinted, 2), 0u);
+  EXPECT_THROW((void)index.closestWithHints(qs, {1.0}, hinted), std::invalid_argument);
+}
+
+TEST_P(MeshIndexBackends, RejectsBadMeshes) {
   io::Mesh empty;
-  EXPECT_THROW(MeshIndex{empty}, std::invalid_argument);
+  EXPECT_THROW((MeshIndex{empty, options()}), std::invalid_argument);
   io::Mesh bad;
   bad.vertices = {Eigen::Vector3d::Zero(), Eigen::Vector3d::UnitX(), Eigen::Vector3d::UnitY()};
   bad.triangles = {Eigen::Vector3i(0, 1, 3)};
-  EXPECT_THROW(MeshIndex{bad}, std::invalid_argument);
+  EXPECT_THROW((MeshIndex{bad, options()}), std::invalid_argument);
 }
 
-TEST(MeshIndex, RealLegoPhantom) {
+TEST_P(MeshIndexBackends, RealLegoPhantom) {
   PIVOTAL_REQUIRE_SHARED("plus/LegoPhantom.stl");
   const io::Mesh m = io::readMesh((pivotal::test::sharedData() / "plus/LegoPhantom.stl").string());
-  const MeshIndex index(m);
+  const MeshIndex index(m, options());
   std::mt19937_64 rng(31);
   const auto qs = queries(m, rng, pivotal::test::scaled(200, 40));
   for (const auto& q : qs) EXPECT_NEAR(index.closest(q).distance, bruteMesh(m, q), 1e-9 * std::max(1.0, q.norm()));
+}
+
+TEST_P(MeshIndexBackends, SurfaceRegistrationThroughEitherBackend) {
+  // The same sweep registered through this backend and through the default
+  // one: the same transform (the correspondences are the same exact closest
+  // points), and both at the truth.
+  const io::Mesh m = makePhantomMesh(60, 72);
+  const MeshIndex index(m, options());
+  const MeshIndex reference(m);
+  const auto sweep = test::sessionSweep(m, 0.1, 0.1, 4);
+  Eigen::Isometry3d start = sweep.model_from_reference;
+  start.prerotate(Eigen::AngleAxisd(4.0 * 3.14159265358979323846 / 180.0, Eigen::Vector3d(1, 2, 0.5).normalized()));
+  start.pretranslate(Eigen::Vector3d(2.0, -3.0, 1.5));
+  SurfaceRegistrationSettings settings;
+  settings.threads = 2;
+  const auto r = registerSurface(index, sweep.points, start.matrix(), settings);
+  const auto ref = registerSurface(reference, sweep.points, start.matrix(), settings);
+  const auto [rot, tra] = test::transformError(r.model_from_reference, sweep.model_from_reference);
+  EXPECT_TRUE(r.converged);
+  EXPECT_LT(rot, 0.05);
+  EXPECT_LT(tra, 0.1);
+  EXPECT_LT((r.model_from_reference - ref.model_from_reference).cwiseAbs().maxCoeff(), 1e-9);
+  EXPECT_EQ(r.iterations, ref.iterations);
+  EXPECT_EQ(r.points_used, ref.points_used);
+  EXPECT_NEAR(r.rms_mm, ref.rms_mm, 1e-9);
+}
+
+TEST(MeshIndex, BackendNames) {
+  EXPECT_EQ(parseMeshIndexBackend("embree"), MeshIndexBackend::kEmbree);
+  EXPECT_EQ(parseMeshIndexBackend("vtk"), MeshIndexBackend::kVtk);
+  EXPECT_FALSE(parseMeshIndexBackend("VTK ").has_value());
+  EXPECT_FALSE(parseMeshIndexBackend("octree").has_value());
+  EXPECT_STREQ(meshIndexBackendName(MeshIndexBackend::kVtk), "vtk");
+  EXPECT_TRUE(meshIndexBackendAvailable(MeshIndexBackend::kVtk));
+  const MeshIndex index(makePatch(4));
+  EXPECT_EQ(index.backend(), meshIndexBackendAvailable(MeshIndexBackend::kEmbree) ? MeshIndexBackend::kEmbree
+                                                                                  : MeshIndexBackend::kVtk);
 }
 
 }  // namespace

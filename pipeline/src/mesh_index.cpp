@@ -1,100 +1,66 @@
+// The mesh index's core: geometry, topology and pseudo-normals, the signed
+// answer, and the bounded / hinted batch queries; the BVH search itself is a
+// backend (mesh_index_search.h).
 #include "pivotal/pipeline/mesh_index.h"
 
-#include <embree3/rtcore.h>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <stdexcept>
 #include <string>
 
+#include "mesh_index_search.h"
 #include "triangle_distance.h"
 
 namespace pivotal::pipeline {
 
+using detail::NearestTriangle;
 using detail::TriangleFeature;
 
 struct MeshIndex::Impl {
-  // Geometry in double, shifted by `origin` (the bounding box centre) so that
-  // the float copy Embree builds its BVH from loses as little as possible.
+  // Geometry in double, shifted by `origin` (the bounding box centre), in
+  // the internal order (see spatialOrder); every per-triangle array below
+  // follows it.
   Eigen::Vector3d origin = Eigen::Vector3d::Zero();
-  std::vector<Eigen::Vector3d> vertices;  // shifted
-  std::vector<Eigen::Vector3i> triangles;
-  std::vector<Eigen::Vector3d> face_normal;    // unit, outward
+  detail::SearchMesh mesh;
+  std::vector<std::uint32_t> original_triangle;  // internal -> the caller's index
+  std::vector<std::uint32_t> internal_triangle;  // the caller's index -> internal
+  std::vector<Eigen::Vector3d> face_normal;  // unit, outward
   std::vector<double> face_area;
   std::vector<Eigen::Vector3d> vertex_normal;  // angle-weighted pseudo-normal
   std::vector<char> vertex_on_boundary;
-  std::vector<Eigen::Vector3d> edge_normal;    // per triangle and edge (AB, BC, CA): 3 per triangle
-  std::vector<char> edge_on_boundary;          // same layout
+  std::vector<Eigen::Vector3d> edge_normal;  // per triangle and edge (AB, BC, CA): 3 per triangle
+  std::vector<char> edge_on_boundary;        // same layout
   bool closed = true;
   bool flipped = false;
-  // Float slack added to every search radius: Embree's node bounds come from
-  // float vertices, which lie up to a few ulps away from the double ones.
-  float slack = 0.0f;
-
-  RTCDevice device = nullptr;
-  RTCScene scene = nullptr;
-
-  ~Impl() {
-    if (scene) rtcReleaseScene(scene);
-    if (device) rtcReleaseDevice(device);
-  }
+  MeshIndexBackend backend = MeshIndexBackend::kEmbree;
+  std::unique_ptr<detail::TriangleSearch> search;  // reads `mesh`, declared after it
 };
 
 namespace {
 
-struct QueryState {
-  const MeshIndex::Impl* impl;
-  Eigen::Vector3d query;  // shifted
-  double best_d2 = std::numeric_limits<double>::infinity();
-  unsigned best_triangle = RTC_INVALID_GEOMETRY_ID;
-  detail::TriangleClosest best;
-};
-
-// Embree calls this for every triangle whose BVH node meets the query sphere;
-// it computes the exact distance and shrinks the sphere to it.
-bool pointQueryCallback(RTCPointQueryFunctionArguments* args) {
-  auto* state = static_cast<QueryState*>(args->userPtr);
-  const auto& impl = *state->impl;
-  const auto& t = impl.triangles[args->primID];
-  const auto hit = detail::closestOnTriangle(state->query, impl.vertices[static_cast<std::size_t>(t[0])],
-                                             impl.vertices[static_cast<std::size_t>(t[1])],
-                                             impl.vertices[static_cast<std::size_t>(t[2])]);
-  const double d2 = (hit.point - state->query).squaredNorm();
-  if (d2 < state->best_d2 || (d2 == state->best_d2 && args->primID < state->best_triangle)) {
-    state->best_d2 = d2;
-    state->best_triangle = args->primID;
-    state->best = hit;
-    const float r = static_cast<float>(std::sqrt(d2)) * (1.0f + 1e-6f) + impl.slack;
-    if (r < args->query->radius) {
-      args->query->radius = r;
-      return true;
-    }
-  }
-  return false;
-}
-
-ClosestPoint finish(const MeshIndex::Impl& impl, const QueryState& s) {
+ClosestPoint finish(const MeshIndex::Impl& impl, const Eigen::Vector3d& query, const NearestTriangle& s) {
   ClosestPoint out;
-  if (s.best_triangle == RTC_INVALID_GEOMETRY_ID) return out;
-  const std::size_t t = s.best_triangle;
-  out.triangle = static_cast<std::int64_t>(t);
-  out.point = s.best.point + impl.origin;
+  const std::size_t t = s.triangle;
+  out.triangle = static_cast<std::int64_t>(impl.original_triangle[t]);
+  out.point = s.hit.point + impl.origin;
   out.normal = impl.face_normal[t];
-  out.distance = std::sqrt(s.best_d2);
+  out.distance = std::sqrt(s.d2);
   Eigen::Vector3d pseudo = out.normal;
-  const auto& tri = impl.triangles[t];
-  switch (s.best.feature) {
+  const auto& tri = impl.mesh.triangles[t];
+  switch (s.hit.feature) {
     case TriangleFeature::kFace:
       break;
     case TriangleFeature::kEdgeAB:
     case TriangleFeature::kEdgeBC:
     case TriangleFeature::kEdgeCA: {
-      const std::size_t e = 3 * t + (s.best.feature == TriangleFeature::kEdgeAB   ? 0
-                                     : s.best.feature == TriangleFeature::kEdgeBC ? 1
-                                                                                  : 2);
+      const std::size_t e = 3 * t + (s.hit.feature == TriangleFeature::kEdgeAB   ? 0
+                                     : s.hit.feature == TriangleFeature::kEdgeBC ? 1
+                                                                                 : 2);
       pseudo = impl.edge_normal[e];
       out.on_boundary = impl.edge_on_boundary[e] != 0;
       break;
@@ -102,15 +68,15 @@ ClosestPoint finish(const MeshIndex::Impl& impl, const QueryState& s) {
     case TriangleFeature::kVertexA:
     case TriangleFeature::kVertexB:
     case TriangleFeature::kVertexC: {
-      const int k = s.best.feature == TriangleFeature::kVertexA ? 0 : s.best.feature == TriangleFeature::kVertexB ? 1 : 2;
+      const int k = s.hit.feature == TriangleFeature::kVertexA ? 0 : s.hit.feature == TriangleFeature::kVertexB ? 1 : 2;
       const auto v = static_cast<std::size_t>(tri[k]);
       pseudo = impl.vertex_normal[v];
       out.on_boundary = impl.vertex_on_boundary[v] != 0;
       break;
     }
   }
-  const Eigen::Vector3d diff = s.query - s.best.point;
-  if (s.best.feature == TriangleFeature::kFace) {
+  const Eigen::Vector3d diff = query - s.hit.point;
+  if (s.hit.feature == TriangleFeature::kFace) {
     // Inside the face the signed distance is n·(query - point) and its gradient n.
     out.signed_distance = out.normal.dot(diff);
     out.gradient = out.normal;
@@ -125,35 +91,125 @@ ClosestPoint finish(const MeshIndex::Impl& impl, const QueryState& s) {
   return out;
 }
 
-ClosestPoint queryOne(const MeshIndex::Impl& impl, const Eigen::Vector3d& query, double max_distance) {
-  if (!query.allFinite() || std::isnan(max_distance) || max_distance < 0.0) return {};
-  QueryState state{&impl, query - impl.origin, std::numeric_limits<double>::infinity(), RTC_INVALID_GEOMETRY_ID, {}};
-  RTCPointQuery q;
-  q.x = static_cast<float>(state.query.x());
-  q.y = static_cast<float>(state.query.y());
-  q.z = static_cast<float>(state.query.z());
-  q.time = 0.0f;
-  q.radius = std::isfinite(max_distance) && max_distance < 1e30
-                 ? static_cast<float>(max_distance) * (1.0f + 1e-6f) + impl.slack
-                 : std::numeric_limits<float>::infinity();
-  RTCPointQueryContext context;
-  rtcInitPointQueryContext(&context);
-  rtcPointQuery(impl.scene, &q, &context, pointQueryCallback, &state);
-  if (state.best_triangle != RTC_INVALID_GEOMETRY_ID && std::sqrt(state.best_d2) > max_distance) return {};
-  return finish(impl, state);
+enum class Radius { kLimit, kHint };
+
+// One query. kLimit: nothing beyond `radius` is found. kHint: `radius` is
+// where to look first; found nothing there, look everywhere. `retried`
+// counts the second searches.
+ClosestPoint queryOne(const MeshIndex::Impl& impl, const Eigen::Vector3d& query, double radius, Radius use,
+                      std::size_t* retried = nullptr) {
+  if (!query.allFinite()) return {};
+  if (use == Radius::kHint && !(radius >= 0.0)) radius = std::numeric_limits<double>::infinity();
+  if (std::isnan(radius) || radius < 0.0) return {};
+  const Eigen::Vector3d q = query - impl.origin;
+  NearestTriangle n = impl.search->nearest(q, radius);
+  // The search guarantees its answer only within the radius (a triangle it
+  // met beyond it need not be the nearest one).
+  if (n.found() && std::sqrt(n.d2) <= radius) return finish(impl, q, n);
+  if (use == Radius::kLimit || !std::isfinite(radius)) return {};
+  if (retried) ++*retried;
+  n = impl.search->nearest(q, std::numeric_limits<double>::infinity());
+  return n.found() ? finish(impl, q, n) : ClosestPoint{};
+}
+
+void runBatch(const MeshIndex::Impl& impl, const std::vector<Eigen::Vector3d>& queries,
+              const std::vector<double>& radius, Radius use, std::vector<ClosestPoint>& out, int threads,
+              std::atomic<std::size_t>& retried) {
+  if (!radius.empty() && radius.size() != queries.size())
+    throw std::invalid_argument("mesh index: " + std::to_string(radius.size()) + (use == Radius::kHint ? " hints" : " bounds") +
+                                " for " + std::to_string(queries.size()) + " queries");
+  out.resize(queries.size());
+  const auto run = [&] {
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, queries.size(), 256),
+                      [&](const tbb::blocked_range<std::size_t>& r) {
+                        std::size_t again = 0;
+                        for (std::size_t i = r.begin(); i != r.end(); ++i)
+                          out[i] = queryOne(impl, queries[i],
+                                            radius.empty() ? std::numeric_limits<double>::infinity() : radius[i], use,
+                                            &again);
+                        if (again) retried += again;
+                      });
+  };
+  if (threads <= 0) {
+    run();
+  } else {
+    tbb::task_arena arena(threads);
+    arena.execute(run);
+  }
+}
+
+// Spreads the low 21 bits of x to every third bit (for a 63-bit Morton code).
+std::uint64_t spreadBits(std::uint64_t x) {
+  x &= 0x1fffff;
+  x = (x | x << 32) & 0x1f00000000ffffULL;
+  x = (x | x << 16) & 0x1f0000ff0000ffULL;
+  x = (x | x << 8) & 0x100f00f00f00f00fULL;
+  x = (x | x << 4) & 0x10c30c30c30c30c3ULL;
+  x = (x | x << 2) & 0x1249249249249249ULL;
+  return x;
+}
+
+// The internal order: triangles sorted by the Morton code of their centroid
+// (a Z-order curve through the bounding box), vertices by first use. The
+// triangles a query meets then sit next to each other in memory instead of
+// across the file's order, which cuts the cache misses of the per-candidate
+// test and of the answer's normals (on the 1M-triangle phantom, sweep-order
+// queries on one thread ran about a quarter faster). Only ties between
+// equally near triangles depend on the order.
+void spatialOrder(const io::Mesh& mesh, const Eigen::Vector3d& lo, const Eigen::Vector3d& hi,
+                  MeshIndex::Impl& impl) {
+  const std::size_t nt = mesh.triangles.size();
+  const Eigen::Vector3d scale = (hi - lo).cwiseMax(1e-300).cwiseInverse() * double((1u << 21) - 1);
+  std::vector<std::pair<std::uint64_t, std::uint32_t>> keys(nt);
+  for (std::size_t t = 0; t < nt; ++t) {
+    const auto& tri = mesh.triangles[t];
+    const Eigen::Vector3d c = (mesh.vertices[static_cast<std::size_t>(tri[0])] +
+                               mesh.vertices[static_cast<std::size_t>(tri[1])] +
+                               mesh.vertices[static_cast<std::size_t>(tri[2])]) / 3.0;
+    const Eigen::Vector3d u = ((c - lo).cwiseProduct(scale)).cwiseMax(0.0);
+    keys[t] = {spreadBits(static_cast<std::uint64_t>(u.x())) | spreadBits(static_cast<std::uint64_t>(u.y())) << 1 |
+                   spreadBits(static_cast<std::uint64_t>(u.z())) << 2,
+               static_cast<std::uint32_t>(t)};
+  }
+  std::sort(keys.begin(), keys.end());
+  impl.original_triangle.resize(nt);
+  impl.internal_triangle.resize(nt);
+  impl.mesh.triangles.resize(nt);
+  std::vector<int> vertex_map(mesh.vertices.size(), -1);
+  impl.mesh.vertices.clear();
+  for (std::size_t t = 0; t < nt; ++t) {
+    const std::uint32_t original = keys[t].second;
+    impl.original_triangle[t] = original;
+    impl.internal_triangle[original] = static_cast<std::uint32_t>(t);
+    for (int k = 0; k < 3; ++k) {
+      const auto v = static_cast<std::size_t>(mesh.triangles[original][k]);
+      if (vertex_map[v] < 0) {
+        vertex_map[v] = static_cast<int>(impl.mesh.vertices.size());
+        impl.mesh.vertices.push_back(mesh.vertices[v] - impl.origin);
+      }
+      impl.mesh.triangles[t][k] = vertex_map[v];
+    }
+  }
+  impl.mesh.corners.resize(nt);
+  for (std::size_t t = 0; t < nt; ++t) {
+    const auto& tri = impl.mesh.triangles[t];
+    impl.mesh.corners[t] = {impl.mesh.vertices[static_cast<std::size_t>(tri[0])],
+                            impl.mesh.vertices[static_cast<std::size_t>(tri[1])],
+                            impl.mesh.vertices[static_cast<std::size_t>(tri[2])]};
+  }
 }
 
 void buildTopology(MeshIndex::Impl& impl) {
-  const std::size_t nt = impl.triangles.size(), nv = impl.vertices.size();
+  const std::size_t nt = impl.mesh.triangles.size(), nv = impl.mesh.vertices.size();
   impl.face_normal.resize(nt);
   impl.face_area.resize(nt);
   impl.vertex_normal.assign(nv, Eigen::Vector3d::Zero());
   double volume = 0.0;
   for (std::size_t t = 0; t < nt; ++t) {
-    const auto& tri = impl.triangles[t];
-    const Eigen::Vector3d& a = impl.vertices[static_cast<std::size_t>(tri[0])];
-    const Eigen::Vector3d& b = impl.vertices[static_cast<std::size_t>(tri[1])];
-    const Eigen::Vector3d& c = impl.vertices[static_cast<std::size_t>(tri[2])];
+    const auto& tri = impl.mesh.triangles[t];
+    const Eigen::Vector3d& a = impl.mesh.vertices[static_cast<std::size_t>(tri[0])];
+    const Eigen::Vector3d& b = impl.mesh.vertices[static_cast<std::size_t>(tri[1])];
+    const Eigen::Vector3d& c = impl.mesh.vertices[static_cast<std::size_t>(tri[2])];
     const Eigen::Vector3d n2 = (b - a).cross(c - a);
     const double len = n2.norm();
     impl.face_area[t] = 0.5 * len;
@@ -176,8 +232,8 @@ void buildTopology(MeshIndex::Impl& impl) {
   edges.reserve(3 * nt);
   for (std::size_t t = 0; t < nt; ++t)
     for (int e = 0; e < 3; ++e) {
-      const auto i = static_cast<std::uint64_t>(impl.triangles[t][e]);
-      const auto j = static_cast<std::uint64_t>(impl.triangles[t][(e + 1) % 3]);
+      const auto i = static_cast<std::uint64_t>(impl.mesh.triangles[t][e]);
+      const auto j = static_cast<std::uint64_t>(impl.mesh.triangles[t][(e + 1) % 3]);
       edges.push_back({(std::min(i, j) << 32) | std::max(i, j), 3 * t + static_cast<std::uint64_t>(e)});
     }
   std::sort(edges.begin(), edges.end(),
@@ -211,7 +267,7 @@ void buildTopology(MeshIndex::Impl& impl) {
 
 }  // namespace
 
-MeshIndex::MeshIndex(const io::Mesh& mesh) : impl_(std::make_unique<Impl>()) {
+MeshIndex::MeshIndex(const io::Mesh& mesh, const MeshIndexOptions& options) : impl_(std::make_unique<Impl>()) {
   if (mesh.triangles.empty()) throw std::invalid_argument("mesh index: the mesh has no triangles");
   if (mesh.vertices.size() >= (std::size_t{1} << 32) || mesh.triangles.size() >= (std::size_t{1} << 32))
     throw std::invalid_argument("mesh index: more than 2^32 vertices or triangles");
@@ -226,36 +282,20 @@ MeshIndex::MeshIndex(const io::Mesh& mesh) : impl_(std::make_unique<Impl>()) {
   for (const auto& t : mesh.triangles)
     for (int k = 0; k < 3; ++k)
       if (t[k] < 0 || t[k] >= nv) throw std::invalid_argument("mesh index: a triangle index is out of range");
+  impl.backend = options.backend.value_or(meshIndexBackendAvailable(MeshIndexBackend::kEmbree) ? MeshIndexBackend::kEmbree
+                                                                                               : MeshIndexBackend::kVtk);
+  if (!meshIndexBackendAvailable(impl.backend))
+    throw std::invalid_argument(std::string("mesh index: this build has no ") + meshIndexBackendName(impl.backend) +
+                                " backend");
   impl.origin = 0.5 * (lo + hi);
-  impl.vertices.reserve(mesh.vertices.size());
-  for (const auto& v : mesh.vertices) impl.vertices.push_back(v - impl.origin);
-  impl.triangles = mesh.triangles;
-  impl.slack = static_cast<float>(1e-5 * std::max(1.0, (hi - lo).norm()));
+  impl.mesh.vertices.reserve(mesh.vertices.size());
+  spatialOrder(mesh, lo, hi, impl);
+  impl.mesh.extent = std::max(1.0, (hi - lo).norm());
   buildTopology(impl);
-
-  impl.device = rtcNewDevice(nullptr);
-  if (!impl.device) throw std::runtime_error("mesh index: Embree device could not be created");
-  impl.scene = rtcNewScene(impl.device);
-  rtcSetSceneBuildQuality(impl.scene, RTC_BUILD_QUALITY_MEDIUM);
-  RTCGeometry geom = rtcNewGeometry(impl.device, RTC_GEOMETRY_TYPE_TRIANGLE);
-  auto* vb = static_cast<float*>(rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3,
-                                                         3 * sizeof(float), impl.vertices.size()));
-  auto* ib = static_cast<unsigned*>(rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3,
-                                                            3 * sizeof(unsigned), impl.triangles.size()));
-  if (!vb || !ib) {
-    rtcReleaseGeometry(geom);
-    throw std::runtime_error("mesh index: Embree could not allocate the mesh buffers");
-  }
-  for (std::size_t i = 0; i < impl.vertices.size(); ++i)
-    for (int k = 0; k < 3; ++k) vb[3 * i + static_cast<std::size_t>(k)] = static_cast<float>(impl.vertices[i][k]);
-  for (std::size_t i = 0; i < impl.triangles.size(); ++i)
-    for (int k = 0; k < 3; ++k) ib[3 * i + static_cast<std::size_t>(k)] = static_cast<unsigned>(impl.triangles[i][k]);
-  rtcCommitGeometry(geom);
-  rtcAttachGeometry(impl.scene, geom);
-  rtcReleaseGeometry(geom);
-  rtcCommitScene(impl.scene);
-  if (rtcGetDeviceError(impl.device) != RTC_ERROR_NONE)
-    throw std::runtime_error("mesh index: Embree could not build the BVH");
+#if PIVOTAL_HAVE_EMBREE
+  if (impl.backend == MeshIndexBackend::kEmbree) impl.search = detail::makeEmbreeSearch(impl.mesh);
+#endif
+  if (!impl.search) impl.search = detail::makeVtkSearch(impl.mesh);
 }
 
 MeshIndex::~MeshIndex() = default;
@@ -263,40 +303,54 @@ MeshIndex::MeshIndex(MeshIndex&&) noexcept = default;
 MeshIndex& MeshIndex::operator=(MeshIndex&&) noexcept = default;
 
 ClosestPoint MeshIndex::closest(const Eigen::Vector3d& query, double max_distance) const {
-  return queryOne(*impl_, query, max_distance);
+  return queryOne(*impl_, query, max_distance, Radius::kLimit);
 }
 
 void MeshIndex::closest(const std::vector<Eigen::Vector3d>& queries, const std::vector<double>& max_distance,
                         std::vector<ClosestPoint>& out, int threads) const {
-  if (!max_distance.empty() && max_distance.size() != queries.size())
-    throw std::invalid_argument("mesh index: " + std::to_string(max_distance.size()) + " bounds for " +
-                                std::to_string(queries.size()) + " queries");
-  out.resize(queries.size());
-  const auto run = [&] {
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, queries.size(), 256),
-                      [&](const tbb::blocked_range<std::size_t>& r) {
-                        for (std::size_t i = r.begin(); i != r.end(); ++i)
-                          out[i] = queryOne(*impl_, queries[i],
-                                            max_distance.empty() ? std::numeric_limits<double>::infinity()
-                                                                 : max_distance[i]);
-                      });
-  };
-  if (threads <= 0) {
-    run();
-  } else {
-    tbb::task_arena arena(threads);
-    arena.execute(run);
-  }
+  std::atomic<std::size_t> retried{0};
+  runBatch(*impl_, queries, max_distance, Radius::kLimit, out, threads, retried);
 }
 
-std::size_t MeshIndex::triangleCount() const { return impl_->triangles.size(); }
+std::size_t MeshIndex::closestWithHints(const std::vector<Eigen::Vector3d>& queries, const std::vector<double>& hints,
+                                        std::vector<ClosestPoint>& out, int threads) const {
+  std::atomic<std::size_t> retried{0};
+  runBatch(*impl_, queries, hints, Radius::kHint, out, threads, retried);
+  return retried.load();
+}
+
+std::size_t MeshIndex::triangleCount() const { return impl_->mesh.triangles.size(); }
 bool MeshIndex::closed() const { return impl_->closed; }
 bool MeshIndex::flippedWinding() const { return impl_->flipped; }
 Eigen::Vector3d MeshIndex::vertex(std::size_t triangle, int corner) const {
-  return impl_->vertices[static_cast<std::size_t>(impl_->triangles.at(triangle)[corner])] + impl_->origin;
+  const std::size_t t = impl_->internal_triangle.at(triangle);
+  return impl_->mesh.vertices[static_cast<std::size_t>(impl_->mesh.triangles[t][corner])] + impl_->origin;
 }
-Eigen::Vector3d MeshIndex::faceNormal(std::size_t triangle) const { return impl_->face_normal.at(triangle); }
-double MeshIndex::triangleArea(std::size_t triangle) const { return impl_->face_area.at(triangle); }
-const char* MeshIndex::backend() { return "embree 3"; }
+Eigen::Vector3d MeshIndex::faceNormal(std::size_t triangle) const {
+  return impl_->face_normal[impl_->internal_triangle.at(triangle)];
+}
+double MeshIndex::triangleArea(std::size_t triangle) const {
+  return impl_->face_area[impl_->internal_triangle.at(triangle)];
+}
+MeshIndexBackend MeshIndex::backend() const { return impl_->backend; }
+
+const char* meshIndexBackendName(MeshIndexBackend backend) {
+  return backend == MeshIndexBackend::kEmbree ? "embree" : "vtk";
+}
+
+std::optional<MeshIndexBackend> parseMeshIndexBackend(const std::string& name) {
+  if (name == "embree") return MeshIndexBackend::kEmbree;
+  if (name == "vtk") return MeshIndexBackend::kVtk;
+  return std::nullopt;
+}
+
+bool meshIndexBackendAvailable(MeshIndexBackend backend) {
+#if PIVOTAL_HAVE_EMBREE
+  (void)backend;
+  return true;
+#else
+  return backend == MeshIndexBackend::kVtk;
+#endif
+}
 
 }  // namespace pivotal::pipeline

@@ -41,9 +41,12 @@ class IcpState {
   IcpState(const MeshIndex& mesh, const std::vector<Eigen::Vector3d>& points,
            const SurfaceRegistrationSettings& settings, const std::vector<LandmarkPair>& landmarks);
 
-  /// Correspondences, residuals and weights of `subset` under T.
+  /// Correspondences, residuals and weights of `subset` under T. `bounds`
+  /// (one per subset point; null: unbounded) are limits beyond which nothing
+  /// is found, or with `hints` where each search starts (MeshIndex::
+  /// closestWithHints: the answer is the closest point either way).
   void evaluate(const Eigen::Isometry3d& T, const std::vector<std::size_t>& subset, const std::vector<double>* bounds,
-                Residuals& r, double scale_floor = 0.0) const;
+                bool hints, Residuals& r, double scale_floor = 0.0) const;
   [[nodiscard]] Normal normalEquations(const Residuals& r) const;
   void landmarkTerms(const Eigen::Isometry3d& T, const Eigen::Vector3d& c, Eigen::Matrix<double, 6, 6>& H,
                      Eigen::Matrix<double, 6, 1>& b) const;

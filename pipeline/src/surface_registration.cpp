@@ -64,10 +64,14 @@ IcpState::IcpState(const MeshIndex& mesh, const std::vector<Eigen::Vector3d>& po
     : mesh_(mesh), points_(points), s_(settings), landmarks_(landmarks), open_(!mesh.closed()) {}
 
 void IcpState::evaluate(const Eigen::Isometry3d& T, const std::vector<std::size_t>& subset,
-                        const std::vector<double>* bounds, Residuals& r, double scale_floor) const {
+                        const std::vector<double>* bounds, bool hints, Residuals& r, double scale_floor) const {
   r.query.resize(subset.size());
   for (std::size_t j = 0; j < subset.size(); ++j) r.query[j] = T * points_[subset[j]];
-  mesh_.closest(r.query, bounds ? *bounds : std::vector<double>{}, r.closest, s_.threads);
+  static const std::vector<double> kNone;
+  if (hints)
+    mesh_.closestWithHints(r.query, bounds ? *bounds : kNone, r.closest, s_.threads);
+  else
+    mesh_.closest(r.query, bounds ? *bounds : kNone, r.closest, s_.threads);
   r.e.assign(subset.size(), std::numeric_limits<double>::quiet_NaN());
   r.w.assign(subset.size(), 0.0);
   std::vector<double> abs_e;
@@ -187,12 +191,13 @@ LevelOutcome IcpState::runLevel(Eigen::Isometry3d& T, const std::vector<std::siz
                                                                   : std::numeric_limits<double>::infinity();
   std::vector<double> bounds(subset.size(), first_bound);
   bool bounded = std::isfinite(first_bound);
+  bool hints = false;  // the first bound is a limit, the later ones hints
   const double min_rot = s_.min_rotation_change_deg * 3.14159265358979323846 / 180.0;
   for (int it = 0; it < max_iterations; ++it) {
     // Annealed kernel: wide at first so that a wrong early correspondence is
     // not locked in, narrowing geometrically to the data's robust scale.
     const double floor = anneal_start_mm * std::pow(s_.anneal_factor, it);
-    evaluate(T, subset, bounded ? &bounds : nullptr, r, floor);
+    evaluate(T, subset, bounded ? &bounds : nullptr, hints, r, floor);
     const bool annealed = r.kernel_scale <= r.scale;
     const Normal n = normalEquations(r);
     if (n.used < 6) {
@@ -219,22 +224,23 @@ LevelOutcome IcpState::runLevel(Eigen::Isometry3d& T, const std::vector<std::siz
     step.translation() = n.centroid - R * n.centroid + t;
     T = step * T;
     ++out.iterations;
-    // Bounds for the next search: a point that moved by m is at most its
-    // previous distance + m from the surface (plus float slack).
+    // Hints for the next search: a point that moved by m is at most its
+    // previous distance + m from the surface (plus float slack), so the
+    // search rarely needs to look farther (when it does, it does).
     bounds.resize(subset.size());
     for (std::size_t j = 0; j < subset.size(); ++j) {
       const double move = angle * (r.query[j] - n.centroid).norm() + t.norm();
       bounds[j] = r.closest[j].found() ? r.closest[j].distance + 1.01 * move + 1e-6
                                        : std::numeric_limits<double>::infinity();
     }
-    bounded = true;
+    bounded = hints = true;
     if (annealed && angle < min_rot && t.norm() < s_.min_translation_change_mm) {
       out.converged = true;
-      evaluate(T, subset, &bounds, r);
+      evaluate(T, subset, &bounds, hints, r);
       return out;
     }
   }
-  evaluate(T, subset, bounded ? &bounds : nullptr, r);
+  evaluate(T, subset, bounded ? &bounds : nullptr, hints, r);
   return out;
 }
 
@@ -302,7 +308,7 @@ SurfaceRegistrationResult registerSurface(const MeshIndex& mesh, const std::vect
   // The whole sweep at the final transform: statistics, covariance, weak directions.
   const auto all = detail::spreadSubset(points_reference.size(), 0);
   if (last_count != all.size()) {
-    icp.evaluate(T, all, nullptr, r);
+    icp.evaluate(T, all, nullptr, false, r);
   } else {
     // The finest level was the whole sweep, evaluated at T already: only the
     // points its bounded search did not reach need an unbounded one (they

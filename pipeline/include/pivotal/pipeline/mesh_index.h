@@ -2,8 +2,12 @@
 // Exact closest points on a triangle mesh: the correspondence search of the
 // surface registration and every point-to-mesh distance pivotal reports.
 // The answer is on the triangles (face, edge or vertex), never snapped to the
-// nearest vertex. The BVH is Embree 3's (rtcPointQuery), hidden behind a pimpl
-// so that no Embree header reaches the users of this one.
+// nearest vertex. Two BVH libraries can answer, chosen at run time: Embree 3's
+// rtcPointQuery (the default, and the fast one) and VTK's
+// vtkStaticCellLocator (the fallback, and the only one in a build without
+// Embree). Both sit behind a pimpl, so no Embree or VTK header reaches the
+// users of this one, and both return the same exact closest points: the
+// distance to each candidate triangle is pivotal's own double-precision test.
 //
 // Signed distance: positive on the side the surface normal points to,
 // negative behind it. The sign comes from the angle-weighted pseudo-normal of
@@ -21,6 +25,8 @@
 #include <cstdint>
 #include <limits>
 #include <memory>
+#include <optional>
+#include <string>
 #include <vector>
 
 #include "pivotal/io/mesh_io.h"
@@ -40,12 +46,31 @@ struct ClosestPoint {
   [[nodiscard]] bool found() const { return triangle >= 0; }
 };
 
+/// The BVH library behind a MeshIndex.
+enum class MeshIndexBackend {
+  kEmbree,  ///< Embree 3, rtcPointQuery
+  kVtk,     ///< VTK 9, vtkStaticCellLocator::FindClosestPointWithinRadius
+};
+
+/// "embree" or "vtk" (the names `--mesh-index` takes).
+const char* meshIndexBackendName(MeshIndexBackend backend);
+/// The backend named `name` ("embree", "vtk"); nullopt for any other name.
+std::optional<MeshIndexBackend> parseMeshIndexBackend(const std::string& name);
+/// Whether this build has the backend (VTK always; Embree when CMake found it).
+bool meshIndexBackendAvailable(MeshIndexBackend backend);
+
+struct MeshIndexOptions {
+  /// Which library builds and searches the BVH; nullopt: Embree when this
+  /// build has it, else VTK.
+  std::optional<MeshIndexBackend> backend;
+};
+
 class MeshIndex {
  public:
   /// Builds the BVH (copies what it needs; `mesh` may go away afterwards).
   /// Throws std::invalid_argument for a mesh without triangles or with
-  /// indices out of range.
-  explicit MeshIndex(const io::Mesh& mesh);
+  /// indices out of range, or for a backend this build does not have.
+  explicit MeshIndex(const io::Mesh& mesh, const MeshIndexOptions& options = {});
   ~MeshIndex();
   MeshIndex(MeshIndex&&) noexcept;
   MeshIndex& operator=(MeshIndex&&) noexcept;
@@ -58,11 +83,21 @@ class MeshIndex {
                                      double max_distance = std::numeric_limits<double>::infinity()) const;
 
   /// Batch query, run in parallel over `threads` threads (0: all cores).
-  /// `max_distance` empty: unbounded; else one bound per query (a bound from
-  /// the previous correspondence makes the search cheap: a point that moved
-  /// by m cannot be farther than its previous distance + m).
+  /// `max_distance` empty: unbounded; else one bound per query, beyond which
+  /// nothing is found.
   void closest(const std::vector<Eigen::Vector3d>& queries, const std::vector<double>& max_distance,
                std::vector<ClosestPoint>& out, int threads = 0) const;
+
+  /// Batch query with one search-radius hint per query (`hints` empty: none).
+  /// The search first looks within the hint; when nothing lies there, it
+  /// searches again unbounded. Every answer is therefore the closest point an
+  /// unbounded query gives, and a hint that bounds the distance makes it
+  /// cheap: a point that moved by m since its previous correspondence, d
+  /// away, is at most d + m from the surface (what ICP knows). A NaN,
+  /// negative or infinite hint means unbounded. Returns how many queries
+  /// found nothing within their hint and were searched again.
+  std::size_t closestWithHints(const std::vector<Eigen::Vector3d>& queries, const std::vector<double>& hints,
+                               std::vector<ClosestPoint>& out, int threads = 0) const;
 
   [[nodiscard]] std::size_t triangleCount() const;
   /// Every edge shared by exactly two triangles.
@@ -73,8 +108,8 @@ class MeshIndex {
   [[nodiscard]] Eigen::Vector3d vertex(std::size_t triangle, int corner) const;
   [[nodiscard]] Eigen::Vector3d faceNormal(std::size_t triangle) const;
   [[nodiscard]] double triangleArea(std::size_t triangle) const;
-  /// Which BVH library answers the queries ("embree 3").
-  static const char* backend();
+  /// Which BVH library answers the queries.
+  [[nodiscard]] MeshIndexBackend backend() const;
 
   struct Impl;  ///< defined in mesh_index.cpp only
 

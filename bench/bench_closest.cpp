@@ -1,0 +1,144 @@
+// Closest-point queries per second on a 1M-triangle mesh with 2 threads, by
+// wall-clock time (UseRealTime: items/s is queries over the batch's wall
+// time, both threads together), for each mesh-index backend:
+// - sweep order, each search radius hinted as ICP hints it
+//   (MeshIndex::closestWithHints): the distance at the previous iteration's
+//   pose plus how far the point moved since;
+// - sweep order, unbounded;
+// - random order, unbounded (the reference row: no coherence, no bound).
+// Plus the index build. The mesh is the procedural phantom at 1.0M triangles
+// (120 × 84 × 60 mm, edges about 0.3 mm); the queries are 2·10⁵ points of
+// 1 000 strokes of 200 points 0.3 mm apart over the surface, 0.1 mm noise
+// per axis, as a digitized sweep.
+
+#include <benchmark/benchmark.h>
+
+#include <algorithm>
+#include <random>
+#include <vector>
+
+#include "pivotal/pipeline/mesh_index.h"
+#include "pivotal/pipeline/simulate_session.h"
+#include "simulate_mesh.h"
+
+namespace {
+
+using namespace pivotal;
+using pipeline::MeshIndex;
+using pipeline::MeshIndexBackend;
+
+constexpr int kThreads = 2;
+
+struct QueryScene {
+  io::Mesh mesh;
+  std::vector<Eigen::Vector3d> sweep, random;
+  std::vector<double> bounds;  // per sweep point
+};
+
+const QueryScene& queryScene() {
+  static const QueryScene q = [] {
+    QueryScene s;
+    s.mesh = pipeline::makePhantomMesh(700, 715);  // 1.0M triangles
+    const pipeline::detail::MeshGeometry geo(s.mesh);
+    const MeshIndex index(s.mesh);
+    std::mt19937_64 rng(3);
+    std::normal_distribution<double> g(0.0, 1.0);
+    // Strokes over the surface: step 0.3 mm along the tangent plane, back
+    // onto the surface through its closest point, then the noise.
+    for (int stroke = 0; stroke < 1000; ++stroke) {
+      const auto start = geo.sample(rng);
+      Eigen::Vector3d p = start.point, n = start.normal;
+      Eigen::Vector3d dir = n.unitOrthogonal();
+      for (int i = 0; i < 200; ++i) {
+        const double turn = 0.2 * g(rng);
+        dir = Eigen::AngleAxisd(turn, n) * dir;
+        dir = (dir - dir.dot(n) * n).normalized();
+        const auto c = index.closest(p + 0.3 * dir);
+        p = c.point;
+        n = c.normal;
+        const double a = g(rng), b = g(rng), e = g(rng);
+        s.sweep.push_back(p + 0.1 * Eigen::Vector3d(a, b, e));
+      }
+    }
+    s.random = s.sweep;
+    std::shuffle(s.random.begin(), s.random.end(), rng);
+    // The previous ICP iteration: the sweep 0.05° and 0.05 mm away (a step
+    // near convergence). A point that moved by m from where it was d away from
+    // the surface is at most d + m away now: that is its bound.
+    Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+    for (const auto& p : s.sweep) centroid += p;
+    centroid /= static_cast<double>(s.sweep.size());
+    Eigen::Isometry3d step = Eigen::Isometry3d::Identity();
+    step.linear() = Eigen::AngleAxisd(0.05 * 3.14159265358979323846 / 180.0, Eigen::Vector3d(1, 2, 3).normalized())
+                        .toRotationMatrix();
+    step.translation() = centroid - step.linear() * centroid + Eigen::Vector3d(0.03, -0.04, 0.0);
+    std::vector<Eigen::Vector3d> previous;
+    for (const auto& p : s.sweep) previous.push_back(step * p);
+    std::vector<pipeline::ClosestPoint> out;
+    index.closest(previous, {}, out, kThreads);
+    for (std::size_t i = 0; i < previous.size(); ++i)
+      s.bounds.push_back(out[i].distance + (previous[i] - s.sweep[i]).norm() + 1e-6);
+    return s;
+  }();
+  return q;
+}
+
+MeshIndexBackend backendArg(std::int64_t a) { return a == 0 ? MeshIndexBackend::kEmbree : MeshIndexBackend::kVtk; }
+
+const MeshIndex& index(MeshIndexBackend backend) {
+  if (backend == MeshIndexBackend::kEmbree) {
+    static const MeshIndex embree(queryScene().mesh, {MeshIndexBackend::kEmbree});
+    return embree;
+  }
+  static const MeshIndex vtk(queryScene().mesh, {MeshIndexBackend::kVtk});
+  return vtk;
+}
+
+// Args: backend (0 Embree, 1 VTK), order (0 sweep, 1 random), hinted (0, 1),
+// threads.
+void BM_Closest1M(benchmark::State& state) {
+  const QueryScene& q = queryScene();
+  const MeshIndexBackend backend = backendArg(state.range(0));
+  const bool random = state.range(1) == 1, bounded = state.range(2) == 1;
+  const int threads = static_cast<int>(state.range(3));
+  const MeshIndex& idx = index(backend);
+  const auto& queries = random ? q.random : q.sweep;
+  const std::vector<double> none;
+  std::vector<pipeline::ClosestPoint> out;
+  std::size_t retried = 0;
+  for (auto _ : state) {
+    retried = idx.closestWithHints(queries, bounded ? q.bounds : none, out, threads);
+    benchmark::DoNotOptimize(out.data());
+  }
+  state.counters["searched_again"] = static_cast<double>(retried);
+  state.SetItemsProcessed(state.iterations() * static_cast<std::int64_t>(queries.size()));
+  state.SetLabel(std::string(pipeline::meshIndexBackendName(backend)) + (random ? ", random order" : ", sweep order") +
+                 (bounded ? ", hint: previous distance + motion" : ", unbounded") + ", " + std::to_string(threads) +
+                 (threads == 1 ? " thread" : " threads"));
+}
+BENCHMARK(BM_Closest1M)
+    ->Args({0, 0, 1, kThreads})
+    ->Args({0, 0, 0, kThreads})
+    ->Args({0, 1, 0, kThreads})
+    ->Args({0, 0, 1, 1})
+    ->Args({1, 0, 1, kThreads})
+    ->Args({1, 0, 0, kThreads})
+    ->Args({1, 1, 0, kThreads})
+    ->Args({1, 0, 1, 1})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+
+void BM_IndexBuild1M(benchmark::State& state) {
+  const QueryScene& q = queryScene();
+  const MeshIndexBackend backend = backendArg(state.range(0));
+  for (auto _ : state) {
+    const MeshIndex built(q.mesh, {backend});
+    benchmark::DoNotOptimize(&built);
+  }
+  state.SetLabel(pipeline::meshIndexBackendName(backend));
+}
+BENCHMARK(BM_IndexBuild1M)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(2);
+
+}  // namespace
+
+BENCHMARK_MAIN();

@@ -1,0 +1,111 @@
+// The Embree 3 backend of MeshIndex: rtcPointQuery walks Embree's BVH (built
+// from float copies of the vertices) and hands every triangle whose leaf
+// meets the query sphere to a callback, which runs pivotal's exact double
+// test and shrinks the sphere to the best distance so far.
+#include <embree3/rtcore.h>
+
+#include <cmath>
+#include <stdexcept>
+
+#include "mesh_index_search.h"
+
+namespace pivotal::pipeline::detail {
+namespace {
+
+class EmbreeSearch final : public TriangleSearch {
+ public:
+  explicit EmbreeSearch(const SearchMesh& mesh);
+  ~EmbreeSearch() override {
+    if (scene_) rtcReleaseScene(scene_);
+    if (device_) rtcReleaseDevice(device_);
+  }
+  EmbreeSearch(const EmbreeSearch&) = delete;
+  EmbreeSearch& operator=(const EmbreeSearch&) = delete;
+
+  [[nodiscard]] NearestTriangle nearest(const Eigen::Vector3d& q, double radius) const override;
+
+ private:
+  const SearchMesh& mesh_;
+  // Added to every search radius: Embree's node bounds come from float
+  // vertices, which lie up to a few ulps away from the double ones.
+  float slack_ = 0.0f;
+  RTCDevice device_ = nullptr;
+  RTCScene scene_ = nullptr;
+};
+
+struct QueryState {
+  const SearchMesh* mesh;
+  Eigen::Vector3d query;
+  float slack;
+  NearestTriangle best;
+};
+
+// Embree calls this for every triangle whose BVH node meets the query sphere;
+// it computes the exact distance and shrinks the sphere to it.
+bool pointQueryCallback(RTCPointQueryFunctionArguments* args) {
+  auto* state = static_cast<QueryState*>(args->userPtr);
+  const TriangleClosest hit = closestOn(*state->mesh, args->primID, state->query);
+  const double d2 = (hit.point - state->query).squaredNorm();
+  NearestTriangle& best = state->best;
+  if (d2 < best.d2 || (d2 == best.d2 && args->primID < best.triangle)) {
+    best.d2 = d2;
+    best.triangle = args->primID;
+    best.hit = hit;
+    const float r = static_cast<float>(std::sqrt(d2)) * (1.0f + 1e-6f) + state->slack;
+    if (r < args->query->radius) {
+      args->query->radius = r;
+      return true;
+    }
+  }
+  return false;
+}
+
+EmbreeSearch::EmbreeSearch(const SearchMesh& mesh) : mesh_(mesh) {
+  slack_ = static_cast<float>(1e-5 * mesh.extent);
+  device_ = rtcNewDevice(nullptr);
+  if (!device_) throw std::runtime_error("mesh index: Embree device could not be created");
+  scene_ = rtcNewScene(device_);
+  // Medium: on the 1M-triangle phantom, high quality (spatial splits) took
+  // twice as long to build and answered no faster; the compact layout and
+  // low quality gained nothing either.
+  rtcSetSceneBuildQuality(scene_, RTC_BUILD_QUALITY_MEDIUM);
+  RTCGeometry geom = rtcNewGeometry(device_, RTC_GEOMETRY_TYPE_TRIANGLE);
+  auto* vb = static_cast<float*>(rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3,
+                                                         3 * sizeof(float), mesh.vertices.size()));
+  auto* ib = static_cast<unsigned*>(rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3,
+                                                            3 * sizeof(unsigned), mesh.triangles.size()));
+  if (!vb || !ib) {
+    rtcReleaseGeometry(geom);
+    throw std::runtime_error("mesh index: Embree could not allocate the mesh buffers");
+  }
+  for (std::size_t i = 0; i < mesh.vertices.size(); ++i)
+    for (int k = 0; k < 3; ++k) vb[3 * i + static_cast<std::size_t>(k)] = static_cast<float>(mesh.vertices[i][k]);
+  for (std::size_t i = 0; i < mesh.triangles.size(); ++i)
+    for (int k = 0; k < 3; ++k) ib[3 * i + static_cast<std::size_t>(k)] = static_cast<unsigned>(mesh.triangles[i][k]);
+  rtcCommitGeometry(geom);
+  rtcAttachGeometry(scene_, geom);
+  rtcReleaseGeometry(geom);
+  rtcCommitScene(scene_);
+  if (rtcGetDeviceError(device_) != RTC_ERROR_NONE) throw std::runtime_error("mesh index: Embree could not build the BVH");
+}
+
+NearestTriangle EmbreeSearch::nearest(const Eigen::Vector3d& q, double radius) const {
+  QueryState state{&mesh_, q, slack_, {}};
+  RTCPointQuery query;
+  query.x = static_cast<float>(q.x());
+  query.y = static_cast<float>(q.y());
+  query.z = static_cast<float>(q.z());
+  query.time = 0.0f;
+  query.radius = std::isfinite(radius) && radius < 1e30 ? static_cast<float>(radius) * (1.0f + 1e-6f) + slack_
+                                                        : std::numeric_limits<float>::infinity();
+  RTCPointQueryContext context;
+  rtcInitPointQueryContext(&context);
+  rtcPointQuery(scene_, &query, &context, pointQueryCallback, &state);
+  return state.best;
+}
+
+}  // namespace
+
+std::unique_ptr<TriangleSearch> makeEmbreeSearch(const SearchMesh& mesh) { return std::make_unique<EmbreeSearch>(mesh); }
+
+}  // namespace pivotal::pipeline::detail
