@@ -57,6 +57,9 @@ int RunRegister(int argc, char** argv) {
   app.add_flag("--landmarks-init-only", "use the landmarks to start the surface registration only, not jointly");
   app.add_flag("--global", in.global_init, "global start (principal axes + short ICPs) even with landmarks or --init");
   app.add_option("--threads", in.surface.threads, "closest-point search threads (0: all cores)")->capture_default_str();
+  std::string mesh_index;
+  app.add_option("--mesh-index", mesh_index, "closest-point BVH: embree (default when built in) or vtk")
+      ->check(CLI::IsMember({"embree", "vtk"}));
   app.add_option("-o,--output", outputs, "outputs by extension: registration .json; ITK transform .tfm/.txt for 3D "
                                          "Slicer; registered landmarks .mrk.json")
       ->required();
@@ -78,6 +81,11 @@ int RunRegister(int argc, char** argv) {
       in.tip_radius_mm = tip_radius;
     }
     if (app.count("--landmarks-init-only") > 0) in.joint = false;
+    if (!mesh_index.empty()) {
+      in.mesh_index = pipeline::parseMeshIndexBackend(mesh_index);
+      if (!pipeline::meshIndexBackendAvailable(*in.mesh_index))
+        throw std::invalid_argument("--mesh-index " + mesh_index + ": this build has no such backend");
+    }
     if (!levels.empty()) {
       in.surface.levels.clear();
       std::stringstream ss(levels);

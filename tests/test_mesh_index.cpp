@@ -9,6 +9,7 @@
 #include <cmath>
 #include <random>
 
+#include "cli_test_util.h"
 #include "pivotal/pipeline/mesh_index.h"
 #include "pivotal/pipeline/simulate_session.h"
 #include "pivotal/pipeline/surface_registration.h"
@@ -310,6 +311,15 @@ TEST(MeshIndex, BackendNames) {
   const MeshIndex index(makePatch(4));
   EXPECT_EQ(index.backend(), meshIndexBackendAvailable(MeshIndexBackend::kEmbree) ? MeshIndexBackend::kEmbree
                                                                                   : MeshIndexBackend::kVtk);
+}
+
+TEST(MeshIndex, RegisterCliNamesTheBackend) {
+  const auto help = test::runPivotal("register --help");
+  EXPECT_EQ(help.code, 0);
+  EXPECT_NE(help.output.find("--mesh-index"), std::string::npos) << help.output;
+  const auto bad = test::runPivotal("register --sweep s.pcd --mesh m.stl --mesh-index octree -o r.json");
+  EXPECT_EQ(bad.code, 2) << bad.output;
+  EXPECT_NE(bad.output.find("octree"), std::string::npos) << bad.output;
 }
 
 }  // namespace

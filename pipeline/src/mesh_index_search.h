@@ -45,8 +45,8 @@ class TriangleSearch {
   virtual ~TriangleSearch() = default;
   /// The nearest triangle to `q` (shifted frame) among those within `radius`
   /// (infinity: all). When the nearest triangle lies within `radius`, it is
-  /// the answer (ties: the lower index); when none does, the answer is
-  /// not found or a triangle beyond `radius`, which the caller discards.
+  /// the answer (ties: either); when none does, the answer is not found or
+  /// a triangle beyond `radius`, which the caller discards.
   /// Safe to call from several threads at once.
   [[nodiscard]] virtual NearestTriangle nearest(const Eigen::Vector3d& q, double radius) const = 0;
 };
@@ -58,7 +58,8 @@ inline TriangleClosest closestOn(const SearchMesh& mesh, std::uint32_t triangle,
 }
 
 /// Build the search over `mesh`, which must outlive it. Throw
-/// std::runtime_error when the library fails or was not built in.
+/// std::runtime_error when the library fails. makeEmbreeSearch exists only
+/// in a build with Embree (PIVOTAL_HAVE_EMBREE).
 std::unique_ptr<TriangleSearch> makeEmbreeSearch(const SearchMesh& mesh);
 std::unique_ptr<TriangleSearch> makeVtkSearch(const SearchMesh& mesh);
 

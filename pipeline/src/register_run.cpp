@@ -85,7 +85,7 @@ void registerSweep(const RegisterInput& input, const io::Mesh& mesh, bool have_t
     // FLE is an RMS 3D error: per axis σ = FLE / √3.
     if (run.landmarks->fle_mm > 0.0) settings.landmark_sigma_mm = run.landmarks->fle_mm / std::sqrt(3.0);
   }
-  const MeshIndex index(mesh);
+  const MeshIndex index(mesh, {input.mesh_index});
   SurfaceRegistrationResult res;
   if (!input.global_init && run.landmarks) {
     res = registerSurface(index, points, run.model_from_reference, settings, pairs);
@@ -200,7 +200,7 @@ RegisterRun runRegistration(const RegisterInput& input) {
       // Digitized landmarks are ball centres, one radius outside the surface
       // the model landmarks lie on: move each model landmark out by the
       // radius along the mesh's outward normal at its closest point.
-      const MeshIndex index(*mesh);
+      const MeshIndex index(*mesh, {input.mesh_index});
       for (LabeledPoint& p : model.points) {
         const ClosestPoint c = index.closest(p.position_mm);
         if (c.found()) p.position_mm = c.point + run.tip_radius_mm * c.gradient;

@@ -38,6 +38,8 @@ struct RegisterInput {
   double tip_radius_mm = std::numeric_limits<double>::quiet_NaN();
   bool global_init = false;  ///< --global: a global start even when landmarks or --init are given
   bool joint = true;         ///< with landmarks and a sweep: register both together (false: landmarks only init)
+  /// --mesh-index: the closest-point backend (nullopt: Embree when built in, else VTK).
+  std::optional<MeshIndexBackend> mesh_index;
 };
 
 struct RegisterRun {
