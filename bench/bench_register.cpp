@@ -1,17 +1,19 @@
 // Surface registration side by side: pivotal's robust point-to-plane ICP on
 // exact closest points (Embree BVH, index build included) against PCL 1.13's
-// IterativeClosestPoint and IterativeClosestPointWithNormals, which get what a
-// PCL user gives them: a dense sampling of the mesh with normals as target.
-// Same 20k-point sweep (0.1 mm noise, one side of the model, like an exposed
+// IterativeClosestPoint and IterativeClosestPointWithNormals and, where CMake
+// found it (PIVOTAL_HAVE_OPEN3D), Open3D 0.16's point-to-plane
+// RegistrationICP. The other libraries get what their users give them: a
+// dense sampling of the mesh with exact normals as the target cloud. Same
+// 20k-point sweep (0.1 mm noise, one side of the model, like an exposed
 // bone), same ≥ 100k-triangle mesh, same initial offset. Counters: error
 // against the true transform (rotation [deg], translation [mm]) and the RMS
 // distance of the registered sweep to the true surface.
 //
 // Also: closest-point queries per second on a 1M-triangle mesh with 2
-// threads, random order unbounded against sweep order with bounded radii (as
-// ICP queries); the success rate from starts out to 45°/45 mm next to PCL's
-// ICP; the global start's success rate. Open3D is not a Debian 12 package
-// installed here (libopen3d-dev), so it is not compared.
+// threads; the success rate from starts out to 45°/45 mm of pivotal, PCL's
+// two ICPs and Open3D from the same starts, and of pivotal started from a
+// landmark registration. The global start (PCA against FPFH) is in
+// bench_global.cpp.
 
 #include <benchmark/benchmark.h>
 
@@ -20,81 +22,54 @@
 
 #include <algorithm>
 #include <cmath>
+#include <memory>
 #include <random>
+#include <string>
 #include <vector>
 
+#include "pivotal/pipeline/landmark_registration.h"
 #include "pivotal/pipeline/mesh_index.h"
 #include "pivotal/pipeline/simulate_session.h"
 #include "pivotal/pipeline/surface_registration.h"
+#include "register_scene.h"
 #include "simulate_mesh.h"
+#ifdef PIVOTAL_HAVE_OPEN3D
+#include "open3d_icp.h"
+#endif
 
 namespace {
 
 using namespace pivotal;
-constexpr double kDeg = 3.14159265358979323846 / 180.0;
+using bench::errors;
+using bench::kDeg;
+using bench::offset;
+using bench::Scene;
 
-struct Scene {
-  io::Mesh mesh;
-  std::vector<Eigen::Vector3d> sweep;        // reference frame, noisy
-  std::vector<Eigen::Vector3d> sweep_clean;  // reference frame, on the surface
-  Eigen::Isometry3d truth = Eigen::Isometry3d::Identity();
+struct PclScene {
+  Scene s;
   pcl::PointCloud<pcl::PointNormal>::Ptr target{new pcl::PointCloud<pcl::PointNormal>};
 };
 
-// 20k sweep points on the +z side of the phantom (normal·z > 0.2), 0.1 mm noise.
-Scene makeScene(int rings, int segments, std::size_t sweep_points, std::size_t target_points, std::uint64_t seed) {
-  Scene s;
-  s.mesh = pipeline::makePhantomMesh(rings, segments);
-  const pipeline::detail::MeshGeometry geo(s.mesh);
-  std::mt19937_64 rng(seed);
-  std::normal_distribution<double> g(0.0, 0.1);
-  s.truth.linear() = Eigen::AngleAxisd(0.8, Eigen::Vector3d(0.3, -0.5, 0.8).normalized()).toRotationMatrix();
-  s.truth.translation() = Eigen::Vector3d(40.0, -25.0, -950.0);
-  const Eigen::Isometry3d reference_from_model = s.truth.inverse();
-  while (s.sweep.size() < sweep_points) {
-    const auto p = geo.sample(rng);
-    if (p.normal.z() < 0.2) continue;
-    const double nx = g(rng), ny = g(rng), nz = g(rng);
-    s.sweep_clean.push_back(reference_from_model * p.point);
-    s.sweep.push_back(reference_from_model * (p.point + Eigen::Vector3d(nx, ny, nz)));
-  }
-  for (std::size_t i = 0; i < target_points; ++i) {
-    const auto p = geo.sample(rng);
+PclScene makeScene(int rings, int segments, std::size_t sweep_points, std::size_t target_points, std::uint64_t seed) {
+  PclScene p;
+  p.s = bench::makeScene(pipeline::makePhantomMesh(rings, segments), bench::benchPose(), sweep_points, target_points,
+                         seed);
+  for (std::size_t i = 0; i < p.s.target_points.size(); ++i) {
     pcl::PointNormal q;
-    q.x = static_cast<float>(p.point.x());
-    q.y = static_cast<float>(p.point.y());
-    q.z = static_cast<float>(p.point.z());
-    q.normal_x = static_cast<float>(p.normal.x());
-    q.normal_y = static_cast<float>(p.normal.y());
-    q.normal_z = static_cast<float>(p.normal.z());
-    s.target->push_back(q);
+    q.x = static_cast<float>(p.s.target_points[i].x());
+    q.y = static_cast<float>(p.s.target_points[i].y());
+    q.z = static_cast<float>(p.s.target_points[i].z());
+    q.normal_x = static_cast<float>(p.s.target_normals[i].x());
+    q.normal_y = static_cast<float>(p.s.target_normals[i].y());
+    q.normal_z = static_cast<float>(p.s.target_normals[i].z());
+    p.target->push_back(q);
   }
+  return p;
+}
+
+const PclScene& scene() {
+  static const PclScene s = makeScene(250, 260, 20000, 200000, 1);  // 130k triangles
   return s;
-}
-
-const Scene& scene() {
-  static const Scene s = makeScene(250, 260, 20000, 200000, 1);  // 130k triangles
-  return s;
-}
-
-Eigen::Isometry3d offset(double angle_deg, double shift_mm, std::uint64_t seed) {
-  std::mt19937_64 rng(seed);
-  std::normal_distribution<double> g(0.0, 1.0);
-  const double ax = g(rng), ay = g(rng), az = g(rng), tx = g(rng), ty = g(rng), tz = g(rng);
-  Eigen::Isometry3d d = Eigen::Isometry3d::Identity();
-  d.linear() = Eigen::AngleAxisd(angle_deg * kDeg, Eigen::Vector3d(ax, ay, az).normalized()).toRotationMatrix();
-  d.translation() = shift_mm * Eigen::Vector3d(tx, ty, tz).normalized();
-  return d;
-}
-
-// Rotation [deg] and translation at the sweep's centroid [mm] against the truth.
-std::pair<double, double> errors(const Scene& s, const Eigen::Matrix4d& est) {
-  const Eigen::Isometry3d e(est);
-  const double rot = Eigen::AngleAxisd(e.linear() * s.truth.linear().transpose()).angle() / kDeg;
-  Eigen::Vector3d c = Eigen::Vector3d::Zero();
-  for (const auto& p : s.sweep_clean) c += p;
-  c /= static_cast<double>(s.sweep_clean.size());
-  return {rot, (e * c - s.truth * c).norm()};
 }
 
 double rmsToSurface(const Scene& s, const pipeline::MeshIndex& index, const Eigen::Matrix4d& est) {
@@ -108,7 +83,7 @@ double rmsToSurface(const Scene& s, const pipeline::MeshIndex& index, const Eige
 }
 
 const pipeline::MeshIndex& evalIndex() {
-  static const pipeline::MeshIndex index(scene().mesh);
+  static const pipeline::MeshIndex index(scene().s.mesh);
   return index;
 }
 
@@ -124,6 +99,8 @@ void report(benchmark::State& state, const Scene& s, const Eigen::Matrix4d& est)
 }
 
 constexpr double kStartDeg = 5.0, kStartMm = 5.0;
+constexpr double kMaxCorrespondenceMm = 20.0;  // PCL's and Open3D's correspondence distance
+constexpr int kMaxIterations = 100;            // ... and iteration limit
 
 Eigen::Matrix4d oursFrom(const Scene& s, const Eigen::Isometry3d& start, const pipeline::MeshIndex& index) {
   pipeline::SurfaceRegistrationSettings settings;
@@ -133,13 +110,13 @@ Eigen::Matrix4d oursFrom(const Scene& s, const Eigen::Isometry3d& start, const p
   return r.model_from_reference;
 }
 
-Eigen::Matrix4d pclFrom(const Scene& s, const Eigen::Isometry3d& start, bool normals, int max_iterations = 100) {
+Eigen::Matrix4d pclFrom(const PclScene& p, const Eigen::Isometry3d& start, bool normals) {
   pcl::PointCloud<pcl::PointNormal>::Ptr src(new pcl::PointCloud<pcl::PointNormal>);
-  for (const auto& p : s.sweep) {
+  for (const auto& x : p.s.sweep) {
     pcl::PointNormal q;
-    q.x = static_cast<float>(p.x());
-    q.y = static_cast<float>(p.y());
-    q.z = static_cast<float>(p.z());
+    q.x = static_cast<float>(x.x());
+    q.y = static_cast<float>(x.y());
+    q.z = static_cast<float>(x.z());
     q.normal_x = q.normal_y = q.normal_z = 0.0f;
     src->push_back(q);
   }
@@ -151,19 +128,26 @@ Eigen::Matrix4d pclFrom(const Scene& s, const Eigen::Isometry3d& start, bool nor
   else
     icp = std::make_unique<pcl::IterativeClosestPoint<pcl::PointNormal, pcl::PointNormal>>();
   icp->setInputSource(src);
-  icp->setInputTarget(s.target);
-  icp->setMaxCorrespondenceDistance(20.0);
-  icp->setMaximumIterations(max_iterations);
+  icp->setInputTarget(p.target);
+  icp->setMaxCorrespondenceDistance(kMaxCorrespondenceMm);
+  icp->setMaximumIterations(kMaxIterations);
   icp->setTransformationEpsilon(1e-10);
   icp->setEuclideanFitnessEpsilon(1e-10);
   icp->align(aligned, guess);
   return icp->getFinalTransformation().cast<double>();
 }
 
-Eigen::Isometry3d start() { return offset(kStartDeg, kStartMm, 7) * scene().truth; }
+#ifdef PIVOTAL_HAVE_OPEN3D
+Eigen::Matrix4d open3dFrom(const Scene& s, const Eigen::Isometry3d& start) {
+  return bench::open3dPointToPlane(s.target_points, s.target_normals, s.sweep, start.matrix(), kMaxCorrespondenceMm,
+                                   kMaxIterations);
+}
+#endif
+
+Eigen::Isometry3d start() { return offset(kStartDeg, kStartMm, 7) * scene().s.truth; }
 
 void BM_Register_Pivotal(benchmark::State& state) {
-  const Scene& s = scene();
+  const Scene& s = scene().s;
   Eigen::Matrix4d est;
   for (auto _ : state) {
     const pipeline::MeshIndex index(s.mesh);  // the index build counts
@@ -177,14 +161,14 @@ BENCHMARK(BM_Register_Pivotal)->Unit(benchmark::kMillisecond)->Iterations(3);
 // The index build alone, and the ICP alone on a prebuilt index.
 void BM_Register_PivotalIndexOnly(benchmark::State& state) {
   for (auto _ : state) {
-    const pipeline::MeshIndex index(scene().mesh);
+    const pipeline::MeshIndex index(scene().s.mesh);
     benchmark::DoNotOptimize(&index);
   }
 }
 BENCHMARK(BM_Register_PivotalIndexOnly)->Unit(benchmark::kMillisecond)->Iterations(3);
 
 void BM_Register_PivotalIcpOnly(benchmark::State& state) {
-  const Scene& s = scene();
+  const Scene& s = scene().s;
   Eigen::Matrix4d est;
   for (auto _ : state) {
     est = oursFrom(s, start(), evalIndex());
@@ -195,26 +179,38 @@ void BM_Register_PivotalIcpOnly(benchmark::State& state) {
 BENCHMARK(BM_Register_PivotalIcpOnly)->Unit(benchmark::kMillisecond)->Iterations(3);
 
 void BM_Register_PclIcp(benchmark::State& state) {
-  const Scene& s = scene();
   Eigen::Matrix4d est;
   for (auto _ : state) {
-    est = pclFrom(s, start(), false);
+    est = pclFrom(scene(), start(), false);
     benchmark::DoNotOptimize(est);
   }
-  report(state, s, est);
+  report(state, scene().s, est);
 }
 BENCHMARK(BM_Register_PclIcp)->Unit(benchmark::kMillisecond)->Iterations(1);
 
 void BM_Register_PclIcpWithNormals(benchmark::State& state) {
-  const Scene& s = scene();
   Eigen::Matrix4d est;
   for (auto _ : state) {
-    est = pclFrom(s, start(), true);
+    est = pclFrom(scene(), start(), true);
+    benchmark::DoNotOptimize(est);
+  }
+  report(state, scene().s, est);
+}
+BENCHMARK(BM_Register_PclIcpWithNormals)->Unit(benchmark::kMillisecond)->Iterations(1);
+
+#ifdef PIVOTAL_HAVE_OPEN3D
+// Open3D's point-to-plane ICP; its KD-tree build (inside the call) counts.
+void BM_Register_Open3dPointToPlane(benchmark::State& state) {
+  const Scene& s = scene().s;
+  Eigen::Matrix4d est;
+  for (auto _ : state) {
+    est = open3dFrom(s, start());
     benchmark::DoNotOptimize(est);
   }
   report(state, s, est);
 }
-BENCHMARK(BM_Register_PclIcpWithNormals)->Unit(benchmark::kMillisecond)->Iterations(1);
+BENCHMARK(BM_Register_Open3dPointToPlane)->Unit(benchmark::kMillisecond)->Iterations(3);
+#endif
 
 // Closest points on a 1M-triangle mesh, 2 threads, 2·10⁵ queries near the surface.
 struct QueryScene {
@@ -273,58 +269,86 @@ void BM_IndexBuild1M(benchmark::State& state) {
 BENCHMARK(BM_IndexBuild1M)->Unit(benchmark::kMillisecond)->Iterations(2);
 
 // Success (rotation < 0.1°, translation < 0.2 mm at the sweep's centroid)
-// from random starts at the given angle and shift, pivotal vs PCL ICP (point
-// to plane, the better of the two), on a 2000-point subsample.
+// from kStarts random starts at the given angle and shift, on a 2000-point
+// subsample, every method from the same starts.
+constexpr int kStarts = 25;
+
+const PclScene& smallScene() {
+  static const PclScene small = makeScene(250, 260, 2000, 200000, 2);
+  return small;
+}
+
 void BM_SuccessCurve(benchmark::State& state) {
   const double amount = static_cast<double>(state.range(0));
-  static const Scene small = makeScene(250, 260, 2000, 200000, 2);
-  static const pipeline::MeshIndex index(small.mesh);
-  const int trials = 10;
-  int ours = 0, pcl_ok = 0;
+  const PclScene& small = smallScene();
+  static const pipeline::MeshIndex index(small.s.mesh);
+  int ours = 0, pcl_p2p = 0, pcl_normals = 0, o3d = 0;
   for (auto _ : state) {
-    ours = pcl_ok = 0;
-    for (int k = 0; k < trials; ++k) {
-      const Eigen::Isometry3d st = offset(amount, amount, 100 + static_cast<std::uint64_t>(k)) * small.truth;
-      const auto [r1, t1] = errors(small, oursFrom(small, st, index));
-      ours += r1 < 0.1 && t1 < 0.2;
-      const auto [r2, t2] = errors(small, pclFrom(small, st, true));
-      pcl_ok += r2 < 0.1 && t2 < 0.2;
+    ours = pcl_p2p = pcl_normals = o3d = 0;
+    for (int k = 0; k < kStarts; ++k) {
+      const Eigen::Isometry3d st = offset(amount, amount, 100 + static_cast<std::uint64_t>(k)) * small.s.truth;
+      ours += bench::succeeded(small.s, oursFrom(small.s, st, index));
+      pcl_p2p += bench::succeeded(small.s, pclFrom(small, st, false));
+      pcl_normals += bench::succeeded(small.s, pclFrom(small, st, true));
+#ifdef PIVOTAL_HAVE_OPEN3D
+      o3d += bench::succeeded(small.s, open3dFrom(small.s, st));
+#endif
     }
   }
-  state.counters["pivotal_success"] = static_cast<double>(ours) / trials;
-  state.counters["pcl_icp_normals_success"] = static_cast<double>(pcl_ok) / trials;
+  state.counters["pivotal"] = ours;
+  state.counters["pcl_icp"] = pcl_p2p;
+  state.counters["pcl_icp_normals"] = pcl_normals;
+#ifdef PIVOTAL_HAVE_OPEN3D
+  state.counters["open3d"] = o3d;
+#endif
+  state.counters["starts"] = kStarts;
   state.SetLabel(std::to_string(static_cast<int>(amount)) + " deg and mm");
 }
 BENCHMARK(BM_SuccessCurve)->Arg(5)->Arg(15)->Arg(30)->Arg(45)->Unit(benchmark::kMillisecond)->Iterations(1);
 
-// Global start: sweeps over the whole model in random poses, no initial guess.
-void BM_GlobalInit(benchmark::State& state) {
-  static const io::Mesh mesh = pipeline::makePhantomMesh(120, 130);
-  static const pipeline::MeshIndex index(mesh);
-  const pipeline::detail::MeshGeometry geo(mesh);
-  const int trials = 10;
+// Landmark initialisation: 6 landmarks spread over the phantom (its extreme
+// vertices along ±x, ±y, ±z), digitized with FLE = range(0)/10 mm (RMS 3D),
+// registered (Umeyama), then the ICP from there (landmarks as the start only,
+// like --landmarks-init-only), over kStarts seeds.
+void BM_LandmarkInitSuccess(benchmark::State& state) {
+  const double fle = static_cast<double>(state.range(0)) / 10.0;
+  const Scene& s = smallScene().s;
+  static const pipeline::MeshIndex index(s.mesh);
+  std::vector<pipeline::LabeledPoint> model;
+  for (int axis = 0; axis < 3; ++axis)
+    for (const double sign : {-1.0, 1.0}) {
+      const auto it = std::max_element(s.mesh.vertices.begin(), s.mesh.vertices.end(),
+                                       [&](const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+                                         return sign * a[axis] < sign * b[axis];
+                                       });
+      model.push_back({"L" + std::to_string(model.size() + 1), *it});
+    }
   int ok = 0;
+  double worst_start_deg = 0.0, worst_start_mm = 0.0;
   for (auto _ : state) {
     ok = 0;
-    for (int k = 0; k < trials; ++k) {
-      std::mt19937_64 rng(500 + static_cast<std::uint64_t>(k));
-      const Eigen::Isometry3d truth = offset(180.0 * (k + 1) / trials, 200.0, 900 + static_cast<std::uint64_t>(k));
-      std::normal_distribution<double> g(0.0, 0.1);
-      std::vector<Eigen::Vector3d> pts;
-      for (int i = 0; i < 3000; ++i) {
-        const auto p = geo.sample(rng);
+    for (int k = 0; k < kStarts; ++k) {
+      std::mt19937_64 rng(300 + static_cast<std::uint64_t>(k));
+      std::normal_distribution<double> g(0.0, fle / std::sqrt(3.0));
+      std::vector<pipeline::LabeledPoint> digitized = model;
+      for (auto& p : digitized) {
         const double a = g(rng), b = g(rng), c = g(rng);
-        pts.push_back(truth.inverse() * (p.point + Eigen::Vector3d(a, b, c)));
+        p.position_mm = s.truth.inverse() * (p.position_mm + Eigen::Vector3d(a, b, c));
       }
-      const auto r = pipeline::registerSurfaceGlobal(index, mesh, pts, {});
-      const Eigen::Isometry3d e(r.model_from_reference);
-      const double rot = Eigen::AngleAxisd(e.linear() * truth.linear().transpose()).angle() / kDeg;
-      ok += rot < 0.1 && (e.translation() - truth.translation()).norm() < 0.5;
+      const auto lm = pipeline::registerLandmarks(digitized, model);
+      const auto [r0, t0] = errors(s, lm.model_from_reference);
+      worst_start_deg = std::max(worst_start_deg, r0);
+      worst_start_mm = std::max(worst_start_mm, t0);
+      ok += bench::succeeded(s, oursFrom(s, Eigen::Isometry3d(lm.model_from_reference), index));
     }
   }
-  state.counters["global_success"] = static_cast<double>(ok) / trials;
+  state.counters["pivotal"] = ok;
+  state.counters["starts"] = kStarts;
+  state.counters["worst_start_deg"] = worst_start_deg;
+  state.counters["worst_start_mm"] = worst_start_mm;
+  state.SetLabel("FLE " + std::to_string(fle).substr(0, 3) + " mm");
 }
-BENCHMARK(BM_GlobalInit)->Unit(benchmark::kMillisecond)->Iterations(1);
+BENCHMARK(BM_LandmarkInitSuccess)->Arg(10)->Arg(30)->Arg(60)->Unit(benchmark::kMillisecond)->Iterations(1);
 
 }  // namespace
 
