@@ -10,6 +10,7 @@
 #include <cstdio>
 #include <random>
 
+#include "pivotal/pipeline/landmark_registration.h"
 #include "pivotal/pipeline/mesh_index.h"
 #include "pivotal/pipeline/surface_registration.h"
 #include "surface_test_util.h"
@@ -180,32 +181,115 @@ TEST(SurfaceRegistration, ConvergesFromStartsWithin15DegAnd15mm) {
   EXPECT_GE(ok, static_cast<int>(std::ceil(0.95 * trials))) << ok << " of " << trials;
 }
 
-TEST(SurfaceRegistration, ReportedUncertaintyMatchesActualError) {
-  // NEES = εᵀ Σ⁻¹ ε over seeds: χ² with 6 degrees of freedom when Σ is right.
-  const int trials = test::scaled(40, 20);
-  double nees = 0.0;
+TEST(SurfaceRegistration, LandmarkInitAlwaysConverges) {
+  // Six landmarks at the phantom's extreme vertices along ±x, ±y, ±z,
+  // digitized with 1 mm FLE (RMS 3D; several times a tracked pointer's),
+  // registered by Umeyama; the ICP started there must succeed every time.
+  std::vector<LabeledPoint> model;
+  for (int axis = 0; axis < 3; ++axis)
+    for (const double sign : {-1.0, 1.0}) {
+      const auto it = std::max_element(
+          phantom().vertices.begin(), phantom().vertices.end(),
+          [&](const Eigen::Vector3d& a, const Eigen::Vector3d& b) { return sign * a[axis] < sign * b[axis]; });
+      model.push_back({"L" + std::to_string(model.size() + 1), *it});
+    }
+  const int trials = test::scaled(30, 20);
+  int ok = 0;
+  for (int k = 0; k < trials; ++k) {
+    const auto seed = static_cast<std::uint64_t>(700 + k);
+    const auto sweep = sessionSweep(phantom(), 0.1, 0.1, seed);
+    std::mt19937_64 rng(seed);
+    std::normal_distribution<double> g(0.0, 1.0 / std::sqrt(3.0));
+    std::vector<LabeledPoint> digitized = model;
+    for (auto& p : digitized) {
+      const double a = g(rng), b = g(rng), c = g(rng);
+      p.position_mm = sweep.model_from_reference.inverse() * (p.position_mm + Eigen::Vector3d(a, b, c));
+    }
+    const auto lm = registerLandmarks(digitized, model);
+    const auto r = registerSurface(phantomIndex(), sweep.points, lm.model_from_reference, defaults());
+    const auto [rot, tra] = transformError(r.model_from_reference, sweep.model_from_reference);
+    ok += rot < 0.1 && tra < 0.2;
+  }
+  EXPECT_EQ(ok, trials);
+}
+
+// NEES = εᵀ Σ⁻¹ ε of the reported covariance Σ over `trials` seeded sweeps
+// (0.2 mm noise per axis, AR(1) from point to point with coefficient `rho`),
+// and the per-axis mean z² = ε_i²/Σ_ii.
+struct Nees {
+  double mean = 0.0;
   Eigen::Matrix<double, 6, 1> z2 = Eigen::Matrix<double, 6, 1>::Zero();
+  double autocorrelation = 0.0;  // mean reported ρ
+};
+Nees neesOverSeeds(int trials, double rho) {
+  Nees out;
   for (int k = 0; k < trials; ++k) {
     const auto seed = static_cast<std::uint64_t>(500 + k);
-    const auto sweep = sessionSweep(phantom(), 0.2, 0.0, seed);
+    auto sweep = sessionSweep(phantom(), 0.0, 0.0, seed);
     std::mt19937_64 rng(seed);
+    std::normal_distribution<double> g(0.0, 1.0);
+    Eigen::Vector3d n = Eigen::Vector3d::Zero();
+    for (std::size_t i = 0; i < sweep.points.size(); ++i) {
+      const double a = g(rng), b = g(rng), c = g(rng);
+      const Eigen::Vector3d fresh = 0.2 * Eigen::Vector3d(a, b, c);
+      n = i == 0 ? fresh : Eigen::Vector3d(rho * n + std::sqrt(1.0 - rho * rho) * fresh);
+      sweep.points[i] += n;
+    }
     const auto r = registerSurface(phantomIndex(), sweep.points, perturbed(sweep.model_from_reference, 3.0, 3.0, rng),
                                    defaults());
     const auto e = errorVector(r.model_from_reference, sweep.model_from_reference);
-    nees += e.dot(r.covariance.ldlt().solve(e));
-    z2 += e.cwiseAbs2().cwiseQuotient(r.covariance.diagonal());
+    out.mean += e.dot(r.covariance.ldlt().solve(e));
+    out.z2 += e.cwiseAbs2().cwiseQuotient(r.covariance.diagonal());
+    out.autocorrelation += r.residual_autocorrelation;
   }
-  nees /= trials;
-  z2 /= trials;
-  std::printf("mean NEES %.2f (6 expected), per-axis mean z² %.2f %.2f %.2f %.2f %.2f %.2f\n", nees, z2(0), z2(1),
-              z2(2), z2(3), z2(4), z2(5));
-  // 40 trials: the mean of χ²₆ has a standard deviation of 0.55, of χ²₁ 0.22.
-  EXPECT_GT(nees, 6.0 * 0.6) << "covariance too pessimistic";
-  EXPECT_LT(nees, 6.0 * 1.4) << "covariance too optimistic";
+  out.mean /= trials;
+  out.z2 /= trials;
+  out.autocorrelation /= trials;
+  std::printf("rho %.2f, %d sweeps: mean NEES %.2f (6 expected), per-axis mean z² %.2f %.2f %.2f %.2f %.2f %.2f, "
+              "mean reported autocorrelation %.2f\n",
+              rho, trials, out.mean, out.z2(0), out.z2(1), out.z2(2), out.z2(3), out.z2(4), out.z2(5),
+              out.autocorrelation);
+  return out;
+}
+
+// Tolerances: with a right Σ, trials·(mean NEES) is χ² with 6·trials degrees
+// of freedom and trials·(mean z²_i) χ² with trials, so the means have standard
+// deviations √(12/trials) and √(2/trials) (200 trials: 0.24 and 0.10). Bands
+// of 3.5 of those (two-sided, about 5·10⁻⁴ each), widened by a model
+// allowance of 8%: the covariance uses the IRLS weights (4% pessimistic
+// against the robust sandwich for Gaussian noise) and a ρ clamped at 0 (a
+// few % pessimistic on independent noise); an AR(1) process seen through
+// the residuals of a curved sweep is only approximately AR(1).
+void expectConsistent(const Nees& n, int trials) {
+  const double nees_band = 3.5 * std::sqrt(12.0 / trials) + 0.08 * 6.0;
+  const double axis_band = 3.5 * std::sqrt(2.0 / trials) + 0.08;
+  EXPECT_GT(n.mean, 6.0 - nees_band) << "covariance too pessimistic";
+  EXPECT_LT(n.mean, 6.0 + nees_band) << "covariance too optimistic";
   for (int i = 0; i < 6; ++i) {
-    EXPECT_GT(z2(i), 0.4) << i;
-    EXPECT_LT(z2(i), 2.0) << i;
+    EXPECT_GT(n.z2(i), 1.0 - axis_band) << "axis " << i;
+    EXPECT_LT(n.z2(i), 1.0 + axis_band) << "axis " << i;
   }
+}
+
+TEST(SurfaceRegistration, ReportedUncertaintyMatchesActualError) {
+  // Independent noise. 40 sweeps gave per-axis ratios 0.88–1.50: sampling,
+  // not a bias (rotation about y and translation along x move together
+  // through the lever arm to the reference origin, so they stray together);
+  // 1000 sweeps (PIVOTAL_TEST_SCALE=5) give 0.94–1.01 and a mean NEES of 5.91.
+  const int trials = test::scaled(200, 100);
+  const Nees n = neesOverSeeds(trials, 0.0);
+  expectConsistent(n, trials);
+  EXPECT_LT(n.autocorrelation, 0.05);
+}
+
+TEST(SurfaceRegistration, CorrelatedNoiseWidensTheUncertainty) {
+  // Tracker noise correlated from frame to frame (AR(1), ρ = 0.8 at 40 Hz):
+  // about 9x fewer independent points than points. Without the correction
+  // the mean NEES is about 6·9.
+  const int trials = test::scaled(100, 60);
+  const Nees n = neesOverSeeds(trials, 0.8);
+  expectConsistent(n, trials);
+  EXPECT_NEAR(n.autocorrelation, 0.8, 0.1);
 }
 
 TEST(SurfaceRegistration, TipRadiusIsAccountedFor) {

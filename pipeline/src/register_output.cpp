@@ -103,6 +103,8 @@ json surfaceObject(const RegisterRun& run) {
   j["max_mm"] = num(r.max_mm);
   j["signed_mean_mm"] = num(r.signed_mean_mm);
   j["robust_scale_mm"] = num(r.robust_scale_mm);
+  j["residual_autocorrelation"] = num(r.residual_autocorrelation);
+  j["effective_points"] = num(r.effective_points);
   j["tip_radius_mm"] = run.tip_radius_mm;
   j["weak_directions"] = strings(r.weak_directions);
   json eig = json::array();

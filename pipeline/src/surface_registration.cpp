@@ -340,12 +340,42 @@ SurfaceRegistrationResult registerSurface(const MeshIndex& mesh, const std::vect
   const detail::Normal ne = icp.normalEquations(r);
   res.centroid_model_mm = ne.centroid;
   if (ne.used >= 6) {
-    // Covariance σ² (Σ w J Jᵀ)⁻¹ with σ the robust scale (1.4826·MAD, which
-    // is the noise σ for Gaussian residuals whatever the outliers); joint:
-    // (Σ w J Jᵀ / σ² + Σ J_lᵀ J_l / σ_l²)⁻¹. Directions without information
+    // Covariance σ² (Σ w J Jᵀ)⁻¹ / f with σ the robust scale (1.4826·MAD,
+    // which is the noise σ for Gaussian residuals whatever the outliers) and
+    // f the fraction of independent points below; joint:
+    // (f Σ w J Jᵀ / σ² + Σ J_lᵀ J_l / σ_l²)⁻¹. Directions without information
     // get a huge (floored-eigenvalue) variance rather than infinity.
+    // Σ w J Jᵀ rather than Huber's sandwich (Σ ψ' J Jᵀ)⁻¹ (Σ ψ² J Jᵀ)
+    // (Σ ψ' J Jᵀ)⁻¹: for Gaussian noise and Tukey's 4.685 the two differ by
+    // 1/E[w] = 1.093 against E[ψ²]/E[ψ']² = 1.052, yet over 1000 seeded
+    // sweeps (test_surface_registration, PIVOTAL_TEST_SCALE=5) this one gives
+    // a mean NEES of 5.91 ± 0.11 for 6: the 4% is within what is measured.
     const double var = r.scale * r.scale;
-    Mat6 H = ne.H / var;
+    // Correlated errors: tracker noise is correlated from frame to frame, and
+    // a mesh or calibration error is shared by neighbouring points, so the
+    // residuals of consecutive sweep points (input order, the digitizing
+    // order) are not independent, and σ² (Σ w J Jᵀ)⁻¹ would be optimistic. As
+    // for digitized landmarks (landmark_stats.cpp), the sweep's information
+    // is scaled by the effective fraction of independent points (1 − ρ)/(1 + ρ)
+    // (AR(1)), ρ the lag-1 autocorrelation of the weighted residuals √w e.
+    double lag0 = 0.0, lag1 = 0.0;
+    std::size_t pairs = 0;
+    for (std::size_t j = 0; j < all.size(); ++j) {
+      if (r.w[j] <= 0.0) continue;
+      lag0 += r.w[j] * r.e[j] * r.e[j];
+      if (j + 1 < all.size() && r.w[j + 1] > 0.0) {
+        lag1 += std::sqrt(r.w[j] * r.w[j + 1]) * r.e[j] * r.e[j + 1];
+        ++pairs;
+      }
+    }
+    const double rho = lag0 > 0.0 && pairs > 0
+                           ? std::clamp((lag1 / static_cast<double>(pairs)) / (lag0 / static_cast<double>(ne.used)),
+                                        0.0, 0.99)
+                           : 0.0;
+    const double independent = (1.0 - rho) / (1.0 + rho);
+    res.residual_autocorrelation = rho;
+    res.effective_points = independent * static_cast<double>(ne.used);
+    Mat6 H = independent * ne.H / var;
     if (!landmarks.empty()) {
       Mat6 Hl;
       Vec6 bl;

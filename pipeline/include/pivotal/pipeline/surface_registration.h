@@ -73,6 +73,11 @@ struct SurfaceRegistrationResult {
   double max_mm = 0.0;          ///< max |e|
   double signed_mean_mm = 0.0;  ///< mean e (> 0: the sweep sits outside the surface)
   double robust_scale_mm = 0.0;  ///< 1.4826·median|e| over the candidates, the weighting scale
+  /// Lag-1 autocorrelation ρ of the weighted residuals of consecutive sweep
+  /// points (clamped to [0, 0.99]), and the effective number of independent
+  /// points points_used·(1 − ρ)/(1 + ρ) the covariance is computed with.
+  double residual_autocorrelation = 0.0;
+  double effective_points = 0.0;
   /// Per sweep point (input order): e_i [mm] (NaN without a correspondence)
   /// and whether it was used.
   std::vector<double> signed_distance_mm;
