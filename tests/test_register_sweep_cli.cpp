@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <fstream>
+#include <vector>
 
 #include <Eigen/Geometry>
 #include <gtest/gtest.h>
@@ -12,7 +13,9 @@
 #include "cli_test_util.h"
 #include "io_test_util.h"
 #include "pivotal/io/cloud_io.h"
+#include "pivotal/io/itk_transform.h"
 #include "pivotal/io/mesh_io.h"
+#include "pivotal/pipeline/landmark_files.h"
 #include "register_test_util.h"
 #include "test_util.h"
 
@@ -96,6 +99,105 @@ TEST_F(RegisterSweepCli, SweepFromAGivenStartRecoversTheTruth) {
     for (const auto& p : pts) small += std::isfinite(p.distance_mm) && std::abs(p.distance_mm) < 1.0f;
     // The digitized sweep keeps the lift-offs; the points used lie on the surface.
     EXPECT_GE(static_cast<double>(small), 0.9 * s["points_used"].get<double>()) << path;
+  }
+}
+
+TEST_F(RegisterSweepCli, JointLandmarksAndSweepEndToEnd) {
+  // A landmark session on the same phantom, pose and 1.5 mm ball tip: the
+  // landmarks start the ICP and stay in it as a weighted term.
+  const std::string lrec = dir.file("landmarks.igs.mha"), ltruth_path = dir.file("landmarks_truth.json");
+  CliRun r = runPivotal("simulate landmarks --mesh " + phantomStl() + " -o " + lrec + " --truth " + ltruth_path +
+                        " --count 6 --labels A,B,C,D,E,F --tip-radius-mm 1.5 --position-noise-mm 0.1 "
+                        "--orientation-noise-deg 0.05 --seed 4");
+  ASSERT_EQ(r.code, 0) << r.output;
+  const json ltruth = readJsonFile(ltruth_path);
+  ASSERT_EQ(ltruth["model_from_reference"], truth["model_from_reference"]);
+  const std::string dig = dir.file("digitized.json");
+  r = runPivotal("digitize " + lrec + " --tool-file " + tool +
+                 " --tool Stylus --reference Reference --mode landmarks --labels A,B,C,D,E,F -o " + dig + " -q");
+  ASSERT_EQ(r.code, 0) << r.output;
+  json cps = json::array();
+  for (const json& l : ltruth["landmarks"])
+    cps.push_back({{"label", l["label"]}, {"position", l["model_mm"]}, {"positionStatus", "defined"}});
+  json model;
+  model["markups"] = json::array({{{"type", "Fiducial"}, {"coordinateSystem", "LPS"}, {"controlPoints", cps}}});
+  const std::string model_path = dir.file("model.mrk.json");
+  test::writeFile(model_path, model.dump());
+
+  const std::string reg = dir.file("registration.json"), ply = dir.file("registered.ply"),
+                    pcd = dir.file("registered.pcd"), tfm = dir.file("model.tfm"), mrk = dir.file("lm.mrk.json");
+  r = runPivotal("register --landmarks " + dig + " --model-landmarks " + model_path + " --sweep " + sweep +
+                 " --mesh " + phantomStl() + " --tool-file " + tool + " -o " + reg + " -o " + ply + " -o " + pcd +
+                 " -o " + tfm + " -o " + mrk);
+  ASSERT_EQ(r.code, 0) << r.output;
+  const json j = readJsonFile(reg);
+  EXPECT_EQ(j["method"], "landmarks+surface-joint");
+  ASSERT_TRUE(j["landmarks"].is_object());
+  EXPECT_EQ(j["landmarks"]["count"], 6);
+  // The model landmarks were moved out by the tip radius along the normal.
+  EXPECT_DOUBLE_EQ(j["landmarks"]["tip_radius_compensated_mm"].get<double>(), 1.5);
+  const json& s = j["surface"];
+  EXPECT_EQ(s["init"], "landmarks");
+  EXPECT_TRUE(s["converged"].get<bool>());
+  EXPECT_LT(std::abs(s["signed_mean_mm"].get<double>()), 0.05);
+
+  // What each term contributes: the landmarks' share of the information on
+  // each rotation and translation. Each landmark is the mean of a dwell of
+  // ~60 frames (FLE ~0.03 mm here), each sweep point one frame (~0.35 mm):
+  // 6 landmarks at 1/0.02² outweigh ~800 points at 1/0.35², so the landmarks
+  // have most of it; the sweep still has a part. Scaling the landmark term
+  // down by 1000 hands it to the sweep.
+  auto shares = [](const json& surface) {
+    std::vector<double> out;
+    for (const char* key : {"landmark_share_rotation", "landmark_share_translation"}) {
+      EXPECT_EQ(surface[key].size(), 3u) << key;
+      for (const json& v : surface[key]) out.push_back(v.get<double>());
+    }
+    return out;
+  };
+  for (const double share : shares(s)) {
+    EXPECT_GT(share, 0.5);
+    EXPECT_LT(share, 0.995);
+  }
+  EXPECT_GT(s["landmark_rms_mm"].get<double>(), 0.0);
+  EXPECT_LT(s["landmark_rms_mm"].get<double>(), 0.2);
+  EXPECT_GT(s["effective_points"].get<double>(), 0.5 * s["points_used"].get<double>());
+  EXPECT_LE(s["effective_points"].get<double>(), s["points_used"].get<double>());
+  const std::string light = dir.file("light.json");
+  r = runPivotal("register --landmarks " + dig + " --model-landmarks " + model_path + " --sweep " + sweep + " --mesh " +
+                 phantomStl() + " --tool-file " + tool + " --landmark-weight 0.001 -o " + light + " -q");
+  ASSERT_EQ(r.code, 0) << r.output;
+  const json jl = readJsonFile(light);
+  EXPECT_EQ(jl["method"], "landmarks+surface-joint");
+  for (const double share : shares(jl["surface"])) EXPECT_LT(share, 0.1);
+
+  // model_from_reference against the truth, and within the reported covariance.
+  const Eigen::Matrix4d est = matrixOf(j["model_from_reference"]), truth_m = matrixOf(truth["model_from_reference"]);
+  const Eigen::Matrix<double, 6, 1> e = test::transformError(est, truth_m);
+  EXPECT_LT(e.head<3>().norm() * 180.0 / M_PI, 0.1) << e.transpose();
+  EXPECT_LT(e.tail<3>().norm(), 0.3) << e.transpose();
+
+  // Outputs: the Slicer transform, the registered clouds with their distances,
+  // the digitized landmarks in the model frame.
+  EXPECT_LT((io::readItkTransform(tfm) - io::slicerNodeFromModelFromReference(est)).cwiseAbs().maxCoeff(), 1e-9);
+  for (const std::string& path : {ply, pcd}) {
+    io::CloudMetadata meta;
+    const auto pts = io::readCloud(path, &meta);
+    ASSERT_EQ(pts.size(), s["points_total"].get<std::size_t>()) << path;
+    EXPECT_NE(meta.frame.find("model"), std::string::npos) << path;
+    std::size_t near = 0;
+    for (const auto& p : pts) near += std::isfinite(p.distance_mm) && std::abs(p.distance_mm) < 1.0f;
+    EXPECT_GE(static_cast<double>(near), 0.9 * s["points_used"].get<double>()) << path;
+  }
+  const auto registered = pipeline::readLandmarkFile(mrk);
+  const auto digitized = pipeline::readLandmarkFile(dig, pipeline::LandmarkSide::kDigitized);
+  EXPECT_EQ(registered.declared_space, "LPS");
+  ASSERT_EQ(registered.points.size(), 6u);
+  const Eigen::Isometry3d truth_t(truth_m);
+  for (std::size_t i = 0; i < 6; ++i) {
+    EXPECT_EQ(registered.points[i].label, digitized.points[i].label);
+    // Ball centres, mapped into the model: where the truth maps them.
+    EXPECT_LT((registered.points[i].position_mm - truth_t * digitized.points[i].position_mm).norm(), 0.3) << i;
   }
 }
 
