@@ -13,26 +13,23 @@ pivotal_add_bench(bench_digitize SOURCES bench_digitize.cpp LIBS pivotal::pipeli
 pivotal_add_bench(bench_igtl SOURCES bench_igtl.cpp ${PROJECT_SOURCE_DIR}/tests/igtl_test_server.cpp
   LIBS pivotal::pipeline pivotal::openigtlink)
 target_include_directories(bench_igtl PRIVATE ${PROJECT_SOURCE_DIR}/tests)
-# Surface registration against PCL's ICP: the PCL registration module is a
-# dependency of this benchmark only, never of the program.
+# Surface registration against PCL's ICP and the global start against PCL's
+# FPFH: the PCL registration and features modules are dependencies of these
+# benchmarks only, never of the program.
 find_package(PCL 1.13 REQUIRED COMPONENTS common io registration features kdtree search sample_consensus)
-pivotal_add_bench(bench_register SOURCES bench_register.cpp LIBS pivotal::pipeline ${PCL_LIBRARIES})
-target_include_directories(bench_register SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
-target_include_directories(bench_register PRIVATE ${PROJECT_SOURCE_DIR}/pipeline/src)
-target_compile_definitions(bench_register PRIVATE ${PCL_DEFINITIONS})
-# GCC 12 reports a false -Warray-bounds inside Eigen's SSE loads as PCL's
-# registration templates instantiate them; it is not ours to fix.
-if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
-  target_compile_options(bench_register PRIVATE -Wno-array-bounds)
-endif()
-# The global start: principal axes against PCL's FPFH + SampleConsensusPrerejective.
-pivotal_add_bench(bench_global SOURCES bench_global.cpp LIBS pivotal::pipeline ${PCL_LIBRARIES})
-target_include_directories(bench_global SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
-target_include_directories(bench_global PRIVATE ${PROJECT_SOURCE_DIR}/pipeline/src)
-target_compile_definitions(bench_global PRIVATE ${PCL_DEFINITIONS})
-if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
-  target_compile_options(bench_global PRIVATE -Wno-array-bounds)
-endif()
+function(pivotal_add_pcl_bench name source)
+  pivotal_add_bench(${name} SOURCES ${source} LIBS pivotal::pipeline ${PCL_LIBRARIES})
+  target_include_directories(${name} SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
+  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/pipeline/src)
+  target_compile_definitions(${name} PRIVATE ${PCL_DEFINITIONS})
+  # GCC 12 reports a false -Warray-bounds inside Eigen's SSE loads as PCL's
+  # registration templates instantiate them; it is not ours to fix.
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+    target_compile_options(${name} PRIVATE -Wno-array-bounds)
+  endif()
+endfunction()
+pivotal_add_pcl_bench(bench_register bench_register.cpp)
+pivotal_add_pcl_bench(bench_global bench_global.cpp)
 # Open3D (Debian's libopen3d-dev, scripts/bench-deps.sh): optional, for the
 # benchmark only. Its point-to-plane ICP sits in its own translation unit,
 # away from PCL's headers; bench_register compares it when found.

@@ -300,6 +300,8 @@ void BM_SuccessCurve(benchmark::State& state) {
   state.counters["pcl_icp_normals"] = pcl_normals;
 #ifdef PIVOTAL_HAVE_OPEN3D
   state.counters["open3d"] = o3d;
+#else
+  static_cast<void>(o3d);
 #endif
   state.counters["starts"] = kStarts;
   state.SetLabel(std::to_string(static_cast<int>(amount)) + " deg and mm");

@@ -31,6 +31,19 @@ using test::matrixOf;
 
 std::string phantomStl() { return std::string(PIVOTAL_SOURCE_DIR) + "/testdata/phantom.stl"; }
 
+// A registered cloud (.ply or .pcd): every point, in the model frame, with
+// its signed distance. The digitized sweep keeps the lift-offs; the points
+// used lie on the surface.
+void expectRegisteredCloud(const std::string& path, const json& surface) {
+  io::CloudMetadata meta;
+  const auto pts = io::readCloud(path, &meta);
+  EXPECT_EQ(pts.size(), surface["points_total"].get<std::size_t>()) << path;
+  EXPECT_NE(meta.frame.find("model"), std::string::npos) << path;
+  std::size_t small = 0;
+  for (const auto& p : pts) small += std::isfinite(p.distance_mm) && std::abs(p.distance_mm) < 1.0f;
+  EXPECT_GE(static_cast<double>(small), 0.9 * surface["points_used"].get<double>()) << path;
+}
+
 class RegisterSweepCli : public ::testing::Test {
  protected:
   test::TempDir dir;
@@ -89,17 +102,7 @@ TEST_F(RegisterSweepCli, SweepFromAGivenStartRecoversTheTruth) {
   EXPECT_LT(e.tail<3>().norm(), 0.3) << e.transpose();
   EXPECT_TRUE(j["transform_sd"]["translation_at_centroid_mm"].is_array());
 
-  // The registered clouds: model frame, signed distance per point.
-  for (const std::string& path : {ply, pcd}) {
-    io::CloudMetadata meta;
-    const auto pts = io::readCloud(path, &meta);
-    EXPECT_EQ(pts.size(), s["points_total"].get<std::size_t>()) << path;
-    EXPECT_NE(meta.frame.find("model"), std::string::npos) << path;
-    std::size_t small = 0;
-    for (const auto& p : pts) small += std::isfinite(p.distance_mm) && std::abs(p.distance_mm) < 1.0f;
-    // The digitized sweep keeps the lift-offs; the points used lie on the surface.
-    EXPECT_GE(static_cast<double>(small), 0.9 * s["points_used"].get<double>()) << path;
-  }
+  for (const std::string& path : {ply, pcd}) expectRegisteredCloud(path, s);
 }
 
 TEST_F(RegisterSweepCli, JointLandmarksAndSweepEndToEnd) {
@@ -180,15 +183,7 @@ TEST_F(RegisterSweepCli, JointLandmarksAndSweepEndToEnd) {
   // Outputs: the Slicer transform, the registered clouds with their distances,
   // the digitized landmarks in the model frame.
   EXPECT_LT((io::readItkTransform(tfm) - io::slicerNodeFromModelFromReference(est)).cwiseAbs().maxCoeff(), 1e-9);
-  for (const std::string& path : {ply, pcd}) {
-    io::CloudMetadata meta;
-    const auto pts = io::readCloud(path, &meta);
-    ASSERT_EQ(pts.size(), s["points_total"].get<std::size_t>()) << path;
-    EXPECT_NE(meta.frame.find("model"), std::string::npos) << path;
-    std::size_t near = 0;
-    for (const auto& p : pts) near += std::isfinite(p.distance_mm) && std::abs(p.distance_mm) < 1.0f;
-    EXPECT_GE(static_cast<double>(near), 0.9 * s["points_used"].get<double>()) << path;
-  }
+  for (const std::string& path : {ply, pcd}) expectRegisteredCloud(path, s);
   const auto registered = pipeline::readLandmarkFile(mrk);
   const auto digitized = pipeline::readLandmarkFile(dig, pipeline::LandmarkSide::kDigitized);
   EXPECT_EQ(registered.declared_space, "LPS");
