@@ -37,7 +37,7 @@ using namespace pivotal;
 using Cloud = pcl::PointCloud<pcl::PointNormal>;
 using Features = pcl::PointCloud<pcl::FPFHSignature33>;
 
-constexpr int kTrials = 20;
+constexpr int kTrials = 10;
 constexpr std::size_t kSweepPoints = 3000, kTargetPoints = 6000;
 constexpr double kNormalRadiusMm = 6.0, kFeatureRadiusMm = 15.0;
 
