@@ -9,10 +9,10 @@ pivotal_add_bench(bench_cal SOURCES bench_cal.cpp LIBS pivotal::cal)
 pivotal_add_bench(bench_io SOURCES bench_io.cpp LIBS pivotal::pipeline)
 pivotal_add_bench(bench_cloud SOURCES bench_cloud.cpp LIBS pivotal::pipeline)
 pivotal_add_bench(bench_digitize SOURCES bench_digitize.cpp LIBS pivotal::pipeline)
-# Live latency: runs the tests' OpenIGTLink server in-process.
 # Closest points on a 1M-triangle mesh, per mesh-index backend.
 pivotal_add_bench(bench_closest SOURCES bench_closest.cpp LIBS pivotal::pipeline)
 target_include_directories(bench_closest PRIVATE ${PROJECT_SOURCE_DIR}/pipeline/src)
+# Live latency: runs the tests' OpenIGTLink server in-process.
 pivotal_add_bench(bench_igtl SOURCES bench_igtl.cpp ${PROJECT_SOURCE_DIR}/tests/igtl_test_server.cpp
   LIBS pivotal::pipeline pivotal::openigtlink)
 target_include_directories(bench_igtl PRIVATE ${PROJECT_SOURCE_DIR}/tests)
