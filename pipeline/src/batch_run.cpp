@@ -518,7 +518,11 @@ BatchResult runBatch(const std::vector<StudyConfig>& studies, const BatchOptions
   result.subjects.resize(jobs.size());
   Reporter rep(options);
   const std::string started = utcTimestamp();
-  std::vector<char> ran(jobs.size(), 0);
+  // Set with release by the worker as the last thing it does for a job, read
+  // with acquire below: the hand-over does not lean only on TBB's join, which
+  // ThreadSanitizer cannot see inside the uninstrumented libtbb.
+  std::vector<std::atomic<char>> ran(jobs.size());
+  for (std::atomic<char>& r : ran) r.store(0, std::memory_order_relaxed);
   tbb::task_arena arena(options.jobs);
   arena.execute([&] {
     tbb::parallel_for(
@@ -529,15 +533,15 @@ BatchResult runBatch(const std::vector<StudyConfig>& studies, const BatchOptions
             if (options.stop != nullptr && options.stop->load() != 0) continue;  // not started: left for a re-run
             SubjectRunner runner(*job.study, *job.subject, job.out, options, rep);
             result.subjects[i] = runner.run();
-            ran[i] = 1;
             rep.progress({job.subject->name, "", 0, 0, false, true, result.subjects[i].status});
+            ran[i].store(1, std::memory_order_release);  // the job's last access
           }
         },
         tbb::simple_partitioner());
   });
   std::vector<SubjectOutcome> kept;
   for (std::size_t i = 0; i < jobs.size(); ++i) {
-    if (ran[i] != 0) {
+    if (ran[i].load(std::memory_order_acquire) != 0) {
       kept.push_back(result.subjects[i]);
     } else {
       SubjectOutcome o;
