@@ -1,4 +1,4 @@
-// Numerical robustness (issue 7): trackers far from the origin, sub-degree
+// Numerical robustness: trackers far from the origin, sub-degree
 // rotation spans and nearly collinear landmarks get correct answers or their
 // documented refusals. Seeded simulations with known truth.
 #include <cmath>
@@ -13,6 +13,10 @@
 #include "pivotal/cal/pivot.h"
 #include "pivotal/cal/simulate.h"
 #include "pivotal/pipeline/landmark_registration.h"
+#include "pivotal/pipeline/mesh_index.h"
+#include "pivotal/pipeline/simulate_session.h"
+#include "pivotal/pipeline/surface_registration.h"
+#include "surface_test_util.h"
 
 namespace pivotal {
 namespace {
@@ -186,6 +190,67 @@ TEST(NumericLandmarks, NearlyCollinearAroundTheThresholdOnBothSides) {
       EXPECT_LT((r.model_from_reference - far_from_model.inverse().matrix()).block(0, 0, 3, 3).norm(), 1e-9);
       EXPECT_LT(r.fre_rms_mm, 1e-8);
       EXPECT_FALSE(r.warnings.empty()) << "a weak rotation about the line must be warned of";
+    }
+  }
+}
+
+// Surface registration with the mesh and the tracker both about 10⁴ mm from
+// their origins: the same sweep, the same noise and the same start offset
+// (5° about the mesh centre, 5 mm) as near the origin give the same error
+// against the truth and the same uncertainty. The mesh index and the ICP
+// work about the mesh's centre, so nothing of the 10⁴ mm reaches the normal
+// equations; without that, squaring 10⁴ mm lever arms would cost about 8
+// of double's 16 digits.
+TEST(NumericSurface, TenToTheFourMillimetresFromTheOriginGivesTheSameAnswer) {
+  constexpr double kDeg = 3.14159265358979323846 / 180.0;
+  const io::Mesh near_mesh = pipeline::makePhantomMesh(40, 48);
+  const Eigen::Vector3d model_shift(1.2e4, -9.5e3, 1.1e4), reference_shift(-1.1e4, 1.3e4, 9.0e3);
+  io::Mesh far_mesh = near_mesh;
+  for (auto& v : far_mesh.vertices) v += model_shift;
+  const pipeline::MeshIndex near_index(near_mesh), far_index(far_mesh);
+  for (std::uint64_t seed = 1; seed <= 3; ++seed) {
+    const auto sweep = test::sessionSweep(near_mesh, 0.1, 0.0, seed);
+    std::vector<Eigen::Vector3d> far_points = sweep.points;
+    for (auto& q : far_points) q += reference_shift;
+    const Eigen::Isometry3d near_truth = sweep.model_from_reference;
+    const Eigen::Isometry3d far_truth =
+        Eigen::Translation3d(model_shift) * near_truth * Eigen::Translation3d(-reference_shift);
+    Eigen::Isometry3d d = Eigen::Isometry3d::Identity();
+    d.linear() = Eigen::AngleAxisd(5.0 * kDeg, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+    d.translation() = 5.0 * Eigen::Vector3d(-2, 1, 1).normalized();
+    const Eigen::Isometry3d near_start = d * near_truth;  // about the phantom's centre, the origin
+    const Eigen::Isometry3d far_start =
+        Eigen::Translation3d(model_shift) * d * Eigen::Translation3d(-model_shift) * far_truth;
+    const pipeline::SurfaceRegistrationSettings settings;
+    const auto a = pipeline::registerSurface(near_index, sweep.points, near_start.matrix(), settings);
+    const auto b = pipeline::registerSurface(far_index, far_points, far_start.matrix(), settings);
+    ASSERT_TRUE(a.converged && b.converged) << seed;
+    // Rotation error, and the translation error where the sweep is (the
+    // translation column itself moves with any rotation error times the
+    // 10⁴ mm lever arm to the reference frame's origin).
+    Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+    for (const auto& q : sweep.points) centroid += q;
+    centroid /= static_cast<double>(sweep.points.size());
+    const auto at = [](const Eigen::Matrix4d& m, const Eigen::Vector3d& q) -> Eigen::Vector3d {
+      return m.topLeftCorner<3, 3>() * q + m.topRightCorner<3, 1>();
+    };
+    const double rot_a = test::transformError(a.model_from_reference, near_truth).first;
+    const double rot_b = test::transformError(b.model_from_reference, far_truth).first;
+    const double tra_a = (at(a.model_from_reference, centroid) - near_truth * centroid).norm();
+    const Eigen::Vector3d far_centroid = centroid + reference_shift;
+    const double tra_b = (at(b.model_from_reference, far_centroid) - far_truth * far_centroid).norm();
+    EXPECT_LT(rot_b, 0.05) << seed;
+    EXPECT_LT(tra_b, 0.1) << seed;
+    EXPECT_NEAR(rot_b, rot_a, 1e-4) << seed;
+    EXPECT_NEAR(tra_b, tra_a, 1e-4) << seed;
+    EXPECT_NEAR(b.rms_mm, a.rms_mm, 1e-6) << seed;
+    EXPECT_EQ(b.points_used, a.points_used) << seed;
+    // The uncertainty at the sweep's centroid does not depend on where the
+    // frames sit.
+    for (int k = 0; k < 6; ++k) {
+      const double sa = std::sqrt(a.covariance_at_centroid(k, k)), sb = std::sqrt(b.covariance_at_centroid(k, k));
+      EXPECT_GT(sa, 0.0) << seed << " axis " << k;
+      EXPECT_NEAR(sb, sa, 1e-3 * sa) << seed << " axis " << k;
     }
   }
 }
