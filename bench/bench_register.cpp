@@ -159,8 +159,9 @@ BENCHMARK(BM_Register_Pivotal)->Unit(benchmark::kMillisecond)->Iterations(3);
 
 // The index build alone, and the ICP alone on a prebuilt index.
 void BM_Register_PivotalIndexOnly(benchmark::State& state) {
+  const io::Mesh& mesh = scene().s.mesh;  // built before the clock starts
   for (auto _ : state) {
-    const pipeline::MeshIndex index(scene().s.mesh);
+    const pipeline::MeshIndex index(mesh);
     benchmark::DoNotOptimize(&index);
   }
 }
@@ -168,9 +169,10 @@ BENCHMARK(BM_Register_PivotalIndexOnly)->Unit(benchmark::kMillisecond)->Iteratio
 
 void BM_Register_PivotalIcpOnly(benchmark::State& state) {
   const Scene& s = scene().s;
+  const pipeline::MeshIndex& index = evalIndex();  // built before the clock starts
   Eigen::Matrix4d est;
   for (auto _ : state) {
-    est = oursFrom(s, start(), evalIndex());
+    est = oursFrom(s, start(), index);
     benchmark::DoNotOptimize(est);
   }
   report(state, s, est);

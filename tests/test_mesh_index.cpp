@@ -6,7 +6,9 @@
 // and hinted batches; one surface registration through either backend.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <map>
 #include <random>
 
 #include "cli_test_util.h"
@@ -198,6 +200,92 @@ TEST_P(MeshIndexBackends, OpenPatchSignAndBoundary) {
   const ClosestPoint beyond = index.closest({70.0, 25.0, 0.0});
   EXPECT_TRUE(beyond.on_boundary);
   EXPECT_NEAR(beyond.point.x(), 50.0, 1e-9);
+}
+
+// The pseudo-normals and boundary flags the index forms, against a plain
+// reference built here with a map of edges: every vertex and edge midpoint
+// queried exactly (distance 0, so the gradient is the feature's normalised
+// pseudo-normal), on a closed mesh, the same wound inward, an open patch and
+// a fin of three triangles on one edge (non-manifold). Vertices sit on even
+// integers, so the midpoints and the region tests are exact: a point on an
+// edge is never taken for a point inside the face by rounding.
+io::Mesh onEvenIntegers(io::Mesh m, double scale) {
+  for (auto& v : m.vertices) v = 2.0 * (0.5 * scale * v).array().round().matrix();
+  return m;
+}
+
+struct ReferenceTopology {
+  std::vector<Eigen::Vector3d> face, vertex;
+  std::map<std::pair<int, int>, std::vector<int>> edges;  // (low, high) -> triangles, one per slot
+  bool closed = true;
+  explicit ReferenceTopology(const io::Mesh& m) : vertex(m.vertices.size(), Eigen::Vector3d::Zero()) {
+    double volume = 0.0;
+    for (std::size_t t = 0; t < m.triangles.size(); ++t) {
+      const auto& tri = m.triangles[t];
+      Eigen::Vector3d p[3];
+      for (int k = 0; k < 3; ++k) p[k] = m.vertices[static_cast<std::size_t>(tri[k])];
+      const Eigen::Vector3d n2 = (p[1] - p[0]).cross(p[2] - p[0]);
+      face.push_back(n2.norm() > 0.0 ? Eigen::Vector3d(n2.normalized()) : Eigen::Vector3d::UnitZ());
+      volume += p[0].dot(p[1].cross(p[2]));
+      for (int k = 0; k < 3 && n2.norm() > 0.0; ++k) {
+        const Eigen::Vector3d u = p[(k + 1) % 3] - p[k], w = p[(k + 2) % 3] - p[k];
+        vertex[static_cast<std::size_t>(tri[k])] += std::acos(std::clamp(u.normalized().dot(w.normalized()), -1.0, 1.0)) * face.back();
+      }
+      for (int e = 0; e < 3; ++e)
+        edges[std::minmax(tri[e], tri[(e + 1) % 3])].push_back(static_cast<int>(t));
+    }
+    for (const auto& [key, tris] : edges) closed = closed && tris.size() == 2;
+    if (closed && volume < 0.0) {
+      for (auto& n : face) n = -n;
+      for (auto& n : vertex) n = -n;
+    }
+  }
+  [[nodiscard]] Eigen::Vector3d edge(int i, int j) const {
+    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+    for (const int t : edges.at(std::minmax(i, j))) sum += face[static_cast<std::size_t>(t)];
+    return sum.normalized();
+  }
+  [[nodiscard]] bool boundaryVertex(int v) const {
+    for (const auto& [key, tris] : edges)
+      if (tris.size() == 1 && (key.first == v || key.second == v)) return true;
+    return false;
+  }
+};
+
+void expectReferenceTopology(const io::Mesh& m, MeshIndexBackend backend, bool closed, bool flipped) {
+  const MeshIndex index(m, {backend});
+  const ReferenceTopology ref(m);
+  ASSERT_EQ(ref.closed, closed);
+  EXPECT_EQ(index.closed(), closed);
+  EXPECT_EQ(index.flippedWinding(), flipped);
+  for (std::size_t v = 0; v < m.vertices.size(); ++v) {
+    const ClosestPoint c = index.closest(m.vertices[v]);
+    ASSERT_EQ(c.distance, 0.0) << "vertex " << v;
+    EXPECT_LT((c.gradient - ref.vertex[v].normalized()).norm(), 1e-9) << "vertex " << v;
+    EXPECT_EQ(c.on_boundary, ref.boundaryVertex(static_cast<int>(v))) << "vertex " << v;
+  }
+  for (const auto& [key, tris] : ref.edges) {
+    const Eigen::Vector3d mid = 0.5 * (m.vertices[static_cast<std::size_t>(key.first)] +
+                                       m.vertices[static_cast<std::size_t>(key.second)]);
+    const ClosestPoint c = index.closest(mid);
+    ASSERT_LT(c.distance, 1e-12) << "edge " << key.first << "-" << key.second;
+    EXPECT_LT((c.gradient - ref.edge(key.first, key.second)).norm(), 1e-9) << "edge " << key.first << "-" << key.second;
+    EXPECT_EQ(c.on_boundary, tris.size() == 1) << "edge " << key.first << "-" << key.second;
+  }
+}
+
+TEST_P(MeshIndexBackends, PseudoNormalsAndBoundariesMatchAReference) {
+  const io::Mesh closed = onEvenIntegers(makePhantomMesh(12, 14), 10.0);
+  expectReferenceTopology(closed, GetParam(), true, false);
+  io::Mesh inward = closed;
+  for (auto& t : inward.triangles) std::swap(t[1], t[2]);
+  expectReferenceTopology(inward, GetParam(), true, true);
+  expectReferenceTopology(onEvenIntegers(makePatch(6), 10.0), GetParam(), false, false);
+  io::Mesh fin;  // three blades on the edge 0-1, and one more triangle off a blade
+  fin.vertices = {{0, 0, 0}, {0, 0, 10}, {8, 0, 3}, {-4, 7, 5}, {-4, -7, 4}, {12, 6, 3}};
+  fin.triangles = {Eigen::Vector3i(0, 1, 2), Eigen::Vector3i(1, 0, 3), Eigen::Vector3i(0, 1, 4),
+                   Eigen::Vector3i(2, 1, 5)};
+  expectReferenceTopology(fin, GetParam(), false, false);
 }
 
 TEST_P(MeshIndexBackends, BoundedQueries) {

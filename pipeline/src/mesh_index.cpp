@@ -5,6 +5,7 @@
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
+#include <tbb/parallel_sort.h>
 #include <tbb/task_arena.h>
 
 #include <algorithm>
@@ -18,6 +19,7 @@
 
 namespace pivotal::pipeline {
 
+using detail::IndexVector;
 using detail::NearestTriangle;
 using detail::TriangleFeature;
 
@@ -27,14 +29,23 @@ struct MeshIndex::Impl {
   // follows it.
   Eigen::Vector3d origin = Eigen::Vector3d::Zero();
   detail::SearchMesh mesh;
-  std::vector<std::uint32_t> original_triangle;  // internal -> the caller's index
-  std::vector<std::uint32_t> internal_triangle;  // the caller's index -> internal
-  std::vector<Eigen::Vector3d> face_normal;  // unit, outward
-  std::vector<double> face_area;
-  std::vector<Eigen::Vector3d> vertex_normal;  // angle-weighted pseudo-normal
-  std::vector<char> vertex_on_boundary;
-  std::vector<Eigen::Vector3d> edge_normal;  // per triangle and edge (AB, BC, CA): 3 per triangle
-  std::vector<char> edge_on_boundary;        // same layout
+  IndexVector<std::uint32_t> original_triangle;  // internal -> the caller's index
+  IndexVector<std::uint32_t> internal_triangle;  // the caller's index -> internal
+  IndexVector<Eigen::Vector3d> face_normal;      // unit, outward
+  IndexVector<double> face_area;
+  IndexVector<Eigen::Vector3d> vertex_normal;  // angle-weighted pseudo-normal
+  IndexVector<char> vertex_on_boundary;
+  // Per triangle and edge (AB, BC, CA), 3 per triangle: the triangle across
+  // the edge, or kBoundary (no other triangle: an open boundary) or
+  // kNonManifold (three or more share it; its pseudo-normal is in
+  // `nonmanifold_normal`). An edge's pseudo-normal is the sum of the face
+  // normals of its triangles, formed when a query lands on it (stored per
+  // edge slot it was a third of the index's memory, and the build was
+  // mostly first-touch faults).
+  static constexpr std::uint32_t kBoundary = 0xffffffffu;
+  static constexpr std::uint32_t kNonManifold = 0xfffffffeu;
+  IndexVector<std::uint32_t> edge_neighbor;
+  std::vector<std::pair<std::uint64_t, Eigen::Vector3d>> nonmanifold_normal;  // (3 * triangle + edge), sorted
   bool closed = true;
   bool flipped = false;
   MeshIndexBackend backend = MeshIndexBackend::kEmbree;
@@ -61,8 +72,16 @@ ClosestPoint finish(const MeshIndex::Impl& impl, const Eigen::Vector3d& query, c
       const std::size_t e = 3 * t + (s.hit.feature == TriangleFeature::kEdgeAB   ? 0
                                      : s.hit.feature == TriangleFeature::kEdgeBC ? 1
                                                                                  : 2);
-      pseudo = impl.edge_normal[e];
-      out.on_boundary = impl.edge_on_boundary[e] != 0;
+      const std::uint32_t across = impl.edge_neighbor[e];
+      if (across == MeshIndex::Impl::kBoundary) {
+        out.on_boundary = true;  // the pseudo-normal of a lone edge is its face's normal
+      } else if (across == MeshIndex::Impl::kNonManifold) {
+        const auto it = std::lower_bound(impl.nonmanifold_normal.begin(), impl.nonmanifold_normal.end(), e,
+                                         [](const auto& x, std::size_t slot) { return x.first < slot; });
+        pseudo = it->second;
+      } else {
+        pseudo = impl.face_normal[t] + impl.face_normal[across];
+      }
       break;
     }
     case TriangleFeature::kVertexA:
@@ -160,22 +179,25 @@ void spatialOrder(const io::Mesh& mesh, const Eigen::Vector3d& lo, const Eigen::
                   MeshIndex::Impl& impl) {
   const std::size_t nt = mesh.triangles.size();
   const Eigen::Vector3d scale = (hi - lo).cwiseMax(1e-300).cwiseInverse() * double((1u << 21) - 1);
-  std::vector<std::pair<std::uint64_t, std::uint32_t>> keys(nt);
-  for (std::size_t t = 0; t < nt; ++t) {
-    const auto& tri = mesh.triangles[t];
-    const Eigen::Vector3d c = (mesh.vertices[static_cast<std::size_t>(tri[0])] +
-                               mesh.vertices[static_cast<std::size_t>(tri[1])] +
-                               mesh.vertices[static_cast<std::size_t>(tri[2])]) / 3.0;
-    const Eigen::Vector3d u = ((c - lo).cwiseProduct(scale)).cwiseMax(0.0);
-    keys[t] = {spreadBits(static_cast<std::uint64_t>(u.x())) | spreadBits(static_cast<std::uint64_t>(u.y())) << 1 |
-                   spreadBits(static_cast<std::uint64_t>(u.z())) << 2,
-               static_cast<std::uint32_t>(t)};
-  }
-  std::sort(keys.begin(), keys.end());
+  // (code, caller's index): unique, so the parallel sort is deterministic.
+  IndexVector<std::pair<std::uint64_t, std::uint32_t>> keys(nt);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nt, 4096), [&](const tbb::blocked_range<std::size_t>& r) {
+    for (std::size_t t = r.begin(); t != r.end(); ++t) {
+      const auto& tri = mesh.triangles[t];
+      const Eigen::Vector3d c = (mesh.vertices[static_cast<std::size_t>(tri[0])] +
+                                 mesh.vertices[static_cast<std::size_t>(tri[1])] +
+                                 mesh.vertices[static_cast<std::size_t>(tri[2])]) / 3.0;
+      const Eigen::Vector3d u = ((c - lo).cwiseProduct(scale)).cwiseMax(0.0);
+      keys[t] = {spreadBits(static_cast<std::uint64_t>(u.x())) | spreadBits(static_cast<std::uint64_t>(u.y())) << 1 |
+                     spreadBits(static_cast<std::uint64_t>(u.z())) << 2,
+                 static_cast<std::uint32_t>(t)};
+    }
+  });
+  tbb::parallel_sort(keys.begin(), keys.end());
   impl.original_triangle.resize(nt);
   impl.internal_triangle.resize(nt);
   impl.mesh.triangles.resize(nt);
-  std::vector<int> vertex_map(mesh.vertices.size(), -1);
+  IndexVector<int> vertex_map(mesh.vertices.size(), -1);
   impl.mesh.vertices.clear();
   for (std::size_t t = 0; t < nt; ++t) {
     const std::uint32_t original = keys[t].second;
@@ -191,86 +213,161 @@ void spatialOrder(const io::Mesh& mesh, const Eigen::Vector3d& lo, const Eigen::
     }
   }
   impl.mesh.corners.resize(nt);
-  for (std::size_t t = 0; t < nt; ++t) {
-    const auto& tri = impl.mesh.triangles[t];
-    impl.mesh.corners[t] = {impl.mesh.vertices[static_cast<std::size_t>(tri[0])],
-                            impl.mesh.vertices[static_cast<std::size_t>(tri[1])],
-                            impl.mesh.vertices[static_cast<std::size_t>(tri[2])]};
-  }
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nt, 4096), [&](const tbb::blocked_range<std::size_t>& r) {
+    for (std::size_t t = r.begin(); t != r.end(); ++t) {
+      const auto& tri = impl.mesh.triangles[t];
+      const Eigen::Vector3d& a = impl.mesh.vertices[static_cast<std::size_t>(tri[0])];
+      const Eigen::Vector3d& b = impl.mesh.vertices[static_cast<std::size_t>(tri[1])];
+      const Eigen::Vector3d& c = impl.mesh.vertices[static_cast<std::size_t>(tri[2])];
+      impl.mesh.corners[t] = {a, b, c, detail::triangleUnitNormal(a, b, c)};
+    }
+  });
 }
 
+// Which triangles use each vertex (compressed rows, triangles ascending,
+// each once even when a degenerate triangle repeats the vertex).
+struct VertexTriangles {
+  IndexVector<std::uint32_t> start;     // nv + 1
+  IndexVector<std::uint32_t> triangle;  // start[v] .. start[v + 1]
+  explicit VertexTriangles(const detail::SearchMesh& mesh) : start(mesh.vertices.size() + 1, 0) {
+    const auto repeated = [](const Eigen::Vector3i& tri, int k) {
+      return (k >= 1 && tri[k] == tri[0]) || (k == 2 && tri[2] == tri[1]);
+    };
+    for (const auto& tri : mesh.triangles)
+      for (int k = 0; k < 3; ++k)
+        if (!repeated(tri, k)) ++start[static_cast<std::size_t>(tri[k]) + 1];
+    for (std::size_t v = 1; v < start.size(); ++v) start[v] += start[v - 1];
+    triangle.resize(start.back());
+    IndexVector<std::uint32_t> next(start.begin(), start.end() - 1);
+    for (std::size_t t = 0; t < mesh.triangles.size(); ++t)
+      for (int k = 0; k < 3; ++k)
+        if (!repeated(mesh.triangles[t], k))
+          triangle[next[static_cast<std::size_t>(mesh.triangles[t][k])]++] = static_cast<std::uint32_t>(t);
+  }
+};
+
+// Face normals and areas, angle-weighted vertex pseudo-normals (Thürmer &
+// Wüthrich 1998), and each edge's triangles, found through the vertex rows
+// (a counting sort: sorting the 3·n edge keys instead was a third of the
+// build). Every sum runs in ascending triangle order, so the result does not
+// depend on the threads.
 void buildTopology(MeshIndex::Impl& impl) {
-  const std::size_t nt = impl.mesh.triangles.size(), nv = impl.mesh.vertices.size();
+  const auto& mesh = impl.mesh;
+  const std::size_t nt = mesh.triangles.size(), nv = mesh.vertices.size();
   impl.face_normal.resize(nt);
   impl.face_area.resize(nt);
-  impl.vertex_normal.assign(nv, Eigen::Vector3d::Zero());
-  double volume = 0.0;
-  for (std::size_t t = 0; t < nt; ++t) {
-    const auto& tri = impl.mesh.triangles[t];
-    const Eigen::Vector3d& a = impl.mesh.vertices[static_cast<std::size_t>(tri[0])];
-    const Eigen::Vector3d& b = impl.mesh.vertices[static_cast<std::size_t>(tri[1])];
-    const Eigen::Vector3d& c = impl.mesh.vertices[static_cast<std::size_t>(tri[2])];
-    const Eigen::Vector3d n2 = (b - a).cross(c - a);
-    const double len = n2.norm();
-    impl.face_area[t] = 0.5 * len;
-    impl.face_normal[t] = len > 0.0 ? Eigen::Vector3d(n2 / len) : Eigen::Vector3d::UnitZ();
-    volume += a.dot(b.cross(c)) / 6.0;
-    // Angle-weighted vertex pseudo-normals (Thürmer & Wüthrich 1998).
-    const Eigen::Vector3d* p[3] = {&a, &b, &c};
-    for (int k = 0; k < 3 && len > 0.0; ++k) {
-      const Eigen::Vector3d u = *p[(k + 1) % 3] - *p[k], w = *p[(k + 2) % 3] - *p[k];
-      const double angle = std::atan2(u.cross(w).norm(), u.dot(w));
-      impl.vertex_normal[static_cast<std::size_t>(tri[k])] += angle * impl.face_normal[t];
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nt, 4096), [&](const tbb::blocked_range<std::size_t>& r) {
+    for (std::size_t t = r.begin(); t != r.end(); ++t) {
+      const auto& c = mesh.corners[t];
+      const Eigen::Vector3d n2 = (c.b - c.a).cross(c.c - c.a);
+      const double len = n2.norm();
+      impl.face_area[t] = 0.5 * len;
+      impl.face_normal[t] = len > 0.0 ? Eigen::Vector3d(n2 / len) : Eigen::Vector3d::UnitZ();
     }
-  }
-  // Edges: sort (min vertex, max vertex, slot) to find each edge's triangles.
-  struct EdgeSlot {
-    std::uint64_t key;
-    std::uint64_t slot;  // 3 * triangle + edge
+  });
+  double volume = 0.0;  // in order: only its sign is used, but the same sign every run
+  for (const auto& c : mesh.corners) volume += c.a.dot(c.b.cross(c.c)) / 6.0;
+
+  const VertexTriangles rows(mesh);
+  impl.vertex_normal.resize(nv);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nv, 4096), [&](const tbb::blocked_range<std::size_t>& r) {
+    for (std::size_t v = r.begin(); v != r.end(); ++v) {
+      Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+      for (std::uint32_t i = rows.start[v]; i != rows.start[v + 1]; ++i) {
+        const std::uint32_t t = rows.triangle[i];
+        if (!(impl.face_area[t] > 0.0)) continue;
+        const auto& tri = mesh.triangles[t];
+        const auto& c = mesh.corners[t];
+        const Eigen::Vector3d* p[3] = {&c.a, &c.b, &c.c};
+        for (int k = 0; k < 3; ++k) {
+          if (static_cast<std::size_t>(tri[k]) != v) continue;
+          const Eigen::Vector3d u = *p[(k + 1) % 3] - *p[k], w = *p[(k + 2) % 3] - *p[k];
+          sum += std::atan2(u.cross(w).norm(), u.dot(w)) * impl.face_normal[t];
+        }
+      }
+      impl.vertex_normal[v] = sum;
+    }
+  });
+  // The slots of the edge (t, e) on every triangle, ascending.
+  const auto forEachSlot = [&](std::uint32_t t, int e, const auto& visit) {
+    const auto& tri = mesh.triangles[t];
+    const std::uint32_t i = static_cast<std::uint32_t>(tri[e]), j = static_cast<std::uint32_t>(tri[(e + 1) % 3]);
+    const std::uint32_t a = std::min(i, j), b = std::max(i, j);
+    for (std::uint32_t x = rows.start[a]; x != rows.start[a + 1]; ++x) {
+      const std::uint32_t s = rows.triangle[x];
+      const auto& other = mesh.triangles[s];
+      for (int f = 0; f < 3; ++f) {
+        const auto i2 = static_cast<std::uint32_t>(other[f]), j2 = static_cast<std::uint32_t>(other[(f + 1) % 3]);
+        if (std::min(i2, j2) == a && std::max(i2, j2) == b) visit(s, f);
+      }
+    }
   };
-  std::vector<EdgeSlot> edges;
-  edges.reserve(3 * nt);
-  for (std::size_t t = 0; t < nt; ++t)
-    for (int e = 0; e < 3; ++e) {
-      const auto i = static_cast<std::uint64_t>(impl.mesh.triangles[t][e]);
-      const auto j = static_cast<std::uint64_t>(impl.mesh.triangles[t][(e + 1) % 3]);
-      edges.push_back({(std::min(i, j) << 32) | std::max(i, j), 3 * t + static_cast<std::uint64_t>(e)});
+  // Vertex-centric: each edge is settled by its lower vertex, whose row
+  // holds every triangle that has the edge; every slot is written once.
+  impl.edge_neighbor.resize(3 * nt);
+  std::atomic<bool> open{false};
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nv, 1024), [&](const tbb::blocked_range<std::size_t>& r) {
+    struct Slot {
+      std::uint32_t upper;  // the edge's other vertex
+      std::uint64_t slot;   // 3 * triangle + edge
+      bool operator<(const Slot& o) const { return upper < o.upper || (upper == o.upper && slot < o.slot); }
+    };
+    std::vector<Slot> slots;
+    bool seen_open = false;
+    for (std::size_t v = r.begin(); v != r.end(); ++v) {
+      slots.clear();
+      for (std::uint32_t x = rows.start[v]; x != rows.start[v + 1]; ++x) {
+        const std::uint32_t t = rows.triangle[x];
+        const auto& tri = mesh.triangles[t];
+        for (int e = 0; e < 3; ++e) {
+          const auto i = static_cast<std::uint32_t>(tri[e]), j = static_cast<std::uint32_t>(tri[(e + 1) % 3]);
+          if (std::min(i, j) == v) slots.push_back({std::max(i, j), 3 * std::uint64_t{t} + static_cast<std::uint64_t>(e)});
+        }
+      }
+      std::sort(slots.begin(), slots.end());
+      for (std::size_t g = 0; g < slots.size();) {
+        std::size_t h = g;
+        while (h < slots.size() && slots[h].upper == slots[g].upper) ++h;
+        if (h - g != 2) seen_open = true;
+        for (std::size_t k = g; k < h; ++k)
+          impl.edge_neighbor[slots[k].slot] = h - g == 1   ? MeshIndex::Impl::kBoundary
+                                              : h - g == 2 ? static_cast<std::uint32_t>(slots[k == g ? g + 1 : g].slot / 3)
+                                                           : MeshIndex::Impl::kNonManifold;
+        g = h;
+      }
     }
-  std::sort(edges.begin(), edges.end(),
-            [](const EdgeSlot& x, const EdgeSlot& y) { return x.key < y.key || (x.key == y.key && x.slot < y.slot); });
-  impl.edge_normal.assign(3 * nt, Eigen::Vector3d::Zero());
-  impl.edge_on_boundary.assign(3 * nt, 0);
+    if (seen_open) open.store(true, std::memory_order_relaxed);
+  });
+  impl.closed = !open.load();
   impl.vertex_on_boundary.assign(nv, 0);
-  impl.closed = true;
-  for (std::size_t i = 0; i < edges.size();) {
-    std::size_t j = i;
-    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
-    while (j < edges.size() && edges[j].key == edges[i].key) sum += impl.face_normal[edges[j++].slot / 3];
-    const bool boundary = j - i == 1;
-    if (j - i != 2) impl.closed = false;
-    for (std::size_t k = i; k < j; ++k) {
-      impl.edge_normal[edges[k].slot] = sum;
-      impl.edge_on_boundary[edges[k].slot] = boundary ? 1 : 0;
-    }
-    if (boundary) {
-      impl.vertex_on_boundary[edges[i].key >> 32] = 1;
-      impl.vertex_on_boundary[edges[i].key & 0xffffffffu] = 1;
-    }
-    i = j;
+  impl.nonmanifold_normal.clear();
+  if (!impl.closed) {
+    for (std::size_t t = 0; t < nt; ++t)
+      for (int e = 0; e < 3; ++e) {
+        const std::uint32_t across = impl.edge_neighbor[3 * t + static_cast<std::size_t>(e)];
+        if (across == MeshIndex::Impl::kBoundary) {
+          impl.vertex_on_boundary[static_cast<std::size_t>(mesh.triangles[t][e])] = 1;
+          impl.vertex_on_boundary[static_cast<std::size_t>(mesh.triangles[t][(e + 1) % 3])] = 1;
+        } else if (across == MeshIndex::Impl::kNonManifold) {
+          Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+          forEachSlot(static_cast<std::uint32_t>(t), e, [&](std::uint32_t s, int) { sum += impl.face_normal[s]; });
+          impl.nonmanifold_normal.emplace_back(3 * t + static_cast<std::uint64_t>(e), sum);
+        }
+      }
   }
   impl.flipped = impl.closed && volume < 0.0;
-  const double sign = impl.flipped ? -1.0 : 1.0;
-  for (auto& n : impl.face_normal) n *= sign;
-  for (auto& n : impl.edge_normal) n *= sign;
-  for (auto& n : impl.vertex_normal) n *= sign;
+  if (impl.flipped) {
+    for (auto& n : impl.face_normal) n = -n;
+    for (auto& n : impl.vertex_normal) n = -n;
+  }
 }
 
 }  // namespace
 
 MeshIndex::MeshIndex(const io::Mesh& mesh, const MeshIndexOptions& options) : impl_(std::make_unique<Impl>()) {
   if (mesh.triangles.empty()) throw std::invalid_argument("mesh index: the mesh has no triangles");
-  if (mesh.vertices.size() >= (std::size_t{1} << 32) || mesh.triangles.size() >= (std::size_t{1} << 32))
-    throw std::invalid_argument("mesh index: more than 2^32 vertices or triangles");
+  if (mesh.vertices.size() >= (std::size_t{1} << 31) || mesh.triangles.size() >= Impl::kNonManifold)
+    throw std::invalid_argument("mesh index: 2^31 vertices or 2^32 - 2 triangles or more");
   auto& impl = *impl_;
   Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
   for (const auto& v : mesh.vertices) {

@@ -29,6 +29,9 @@ class EmbreeSearch final : public TriangleSearch {
   // Added to every search radius: Embree's node bounds come from float
   // vertices, which lie up to a few ulps away from the double ones.
   float slack_ = 0.0f;
+  // Float copies of the vertices, padded as Embree reads them (16 bytes at
+  // the last one); the index buffer is the mesh's own, shared.
+  IndexVector<float> vertices_;
   RTCDevice device_ = nullptr;
   RTCScene scene_ = nullptr;
 };
@@ -62,6 +65,9 @@ bool pointQueryCallback(RTCPointQueryFunctionArguments* args) {
 
 EmbreeSearch::EmbreeSearch(const SearchMesh& mesh) : mesh_(mesh) {
   slack_ = static_cast<float>(1e-5 * mesh.extent);
+  vertices_.resize(3 * mesh.vertices.size() + 1);  // before any Embree object: may throw
+  for (std::size_t i = 0; i < mesh.vertices.size(); ++i)
+    for (int k = 0; k < 3; ++k) vertices_[3 * i + static_cast<std::size_t>(k)] = static_cast<float>(mesh.vertices[i][k]);
   device_ = rtcNewDevice(nullptr);
   if (!device_) throw std::runtime_error("mesh index: Embree device could not be created");
   scene_ = rtcNewScene(device_);
@@ -70,23 +76,22 @@ EmbreeSearch::EmbreeSearch(const SearchMesh& mesh) : mesh_(mesh) {
   // low quality gained nothing either.
   rtcSetSceneBuildQuality(scene_, RTC_BUILD_QUALITY_MEDIUM);
   RTCGeometry geom = rtcNewGeometry(device_, RTC_GEOMETRY_TYPE_TRIANGLE);
-  auto* vb = static_cast<float*>(rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3,
-                                                         3 * sizeof(float), mesh.vertices.size()));
-  auto* ib = static_cast<unsigned*>(rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3,
-                                                            3 * sizeof(unsigned), mesh.triangles.size()));
-  if (!vb || !ib) {
-    rtcReleaseGeometry(geom);
-    throw std::runtime_error("mesh index: Embree could not allocate the mesh buffers");
-  }
-  for (std::size_t i = 0; i < mesh.vertices.size(); ++i)
-    for (int k = 0; k < 3; ++k) vb[3 * i + static_cast<std::size_t>(k)] = static_cast<float>(mesh.vertices[i][k]);
-  for (std::size_t i = 0; i < mesh.triangles.size(); ++i)
-    for (int k = 0; k < 3; ++k) ib[3 * i + static_cast<std::size_t>(k)] = static_cast<unsigned>(mesh.triangles[i][k]);
+  // Eigen::Vector3i is three packed ints, non-negative here: Embree's UINT3.
+  static_assert(sizeof(Eigen::Vector3i) == 3 * sizeof(unsigned), "Vector3i is not packed");
+  rtcSetSharedGeometryBuffer(geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, vertices_.data(), 0, 3 * sizeof(float),
+                             mesh.vertices.size());
+  rtcSetSharedGeometryBuffer(geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, mesh.triangles.data(), 0,
+                             3 * sizeof(unsigned), mesh.triangles.size());
   rtcCommitGeometry(geom);
   rtcAttachGeometry(scene_, geom);
   rtcReleaseGeometry(geom);
   rtcCommitScene(scene_);
-  if (rtcGetDeviceError(device_) != RTC_ERROR_NONE) throw std::runtime_error("mesh index: Embree could not build the BVH");
+  if (rtcGetDeviceError(device_) != RTC_ERROR_NONE) {
+    // The destructor does not run for a constructor that throws.
+    rtcReleaseScene(scene_);
+    rtcReleaseDevice(device_);
+    throw std::runtime_error("mesh index: Embree could not build the BVH");
+  }
 }
 
 NearestTriangle EmbreeSearch::nearest(const Eigen::Vector3d& q, double radius) const {

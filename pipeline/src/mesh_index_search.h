@@ -12,22 +12,28 @@
 #include <memory>
 #include <vector>
 
+#include "huge_pages.h"
 #include "triangle_distance.h"
 
 namespace pivotal::pipeline::detail {
 
+/// The index's arrays: filled once, in huge pages when large.
+template <class T>
+using IndexVector = std::vector<T, io::detail::HugePageAllocator<T>>;
+
 /// The mesh as the searches see it: vertices in double, shifted to the
 /// bounding box centre (the float copies a BVH makes lose less so).
 struct SearchMesh {
-  std::vector<Eigen::Vector3d> vertices;
-  std::vector<Eigen::Vector3i> triangles;
+  IndexVector<Eigen::Vector3d> vertices;
+  IndexVector<Eigen::Vector3i> triangles;
   /// Each triangle's corners again, inline: the per-candidate test reads one
   /// record instead of an index and then three vertices (two dependent cache
   /// misses per candidate on a large mesh).
   struct Corners {
     Eigen::Vector3d a, b, c;
+    Eigen::Vector3d n;  ///< triangleUnitNormal(a, b, c), before any flip of the winding
   };
-  std::vector<Corners> corners;
+  IndexVector<Corners> corners;
   /// Length of the bounding box diagonal [mm]: the scale of float rounding.
   double extent = 1.0;
 };
@@ -54,7 +60,7 @@ class TriangleSearch {
 /// Exact point-triangle test against one triangle of `mesh`.
 inline TriangleClosest closestOn(const SearchMesh& mesh, std::uint32_t triangle, const Eigen::Vector3d& q) {
   const SearchMesh::Corners& t = mesh.corners[triangle];
-  return closestOnTriangle(q, t.a, t.b, t.c);
+  return closestOnTriangle(q, t.a, t.b, t.c, t.n);
 }
 
 /// Build the search over `mesh`, which must outlive it. Throw

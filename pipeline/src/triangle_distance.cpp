@@ -5,7 +5,7 @@
 namespace pivotal::pipeline::detail {
 
 TriangleClosest closestOnTriangle(const Eigen::Vector3d& p, const Eigen::Vector3d& a, const Eigen::Vector3d& b,
-                                  const Eigen::Vector3d& c) {
+                                  const Eigen::Vector3d& c, const Eigen::Vector3d& n) {
   // Voronoi regions of the vertices, then of the edges, then the face, each
   // decided by barycentric-like dot products (Ericson §5.1.5).
   const Eigen::Vector3d ab = b - a, ac = c - a, ap = p - a;
@@ -56,7 +56,6 @@ TriangleClosest closestOnTriangle(const Eigen::Vector3d& p, const Eigen::Vector3
   }
   // Inside the face: project along the unit normal rather than through the
   // barycentric ratios, which lose digits on slivers (products of long edges).
-  const Eigen::Vector3d n = ab.cross(ac).normalized();
   return {p - n.dot(ap) * n, TriangleFeature::kFace};
 }
 
