@@ -19,6 +19,33 @@
 
 namespace pivotal::pipeline {
 
+namespace detail {
+
+// Which triangles use each vertex (compressed rows, triangles ascending,
+// each once even when a degenerate triangle repeats the vertex).
+struct VertexTriangles {
+  IndexVector<std::uint32_t> start;     // nv + 1
+  IndexVector<std::uint32_t> triangle;  // start[v] .. start[v + 1]
+  void build(const SearchMesh& mesh) {
+    start.assign(mesh.vertices.size() + 1, 0);
+    const auto repeated = [](const Eigen::Vector3i& tri, int k) {
+      return (k >= 1 && tri[k] == tri[0]) || (k == 2 && tri[2] == tri[1]);
+    };
+    for (const auto& tri : mesh.triangles)
+      for (int k = 0; k < 3; ++k)
+        if (!repeated(tri, k)) ++start[static_cast<std::size_t>(tri[k]) + 1];
+    for (std::size_t v = 1; v < start.size(); ++v) start[v] += start[v - 1];
+    triangle.resize(start.back());
+    IndexVector<std::uint32_t> next(start.begin(), start.end() - 1);
+    for (std::size_t t = 0; t < mesh.triangles.size(); ++t)
+      for (int k = 0; k < 3; ++k)
+        if (!repeated(mesh.triangles[t], k))
+          triangle[next[static_cast<std::size_t>(mesh.triangles[t][k])]++] = static_cast<std::uint32_t>(t);
+  }
+};
+
+}  // namespace detail
+
 using detail::IndexVector;
 using detail::NearestTriangle;
 using detail::TriangleFeature;
@@ -33,7 +60,10 @@ struct MeshIndex::Impl {
   IndexVector<std::uint32_t> internal_triangle;  // the caller's index -> internal
   IndexVector<Eigen::Vector3d> face_normal;      // unit, outward
   IndexVector<double> face_area;
-  IndexVector<Eigen::Vector3d> vertex_normal;  // angle-weighted pseudo-normal
+  // The triangles of each vertex: for the edges' partners, and for a
+  // vertex's angle-weighted pseudo-normal, formed when a query lands on the
+  // vertex (few do; forming them all was a third of the build).
+  detail::VertexTriangles rows;
   IndexVector<char> vertex_on_boundary;
   // Per triangle and edge (AB, BC, CA), 3 per triangle: the triangle across
   // the edge, or kBoundary (no other triangle: an open boundary) or
@@ -53,6 +83,26 @@ struct MeshIndex::Impl {
 };
 
 namespace {
+
+// Angle-weighted vertex pseudo-normal (Thürmer & Wüthrich 1998), outward,
+// unnormalised: the face normals of the vertex's triangles weighted by their
+// angles at it, in ascending triangle order.
+Eigen::Vector3d vertexPseudoNormal(const MeshIndex::Impl& impl, std::size_t v) {
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  for (std::uint32_t i = impl.rows.start[v]; i != impl.rows.start[v + 1]; ++i) {
+    const std::uint32_t t = impl.rows.triangle[i];
+    if (!(impl.face_area[t] > 0.0)) continue;
+    const auto& tri = impl.mesh.triangles[t];
+    const auto& c = impl.mesh.corners[t];
+    const Eigen::Vector3d* p[3] = {&c.a, &c.b, &c.c};
+    for (int k = 0; k < 3; ++k) {
+      if (static_cast<std::size_t>(tri[k]) != v) continue;
+      const Eigen::Vector3d u = *p[(k + 1) % 3] - *p[k], w = *p[(k + 2) % 3] - *p[k];
+      sum += std::atan2(u.cross(w).norm(), u.dot(w)) * impl.face_normal[t];  // already outward
+    }
+  }
+  return sum;
+}
 
 ClosestPoint finish(const MeshIndex::Impl& impl, const Eigen::Vector3d& query, const NearestTriangle& s) {
   ClosestPoint out;
@@ -89,7 +139,7 @@ ClosestPoint finish(const MeshIndex::Impl& impl, const Eigen::Vector3d& query, c
     case TriangleFeature::kVertexC: {
       const int k = s.hit.feature == TriangleFeature::kVertexA ? 0 : s.hit.feature == TriangleFeature::kVertexB ? 1 : 2;
       const auto v = static_cast<std::size_t>(tri[k]);
-      pseudo = impl.vertex_normal[v];
+      pseudo = vertexPseudoNormal(impl, v);
       out.on_boundary = impl.vertex_on_boundary[v] != 0;
       break;
     }
@@ -224,33 +274,10 @@ void spatialOrder(const io::Mesh& mesh, const Eigen::Vector3d& lo, const Eigen::
   });
 }
 
-// Which triangles use each vertex (compressed rows, triangles ascending,
-// each once even when a degenerate triangle repeats the vertex).
-struct VertexTriangles {
-  IndexVector<std::uint32_t> start;     // nv + 1
-  IndexVector<std::uint32_t> triangle;  // start[v] .. start[v + 1]
-  explicit VertexTriangles(const detail::SearchMesh& mesh) : start(mesh.vertices.size() + 1, 0) {
-    const auto repeated = [](const Eigen::Vector3i& tri, int k) {
-      return (k >= 1 && tri[k] == tri[0]) || (k == 2 && tri[2] == tri[1]);
-    };
-    for (const auto& tri : mesh.triangles)
-      for (int k = 0; k < 3; ++k)
-        if (!repeated(tri, k)) ++start[static_cast<std::size_t>(tri[k]) + 1];
-    for (std::size_t v = 1; v < start.size(); ++v) start[v] += start[v - 1];
-    triangle.resize(start.back());
-    IndexVector<std::uint32_t> next(start.begin(), start.end() - 1);
-    for (std::size_t t = 0; t < mesh.triangles.size(); ++t)
-      for (int k = 0; k < 3; ++k)
-        if (!repeated(mesh.triangles[t], k))
-          triangle[next[static_cast<std::size_t>(mesh.triangles[t][k])]++] = static_cast<std::uint32_t>(t);
-  }
-};
-
-// Face normals and areas, angle-weighted vertex pseudo-normals (Thürmer &
-// Wüthrich 1998), and each edge's triangles, found through the vertex rows
-// (a counting sort: sorting the 3·n edge keys instead was a third of the
-// build). Every sum runs in ascending triangle order, so the result does not
-// depend on the threads.
+// Face normals and areas, the vertex rows, and each edge's triangles, found
+// through the rows (a counting sort: sorting the 3·n edge keys instead was a
+// third of the build). Every sum runs in ascending triangle order, so the
+// result does not depend on the threads.
 void buildTopology(MeshIndex::Impl& impl) {
   const auto& mesh = impl.mesh;
   const std::size_t nt = mesh.triangles.size(), nv = mesh.vertices.size();
@@ -268,40 +295,9 @@ void buildTopology(MeshIndex::Impl& impl) {
   double volume = 0.0;  // in order: only its sign is used, but the same sign every run
   for (const auto& c : mesh.corners) volume += c.a.dot(c.b.cross(c.c)) / 6.0;
 
-  const VertexTriangles rows(mesh);
-  impl.vertex_normal.resize(nv);
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nv, 4096), [&](const tbb::blocked_range<std::size_t>& r) {
-    for (std::size_t v = r.begin(); v != r.end(); ++v) {
-      Eigen::Vector3d sum = Eigen::Vector3d::Zero();
-      for (std::uint32_t i = rows.start[v]; i != rows.start[v + 1]; ++i) {
-        const std::uint32_t t = rows.triangle[i];
-        if (!(impl.face_area[t] > 0.0)) continue;
-        const auto& tri = mesh.triangles[t];
-        const auto& c = mesh.corners[t];
-        const Eigen::Vector3d* p[3] = {&c.a, &c.b, &c.c};
-        for (int k = 0; k < 3; ++k) {
-          if (static_cast<std::size_t>(tri[k]) != v) continue;
-          const Eigen::Vector3d u = *p[(k + 1) % 3] - *p[k], w = *p[(k + 2) % 3] - *p[k];
-          sum += std::atan2(u.cross(w).norm(), u.dot(w)) * impl.face_normal[t];
-        }
-      }
-      impl.vertex_normal[v] = sum;
-    }
-  });
-  // The slots of the edge (t, e) on every triangle, ascending.
-  const auto forEachSlot = [&](std::uint32_t t, int e, const auto& visit) {
-    const auto& tri = mesh.triangles[t];
-    const std::uint32_t i = static_cast<std::uint32_t>(tri[e]), j = static_cast<std::uint32_t>(tri[(e + 1) % 3]);
-    const std::uint32_t a = std::min(i, j), b = std::max(i, j);
-    for (std::uint32_t x = rows.start[a]; x != rows.start[a + 1]; ++x) {
-      const std::uint32_t s = rows.triangle[x];
-      const auto& other = mesh.triangles[s];
-      for (int f = 0; f < 3; ++f) {
-        const auto i2 = static_cast<std::uint32_t>(other[f]), j2 = static_cast<std::uint32_t>(other[(f + 1) % 3]);
-        if (std::min(i2, j2) == a && std::max(i2, j2) == b) visit(s, f);
-      }
-    }
-  };
+  impl.rows.build(mesh);
+  const detail::VertexTriangles& rows = impl.rows;
+
   // Vertex-centric: each edge is settled by its lower vertex, whose row
   // holds every triangle that has the edge; every slot is written once.
   impl.edge_neighbor.resize(3 * nt);
@@ -339,6 +335,20 @@ void buildTopology(MeshIndex::Impl& impl) {
     if (seen_open) open.store(true, std::memory_order_relaxed);
   });
   impl.closed = !open.load();
+  // The slots of the edge (t, e) on every triangle, ascending.
+  const auto forEachSlot = [&](std::uint32_t t, int e, const auto& visit) {
+    const auto& tri = mesh.triangles[t];
+    const std::uint32_t i = static_cast<std::uint32_t>(tri[e]), j = static_cast<std::uint32_t>(tri[(e + 1) % 3]);
+    const std::uint32_t a = std::min(i, j), b = std::max(i, j);
+    for (std::uint32_t x = rows.start[a]; x != rows.start[a + 1]; ++x) {
+      const std::uint32_t s = rows.triangle[x];
+      const auto& other = mesh.triangles[s];
+      for (int f = 0; f < 3; ++f) {
+        const auto i2 = static_cast<std::uint32_t>(other[f]), j2 = static_cast<std::uint32_t>(other[(f + 1) % 3]);
+        if (std::min(i2, j2) == a && std::max(i2, j2) == b) visit(s, f);
+      }
+    }
+  };
   impl.vertex_on_boundary.assign(nv, 0);
   impl.nonmanifold_normal.clear();
   if (!impl.closed) {
@@ -358,7 +368,6 @@ void buildTopology(MeshIndex::Impl& impl) {
   impl.flipped = impl.closed && volume < 0.0;
   if (impl.flipped) {
     for (auto& n : impl.face_normal) n = -n;
-    for (auto& n : impl.vertex_normal) n = -n;
   }
 }
 

@@ -71,10 +71,11 @@ EmbreeSearch::EmbreeSearch(const SearchMesh& mesh) : mesh_(mesh) {
   device_ = rtcNewDevice(nullptr);
   if (!device_) throw std::runtime_error("mesh index: Embree device could not be created");
   scene_ = rtcNewScene(device_);
-  // Medium: on the 1M-triangle phantom, high quality (spatial splits) took
-  // twice as long to build and answered no faster; the compact layout and
-  // low quality gained nothing either.
-  rtcSetSceneBuildQuality(scene_, RTC_BUILD_QUALITY_MEDIUM);
+  // Low (Embree's Morton-code builder): on the 1M-triangle phantom it builds
+  // in about half the time of medium (SAH binning) and answers sweep-order
+  // queries as fast (BENCHMARK.md, "Closest points"); high quality (spatial
+  // splits) took twice as long as medium and answered no faster.
+  rtcSetSceneBuildQuality(scene_, RTC_BUILD_QUALITY_LOW);
   RTCGeometry geom = rtcNewGeometry(device_, RTC_GEOMETRY_TYPE_TRIANGLE);
   // Eigen::Vector3i is three packed ints, non-negative here: Embree's UINT3.
   static_assert(sizeof(Eigen::Vector3i) == 3 * sizeof(unsigned), "Vector3i is not packed");
