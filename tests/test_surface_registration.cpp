@@ -6,8 +6,10 @@
 // landmarks and the global start.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <numeric>
 #include <random>
 
 #include "pivotal/pipeline/landmark_registration.h"
@@ -116,6 +118,43 @@ TEST(SurfaceRegistration, NoisySweepOverPhantomIsAccurate) {
     EXPECT_TRUE(r.weak_directions.empty()) << r.weak_directions.front();
     EXPECT_EQ(r.signed_distance_mm.size(), sweep.points.size());
   }
+}
+
+TEST(SurfaceRegistration, InputOrderDoesNotMatter) {
+  // The same sweep in stroke order and shuffled: the same transform (the
+  // coarse levels take other points, so within the convergence steps), and
+  // every per-point output follows its point.
+  const auto sweep = sessionSweep(phantom(), 0.1, 0.1, 21);
+  std::mt19937_64 rng(21);
+  const Eigen::Matrix4d start = perturbed(sweep.model_from_reference, 5.0, 5.0, rng);
+  std::vector<std::size_t> order(sweep.points.size());
+  std::iota(order.begin(), order.end(), std::size_t{0});
+  std::shuffle(order.begin(), order.end(), rng);
+  std::vector<Eigen::Vector3d> shuffled;
+  for (const std::size_t i : order) shuffled.push_back(sweep.points[i]);
+  const auto a = registerSurface(phantomIndex(), sweep.points, start, defaults());
+  const auto b = registerSurface(phantomIndex(), shuffled, start, defaults());
+  ASSERT_TRUE(a.converged);
+  ASSERT_TRUE(b.converged);
+  const auto [rot, tra] = transformError(a.model_from_reference, Eigen::Isometry3d(b.model_from_reference));
+  EXPECT_LT(rot, 1e-3);
+  EXPECT_LT(tra, 1e-3);
+  EXPECT_EQ(a.points_used, b.points_used);
+  ASSERT_EQ(b.signed_distance_mm.size(), order.size());
+  std::size_t inlier_differs = 0;
+  for (std::size_t k = 0; k < order.size(); ++k) {
+    const double da = a.signed_distance_mm[order[k]], db = b.signed_distance_mm[k];
+    if (std::isnan(da) || std::isnan(db)) {
+      EXPECT_EQ(std::isnan(da), std::isnan(db)) << k;
+      continue;
+    }
+    EXPECT_NEAR(da, db, 1e-3) << k;
+    inlier_differs += a.inlier[order[k]] != b.inlier[k];
+  }
+  EXPECT_LE(inlier_differs, order.size() / 1000);  // a point at the trimming edge may flip
+  // The residual autocorrelation is taken in input order: the shuffle breaks
+  // the frame-to-frame correlation of the stroke order.
+  EXPECT_LE(b.residual_autocorrelation, a.residual_autocorrelation + 0.05);
 }
 
 TEST(SurfaceRegistration, RealLegoPhantom) {

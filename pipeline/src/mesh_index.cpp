@@ -15,6 +15,7 @@
 #include <string>
 
 #include "mesh_index_search.h"
+#include "morton.h"
 #include "triangle_distance.h"
 
 namespace pivotal::pipeline {
@@ -207,17 +208,6 @@ void runBatch(const MeshIndex::Impl& impl, const std::vector<Eigen::Vector3d>& q
   }
 }
 
-// Spreads the low 21 bits of x to every third bit (for a 63-bit Morton code).
-std::uint64_t spreadBits(std::uint64_t x) {
-  x &= 0x1fffff;
-  x = (x | x << 32) & 0x1f00000000ffffULL;
-  x = (x | x << 16) & 0x1f0000ff0000ffULL;
-  x = (x | x << 8) & 0x100f00f00f00f00fULL;
-  x = (x | x << 4) & 0x10c30c30c30c30c3ULL;
-  x = (x | x << 2) & 0x1249249249249249ULL;
-  return x;
-}
-
 // The internal order: triangles sorted by the Morton code of their centroid
 // (a Z-order curve through the bounding box), vertices by first use. The
 // triangles a query meets then sit next to each other in memory instead of
@@ -228,7 +218,7 @@ std::uint64_t spreadBits(std::uint64_t x) {
 void spatialOrder(const io::Mesh& mesh, const Eigen::Vector3d& lo, const Eigen::Vector3d& hi,
                   MeshIndex::Impl& impl) {
   const std::size_t nt = mesh.triangles.size();
-  const Eigen::Vector3d scale = (hi - lo).cwiseMax(1e-300).cwiseInverse() * double((1u << 21) - 1);
+  const Eigen::Vector3d scale = detail::mortonScale(lo, hi);
   // (code, caller's index): unique, so the parallel sort is deterministic.
   IndexVector<std::pair<std::uint64_t, std::uint32_t>> keys(nt);
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nt, 4096), [&](const tbb::blocked_range<std::size_t>& r) {
@@ -237,10 +227,7 @@ void spatialOrder(const io::Mesh& mesh, const Eigen::Vector3d& lo, const Eigen::
       const Eigen::Vector3d c = (mesh.vertices[static_cast<std::size_t>(tri[0])] +
                                  mesh.vertices[static_cast<std::size_t>(tri[1])] +
                                  mesh.vertices[static_cast<std::size_t>(tri[2])]) / 3.0;
-      const Eigen::Vector3d u = ((c - lo).cwiseProduct(scale)).cwiseMax(0.0);
-      keys[t] = {spreadBits(static_cast<std::uint64_t>(u.x())) | spreadBits(static_cast<std::uint64_t>(u.y())) << 1 |
-                     spreadBits(static_cast<std::uint64_t>(u.z())) << 2,
-                 static_cast<std::uint32_t>(t)};
+      keys[t] = {detail::mortonCode(c, lo, scale), static_cast<std::uint32_t>(t)};
     }
   });
   tbb::parallel_sort(keys.begin(), keys.end());

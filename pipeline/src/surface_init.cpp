@@ -74,7 +74,8 @@ SurfaceRegistrationResult registerSurfaceGlobal(const MeshIndex& index, const io
   quick.min_rotation_change_deg = std::max(settings.min_rotation_change_deg, 0.01);
   quick.min_translation_change_mm = std::max(settings.min_translation_change_mm, 0.01);
   const detail::IcpState icp(index, points_reference, quick, {});
-  const auto subset = detail::spreadSubset(points_reference.size(), global.candidate_points);
+  auto subset = detail::spreadSubset(points_reference.size(), global.candidate_points);
+  detail::mortonOrder(points_reference, subset);
 
   double best_score = std::numeric_limits<double>::infinity();
   Eigen::Isometry3d best = Eigen::Isometry3d::Identity();

@@ -9,9 +9,13 @@
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <limits>
 #include <numeric>
+#include <utility>
 #include <stdexcept>
 
+#include "morton.h"
 #include "surface_icp.h"
 
 namespace pivotal::pipeline {
@@ -257,9 +261,40 @@ std::vector<std::size_t> spreadSubset(std::size_t total, int count) {
   return out;
 }
 
+// See surface_icp.h.
+void mortonOrder(const std::vector<Eigen::Vector3d>& points, std::vector<std::size_t>& subset) {
+  if (subset.size() < 2) return;
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
+  for (const std::size_t i : subset)
+    if (points[i].allFinite()) {
+      lo = lo.cwiseMin(points[i]);
+      hi = hi.cwiseMax(points[i]);
+    }
+  const Eigen::Vector3d scale = mortonScale(lo, hi);
+  std::vector<std::pair<std::uint64_t, std::size_t>> keys(subset.size());
+  for (std::size_t j = 0; j < subset.size(); ++j) {
+    const Eigen::Vector3d& p = points[subset[j]];  // a point that is not finite goes last
+    keys[j] = {p.allFinite() ? mortonCode(p, lo, scale) : std::numeric_limits<std::uint64_t>::max(), subset[j]};
+  }
+  std::sort(keys.begin(), keys.end());
+  for (std::size_t j = 0; j < subset.size(); ++j) subset[j] = keys[j].second;
+}
+
 }  // namespace detail
 
 namespace {
+
+// Puts the residuals of `subset` (in its order) back into input order 0..n-1.
+void toInputOrder(const std::vector<std::size_t>& subset, detail::Residuals& r) {
+  detail::Residuals out = r;
+  for (std::size_t j = 0; j < subset.size(); ++j) {
+    out.query[subset[j]] = r.query[j];
+    out.closest[subset[j]] = r.closest[j];
+    out.e[subset[j]] = r.e[j];
+    out.w[subset[j]] = r.w[j];
+  }
+  r = std::move(out);
+}
 
 void validate(const std::vector<Eigen::Vector3d>& points, const SurfaceRegistrationSettings& settings) {
   if (const std::string why = settings.check(); !why.empty())
@@ -283,11 +318,13 @@ SurfaceRegistrationResult registerSurface(const MeshIndex& mesh, const std::vect
   Eigen::Isometry3d T(initial);
   detail::Residuals r;
   std::size_t last_count = 0;
+  std::vector<std::size_t> last_subset;
   bool converged = false, first_level = true;
   for (const int level : settings.levels) {
-    const auto subset = detail::spreadSubset(points_reference.size(), level);
+    auto subset = detail::spreadSubset(points_reference.size(), level);
     if (subset.size() == last_count) continue;  // the same level again
     last_count = subset.size();
+    detail::mortonOrder(points_reference, subset);
     // The first level anneals from anneal_start_mm, the finer ones from 4x
     // the scale the previous one ended with.
     const auto outcome = icp.runLevel(T, subset, settings.max_iterations, r,
@@ -296,6 +333,7 @@ SurfaceRegistrationResult registerSurface(const MeshIndex& mesh, const std::vect
     first_level = false;
     res.iterations += outcome.iterations;
     converged = outcome.converged;
+    last_subset = std::move(subset);
     if (outcome.failed) {
       res.warnings.push_back("fewer than 6 sweep points have a usable correspondence: registration stopped");
       converged = false;
@@ -310,6 +348,7 @@ SurfaceRegistrationResult registerSurface(const MeshIndex& mesh, const std::vect
   if (last_count != all.size()) {
     icp.evaluate(T, all, nullptr, false, r);
   } else {
+    toInputOrder(last_subset, r);
     // The finest level was the whole sweep, evaluated at T already: only the
     // points its bounded search did not reach need an unbounded one (they
     // keep weight 0: they lie beyond the kernel).

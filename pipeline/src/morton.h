@@ -1,0 +1,34 @@
+#pragma once
+// 63-bit Morton codes (a Z-order curve): sorting by them puts points that
+// are near each other in space near each other in memory. The mesh index
+// orders its triangles so, the surface registration the queries of a level.
+
+#include <Eigen/Core>
+#include <cstdint>
+
+namespace pivotal::pipeline::detail {
+
+/// Spreads the low 21 bits of x to every third bit.
+inline std::uint64_t spreadBits(std::uint64_t x) {
+  x &= 0x1fffff;
+  x = (x | x << 32) & 0x1f00000000ffffULL;
+  x = (x | x << 16) & 0x1f0000ff0000ffULL;
+  x = (x | x << 8) & 0x100f00f00f00f00fULL;
+  x = (x | x << 4) & 0x10c30c30c30c30c3ULL;
+  x = (x | x << 2) & 0x1249249249249249ULL;
+  return x;
+}
+
+/// Maps the box [lo, hi] onto the 21-bit grid of mortonCode.
+inline Eigen::Vector3d mortonScale(const Eigen::Vector3d& lo, const Eigen::Vector3d& hi) {
+  return (hi - lo).cwiseMax(1e-300).cwiseInverse() * double((1u << 21) - 1);
+}
+
+/// The Morton code of p in the box starting at lo, with `scale` from mortonScale.
+inline std::uint64_t mortonCode(const Eigen::Vector3d& p, const Eigen::Vector3d& lo, const Eigen::Vector3d& scale) {
+  const Eigen::Vector3d u = ((p - lo).cwiseProduct(scale)).cwiseMax(0.0);
+  return spreadBits(static_cast<std::uint64_t>(u.x())) | spreadBits(static_cast<std::uint64_t>(u.y())) << 1 |
+         spreadBits(static_cast<std::uint64_t>(u.z())) << 2;
+}
+
+}  // namespace pivotal::pipeline::detail
