@@ -22,6 +22,7 @@
 #include <pcl/registration/sample_consensus_prerejective.h>
 
 #include <chrono>
+#include <cmath>
 #include <cstdlib>
 #include <string>
 #include <vector>
@@ -46,15 +47,29 @@ const io::Mesh& mesh() {
   return m;
 }
 
-bool oneEnd(const Eigen::Vector3d& n) { return n.x() > 0.3; }
+bool oneEnd(const Eigen::Vector3d&, const Eigen::Vector3d& n) { return n.x() > 0.3; }
+// A square patch of the upper side, `half` mm either way of its top centre:
+// what a surgeon reaches through a small exposure of a large bone.
+bench::SideFilter upperPatch(double half) {
+  return [half](const Eigen::Vector3d& p, const Eigen::Vector3d& n) {
+    return n.z() > 0.2 && std::abs(p.x()) < half && std::abs(p.y()) < half;
+  };
+}
 
 bench::SideFilter side(int which) {
   if (which == 0) return bench::wholeSurface;
   if (which == 1) return bench::upperSide;
-  return oneEnd;
+  if (which == 2) return oneEnd;
+  return upperPatch(which == 3 ? 15.0 : 7.5);
 }
 const char* sideName(int which) {
-  return which == 0 ? "whole surface" : which == 1 ? "upper side (normal z > 0.2)" : "one end (normal x > 0.3)";
+  switch (which) {
+    case 0: return "whole surface";
+    case 1: return "upper side (normal z > 0.2)";
+    case 2: return "one end (normal x > 0.3)";
+    case 3: return "30 x 30 mm patch of the upper side";
+    default: return "15 x 15 mm patch of the upper side";
+  }
 }
 
 Cloud::Ptr toCloud(const std::vector<Eigen::Vector3d>& pts, const std::vector<Eigen::Vector3d>* normals) {
@@ -162,7 +177,7 @@ void BM_GlobalStart(benchmark::State& state) {
   state.counters["fpfh_ms_each"] = 1000.0 * fpfh_s / kTrials;
   state.SetLabel(sideName(which));
 }
-BENCHMARK(BM_GlobalStart)->Arg(0)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->Iterations(1);
+BENCHMARK(BM_GlobalStart)->Arg(0)->Arg(1)->Arg(2)->Arg(3)->Arg(4)->Unit(benchmark::kMillisecond)->Iterations(1);
 
 }  // namespace
 

@@ -27,10 +27,11 @@ struct Scene {
   std::vector<Eigen::Vector3d> target_points, target_normals;  ///< model frame
 };
 
-/// Which part of the surface a sweep covers, by the outward normal.
-using SideFilter = std::function<bool(const Eigen::Vector3d& normal)>;
-inline bool upperSide(const Eigen::Vector3d& n) { return n.z() > 0.2; }
-inline bool wholeSurface(const Eigen::Vector3d&) { return true; }
+/// Which part of the surface a sweep covers, by the point and its outward
+/// normal (model frame).
+using SideFilter = std::function<bool(const Eigen::Vector3d& point, const Eigen::Vector3d& normal)>;
+inline bool upperSide(const Eigen::Vector3d&, const Eigen::Vector3d& n) { return n.z() > 0.2; }
+inline bool wholeSurface(const Eigen::Vector3d&, const Eigen::Vector3d&) { return true; }
 
 /// `sweep_points` on the side `keep` of the mesh with 0.1 mm noise per axis,
 /// in the pose `truth`; `target_points` uniform over the whole mesh.
@@ -46,7 +47,7 @@ inline Scene makeScene(io::Mesh mesh, const Eigen::Isometry3d& truth, std::size_
   const Eigen::Isometry3d reference_from_model = s.truth.inverse();
   while (s.sweep.size() < sweep_points) {
     const auto p = geo.sample(rng);
-    if (!keep(p.normal)) continue;
+    if (!keep(p.point, p.normal)) continue;
     const double nx = g(rng), ny = g(rng), nz = g(rng);
     s.sweep_clean.push_back(reference_from_model * p.point);
     s.sweep.push_back(reference_from_model * (p.point + Eigen::Vector3d(nx, ny, nz)));

@@ -7,7 +7,12 @@
 // Adding rows: append to a section below or add a section function and list
 // it in allRows(). In `args`, {f} is the row's file, {d} the scratch folder
 // and {igtl} the address of a test server that plays `server`.
+#include <sys/resource.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
 #include <cmath>
+#include <cstdio>
 #include <cstdint>
 #include <filesystem>
 #include <functional>
@@ -525,6 +530,88 @@ INSTANTIATE_TEST_SUITE_P(Rows, BadInputCatalogue, ::testing::ValuesIn(allRows())
                          [](const ::testing::TestParamInfo<BadInput>& row) { return row.param.name; });
 
 TEST(BadInputCatalogue, HasAtLeastSixtyRows) { EXPECT_GE(allRows().size(), 60u); }
+
+// Peak resident memory [KiB] of a child that runs `work` (fork, wait4).
+long childPeakKiB(const std::function<void()>& work) {
+  const pid_t pid = fork();
+  if (pid == 0) {
+    work();
+    _exit(0);
+  }
+  int status = 0;
+  rusage usage{};
+  if (pid < 0 || wait4(pid, &status, 0, &usage) != pid) return -1;
+  return usage.ru_maxrss;
+}
+
+// The rows whose header or length field claims 10^9 to 10^12 elements, or a
+// 2^63-byte body: the peak memory of the process that reads them stays
+// within 64 MiB of the same process reading a small valid file. Measured,
+// not inferred from the exit code: a reader that sized its buffers by the
+// claim and touched them would pass the catalogue row only if the claim
+// were small enough to fit.
+TEST(BadInputMemory, ClaimedSizesDoNotGrowMemory) {
+  const BadInput* rows[4] = {nullptr, nullptr, nullptr, nullptr};
+  const char* names[4] = {"PlusDimSizeClaimsTenToTheTwelveFrames", "NrrdSizesClaimTenToTheTwelveFrames",
+                          "MeshBinaryStlClaimsABillionTriangles", "CloudPcdClaimsABillionPoints"};
+  const auto all = allRows();
+  for (const auto& row : all)
+    for (int k = 0; k < 4; ++k)
+      if (row.name == names[k]) rows[k] = &row;
+  TempDir dir;
+  const std::string d = dir.path().string();
+  // posix_spawn, not fork: the child's peak is then the command's own.
+  const auto cli = [&](const std::string& args) {
+    std::vector<std::string> words;
+    std::string word;
+    for (const char c : args + " ")
+      if (c == ' ') {
+        if (!word.empty()) words.push_back(word);
+        word.clear();
+      } else {
+        word += c;
+      }
+    const pid_t pid = spawnPivotal(words, dir.file("log.txt"));
+    int status = 0;
+    rusage usage{};
+    if (pid < 0 || wait4(pid, &status, 0, &usage) != pid) return -1L;
+    return static_cast<long>(usage.ru_maxrss);
+  };
+  // Baselines: the same commands and reader on small valid inputs.
+  const std::string small_plus = dir.file("small.igs.mha");
+  writeFile(small_plus, plusHeader("2") + plusFrame(0, kIdentity) + plusFrame(1, kIdentity) + "ElementDataFile = LOCAL\n");
+  const std::string small_mesh = dir.file("small.stl");
+  writeFile(small_mesh, binaryStl(2, 2));
+  const long base_record = cli("record " + small_plus + " -o " + d + "/base.igs.mha");
+  const long base_sim = cli("simulate landmarks --mesh " + small_mesh + " -o " + d + "/base_sim.igs.mha");
+  const long base_reader = childPeakKiB([] {});
+  // Control: the measure sees 128 MiB that a child touches.
+  const long touched = childPeakKiB([] {
+    std::vector<char> big(std::size_t{128} << 20, 1);
+    const volatile char* p = big.data();
+    (void)p[big.size() - 1];
+  });
+  EXPECT_GT(touched, base_reader + 64 * 1024) << touched << " against " << base_reader;
+  ASSERT_GT(base_record, 0);
+  ASSERT_GT(base_sim, 0);
+  for (int k = 0; k < 4; ++k) {
+    ASSERT_NE(rows[k], nullptr) << names[k];
+    const BadInput& row = *rows[k];
+    const std::string f = dir.file(row.file);
+    writeFile(f, row.content);
+    long peak = 0, base = 0;
+    if (row.args.rfind('@', 0) == 0) {
+      peak = childPeakKiB([&] { (void)libraryError(row.args, f); });
+      base = base_reader;
+    } else {
+      peak = cli(replaceAll(replaceAll(row.args, "{f}", f), "{d}", d));
+      base = row.args.rfind("record", 0) == 0 ? base_record : base_sim;
+    }
+    EXPECT_GT(peak, 0) << row.name;
+    EXPECT_LT(peak, base + 64 * 1024) << row.name << ": peak " << peak << " KiB against " << base << " KiB";
+    std::printf("[ memory   ] %s: peak %ld KiB (baseline %ld KiB)\n", row.name.c_str(), peak, base);
+  }
+}
 
 }  // namespace
 }  // namespace pivotal::test

@@ -464,5 +464,30 @@ TEST(SurfaceRegistration, GlobalStartOnAFullSweep) {
   EXPECT_EQ(ok, trials);
 }
 
+TEST(SurfaceRegistration, GlobalStartWarnsOnASmallPatch) {
+  // Vertices of the phantom (120 x 84 x 60 mm) in three regions: the whole
+  // surface and the end beyond x = 30 mm, where the start is reliable, and a
+  // 30 mm square of the top, where it is not (BENCHMARK.md, "Global start").
+  const auto region = [](double x_min, double half, bool top) {
+    std::vector<Eigen::Vector3d> pts;
+    for (const auto& v : phantom().vertices)
+      if (v.x() >= x_min && (half <= 0.0 || (std::abs(v.x()) < half && std::abs(v.y()) < half)) && (!top || v.z() > 0.0))
+        pts.push_back(v);
+    return pts;
+  };
+  const auto patchWarning = [](const SurfaceRegistrationResult& r) {
+    for (const auto& w : r.warnings)
+      if (w.find("from a patch this small") != std::string::npos) return true;
+    return false;
+  };
+  const auto whole = region(-1e9, 0.0, false), end = region(30.0, 0.0, false), patch = region(-1e9, 15.0, true);
+  ASSERT_GT(patch.size(), 20u);
+  EXPECT_FALSE(patchWarning(registerSurfaceGlobal(phantomIndex(), phantom(), whole, defaults())));
+  EXPECT_FALSE(patchWarning(registerSurfaceGlobal(phantomIndex(), phantom(), end, defaults())));
+  const auto r = registerSurfaceGlobal(phantomIndex(), phantom(), patch, defaults());
+  EXPECT_TRUE(patchWarning(r));
+  EXPECT_EQ(r.warnings.front().rfind("global initialisation: best of", 0), 0u);
+}
+
 }  // namespace
 }  // namespace pivotal::pipeline

@@ -6,6 +6,7 @@
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <stdexcept>
 
 #include "pivotal/pipeline/surface_registration.h"
@@ -15,10 +16,20 @@ namespace pivotal::pipeline {
 
 namespace {
 
+// Below this ratio of the sweep's to the mesh's spread along the longest
+// axis, the global start warns that it is unreliable.
+constexpr double kSmallPatchRatio = 0.4;
+
 struct Moments {
   Eigen::Vector3d mean = Eigen::Vector3d::Zero();
   Eigen::Matrix3d axes = Eigen::Matrix3d::Identity();  // columns, ascending variance
+  double longest_sd = 0.0;  // standard deviation along the last axis [mm]
 };
+
+Moments fromCovariance(const Eigen::Vector3d& mean, const Eigen::Matrix3d& cov) {
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(cov);
+  return {mean, eig.eigenvectors(), std::sqrt(std::max(0.0, eig.eigenvalues()(2)))};
+}
 
 Moments pointMoments(const std::vector<Eigen::Vector3d>& pts) {
   Moments m;
@@ -26,8 +37,7 @@ Moments pointMoments(const std::vector<Eigen::Vector3d>& pts) {
   m.mean /= static_cast<double>(pts.size());
   Eigen::Matrix3d c = Eigen::Matrix3d::Zero();
   for (const auto& p : pts) c += (p - m.mean) * (p - m.mean).transpose();
-  m.axes = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(c).eigenvectors();
-  return m;
+  return fromCovariance(m.mean, c / static_cast<double>(pts.size()));
 }
 
 // Uniform density over each triangle: E[x] = (a+b+c)/3 and
@@ -50,9 +60,7 @@ Moments surfaceMoments(const io::Mesh& mesh) {
   if (!(area > 0.0)) throw std::invalid_argument("surface registration: the mesh has no area");
   m.mean /= area;
   const Eigen::Matrix3d cov = second / area - m.mean * m.mean.transpose();
-  m.mean += shift;
-  m.axes = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(cov).eigenvectors();
-  return m;
+  return fromCovariance(m.mean + shift, cov);
 }
 
 }  // namespace
@@ -112,6 +120,20 @@ SurfaceRegistrationResult registerSurfaceGlobal(const MeshIndex& index, const io
   res.warnings.insert(res.warnings.begin(),
                       "global initialisation: best of " + std::to_string(candidates) +
                           " principal-axis candidates; check the result (a symmetric model can fit in more than one pose)");
+  // A patch's principal axes say little about the model's: on the
+  // benchmark phantom (120 mm long) the start found 1 of 10 poses from a
+  // 30 mm square patch, against 10 of 10 from one end of it (BENCHMARK.md,
+  // "Global start"); the ratio there is about 0.25 against 0.5 and more.
+  const double ratio = model.longest_sd > 0.0 ? sweep.longest_sd / model.longest_sd : 0.0;
+  if (ratio < kSmallPatchRatio) {
+    char what[512];
+    std::snprintf(what, sizeof what,
+                  "global initialisation: the sweep spreads %.1f mm along its longest axis against %.1f mm for "
+                  "the mesh (standard deviations, ratio %.2f < %.2f): from a patch this small the principal-axis "
+                  "start often lands in a wrong pose; start from landmarks or a given transform",
+                  sweep.longest_sd, model.longest_sd, ratio, kSmallPatchRatio);
+    res.warnings.insert(res.warnings.begin() + 1, what);
+  }
   return res;
 }
 
