@@ -9,9 +9,11 @@
 #include <Eigen/Geometry>
 #include <gtest/gtest.h>
 
+#include "digitize_test_util.h"
 #include "pivot_test_util.h"
 #include "pivotal/cal/pivot.h"
 #include "pivotal/cal/simulate.h"
+#include "pivotal/pipeline/digitize.h"
 #include "pivotal/pipeline/landmark_registration.h"
 #include "pivotal/pipeline/mesh_index.h"
 #include "pivotal/pipeline/simulate_session.h"
@@ -253,6 +255,55 @@ TEST(NumericSurface, TenToTheFourMillimetresFromTheOriginGivesTheSameAnswer) {
       EXPECT_NEAR(sb, sa, 1e-3 * sa) << seed << " axis " << k;
     }
   }
+}
+
+// Digitizing with the pointer and the reference both 10⁴ mm from the
+// tracker's origin (a tracker frame far from the work, or an NDI volume
+// offset): Eq. 1 in the reference frame, g = (T_ref⁻¹ T_tool) p, gives the
+// same landmarks and sweep points as the same motion near the origin, to
+// rounding (10⁴ mm · 2⁻⁵² ≈ 2e-12 mm per operation).
+test::SessionBuilder farSession(const Eigen::Vector3d& where) {
+  test::SessionBuilder b;
+  b.tracker_from_reference = [where](double t) {
+    return test::rotationPose(Eigen::Vector3d(0.3, 1, 0.2), 0.4 + 0.05 * t, where + Eigen::Vector3d(3 * t, 0, 0));
+  };
+  b.tip = Eigen::Vector3d(0, 0, 50);
+  const std::vector<Eigen::Vector3d> touch = {{10, 20, 5}, {60, -10, 0}, {-30, 40, 12}};
+  for (const auto& g : touch) {
+    b.travel(g, 1.0);
+    b.pivot(g, 2.5);
+  }
+  b.travel(Eigen::Vector3d(0, 0, 80), 1.0);
+  return b;
+}
+
+TEST(NumericDigitize, TenToTheFourMillimetresFromTheTrackerOriginGivesTheSamePoints) {
+  const test::SessionBuilder near = farSession({100, -50, -900});
+  const test::SessionBuilder far = farSession({1e4, -1e4, 1e4});
+  io::ToolCalibration tool;
+  tool.tip_offset_mm = near.p;
+  pipeline::TipStream near_lm(near.source(), "Stylus", "Reference", {}), far_lm(far.source(), "Stylus", "Reference", {});
+  const auto a = pipeline::digitizeLandmarks(near_lm, tool, {});
+  const auto b = pipeline::digitizeLandmarks(far_lm, tool, {});
+  ASSERT_EQ(a.landmarks.size(), 3u);
+  ASSERT_EQ(b.landmarks.size(), 3u);
+  const std::vector<Eigen::Vector3d> touch = {{10, 20, 5}, {60, -10, 0}, {-30, 40, 12}};
+  for (std::size_t k = 0; k < 3; ++k) {
+    EXPECT_LT((a.landmarks[k].position_mm - touch[k]).norm(), 1e-9) << k;
+    EXPECT_LT((b.landmarks[k].position_mm - touch[k]).norm(), 1e-8) << k;
+    EXPECT_EQ(a.landmarks[k].frame_count, b.landmarks[k].frame_count) << k;
+  }
+  pipeline::TipStream near_sw(near.source(), "Stylus", "Reference", {}), far_sw(far.source(), "Stylus", "Reference", {});
+  const auto sa = pipeline::digitizeSweep(near_sw, tool, {});
+  const auto sb = pipeline::digitizeSweep(far_sw, tool, {});
+  ASSERT_GT(sa.points.size(), 100u);
+  ASSERT_EQ(sa.points.size(), sb.points.size());
+  double worst = 0.0;
+  for (std::size_t i = 0; i < sa.points.size(); ++i) {
+    EXPECT_EQ(sa.points[i].frame, sb.points[i].frame);
+    worst = std::max(worst, (sa.points[i].position_mm - sb.points[i].position_mm).norm());
+  }
+  EXPECT_LT(worst, 1e-8);
 }
 
 }  // namespace
