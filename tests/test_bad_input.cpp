@@ -531,16 +531,24 @@ INSTANTIATE_TEST_SUITE_P(Rows, BadInputCatalogue, ::testing::ValuesIn(allRows())
 
 TEST(BadInputCatalogue, HasAtLeastSixtyRows) { EXPECT_GE(allRows().size(), 60u); }
 
-// Peak resident memory [KiB] of a child that runs `work` (fork, wait4).
+// Peak resident memory [KiB] of a child that runs `work` (fork, wait4); -1
+// when the child did not end cleanly (an exception, bad_alloc included, or a
+// signal). The child starts with the parent's resident pages, so the peak is
+// at least the parent's: compare children with children.
 long childPeakKiB(const std::function<void()>& work) {
   const pid_t pid = fork();
   if (pid == 0) {
-    work();
+    try {
+      work();
+    } catch (...) {
+      _exit(3);
+    }
     _exit(0);
   }
   int status = 0;
   rusage usage{};
   if (pid < 0 || wait4(pid, &status, 0, &usage) != pid) return -1;
+  if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) return -1;
   return usage.ru_maxrss;
 }
 
@@ -560,7 +568,10 @@ TEST(BadInputMemory, ClaimedSizesDoNotGrowMemory) {
       if (row.name == names[k]) rows[k] = &row;
   TempDir dir;
   const std::string d = dir.path().string();
-  // posix_spawn, not fork: the child's peak is then the command's own.
+  // posix_spawn: the peak wait4 reports is the larger of the command's own
+  // and this process's at the spawn (Linux folds the spawning address
+  // space's peak into the child's at exec), so this process's peak is
+  // checked to lie below the baselines: only then are they the commands'.
   const auto cli = [&](const std::string& args) {
     std::vector<std::string> words;
     std::string word;
@@ -574,7 +585,7 @@ TEST(BadInputMemory, ClaimedSizesDoNotGrowMemory) {
     const pid_t pid = spawnPivotal(words, dir.file("log.txt"));
     int status = 0;
     rusage usage{};
-    if (pid < 0 || wait4(pid, &status, 0, &usage) != pid) return -1L;
+    if (pid < 0 || wait4(pid, &status, 0, &usage) != pid || !WIFEXITED(status)) return -1L;  // a signal: -1
     return static_cast<long>(usage.ru_maxrss);
   };
   // Baselines: the same commands and reader on small valid inputs.
@@ -594,6 +605,10 @@ TEST(BadInputMemory, ClaimedSizesDoNotGrowMemory) {
   EXPECT_GT(touched, base_reader + 64 * 1024) << touched << " against " << base_reader;
   ASSERT_GT(base_record, 0);
   ASSERT_GT(base_sim, 0);
+  rusage self{};
+  getrusage(RUSAGE_SELF, &self);
+  ASSERT_LT(self.ru_maxrss, std::min(base_record, base_sim))
+      << "this process's peak would hide the commands' (" << base_record << ", " << base_sim << " KiB)";
   for (int k = 0; k < 4; ++k) {
     ASSERT_NE(rows[k], nullptr) << names[k];
     const BadInput& row = *rows[k];

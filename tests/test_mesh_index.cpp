@@ -265,6 +265,7 @@ void expectReferenceTopology(const io::Mesh& m, MeshIndexBackend backend, bool c
     EXPECT_EQ(c.on_boundary, ref.boundaryVertex(static_cast<int>(v))) << "vertex " << v;
   }
   for (const auto& [key, tris] : ref.edges) {
+    if (key.first == key.second) continue;  // the repeated vertex's "edge" is a point: a vertex query above
     const Eigen::Vector3d mid = 0.5 * (m.vertices[static_cast<std::size_t>(key.first)] +
                                        m.vertices[static_cast<std::size_t>(key.second)]);
     const ClosestPoint c = index.closest(mid);
@@ -281,10 +282,16 @@ TEST_P(MeshIndexBackends, PseudoNormalsAndBoundariesMatchAReference) {
   for (auto& t : inward.triangles) std::swap(t[1], t[2]);
   expectReferenceTopology(inward, GetParam(), true, true);
   expectReferenceTopology(onEvenIntegers(makePatch(6), 10.0), GetParam(), false, false);
-  io::Mesh fin;  // three blades on the edge 0-1, and one more triangle off a blade
-  fin.vertices = {{0, 0, 0}, {0, 0, 10}, {8, 0, 3}, {-4, 7, 5}, {-4, -7, 4}, {12, 6, 3}};
+  // Three blades on the edge 0-1, one more triangle off a blade, three
+  // blades on the edge 5-6 beyond it (other normals, so a lookup of the
+  // wrong non-manifold edge shows), and a triangle that repeats a vertex
+  // (zero area: its edge 1-5 counts twice, so 1-5 is shared three times).
+  io::Mesh fin;
+  fin.vertices = {{0, 0, 0}, {0, 0, 10}, {8, 0, 3}, {-4, 7, 5}, {-4, -7, 4}, {12, 6, 3}, {20, 14, 9},
+                  {26, 4, 2}, {10, 18, 0}, {22, 20, -6}};
   fin.triangles = {Eigen::Vector3i(0, 1, 2), Eigen::Vector3i(1, 0, 3), Eigen::Vector3i(0, 1, 4),
-                   Eigen::Vector3i(2, 1, 5)};
+                   Eigen::Vector3i(2, 1, 5), Eigen::Vector3i(5, 6, 7), Eigen::Vector3i(6, 5, 8),
+                   Eigen::Vector3i(5, 6, 9), Eigen::Vector3i(1, 1, 5)};
   expectReferenceTopology(fin, GetParam(), false, false);
 }
 

@@ -139,7 +139,8 @@ TEST(SurfaceRegistration, InputOrderDoesNotMatter) {
   const auto [rot, tra] = transformError(a.model_from_reference, Eigen::Isometry3d(b.model_from_reference));
   EXPECT_LT(rot, 1e-3);
   EXPECT_LT(tra, 1e-3);
-  EXPECT_EQ(a.points_used, b.points_used);
+  EXPECT_LE(std::abs(static_cast<long>(a.points_used) - static_cast<long>(b.points_used)),
+            static_cast<long>(order.size() / 1000));  // a point at the trimming edge may flip
   ASSERT_EQ(b.signed_distance_mm.size(), order.size());
   std::size_t inlier_differs = 0;
   for (std::size_t k = 0; k < order.size(); ++k) {
@@ -154,7 +155,8 @@ TEST(SurfaceRegistration, InputOrderDoesNotMatter) {
   EXPECT_LE(inlier_differs, order.size() / 1000);  // a point at the trimming edge may flip
   // The residual autocorrelation is taken in input order: the shuffle breaks
   // the frame-to-frame correlation of the stroke order.
-  EXPECT_LE(b.residual_autocorrelation, a.residual_autocorrelation + 0.05);
+  EXPECT_LT(b.residual_autocorrelation, 0.05);
+  EXPECT_LE(b.residual_autocorrelation, a.residual_autocorrelation);
 }
 
 TEST(SurfaceRegistration, RealLegoPhantom) {

@@ -24,6 +24,7 @@ void adviseHugePages(const void* data, std::size_t bytes);
 /// was mostly first-touch faults (BENCHMARK.md, "Surface registration").
 template <class T>
 struct HugePageAllocator {
+  static_assert(alignof(T) <= __STDCPP_DEFAULT_NEW_ALIGNMENT__, "small requests get operator new's alignment only");
   using value_type = T;
   static constexpr std::size_t kHuge = std::size_t{2} << 20;
   static constexpr std::size_t kMin = std::size_t{1} << 20;

@@ -362,8 +362,9 @@ void buildTopology(MeshIndex::Impl& impl) {
 
 MeshIndex::MeshIndex(const io::Mesh& mesh, const MeshIndexOptions& options) : impl_(std::make_unique<Impl>()) {
   if (mesh.triangles.empty()) throw std::invalid_argument("mesh index: the mesh has no triangles");
-  if (mesh.vertices.size() >= (std::size_t{1} << 31) || mesh.triangles.size() >= Impl::kNonManifold)
-    throw std::invalid_argument("mesh index: 2^31 vertices or 2^32 - 2 triangles or more");
+  // The vertex rows count 3 entries per triangle in 32 bits.
+  if (mesh.vertices.size() >= (std::size_t{1} << 31) || mesh.triangles.size() > std::size_t{0xffffffffu} / 3)
+    throw std::invalid_argument("mesh index: 2^31 vertices or 2^32 / 3 triangles or more");
   auto& impl = *impl_;
   Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
   for (const auto& v : mesh.vertices) {

@@ -24,11 +24,18 @@ inline Eigen::Vector3d mortonScale(const Eigen::Vector3d& lo, const Eigen::Vecto
   return (hi - lo).cwiseMax(1e-300).cwiseInverse() * double((1u << 21) - 1);
 }
 
-/// The Morton code of p in the box starting at lo, with `scale` from mortonScale.
+/// The Morton code of p in the box starting at lo, with `scale` from
+/// mortonScale. Coordinates outside the grid (or NaN, from an overflowing
+/// box) are clamped to it: the code only orders, it never indexes.
 inline std::uint64_t mortonCode(const Eigen::Vector3d& p, const Eigen::Vector3d& lo, const Eigen::Vector3d& scale) {
-  const Eigen::Vector3d u = ((p - lo).cwiseProduct(scale)).cwiseMax(0.0);
-  return spreadBits(static_cast<std::uint64_t>(u.x())) | spreadBits(static_cast<std::uint64_t>(u.y())) << 1 |
-         spreadBits(static_cast<std::uint64_t>(u.z())) << 2;
+  std::uint64_t code = 0;
+  for (int k = 0; k < 3; ++k) {
+    double u = (p[k] - lo[k]) * scale[k];
+    if (!(u > 0.0)) u = 0.0;
+    if (u > double((1u << 21) - 1)) u = double((1u << 21) - 1);
+    code |= spreadBits(static_cast<std::uint64_t>(u)) << k;
+  }
+  return code;
 }
 
 }  // namespace pivotal::pipeline::detail

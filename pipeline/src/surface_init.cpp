@@ -125,7 +125,7 @@ SurfaceRegistrationResult registerSurfaceGlobal(const MeshIndex& index, const io
   // 30 mm square patch, against 10 of 10 from one end of it (BENCHMARK.md,
   // "Global start"); the ratio there is about 0.25 against 0.5 and more.
   const double ratio = model.longest_sd > 0.0 ? sweep.longest_sd / model.longest_sd : 0.0;
-  if (ratio < kSmallPatchRatio) {
+  if (!(ratio >= kSmallPatchRatio)) {
     char what[512];
     std::snprintf(what, sizeof what,
                   "global initialisation: the sweep spreads %.1f mm along its longest axis against %.1f mm for "
