@@ -157,6 +157,11 @@ TEST_P(MeshIndexBackends, DegenerateTrianglesMatchBruteForce) {
   m.vertices = {{0, 0, 0}, {10, 0, 0}, {0, 10, 0}, {20, 5, 3}, {30, 5, 3}, {40, 5, 3}};
   m.triangles = {Eigen::Vector3i(0, 1, 2), Eigen::Vector3i(3, 4, 5), Eigen::Vector3i(3, 3, 4)};
   expectMatchesBruteForce(m, pivotal::test::scaled(300, 60), 14, GetParam());
+  // A triangle that repeats a vertex, alone: nothing else covers its segment.
+  io::Mesh lone;
+  lone.vertices = {{0, 0, 0}, {10, 0, 0}, {0, 10, 0}, {20, 5, 3}, {30, 5, 3}};
+  lone.triangles = {Eigen::Vector3i(0, 1, 2), Eigen::Vector3i(3, 3, 4)};
+  expectMatchesBruteForce(lone, pivotal::test::scaled(300, 60), 16, GetParam());
   io::Mesh needle;
   needle.vertices = {{0, 0, 0}, {5, 5, 5}, {10, 10, 10}};
   needle.triangles = {Eigen::Vector3i(0, 1, 2)};

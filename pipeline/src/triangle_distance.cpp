@@ -4,8 +4,31 @@
 
 namespace pivotal::pipeline::detail {
 
+namespace {
+
+// The closest of the three edges: the answer for a zero-area triangle.
+TriangleClosest closestOnEdges(const Eigen::Vector3d& p, const Eigen::Vector3d& a, const Eigen::Vector3d& b,
+                               const Eigen::Vector3d& c) {
+  auto onSegment = [&p](const Eigen::Vector3d& s, const Eigen::Vector3d& e) {
+    const Eigen::Vector3d d = e - s;
+    const double len2 = d.squaredNorm();
+    const double t = len2 > 0.0 ? std::min(1.0, std::max(0.0, (p - s).dot(d) / len2)) : 0.0;
+    return Eigen::Vector3d(s + t * d);
+  };
+  TriangleClosest best{onSegment(a, b), TriangleFeature::kEdgeAB};
+  const Eigen::Vector3d q_bc = onSegment(b, c), q_ca = onSegment(c, a);
+  if ((q_bc - p).squaredNorm() < (best.point - p).squaredNorm()) best = {q_bc, TriangleFeature::kEdgeBC};
+  if ((q_ca - p).squaredNorm() < (best.point - p).squaredNorm()) best = {q_ca, TriangleFeature::kEdgeCA};
+  return best;
+}
+
+}  // namespace
+
 TriangleClosest closestOnTriangle(const Eigen::Vector3d& p, const Eigen::Vector3d& a, const Eigen::Vector3d& b,
                                   const Eigen::Vector3d& c, const Eigen::Vector3d& n) {
+  // Exactly zero area (a repeated corner, or three collinear ones): the
+  // region tests below would divide 0 by 0 on an edge of zero length.
+  if (n.x() == 0.0 && n.y() == 0.0 && n.z() == 0.0) return closestOnEdges(p, a, b, c);
   // Voronoi regions of the vertices, then of the edges, then the face, each
   // decided by barycentric-like dot products (Ericson §5.1.5).
   const Eigen::Vector3d ab = b - a, ac = c - a, ap = p - a;
@@ -39,21 +62,7 @@ TriangleClosest closestOnTriangle(const Eigen::Vector3d& p, const Eigen::Vector3
   }
 
   const double sum = va + vb + vc;
-  if (!(sum > 0.0)) {
-    // Zero-area sliver that slipped through the tests above (rounding): the
-    // closest of its three edges is the answer.
-    auto onSegment = [&p](const Eigen::Vector3d& s, const Eigen::Vector3d& e) {
-      const Eigen::Vector3d d = e - s;
-      const double len2 = d.squaredNorm();
-      const double t = len2 > 0.0 ? std::min(1.0, std::max(0.0, (p - s).dot(d) / len2)) : 0.0;
-      return Eigen::Vector3d(s + t * d);
-    };
-    TriangleClosest best{onSegment(a, b), TriangleFeature::kEdgeAB};
-    const Eigen::Vector3d q_bc = onSegment(b, c), q_ca = onSegment(c, a);
-    if ((q_bc - p).squaredNorm() < (best.point - p).squaredNorm()) best = {q_bc, TriangleFeature::kEdgeBC};
-    if ((q_ca - p).squaredNorm() < (best.point - p).squaredNorm()) best = {q_ca, TriangleFeature::kEdgeCA};
-    return best;
-  }
+  if (!(sum > 0.0)) return closestOnEdges(p, a, b, c);  // a sliver the tests above let through (rounding)
   // Inside the face: project along the unit normal rather than through the
   // barycentric ratios, which lose digits on slivers (products of long edges).
   return {p - n.dot(ap) * n, TriangleFeature::kFace};
