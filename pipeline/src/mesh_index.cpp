@@ -11,6 +11,7 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <mutex>
 #include <stdexcept>
 #include <string>
 
@@ -249,36 +250,33 @@ void spatialOrder(const io::Mesh& mesh, const Eigen::Vector3d& lo, const Eigen::
       impl.mesh.triangles[t][k] = vertex_map[v];
     }
   }
+  // Each triangle's corners, unit normal and area, from one cross product.
   impl.mesh.corners.resize(nt);
+  impl.face_normal.resize(nt);
+  impl.face_area.resize(nt);
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nt, 4096), [&](const tbb::blocked_range<std::size_t>& r) {
     for (std::size_t t = r.begin(); t != r.end(); ++t) {
       const auto& tri = impl.mesh.triangles[t];
       const Eigen::Vector3d& a = impl.mesh.vertices[static_cast<std::size_t>(tri[0])];
       const Eigen::Vector3d& b = impl.mesh.vertices[static_cast<std::size_t>(tri[1])];
       const Eigen::Vector3d& c = impl.mesh.vertices[static_cast<std::size_t>(tri[2])];
-      impl.mesh.corners[t] = {a, b, c, detail::triangleUnitNormal(a, b, c)};
+      const Eigen::Vector3d n2 = (b - a).cross(c - a);
+      const double len = n2.norm();
+      const Eigen::Vector3d n = len > 0.0 ? Eigen::Vector3d(n2 / len) : Eigen::Vector3d::Zero();
+      impl.mesh.corners[t] = {a, b, c, n};
+      impl.face_area[t] = 0.5 * len;
+      impl.face_normal[t] = len > 0.0 ? n : Eigen::Vector3d::UnitZ();
     }
   });
 }
 
-// Face normals and areas, the vertex rows, and each edge's triangles, found
-// through the rows (a counting sort: sorting the 3·n edge keys instead was a
-// third of the build). Every sum runs in ascending triangle order, so the
-// result does not depend on the threads.
+// The vertex rows and each edge's triangles, found through the rows (a
+// counting sort: sorting the 3·n edge keys instead was a third of the
+// build). Every sum runs in ascending triangle order, so the result does not
+// depend on the threads.
 void buildTopology(MeshIndex::Impl& impl) {
   const auto& mesh = impl.mesh;
   const std::size_t nt = mesh.triangles.size(), nv = mesh.vertices.size();
-  impl.face_normal.resize(nt);
-  impl.face_area.resize(nt);
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nt, 4096), [&](const tbb::blocked_range<std::size_t>& r) {
-    for (std::size_t t = r.begin(); t != r.end(); ++t) {
-      const auto& c = mesh.corners[t];
-      const Eigen::Vector3d n2 = (c.b - c.a).cross(c.c - c.a);
-      const double len = n2.norm();
-      impl.face_area[t] = 0.5 * len;
-      impl.face_normal[t] = len > 0.0 ? Eigen::Vector3d(n2 / len) : Eigen::Vector3d::UnitZ();
-    }
-  });
   double volume = 0.0;  // in order: only its sign is used, but the same sign every run
   for (const auto& c : mesh.corners) volume += c.a.dot(c.b.cross(c.c)) / 6.0;
 
@@ -288,6 +286,8 @@ void buildTopology(MeshIndex::Impl& impl) {
   // Vertex-centric: each edge is settled by its lower vertex, whose row
   // holds every triangle that has the edge; every slot is written once.
   impl.edge_neighbor.resize(3 * nt);
+  impl.nonmanifold_normal.clear();
+  std::mutex nonmanifold_mutex;
   std::atomic<bool> open{false};
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nv, 1024), [&](const tbb::blocked_range<std::size_t>& r) {
     struct Slot {
@@ -296,6 +296,7 @@ void buildTopology(MeshIndex::Impl& impl) {
       bool operator<(const Slot& o) const { return upper < o.upper || (upper == o.upper && slot < o.slot); }
     };
     std::vector<Slot> slots;
+    std::vector<std::pair<std::uint64_t, Eigen::Vector3d>> nonmanifold;
     bool seen_open = false;
     for (std::size_t v = r.begin(); v != r.end(); ++v) {
       slots.clear();
@@ -316,41 +317,31 @@ void buildTopology(MeshIndex::Impl& impl) {
           impl.edge_neighbor[slots[k].slot] = h - g == 1   ? MeshIndex::Impl::kBoundary
                                               : h - g == 2 ? static_cast<std::uint32_t>(slots[k == g ? g + 1 : g].slot / 3)
                                                            : MeshIndex::Impl::kNonManifold;
+        if (h - g > 2) {  // rare: its pseudo-normal goes in the table
+          Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+          for (std::size_t k = g; k < h; ++k) sum += impl.face_normal[slots[k].slot / 3];
+          for (std::size_t k = g; k < h; ++k) nonmanifold.emplace_back(slots[k].slot, sum);
+        }
         g = h;
       }
     }
     if (seen_open) open.store(true, std::memory_order_relaxed);
+    if (!nonmanifold.empty()) {
+      const std::lock_guard<std::mutex> lock(nonmanifold_mutex);
+      impl.nonmanifold_normal.insert(impl.nonmanifold_normal.end(), nonmanifold.begin(), nonmanifold.end());
+    }
   });
   impl.closed = !open.load();
-  // The slots of the edge (t, e) on every triangle, ascending.
-  const auto forEachSlot = [&](std::uint32_t t, int e, const auto& visit) {
-    const auto& tri = mesh.triangles[t];
-    const std::uint32_t i = static_cast<std::uint32_t>(tri[e]), j = static_cast<std::uint32_t>(tri[(e + 1) % 3]);
-    const std::uint32_t a = std::min(i, j), b = std::max(i, j);
-    for (std::uint32_t x = rows.start[a]; x != rows.start[a + 1]; ++x) {
-      const std::uint32_t s = rows.triangle[x];
-      const auto& other = mesh.triangles[s];
-      for (int f = 0; f < 3; ++f) {
-        const auto i2 = static_cast<std::uint32_t>(other[f]), j2 = static_cast<std::uint32_t>(other[(f + 1) % 3]);
-        if (std::min(i2, j2) == a && std::max(i2, j2) == b) visit(s, f);
-      }
-    }
-  };
+  std::sort(impl.nonmanifold_normal.begin(), impl.nonmanifold_normal.end(),
+            [](const auto& x, const auto& y) { return x.first < y.first; });
   impl.vertex_on_boundary.assign(nv, 0);
-  impl.nonmanifold_normal.clear();
   if (!impl.closed) {
     for (std::size_t t = 0; t < nt; ++t)
-      for (int e = 0; e < 3; ++e) {
-        const std::uint32_t across = impl.edge_neighbor[3 * t + static_cast<std::size_t>(e)];
-        if (across == MeshIndex::Impl::kBoundary) {
+      for (int e = 0; e < 3; ++e)
+        if (impl.edge_neighbor[3 * t + static_cast<std::size_t>(e)] == MeshIndex::Impl::kBoundary) {
           impl.vertex_on_boundary[static_cast<std::size_t>(mesh.triangles[t][e])] = 1;
           impl.vertex_on_boundary[static_cast<std::size_t>(mesh.triangles[t][(e + 1) % 3])] = 1;
-        } else if (across == MeshIndex::Impl::kNonManifold) {
-          Eigen::Vector3d sum = Eigen::Vector3d::Zero();
-          forEachSlot(static_cast<std::uint32_t>(t), e, [&](std::uint32_t s, int) { sum += impl.face_normal[s]; });
-          impl.nonmanifold_normal.emplace_back(3 * t + static_cast<std::uint64_t>(e), sum);
         }
-      }
   }
   impl.flipped = impl.closed && volume < 0.0;
   if (impl.flipped) {

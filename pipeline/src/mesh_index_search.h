@@ -31,7 +31,7 @@ struct SearchMesh {
   /// misses per candidate on a large mesh).
   struct Corners {
     Eigen::Vector3d a, b, c;
-    Eigen::Vector3d n;  ///< triangleUnitNormal(a, b, c), before any flip of the winding
+    Eigen::Vector3d n;  ///< unit (b - a) x (c - a), zero for zero area, before any flip of the winding
   };
   IndexVector<Corners> corners;
   /// Length of the bounding box diagonal [mm]: the scale of float rounding.

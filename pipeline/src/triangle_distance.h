@@ -27,14 +27,9 @@ struct TriangleClosest {
   TriangleFeature feature = TriangleFeature::kFace;
 };
 
-/// The unit normal closestOnTriangle takes: (b - a) x (c - a), normalised
-/// (zero when the cross product is).
-inline Eigen::Vector3d triangleUnitNormal(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Eigen::Vector3d& c) {
-  return (b - a).cross(c - a).normalized();
-}
-
-/// Closest point to p on the triangle (a, b, c) with unit normal `n` from
-/// triangleUnitNormal (computed once per triangle, not per query).
+/// Closest point to p on the triangle (a, b, c) with unit normal `n`,
+/// (b - a) x (c - a) normalised, or zero when that cross product is
+/// (computed once per triangle, not per query).
 /// Degenerate (zero-area) triangles are handled: the answer is then on one
 /// of their edges.
 TriangleClosest closestOnTriangle(const Eigen::Vector3d& p, const Eigen::Vector3d& a, const Eigen::Vector3d& b,
