@@ -31,14 +31,14 @@ class UsageError : public std::invalid_argument {
 /// "pivotal CMD: error: ..." on stderr and exit 2.
 int guarded(const std::string& command, const std::function<int()>& body);
 
-/// Parses the command line with CLI11. Returns nothing when the command is to
-/// run, else its exit code: 0 after --help, 2 after a usage error, printed as
-/// "pivotal CMD: error: <what, naming the option>; see 'pivotal CMD --help'"
-/// (with the closest option for an unknown one).
 /// A check for options that take a number >= 0, whose message says so
 /// (CLI::NonNegativeNumber prints the largest double in full).
 CLI::Validator nonNegativeNumber();
 
+/// Parses the command line with CLI11. Returns nothing when the command is to
+/// run, else its exit code: 0 after --help, 2 after a usage error, printed as
+/// "pivotal CMD: error: <what, naming the option>; see 'pivotal CMD --help'"
+/// (with the closest option for an unknown one).
 std::optional<int> parseCommandLine(CLI::App& app, const std::string& command, int argc, char** argv);
 
 }  // namespace pivotal::app
