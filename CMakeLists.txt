@@ -21,6 +21,8 @@ include(PivotalSanitizers)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3.10 REQUIRED)
 find_package(pugixml REQUIRED)
+# Boost.Math (header-only: distributions for confidence intervals in registration).
+find_package(Boost 1.74 REQUIRED)
 # PCL (clouds and meshes at the io edge of pipeline only; brings VTK, hence C above).
 find_package(PCL 1.13 REQUIRED COMPONENTS common io)
 
@@ -36,6 +38,13 @@ endif()
 add_subdirectory(libcal)
 add_subdirectory(pipeline)
 add_subdirectory(apps)
+
+# The layering (README, "Layout"): no include from a stage to one above it,
+# none from libcal into pipeline or apps, none from pipeline into apps. Part
+# of every build: an offending include fails it, named as FILE:LINE.
+add_custom_target(check_layering ALL
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/scripts/check-layering.sh ${CMAKE_CURRENT_SOURCE_DIR}
+  COMMENT "Checking the layering of includes" VERBATIM)
 
 if(PIVOTAL_BUILD_TESTS)
   enable_testing()

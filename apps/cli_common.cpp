@@ -8,7 +8,7 @@
 #include <CLI/CLI.hpp>
 
 #include "pivotal/io/error.h"
-#include "pivotal/pipeline/run_config.h"
+#include "pivotal/batch/run_config.h"
 
 namespace pivotal::app {
 

@@ -8,7 +8,7 @@
 #include "cmd_calibrate_live.h"
 #include "pivotal/io/igtl_source.h"
 #include "pivotal/io/atomic_file.h"
-#include "pivotal/pipeline/calibration.h"
+#include "pivotal/calibrate/calibration.h"
 
 namespace pivotal::app {
 

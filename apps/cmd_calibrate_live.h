@@ -7,7 +7,7 @@
 
 #include <CLI/CLI.hpp>
 
-#include "pivotal/pipeline/live_calibration.h"
+#include "pivotal/calibrate/live_calibration.h"
 
 namespace pivotal::app {
 

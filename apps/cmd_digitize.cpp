@@ -7,7 +7,7 @@
 #include "live_signals.h"
 #include "pivotal/io/igtl_source.h"
 #include "pivotal/io/atomic_file.h"
-#include "pivotal/pipeline/digitize_run.h"
+#include "pivotal/digitize/digitize_run.h"
 #include "source_options.h"
 
 namespace pivotal::app {

@@ -8,7 +8,7 @@
 #include "live_signals.h"
 #include "pivotal/io/atomic_file.h"
 #include "pivotal/io/open_source.h"
-#include "pivotal/pipeline/record.h"
+#include "pivotal/io/record.h"
 
 namespace pivotal::app {
 namespace {
@@ -22,7 +22,7 @@ int RunRecord(int argc, char** argv) {
                "stops at once keeping what was written (exit 130 / 143).",
                "pivotal record"};
   io::SourceSpec spec;
-  pipeline::RecordOptions opt;
+  io::RecordOptions opt;
   app.add_option("source", spec.path, "PLUS .igs.mha/.seq.mha/.mhd/.seq.nrrd, NDI Track .csv, a pose table, 4x4 matrices, or igtl://HOST:PORT (live)")
       ->required();
   app.add_option("--format", spec.format, "auto|plus|nrrd|ndi|table|matrix")
@@ -57,11 +57,11 @@ int RunRecord(int argc, char** argv) {
     auto source = io::openSource(spec, &picked);
     if (!quiet) std::cerr << "pivotal record: reading " << source->describe() << (picked.empty() ? "" : " — " + picked) << "\n";
     SignalTestHook hook;
-    const pipeline::RecordResult r = pipeline::recordSource(std::move(source), opt, [&hook](std::int64_t frames) {
+    const io::RecordResult r = io::recordSource(std::move(source), opt, [&hook](std::int64_t frames) {
       hook.check(frames);
-      if (liveAbortCode() != 0) return pipeline::StopRequest::kAbort;
-      if (liveStopFlag()->load()) return pipeline::StopRequest::kFinish;
-      return pipeline::StopRequest::kNone;
+      if (liveAbortCode() != 0) return io::StopRequest::kAbort;
+      if (liveStopFlag()->load()) return io::StopRequest::kFinish;
+      return io::StopRequest::kNone;
     });
     if (!quiet) {
       for (const std::string& w : r.warnings) std::cerr << "pivotal record: warning: " << w << "\n";

@@ -6,7 +6,7 @@
 
 #include "cli_common.h"
 #include "pivotal/io/atomic_file.h"
-#include "pivotal/pipeline/register_run.h"
+#include "pivotal/register/register_run.h"
 
 namespace pivotal::app {
 

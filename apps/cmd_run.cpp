@@ -12,8 +12,8 @@
 #include <CLI/CLI.hpp>
 
 #include "cli_common.h"
-#include "pivotal/pipeline/batch_run.h"
-#include "pivotal/pipeline/run_config.h"
+#include "pivotal/batch/batch_run.h"
+#include "pivotal/batch/run_config.h"
 
 namespace pivotal::app {
 namespace {

@@ -9,7 +9,7 @@
 #include "pivotal/cal/simulate.h"
 #include "pivotal/io/atomic_file.h"
 #include "pivotal/io/plus_writer.h"
-#include "pivotal/pipeline/version.h"
+#include "pivotal/io/version.h"
 
 namespace pivotal::app {
 namespace {

@@ -8,7 +8,7 @@
 #include "pivotal/io/atomic_file.h"
 #include "pivotal/io/mesh_io.h"
 #include "pivotal/io/markups_io.h"
-#include "pivotal/pipeline/simulate_session.h"
+#include "pivotal/simulate/simulate_session.h"
 
 namespace pivotal::app {
 

@@ -4,8 +4,8 @@
 #include <string>
 
 #include "cli_common.h"
-#include "pivotal/pipeline/run_config.h"
-#include "pivotal/pipeline/version.h"
+#include "pivotal/batch/run_config.h"
+#include "pivotal/io/version.h"
 
 namespace pivotal::app {
 int RunCalibrate(int argc, char** argv);

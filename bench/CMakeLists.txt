@@ -11,7 +11,7 @@ pivotal_add_bench(bench_cloud SOURCES bench_cloud.cpp LIBS pivotal::pipeline)
 pivotal_add_bench(bench_digitize SOURCES bench_digitize.cpp LIBS pivotal::pipeline)
 # Closest points on a 1M-triangle mesh, per mesh-index backend.
 pivotal_add_bench(bench_closest SOURCES bench_closest.cpp LIBS pivotal::pipeline)
-target_include_directories(bench_closest PRIVATE ${PROJECT_SOURCE_DIR}/pipeline/src)
+target_include_directories(bench_closest PRIVATE ${PROJECT_SOURCE_DIR}/pipeline/simulate/src)
 # Live latency: runs the tests' OpenIGTLink server in-process.
 pivotal_add_bench(bench_igtl SOURCES bench_igtl.cpp ${PROJECT_SOURCE_DIR}/tests/igtl_test_server.cpp
   LIBS pivotal::pipeline pivotal::openigtlink)
@@ -23,7 +23,7 @@ find_package(PCL 1.13 REQUIRED COMPONENTS common io registration features kdtree
 function(pivotal_add_pcl_bench name source)
   pivotal_add_bench(${name} SOURCES ${source} LIBS pivotal::pipeline ${PCL_LIBRARIES})
   target_include_directories(${name} SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
-  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/pipeline/src)
+  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/pipeline/simulate/src)
   target_compile_definitions(${name} PRIVATE ${PCL_DEFINITIONS})
   # GCC 12 reports a false -Warray-bounds inside Eigen's SSE loads as PCL's
   # registration templates instantiate them; it is not ours to fix.

@@ -17,8 +17,8 @@
 #include <random>
 #include <vector>
 
-#include "pivotal/pipeline/mesh_index.h"
-#include "pivotal/pipeline/simulate_session.h"
+#include "pivotal/register/mesh_index.h"
+#include "pivotal/simulate/simulate_session.h"
 #include "simulate_mesh.h"
 
 namespace {

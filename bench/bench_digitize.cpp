@@ -21,7 +21,7 @@
 #include <memory>
 #include <vector>
 
-#include "pivotal/pipeline/digitize.h"
+#include "pivotal/digitize/digitize.h"
 
 namespace {
 

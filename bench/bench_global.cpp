@@ -27,9 +27,9 @@
 #include <string>
 #include <vector>
 
-#include "pivotal/pipeline/mesh_index.h"
-#include "pivotal/pipeline/simulate_session.h"
-#include "pivotal/pipeline/surface_registration.h"
+#include "pivotal/register/mesh_index.h"
+#include "pivotal/simulate/simulate_session.h"
+#include "pivotal/register/surface_registration.h"
 #include "register_scene.h"
 
 namespace {

@@ -26,10 +26,10 @@
 #include <string>
 #include <vector>
 
-#include "pivotal/pipeline/landmark_registration.h"
-#include "pivotal/pipeline/mesh_index.h"
-#include "pivotal/pipeline/simulate_session.h"
-#include "pivotal/pipeline/surface_registration.h"
+#include "pivotal/register/landmark_registration.h"
+#include "pivotal/register/mesh_index.h"
+#include "pivotal/simulate/simulate_session.h"
+#include "pivotal/register/surface_registration.h"
 #include "register_scene.h"
 #include "simulate_mesh.h"
 #ifdef PIVOTAL_HAVE_OPEN3D

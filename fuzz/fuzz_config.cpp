@@ -7,7 +7,7 @@
 #include <filesystem>
 
 #include "fuzz_util.h"
-#include "pivotal/pipeline/run_config.h"
+#include "pivotal/batch/run_config.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   static const std::string dir = [] {

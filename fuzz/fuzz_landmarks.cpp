@@ -3,7 +3,7 @@
 // registered onto themselves, so the solver sees hostile numbers too.
 #include "fuzz_util.h"
 #include "pivotal/io/itk_transform.h"
-#include "pivotal/pipeline/landmark_files.h"
+#include "pivotal/io/landmark_files.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   static const char* const kExtensions[] = {".csv", ".fcsv", ".mrk.json", ".json", ".tfm"};
@@ -18,7 +18,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
       if (!m.allFinite()) __builtin_trap();
       return 0;
     }
-    const auto file = pivotal::pipeline::readLandmarkFile(paths[kind]);
+    const auto file = pivotal::io::readLandmarkFile(paths[kind]);
     for (const auto& p : file.points)
       if (!p.position_mm.allFinite()) __builtin_trap();
     const auto r = pivotal::pipeline::registerLandmarks(file.points, file.points);

@@ -5,7 +5,7 @@ set -euo pipefail
 
 packages=(
   build-essential cmake ninja-build git
-  libeigen3-dev nlohmann-json3-dev libcli11-dev libpugixml-dev
+  libeigen3-dev libboost-dev nlohmann-json3-dev libcli11-dev libpugixml-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   libpcl-dev
   libopenigtlink-dev

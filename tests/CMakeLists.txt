@@ -23,45 +23,48 @@ pivotal_add_test(test_cal SOURCES
   test_pose.cpp test_pivot_lsq.cpp test_pivot_methods.cpp test_pivot_quality.cpp
   test_pivot_uncertainty.cpp
   LIBS pivotal::cal)
-pivotal_add_test(test_real SOURCES test_pivot_real.cpp LIBS pivotal::pipeline)
+pivotal_add_test(test_real SOURCES test_pivot_real.cpp LIBS pivotal::calibrate)
 pivotal_add_test(test_io SOURCES
   test_plus_reader.cpp test_plus_writer.cpp test_table_reader.cpp test_matrix_reader.cpp
   test_open_source.cpp
-  LIBS pivotal::pipeline)
-pivotal_add_test(test_cli SOURCES test_cli.cpp LIBS pivotal::pipeline nlohmann_json::nlohmann_json)
+  LIBS pivotal::io)
+pivotal_add_test(test_cli SOURCES test_cli.cpp LIBS pivotal::io nlohmann_json::nlohmann_json)
 add_dependencies(test_cli pivotal)
 # The digitizing stage: tool files, landmarks, sweeps, markups, `pivotal digitize`.
 pivotal_add_test(test_digitize SOURCES test_digitize.cpp test_tool_file.cpp test_markups.cpp test_digitize_real.cpp
   test_sweep_reference.cpp
-  LIBS pivotal::pipeline nlohmann_json::nlohmann_json)
+  LIBS pivotal::digitize pivotal::simulate nlohmann_json::nlohmann_json)
 add_dependencies(test_digitize pivotal)
 # Recorded tracker formats (NDI Track CSV, Polhemus tables) and `pivotal record`.
-pivotal_add_test(test_recorded SOURCES test_ndi_csv.cpp test_polhemus.cpp test_nrrd.cpp LIBS pivotal::pipeline)
+pivotal_add_test(test_recorded SOURCES test_ndi_csv.cpp test_polhemus.cpp test_nrrd.cpp LIBS pivotal::digitize)
 pivotal_add_test(test_record SOURCES test_record.cpp igtl_test_server.cpp
-  LIBS pivotal::pipeline pivotal::openigtlink)
+  LIBS pivotal::io pivotal::openigtlink)
 add_dependencies(test_record pivotal)
-pivotal_add_test(test_cloud_io SOURCES test_cloud_io.cpp test_mesh_io.cpp LIBS pivotal::pipeline)
-pivotal_add_test(test_simulate_session SOURCES test_simulate_session.cpp LIBS pivotal::pipeline)
+pivotal_add_test(test_cloud_io SOURCES test_cloud_io.cpp test_mesh_io.cpp LIBS pivotal::io)
+pivotal_add_test(test_simulate_session SOURCES test_simulate_session.cpp LIBS pivotal::simulate)
 add_dependencies(test_simulate_session pivotal)
 # The live OpenIGTLink source against a test server on 127.0.0.1.
 pivotal_add_test(test_igtl SOURCES test_igtl.cpp test_live_calibration.cpp test_live_digitize.cpp igtl_test_server.cpp
-  LIBS pivotal::pipeline pivotal::openigtlink nlohmann_json::nlohmann_json)
+  LIBS pivotal::calibrate pivotal::openigtlink nlohmann_json::nlohmann_json)
 add_dependencies(test_igtl pivotal)
 # Config-driven batch runs: configs, the runner, run.json, the HTML report (and its browser test).
 pivotal_add_test(test_run SOURCES test_run_config.cpp test_batch_run.cpp test_report_html.cpp
-  LIBS pivotal::pipeline nlohmann_json::nlohmann_json)
+  LIBS pivotal::batch pivotal::report nlohmann_json::nlohmann_json)
 add_dependencies(test_run pivotal)
 # The registration stage: landmark registration, its files, ITK transforms, `pivotal register`.
 pivotal_add_test(test_register SOURCES test_register_landmarks.cpp test_register_files.cpp test_register_cli.cpp
-  LIBS pivotal::pipeline nlohmann_json::nlohmann_json)
+  LIBS pivotal::register Boost::headers nlohmann_json::nlohmann_json)
 add_dependencies(test_register pivotal)
 # The bad-input catalogue (every reader and the CLI on bad input) and write faults (issue 7).
 pivotal_add_test(test_bad_input SOURCES test_bad_input.cpp test_faults.cpp igtl_test_server.cpp
-  LIBS pivotal::pipeline pivotal::openigtlink nlohmann_json::nlohmann_json)
+  LIBS pivotal::io pivotal::openigtlink nlohmann_json::nlohmann_json)
 add_dependencies(test_bad_input pivotal)
 # Registration to meshes: closest points on triangles, surface ICP.
 pivotal_add_test(test_register_surface SOURCES test_mesh_index.cpp test_surface_registration.cpp test_register_sweep_cli.cpp
-  LIBS pivotal::pipeline nlohmann_json::nlohmann_json)
+  LIBS pivotal::register pivotal::simulate nlohmann_json::nlohmann_json)
 add_dependencies(test_register_surface pivotal)
 # Numerical robustness: far from the origin, small rotation spans, nearly collinear landmarks (issue 7).
-pivotal_add_test(test_numeric SOURCES test_numeric.cpp LIBS pivotal::pipeline)
+pivotal_add_test(test_numeric SOURCES test_numeric.cpp LIBS pivotal::digitize pivotal::register pivotal::simulate)
+# The layering check itself: planted upward includes are each named.
+add_test(NAME LayeringCheck.NamesPlantedUpwardIncludes
+  COMMAND bash ${CMAKE_SOURCE_DIR}/scripts/check-layering.sh --self-test)

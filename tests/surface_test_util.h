@@ -9,7 +9,7 @@
 #include <vector>
 
 #include "pivotal/io/mesh_io.h"
-#include "pivotal/pipeline/simulate_session.h"
+#include "pivotal/simulate/simulate_session.h"
 
 namespace pivotal::test {
 

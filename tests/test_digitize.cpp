@@ -10,7 +10,7 @@
 #include "io_test_util.h"
 #include "pivotal/io/open_source.h"
 #include "pivotal/io/table_reader.h"
-#include "pivotal/pipeline/digitize.h"
+#include "pivotal/digitize/digitize.h"
 #include "test_util.h"
 
 namespace pivotal {

@@ -13,7 +13,7 @@
 #include "pivotal/io/cloud_io.h"
 #include "pivotal/io/markups_io.h"
 #include "pivotal/io/open_source.h"
-#include "pivotal/pipeline/digitize_run.h"
+#include "pivotal/digitize/digitize_run.h"
 #include "cli_test_util.h"
 #include "test_util.h"
 

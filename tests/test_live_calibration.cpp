@@ -21,7 +21,7 @@
 #include "igtl_test_server.h"
 #include "io_test_util.h"
 #include "pivotal/cal/simulate.h"
-#include "pivotal/pipeline/live_calibration.h"
+#include "pivotal/calibrate/live_calibration.h"
 #include "test_util.h"
 
 namespace pivotal::test {

@@ -12,9 +12,9 @@
 #include <random>
 
 #include "cli_test_util.h"
-#include "pivotal/pipeline/mesh_index.h"
-#include "pivotal/pipeline/simulate_session.h"
-#include "pivotal/pipeline/surface_registration.h"
+#include "pivotal/register/mesh_index.h"
+#include "pivotal/simulate/simulate_session.h"
+#include "pivotal/register/surface_registration.h"
 #include "surface_test_util.h"
 #include "test_util.h"
 

@@ -11,7 +11,7 @@
 #include "pivotal/io/ndi_csv_reader.h"
 #include "pivotal/io/open_source.h"
 #include "pivotal/io/tool_stream.h"
-#include "pivotal/pipeline/tip_stream.h"
+#include "pivotal/digitize/tip_stream.h"
 #include "test_util.h"
 
 namespace pivotal::io {

@@ -13,11 +13,11 @@
 #include "pivot_test_util.h"
 #include "pivotal/cal/pivot.h"
 #include "pivotal/cal/simulate.h"
-#include "pivotal/pipeline/digitize.h"
-#include "pivotal/pipeline/landmark_registration.h"
-#include "pivotal/pipeline/mesh_index.h"
-#include "pivotal/pipeline/simulate_session.h"
-#include "pivotal/pipeline/surface_registration.h"
+#include "pivotal/digitize/digitize.h"
+#include "pivotal/register/landmark_registration.h"
+#include "pivotal/register/mesh_index.h"
+#include "pivotal/simulate/simulate_session.h"
+#include "pivotal/register/surface_registration.h"
 #include "surface_test_util.h"
 
 namespace pivotal {

@@ -2,7 +2,7 @@
 #include <gtest/gtest.h>
 
 #include "pivot_test_util.h"
-#include "pivotal/pipeline/calibration.h"
+#include "pivotal/calibrate/calibration.h"
 #include "test_util.h"
 
 namespace pc = pivotal::cal;

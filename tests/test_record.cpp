@@ -16,7 +16,7 @@
 #include "pivotal/io/plus_reader.h"
 #include "pivotal/io/plus_writer.h"
 #include "pivotal/io/tool_stream.h"
-#include "pivotal/pipeline/record.h"
+#include "pivotal/io/record.h"
 #include "cli_test_util.h"
 #include "test_util.h"
 
@@ -270,11 +270,11 @@ class SilentAfter final : public FrameSource {
 
 TEST(RecordCrash, FramesBeforeASilenceReachTheDiskOnTheWallClock) {
   TempDir dir;
-  pipeline::RecordOptions o;
+  io::RecordOptions o;
   o.output = dir.file("live.igs.mha");
   o.flush_interval_s = 0.05;
   std::thread recorder([&] {
-    pipeline::recordSource(std::make_unique<SilentAfter>(5, std::chrono::milliseconds(3000)), o, {});
+    io::recordSource(std::make_unique<SilentAfter>(5, std::chrono::milliseconds(3000)), o, {});
   });
   // While the source is silent the partial file is what a crash would leave:
   // the PLUS reader recovers the 5 frames from it.

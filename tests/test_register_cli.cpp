@@ -10,7 +10,7 @@
 #include "cli_test_util.h"
 #include "io_test_util.h"
 #include "pivotal/io/itk_transform.h"
-#include "pivotal/pipeline/landmark_files.h"
+#include "pivotal/io/landmark_files.h"
 #include "register_test_util.h"
 #include "test_util.h"
 
@@ -109,7 +109,7 @@ TEST_F(RegisterCli, SimulatedSessionRecoversTheTruth) {
   // The Slicer transform reads back as F · model_from_reference; the registered
   // landmarks land on the model landmarks.
   EXPECT_LT((io::readItkTransform(tfm) - io::slicerNodeFromModelFromReference(est)).cwiseAbs().maxCoeff(), 1e-9);
-  const auto reg_lm = pipeline::readLandmarkFile(mrk);
+  const auto reg_lm = io::readLandmarkFile(mrk);
   EXPECT_EQ(reg_lm.declared_space, "LPS");
   ASSERT_EQ(reg_lm.points.size(), 8u);
   for (std::size_t i = 0; i < 8; ++i) {

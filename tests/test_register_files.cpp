@@ -9,15 +9,15 @@
 
 #include "io_test_util.h"
 #include "pivotal/io/itk_transform.h"
-#include "pivotal/pipeline/landmark_files.h"
-#include "pivotal/pipeline/register_run.h"
+#include "pivotal/io/landmark_files.h"
+#include "pivotal/register/register_run.h"
 #include "test_util.h"
 
 namespace pivotal {
 namespace {
 
-using pipeline::LandmarkSide;
-using pipeline::readLandmarkFile;
+using io::LandmarkSide;
+using io::readLandmarkFile;
 using test::writeFile;
 
 const char* kMrk = R"({"@schema": "https://raw.githubusercontent.com/slicer/slicer/master/Modules/Loadable/Markups/Resources/Schema/markups-schema-v1.0.3.json#",

@@ -10,7 +10,7 @@
 #include <boost/math/distributions/students_t.hpp>
 #include <gtest/gtest.h>
 
-#include "pivotal/pipeline/landmark_registration.h"
+#include "pivotal/register/landmark_registration.h"
 #include "register_test_util.h"
 #include "test_util.h"
 

@@ -15,7 +15,7 @@
 #include "pivotal/io/cloud_io.h"
 #include "pivotal/io/itk_transform.h"
 #include "pivotal/io/mesh_io.h"
-#include "pivotal/pipeline/landmark_files.h"
+#include "pivotal/io/landmark_files.h"
 #include "register_test_util.h"
 #include "test_util.h"
 
@@ -184,8 +184,8 @@ TEST_F(RegisterSweepCli, JointLandmarksAndSweepEndToEnd) {
   // the digitized landmarks in the model frame.
   EXPECT_LT((io::readItkTransform(tfm) - io::slicerNodeFromModelFromReference(est)).cwiseAbs().maxCoeff(), 1e-9);
   for (const std::string& path : {ply, pcd}) expectRegisteredCloud(path, s);
-  const auto registered = pipeline::readLandmarkFile(mrk);
-  const auto digitized = pipeline::readLandmarkFile(dig, pipeline::LandmarkSide::kDigitized);
+  const auto registered = io::readLandmarkFile(mrk);
+  const auto digitized = io::readLandmarkFile(dig, io::LandmarkSide::kDigitized);
   EXPECT_EQ(registered.declared_space, "LPS");
   ASSERT_EQ(registered.points.size(), 6u);
   const Eigen::Isometry3d truth_t(truth_m);

@@ -12,7 +12,7 @@
 
 #include "cli_test_util.h"
 #include "pivotal/io/cloud_io.h"
-#include "pivotal/pipeline/report_html.h"
+#include "pivotal/report/report_html.h"
 #include "test_util.h"
 
 namespace pivotal {

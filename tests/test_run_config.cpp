@@ -9,7 +9,7 @@
 
 #include "cli_test_util.h"
 #include "pivotal/io/markups_io.h"
-#include "pivotal/pipeline/run_config.h"
+#include "pivotal/batch/run_config.h"
 #include "test_util.h"
 
 namespace pivotal {

@@ -9,7 +9,7 @@
 #include <cstdlib>
 
 #include "pivotal/io/open_source.h"
-#include "pivotal/pipeline/simulate_session.h"
+#include "pivotal/simulate/simulate_session.h"
 #include "test_util.h"
 
 namespace pivotal::pipeline {

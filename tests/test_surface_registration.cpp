@@ -12,9 +12,9 @@
 #include <numeric>
 #include <random>
 
-#include "pivotal/pipeline/landmark_registration.h"
-#include "pivotal/pipeline/mesh_index.h"
-#include "pivotal/pipeline/surface_registration.h"
+#include "pivotal/register/landmark_registration.h"
+#include "pivotal/register/mesh_index.h"
+#include "pivotal/register/surface_registration.h"
 #include "surface_test_util.h"
 #include "test_util.h"
 

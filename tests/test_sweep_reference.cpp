@@ -14,8 +14,8 @@
 #include <vector>
 
 #include "digitize_test_util.h"
-#include "pivotal/pipeline/digitize.h"
-#include "pivotal/pipeline/simulate_session.h"
+#include "pivotal/digitize/digitize.h"
+#include "pivotal/simulate/simulate_session.h"
 
 namespace pivotal::pipeline {
 namespace {

@@ -1,0 +1,79 @@
+#pragma once
+// `pivotal run`: every subject of one or more study configs through the
+// stages (calibration, digitizing, registration), in parallel (oneTBB), each
+// writing OUT/<subject>/<stage>/..., a run.json manifest and a report.html.
+// A failing subject does not stop the others.
+
+#include <atomic>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "pivotal/batch/run_config.h"
+
+namespace pivotal::pipeline {
+
+struct BatchProgress {
+  std::string subject;
+  std::string step;        ///< the stage being run or just finished
+  int done = 0, total = 0; ///< steps of this subject
+  bool step_done = false;  ///< `step` just finished (else it just started)
+  bool finished = false;   ///< the subject is done (any status)
+  std::string status;      ///< when finished
+};
+
+enum class LogLevel { kError, kWarn, kInfo, kDebug };
+
+struct BatchOptions {
+  std::string out;           ///< overrides each study's `output` when not empty
+  int jobs = 1;              ///< subjects in parallel
+  int shard_index = 1;       ///< --shard I/N: run subjects I, I+N, I+2N, ... (1-based)
+  int shard_count = 1;
+  bool force = false;        ///< re-run subjects whose inputs and config are unchanged
+  /// Set to the signal number (SIGINT, SIGTERM) by the caller's handler: the
+  /// run stops at the next safe point (between stages).
+  const std::atomic<int>* stop = nullptr;
+  /// Called (serialized) as subjects progress.
+  std::function<void(const BatchProgress&)> progress;
+  /// Called (serialized) with warnings and notes.
+  std::function<void(LogLevel, const std::string&)> log;
+};
+
+struct StageOutcome {
+  std::string name;     ///< "calibration", a session's name, "report"
+  std::string kind;     ///< calibration | landmarks | sweep | registration | report
+  std::string status;   ///< ok | failed | error | not_run | interrupted
+  std::string message;  ///< why not ok
+  std::string figures;  ///< key figures for the summary ("rms 0.31 mm, 498/588 used")
+  std::vector<std::string> outputs;  ///< files written, relative to the subject folder
+};
+
+struct SubjectOutcome {
+  std::string study, subject, folder;
+  /// complete | failed (a stage failed its checks) | error (bad input) |
+  /// interrupted | skipped (unchanged since a complete run)
+  std::string status;
+  std::vector<StageOutcome> stages;
+};
+
+struct BatchResult {
+  std::vector<SubjectOutcome> subjects;  ///< in config order (this shard only)
+  int signal = 0;                        ///< the signal that stopped the run, or 0
+  /// 0 all complete/skipped; 130/143 interrupted; 2 a subject had bad input;
+  /// 1 a subject failed a check.
+  [[nodiscard]] int exitCode() const;
+};
+
+/// Runs the subjects of `studies` (this shard's share). Subjects of the same
+/// output folder must have distinct names (throws std::invalid_argument).
+BatchResult runBatch(const std::vector<StudyConfig>& studies, const BatchOptions& options);
+
+/// The summary table printed at the end (subject, stage, status, key figures).
+std::string summaryTable(const BatchResult& result);
+
+/// The environment variable of the test-only hook: after the step named
+/// "<subject>/<stage>" (or "<stage>") completes, the runner raises the signal
+/// named by PIVOTAL_TEST_RAISE_SIGNAL (INT, default, or TERM).
+inline constexpr const char* kRaiseAfterStepEnv = "PIVOTAL_TEST_RAISE_AFTER_STEP";
+
+}  // namespace pivotal::pipeline

@@ -1,0 +1,208 @@
+#pragma once
+// One description per settings struct of how its fields map onto JSON keys,
+// visited by a reader (config → struct, with typed errors naming the JSON
+// pointer) and by a writer (struct → JSON, for the default and resolved
+// configs). Keeping both directions on one list keeps them in step.
+
+#include <cmath>
+#include <cstdint>
+#include <set>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "pivotal/cal/pivot.h"
+#include "pivotal/digitize/digitize.h"
+#include "pivotal/batch/run_config.h"
+#include "pivotal/digitize/tip_stream.h"
+
+namespace pivotal::pipeline::config {
+
+using json = nlohmann::ordered_json;
+
+/// "/a/b" + key, escaping per RFC 6901.
+std::string childPointer(const std::string& pointer, const std::string& key);
+std::string childPointer(const std::string& pointer, std::size_t index);
+/// "string \"1.5 cm\"", "number 3", "an array", ... for messages.
+std::string describeValue(const json& v);
+
+struct Issues {
+  std::string file;
+  std::vector<ConfigIssue> list;
+  void add(const std::string& pointer, const std::string& message) { list.push_back({file, pointer, message}); }
+};
+
+template <typename E>
+struct Choice {
+  const char* name;
+  E value;
+};
+
+/// Reads the keys of one JSON object; unknown keys are reported by finish().
+class Reader {
+ public:
+  Reader(const json& object, std::string pointer, Issues& issues);
+  [[nodiscard]] bool ok() const { return object_ != nullptr; }
+  [[nodiscard]] const std::string& pointer() const { return pointer_; }
+  [[nodiscard]] Issues& issues() const { return issues_; }
+
+  /// The value under `key` (marked known), or nullptr when absent.
+  const json* child(const std::string& key);
+  void known(const std::string& key) { known_.insert(key); }
+  [[nodiscard]] std::string at(const std::string& key) const { return childPointer(pointer_, key); }
+
+  void num(const char* key, double& out, const char* unit);
+  /// A number, or null for "not given" (NaN).
+  void optionalNum(const char* key, double& out, const char* unit);
+  void integer(const char* key, int& out);
+  void unsignedInteger(const char* key, std::uint64_t& out);
+  void flag(const char* key, bool& out);
+  void text(const char* key, std::string& out);
+  void texts(const char* key, std::vector<std::string>& out);
+  void ranges(const char* key, std::vector<std::pair<double, double>>& out, const char* unit);
+  template <typename E, std::size_t N>
+  void choice(const char* key, E& out, const Choice<E> (&table)[N]) {
+    const json* v = child(key);
+    if (v == nullptr) return;
+    std::string names;
+    for (const auto& c : table) {
+      if (v->is_string() && v->get<std::string>() == c.name) {
+        out = c.value;
+        return;
+      }
+      names += std::string(names.empty() ? "" : ", ") + c.name;
+    }
+    issues_.add(at(key), "expected one of " + names + ", got " + describeValue(*v));
+  }
+
+  /// Reports every key not asked for, with the closest known key.
+  void finish();
+
+ private:
+  const json* object_ = nullptr;
+  std::string pointer_;
+  Issues& issues_;
+  std::set<std::string> known_;
+};
+
+/// Writes the same fields into a JSON object.
+class Writer {
+ public:
+  json out = json::object();
+  void num(const char* key, double& v, const char*) { out[key] = v; }
+  void optionalNum(const char* key, double& v, const char*) {
+    out[key] = std::isnan(v) ? json(nullptr) : json(v);
+  }
+  void integer(const char* key, int& v) { out[key] = v; }
+  void unsignedInteger(const char* key, std::uint64_t& v) { out[key] = v; }
+  void flag(const char* key, bool& v) { out[key] = v; }
+  void text(const char* key, std::string& v) { out[key] = v; }
+  void texts(const char* key, std::vector<std::string>& v) { out[key] = v; }
+  void ranges(const char* key, std::vector<std::pair<double, double>>& v, const char*) {
+    json a = json::array();
+    for (const auto& r : v) a.push_back(json::array({r.first, r.second}));
+    out[key] = a;
+  }
+  template <typename E, std::size_t N>
+  void choice(const char* key, E& v, const Choice<E> (&table)[N]) {
+    for (const auto& c : table)
+      if (c.value == v) out[key] = c.name;
+  }
+};
+
+inline constexpr Choice<cal::PivotMethod> kMethods[] = {{"robust", cal::PivotMethod::kRobust},
+                                                        {"lsq", cal::PivotMethod::kLeastSquares},
+                                                        {"two-step", cal::PivotMethod::kTwoStep},
+                                                        {"sphere", cal::PivotMethod::kSphere}};
+inline constexpr Choice<LandmarkTrigger> kTriggers[] = {{"dwell", LandmarkTrigger::kDwell},
+                                                        {"column", LandmarkTrigger::kTriggerColumn},
+                                                        {"time_ranges", LandmarkTrigger::kTimeRanges},
+                                                        {"frame_ranges", LandmarkTrigger::kFrameRanges}};
+inline constexpr Choice<DigitizeMode> kModes[] = {{"landmarks", DigitizeMode::kLandmarks},
+                                                  {"sweep", DigitizeMode::kSweep}};
+
+/// `calibration` section: cal::PivotOptions field for field.
+template <typename V>
+void visit(V& v, cal::PivotOptions& o) {
+  v.choice("method", o.method, kMethods);
+  v.num("threshold_mm", o.threshold_mm, "mm");
+  v.num("threshold_sigmas", o.threshold_sigmas, "");
+  v.num("min_threshold_mm", o.min_threshold_mm, "mm");
+  v.integer("hypotheses", o.hypotheses);
+  v.unsignedInteger("seed", o.seed);
+  v.num("orthonormal_tolerance", o.orthonormal_tolerance, "");
+  v.num("max_rms_mm", o.max_rms_mm, "mm");
+  v.num("min_coverage_deg", o.min_coverage_deg, "deg");
+  v.integer("recommended_samples", o.recommended_samples);
+  v.num("advised_span_deg", o.advised_span_deg, "deg");
+  v.num("warn_coverage_deg", o.warn_coverage_deg, "deg");
+  v.num("min_observable_deg", o.min_observable_deg, "deg");
+  v.integer("slip_chunks", o.slip_chunks);
+  v.num("slip_tolerance_mm", o.slip_tolerance_mm, "mm");
+  v.flag("slip_gate", o.slip_gate);
+}
+
+/// `pairing` section: PairingSettings.
+template <typename V>
+void visit(V& v, PairingSettings& p) {
+  v.num("tool_time_offset_s", p.tool_time_offset_s, "s");
+  v.num("reference_time_offset_s", p.reference_time_offset_s, "s");
+  v.num("max_pairing_gap_s", p.max_pairing_gap_s, "s");
+}
+
+/// `landmarks` section: LandmarkSettings.
+template <typename V>
+void visit(V& v, LandmarkSettings& s) {
+  v.choice("trigger", s.trigger, kTriggers);
+  v.num("dwell_tolerance_mm", s.dwell_tolerance_mm, "mm");
+  v.num("min_dwell_s", s.min_dwell_s, "s");
+  v.integer("min_frames", s.min_frames);
+  v.num("min_pivot_deg", s.min_pivot_deg, "deg");
+  v.num("max_gap_s", s.max_gap_s, "s");
+  v.num("outlier_factor", s.outlier_factor, "");
+  v.ranges("ranges", s.ranges, "s or frame index");
+  v.texts("labels", s.labels);
+}
+
+/// `sweep` section: SweepSettings.
+template <typename V>
+void visit(V& v, SweepSettings& s) {
+  v.num("min_spacing_mm", s.min_spacing_mm, "mm");
+  v.num("max_speed_mm_s", s.max_speed_mm_s, "mm/s");
+  v.num("dwell_radius_mm", s.dwell_radius_mm, "mm");
+  v.num("dwell_time_s", s.dwell_time_s, "s");
+}
+
+/// `source` object: io::SourceSpec (recorded sources only).
+template <typename V>
+void visit(V& v, io::SourceSpec& s) {
+  v.text("path", s.path);
+  v.text("format", s.format);
+  v.text("columns", s.columns);
+  v.text("units", s.units);
+  v.text("tool_name", s.tool_name);
+}
+
+/// `registration` section of a session: the settings of RegisterInput.
+template <typename V>
+void visit(V& v, RegisterInput& r) {
+  v.flag("scale", r.scale);
+  v.optionalNum("fle_mm", r.fle_mm, "mm");
+  v.num("collinearity_threshold", r.collinearity_threshold, "");
+  v.num("confidence_level", r.confidence_level, "");
+  v.text("targets", r.targets);
+}
+
+/// `outputs` section.
+template <typename V>
+void visit(V& v, OutputConfig& o) {
+  v.texts("landmark_formats", o.landmark_formats);
+  v.texts("sweep_formats", o.sweep_formats);
+  v.flag("ascii", o.ascii);
+  v.flag("plus_xml", o.plus_xml);
+  v.flag("html_report", o.html_report);
+}
+
+}  // namespace pivotal::pipeline::config

@@ -1,0 +1,211 @@
+// Writers of the calibration stage's outputs. The JSON key names are part of
+// the user-facing contract (README, "tool.json").
+
+#include <cmath>
+#include <cstdio>
+#include <ctime>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+#include <pugixml.hpp>
+
+#include "pivotal/io/atomic_file.h"
+#include "pivotal/io/error.h"
+#include "pivotal/calibrate/calibration.h"
+#include "pivotal/io/version.h"
+
+namespace pivotal::pipeline {
+namespace {
+
+using json = nlohmann::ordered_json;  // keys in the documented order
+
+json vec(const Eigen::Vector3d& v) { return json::array({v.x(), v.y(), v.z()}); }
+
+template <typename M>
+json rows(const M& m) {
+  json out = json::array();
+  for (Eigen::Index r = 0; r < m.rows(); ++r) {
+    json row = json::array();
+    for (Eigen::Index c = 0; c < m.cols(); ++c) row.push_back(m(r, c));
+    out.push_back(row);
+  }
+  return out;
+}
+
+// A JSON number must be finite; a NaN (an unusable sample's residual) is null.
+json num(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
+
+json toolObject(const CalibrationRun& run) {
+  const cal::PivotResult& r = run.result;
+  json j;
+  j["tool"] = run.tool_name;
+  j["tool_pose"] = run.tool_pose_name;
+  j["frame"] = run.frame;
+  j["method"] = cal::toString(r.method);
+  j["solved"] = r.solved;
+  j["passed"] = r.passed();
+  if (!r.solved) j["refusal"] = r.refusal;
+  j["tip_offset_mm"] = vec(r.tip_offset_mm);
+  j["pivot_point_mm"] = vec(r.pivot_point_mm);
+  j["tip_offset_sd_mm"] = vec(r.tip_offset_sd_mm);
+  j["pivot_point_sd_mm"] = vec(r.pivot_point_sd_mm);
+  j["tip_offset_covariance_mm2"] = rows(Eigen::Matrix3d(r.covariance.bottomRightCorner<3, 3>()));
+  j["covariance_qp_mm2"] = rows(r.covariance);
+  j["rms_error_mm"] = r.rms_error_mm;
+  j["mean_error_mm"] = r.mean_error_mm;
+  j["max_error_mm"] = r.max_error_mm;
+  j["samples_total"] = r.samples_total;
+  j["samples_used"] = r.samples_used;
+  j["samples_rejected"] = r.samples_rejected;
+  j["samples_invalid"] = r.samples_invalid;
+  j["inlier_threshold_mm"] = r.threshold_mm;
+  j["rotation_span_deg"] = r.rotation_span_deg;
+  j["coverage_deg"] = vec(r.coverage_deg);
+  j["coverage_directions"] = json::array(
+      {vec(r.coverage_directions.col(0)), vec(r.coverage_directions.col(1)), vec(r.coverage_directions.col(2))});
+  j["condition_number"] = num(r.condition_number);
+  j["condition_number_kind"] = "cond2(X) of the stacked design matrix; cond(XtX) is its square";
+  j["tip_radius_mm"] = run.tip_radius_mm;
+  json slip;
+  slip["chunks"] = r.slip.chunks;
+  slip["max_shift_mm"] = r.slip.max_shift_mm;
+  slip["slipped"] = r.slip.slipped;
+  j["slip_check"] = slip;
+  j["warnings"] = r.warnings;
+  for (const auto& w : run.source_warnings) j["warnings"].push_back(w);
+  j["gate_failures"] = r.gate_failures;
+  j["source"] = run.source_description;
+  j["pivotal_version"] = version();
+  j["git_revision"] = gitRevision();
+  j["created_utc"] = utcTimestamp();
+  return j;
+}
+
+std::string fixed(double v, int precision) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.*f", precision, v);
+  return buf;
+}
+
+std::string triple(const Eigen::Vector3d& v, int precision) {
+  return fixed(v.x(), precision) + " " + fixed(v.y(), precision) + " " + fixed(v.z(), precision);
+}
+
+}  // namespace
+
+std::string toolJson(const CalibrationRun& run) { return toolObject(run).dump(2) + "\n"; }
+
+std::string reportJson(const CalibrationRun& run) {
+  json j = toolObject(run);
+  json samples = json::array();
+  const cal::PivotResult& r = run.result;
+  for (std::size_t i = 0; i < run.samples.size(); ++i) {
+    json row;
+    row["index"] = run.samples[i].index;
+    row["timestamp_s"] = run.samples[i].timestamp_s;
+    row["residual_mm"] = i < r.residual_mm.size() ? num(r.residual_mm[i]) : json(nullptr);
+    row["inlier"] = i < r.inlier.size() && r.inlier[i] != 0;
+    row["status"] = i < r.status.size() ? toString(r.status[i]) : "unknown";
+    samples.push_back(row);
+  }
+  j["samples"] = samples;
+  json slip = j["slip_check"];
+  json chunks = json::array();
+  for (std::size_t k = 0; k < r.slip.pivot_points.size(); ++k)
+    chunks.push_back({{"pivot_point_mm", vec(r.slip.pivot_points[k])},
+                      {"shift_mm", r.slip.shift_mm[k]},
+                      {"shift_sigma", r.slip.shift_sigma[k]}});
+  slip["chunk_results"] = chunks;
+  j["slip_check"] = slip;
+  j["residual_covariance_sensor_mm2"] = rows(r.residual_covariance_sensor);
+  j["covariance_isotropic_qp_mm2"] = rows(r.covariance_isotropic);
+  j["robust_scale_mm"] = r.scale_mm;
+  return j.dump(2) + "\n";
+}
+
+std::string plusXml(const CalibrationRun& run) {
+  // PLUS keeps the tip as a fixed transform StylusTip → Stylus whose
+  // translation is p and whose rotation is the identity.
+  const Eigen::Vector3d& p = run.result.tip_offset_mm;
+  std::ostringstream matrix;
+  matrix.precision(17);
+  matrix << "1 0 0 " << p.x() << " 0 1 0 " << p.y() << " 0 0 1 " << p.z() << " 0 0 0 1";
+  const std::time_t now = std::time(nullptr);
+  std::tm tm{};
+  localtime_r(&now, &tm);
+  // PLUS's own date stamp: month, day, two-digit year, time (012617_105449).
+  char date[32];
+  std::snprintf(date, sizeof date, "%02d%02d%02d_%02d%02d%02d", tm.tm_mon + 1, tm.tm_mday, tm.tm_year % 100, tm.tm_hour,
+                tm.tm_min, tm.tm_sec);
+
+  pugi::xml_document doc;
+  auto decl = doc.append_child(pugi::node_declaration);
+  decl.append_attribute("version") = "1.0";
+  decl.append_attribute("encoding") = "utf-8";
+  auto root = doc.append_child("PlusConfiguration");
+  root.append_attribute("version") = "2.0";
+  auto defs = root.append_child("CoordinateDefinitions");
+  auto t = defs.append_child("Transform");
+  t.append_attribute("From") = (run.tool_name + "Tip").c_str();
+  t.append_attribute("To") = run.tool_name.c_str();
+  t.append_attribute("Matrix") = matrix.str().c_str();
+  t.append_attribute("Error") = fixed(run.result.rms_error_mm, 6).c_str();
+  t.append_attribute("Date") = date;
+  std::ostringstream out;
+  doc.save(out, "  ");
+  return out.str();
+}
+
+std::string humanSummary(const CalibrationRun& run, const cal::PivotOptions& options) {
+  const cal::PivotResult& r = run.result;
+  std::ostringstream s;
+  s << "pivotal calibrate: " << run.tool_name << " (" << run.tool_pose_name << ", frame " << run.frame << ")\n"
+    << "  source: " << run.source_description << "\n";
+  if (!run.format_note.empty()) s << "  format: " << run.format_note << "\n";
+  s << "  poses: " << r.samples_total << " in the recording, " << r.samples_usable << " usable, " << r.samples_invalid
+    << " invalid\n";
+  if (!r.solved) {
+    s << "  REFUSED: " << r.refusal << "\n";
+    return s.str();
+  }
+  s << "  method " << cal::toString(r.method) << ": " << r.samples_used << " poses used, " << r.samples_rejected
+    << " rejected as outliers";
+  if (r.method == cal::PivotMethod::kRobust) s << " (threshold " << fixed(r.threshold_mm, 2) << " mm)";
+  s << "\n"
+    << "  tip offset p (sensor frame):   " << triple(r.tip_offset_mm, 3) << " mm   1σ " << triple(r.tip_offset_sd_mm, 3)
+    << "\n"
+    << "  pivot point q (" << run.frame << " frame): " << triple(r.pivot_point_mm, 3) << " mm   1σ "
+    << triple(r.pivot_point_sd_mm, 3) << "\n"
+    << "  residual |x + R p - q|: RMS " << fixed(r.rms_error_mm, 3) << "  mean " << fixed(r.mean_error_mm, 3)
+    << "  max " << fixed(r.max_error_mm, 3) << " mm   (gate: RMS <= " << fixed(options.max_rms_mm, 2) << " mm)\n"
+    << "  rotation coverage per direction of p: " << fixed(r.coverage_deg(0), 0) << "° " << fixed(r.coverage_deg(1), 0)
+    << "° " << fixed(r.coverage_deg(2), 0) << "°   (advice: ±" << fixed(options.advised_span_deg / 2, 0) << "° each way = "
+    << fixed(options.advised_span_deg, 0) << "°; gate: >= " << fixed(options.min_coverage_deg, 0) << "°)\n"
+    << "  largest rotation between two poses: " << fixed(r.rotation_span_deg, 1) << "°\n"
+    << "  condition number cond(X): " << fixed(r.condition_number, 2) << "   (cond(XᵀX) = "
+    << fixed(r.condition_number * r.condition_number, 1) << ")\n";
+  if (r.slip.chunks > 0)
+    s << "  slip check: " << r.slip.chunks << " time-ordered chunks, largest pivot shift "
+      << fixed(r.slip.max_shift_mm, 3) << " mm" << (r.slip.slipped ? "  SLIP" : "") << "\n";
+  for (const auto& w : r.warnings) s << "  warning: " << w << "\n";
+  for (const auto& w : run.source_warnings) s << "  warning: " << w << "\n";
+  if (r.passed()) {
+    s << "  PASSED all quality gates\n";
+  } else {
+    for (const auto& g : r.gate_failures) s << "  FAILED: " << g << "\n";
+  }
+  return s.str();
+}
+
+void writeCalibrationOutput(const CalibrationRun& run, const std::string& path) {
+  const std::string ext = io::outputExtension(path);
+  if (ext == ".json") {
+    io::writeFileAtomic(path, toolJson(run));
+  } else if (ext == ".xml") {
+    io::writeFileAtomic(path, plusXml(run));
+  } else {
+    io::throwInputError(path, 0, "unknown output type '" + ext + "': use .json (tool file) or .xml (PLUS)");
+  }
+}
+
+}  // namespace pivotal::pipeline

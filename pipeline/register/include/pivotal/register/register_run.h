@@ -1,0 +1,96 @@
+#pragma once
+// The registration stage end to end: read the digitized and model landmarks
+// (and, with the surface part, a sweep and a mesh), register, and write
+// registration.json, the ITK transform for 3D Slicer and the registered
+// landmarks. Settings carry the CLI's names and units.
+
+#include <limits>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "pivotal/io/cloud_io.h"
+#include "pivotal/register/landmark_registration.h"
+#include "pivotal/register/surface_registration.h"
+
+namespace pivotal::pipeline {
+
+struct RegisterInput {
+  std::string landmarks;        ///< --landmarks: digitized (.json from digitize, .mrk.json, .fcsv, .csv)
+  std::string model_landmarks;  ///< --model-landmarks: model space (.mrk.json, .fcsv, .json, .csv)
+  std::string sweep;            ///< --sweep: PCD or PLY (surface registration)
+  std::string mesh;             ///< --mesh: STL, PLY, OBJ, VTK
+  std::string mesh_units = "mm";  ///< --mesh-units
+  std::string init;             ///< --init: 4×4 model_from_reference text (surface initialisation)
+  std::string tool_file;        ///< --tool-file: tip offset covariance and tip radius
+  std::string tool;             ///< --tool: picks the element of a PLUS XML tool file
+  std::string targets;          ///< --targets: TRE targets, a landmark file in model space
+  bool scale = false;           ///< --scale: similarity transform
+  double fle_mm = std::numeric_limits<double>::quiet_NaN();  ///< --fle-mm (NaN: estimated)
+  double collinearity_threshold = 0.05;                        ///< --collinearity-threshold
+  double confidence_level = 0.95;                              ///< --confidence (FLE interval)
+  /// Surface registration settings (--max-iterations, --kernel, --trim, ...);
+  /// its tip_radius_mm is replaced by the tool file's, else the cloud's.
+  SurfaceRegistrationSettings surface;
+  /// --tip-radius-mm: overrides the tool file and the cloud (NaN: not given).
+  double tip_radius_mm = std::numeric_limits<double>::quiet_NaN();
+  bool global_init = false;  ///< --global: a global start even when landmarks or --init are given
+  bool joint = true;         ///< with landmarks and a sweep: register both together (false: landmarks only init)
+  /// --mesh-index: the closest-point backend (nullopt: Embree when built in, else VTK).
+  std::optional<MeshIndexBackend> mesh_index;
+};
+
+struct RegisterRun {
+  RegisterInput input;
+  bool solved = false;
+  std::string refusal;  ///< why not, when !solved
+  /// "landmarks" (rigid) or "landmarks-similarity".
+  std::string method;
+  Eigen::Matrix4d model_from_reference = Eigen::Matrix4d::Identity();
+  /// Of the final transform: [ω; δt] [rad, mm], R_est = exp([ω]×) R, t_est = t + δt.
+  Eigen::Matrix<double, 6, 6> covariance = Eigen::Matrix<double, 6, 6>::Zero();
+  std::optional<LandmarkRegistrationResult> landmarks;
+  std::vector<LabeledPoint> digitized;  ///< every digitized landmark, reference frame
+  std::string reference_frame;          ///< the digitized file's frame ("Reference", "tracker", or "")
+  std::string model_space = "LPS";
+  double tip_radius_mm = 0.0;
+  /// With a mesh and a ball tip: the radius the model landmarks were moved
+  /// out by along the mesh's outward normal (0: not compensated).
+  double tip_radius_compensated_mm = 0.0;
+  std::optional<Eigen::Matrix4d> init;  ///< --init, read and checked
+  /// The surface registration, when a sweep was given.
+  std::optional<SurfaceRegistrationResult> surface;
+  /// The sweep in the model space with its signed distance (distance_mm).
+  std::vector<io::CloudPoint> registered_sweep;
+  io::CloudMetadata sweep_meta;
+  std::vector<std::string> warnings;
+};
+
+/// Throws io::InputError (unreadable input) or std::invalid_argument (bad
+/// settings); a registration that cannot be given comes back !solved with
+/// its refusal.
+RegisterRun runRegistration(const RegisterInput& input);
+
+/// registration.json (README, "registration.json").
+std::string registrationJson(const RegisterRun& run);
+/// The human summary printed to stderr.
+std::string registrationSummary(const RegisterRun& run);
+
+/// Checks an output's extension before any work: .json, .tfm/.txt, .mrk.json,
+/// and with a sweep .pcd/.ply.
+/// Throws std::invalid_argument naming the path.
+void checkRegisterOutput(const std::string& path);
+/// Writes one output by extension: .json registration.json; .tfm/.txt the
+/// ITK transform for Slicer; .mrk.json the digitized landmarks in the model
+/// space (LPS); .pcd/.ply the registered sweep in the model space, with its
+/// signed distance per point. Only registration.json is written for an
+/// unsolved run.
+void writeRegisterOutput(const RegisterRun& run, const std::string& path);
+
+/// A 4×4 model_from_reference from text (4 rows of 4 numbers, last 0 0 0 1,
+/// rigid within 1e-3): throws InputError naming file and line.
+Eigen::Matrix4d readTransformMatrix(const std::string& path);
+
+}  // namespace pivotal::pipeline

@@ -1,0 +1,441 @@
+// The mesh index's core: geometry, topology and pseudo-normals, the signed
+// answer, and the bounded / hinted batch queries; the BVH search itself is a
+// backend (mesh_index_search.h).
+#include "pivotal/register/mesh_index.h"
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+#include <tbb/parallel_sort.h>
+#include <tbb/task_arena.h>
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <mutex>
+#include <stdexcept>
+#include <string>
+
+#include "mesh_index_search.h"
+#include "morton.h"
+#include "triangle_distance.h"
+
+namespace pivotal::pipeline {
+
+namespace detail {
+
+// Which triangles use each vertex (compressed rows, triangles ascending,
+// each once even when a degenerate triangle repeats the vertex).
+struct VertexTriangles {
+  IndexVector<std::uint32_t> start;     // nv + 1
+  IndexVector<std::uint32_t> triangle;  // start[v] .. start[v + 1]
+  void build(const SearchMesh& mesh) {
+    start.assign(mesh.vertices.size() + 1, 0);
+    const auto repeated = [](const Eigen::Vector3i& tri, int k) {
+      return (k >= 1 && tri[k] == tri[0]) || (k == 2 && tri[2] == tri[1]);
+    };
+    for (const auto& tri : mesh.triangles)
+      for (int k = 0; k < 3; ++k)
+        if (!repeated(tri, k)) ++start[static_cast<std::size_t>(tri[k]) + 1];
+    for (std::size_t v = 1; v < start.size(); ++v) start[v] += start[v - 1];
+    triangle.resize(start.back());
+    IndexVector<std::uint32_t> next(start.begin(), start.end() - 1);
+    for (std::size_t t = 0; t < mesh.triangles.size(); ++t)
+      for (int k = 0; k < 3; ++k)
+        if (!repeated(mesh.triangles[t], k))
+          triangle[next[static_cast<std::size_t>(mesh.triangles[t][k])]++] = static_cast<std::uint32_t>(t);
+  }
+};
+
+}  // namespace detail
+
+using detail::IndexVector;
+using detail::NearestTriangle;
+using detail::TriangleFeature;
+
+struct MeshIndex::Impl {
+  // Geometry in double, shifted by `origin` (the bounding box centre), in
+  // the internal order (see spatialOrder); every per-triangle array below
+  // follows it.
+  Eigen::Vector3d origin = Eigen::Vector3d::Zero();
+  detail::SearchMesh mesh;
+  IndexVector<std::uint32_t> original_triangle;  // internal -> the caller's index
+  IndexVector<std::uint32_t> internal_triangle;  // the caller's index -> internal
+  IndexVector<Eigen::Vector3d> face_normal;      // unit, outward
+  IndexVector<double> face_area;
+  // The triangles of each vertex: for the edges' partners, and for a
+  // vertex's angle-weighted pseudo-normal, formed when a query lands on the
+  // vertex (few do; forming them all was a third of the build).
+  detail::VertexTriangles rows;
+  IndexVector<char> vertex_on_boundary;
+  // Per triangle and edge (AB, BC, CA), 3 per triangle: the triangle across
+  // the edge, or kBoundary (no other triangle: an open boundary) or
+  // kNonManifold (three or more share it; its pseudo-normal is in
+  // `nonmanifold_normal`). An edge's pseudo-normal is the sum of the face
+  // normals of its triangles, formed when a query lands on it (stored per
+  // edge slot it was a third of the index's memory, and the build was
+  // mostly first-touch faults).
+  static constexpr std::uint32_t kBoundary = 0xffffffffu;
+  static constexpr std::uint32_t kNonManifold = 0xfffffffeu;
+  IndexVector<std::uint32_t> edge_neighbor;
+  std::vector<std::pair<std::uint64_t, Eigen::Vector3d>> nonmanifold_normal;  // (3 * triangle + edge), sorted
+  bool closed = true;
+  bool flipped = false;
+  MeshIndexBackend backend = MeshIndexBackend::kEmbree;
+  std::unique_ptr<detail::TriangleSearch> search;  // reads `mesh`, declared after it
+};
+
+namespace {
+
+// Angle-weighted vertex pseudo-normal (Thürmer & Wüthrich 1998), outward,
+// unnormalised: the face normals of the vertex's triangles weighted by their
+// angles at it, in ascending triangle order.
+Eigen::Vector3d vertexPseudoNormal(const MeshIndex::Impl& impl, std::size_t v) {
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  for (std::uint32_t i = impl.rows.start[v]; i != impl.rows.start[v + 1]; ++i) {
+    const std::uint32_t t = impl.rows.triangle[i];
+    if (!(impl.face_area[t] > 0.0)) continue;
+    const auto& tri = impl.mesh.triangles[t];
+    const auto& c = impl.mesh.corners[t];
+    const Eigen::Vector3d* p[3] = {&c.a, &c.b, &c.c};
+    for (int k = 0; k < 3; ++k) {
+      if (static_cast<std::size_t>(tri[k]) != v) continue;
+      const Eigen::Vector3d u = *p[(k + 1) % 3] - *p[k], w = *p[(k + 2) % 3] - *p[k];
+      sum += std::atan2(u.cross(w).norm(), u.dot(w)) * impl.face_normal[t];  // already outward
+    }
+  }
+  return sum;
+}
+
+ClosestPoint finish(const MeshIndex::Impl& impl, const Eigen::Vector3d& query, const NearestTriangle& s) {
+  ClosestPoint out;
+  const std::size_t t = s.triangle;
+  out.triangle = static_cast<std::int64_t>(impl.original_triangle[t]);
+  out.point = s.hit.point + impl.origin;
+  out.normal = impl.face_normal[t];
+  out.distance = std::sqrt(s.d2);
+  Eigen::Vector3d pseudo = out.normal;
+  const auto& tri = impl.mesh.triangles[t];
+  switch (s.hit.feature) {
+    case TriangleFeature::kFace:
+      break;
+    case TriangleFeature::kEdgeAB:
+    case TriangleFeature::kEdgeBC:
+    case TriangleFeature::kEdgeCA: {
+      const std::size_t e = 3 * t + (s.hit.feature == TriangleFeature::kEdgeAB   ? 0
+                                     : s.hit.feature == TriangleFeature::kEdgeBC ? 1
+                                                                                 : 2);
+      const std::uint32_t across = impl.edge_neighbor[e];
+      if (across == MeshIndex::Impl::kBoundary) {
+        out.on_boundary = true;  // the pseudo-normal of a lone edge is its face's normal
+      } else if (across == MeshIndex::Impl::kNonManifold) {
+        const auto it = std::lower_bound(impl.nonmanifold_normal.begin(), impl.nonmanifold_normal.end(), e,
+                                         [](const auto& x, std::size_t slot) { return x.first < slot; });
+        pseudo = it->second;
+      } else {
+        pseudo = impl.face_normal[t] + impl.face_normal[across];
+      }
+      break;
+    }
+    case TriangleFeature::kVertexA:
+    case TriangleFeature::kVertexB:
+    case TriangleFeature::kVertexC: {
+      const int k = s.hit.feature == TriangleFeature::kVertexA ? 0 : s.hit.feature == TriangleFeature::kVertexB ? 1 : 2;
+      const auto v = static_cast<std::size_t>(tri[k]);
+      pseudo = vertexPseudoNormal(impl, v);
+      out.on_boundary = impl.vertex_on_boundary[v] != 0;
+      break;
+    }
+  }
+  const Eigen::Vector3d diff = query - s.hit.point;
+  if (s.hit.feature == TriangleFeature::kFace) {
+    // Inside the face the signed distance is n·(query - point) and its gradient n.
+    out.signed_distance = out.normal.dot(diff);
+    out.gradient = out.normal;
+  } else if (out.distance > 0.0) {
+    const double side = diff.dot(pseudo) >= 0.0 ? 1.0 : -1.0;
+    out.signed_distance = side * out.distance;
+    out.gradient = side * diff / out.distance;
+  } else {
+    out.signed_distance = 0.0;
+    out.gradient = pseudo.normalized();
+  }
+  return out;
+}
+
+enum class Radius { kLimit, kHint };
+
+// One query. kLimit: nothing beyond `radius` is found. kHint: `radius` is
+// where to look first; found nothing there, look everywhere. `retried`
+// counts the second searches.
+ClosestPoint queryOne(const MeshIndex::Impl& impl, const Eigen::Vector3d& query, double radius, Radius use,
+                      std::size_t* retried = nullptr) {
+  if (!query.allFinite()) return {};
+  if (use == Radius::kHint && !(radius >= 0.0)) radius = std::numeric_limits<double>::infinity();
+  if (std::isnan(radius) || radius < 0.0) return {};
+  const Eigen::Vector3d q = query - impl.origin;
+  NearestTriangle n = impl.search->nearest(q, radius);
+  // The search guarantees its answer only within the radius (a triangle it
+  // met beyond it need not be the nearest one).
+  if (n.found() && std::sqrt(n.d2) <= radius) return finish(impl, q, n);
+  if (use == Radius::kLimit || !std::isfinite(radius)) return {};
+  if (retried) ++*retried;
+  n = impl.search->nearest(q, std::numeric_limits<double>::infinity());
+  return n.found() ? finish(impl, q, n) : ClosestPoint{};
+}
+
+void runBatch(const MeshIndex::Impl& impl, const std::vector<Eigen::Vector3d>& queries,
+              const std::vector<double>& radius, Radius use, std::vector<ClosestPoint>& out, int threads,
+              std::atomic<std::size_t>& retried) {
+  if (!radius.empty() && radius.size() != queries.size())
+    throw std::invalid_argument("mesh index: " + std::to_string(radius.size()) + (use == Radius::kHint ? " hints" : " bounds") +
+                                " for " + std::to_string(queries.size()) + " queries");
+  out.resize(queries.size());
+  const auto run = [&] {
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, queries.size(), 256),
+                      [&](const tbb::blocked_range<std::size_t>& r) {
+                        std::size_t again = 0;
+                        for (std::size_t i = r.begin(); i != r.end(); ++i)
+                          out[i] = queryOne(impl, queries[i],
+                                            radius.empty() ? std::numeric_limits<double>::infinity() : radius[i], use,
+                                            &again);
+                        if (again) retried += again;
+                      });
+  };
+  if (threads <= 0) {
+    run();
+  } else {
+    tbb::task_arena arena(threads);
+    arena.execute(run);
+  }
+}
+
+// The internal order: triangles sorted by the Morton code of their centroid
+// (a Z-order curve through the bounding box), vertices by first use. The
+// triangles a query meets then sit next to each other in memory instead of
+// across the file's order, which cuts the cache misses of the per-candidate
+// test and of the answer's normals (on the 1M-triangle phantom, sweep-order
+// queries on one thread ran about a quarter faster). Only ties between
+// equally near triangles depend on the order.
+void spatialOrder(const io::Mesh& mesh, const Eigen::Vector3d& lo, const Eigen::Vector3d& hi,
+                  MeshIndex::Impl& impl) {
+  const std::size_t nt = mesh.triangles.size();
+  const Eigen::Vector3d scale = detail::mortonScale(lo, hi);
+  // (code, caller's index): unique, so the parallel sort is deterministic.
+  IndexVector<std::pair<std::uint64_t, std::uint32_t>> keys(nt);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nt, 4096), [&](const tbb::blocked_range<std::size_t>& r) {
+    for (std::size_t t = r.begin(); t != r.end(); ++t) {
+      const auto& tri = mesh.triangles[t];
+      const Eigen::Vector3d c = (mesh.vertices[static_cast<std::size_t>(tri[0])] +
+                                 mesh.vertices[static_cast<std::size_t>(tri[1])] +
+                                 mesh.vertices[static_cast<std::size_t>(tri[2])]) / 3.0;
+      keys[t] = {detail::mortonCode(c, lo, scale), static_cast<std::uint32_t>(t)};
+    }
+  });
+  tbb::parallel_sort(keys.begin(), keys.end());
+  impl.original_triangle.resize(nt);
+  impl.internal_triangle.resize(nt);
+  impl.mesh.triangles.resize(nt);
+  IndexVector<int> vertex_map(mesh.vertices.size(), -1);
+  impl.mesh.vertices.clear();
+  for (std::size_t t = 0; t < nt; ++t) {
+    const std::uint32_t original = keys[t].second;
+    impl.original_triangle[t] = original;
+    impl.internal_triangle[original] = static_cast<std::uint32_t>(t);
+    for (int k = 0; k < 3; ++k) {
+      const auto v = static_cast<std::size_t>(mesh.triangles[original][k]);
+      if (vertex_map[v] < 0) {
+        vertex_map[v] = static_cast<int>(impl.mesh.vertices.size());
+        impl.mesh.vertices.push_back(mesh.vertices[v] - impl.origin);
+      }
+      impl.mesh.triangles[t][k] = vertex_map[v];
+    }
+  }
+  // Each triangle's corners, unit normal and area, from one cross product.
+  impl.mesh.corners.resize(nt);
+  impl.face_normal.resize(nt);
+  impl.face_area.resize(nt);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nt, 4096), [&](const tbb::blocked_range<std::size_t>& r) {
+    for (std::size_t t = r.begin(); t != r.end(); ++t) {
+      const auto& tri = impl.mesh.triangles[t];
+      const Eigen::Vector3d& a = impl.mesh.vertices[static_cast<std::size_t>(tri[0])];
+      const Eigen::Vector3d& b = impl.mesh.vertices[static_cast<std::size_t>(tri[1])];
+      const Eigen::Vector3d& c = impl.mesh.vertices[static_cast<std::size_t>(tri[2])];
+      const Eigen::Vector3d n2 = (b - a).cross(c - a);
+      const double len = n2.norm();
+      const Eigen::Vector3d n = len > 0.0 ? Eigen::Vector3d(n2 / len) : Eigen::Vector3d::Zero();
+      impl.mesh.corners[t] = {a, b, c, n};
+      impl.face_area[t] = 0.5 * len;
+      impl.face_normal[t] = len > 0.0 ? n : Eigen::Vector3d::UnitZ();
+    }
+  });
+}
+
+// The vertex rows and each edge's triangles, found through the rows (a
+// counting sort: sorting the 3·n edge keys instead was a third of the
+// build). Every sum runs in ascending triangle order, so the result does not
+// depend on the threads.
+void buildTopology(MeshIndex::Impl& impl) {
+  const auto& mesh = impl.mesh;
+  const std::size_t nt = mesh.triangles.size(), nv = mesh.vertices.size();
+  double volume = 0.0;  // in order: only its sign is used, but the same sign every run
+  for (const auto& c : mesh.corners) volume += c.a.dot(c.b.cross(c.c)) / 6.0;
+
+  impl.rows.build(mesh);
+  const detail::VertexTriangles& rows = impl.rows;
+
+  // Vertex-centric: each edge is settled by its lower vertex, whose row
+  // holds every triangle that has the edge; every slot is written once.
+  impl.edge_neighbor.resize(3 * nt);
+  impl.nonmanifold_normal.clear();
+  std::mutex nonmanifold_mutex;
+  std::atomic<bool> open{false};
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nv, 1024), [&](const tbb::blocked_range<std::size_t>& r) {
+    struct Slot {
+      std::uint32_t upper;  // the edge's other vertex
+      std::uint64_t slot;   // 3 * triangle + edge
+      bool operator<(const Slot& o) const { return upper < o.upper || (upper == o.upper && slot < o.slot); }
+    };
+    std::vector<Slot> slots;
+    std::vector<std::pair<std::uint64_t, Eigen::Vector3d>> nonmanifold;
+    bool seen_open = false;
+    for (std::size_t v = r.begin(); v != r.end(); ++v) {
+      slots.clear();
+      for (std::uint32_t x = rows.start[v]; x != rows.start[v + 1]; ++x) {
+        const std::uint32_t t = rows.triangle[x];
+        const auto& tri = mesh.triangles[t];
+        for (int e = 0; e < 3; ++e) {
+          const auto i = static_cast<std::uint32_t>(tri[e]), j = static_cast<std::uint32_t>(tri[(e + 1) % 3]);
+          if (std::min(i, j) == v) slots.push_back({std::max(i, j), 3 * std::uint64_t{t} + static_cast<std::uint64_t>(e)});
+        }
+      }
+      std::sort(slots.begin(), slots.end());
+      for (std::size_t g = 0; g < slots.size();) {
+        std::size_t h = g;
+        while (h < slots.size() && slots[h].upper == slots[g].upper) ++h;
+        if (h - g != 2) seen_open = true;
+        for (std::size_t k = g; k < h; ++k)
+          impl.edge_neighbor[slots[k].slot] = h - g == 1   ? MeshIndex::Impl::kBoundary
+                                              : h - g == 2 ? static_cast<std::uint32_t>(slots[k == g ? g + 1 : g].slot / 3)
+                                                           : MeshIndex::Impl::kNonManifold;
+        if (h - g > 2) {  // rare: its pseudo-normal goes in the table
+          Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+          for (std::size_t k = g; k < h; ++k) sum += impl.face_normal[slots[k].slot / 3];
+          for (std::size_t k = g; k < h; ++k) nonmanifold.emplace_back(slots[k].slot, sum);
+        }
+        g = h;
+      }
+    }
+    if (seen_open) open.store(true, std::memory_order_relaxed);
+    if (!nonmanifold.empty()) {
+      const std::lock_guard<std::mutex> lock(nonmanifold_mutex);
+      impl.nonmanifold_normal.insert(impl.nonmanifold_normal.end(), nonmanifold.begin(), nonmanifold.end());
+    }
+  });
+  impl.closed = !open.load();
+  std::sort(impl.nonmanifold_normal.begin(), impl.nonmanifold_normal.end(),
+            [](const auto& x, const auto& y) { return x.first < y.first; });
+  impl.vertex_on_boundary.assign(nv, 0);
+  if (!impl.closed) {
+    for (std::size_t t = 0; t < nt; ++t)
+      for (int e = 0; e < 3; ++e)
+        if (impl.edge_neighbor[3 * t + static_cast<std::size_t>(e)] == MeshIndex::Impl::kBoundary) {
+          impl.vertex_on_boundary[static_cast<std::size_t>(mesh.triangles[t][e])] = 1;
+          impl.vertex_on_boundary[static_cast<std::size_t>(mesh.triangles[t][(e + 1) % 3])] = 1;
+        }
+  }
+  impl.flipped = impl.closed && volume < 0.0;
+  if (impl.flipped) {
+    for (auto& n : impl.face_normal) n = -n;
+  }
+}
+
+}  // namespace
+
+MeshIndex::MeshIndex(const io::Mesh& mesh, const MeshIndexOptions& options) : impl_(std::make_unique<Impl>()) {
+  if (mesh.triangles.empty()) throw std::invalid_argument("mesh index: the mesh has no triangles");
+  // The vertex rows count 3 entries per triangle in 32 bits.
+  if (mesh.vertices.size() >= (std::size_t{1} << 31) || mesh.triangles.size() > std::size_t{0xffffffffu} / 3)
+    throw std::invalid_argument("mesh index: 2^31 vertices or 2^32 / 3 triangles or more");
+  auto& impl = *impl_;
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
+  for (const auto& v : mesh.vertices) {
+    if (!v.allFinite()) throw std::invalid_argument("mesh index: a vertex is not finite");
+    lo = lo.cwiseMin(v);
+    hi = hi.cwiseMax(v);
+  }
+  const auto nv = static_cast<int>(mesh.vertices.size());
+  for (const auto& t : mesh.triangles)
+    for (int k = 0; k < 3; ++k)
+      if (t[k] < 0 || t[k] >= nv) throw std::invalid_argument("mesh index: a triangle index is out of range");
+  impl.backend = options.backend.value_or(meshIndexBackendAvailable(MeshIndexBackend::kEmbree) ? MeshIndexBackend::kEmbree
+                                                                                               : MeshIndexBackend::kVtk);
+  if (!meshIndexBackendAvailable(impl.backend))
+    throw std::invalid_argument(std::string("mesh index: this build has no ") + meshIndexBackendName(impl.backend) +
+                                " backend");
+  impl.origin = 0.5 * (lo + hi);
+  impl.mesh.vertices.reserve(mesh.vertices.size());
+  spatialOrder(mesh, lo, hi, impl);
+  impl.mesh.extent = std::max(1.0, (hi - lo).norm());
+  buildTopology(impl);
+#if PIVOTAL_HAVE_EMBREE
+  if (impl.backend == MeshIndexBackend::kEmbree) impl.search = detail::makeEmbreeSearch(impl.mesh);
+#endif
+  if (!impl.search) impl.search = detail::makeVtkSearch(impl.mesh);
+}
+
+MeshIndex::~MeshIndex() = default;
+MeshIndex::MeshIndex(MeshIndex&&) noexcept = default;
+MeshIndex& MeshIndex::operator=(MeshIndex&&) noexcept = default;
+
+ClosestPoint MeshIndex::closest(const Eigen::Vector3d& query, double max_distance) const {
+  return queryOne(*impl_, query, max_distance, Radius::kLimit);
+}
+
+void MeshIndex::closest(const std::vector<Eigen::Vector3d>& queries, const std::vector<double>& max_distance,
+                        std::vector<ClosestPoint>& out, int threads) const {
+  std::atomic<std::size_t> retried{0};
+  runBatch(*impl_, queries, max_distance, Radius::kLimit, out, threads, retried);
+}
+
+std::size_t MeshIndex::closestWithHints(const std::vector<Eigen::Vector3d>& queries, const std::vector<double>& hints,
+                                        std::vector<ClosestPoint>& out, int threads) const {
+  std::atomic<std::size_t> retried{0};
+  runBatch(*impl_, queries, hints, Radius::kHint, out, threads, retried);
+  return retried.load();
+}
+
+std::size_t MeshIndex::triangleCount() const { return impl_->mesh.triangles.size(); }
+bool MeshIndex::closed() const { return impl_->closed; }
+bool MeshIndex::flippedWinding() const { return impl_->flipped; }
+Eigen::Vector3d MeshIndex::vertex(std::size_t triangle, int corner) const {
+  const std::size_t t = impl_->internal_triangle.at(triangle);
+  return impl_->mesh.vertices[static_cast<std::size_t>(impl_->mesh.triangles[t][corner])] + impl_->origin;
+}
+Eigen::Vector3d MeshIndex::faceNormal(std::size_t triangle) const {
+  return impl_->face_normal[impl_->internal_triangle.at(triangle)];
+}
+double MeshIndex::triangleArea(std::size_t triangle) const {
+  return impl_->face_area[impl_->internal_triangle.at(triangle)];
+}
+MeshIndexBackend MeshIndex::backend() const { return impl_->backend; }
+
+const char* meshIndexBackendName(MeshIndexBackend backend) {
+  return backend == MeshIndexBackend::kEmbree ? "embree" : "vtk";
+}
+
+std::optional<MeshIndexBackend> parseMeshIndexBackend(const std::string& name) {
+  if (name == "embree") return MeshIndexBackend::kEmbree;
+  if (name == "vtk") return MeshIndexBackend::kVtk;
+  return std::nullopt;
+}
+
+bool meshIndexBackendAvailable(MeshIndexBackend backend) {
+#if PIVOTAL_HAVE_EMBREE
+  (void)backend;
+  return true;
+#else
+  return backend == MeshIndexBackend::kVtk;
+#endif
+}
+
+}  // namespace pivotal::pipeline

@@ -1,0 +1,72 @@
+#pragma once
+// The BVH behind MeshIndex, one per library: Embree 3's rtcPointQuery
+// (mesh_index_embree.cpp) and VTK's vtkStaticCellLocator (mesh_index_vtk.cpp).
+// A search answers one question, the nearest triangle to a point within a
+// radius, with the exact point on it from closestOnTriangle; MeshIndex adds
+// the pseudo-normals, the signs and the bounded/hinted batch logic on top.
+// No Embree or VTK header appears here.
+
+#include <Eigen/Geometry>
+#include <cstdint>
+#include <limits>
+#include <memory>
+#include <vector>
+
+#include "pivotal/io/huge_pages.h"
+#include "triangle_distance.h"
+
+namespace pivotal::pipeline::detail {
+
+/// The index's arrays: filled once, in huge pages when large.
+template <class T>
+using IndexVector = std::vector<T, io::detail::HugePageAllocator<T>>;
+
+/// The mesh as the searches see it: vertices in double, shifted to the
+/// bounding box centre (the float copies a BVH makes lose less so).
+struct SearchMesh {
+  IndexVector<Eigen::Vector3d> vertices;
+  IndexVector<Eigen::Vector3i> triangles;
+  /// Each triangle's corners again, inline: the per-candidate test reads one
+  /// record instead of an index and then three vertices (two dependent cache
+  /// misses per candidate on a large mesh).
+  struct Corners {
+    Eigen::Vector3d a, b, c;
+    Eigen::Vector3d n;  ///< unit (b - a) x (c - a), zero for zero area, before any flip of the winding
+  };
+  IndexVector<Corners> corners;
+  /// Length of the bounding box diagonal [mm]: the scale of float rounding.
+  double extent = 1.0;
+};
+
+struct NearestTriangle {
+  static constexpr std::uint32_t kNone = std::numeric_limits<std::uint32_t>::max();
+  std::uint32_t triangle = kNone;
+  double d2 = std::numeric_limits<double>::infinity();  ///< squared distance to `hit.point`
+  TriangleClosest hit;
+  [[nodiscard]] bool found() const { return triangle != kNone; }
+};
+
+class TriangleSearch {
+ public:
+  virtual ~TriangleSearch() = default;
+  /// The nearest triangle to `q` (shifted frame) among those within `radius`
+  /// (infinity: all). When the nearest triangle lies within `radius`, it is
+  /// the answer (ties: either); when none does, the answer is not found or
+  /// a triangle beyond `radius`, which the caller discards.
+  /// Safe to call from several threads at once.
+  [[nodiscard]] virtual NearestTriangle nearest(const Eigen::Vector3d& q, double radius) const = 0;
+};
+
+/// Exact point-triangle test against one triangle of `mesh`.
+inline TriangleClosest closestOn(const SearchMesh& mesh, std::uint32_t triangle, const Eigen::Vector3d& q) {
+  const SearchMesh::Corners& t = mesh.corners[triangle];
+  return closestOnTriangle(q, t.a, t.b, t.c, t.n);
+}
+
+/// Build the search over `mesh`, which must outlive it. Throw
+/// std::runtime_error when the library fails. makeEmbreeSearch exists only
+/// in a build with Embree (PIVOTAL_HAVE_EMBREE).
+std::unique_ptr<TriangleSearch> makeEmbreeSearch(const SearchMesh& mesh);
+std::unique_ptr<TriangleSearch> makeVtkSearch(const SearchMesh& mesh);
+
+}  // namespace pivotal::pipeline::detail

@@ -1,0 +1,265 @@
+// Writers of the registration stage. Key names are part of the user-facing
+// contract (README, "registration.json").
+
+#include <cmath>
+#include <sstream>
+#include <stdexcept>
+
+#include <nlohmann/json.hpp>
+
+#include "pivotal/io/atomic_file.h"
+#include "pivotal/io/itk_transform.h"
+#include "pivotal/io/markups_io.h"
+#include "pivotal/register/register_run.h"
+#include "pivotal/io/version.h"
+
+namespace pivotal::pipeline {
+namespace {
+
+using json = nlohmann::ordered_json;
+
+constexpr double kRadToDeg = 180.0 / 3.14159265358979323846;
+
+// NaN and infinities are not JSON: null.
+json num(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
+json vec(const Eigen::Vector3d& v) { return json::array({num(v.x()), num(v.y()), num(v.z())}); }
+json strings(const std::vector<std::string>& v) {
+  json a = json::array();
+  for (const auto& s : v) a.push_back(s);
+  return a;
+}
+template <int N>
+json rows(const Eigen::Matrix<double, N, N>& m) {
+  json a = json::array();
+  for (int r = 0; r < N; ++r) {
+    json row = json::array();
+    for (int c = 0; c < N; ++c) row.push_back(num(m(r, c)));
+    a.push_back(row);
+  }
+  return a;
+}
+
+json landmarksObject(const RegisterRun& run) {
+  const LandmarkRegistrationResult& l = *run.landmarks;
+  json j;
+  j["count"] = l.count;
+  j["scale"] = l.scale;
+  j["scale_sd"] = l.scale_sd;
+  j["fre_rms_mm"] = l.fre_rms_mm;
+  j["tip_radius_compensated_mm"] = run.tip_radius_compensated_mm;
+  j["fre_max_mm"] = l.fre_max_mm;
+  json per = json::array();
+  for (const LandmarkResidual& r : l.per_landmark) {
+    json p;
+    p["label"] = r.label;
+    p["residual_mm"] = r.residual_mm;
+    p["loo_error_mm"] = num(r.loo_error_mm);
+    p["loo_score"] = num(r.loo_score);
+    p["loo_p_value"] = num(r.loo_p_value);
+    p["flagged"] = r.flagged;
+    p["digitized_mm"] = vec(r.digitized_mm);
+    p["model_mm"] = vec(r.model_mm);
+    p["registered_mm"] = vec(r.registered_mm);
+    per.push_back(p);
+  }
+  j["per_landmark"] = per;
+  j["fle_mm"] = l.fle_mm;
+  j["fle_estimated"] = l.fle_estimated;
+  j["fle_ci_mm"] = json::array({num(l.fle_ci_low_mm), num(l.fle_ci_high_mm)});
+  j["fle_ci_level"] = run.input.confidence_level;
+  j["fle_dof"] = l.fle_dof;
+  j["digitized_uncertainty_rms_mm"] = num(l.digitized_uncertainty_rms_mm);
+  json tre = json::array();
+  for (const TargetTre& t : l.predicted_tre) {
+    json p;
+    p["target"] = t.target;
+    p["position_mm"] = vec(t.position_mm);
+    p["tre_mm"] = t.tre_mm;
+    p["tre_with_tip_offset_mm"] = t.tre_with_tip_offset_mm;
+    tre.push_back(p);
+  }
+  j["predicted_tre_mm"] = tre;
+  j["tip_offset_tre_mm"] = l.tip_offset_tre_mm;
+  j["line_spread_ratio"] = l.line_spread_ratio;
+  j["collinearity_threshold"] = run.input.collinearity_threshold;
+  j["matched"] = strings(l.matched);
+  j["unmatched_digitized"] = strings(l.unmatched_digitized);
+  j["unmatched_model"] = strings(l.unmatched_model);
+  return j;
+}
+
+json surfaceObject(const RegisterRun& run) {
+  const SurfaceRegistrationResult& r = *run.surface;
+  json j;
+  j["converged"] = r.converged;
+  j["iterations"] = r.iterations;
+  j["points_used"] = r.points_used;
+  j["points_total"] = r.signed_distance_mm.size();
+  j["inlier_fraction"] = num(r.inlier_fraction);
+  j["rms_mm"] = num(r.rms_mm);
+  j["mean_mm"] = num(r.mean_mm);
+  j["median_mm"] = num(r.median_mm);
+  j["p95_mm"] = num(r.p95_mm);
+  j["max_mm"] = num(r.max_mm);
+  j["signed_mean_mm"] = num(r.signed_mean_mm);
+  j["robust_scale_mm"] = num(r.robust_scale_mm);
+  j["residual_autocorrelation"] = num(r.residual_autocorrelation);
+  j["effective_points"] = num(r.effective_points);
+  j["tip_radius_mm"] = run.tip_radius_mm;
+  j["weak_directions"] = strings(r.weak_directions);
+  json eig = json::array();
+  for (int k = 0; k < 6; ++k) eig.push_back(num(r.information_eigenvalues(k)));
+  j["information_eigenvalues"] = eig;
+  j["init"] = r.init;
+  j["kernel"] = run.input.surface.kernel;
+  j["trim_fraction"] = run.input.surface.trim_fraction;
+  if (!r.landmark_residual_mm.empty()) {
+    j["landmark_rms_mm"] = num(r.landmark_rms_mm);
+    j["landmark_share_rotation"] = vec(r.landmark_share_rotation);
+    j["landmark_share_translation"] = vec(r.landmark_share_translation);
+  }
+  return j;
+}
+
+io::MarkupSet registeredMarkups(const RegisterRun& run) {
+  io::MarkupSet set;
+  set.space = run.model_space;
+  const Eigen::Matrix4d& t = run.model_from_reference;
+  for (const LabeledPoint& p : run.digitized) {
+    std::string note = "pivotal: registered into the model";
+    if (run.landmarks)
+      for (const LandmarkResidual& r : run.landmarks->per_landmark)
+        if (normalizedLabel(r.label) == normalizedLabel(p.label)) {
+          std::ostringstream s;
+          s.precision(3);
+          s << "pivotal: residual " << r.residual_mm << " mm" << (r.flagged ? ", flagged by leave-one-out" : "");
+          note = s.str();
+        }
+    set.points.push_back({p.label, t.topLeftCorner<3, 3>() * p.position_mm + t.block<3, 1>(0, 3), note});
+  }
+  return set;
+}
+
+}  // namespace
+
+std::string registrationJson(const RegisterRun& run) {
+  json j;
+  j["solved"] = run.solved;
+  j["refusal"] = run.refusal;
+  j["method"] = run.method;
+  j["model_from_reference"] = run.solved ? rows<4>(run.model_from_reference) : json(nullptr);
+  j["model_space"] = run.model_space;
+  j["reference_frame"] = run.reference_frame;
+  j["landmarks"] = run.landmarks ? landmarksObject(run) : json(nullptr);
+  j["surface"] = run.surface ? surfaceObject(run) : json(nullptr);
+  if (run.solved) {
+    json sd;
+    const Eigen::Vector3d rot = run.covariance.topLeftCorner<3, 3>().diagonal().cwiseMax(0.0).cwiseSqrt() * kRadToDeg;
+    const Eigen::Vector3d tr = run.covariance.bottomRightCorner<3, 3>().diagonal().cwiseMax(0.0).cwiseSqrt();
+    sd["rotation_deg"] = vec(rot);
+    sd["translation_mm"] = vec(tr);
+    if (run.surface) {
+      // At the sweep's centroid: what the sweep measures, free of the lever
+      // arm to the reference frame's origin.
+      sd["centroid_mm"] = vec(run.surface->centroid_model_mm);
+      sd["translation_at_centroid_mm"] =
+          vec(run.surface->covariance_at_centroid.bottomRightCorner<3, 3>().diagonal().cwiseMax(0.0).cwiseSqrt());
+    } else if (run.landmarks) {
+      sd["centroid_mm"] = vec(run.landmarks->centroid_mm);
+      sd["translation_at_centroid_mm"] = vec(run.landmarks->translation_sd_at_centroid_mm);
+    }
+    sd["covariance"] = rows<6>(run.covariance);
+    j["transform_sd"] = sd;
+  } else {
+    j["transform_sd"] = nullptr;
+  }
+  j["tip_radius_mm"] = run.tip_radius_mm;
+  j["init"] = run.init ? rows<4>(*run.init) : json(nullptr);
+  j["warnings"] = strings(run.warnings);
+  json inputs;
+  inputs["landmarks"] = run.input.landmarks;
+  inputs["model_landmarks"] = run.input.model_landmarks;
+  inputs["sweep"] = run.input.sweep;
+  inputs["mesh"] = run.input.mesh;
+  inputs["tool_file"] = run.input.tool_file;
+  inputs["targets"] = run.input.targets;
+  inputs["init"] = run.input.init;
+  inputs["scale"] = run.input.scale;
+  inputs["fle_mm"] = num(run.input.fle_mm);
+  j["inputs"] = inputs;
+  j["pivotal_version"] = version();
+  j["git_revision"] = gitRevision();
+  j["created_utc"] = utcTimestamp();
+  return j.dump(2) + "\n";
+}
+
+std::string registrationSummary(const RegisterRun& run) {
+  std::ostringstream s;
+  s.precision(3);
+  if (!run.solved) {
+    s << "registration refused: " << run.refusal << "\n";
+    return s.str();
+  }
+  s << "registration (" << run.method << ")\n";
+  if (run.landmarks) {
+    const LandmarkRegistrationResult& l = *run.landmarks;
+    s << "  landmarks: " << l.count << " matched, FRE " << l.fre_rms_mm << " mm RMS (max " << l.fre_max_mm << ")\n"
+      << "  FLE " << l.fle_mm << " mm";
+    if (l.fle_estimated) s << " (estimated, " << 100 * run.input.confidence_level << "% interval " << l.fle_ci_low_mm
+                           << " to " << l.fle_ci_high_mm << ")";
+    s << "\n";
+    for (const TargetTre& t : l.predicted_tre)
+      s << "  predicted TRE at " << t.target << ": " << t.tre_mm << " mm (with tip offset " << t.tre_with_tip_offset_mm
+        << ")\n";
+    for (const LandmarkResidual& r : l.per_landmark) {
+      s << "    " << r.label << ": residual " << r.residual_mm << " mm, leave-one-out ";
+      if (std::isfinite(r.loo_error_mm))
+        s << r.loo_error_mm << " mm" << (r.flagged ? "  <- stands out" : "");
+      else
+        s << "n/a";  // fewer than 4 landmarks, or the rest collinear
+      s << "\n";
+    }
+    if (l.scale != 1.0) s << "  scale " << l.scale << "\n";
+  }
+  if (run.surface) {
+    const SurfaceRegistrationResult& r = *run.surface;
+    s << "  surface: " << r.points_used << " of " << r.signed_distance_mm.size() << " points used, "
+      << (r.converged ? "converged" : "NOT converged") << " in " << r.iterations << " iterations (start: " << r.init
+      << ")\n"
+      << "  distance to the mesh: RMS " << r.rms_mm << " mm, median " << r.median_mm << ", 95% " << r.p95_mm
+      << ", max " << r.max_mm << ", signed mean " << r.signed_mean_mm << "\n";
+  }
+  for (const auto& w : run.warnings) s << "  warning: " << w << "\n";
+  return s.str();
+}
+
+void checkRegisterOutput(const std::string& path) {
+  const std::string ext = io::outputExtension(path);
+  if (ext == ".json" || ext == ".tfm" || ext == ".txt" || ext == ".mrk.json" || ext == ".pcd" || ext == ".ply") return;
+  throw std::invalid_argument("output '" + path + "': unknown type '" + ext +
+                              "' (registration .json, ITK transform .tfm/.txt, registered landmarks .mrk.json, "
+                              "registered sweep .pcd/.ply)");
+}
+
+void writeRegisterOutput(const RegisterRun& run, const std::string& path) {
+  checkRegisterOutput(path);
+  const std::string ext = io::outputExtension(path);
+  if (ext == ".json") {
+    io::writeFileAtomic(path, registrationJson(run));
+    return;
+  }
+  if (!run.solved) return;
+  if (ext == ".tfm" || ext == ".txt") {
+    io::writeItkTransform(path, io::slicerNodeFromModelFromReference(run.model_from_reference));
+  } else if (ext == ".mrk.json") {
+    io::writeMarkupsJson(path, registeredMarkups(run));
+  } else if (ext == ".pcd" || ext == ".ply") {
+    if (!run.surface) throw std::invalid_argument("output '" + path + "': a registered sweep needs --sweep");
+    io::CloudMetadata meta = run.sweep_meta;
+    meta.frame = "model (" + run.model_space + ")";
+    meta.source = run.input.sweep + " registered to " + run.input.mesh;
+    io::writeCloud(path, run.registered_sweep, meta);
+  }
+}
+
+}  // namespace pivotal::pipeline

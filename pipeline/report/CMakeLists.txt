@@ -1,0 +1,7 @@
+# report: the self-contained HTML accuracy report per subject and the study index.
+pivotal_add_stage(report
+  SOURCES
+    src/report_html.cpp
+    src/report_svg.cpp
+  PRIVATE pivotal::io
+)
