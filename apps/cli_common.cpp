@@ -1,14 +1,13 @@
 #include "cli_common.h"
 
+#include <CLI/CLI.hpp>
 #include <iostream>
 #include <sstream>
 #include <stdexcept>
 #include <vector>
 
-#include <CLI/CLI.hpp>
-
-#include "pivotal/io/error.h"
 #include "pivotal/batch/run_config.h"
+#include "pivotal/io/error.h"
 
 namespace pivotal::app {
 

@@ -1,21 +1,21 @@
 // pivotal calibrate RECORDING [options] -o tool.json [-o stylus.xml] [--report report.json]
+#include <CLI/CLI.hpp>
 #include <iostream>
 
-#include <CLI/CLI.hpp>
-
 #include "cli_common.h"
-#include "source_options.h"
 #include "cmd_calibrate_live.h"
-#include "pivotal/io/igtl_source.h"
-#include "pivotal/io/atomic_file.h"
 #include "pivotal/calibrate/calibration.h"
+#include "pivotal/io/atomic_file.h"
+#include "pivotal/io/igtl_source.h"
+#include "source_options.h"
 
 namespace pivotal::app {
 
 int RunCalibrate(int argc, char** argv) {
-  CLI::App app{"Pivot calibration: the tip offset p (sensor frame) and pivot point q from a recording of the "
-               "pointer pivoting in a divot, with residuals, coverage, uncertainty and quality gates.",
-               "pivotal calibrate"};
+  CLI::App app{
+      "Pivot calibration: the tip offset p (sensor frame) and pivot point q from a recording of the "
+      "pointer pivoting in a divot, with residuals, coverage, uncertainty and quality gates.",
+      "pivotal calibrate"};
   pipeline::CalibrationInput in;
   cal::PivotOptions opt;
   std::vector<std::string> outputs;

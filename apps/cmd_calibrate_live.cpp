@@ -10,7 +10,9 @@ namespace pivotal::app {
 
 void addLiveCalibrateOptions(CLI::App& app, LiveCalibrateArgs& a) {
   pipeline::LiveCalibrationSettings& s = a.settings;
-  const auto add = [&](CLI::Option* o) { a.options.push_back(o->capture_default_str()->group("Live (igtl://) options")); };
+  const auto add = [&](CLI::Option* o) {
+    a.options.push_back(o->capture_default_str()->group("Live (igtl://) options"));
+  };
   add(app.add_option("--record", s.record_path, "live: write every received frame to this .igs.mha"));
   add(app.add_option("--target-samples", s.target_samples, "live: stop once this many samples are accepted..."));
   add(app.add_option("--target-coverage-deg", s.target_coverage_deg, "live: ...the smallest coverage reaches this..."));
@@ -21,7 +23,8 @@ void addLiveCalibrateOptions(CLI::App& app, LiveCalibrateArgs& a) {
   add(app.add_option("--min-pose-change-mm", s.min_pose_change_mm, "live: ...or moved this much"));
   add(app.add_option("--max-skew-ms", a.max_skew_ms,
                      "live: a reference pose further than this from the tool's is stale (0: no limit)"));
-  add(app.add_option("--idle-timeout", a.idle_timeout_s, "live: stop after this many seconds without a message (0: wait)"));
+  add(app.add_option("--idle-timeout", a.idle_timeout_s,
+                     "live: stop after this many seconds without a message (0: wait)"));
   add(app.add_option("--connect-timeout", a.connect_timeout_s, "live: keep retrying the server for this many seconds"));
 }
 

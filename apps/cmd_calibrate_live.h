@@ -2,10 +2,9 @@
 // The live path of `pivotal calibrate igtl://HOST:PORT ...`: its options and
 // its run (collect, show progress, stop on targets, write outputs).
 
+#include <CLI/CLI.hpp>
 #include <string>
 #include <vector>
-
-#include <CLI/CLI.hpp>
 
 #include "pivotal/calibrate/live_calibration.h"
 

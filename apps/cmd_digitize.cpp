@@ -1,13 +1,13 @@
-// pivotal digitize SOURCE|igtl://HOST:PORT --tool-file FILE --tool NAME [--reference NAME] --mode landmarks|sweep -o OUT [-o OUT2 ...]
-#include <iostream>
-
+// pivotal digitize SOURCE|igtl://HOST:PORT --tool-file FILE --tool NAME [--reference NAME] --mode landmarks|sweep -o
+// OUT [-o OUT2 ...]
 #include <CLI/CLI.hpp>
+#include <iostream>
 
 #include "cli_common.h"
 #include "live_signals.h"
-#include "pivotal/io/igtl_source.h"
-#include "pivotal/io/atomic_file.h"
 #include "pivotal/digitize/digitize_run.h"
+#include "pivotal/io/atomic_file.h"
+#include "pivotal/io/igtl_source.h"
 #include "source_options.h"
 
 namespace pivotal::app {
@@ -35,10 +35,11 @@ std::vector<std::pair<double, double>> parseRanges(const std::vector<std::string
 }  // namespace
 
 int RunDigitize(int argc, char** argv) {
-  CLI::App app{"Digitizing: every pose becomes a tip point g = x + R p, in the tracker frame or a reference "
-               "tool's; landmarks are dwells of the pivoting tip (or trigger presses, or given ranges), sweeps "
-               "are filtered point clouds.",
-               "pivotal digitize"};
+  CLI::App app{
+      "Digitizing: every pose becomes a tip point g = x + R p, in the tracker frame or a reference "
+      "tool's; landmarks are dwells of the pivoting tip (or trigger presses, or given ranges), sweeps "
+      "are filtered point clouds.",
+      "pivotal digitize"};
   pipeline::DigitizeInput in;
   std::vector<std::string> outputs, ranges, frame_ranges;
   std::string report, mode = "landmarks", trigger = "dwell";
@@ -59,31 +60,48 @@ int RunDigitize(int argc, char** argv) {
   app.add_flag("--ascii", "write .pcd/.ply as ASCII (default: PCD binary_compressed, PLY binary)");
   app.add_flag("-q,--quiet", "no summary on stderr");
   auto* g = "Landmarks";
-  app.add_option("--trigger", trigger, "landmark trigger: dwell (the tip pivoting in place) or column (a table's trigger column)")
-      ->check(CLI::IsMember({"dwell", "column"}))->capture_default_str()->group(g);
+  app.add_option("--trigger", trigger,
+                 "landmark trigger: dwell (the tip pivoting in place) or column (a table's trigger column)")
+      ->check(CLI::IsMember({"dwell", "column"}))
+      ->capture_default_str()
+      ->group(g);
   app.add_option("--ranges", ranges, "landmarks from time ranges t0:t1,... [s]")->delimiter(',')->group(g);
-  app.add_option("--frame-ranges", frame_ranges, "landmarks from frame ranges a:b,... (inclusive)")->delimiter(',')->group(g);
+  app.add_option("--frame-ranges", frame_ranges, "landmarks from frame ranges a:b,... (inclusive)")
+      ->delimiter(',')
+      ->group(g);
   app.add_option("--dwell-tolerance-mm", lm.dwell_tolerance_mm, "the tip stays within this of the dwell's mean")
-      ->capture_default_str()->group(g);
+      ->capture_default_str()
+      ->group(g);
   app.add_option("--min-dwell-s", lm.min_dwell_s, "shortest dwell")->capture_default_str()->group(g);
   app.add_option("--min-frames", lm.min_frames, "fewest usable frames in a landmark")->capture_default_str()->group(g);
   app.add_option("--min-pivot-deg", lm.min_pivot_deg, "rotation the pointer must pivot during a dwell (0: off)")
-      ->capture_default_str()->group(g);
-  app.add_option("--max-gap-s", lm.max_gap_s, "a longer run of unusable frames ends a dwell")->capture_default_str()->group(g);
+      ->capture_default_str()
+      ->group(g);
+  app.add_option("--max-gap-s", lm.max_gap_s, "a longer run of unusable frames ends a dwell")
+      ->capture_default_str()
+      ->group(g);
   const auto* s = "Sweeps";
-  app.add_option("--min-spacing-mm", sw.min_spacing_mm, "minimum distance between kept points")->capture_default_str()->group(s);
+  app.add_option("--min-spacing-mm", sw.min_spacing_mm, "minimum distance between kept points")
+      ->capture_default_str()
+      ->group(s);
   app.add_option("--max-speed-mm-s", sw.max_speed_mm_s, "drop points where the tip moves faster (0: no limit)")
-      ->capture_default_str()->group(s);
+      ->capture_default_str()
+      ->group(s);
   app.add_option("--dwell-radius-mm", sw.dwell_radius_mm, "dwell suppression radius")->capture_default_str()->group(s);
   app.add_option("--dwell-time-s", sw.dwell_time_s, "keep no more points after the tip stayed this long (0: off)")
-      ->capture_default_str()->group(s);
+      ->capture_default_str()
+      ->group(s);
   const auto* t = "Time";
-  app.add_option("--tool-time-offset-s", pair.tool_time_offset_s, "added to the pointer's timestamps (PLUS LocalTimeOffsetSec)")
-      ->capture_default_str()->group(t);
+  app.add_option("--tool-time-offset-s", pair.tool_time_offset_s,
+                 "added to the pointer's timestamps (PLUS LocalTimeOffsetSec)")
+      ->capture_default_str()
+      ->group(t);
   app.add_option("--reference-time-offset-s", pair.reference_time_offset_s, "added to the reference's timestamps")
-      ->capture_default_str()->group(t);
+      ->capture_default_str()
+      ->group(t);
   app.add_option("--max-pairing-gap-s", pair.max_pairing_gap_s, "widest reference gap an interpolation may bridge")
-      ->capture_default_str()->group(t);
+      ->capture_default_str()
+      ->group(t);
   const auto* live = "Live (igtl://) options";
   std::vector<CLI::Option*> live_options;
   const auto add_live = [&](CLI::Option* o) { live_options.push_back(o->capture_default_str()->group(live)); };
@@ -93,8 +111,10 @@ int RunDigitize(int argc, char** argv) {
                ->check(nonNegativeNumber()));
   add_live(app.add_option("--max-skew-ms", in.source.max_skew_ms,
                           "live: a reference pose further than this from the pointer's is stale (0: no limit)"));
-  add_live(app.add_option("--idle-timeout", in.source.idle_timeout_s, "live: stop after S seconds without a message (0: wait)"));
-  add_live(app.add_option("--connect-timeout", in.source.connect_timeout_s, "live: keep retrying the server for S seconds"));
+  add_live(app.add_option("--idle-timeout", in.source.idle_timeout_s,
+                          "live: stop after S seconds without a message (0: wait)"));
+  add_live(
+      app.add_option("--connect-timeout", in.source.connect_timeout_s, "live: keep retrying the server for S seconds"));
   add_live(app.add_option("--reconnect-timeout", in.source.reconnect_timeout_s,
                           "live: after losing the server, give up after S seconds"));
   if (const auto code = parseCommandLine(app, "digitize", argc, argv)) return *code;
@@ -104,8 +124,7 @@ int RunDigitize(int argc, char** argv) {
     if (!is_live)
       for (const CLI::Option* o : live_options)
         if (o->count() > 0) throw UsageError(o->get_name() + " applies to a live igtl:// source only");
-    if (is_live && trigger == "column")
-      throw UsageError("--trigger column: a live source records no trigger column");
+    if (is_live && trigger == "column") throw UsageError("--trigger column: a live source records no trigger column");
     if (!ranges.empty() && !frame_ranges.empty()) throw UsageError("give --ranges or --frame-ranges, not both");
     if (!ranges.empty() || !frame_ranges.empty()) {
       lm.trigger = ranges.empty() ? pipeline::LandmarkTrigger::kFrameRanges : pipeline::LandmarkTrigger::kTimeRanges;
@@ -114,7 +133,8 @@ int RunDigitize(int argc, char** argv) {
       lm.trigger = pipeline::LandmarkTrigger::kTriggerColumn;
     }
     for (const auto& o : outputs) pipeline::checkDigitizeOutput(in.mode, o);
-    const io::CloudEncoding enc = app.count("--ascii") > 0 ? io::CloudEncoding::kAscii : io::CloudEncoding::kBinaryCompressed;
+    const io::CloudEncoding enc =
+        app.count("--ascii") > 0 ? io::CloudEncoding::kAscii : io::CloudEncoding::kBinaryCompressed;
     // Landmarks are written even when their count does not match the labels:
     // the report and the confidences say which to keep. Every write is an
     // atomic rename, so each output is complete whenever it exists.

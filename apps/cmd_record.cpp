@@ -1,8 +1,7 @@
 // pivotal record SOURCE [--tool NAME] [--reference NAME] [--max-frames N] [--duration S] -o recording.igs.mha
+#include <CLI/CLI.hpp>
 #include <iostream>
 #include <string>
-
-#include <CLI/CLI.hpp>
 
 #include "cli_common.h"
 #include "live_signals.h"
@@ -11,22 +10,22 @@
 #include "pivotal/io/record.h"
 
 namespace pivotal::app {
-namespace {
-
-}  // namespace
+namespace {}  // namespace
 
 int RunRecord(int argc, char** argv) {
-  CLI::App app{"Records any source (a file, or a live stream) into a PLUS sequence metafile that PLUS and 3D "
-               "Slicer read: every tool, or one pose (--tool, optionally --reference). Writes as it goes and "
-               "flushes every second; Ctrl-C stops and closes the file (exit 0), a second Ctrl-C or SIGTERM "
-               "stops at once keeping what was written (exit 130 / 143).",
-               "pivotal record"};
+  CLI::App app{
+      "Records any source (a file, or a live stream) into a PLUS sequence metafile that PLUS and 3D "
+      "Slicer read: every tool, or one pose (--tool, optionally --reference). Writes as it goes and "
+      "flushes every second; Ctrl-C stops and closes the file (exit 0), a second Ctrl-C or SIGTERM "
+      "stops at once keeping what was written (exit 130 / 143).",
+      "pivotal record"};
   io::SourceSpec spec;
   io::RecordOptions opt;
-  app.add_option("source", spec.path, "PLUS .igs.mha/.seq.mha/.mhd/.seq.nrrd, NDI Track .csv, a pose table, 4x4 matrices, or igtl://HOST:PORT (live)")
+  app.add_option("source", spec.path,
+                 "PLUS .igs.mha/.seq.mha/.mhd/.seq.nrrd, NDI Track .csv, a pose table, 4x4 matrices, or "
+                 "igtl://HOST:PORT (live)")
       ->required();
-  app.add_option("--format", spec.format, "auto|plus|nrrd|ndi|table|matrix")
-      ->capture_default_str();
+  app.add_option("--format", spec.format, "auto|plus|nrrd|ndi|table|matrix")->capture_default_str();
   app.add_option("--columns", spec.columns, "table layout, e.g. x,y,z,qx,qy,qz,qw or station,x,y,z,az,el,roll");
   app.add_option("--units", spec.units, "position units of a table: mm|cm|m|in (default mm; Polhemus layouts in)");
   app.add_option("--tool", opt.tool, "record only this tool's pose (Stylus reads StylusToTracker), or an exact name");
@@ -35,7 +34,8 @@ int RunRecord(int argc, char** argv) {
   app.add_option("--duration", opt.duration_s, "stop after S seconds of source time or wall time (0: no limit)")
       ->check(nonNegativeNumber());
   app.add_option("--max-skew-ms", spec.max_skew_ms, "live sources: pair poses within this time")->capture_default_str();
-  app.add_option("--idle-timeout", spec.idle_timeout_s, "live sources: stop after S seconds without a message (0: wait)");
+  app.add_option("--idle-timeout", spec.idle_timeout_s,
+                 "live sources: stop after S seconds without a message (0: wait)");
   app.add_option("--connect-timeout", spec.connect_timeout_s, "live sources: keep retrying a server for S seconds")
       ->capture_default_str();
   app.add_option("-o,--output", opt.output, "recording to write (.igs.mha or .seq.mha)")->required();
@@ -55,7 +55,8 @@ int RunRecord(int argc, char** argv) {
     installLiveSignalHandlers();
     std::string picked;
     auto source = io::openSource(spec, &picked);
-    if (!quiet) std::cerr << "pivotal record: reading " << source->describe() << (picked.empty() ? "" : " — " + picked) << "\n";
+    if (!quiet)
+      std::cerr << "pivotal record: reading " << source->describe() << (picked.empty() ? "" : " — " + picked) << "\n";
     SignalTestHook hook;
     const io::RecordResult r = io::recordSource(std::move(source), opt, [&hook](std::int64_t frames) {
       hook.check(frames);
@@ -67,9 +68,8 @@ int RunRecord(int argc, char** argv) {
       for (const std::string& w : r.warnings) std::cerr << "pivotal record: warning: " << w << "\n";
       std::string poses;
       for (const std::string& p : r.poses) poses += (poses.empty() ? "" : ", ") + p;
-      std::cerr << "pivotal record: wrote " << r.frames << " frames (" << r.frames_invalid
-                << " with a pose not OK) of " << poses << " to " << opt.output << "; stopped by " << r.stopped_by
-                << "\n";
+      std::cerr << "pivotal record: wrote " << r.frames << " frames (" << r.frames_invalid << " with a pose not OK) of "
+                << poses << " to " << opt.output << "; stopped by " << r.stopped_by << "\n";
     }
     if (!r.aborted) return kExitOk;
     return liveAbortCode();

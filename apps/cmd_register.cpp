@@ -1,8 +1,8 @@
-// pivotal register [--landmarks DIGITIZED --model-landmarks MODEL] [--sweep CLOUD --mesh MESH] [--init M.txt] -o OUT ...
+// pivotal register [--landmarks DIGITIZED --model-landmarks MODEL] [--sweep CLOUD --mesh MESH] [--init M.txt] -o OUT
+// ...
+#include <CLI/CLI.hpp>
 #include <iostream>
 #include <sstream>
-
-#include <CLI/CLI.hpp>
 
 #include "cli_common.h"
 #include "pivotal/io/atomic_file.h"
@@ -11,23 +11,27 @@
 namespace pivotal::app {
 
 int RunRegister(int argc, char** argv) {
-  CLI::App app{"Registration: where the model is in the reference frame (model_from_reference), from labelled "
-               "landmarks (paired points) and/or a surface sweep onto a mesh, with FRE, FLE, predicted TRE, "
-               "leave-one-out errors and the transform's uncertainty.",
-               "pivotal register"};
+  CLI::App app{
+      "Registration: where the model is in the reference frame (model_from_reference), from labelled "
+      "landmarks (paired points) and/or a surface sweep onto a mesh, with FRE, FLE, predicted TRE, "
+      "leave-one-out errors and the transform's uncertainty.",
+      "pivotal register"};
   pipeline::RegisterInput in;
   std::vector<std::string> outputs;
   double fle = -1.0;
-  app.add_option("--landmarks", in.landmarks, "digitized landmarks: what pivotal digitize wrote (.json, .mrk.json, .fcsv), or .csv");
-  app.add_option("--model-landmarks", in.model_landmarks, "the same labels on the model: .mrk.json, .fcsv, .json, .csv label,x,y,z");
+  app.add_option("--landmarks", in.landmarks,
+                 "digitized landmarks: what pivotal digitize wrote (.json, .mrk.json, .fcsv), or .csv");
+  app.add_option("--model-landmarks", in.model_landmarks,
+                 "the same labels on the model: .mrk.json, .fcsv, .json, .csv label,x,y,z");
   app.add_option("--sweep", in.sweep, "surface sweep cloud (.pcd, .ply) from pivotal digitize --mode sweep");
   app.add_option("--mesh", in.mesh, "reference mesh (.stl, .ply, .obj, .vtk); also gives the default TRE targets");
   app.add_option("--mesh-units", in.mesh_units, "unit of the mesh's numbers: mm, cm, m, in")->capture_default_str();
   app.add_option("--init", in.init, "starting model_from_reference for surface registration: 4 rows of 4 numbers");
   app.add_option("--tool-file", in.tool_file, "tool.json (tip offset covariance: the systematic TRE part; tip radius)");
   app.add_option("--tool", in.tool, "tool name when the tool file is a PLUS XML with several");
-  app.add_option("--targets", in.targets, "TRE targets in model space (any landmark file); default: mesh centroid and "
-                                          "bounding-box corners, or the landmarks' centroid");
+  app.add_option("--targets", in.targets,
+                 "TRE targets in model space (any landmark file); default: mesh centroid and "
+                 "bounding-box corners, or the landmarks' centroid");
   app.add_flag("--scale", in.scale, "similarity transform (rigid + one scale)");
   app.add_option("--fle-mm", fle, "fiducial localisation error (RMS 3D) [mm]; default: estimated from FRE");
   app.add_option("--collinearity-threshold", in.collinearity_threshold,
@@ -38,7 +42,8 @@ int RunRegister(int argc, char** argv) {
   double tip_radius = -1.0;
   std::string levels;
   app.add_option("--tip-radius-mm", tip_radius, "ball tip radius [mm]; default: the tool file's, else the sweep's");
-  app.add_option("--max-iterations", in.surface.max_iterations, "ICP steps per coarse-to-fine level")->capture_default_str();
+  app.add_option("--max-iterations", in.surface.max_iterations, "ICP steps per coarse-to-fine level")
+      ->capture_default_str();
   app.add_option("--min-rotation-deg", in.surface.min_rotation_change_deg, "converged below this rotation step [deg]")
       ->capture_default_str();
   app.add_option("--min-translation-mm", in.surface.min_translation_change_mm,
@@ -50,7 +55,8 @@ int RunRegister(int argc, char** argv) {
   app.add_option("--trim", in.surface.trim_fraction,
                  "worst fraction of residuals left out (never within 3 robust scales)")
       ->capture_default_str();
-  app.add_option("--levels", levels, "coarse-to-fine sweep points per level, comma-separated, 0 = all (default 1000,5000,0)");
+  app.add_option("--levels", levels,
+                 "coarse-to-fine sweep points per level, comma-separated, 0 = all (default 1000,5000,0)");
   app.add_option("--landmark-weight", in.surface.landmark_weight,
                  "weight of the landmarks in the joint landmarks + sweep registration")
       ->capture_default_str();
@@ -60,8 +66,9 @@ int RunRegister(int argc, char** argv) {
   std::string mesh_index;
   app.add_option("--mesh-index", mesh_index, "closest-point BVH: embree (default when built in) or vtk")
       ->check(CLI::IsMember({"embree", "vtk"}));
-  app.add_option("-o,--output", outputs, "outputs by extension: registration .json; ITK transform .tfm/.txt for 3D "
-                                         "Slicer; registered landmarks .mrk.json")
+  app.add_option("-o,--output", outputs,
+                 "outputs by extension: registration .json; ITK transform .tfm/.txt for 3D "
+                 "Slicer; registered landmarks .mrk.json")
       ->required();
   app.add_flag("-q,--quiet", "no summary on stderr");
   if (const auto code = parseCommandLine(app, "register", argc, argv)) return *code;

@@ -2,14 +2,13 @@
 // pivotal validate CONFIG.json [...]
 #include <unistd.h>
 
+#include <CLI/CLI.hpp>
+#include <algorithm>
 #include <atomic>
 #include <csignal>
 #include <cstdio>
 #include <iostream>
-#include <algorithm>
 #include <map>
-
-#include <CLI/CLI.hpp>
 
 #include "cli_common.h"
 #include "pivotal/batch/batch_run.h"
@@ -37,8 +36,10 @@ class Progress {
   void update(const pipeline::BatchProgress& p) {
     if (quiet_) return;
     if (!tty_) {
-      if (p.finished) std::cerr << "pivotal run: " << p.subject << ": " << p.status << "\n";
-      else if (p.step_done) std::cerr << "pivotal run: " << p.subject << ": " << p.step << " done (" << p.done << "/" << p.total << ")\n";
+      if (p.finished)
+        std::cerr << "pivotal run: " << p.subject << ": " << p.status << "\n";
+      else if (p.step_done)
+        std::cerr << "pivotal run: " << p.subject << ": " << p.step << " done (" << p.done << "/" << p.total << ")\n";
       return;
     }
     auto it = bars_.find(p.subject);
@@ -97,8 +98,8 @@ class Progress {
   int drawn_ = 0;
 };
 
-std::vector<pipeline::StudyConfig> readConfigs(const std::vector<std::string>& paths, bool check_inputs,
-                                              bool& ok, bool print_all) {
+std::vector<pipeline::StudyConfig> readConfigs(const std::vector<std::string>& paths, bool check_inputs, bool& ok,
+                                               bool print_all) {
   std::vector<pipeline::StudyConfig> studies;
   pipeline::ConfigCheck check;
   check.inputs = check_inputs;
@@ -120,10 +121,11 @@ std::vector<pipeline::StudyConfig> readConfigs(const std::vector<std::string>& p
 }  // namespace
 
 int RunValidate(int argc, char** argv) {
-  CLI::App app{"Checks run configs without running them: every key known (unknown ones get the closest known key), "
-               "types and units as expected, input files present (files, not folders), recordings that hold the "
-               "named tools, settings within range. Errors name the file and JSON pointer.",
-               "pivotal validate"};
+  CLI::App app{
+      "Checks run configs without running them: every key known (unknown ones get the closest known key), "
+      "types and units as expected, input files present (files, not folders), recordings that hold the "
+      "named tools, settings within range. Errors name the file and JSON pointer.",
+      "pivotal validate"};
   std::vector<std::string> configs;
   app.add_option("CONFIG", configs, "study or subject config(s), JSON")->required();
   bool no_inputs = false;
@@ -145,10 +147,11 @@ int RunValidate(int argc, char** argv) {
 }
 
 int RunRun(int argc, char** argv) {
-  CLI::App app{"The whole pipeline, config-driven: every subject of the study configs through calibration, "
-               "digitizing (and registration), in parallel, into OUT/<subject>/<session>/..., with run.json "
-               "provenance, report.html per subject and index.html per study. Unchanged subjects are skipped.",
-               "pivotal run"};
+  CLI::App app{
+      "The whole pipeline, config-driven: every subject of the study configs through calibration, "
+      "digitizing (and registration), in parallel, into OUT/<subject>/<session>/..., with run.json "
+      "provenance, report.html per subject and index.html per study. Unchanged subjects are skipped.",
+      "pivotal run"};
   std::vector<std::string> configs;
   pipeline::BatchOptions opt;
   std::string shard, level = "info";
@@ -188,8 +191,8 @@ int RunRun(int argc, char** argv) {
     bool ok = true;
     const auto studies = readConfigs(configs, true, ok, false);
     if (!ok) return static_cast<int>(kExitBadInput);
-    const pipeline::LogLevel lv = level == "error" ? pipeline::LogLevel::kError
-                                  : level == "warn" ? pipeline::LogLevel::kWarn
+    const pipeline::LogLevel lv = level == "error"   ? pipeline::LogLevel::kError
+                                  : level == "warn"  ? pipeline::LogLevel::kWarn
                                   : level == "debug" ? pipeline::LogLevel::kDebug
                                                      : pipeline::LogLevel::kInfo;
     Progress progress(quiet, lv);

@@ -1,7 +1,6 @@
 // pivotal simulate pivot -o recording.igs.mha [--truth truth.json] [settings]
-#include <iostream>
-
 #include <CLI/CLI.hpp>
+#include <iostream>
 #include <nlohmann/json.hpp>
 
 #include "cli_common.h"

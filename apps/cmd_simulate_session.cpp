@@ -6,8 +6,8 @@
 
 #include "cli_common.h"
 #include "pivotal/io/atomic_file.h"
-#include "pivotal/io/mesh_io.h"
 #include "pivotal/io/markups_io.h"
+#include "pivotal/io/mesh_io.h"
 #include "pivotal/simulate/simulate_session.h"
 
 namespace pivotal::app {

@@ -10,8 +10,10 @@ std::atomic<bool> g_stop{false};
 std::atomic<int> g_abort{0};
 
 extern "C" void onLiveSignal(int signal) {
-  if (signal == SIGTERM) g_abort.store(128 + SIGTERM);
-  else if (g_stop.load()) g_abort.store(128 + SIGINT);
+  if (signal == SIGTERM)
+    g_abort.store(128 + SIGTERM);
+  else if (g_stop.load())
+    g_abort.store(128 + SIGINT);
   g_stop.store(true);
 }
 

@@ -39,8 +39,8 @@ const Arrays& data(std::size_t n, double outliers) {
 
 // Seconds per sample, printed with an SI prefix ("5.1n" is 5.1 ns).
 void perSample(benchmark::State& state, std::size_t n) {
-  state.counters["per_sample"] = benchmark::Counter(static_cast<double>(n),
-                                                    benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
+  state.counters["per_sample"] = benchmark::Counter(
+      static_cast<double>(n), benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
 }
 
 // The floor: touch every number of every sample once.

@@ -98,7 +98,8 @@ void BM_ReadPoses(benchmark::State& state) {
     while (s.next(p)) sum += p.frame_from_tool.translation().x();
     benchmark::DoNotOptimize(sum);
   }
-  state.counters["frames/s"] = benchmark::Counter(static_cast<double>(n), benchmark::Counter::kIsIterationInvariantRate);
+  state.counters["frames/s"] =
+      benchmark::Counter(static_cast<double>(n), benchmark::Counter::kIsIterationInvariantRate);
 }
 
 void BM_ReadPosesBatched(benchmark::State& state) {
@@ -114,7 +115,8 @@ void BM_ReadPosesBatched(benchmark::State& state) {
     }
     benchmark::DoNotOptimize(sum);
   }
-  state.counters["frames/s"] = benchmark::Counter(static_cast<double>(n), benchmark::Counter::kIsIterationInvariantRate);
+  state.counters["frames/s"] =
+      benchmark::Counter(static_cast<double>(n), benchmark::Counter::kIsIterationInvariantRate);
 }
 
 void BM_DigitizeSweep(benchmark::State& state) {
@@ -128,7 +130,8 @@ void BM_DigitizeSweep(benchmark::State& state) {
     kept = r.points.size();
     benchmark::DoNotOptimize(r.points.data());
   }
-  state.counters["frames/s"] = benchmark::Counter(static_cast<double>(n), benchmark::Counter::kIsIterationInvariantRate);
+  state.counters["frames/s"] =
+      benchmark::Counter(static_cast<double>(n), benchmark::Counter::kIsIterationInvariantRate);
   state.counters["points"] = static_cast<double>(kept);
   if (no_huge_pages) ::prctl(PR_SET_THP_DISABLE, 0, 0, 0, 0);
 }
@@ -140,7 +143,8 @@ void BM_DigitizeLandmarks(benchmark::State& state) {
     const pipeline::LandmarkResult r = pipeline::digitizeLandmarks(s, tool(), {});
     benchmark::DoNotOptimize(r.landmarks.data());
   }
-  state.counters["frames/s"] = benchmark::Counter(static_cast<double>(n), benchmark::Counter::kIsIterationInvariantRate);
+  state.counters["frames/s"] =
+      benchmark::Counter(static_cast<double>(n), benchmark::Counter::kIsIterationInvariantRate);
 }
 
 BENCHMARK(BM_ReadPoses)->Unit(benchmark::kMillisecond)->Iterations(3);

@@ -15,7 +15,6 @@
 // the parameters of PCL's alignment tutorial scaled to this model.
 
 #include <benchmark/benchmark.h>
-
 #include <pcl/features/fpfh_omp.h>
 #include <pcl/features/normal_3d_omp.h>
 #include <pcl/point_types.h>
@@ -28,8 +27,8 @@
 #include <vector>
 
 #include "pivotal/register/mesh_index.h"
-#include "pivotal/simulate/simulate_session.h"
 #include "pivotal/register/surface_registration.h"
+#include "pivotal/simulate/simulate_session.h"
 #include "register_scene.h"
 
 namespace {
@@ -64,11 +63,16 @@ bench::SideFilter side(int which) {
 }
 const char* sideName(int which) {
   switch (which) {
-    case 0: return "whole surface";
-    case 1: return "upper side (normal z > 0.2)";
-    case 2: return "one end (normal x > 0.3)";
-    case 3: return "30 x 30 mm patch of the upper side";
-    default: return "15 x 15 mm patch of the upper side";
+    case 0:
+      return "whole surface";
+    case 1:
+      return "upper side (normal z > 0.2)";
+    case 2:
+      return "one end (normal x > 0.3)";
+    case 3:
+      return "30 x 30 mm patch of the upper side";
+    default:
+      return "15 x 15 mm patch of the upper side";
   }
 }
 
@@ -157,8 +161,8 @@ void BM_GlobalStart(benchmark::State& state) {
       auto t0 = std::chrono::steady_clock::now();
       {
         const pipeline::MeshIndex index(trial.mesh);
-        pca_ok += bench::succeeded(trial, pipeline::registerSurfaceGlobal(index, trial.mesh, trial.sweep, {})
-                                              .model_from_reference);
+        pca_ok += bench::succeeded(
+            trial, pipeline::registerSurfaceGlobal(index, trial.mesh, trial.sweep, {}).model_from_reference);
       }
       auto t1 = std::chrono::steady_clock::now();
       {

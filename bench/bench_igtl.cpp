@@ -56,7 +56,8 @@ void BM_IgtlLatency1kHz(benchmark::State& state) {
   }
   std::sort(latency_us.begin(), latency_us.end());
   const auto at = [&](double q) {
-    return latency_us.empty() ? 0.0 : latency_us[static_cast<std::size_t>(q * static_cast<double>(latency_us.size() - 1))];
+    return latency_us.empty() ? 0.0
+                              : latency_us[static_cast<std::size_t>(q * static_cast<double>(latency_us.size() - 1))];
   };
   state.counters["median_us"] = at(0.5);
   state.counters["p99_us"] = at(0.99);

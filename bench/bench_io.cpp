@@ -12,6 +12,7 @@
 // reused when present) instead of a temporary one, e.g. for profiling.
 
 #include <benchmark/benchmark.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <chrono>
@@ -20,8 +21,6 @@
 #include <filesystem>
 #include <random>
 #include <string>
-
-#include <unistd.h>
 
 #include "pivotal/io/open_source.h"
 #include "pivotal/io/plus_writer.h"
@@ -73,10 +72,11 @@ void writePlus(const std::string& path, double bytes) {
 void writePlusShort(const std::string& path, double bytes) {
   std::mt19937_64 rng(10);
   std::FILE* f = std::fopen(path.c_str(), "wb");
-  std::fprintf(f, "ObjectType = Image\nNDims = 3\nAnatomicalOrientation = RAI\nBinaryData = True\n"
-                  "BinaryDataByteOrderMSB = False\nCenterOfRotation = 0 0 0\nCompressedData = False\n"
-                  "DimSize = 0 0 0              \nKinds = domain domain list\nElementSpacing = 1 1 1\n"
-                  "ElementType = MET_OTHER\nOffset = 0 0 0\nTransformMatrix = 1 0 0 0 1 0 0 0 1\n");
+  std::fprintf(f,
+               "ObjectType = Image\nNDims = 3\nAnatomicalOrientation = RAI\nBinaryData = True\n"
+               "BinaryDataByteOrderMSB = False\nCenterOfRotation = 0 0 0\nCompressedData = False\n"
+               "DimSize = 0 0 0              \nKinds = domain domain list\nElementSpacing = 1 1 1\n"
+               "ElementType = MET_OTHER\nOffset = 0 0 0\nTransformMatrix = 1 0 0 0 1 0 0 0 1\n");
   double written = 0.0;
   for (long i = 0; written < bytes; ++i) {
     written += std::fprintf(f, "Seq_Frame%04ld_FrameNumber = %ld\n", i, 332203 + i);
@@ -84,11 +84,13 @@ void writePlusShort(const std::string& path, double bytes) {
       const Eigen::Matrix4d m = randomPose(rng).matrix();
       written += std::fprintf(f, "Seq_Frame%04ld_%sToTrackerTransform =", i, tool);
       for (int k = 0; k < 16; ++k) written += std::fprintf(f, " %g", m(k / 4, k % 4));
-      written += std::fprintf(f, "\nSeq_Frame%04ld_%sToTrackerTransformStatus = %s\n", i, tool, i % 20 == 0 ? "INVALID" : "OK");
+      written += std::fprintf(f, "\nSeq_Frame%04ld_%sToTrackerTransformStatus = %s\n", i, tool,
+                              i % 20 == 0 ? "INVALID" : "OK");
     }
-    written += std::fprintf(f, "Seq_Frame%04ld_Timestamp = %.6f\nSeq_Frame%04ld_UnfilteredTimestamp = %.6f\n"
-                               "Seq_Frame%04ld_ImageStatus = INVALID\n", i, 7415.68 + 0.02 * static_cast<double>(i), i,
-                            7415.68 + 0.02 * static_cast<double>(i), i);
+    written += std::fprintf(f,
+                            "Seq_Frame%04ld_Timestamp = %.6f\nSeq_Frame%04ld_UnfilteredTimestamp = %.6f\n"
+                            "Seq_Frame%04ld_ImageStatus = INVALID\n",
+                            i, 7415.68 + 0.02 * static_cast<double>(i), i, 7415.68 + 0.02 * static_cast<double>(i), i);
   }
   std::fprintf(f, "ElementDataFile = LOCAL\n");
   std::fclose(f);
@@ -116,8 +118,7 @@ void writeMatrices(const std::string& path, double bytes) {
   double written = 0.0;
   while (written < bytes) {
     const Eigen::Matrix4d m = randomPose(rng).matrix();
-    for (int r = 0; r < 4; ++r)
-      written += std::fprintf(f, "%.9g %.9g %.9g %.9g\n", m(r, 0), m(r, 1), m(r, 2), m(r, 3));
+    for (int r = 0; r < 4; ++r) written += std::fprintf(f, "%.9g %.9g %.9g %.9g\n", m(r, 0), m(r, 1), m(r, 2), m(r, 3));
     written += std::fprintf(f, "\n");
   }
   std::fclose(f);
@@ -128,8 +129,9 @@ void writeMatrices(const std::string& path, double bytes) {
 void writeNdi(const std::string& path, double bytes) {
   std::mt19937_64 rng(11);
   std::FILE* f = std::fopen(path.c_str(), "wb");
-  std::fprintf(f, "Tools,Port 0x01: Probe s/n:3E4C880C,Frame,Time [sec],Face,State,Q0,Qx,Qy,Qz,Tx,Ty,Tz,Error,"
-                  "Markers,State,Tx,Ty,Tz,State,Tx,Ty,Tz,State,Tx,Ty,Tz,State,Tx,Ty,Tz\n");
+  std::fprintf(f,
+               "Tools,Port 0x01: Probe s/n:3E4C880C,Frame,Time [sec],Face,State,Q0,Qx,Qy,Qz,Tx,Ty,Tz,Error,"
+               "Markers,State,Tx,Ty,Tz,State,Tx,Ty,Tz,State,Tx,Ty,Tz,State,Tx,Ty,Tz\n");
   const char* labels[3] = {"Port 0x01: Probe s/n:3E4C880C", "Port 0x02: Reference s/n:3E4C8811",
                            "Port 0x03: Pointer s/n:3E4C8812"};
   std::uniform_real_distribution<double> u(0.0, 1.0);
@@ -139,16 +141,18 @@ void writeNdi(const std::string& path, double bytes) {
     const double t = 1778067471.318767388 + static_cast<double>(i) / 60.0;
     for (const char* label : labels) {
       if (u(rng) < 0.05) {
-        written += std::fprintf(f, ",%s,%ld,%.9f,0,Missing,-3.697314E28,-3.697314E28,-3.697314E28,-3.697314E28,"
-                                   "-3.697314E28,-3.697314E28,-3.697314E28,0,4", label, 650512279 + i, t);
+        written += std::fprintf(f,
+                                ",%s,%ld,%.9f,0,Missing,-3.697314E28,-3.697314E28,-3.697314E28,-3.697314E28,"
+                                "-3.697314E28,-3.697314E28,-3.697314E28,0,4",
+                                label, 650512279 + i, t);
         for (int m = 0; m < 4; ++m) written += std::fprintf(f, ",Missing,,,");
         continue;
       }
       const pivotal::Pose pose = randomPose(rng);
       const Eigen::Quaterniond q(pose.linear());
       const Eigen::Vector3d x = pose.translation();
-      written += std::fprintf(f, ",%s,%ld,%.9f,1,OK,%.7f,%.7f,%.7f,%.7f,%.2f,%.2f,%.2f,0.1234,4", label, 650512279 + i, t,
-                              q.w(), q.x(), q.y(), q.z(), x.x(), x.y(), x.z());
+      written += std::fprintf(f, ",%s,%ld,%.9f,1,OK,%.7f,%.7f,%.7f,%.7f,%.2f,%.2f,%.2f,0.1234,4", label, 650512279 + i,
+                              t, q.w(), q.x(), q.y(), q.z(), x.x(), x.y(), x.z());
       for (int m = 0; m < 4; ++m)
         written += std::fprintf(f, ",OK,%.2f,%.2f,%.2f", x.x() + 10.0 * m, x.y() - 5.0 * m, x.z() + 2.0 * m);
     }
@@ -162,15 +166,17 @@ void writeNdi(const std::string& path, double bytes) {
 void writeNrrd(const std::string& path, double bytes) {
   std::mt19937_64 rng(12);
   std::FILE* f = std::fopen(path.c_str(), "wb");
-  std::fprintf(f, "NRRD0004\ntype: unsigned char\ndimension: 3\nsizes: 1 1 0\nkinds: domain domain list\n"
-                  "encoding: gzip\n");
+  std::fprintf(f,
+               "NRRD0004\ntype: unsigned char\ndimension: 3\nsizes: 1 1 0\nkinds: domain domain list\n"
+               "encoding: gzip\n");
   double written = 0.0;
   for (long i = 0; written < bytes; ++i) {
     for (const char* tool : {"Reference", "Stylus"}) {
       const Eigen::Matrix4d m = randomPose(rng).matrix();
       written += std::fprintf(f, "Seq_Frame%04ld_%sToTrackerTransform:=", i, tool);
       for (int k = 0; k < 16; ++k) written += std::fprintf(f, k == 0 ? "%g" : " %g", m(k / 4, k % 4));
-      written += std::fprintf(f, "\nSeq_Frame%04ld_%sToTrackerTransformStatus:=%s\n", i, tool, i % 20 == 0 ? "INVALID" : "OK");
+      written +=
+          std::fprintf(f, "\nSeq_Frame%04ld_%sToTrackerTransformStatus:=%s\n", i, tool, i % 20 == 0 ? "INVALID" : "OK");
     }
     written += std::fprintf(f, "Seq_Frame%04ld_Timestamp:=%.6f\n", i, 7415.68 + 0.02 * static_cast<double>(i));
   }
@@ -225,7 +231,8 @@ class Corpus {
     nrrd.path = (dir_ / "sequence.seq.nrrd").string();
     if (!keep_ || !fs::exists(ndi.path)) writeNdi(ndi.path, bytes);
     if (!keep_ || !fs::exists(nrrd.path)) writeNrrd(nrrd.path, bytes);
-    for (BenchFile* f : {&plus, &plus_short, &table, &matrix, &ndi, &nrrd}) f->bytes = static_cast<double>(fs::file_size(f->path));
+    for (BenchFile* f : {&plus, &plus_short, &table, &matrix, &ndi, &nrrd})
+      f->bytes = static_cast<double>(fs::file_size(f->path));
   }
   ~Corpus() {
     std::error_code ec;
@@ -254,7 +261,8 @@ void readAll(benchmark::State& state, const BenchFile& file) {
   const double wc_s = timeWc(file.path);
   const auto iterations = static_cast<double>(state.iterations());
   state.SetBytesProcessed(static_cast<std::int64_t>(file.bytes * iterations));
-  state.counters["frames/s"] = benchmark::Counter(static_cast<double>(frames) * iterations, benchmark::Counter::kIsRate);
+  state.counters["frames/s"] =
+      benchmark::Counter(static_cast<double>(frames) * iterations, benchmark::Counter::kIsRate);
   state.counters["frames"] = static_cast<double>(frames);
   state.counters["wc_MB/s"] = file.bytes / wc_s / 1e6;
   state.counters["vs_wc"] = wc_s / (seconds / iterations);

@@ -15,7 +15,6 @@
 // bench_global.cpp; closest-point queries per second in bench_closest.cpp.
 
 #include <benchmark/benchmark.h>
-
 #include <pcl/point_types.h>
 #include <pcl/registration/icp.h>
 
@@ -28,8 +27,8 @@
 
 #include "pivotal/register/landmark_registration.h"
 #include "pivotal/register/mesh_index.h"
-#include "pivotal/simulate/simulate_session.h"
 #include "pivotal/register/surface_registration.h"
+#include "pivotal/simulate/simulate_session.h"
 #include "register_scene.h"
 #include "simulate_mesh.h"
 #ifdef PIVOTAL_HAVE_OPEN3D
@@ -264,10 +263,9 @@ void BM_LandmarkInitSuccess(benchmark::State& state) {
   std::vector<pipeline::LabeledPoint> model;
   for (int axis = 0; axis < 3; ++axis)
     for (const double sign : {-1.0, 1.0}) {
-      const auto it = std::max_element(s.mesh.vertices.begin(), s.mesh.vertices.end(),
-                                       [&](const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
-                                         return sign * a[axis] < sign * b[axis];
-                                       });
+      const auto it = std::max_element(
+          s.mesh.vertices.begin(), s.mesh.vertices.end(),
+          [&](const Eigen::Vector3d& a, const Eigen::Vector3d& b) { return sign * a[axis] < sign * b[axis]; });
       model.push_back({"L" + std::to_string(model.size() + 1), *it});
     }
   int ok = 0;

@@ -16,8 +16,9 @@ Eigen::Matrix4d open3dPointToPlane(const std::vector<Eigen::Vector3d>& target_po
   open3d::geometry::PointCloud target(target_points);
   target.normals_ = target_normals;
   const open3d::geometry::PointCloud src(source);
-  const auto result = reg::RegistrationICP(src, target, max_distance_mm, init, reg::TransformationEstimationPointToPlane(),
-                                           reg::ICPConvergenceCriteria(1e-10, 1e-10, max_iterations));
+  const auto result =
+      reg::RegistrationICP(src, target, max_distance_mm, init, reg::TransformationEstimationPointToPlane(),
+                           reg::ICPConvergenceCriteria(1e-10, 1e-10, max_iterations));
   return result.transformation_;
 }
 

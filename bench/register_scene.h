@@ -21,9 +21,9 @@ constexpr double kDeg = 3.14159265358979323846 / 180.0;
 
 struct Scene {
   io::Mesh mesh;
-  std::vector<Eigen::Vector3d> sweep;        ///< reference frame, noisy
-  std::vector<Eigen::Vector3d> sweep_clean;  ///< reference frame, on the surface
-  Eigen::Isometry3d truth = Eigen::Isometry3d::Identity();  ///< model_from_reference
+  std::vector<Eigen::Vector3d> sweep;                          ///< reference frame, noisy
+  std::vector<Eigen::Vector3d> sweep_clean;                    ///< reference frame, on the surface
+  Eigen::Isometry3d truth = Eigen::Isometry3d::Identity();     ///< model_from_reference
   std::vector<Eigen::Vector3d> target_points, target_normals;  ///< model frame
 };
 

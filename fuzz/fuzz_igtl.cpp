@@ -17,8 +17,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     const unsigned char* header = data + at;
     at += kIgtlHeaderBytes;
     const HeaderCheck check = checkHeader(header, counts);
-    if (check.action == HeaderCheck::kResync) break;               // the client reconnects
-    if (check.body_size > size - at) break;                        // the server died mid-message
+    if (check.action == HeaderCheck::kResync) break;  // the client reconnects
+    if (check.body_size > size - at) break;           // the server died mid-message
     const unsigned char* body = data + at;
     at += static_cast<std::size_t>(check.body_size);
     if (check.action == HeaderCheck::kSkip) continue;

@@ -17,8 +17,8 @@ namespace pivotal::test {
 /// A FrameSource over frames held in memory (tools: StylusToTracker, ReferenceToTracker).
 class VectorSource final : public io::FrameSource {
  public:
-  explicit VectorSource(std::vector<io::Frame> frames, std::vector<std::string> tools = {"StylusToTracker",
-                                                                                         "ReferenceToTracker"})
+  explicit VectorSource(std::vector<io::Frame> frames,
+                        std::vector<std::string> tools = {"StylusToTracker", "ReferenceToTracker"})
       : frames_(std::move(frames)), tools_(std::move(tools)) {}
   [[nodiscard]] const std::vector<std::string>& tools() const override { return tools_; }
   bool next(io::Frame& f) override {
@@ -47,10 +47,10 @@ inline Pose rotationPose(const Eigen::Vector3d& axis, double angle_rad, const Ei
 struct SessionBuilder {
   Eigen::Vector3d p{-12.0, 3.0, -158.0};  ///< true tip offset [mm]
   double rate_hz = 50.0;
-  double position_noise_mm = 0.0;          ///< per axis, on the pointer's position
-  double orientation_noise_deg = 0.0;      ///< per axis, on the pointer's rotation
-  double dropout_fraction = 0.0;           ///< pointer frames marked invalid
-  double reference_lag_s = 0.0;            ///< the reference's pose in a frame is this old
+  double position_noise_mm = 0.0;      ///< per axis, on the pointer's position
+  double orientation_noise_deg = 0.0;  ///< per axis, on the pointer's rotation
+  double dropout_fraction = 0.0;       ///< pointer frames marked invalid
+  double reference_lag_s = 0.0;        ///< the reference's pose in a frame is this old
   std::function<Pose(double)> tracker_from_reference = [](double) {
     return rotationPose(Eigen::Vector3d::UnitZ(), 0.3, Eigen::Vector3d(100, -50, -900));
   };
@@ -58,7 +58,7 @@ struct SessionBuilder {
   std::vector<io::Frame> frames;
   std::int64_t dropouts = 0;
   double t = 0.0;
-  Eigen::Vector3d tip{0, 0, 0};                     ///< current tip (reference frame)
+  Eigen::Vector3d tip{0, 0, 0};  ///< current tip (reference frame)
   Eigen::Matrix3d base = Eigen::AngleAxisd(2.5, Eigen::Vector3d(1, 0.2, 0).normalized()).toRotationMatrix();
 
   void emit(const Pose& reference_from_tool, std::optional<double> trigger = std::nullopt) {

@@ -1,9 +1,5 @@
 #include "igtl_test_server.h"
 
-#include <chrono>
-#include <csignal>
-#include <cstring>
-
 #include <igtlClientSocket.h>
 #include <igtlMessageHeader.h>
 #include <igtlQuaternionTrackingDataMessage.h>
@@ -13,6 +9,10 @@
 #include <igtlTrackingDataMessage.h>
 #include <igtlTransformMessage.h>
 #include <igtl_header.h>
+
+#include <chrono>
+#include <csignal>
+#include <cstring>
 
 namespace pivotal::test {
 
@@ -153,7 +153,8 @@ void serve(IgtlTestServer::State& state, igtl::ServerSocket::Pointer server, con
     }
     pack(step, bytes);
     if (step.at_us > 0) std::this_thread::sleep_until(start + std::chrono::microseconds(step.at_us));
-    const std::int64_t now = std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now().time_since_epoch()).count();
+    const std::int64_t now =
+        std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now().time_since_epoch()).count();
     if (client->Send(bytes.data(), static_cast<int>(bytes.size())) == 0) break;
     std::lock_guard<std::mutex> lock(state.mutex);
     state.sent_ns.push_back(now);
@@ -173,7 +174,8 @@ void serve(IgtlTestServer::State& state, igtl::ServerSocket::Pointer server, con
 Pose testPose(int i) {
   Pose pose = Pose::Identity();
   const double a = 0.05 * i;
-  pose.linear() = Eigen::AngleAxisd(0.3 + a, Eigen::Vector3d(1.0, 2.0 + std::sin(a), 3.0).normalized()).toRotationMatrix();
+  pose.linear() =
+      Eigen::AngleAxisd(0.3 + a, Eigen::Vector3d(1.0, 2.0 + std::sin(a), 3.0).normalized()).toRotationMatrix();
   pose.translation() = Eigen::Vector3d(100.0 + i, -50.0 + 0.5 * i, -1000.0 - 0.25 * i);
   return pose;
 }
@@ -184,14 +186,15 @@ IgtlTestServer::IgtlTestServer(std::vector<IgtlStep> script, int start_delay_ms,
   server->CreateServer(0);
   port_ = server->GetServerPort();
   if (start_delay_ms > 0) server->CloseSocket();  // reopened on the same port later
-  thread_ = std::thread([state = state_, port = port_, script = std::move(script), start_delay_ms, linger_ms, server]() mutable {
-    if (start_delay_ms > 0) {
-      std::this_thread::sleep_for(std::chrono::milliseconds(start_delay_ms));
-      server = igtl::ServerSocket::New();
-      server->CreateServer(port);
-    }
-    serve(*state, server, script, linger_ms);
-  });
+  thread_ = std::thread(
+      [state = state_, port = port_, script = std::move(script), start_delay_ms, linger_ms, server]() mutable {
+        if (start_delay_ms > 0) {
+          std::this_thread::sleep_for(std::chrono::milliseconds(start_delay_ms));
+          server = igtl::ServerSocket::New();
+          server->CreateServer(port);
+        }
+        serve(*state, server, script, linger_ms);
+      });
 }
 
 int unusedPort() {

@@ -2,12 +2,12 @@
 // Helpers for the io tests: writing small files, reading a whole source, and
 // checking that an error names the file and line at fault.
 
+#include <gtest/gtest.h>
+
 #include <fstream>
 #include <functional>
 #include <string>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 #include "pivotal/io/error.h"
 #include "pivotal/io/frame_source.h"
@@ -46,11 +46,11 @@ inline std::string inputErrorOf(const std::function<void()>& action) {
 
 /// Expects an InputError whose message starts with `where` ("file:7: ") and
 /// contains `what`.
-#define PIVOTAL_EXPECT_INPUT_ERROR(action, where, what)                              \
-  do {                                                                               \
-    const std::string message_ = ::pivotal::test::inputErrorOf([&] { action; });      \
-    EXPECT_EQ(message_.rfind((where), 0), 0u) << "message: " << message_;             \
-    EXPECT_NE(message_.find((what)), std::string::npos) << "message: " << message_;   \
+#define PIVOTAL_EXPECT_INPUT_ERROR(action, where, what)                             \
+  do {                                                                              \
+    const std::string message_ = ::pivotal::test::inputErrorOf([&] { action; });    \
+    EXPECT_EQ(message_.rfind((where), 0), 0u) << "message: " << message_;           \
+    EXPECT_NE(message_.find((what)), std::string::npos) << "message: " << message_; \
   } while (0)
 
 inline std::size_t countStatus(const std::vector<io::Frame>& frames, std::size_t tool, PoseStatus status) {

@@ -2,11 +2,11 @@
 // Helpers for the calibration tests: matchers that fail on NaN and dense
 // reference solutions.
 
-#include <cmath>
-#include <vector>
+#include <gtest/gtest.h>
 
 #include <Eigen/Dense>
-#include <gtest/gtest.h>
+#include <cmath>
+#include <vector>
 
 #include "pivotal/cal/pivot.h"
 
@@ -17,8 +17,8 @@ namespace pivotal::test {
 inline ::testing::AssertionResult vectorNear(const Eigen::Vector3d& a, const Eigen::Vector3d& b, double tol) {
   const double d = (a - b).norm();
   if (a.allFinite() && b.allFinite() && d <= tol) return ::testing::AssertionSuccess();
-  return ::testing::AssertionFailure() << "|(" << a.transpose() << ") - (" << b.transpose() << ")| = " << d
-                                       << " > " << tol;
+  return ::testing::AssertionFailure() << "|(" << a.transpose() << ") - (" << b.transpose() << ")| = " << d << " > "
+                                       << tol;
 }
 
 /// Dense reference: the stacked system X b = Y solved by column-pivoting QR.

@@ -23,7 +23,8 @@ inline Eigen::Matrix<double, 6, 1> transformError(const Eigen::Matrix4d& est, co
 inline Eigen::Matrix4d matrixOf(const nlohmann::json& rows) {
   Eigen::Matrix4d m;
   for (int r = 0; r < 4; ++r)
-    for (int c = 0; c < 4; ++c) m(r, c) = rows.at(static_cast<std::size_t>(r)).at(static_cast<std::size_t>(c)).get<double>();
+    for (int c = 0; c < 4; ++c)
+      m(r, c) = rows.at(static_cast<std::size_t>(r)).at(static_cast<std::size_t>(c)).get<double>();
   return m;
 }
 

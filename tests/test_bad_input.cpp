@@ -7,19 +7,18 @@
 // Adding rows: append to a section below or add a section function and list
 // it in allRows(). In `args`, {f} is the row's file, {d} the scratch folder
 // and {igtl} the address of a test server that plays `server`.
+#include <gtest/gtest.h>
 #include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <cmath>
-#include <cstdio>
 #include <cstdint>
+#include <cstdio>
 #include <filesystem>
 #include <functional>
 #include <string>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 #include "cli_test_util.h"
 #include "igtl_test_server.h"
@@ -39,8 +38,8 @@ struct BadInput {
   std::string content;  ///< its bytes
   std::string args;     ///< `pivotal` arguments, or @markups / @cloud / @mesh: the reader on {f}
   int exit_code = 2;
-  std::string message;  ///< expected substring of the output
-  std::vector<IgtlStep> server = {};  ///< played by a test server at {igtl}
+  std::string message;                                               ///< expected substring of the output
+  std::vector<IgtlStep> server = {};                                 ///< played by a test server at {igtl}
   std::vector<std::pair<std::string, std::string>> more_files = {};  ///< other files (name, bytes) in {d}
 };
 
@@ -104,8 +103,9 @@ std::string binaryStl(std::uint32_t declared, std::uint32_t present) {
   return s;
 }
 
-const std::string kPlyHead = "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
-                             "property float z\n";
+const std::string kPlyHead =
+    "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+    "property float z\n";
 
 IgtlStep igtlTransform(int i) {
   IgtlStep s;
@@ -133,8 +133,7 @@ std::vector<BadInput> plusRows() {
        plusHeader("1") + plusFrame(0, "2 0 0 1 0 1 0 2 0 0 1 3 0 0 0 1") + "ElementDataFile = LOCAL\n", kRecord, 0,
        "(1 with a pose not OK)"},
       {"PlusMatrixWithFifteenNumbers", "f.igs.mha",
-       plusHeader("1") + plusFrame(0, "1 0 0 1 0 1 0 2 0 0 1 3 0 0 0") + "ElementDataFile = LOCAL\n", kCal, 2,
-       "{f}:6"},
+       plusHeader("1") + plusFrame(0, "1 0 0 1 0 1 0 2 0 0 1 3 0 0 0") + "ElementDataFile = LOCAL\n", kCal, 2, "{f}:6"},
       {"PlusDimSizeClaimsTenToTheTwelveFrames", "d.igs.mha",
        plusHeader("1000000000000") + plusFrame(0, kIdentity) + plusFrame(1, kIdentity) + "ElementDataFile = LOCAL\n",
        kRecord, 0, "wrote 2 frames"},
@@ -151,14 +150,14 @@ std::vector<BadInput> nrrdRows() {
       {"NrrdEmptyFile", "e.seq.nrrd", "", kCal, 2, "{f}"},
       {"NrrdMagicOnly", "m.seq.nrrd", "NRRD0004\n", kCal, 2, "{f}"},
       {"NrrdBadMagic", "b.seq.nrrd", "NRRDxx04\ntype: float\n\n", kCal, 2, "{f}:1"},
-      {"NrrdTruncatedLastLine", "t.seq.nrrd", kNrrdHead + nrrdFrame(0, kIdentity) + "Seq_Frame0001_StylusToTr",
-       kRecord, 0, "wrote 1 frames"},
+      {"NrrdTruncatedLastLine", "t.seq.nrrd", kNrrdHead + nrrdFrame(0, kIdentity) + "Seq_Frame0001_StylusToTr", kRecord,
+       0, "wrote 1 frames"},
       {"NrrdSizesClaimTenToTheTwelveFrames", "d.seq.nrrd",
        "NRRD0004\ntype: unsigned char\ndimension: 3\nsizes: 1 1 1000000000000\nencoding: raw\n" +
            nrrdFrame(0, kIdentity) + nrrdFrame(1, kIdentity) + "\n",
        kRecord, 0, "wrote 2 frames"},
-      {"NrrdNaNInAPose", "n.seq.nrrd", kNrrdHead + nrrdFrame(0, "nan 0 0 1 0 1 0 2 0 0 1 3 0 0 0 1") + "\n", kRecord,
-       0, "(1 with a pose not OK)"},
+      {"NrrdNaNInAPose", "n.seq.nrrd", kNrrdHead + nrrdFrame(0, "nan 0 0 1 0 1 0 2 0 0 1 3 0 0 0 1") + "\n", kRecord, 0,
+       "(1 with a pose not OK)"},
       {"NrrdBinaryFileGivenAsText", "x.seq.nrrd", "NRRD0004\n" + binaryJunk(2048), kCal, 2, "{f}"},
   };
 }
@@ -172,8 +171,8 @@ std::vector<BadInput> ndiRows() {
        "record {f} -o {d}/r.igs.mha", 0, "wrote 1 frames"},
       {"NdiZeroLengthQuaternion", "z.csv", kNdiHeader + ndiRow(1, "0,0,0,0,10.00,20.00,-1500.00"),
        "record {f} -o {d}/r.igs.mha", 0, "(1 with a pose not OK)"},
-      {"NdiNaNPosition", "n.csv", kNdiHeader + ndiRow(1, "1.0,0,0,0,nan,20.00,-1500.00"),
-       "record {f} -o {d}/r.igs.mha", 0, "(1 with a pose not OK)"},
+      {"NdiNaNPosition", "n.csv", kNdiHeader + ndiRow(1, "1.0,0,0,0,nan,20.00,-1500.00"), "record {f} -o {d}/r.igs.mha",
+       0, "(1 with a pose not OK)"},
       {"NdiToolCountDisagreesWithTheRow", "c.csv", kNdiHeader + "3," + ndiRow(1, ok).substr(2),
        "record {f} -o {d}/r.igs.mha", 2, "{f}:2"},
       {"NdiBinaryFileGivenAsText", "b.csv", binaryJunk(3000), "calibrate {f} --format ndi -o {d}/t.json", 2, "{f}"},
@@ -187,14 +186,13 @@ std::vector<BadInput> tableRows() {
       {"TableEmptyFile", "e.txt", "", kTable, 2, "{f}"},
       {"TableHeaderOnly", "h.txt", "x y z qw qx qy qz\n", kTable, 2, "{f}:1: 'x' is not a number"},
       {"TableTruncatedLastLine", "t.txt", "1 2 3 1 0 0 0\n4 5 6 1 0",
-       "record {f} --format table --columns x,y,z,qw,qx,qy,qz -o {d}/r.igs.mha", 0,
-       "{f}:2: the last line was cut off"},
+       "record {f} --format table --columns x,y,z,qw,qx,qy,qz -o {d}/r.igs.mha", 0, "{f}:2: the last line was cut off"},
       {"TableShortLineInTheMiddle", "m.txt", "1 2 3 1 0 0 0\n4 5 6 1 0\n7 8 9 1 0 0 0\n", kTable, 2,
        "{f}:2: expected 7 numbers"},
-      {"TableNaN", "n.txt", "1 2 nan 1 0 0 0\n", "record {f} --format table --columns x,y,z,qw,qx,qy,qz -o {d}/r.igs.mha",
-       0, "(1 with a pose not OK)"},
-      {"TableInf", "i.txt", "1 2 inf 1 0 0 0\n", "record {f} --format table --columns x,y,z,qw,qx,qy,qz -o {d}/r.igs.mha",
-       0, "(1 with a pose not OK)"},
+      {"TableNaN", "n.txt", "1 2 nan 1 0 0 0\n",
+       "record {f} --format table --columns x,y,z,qw,qx,qy,qz -o {d}/r.igs.mha", 0, "(1 with a pose not OK)"},
+      {"TableInf", "i.txt", "1 2 inf 1 0 0 0\n",
+       "record {f} --format table --columns x,y,z,qw,qx,qy,qz -o {d}/r.igs.mha", 0, "(1 with a pose not OK)"},
       {"TableZeroLengthQuaternion", "z.txt", "1 2 3 0 0 0 0\n",
        "record {f} --format table --columns x,y,z,qw,qx,qy,qz -o {d}/r.igs.mha", 0, "(1 with a pose not OK)"},
       {"TableNonOrthonormalMatrix", "o.txt", "1 2 3 2 0 0 0 1 0 0 0 1\n",
@@ -214,8 +212,8 @@ std::vector<BadInput> matrixRows() {
       {"MatrixTruncatedMatrix", "t.mat", "1 0 0 1\n0 1 0 2\n0 0 1 3\n0 0 0", kMatrix, 2, "{f}:4"},
       {"MatrixNonOrthonormal", "o.mat", "3 0 0 1\n0 1 0 2\n0 0 1 3\n0 0 0 1\n",
        "record {f} --format matrix -o {d}/r.igs.mha", 0, "(1 with a pose not OK)"},
-      {"MatrixNaN", "n.mat", "nan 0 0 1\n0 1 0 2\n0 0 1 3\n0 0 0 1\n", "record {f} --format matrix -o {d}/r.igs.mha",
-       0, "(1 with a pose not OK)"},
+      {"MatrixNaN", "n.mat", "nan 0 0 1\n0 1 0 2\n0 0 1 3\n0 0 0 1\n", "record {f} --format matrix -o {d}/r.igs.mha", 0,
+       "(1 with a pose not OK)"},
       {"MatrixBinaryFileGivenAsText", "b.mat", binaryJunk(1024), kMatrix, 2, "{f}"},
   };
 }
@@ -252,17 +250,20 @@ std::vector<BadInput> meshRows() {
       {"MeshAsciiStlTruncated", "t.stl", "solid x\n" + tri.substr(0, 50), kMeshSim, 2, "{f}"},
       {"MeshStlNaNVertex", "n.stl", "solid x\n" + stlTriangle("0 0 0", "nan 0 0", "0 10 0") + "endsolid x\n", kMeshSim,
        2, "{f}:5"},
-      {"MeshWithNoTriangles", "none.ply", kPlyHead + "element face 0\nproperty list uchar int vertex_indices\n"
-                                                     "end_header\n0 0 0\n1 0 0\n0 1 0\n",
+      {"MeshWithNoTriangles", "none.ply",
+       kPlyHead + "element face 0\nproperty list uchar int vertex_indices\n"
+                  "end_header\n0 0 0\n1 0 0\n0 1 0\n",
        kMeshSim, 2, "{f}"},
       {"MeshOnlyDegenerateTriangles", "deg.stl",
        "solid x\n" + stlTriangle("0 0 0", "1 1 1", "2 2 2") + stlTriangle("0 0 0", "0 0 0", "5 0 0") + "endsolid x\n",
        kMeshSim, 2, "{f}"},
-      {"MeshPlyFaceIndexOutOfRange", "r.ply", kPlyHead + "element face 1\nproperty list uchar int vertex_indices\n"
-                                                      "end_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 7\n",
+      {"MeshPlyFaceIndexOutOfRange", "r.ply",
+       kPlyHead + "element face 1\nproperty list uchar int vertex_indices\n"
+                  "end_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 7\n",
        kMeshSim, 2, "{f}"},
-      {"MeshPlyMalformedListProperty", "l.ply", kPlyHead + "element face 1\nproperty list uchar\n"
-                                                        "end_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n",
+      {"MeshPlyMalformedListProperty", "l.ply",
+       kPlyHead + "element face 1\nproperty list uchar\n"
+                  "end_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n",
        kMeshSim, 2, "{f}"},
       {"MeshObjFaceIndexOutOfRange", "r.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n", kMeshSim, 2, "{f}"},
       {"MeshVtkBinaryJunk", "b.vtk", "# vtk DataFile Version 3.0\nx\nBINARY\n" + binaryJunk(800), kMeshSim, 2, "{f}"},
@@ -295,11 +296,12 @@ std::vector<BadInput> libraryRows() {
        "@markups", 2, "{f}:2"},
       {"CloudEmptyPcd", "e.pcd", "", "@cloud", 2, "{f}"},
       {"CloudPcdHeaderOnly", "h.pcd",
-       "VERSION .7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 1\nHEIGHT 1\nPOINTS 1\nDATA ascii\n", "@cloud",
-       2, "{f}"},
+       "VERSION .7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 1\nHEIGHT 1\nPOINTS 1\nDATA ascii\n",
+       "@cloud", 2, "{f}"},
       {"CloudPcdClaimsABillionPoints", "c.pcd",
        "VERSION .7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 1000000000\nHEIGHT 1\n"
-       "POINTS 1000000000\nDATA binary\n" + std::string(24, '\0'),
+       "POINTS 1000000000\nDATA binary\n" +
+           std::string(24, '\0'),
        "@cloud", 2, "{f}"},
       {"CloudPlyWithoutXyz", "n.ply", "ply\nformat ascii 1.0\nelement vertex 1\nproperty float a\nend_header\n1\n",
        "@cloud", 2, "{f}"},
@@ -344,7 +346,8 @@ std::vector<BadInput> igtlRows() {
       {"IgtlBadCrc", "", "", rec, 0, "bad CRC 1", with_crc},
       {"IgtlNoServer", "", "", "record igtl://127.0.0.1:1 --tool Stylus --connect-timeout 0.2 -o {d}/r.igs.mha", 2,
        "igtl://127.0.0.1:1: no OpenIGTLink server answers"},
-      {"IgtlMalformedAddress", "", "", "record igtl://host:99999 --tool Stylus -o {d}/r.igs.mha", 2, "igtl://host:99999"},
+      {"IgtlMalformedAddress", "", "", "record igtl://host:99999 --tool Stylus -o {d}/r.igs.mha", 2,
+       "igtl://host:99999"},
   };
 }
 
@@ -359,8 +362,8 @@ std::vector<BadInput> registrationRows() {
       {"RegisterCsvTooFewFields", "f.csv", "A,0,0\n", reg, 2, "{f}:1: expected 4 fields"},
       {"RegisterMrkJsonUnknownSpace", "s.mrk.json", R"({"markups": [{"coordinateSystem": "XYZ"}]})", reg, 2,
        "{f}: /markups/0/coordinateSystem"},
-      {"RegisterLandmarkJsonBadPosition", "p.json", R"({"landmarks": [{"label": "A", "position_mm": [1, 2]}]})", reg,
-       2, "{f}: /landmarks/0/position_mm"},
+      {"RegisterLandmarkJsonBadPosition", "p.json", R"({"landmarks": [{"label": "A", "position_mm": [1, 2]}]})", reg, 2,
+       "{f}: /landmarks/0/position_mm"},
       {"RegisterInitNotRigid", "i.txt", "2 0 0 1\n0 1 0 2\n0 0 1 3\n0 0 0 1\n",
        "register --landmarks {d}/none.csv --model-landmarks {d}/none.csv --init {f} -o {d}/r.json", 2,
        "{f}:1: not a rigid transform"},
@@ -377,9 +380,7 @@ std::vector<BadInput> registrationRows() {
 // `pivotal validate` / `pivotal run` configs: {f} is the config.
 std::vector<BadInput> configRows() {
   const std::string tool = R"("tool": {"name": "Stylus", "tool_file": "tool.json"})";
-  const auto study = [&](const std::string& session) {
-    return "{" + tool + R"(, "sessions": [)" + session + "]}";
-  };
+  const auto study = [&](const std::string& session) { return "{" + tool + R"(, "sessions": [)" + session + "]}"; };
   const std::string sweep = R"({"name": "s", "mode": "sweep", "source": "s.igs.mha")";
   const std::string lm = R"({"name": "l", "mode": "landmarks", "source": "l.igs.mha")";
   const std::string tiny = "solid x\n" + stlTriangle("0 0 0", "0.2 0 0", "0 0.2 0") + "endsolid x\n";
@@ -412,10 +413,22 @@ std::vector<BadInput> configRows() {
        "/sessions/1/name: a second session named \"s\""},
       {"ConfigDuplicateLabels", "c.json", study(lm + R"(, "landmarks": {"labels": ["A", "B", "A"]}})"),
        "validate --no-inputs {f}", 2, "label 'A' is given twice"},
-      {"ConfigMeshInMetres", "c.json", study(sweep + R"(, "mesh": "tiny.stl"})"), "validate {f}", 2,
-       "/sessions/0/mesh: less than 1 mm across in mm: probably in metres", {}, {{"tiny.stl", tiny}}},
-      {"RunMeshInMetres", "c.json", study(sweep + R"(, "mesh": "tiny.stl"})"), "run {f} --out {d}/out", 2,
-       "/sessions/0/mesh: less than 1 mm across in mm: probably in metres", {}, {{"tiny.stl", tiny}}},
+      {"ConfigMeshInMetres",
+       "c.json",
+       study(sweep + R"(, "mesh": "tiny.stl"})"),
+       "validate {f}",
+       2,
+       "/sessions/0/mesh: less than 1 mm across in mm: probably in metres",
+       {},
+       {{"tiny.stl", tiny}}},
+      {"RunMeshInMetres",
+       "c.json",
+       study(sweep + R"(, "mesh": "tiny.stl"})"),
+       "run {f} --out {d}/out",
+       2,
+       "/sessions/0/mesh: less than 1 mm across in mm: probably in metres",
+       {},
+       {{"tiny.stl", tiny}}},
   };
 }
 
@@ -424,8 +437,8 @@ std::vector<BadInput> configRows() {
 std::vector<BadInput> usageRows() {
   const std::string rec = plusHeader("1") + plusFrame(0, kIdentity) + "ElementDataFile = LOCAL\n";
   return {
-      {"UsageCalibrateUnknownOptionSuggestsTheClosest", "r.igs.mha", rec,
-       "calibrate {f} -o {d}/t.json --thresold-mm 3", 2, "did you mean '--threshold-mm' for '--thresold-mm'"},
+      {"UsageCalibrateUnknownOptionSuggestsTheClosest", "r.igs.mha", rec, "calibrate {f} -o {d}/t.json --thresold-mm 3",
+       2, "did you mean '--threshold-mm' for '--thresold-mm'"},
       {"UsageCalibrateNotANumber", "r.igs.mha", rec, "calibrate {f} -o {d}/t.json --seed abc", 2,
        "Could not convert: --seed = abc"},
       {"UsageCalibrateMethodNotAllowed", "r.igs.mha", rec, "calibrate {f} -o {d}/t.json --method fast", 2,
@@ -456,8 +469,7 @@ std::vector<BadInput> usageRows() {
 std::vector<BadInput> allRows() {
   std::vector<BadInput> all;
   for (const auto& section : {plusRows(), nrrdRows(), ndiRows(), tableRows(), matrixRows(), toolFileRows(), meshRows(),
-                              libraryRows(), cliRows(), igtlRows(), registrationRows(), configRows(),
-                              usageRows()})
+                              libraryRows(), cliRows(), igtlRows(), registrationRows(), configRows(), usageRows()})
     all.insert(all.end(), section.begin(), section.end());
   return all;
 }
@@ -473,10 +485,14 @@ std::string replaceAll(std::string s, const std::string& key, const std::string&
 // What a library row's reader says: "" when it accepted the file.
 std::string libraryError(const std::string& kind, const std::string& path) {
   try {
-    if (kind == "@markups") (void)io::readMarkups(path);
-    else if (kind == "@cloud") (void)io::readCloud(path);
-    else if (kind == "@mesh") (void)io::readMesh(path);
-    else return "unknown library row " + kind;
+    if (kind == "@markups")
+      (void)io::readMarkups(path);
+    else if (kind == "@cloud")
+      (void)io::readCloud(path);
+    else if (kind == "@mesh")
+      (void)io::readMesh(path);
+    else
+      return "unknown library row " + kind;
   } catch (const io::InputError& e) {
     return std::string("InputError: ") + e.what();
   }
@@ -590,7 +606,8 @@ TEST(BadInputMemory, ClaimedSizesDoNotGrowMemory) {
   };
   // Baselines: the same commands and reader on small valid inputs.
   const std::string small_plus = dir.file("small.igs.mha");
-  writeFile(small_plus, plusHeader("2") + plusFrame(0, kIdentity) + plusFrame(1, kIdentity) + "ElementDataFile = LOCAL\n");
+  writeFile(small_plus,
+            plusHeader("2") + plusFrame(0, kIdentity) + plusFrame(1, kIdentity) + "ElementDataFile = LOCAL\n");
   const std::string small_mesh = dir.file("small.stl");
   writeFile(small_mesh, binaryStl(2, 2));
   const long base_record = cli("record " + small_plus + " -o " + d + "/base.igs.mha");

@@ -1,14 +1,14 @@
 // `pivotal run` as a lab runs it: the demo against its truth, parallel runs
 // identical to serial ones, skip-unchanged and --force, --shard, a failing
 // subject beside a good one, and an interrupted run that a re-run finishes.
-#include <filesystem>
-#include <fstream>
-#include <regex>
-#include <sstream>
+#include <gtest/gtest.h>
 
 #include <Eigen/Core>
-#include <gtest/gtest.h>
+#include <filesystem>
+#include <fstream>
 #include <nlohmann/json.hpp>
+#include <regex>
+#include <sstream>
 
 #include "cli_test_util.h"
 #include "test_util.h"
@@ -35,20 +35,20 @@ std::string writeStudy(const test::TempDir& dir, int n, const json& tool_extra =
   j["output"] = "out";
   j["tool"] = {{"name", "Stylus"},
                {"calibration",
-                {{"source", testdata("pivot_demo.igs.mha")}, {"tip_radius_mm", 1.5},
+                {{"source", testdata("pivot_demo.igs.mha")},
+                 {"tip_radius_mm", 1.5},
                  {"truth", testdata("pivot_demo.truth.json")}}}};
   j["reference"] = "Reference";
   j["subjects"] = json::array();
   for (int i = 1; i <= n; ++i) {
     json s;
     s["name"] = "s" + std::to_string(i);
-    s["sessions"] = json::array(
-        {{{"name", "landmarks"},
-          {"mode", "landmarks"},
-          {"source", testdata("landmarks_demo.igs.mha")},
-          {"landmarks", {{"labels", {"P1", "P2", "P3", "P4", "P5", "P6"}}}},
-          {"truth", testdata("landmarks_demo.truth.json")}},
-         {{"name", "sweep"}, {"mode", "sweep"}, {"source", testdata("sweep_demo.igs.mha")}}});
+    s["sessions"] = json::array({{{"name", "landmarks"},
+                                  {"mode", "landmarks"},
+                                  {"source", testdata("landmarks_demo.igs.mha")},
+                                  {"landmarks", {{"labels", {"P1", "P2", "P3", "P4", "P5", "P6"}}}},
+                                  {"truth", testdata("landmarks_demo.truth.json")}},
+                                 {{"name", "sweep"}, {"mode", "sweep"}, {"source", testdata("sweep_demo.igs.mha")}}});
     if (i == 2 && !tool_extra.empty()) s["tool"] = tool_extra;
     j["subjects"].push_back(s);
   }
@@ -82,7 +82,8 @@ std::string numericContent(const fs::path& file, const fs::path& root) {
 TEST(BatchRun, DemoReproducesItsTruth) {
   test::TempDir dir;
   const fs::path out = dir.path() / "demo";
-  const test::CliRun r = test::runPivotal("run " + std::string(PIVOTAL_SOURCE_DIR) + "/configs/demo.json --out " + out.string());
+  const test::CliRun r =
+      test::runPivotal("run " + std::string(PIVOTAL_SOURCE_DIR) + "/configs/demo.json --out " + out.string());
   ASSERT_EQ(r.code, 0) << r.output;
   EXPECT_NE(r.output.find("report: " + out.string() + "/index.html"), std::string::npos) << r.output;
   const json truth = test::readJsonFile((out / "phantom/truth.json").string());

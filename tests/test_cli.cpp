@@ -1,12 +1,11 @@
 // The `pivotal` binary as a user runs it: exit codes, outputs, messages.
+#include <gtest/gtest.h>
 #include <sys/wait.h>
 
 #include <cstdio>
 #include <fstream>
-#include <sstream>
-
-#include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
+#include <sstream>
 
 #include "cli_test_util.h"
 #include "test_util.h"
@@ -34,15 +33,15 @@ class Cli : public ::testing::Test {
 TEST_F(Cli, SimulateThenCalibrateRecoversTheTruth) {
   const std::string rec = simulate("demo", "--samples 400 --outlier-fraction 0.1 --seed 3");
   const CliRun r = pivotal("calibrate " + rec + " --tool Stylus -o " + dir.file("tool.json") + " -o " +
-                        dir.file("stylus.xml") + " --report " + dir.file("report.json"));
+                           dir.file("stylus.xml") + " --report " + dir.file("report.json"));
   ASSERT_EQ(r.code, 0) << r.output;
   EXPECT_NE(r.output.find("PASSED"), std::string::npos) << r.output;
   const auto tool = readJson(dir.file("tool.json"));
   const auto truth = readJson(dir.file("demo.truth.json"));
-  for (const char* key : {"tool", "method", "tip_offset_mm", "pivot_point_mm", "tip_offset_sd_mm", "pivot_point_sd_mm",
-                          "rms_error_mm", "mean_error_mm", "max_error_mm", "samples_total", "samples_used",
-                          "samples_rejected", "rotation_span_deg", "coverage_deg", "condition_number",
-                          "tip_radius_mm", "warnings"})
+  for (const char* key :
+       {"tool", "method", "tip_offset_mm", "pivot_point_mm", "tip_offset_sd_mm", "pivot_point_sd_mm", "rms_error_mm",
+        "mean_error_mm", "max_error_mm", "samples_total", "samples_used", "samples_rejected", "rotation_span_deg",
+        "coverage_deg", "condition_number", "tip_radius_mm", "warnings"})
     EXPECT_TRUE(tool.contains(key)) << key;
   EXPECT_EQ(tool["tool"], "Stylus");
   EXPECT_EQ(tool["method"], "robust");
@@ -68,7 +67,7 @@ TEST_F(Cli, SimulateThenCalibrateRecoversTheTruth) {
 TEST_F(Cli, FailedGateExitsOneAndStillWritesTheReport) {
   const std::string rec = simulate("bad", "--outlier-fraction 0.3");
   const CliRun r = pivotal("calibrate " + rec + " --method lsq -o " + dir.file("tool.json") + " --report " +
-                        dir.file("report.json"));
+                           dir.file("report.json"));
   EXPECT_EQ(r.code, 1) << r.output;
   EXPECT_NE(r.output.find("FAILED: RMS error"), std::string::npos) << r.output;
   EXPECT_TRUE(exists(dir.file("report.json")));
@@ -77,7 +76,8 @@ TEST_F(Cli, FailedGateExitsOneAndStillWritesTheReport) {
 
 TEST_F(Cli, RefusalWritesNoToolFile) {
   const std::string rec = simulate("axis", "--motion one-axis");
-  const CliRun r = pivotal("calibrate " + rec + " -o " + dir.file("tool.json") + " --report " + dir.file("report.json"));
+  const CliRun r =
+      pivotal("calibrate " + rec + " -o " + dir.file("tool.json") + " --report " + dir.file("report.json"));
   EXPECT_EQ(r.code, 1) << r.output;
   EXPECT_NE(r.output.find("one axis only"), std::string::npos) << r.output;
   EXPECT_FALSE(exists(dir.file("tool.json")));

@@ -1,16 +1,16 @@
 // The digitizing stage on synthetic sessions with ground truth: landmarks,
 // rests, uncertainty, moving references, time offsets, triggers, sweeps.
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <iostream>
 #include <random>
 
-#include <gtest/gtest.h>
-
 #include "digitize_test_util.h"
 #include "io_test_util.h"
+#include "pivotal/digitize/digitize.h"
 #include "pivotal/io/open_source.h"
 #include "pivotal/io/table_reader.h"
-#include "pivotal/digitize/digitize.h"
 #include "test_util.h"
 
 namespace pivotal {
@@ -191,8 +191,8 @@ TEST(DigitizeLandmarks, UncertaintyIsHonestOverSeeds) {
   cov_p << 0.04, 0.01, 0.0, 0.01, 0.09, -0.02, 0.0, -0.02, 0.25;  // mm², sd 0.2–0.5 mm
   const Nees with_p = landmarkNees(cov_p, trials);
   ASSERT_EQ(with_p.found, trials);
-  std::cout << "landmark NEES over " << trials << " seeds: " << with_p.total << " (expected 3); random part only: "
-            << with_p.random_only << "\n";
+  std::cout << "landmark NEES over " << trials << " seeds: " << with_p.total
+            << " (expected 3); random part only: " << with_p.random_only << "\n";
   EXPECT_NEAR(with_p.total, 3.0, band);
   EXPECT_GT(with_p.random_only, 6.0);
   const Nees exact_p = landmarkNees(Eigen::Matrix3d::Zero(), trials);
@@ -349,7 +349,7 @@ TEST(DigitizeSweep, PointsOnThePlaneSpacingObeyedPauseSuppressed) {
     const auto& q = r.points[i];
     ASSERT_TRUE(q.position_mm.allFinite());
     EXPECT_LT(std::abs(q.position_mm.z()), 5 * 0.05) << i;  // on the plane within noise
-    EXPECT_LT(q.position_mm.x(), 45.0);                      // nothing from the fast jump
+    EXPECT_LT(q.position_mm.x(), 45.0);                     // nothing from the fast jump
     if (i > 0) {
       EXPECT_GE((q.position_mm - r.points[i - 1].position_mm).norm(), s.min_spacing_mm);
       EXPECT_GT(q.frame, r.points[i - 1].frame);

@@ -1,20 +1,19 @@
 // `pivotal digitize` as a user runs it, on the real PLUS recordings and on a
 // simulated pivot calibration: outputs, exit codes, counts.
+#include <gtest/gtest.h>
 #include <sys/wait.h>
 
 #include <cmath>
 #include <cstdio>
 #include <fstream>
-
-#include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "cli_test_util.h"
 #include "io_test_util.h"
+#include "pivotal/digitize/digitize_run.h"
 #include "pivotal/io/cloud_io.h"
 #include "pivotal/io/markups_io.h"
 #include "pivotal/io/open_source.h"
-#include "pivotal/digitize/digitize_run.h"
-#include "cli_test_util.h"
 #include "test_util.h"
 
 namespace pivotal {
@@ -95,13 +94,14 @@ TEST_F(DigitizeCli, RealPlusRecordingsWithReference) {
 
 TEST_F(DigitizeCli, WritesEveryOutputAndExitCodes) {
   PIVOTAL_REQUIRE_SHARED("plus/WaterTankBottomTranslationTrackerBuffer-trimmed.igs.mha");
-  const std::string rec = (test::sharedData() / "plus/WaterTankBottomTranslationTrackerBuffer-trimmed.igs.mha").string();
+  const std::string rec =
+      (test::sharedData() / "plus/WaterTankBottomTranslationTrackerBuffer-trimmed.igs.mha").string();
   const std::string tool = toolFile();
   const std::string common = rec + " --tool-file " + tool + " --tool Stylus --reference Reference ";
   // Landmarks from frame ranges, in every landmark format.
   CliRun r = pivotalCli("digitize " + common + "--mode landmarks --frame-ranges 0:99,400:499 --labels A,B -o " +
-                        dir.file("l.mrk.json") + " -o " + dir.file("l.fcsv") + " -o " + dir.file("l.json") +
-                        " -o " + dir.file("l.pcd") + " --report " + dir.file("r.json"));
+                        dir.file("l.mrk.json") + " -o " + dir.file("l.fcsv") + " -o " + dir.file("l.json") + " -o " +
+                        dir.file("l.pcd") + " --report " + dir.file("r.json"));
   ASSERT_EQ(r.code, 0) << r.output;
   const auto j = readJson(dir.file("l.json"));
   EXPECT_EQ(j["frame"], "Reference");
@@ -117,8 +117,8 @@ TEST_F(DigitizeCli, WritesEveryOutputAndExitCodes) {
     ASSERT_EQ(m.points.size(), 2u) << f;
     EXPECT_EQ(m.points[1].label, "B");
     for (int a = 0; a < 3; ++a)
-      EXPECT_NEAR(m.points[1].position_mm[a], j["landmarks"][1]["position_mm"][static_cast<std::size_t>(a)].get<double>(),
-                  1e-6)
+      EXPECT_NEAR(m.points[1].position_mm[a],
+                  j["landmarks"][1]["position_mm"][static_cast<std::size_t>(a)].get<double>(), 1e-6)
           << f;
     if (std::string(f) != "l.json") {
       EXPECT_EQ(m.space, "RAS") << f;

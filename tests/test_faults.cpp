@@ -1,11 +1,11 @@
 // Write failures (a full disk, injected with PIVOTAL_TEST_FAIL_WRITES_AFTER):
 // a clear error naming the file, and no partial file that looks complete,
 // from the library and from the CLI.
+#include <gtest/gtest.h>
+
 #include <cstdlib>
 #include <filesystem>
 #include <string>
-
-#include <gtest/gtest.h>
 
 #include "cli_test_util.h"
 #include "io_test_util.h"
@@ -99,7 +99,8 @@ TEST(WriteFaults, RegisterOnAFullDiskExitsTwoWithoutOutput) {
 std::string withoutDimSize(std::string text) {
   const std::string key = "DimSize = 0 0 ";
   const auto at = text.find(key);
-  if (at != std::string::npos) text.replace(at + key.size(), std::min<std::size_t>(20, text.size() - at - key.size()), "");
+  if (at != std::string::npos)
+    text.replace(at + key.size(), std::min<std::size_t>(20, text.size() - at - key.size()), "");
   return text;
 }
 
@@ -129,7 +130,8 @@ TEST(WriteFaults, RecordOnAFullDiskKeepsWhatReachedTheDiskAsAPartialFile) {
   for (const long limit : {200L, 5000L, 33333L}) {
     SCOPED_TRACE(limit);
     const std::string out = dir.file("r" + std::to_string(limit) + ".igs.mha");
-    const CliRun r = runPivotal("record " + source + " -q -o " + out, "PIVOTAL_TEST_FAIL_WRITES_AFTER=" + std::to_string(limit));
+    const CliRun r =
+        runPivotal("record " + source + " -q -o " + out, "PIVOTAL_TEST_FAIL_WRITES_AFTER=" + std::to_string(limit));
     EXPECT_EQ(r.code, 2) << r.output;
     EXPECT_NE(r.output.find("No space left on device"), std::string::npos) << r.output;
     EXPECT_FALSE(std::filesystem::exists(out)) << r.output;

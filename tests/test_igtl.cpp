@@ -1,10 +1,10 @@
 // The live OpenIGTLink source against a real server (tests/igtl_test_server.h)
 // on 127.0.0.1: exact frames, reconnection, malformed messages, idle servers,
 // late servers, pairing of two tools, TDATA and QTDATA.
+#include <gtest/gtest.h>
+
 #include <atomic>
 #include <thread>
-
-#include <gtest/gtest.h>
 
 #include "igtl_test_server.h"
 #include "io_test_util.h"
@@ -196,7 +196,7 @@ TEST(IgtlSource, NoServerIsAnInputErrorNamingTheAddress) {
 
 TEST(IgtlSource, PairsTwoToolsByTimestampAndMarksStaleOnes) {
   std::vector<IgtlStep> script;
-  script.push_back(transform(0));                       // no reference seen yet: missing
+  script.push_back(transform(0));                        // no reference seen yet: missing
   script.push_back(transform(1, "ReferenceToTracker"));  // t = 1000.01
   script.push_back(transform(2));                        // 10 ms after the reference: paired
   script.push_back(transform(30));                       // 290 ms after: stale
@@ -239,8 +239,10 @@ TEST(IgtlSource, ReadsQtdataWithTheScalarLastAndToolsLeftOut) {
   const auto frames = readAll(source);
   expectSequence(frames, range(0, 6));
   for (int i = 0; i < 6; ++i) {
-    if (i == 3) EXPECT_EQ(frames[3].tools[1].status, PoseStatus::kInvalid);
-    else expectPose(frames[static_cast<std::size_t>(i)].tools[1], testPose(100 + i), "reference");
+    if (i == 3)
+      EXPECT_EQ(frames[3].tools[1].status, PoseStatus::kInvalid);
+    else
+      expectPose(frames[static_cast<std::size_t>(i)].tools[1], testPose(100 + i), "reference");
   }
 }
 

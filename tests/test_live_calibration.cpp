@@ -1,21 +1,18 @@
 // Live calibration end to end: the test server streams a simulated pivot
 // (known truth) over OpenIGTLink on 127.0.0.1; the calibration must stop by
 // itself on its targets and recover the truth within its reported uncertainty.
+#include <fcntl.h>
+#include <gtest/gtest.h>
 #include <signal.h>
 #include <spawn.h>
 #include <sys/wait.h>
 
 #include <chrono>
-#include <thread>
-
 #include <cstdio>
 #include <fstream>
-#include <sstream>
-
-#include <fcntl.h>
-
-#include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
+#include <sstream>
+#include <thread>
 
 #include "cli_test_util.h"
 #include "igtl_test_server.h"
@@ -111,9 +108,9 @@ TEST(LiveCalibration, CliWritesTheToolFileAndExitsZero) {
   IgtlTestServer server(pivotScript(sim), 0, 1000);
   TempDir dir;
   const test::CliRun run = test::runPivotal("calibrate " + server.address() +
-                                             " --tool Stylus --target-samples 50 --target-coverage-deg 40"
-                                             " --target-rms-mm 0.6 --time-limit 20 --idle-timeout 2 -o " +
-                                             dir.file("tool.json") + " --record " + dir.file("rec.igs.mha"));
+                                            " --tool Stylus --target-samples 50 --target-coverage-deg 40"
+                                            " --target-rms-mm 0.6 --time-limit 20 --idle-timeout 2 -o " +
+                                            dir.file("tool.json") + " --record " + dir.file("rec.igs.mha"));
   ASSERT_EQ(run.signal, 0) << run.output;
   EXPECT_EQ(run.code, 0) << run.output;
   EXPECT_NE(run.output.find("targets met"), std::string::npos) << run.output;
@@ -143,10 +140,10 @@ InterruptedRun interrupt(int signal, const std::vector<std::string>& env = {}) {
   for (std::size_t i = 0; i < script.size(); ++i) script[i].at_us = 5000 * static_cast<std::int64_t>(i);
   IgtlTestServer server(script, 0, 0);
   TempDir dir;
-  const pid_t pid = spawnPivotal({"calibrate", server.address(), "--tool", "Stylus", "--target-samples", "100000",
-                                  "--time-limit", "30", "-o", dir.file("tool.json"), "--record",
-                                  dir.file("rec.igs.mha")},
-                                 dir.file("log.txt"), env);
+  const pid_t pid =
+      spawnPivotal({"calibrate", server.address(), "--tool", "Stylus", "--target-samples", "100000", "--time-limit",
+                    "30", "-o", dir.file("tool.json"), "--record", dir.file("rec.igs.mha")},
+                   dir.file("log.txt"), env);
   InterruptedRun r;
   if (pid <= 0) return r;
   if (signal != 0) {
@@ -192,11 +189,10 @@ TEST(LiveCalibration, SecondCtrlCAbortsWith130AfterWritingWhatItHas) {
 
 TEST(LiveCalibration, LiveOptionsAreRefusedForFiles) {
   const test::CliRun run = test::runPivotal("calibrate " + std::string(PIVOTAL_SOURCE_DIR) +
-                                             "/testdata/pivot_demo.igs.mha --tool Stylus --target-samples 5"
-                                             " -o /nonexistent/t.json");
+                                            "/testdata/pivot_demo.igs.mha --tool Stylus --target-samples 5"
+                                            " -o /nonexistent/t.json");
   EXPECT_EQ(run.code, 2) << run.output;
-  EXPECT_NE(run.output.find("--target-samples applies to a live igtl:// source only"), std::string::npos)
-      << run.output;
+  EXPECT_NE(run.output.find("--target-samples applies to a live igtl:// source only"), std::string::npos) << run.output;
 }
 
 }  // namespace

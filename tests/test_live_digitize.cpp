@@ -2,11 +2,11 @@
 // the points on disk, outputs are rewritten as the capture goes (complete
 // whenever they exist), and a lost server or a Ctrl-C keeps what was captured
 // with the exit code DESIGN.md gives.
-#include <filesystem>
-#include <thread>
-
 #include <gtest/gtest.h>
+
+#include <filesystem>
 #include <nlohmann/json.hpp>
+#include <thread>
 
 #include "cli_test_util.h"
 #include "igtl_test_server.h"
@@ -167,11 +167,10 @@ struct Interrupted {
 Interrupted interruptAt100(const std::string& signals) {
   TempDir dir;
   IgtlTestServer server(stroke(400, 5000), 0, 0);
-  const pid_t pid = spawnPivotal({"digitize", server.address(), "--tool", "Stylus", "--tool-file", toolJson(dir),
-                                  "--mode", "sweep", "--connect-timeout", "5", "-o", dir.file("s.pcd"), "--report",
-                                  dir.file("report.json")},
-                                 dir.file("log.txt"),
-                                 {"PIVOTAL_TEST_RAISE_AFTER_FRAMES=100", "PIVOTAL_TEST_RAISE=" + signals});
+  const pid_t pid =
+      spawnPivotal({"digitize", server.address(), "--tool", "Stylus", "--tool-file", toolJson(dir), "--mode", "sweep",
+                    "--connect-timeout", "5", "-o", dir.file("s.pcd"), "--report", dir.file("report.json")},
+                   dir.file("log.txt"), {"PIVOTAL_TEST_RAISE_AFTER_FRAMES=100", "PIVOTAL_TEST_RAISE=" + signals});
   Interrupted r;
   if (pid <= 0) return r;
   r.code = waitExit(pid, 20.0);

@@ -110,7 +110,8 @@ TEST(Markups, LandmarkJsonErrorsNameThePointer) {
       {"label": "A", "position_mm": [1, 2, 3]}, {"label": "B", "position_mm": [1, 2]}]})");
   PIVOTAL_EXPECT_INPUT_ERROR(io::readMarkups(dir.file("l.json")), dir.file("l.json") + ": ",
                              "/landmarks/1/position_mm");
-  test::writeFile(dir.file("k.json"), R"({"frame": "Reference", "landmarks": [{"label": "A", "position_mm": [1, 2, 3]}]})");
+  test::writeFile(dir.file("k.json"),
+                  R"({"frame": "Reference", "landmarks": [{"label": "A", "position_mm": [1, 2, 3]}]})");
   const auto s = io::readMarkups(dir.file("k.json"));
   EXPECT_EQ(s.frame, "Reference");
   EXPECT_EQ(s.space, "");

@@ -1,9 +1,9 @@
 // 4x4 matrix text: one file of consecutive matrices, or a folder of files with
 // one matrix each (FORMATS.md, "4×4 matrix text").
 
-#include <filesystem>
-
 #include <gtest/gtest.h>
+
+#include <filesystem>
 
 #include "io_test_util.h"
 #include "pivotal/io/matrix_reader.h"

@@ -13,8 +13,8 @@
 
 #include "cli_test_util.h"
 #include "pivotal/register/mesh_index.h"
-#include "pivotal/simulate/simulate_session.h"
 #include "pivotal/register/surface_registration.h"
+#include "pivotal/simulate/simulate_session.h"
 #include "surface_test_util.h"
 #include "test_util.h"
 
@@ -32,8 +32,8 @@ Eigen::Vector3d onSegment(const Eigen::Vector3d& p, const Eigen::Vector3d& s, co
 // when it falls inside (barycentric by least squares), else the edges.
 double bruteTriangle(const Eigen::Vector3d& p, const Eigen::Vector3d& a, const Eigen::Vector3d& b,
                      const Eigen::Vector3d& c) {
-  double best = std::min({(onSegment(p, a, b) - p).norm(), (onSegment(p, b, c) - p).norm(),
-                          (onSegment(p, c, a) - p).norm()});
+  double best =
+      std::min({(onSegment(p, a, b) - p).norm(), (onSegment(p, b, c) - p).norm(), (onSegment(p, c, a) - p).norm()});
   const Eigen::Vector3d n2 = (b - a).cross(c - a);
   if (n2.norm() > 1e-12 * (b - a).squaredNorm()) {
     const Eigen::Vector3d n = n2.normalized();
@@ -49,15 +49,16 @@ double bruteTriangle(const Eigen::Vector3d& p, const Eigen::Vector3d& a, const E
 double bruteMesh(const io::Mesh& m, const Eigen::Vector3d& p) {
   double best = std::numeric_limits<double>::infinity();
   for (const auto& t : m.triangles)
-    best = std::min(best, bruteTriangle(p, m.vertices[static_cast<std::size_t>(t[0])],
-                                        m.vertices[static_cast<std::size_t>(t[1])],
-                                        m.vertices[static_cast<std::size_t>(t[2])]));
+    best = std::min(
+        best, bruteTriangle(p, m.vertices[static_cast<std::size_t>(t[0])], m.vertices[static_cast<std::size_t>(t[1])],
+                            m.vertices[static_cast<std::size_t>(t[2])]));
   return best;
 }
 
 // An open, wavy height-field patch of 2·n² triangles over [0, 50]² mm.
 io::Mesh makePatch(int n) {
-  return test::heightFieldMesh(n, 50.0, [](double x, double y) { return 3.0 * std::sin(x / 8.0) * std::cos(y / 11.0); });
+  return test::heightFieldMesh(n, 50.0,
+                               [](double x, double y) { return 3.0 * std::sin(x / 8.0) * std::cos(y / 11.0); });
 }
 
 // Queries of every kind around a mesh: near the surface, exactly on edges and
@@ -74,12 +75,24 @@ std::vector<Eigen::Vector3d> queries(const io::Mesh& m, std::mt19937_64& rng, in
     const Eigen::Vector3d c = m.vertices[static_cast<std::size_t>(t[2])];
     const Eigen::Vector3d jitter(g(rng), g(rng), g(rng));
     switch (i % 6) {
-      case 0: out.push_back(a + u(rng) * (b - a)); break;                 // on an edge
-      case 1: out.push_back(b); break;                                    // on a vertex
-      case 2: out.push_back(c + 1e-3 * jitter); break;                    // just off a vertex
-      case 3: out.push_back((a + b + c) / 3.0 + 2.0 * jitter); break;     // near the surface
-      case 4: out.push_back(1e4 * jitter.normalized()); break;            // far away
-      default: out.push_back(0.3 * (a + b + c) / 3.0 + 20.0 * jitter); break;  // inside / around
+      case 0:
+        out.push_back(a + u(rng) * (b - a));
+        break;  // on an edge
+      case 1:
+        out.push_back(b);
+        break;  // on a vertex
+      case 2:
+        out.push_back(c + 1e-3 * jitter);
+        break;  // just off a vertex
+      case 3:
+        out.push_back((a + b + c) / 3.0 + 2.0 * jitter);
+        break;  // near the surface
+      case 4:
+        out.push_back(1e4 * jitter.normalized());
+        break;  // far away
+      default:
+        out.push_back(0.3 * (a + b + c) / 3.0 + 20.0 * jitter);
+        break;  // inside / around
     }
   }
   return out;
@@ -234,10 +247,10 @@ struct ReferenceTopology {
       volume += p[0].dot(p[1].cross(p[2]));
       for (int k = 0; k < 3 && n2.norm() > 0.0; ++k) {
         const Eigen::Vector3d u = p[(k + 1) % 3] - p[k], w = p[(k + 2) % 3] - p[k];
-        vertex[static_cast<std::size_t>(tri[k])] += std::acos(std::clamp(u.normalized().dot(w.normalized()), -1.0, 1.0)) * face.back();
+        vertex[static_cast<std::size_t>(tri[k])] +=
+            std::acos(std::clamp(u.normalized().dot(w.normalized()), -1.0, 1.0)) * face.back();
       }
-      for (int e = 0; e < 3; ++e)
-        edges[std::minmax(tri[e], tri[(e + 1) % 3])].push_back(static_cast<int>(t));
+      for (int e = 0; e < 3; ++e) edges[std::minmax(tri[e], tri[(e + 1) % 3])].push_back(static_cast<int>(t));
     }
     for (const auto& [key, tris] : edges) closed = closed && tris.size() == 2;
     if (closed && volume < 0.0) {
@@ -271,8 +284,8 @@ void expectReferenceTopology(const io::Mesh& m, MeshIndexBackend backend, bool c
   }
   for (const auto& [key, tris] : ref.edges) {
     if (key.first == key.second) continue;  // the repeated vertex's "edge" is a point: a vertex query above
-    const Eigen::Vector3d mid = 0.5 * (m.vertices[static_cast<std::size_t>(key.first)] +
-                                       m.vertices[static_cast<std::size_t>(key.second)]);
+    const Eigen::Vector3d mid =
+        0.5 * (m.vertices[static_cast<std::size_t>(key.first)] + m.vertices[static_cast<std::size_t>(key.second)]);
     const ClosestPoint c = index.closest(mid);
     ASSERT_LT(c.distance, 1e-12) << "edge " << key.first << "-" << key.second;
     EXPECT_LT((c.gradient - ref.edge(key.first, key.second)).norm(), 1e-9) << "edge " << key.first << "-" << key.second;
@@ -292,8 +305,8 @@ TEST_P(MeshIndexBackends, PseudoNormalsAndBoundariesMatchAReference) {
   // wrong non-manifold edge shows), and a triangle that repeats a vertex
   // (zero area: its edge 1-5 counts twice, so 1-5 is shared three times).
   io::Mesh fin;
-  fin.vertices = {{0, 0, 0}, {0, 0, 10}, {8, 0, 3}, {-4, 7, 5}, {-4, -7, 4}, {12, 6, 3}, {20, 14, 9},
-                  {26, 4, 2}, {10, 18, 0}, {22, 20, -6}};
+  fin.vertices = {{0, 0, 0},  {0, 0, 10},  {8, 0, 3},  {-4, 7, 5},  {-4, -7, 4},
+                  {12, 6, 3}, {20, 14, 9}, {26, 4, 2}, {10, 18, 0}, {22, 20, -6}};
   fin.triangles = {Eigen::Vector3i(0, 1, 2), Eigen::Vector3i(1, 0, 3), Eigen::Vector3i(0, 1, 4),
                    Eigen::Vector3i(2, 1, 5), Eigen::Vector3i(5, 6, 7), Eigen::Vector3i(6, 5, 8),
                    Eigen::Vector3i(5, 6, 9), Eigen::Vector3i(1, 1, 5)};
@@ -337,13 +350,29 @@ TEST_P(MeshIndexBackends, HintsNeverChangeTheAnswer) {
   for (std::size_t i = 0; i < qs.size(); ++i) {
     const double d = unbounded[i].distance;
     switch (i % 7) {
-      case 0: hints.push_back(0.5 * d); too_small += d > 0.0; break;
-      case 1: hints.push_back(d); break;
-      case 2: hints.push_back(1.5 * d + 1.0); break;
-      case 3: hints.push_back(0.0); too_small += d > 0.0; break;
-      case 4: hints.push_back(-1.0); break;
-      case 5: hints.push_back(std::nan("")); break;
-      default: hints.push_back(std::numeric_limits<double>::infinity()); break;
+      case 0:
+        hints.push_back(0.5 * d);
+        too_small += d > 0.0;
+        break;
+      case 1:
+        hints.push_back(d);
+        break;
+      case 2:
+        hints.push_back(1.5 * d + 1.0);
+        break;
+      case 3:
+        hints.push_back(0.0);
+        too_small += d > 0.0;
+        break;
+      case 4:
+        hints.push_back(-1.0);
+        break;
+      case 5:
+        hints.push_back(std::nan(""));
+        break;
+      default:
+        hints.push_back(std::numeric_limits<double>::infinity());
+        break;
     }
   }
   const std::size_t retried = index.closestWithHints(qs, hints, hinted, 2);
@@ -409,8 +438,8 @@ TEST(MeshIndex, BackendNames) {
   EXPECT_STREQ(meshIndexBackendName(MeshIndexBackend::kVtk), "vtk");
   EXPECT_TRUE(meshIndexBackendAvailable(MeshIndexBackend::kVtk));
   const MeshIndex index(makePatch(4));
-  EXPECT_EQ(index.backend(), meshIndexBackendAvailable(MeshIndexBackend::kEmbree) ? MeshIndexBackend::kEmbree
-                                                                                  : MeshIndexBackend::kVtk);
+  EXPECT_EQ(index.backend(),
+            meshIndexBackendAvailable(MeshIndexBackend::kEmbree) ? MeshIndexBackend::kEmbree : MeshIndexBackend::kVtk);
 }
 
 TEST(MeshIndex, RegisterCliNamesTheBackend) {

@@ -196,7 +196,8 @@ TEST(MeshIo, VtkLayoutsOfEveryVersionAndEncoding) {
 TEST(MeshIo, MalformedVtkCellsAreAnInputErrorNotACrash) {
   TempDir dir;
   // The fuzzer's input (its first byte picked the .vtk format).
-  const std::string crash = test::readFile(std::string(PIVOTAL_SOURCE_DIR) + "/fuzz/regressions/mesh/vtk_bad_polygons_segv");
+  const std::string crash =
+      test::readFile(std::string(PIVOTAL_SOURCE_DIR) + "/fuzz/regressions/mesh/vtk_bad_polygons_segv");
   writeFile(dir.file("crash.vtk"), crash.substr(1));
   PIVOTAL_EXPECT_INPUT_ERROR(readMesh(dir.file("crash.vtk")), dir.file("crash.vtk") + ":", "");
   const std::vector<std::pair<std::string, std::string>> cases = {
@@ -209,8 +210,10 @@ TEST(MeshIo, MalformedVtkCellsAreAnInputErrorNotACrash) {
       {"section.vtk", "CELLS 1 4\n3 0 1 2\n"},
   };
   for (const auto& c : cases) {
-    writeFile(dir.file(c.first), "# vtk DataFile Version 3.0\nx\nASCII\nDATASET POLYDATA\nPOINTS 3 float\n"
-                                 "0 0 0 1 0 0 0 1 0\n" + c.second);
+    writeFile(dir.file(c.first),
+              "# vtk DataFile Version 3.0\nx\nASCII\nDATASET POLYDATA\nPOINTS 3 float\n"
+              "0 0 0 1 0 0 0 1 0\n" +
+                  c.second);
     const std::string message = test::inputErrorOf([&] { readMesh(dir.file(c.first)); });
     EXPECT_EQ(message.rfind(dir.file(c.first) + ":", 0), 0u) << c.first << ": " << message;
   }

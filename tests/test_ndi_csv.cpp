@@ -1,17 +1,17 @@
 // NDI Track CSV exports (FORMATS.md): tool groups, scalar-first quaternions,
 // missing tools and sentinels, both headers, and damaged files.
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <cstdio>
 #include <random>
 
-#include <gtest/gtest.h>
-
 #include "io_test_util.h"
+#include "pivotal/digitize/tip_stream.h"
 #include "pivotal/io/ndi_csv_reader.h"
 #include "pivotal/io/open_source.h"
 #include "pivotal/io/tool_stream.h"
-#include "pivotal/digitize/tip_stream.h"
 #include "test_util.h"
 
 namespace pivotal::io {
@@ -52,8 +52,8 @@ Group okGroup(const std::string& label, long frame, const char* time, std::mt199
               bool with_time = true) {
   std::normal_distribution<double> n(0.0, 1.0);
   const Eigen::Quaterniond q = Eigen::Quaterniond(n(rng), n(rng), n(rng), n(rng)).normalized();
-  const double v[7] = {r7(q.w()), r7(q.x()), r7(q.y()), r7(q.z()),
-                       r2(300 * n(rng)), r2(300 * n(rng)), r2(-1500 + 50 * n(rng))};
+  const double v[7] = {
+      r7(q.w()), r7(q.x()), r7(q.y()), r7(q.z()), r2(300 * n(rng)), r2(300 * n(rng)), r2(-1500 + 50 * n(rng))};
   char buf[512];
   std::snprintf(buf, sizeof buf, "%s,%ld,%s%s1,OK,%.7f,%.7f,%.7f,%.7f,%.2f,%.2f,%.2f,0.1234,%d", label.c_str(), frame,
                 with_time ? time : "", with_time ? "," : "", v[0], v[1], v[2], v[3], v[4], v[5], v[6], markers);
@@ -118,8 +118,8 @@ TEST(NdiCsv, TwoToolsWithMarkersAndEpochTimes) {
 TEST(NdiCsv, QuaternionIsScalarFirst) {
   // Q0 = cos 45°, Qz = sin 45°: 90° about z, so the sensor x axis lies along tracker y.
   TempDir dir;
-  writeFile(dir.file("q.csv"), kHeader + "\n1," + kProbe +
-                                   ",1,10.5,1,OK,0.7071068,0,0,0.7071068,1.5,-2.25,-1000,0.1,0\n");
+  writeFile(dir.file("q.csv"),
+            kHeader + "\n1," + kProbe + ",1,10.5,1,OK,0.7071068,0,0,0.7071068,1.5,-2.25,-1000,0.1,0\n");
   NdiCsvReader reader(dir.file("q.csv"));
   const auto frames = readAll(reader);
   ASSERT_EQ(frames.size(), 1u);
@@ -140,8 +140,8 @@ TEST(NdiCsv, MissingToolsAndSentinelsAreInvalidFramesKept) {
   // The reference left out of the row altogether: missing, not an error.
   text += "1," + okGroup(kProbe, 4, "4.0", rng, 3).text + "\n";
   // Groups in another order, and a port the first row did not have.
-  text += "3," + okGroup(kRef, 5, "5.0", rng, 3).text + "," + okGroup("Port 0x07: Extra", 5, "5.0", rng, 0).text +
-          "," + okGroup(kProbe, 5, "5.0", rng, 1).text + "\n";
+  text += "3," + okGroup(kRef, 5, "5.0", rng, 3).text + "," + okGroup("Port 0x07: Extra", 5, "5.0", rng, 0).text + "," +
+          okGroup(kProbe, 5, "5.0", rng, 1).text + "\n";
   text += "0\n";
   writeFile(dir.file("m.csv"), text);
   NdiCsvReader reader(dir.file("m.csv"));

@@ -1,13 +1,13 @@
 // Numerical robustness: trackers far from the origin, sub-degree
 // rotation spans and nearly collinear landmarks get correct answers or their
 // documented refusals. Seeded simulations with known truth.
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
 #include <cmath>
 #include <random>
 #include <string>
 #include <vector>
-
-#include <Eigen/Geometry>
-#include <gtest/gtest.h>
 
 #include "digitize_test_util.h"
 #include "pivot_test_util.h"
@@ -16,8 +16,8 @@
 #include "pivotal/digitize/digitize.h"
 #include "pivotal/register/landmark_registration.h"
 #include "pivotal/register/mesh_index.h"
-#include "pivotal/simulate/simulate_session.h"
 #include "pivotal/register/surface_registration.h"
+#include "pivotal/simulate/simulate_session.h"
 #include "surface_test_util.h"
 
 namespace pivotal {
@@ -282,7 +282,8 @@ TEST(NumericDigitize, TenToTheFourMillimetresFromTheTrackerOriginGivesTheSamePoi
   const test::SessionBuilder far = farSession({1e4, -1e4, 1e4});
   io::ToolCalibration tool;
   tool.tip_offset_mm = near.p;
-  pipeline::TipStream near_lm(near.source(), "Stylus", "Reference", {}), far_lm(far.source(), "Stylus", "Reference", {});
+  pipeline::TipStream near_lm(near.source(), "Stylus", "Reference", {}),
+      far_lm(far.source(), "Stylus", "Reference", {});
   const auto a = pipeline::digitizeLandmarks(near_lm, tool, {});
   const auto b = pipeline::digitizeLandmarks(far_lm, tool, {});
   ASSERT_EQ(a.landmarks.size(), 3u);
@@ -293,7 +294,8 @@ TEST(NumericDigitize, TenToTheFourMillimetresFromTheTrackerOriginGivesTheSamePoi
     EXPECT_LT((b.landmarks[k].position_mm - touch[k]).norm(), 1e-8) << k;
     EXPECT_EQ(a.landmarks[k].frame_count, b.landmarks[k].frame_count) << k;
   }
-  pipeline::TipStream near_sw(near.source(), "Stylus", "Reference", {}), far_sw(far.source(), "Stylus", "Reference", {});
+  pipeline::TipStream near_sw(near.source(), "Stylus", "Reference", {}),
+      far_sw(far.source(), "Stylus", "Reference", {});
   const auto sa = pipeline::digitizeSweep(near_sw, tool, {});
   const auto sb = pipeline::digitizeSweep(far_sw, tool, {});
   ASSERT_GT(sa.points.size(), 100u);

@@ -1,9 +1,9 @@
 // Opening sources by format or by looking at them, and picking one tool's
 // poses (optionally relative to a reference) out of a source.
 
-#include <filesystem>
-
 #include <gtest/gtest.h>
+
+#include <filesystem>
 
 #include "io_test_util.h"
 #include "pivotal/io/open_source.h"
@@ -72,8 +72,9 @@ TEST(OpenSource, SevenNumbersNeedColumns) {
   TempDir dir;
   const std::string path = dir.file("poses.csv");
   writeFile(path, "1,2,3,0,0,0,1\n4,5,6,0,0,0,1\n");
-  PIVOTAL_EXPECT_INPUT_ERROR(open(path), path + ": ",
-                             "cannot tell the column layout: 7 numbers per line; give --columns, e.g. x,y,z,qx,qy,qz,qw");
+  PIVOTAL_EXPECT_INPUT_ERROR(
+      open(path), path + ": ",
+      "cannot tell the column layout: 7 numbers per line; give --columns, e.g. x,y,z,qx,qy,qz,qw");
   std::string picked;
   auto source = open(path, &picked, "auto", "x,y,z,qx,qy,qz,qw");
   EXPECT_EQ(picked, "pose table with columns x,y,z,qx,qy,qz,qw (--columns given)");
@@ -103,7 +104,8 @@ TEST(OpenSource, PathProblems) {
   PIVOTAL_EXPECT_INPUT_ERROR(open(folder, nullptr, "plus"), folder + ": ", "is a folder, expected a PLUS");
   PIVOTAL_EXPECT_INPUT_ERROR(open(folder, nullptr, "table", "x,y,z,qx,qy,qz,qw"), folder + ": ", "is a folder");
   writeFile(dir.file("a.mha"), kPlus);
-  PIVOTAL_EXPECT_INPUT_ERROR(open(dir.file("a.mha"), nullptr, "hdf5"), dir.file("a.mha") + ": ", "unknown format 'hdf5'");
+  PIVOTAL_EXPECT_INPUT_ERROR(open(dir.file("a.mha"), nullptr, "hdf5"), dir.file("a.mha") + ": ",
+                             "unknown format 'hdf5'");
   PIVOTAL_EXPECT_INPUT_ERROR(open(dir.file("a.mha"), nullptr, "table"), dir.file("a.mha") + ": ", "give --columns");
   writeFile(dir.file("b.seq.nrrd"), "NRRD?\n");
   PIVOTAL_EXPECT_INPUT_ERROR(open(dir.file("b.seq.nrrd")), dir.file("b.seq.nrrd") + ":1: ", "NRRD magic line");
@@ -146,9 +148,11 @@ class ToolStreamTest : public ::testing::Test {
       Frame f;
       f.timestamp_s = 10.0 + i;
       f.tools.resize(2);
-      f.tools[0].tracker_from_tool = Eigen::Translation3d(1.0 + i, 2, 3) * Eigen::AngleAxisd(0.3 * i, Eigen::Vector3d::UnitX());
+      f.tools[0].tracker_from_tool =
+          Eigen::Translation3d(1.0 + i, 2, 3) * Eigen::AngleAxisd(0.3 * i, Eigen::Vector3d::UnitX());
       f.tools[0].status = PoseStatus::kOk;
-      f.tools[1].tracker_from_tool = Eigen::Translation3d(-5, 0, 100) * Eigen::AngleAxisd(0.5, Eigen::Vector3d::UnitZ());
+      f.tools[1].tracker_from_tool =
+          Eigen::Translation3d(-5, 0, 100) * Eigen::AngleAxisd(0.5, Eigen::Vector3d::UnitZ());
       f.tools[1].status = i == 2 ? PoseStatus::kInvalid : PoseStatus::kOk;
       frames_.push_back(f);
       writer.write(f);
@@ -172,7 +176,8 @@ TEST_F(ToolStreamTest, TrackerPoses) {
     EXPECT_EQ(p.index, n);
     EXPECT_EQ(p.timestamp_s, 10.0 + n);
     EXPECT_EQ(p.status, PoseStatus::kOk);
-    EXPECT_LT((p.pose.matrix() - frames_[static_cast<std::size_t>(n)].tools[0].tracker_from_tool.matrix()).norm(), 1e-12);
+    EXPECT_LT((p.pose.matrix() - frames_[static_cast<std::size_t>(n)].tools[0].tracker_from_tool.matrix()).norm(),
+              1e-12);
     ++n;
   }
   EXPECT_EQ(n, 3);
@@ -200,8 +205,7 @@ TEST_F(ToolStreamTest, ToolNameRequiredWithSeveralTools) {
   PIVOTAL_EXPECT_INPUT_ERROR(ToolStream(source(), ""), "PLUS sequence metafile " + path_,
                              "name the tool (--tool): the source has StylusToTracker, ReferenceToTracker");
   PIVOTAL_EXPECT_INPUT_ERROR(ToolStream(source(), "Needle"), "PLUS sequence metafile " + path_, "no tool 'Needle'");
-  PIVOTAL_EXPECT_INPUT_ERROR(ToolStream(source(), "Stylus", "Stylus"), "PLUS sequence metafile " + path_,
-                             "same pose");
+  PIVOTAL_EXPECT_INPUT_ERROR(ToolStream(source(), "Stylus", "Stylus"), "PLUS sequence metafile " + path_, "same pose");
 }
 
 TEST(ToolStream, SingleToolNeedsNoName) {

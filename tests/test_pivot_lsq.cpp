@@ -1,8 +1,8 @@
 // The streamed one-step least squares against a dense solve of the stacked
 // system, including trackers far from the origin.
-#include <random>
-
 #include <gtest/gtest.h>
+
+#include <random>
 
 #include "pivot_test_util.h"
 #include "pivotal/cal/pivot_lsq.h"
@@ -34,7 +34,8 @@ TEST(PivotLsq, MinimalThreePosesRecoverExactly) {
   // Three poses tilted about three different axes: 9 equations, 6 unknowns.
   const Eigen::Vector3d p(-10, 4, -150), q(100, -50, -900);
   std::vector<pc::PivotSample> s(3);
-  const Eigen::Vector3d axes[3] = {Eigen::Vector3d::UnitX(), Eigen::Vector3d::UnitY(), Eigen::Vector3d(1, 1, 0).normalized()};
+  const Eigen::Vector3d axes[3] = {Eigen::Vector3d::UnitX(), Eigen::Vector3d::UnitY(),
+                                   Eigen::Vector3d(1, 1, 0).normalized()};
   for (int i = 0; i < 3; ++i) {
     s[static_cast<std::size_t>(i)].rotation = Eigen::AngleAxisd(0.3 * (i + 1), axes[i]).toRotationMatrix();
     s[static_cast<std::size_t>(i)].position = q - s[static_cast<std::size_t>(i)].rotation * p;

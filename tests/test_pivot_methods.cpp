@@ -1,7 +1,7 @@
 // Ground-truth sweeps: method × noise × outlier rate × rotation range.
-#include <sstream>
-
 #include <gtest/gtest.h>
+
+#include <sstream>
 
 #include "pivot_test_util.h"
 #include "pivotal/cal/simulate.h"
@@ -79,8 +79,8 @@ TEST_P(PivotSweep, RecoversTruth) {
 
 std::vector<Case> cases() {
   std::vector<Case> out;
-  for (const auto m : {pc::PivotMethod::kRobust, pc::PivotMethod::kLeastSquares, pc::PivotMethod::kTwoStep,
-                       pc::PivotMethod::kSphere})
+  for (const auto m :
+       {pc::PivotMethod::kRobust, pc::PivotMethod::kLeastSquares, pc::PivotMethod::kTwoStep, pc::PivotMethod::kSphere})
     for (const double noise : {0.0, 0.25})
       for (const double cone : {25.0, 45.0, 60.0}) {
         out.push_back({m, noise, noise * 0.4, 0.0, cone});
@@ -133,8 +133,7 @@ TEST(PivotMethods, GivenThresholdIsHonoured) {
   const auto r = pc::calibratePivot(sim.samples, po);
   ASSERT_TRUE(r.solved);
   EXPECT_DOUBLE_EQ(r.threshold_mm, 1.0);
-  for (std::size_t i = 0; i < sim.samples.size(); ++i)
-    EXPECT_EQ(r.inlier[i] != 0, r.residual_mm[i] <= 1.0) << i;
+  for (std::size_t i = 0; i < sim.samples.size(); ++i) EXPECT_EQ(r.inlier[i] != 0, r.residual_mm[i] <= 1.0) << i;
   EXPECT_EQ(r.samples_rejected, 40u);
 }
 

@@ -1,7 +1,7 @@
 // Quality report, refusals, gates and the slip check.
-#include <limits>
-
 #include <gtest/gtest.h>
+
+#include <limits>
 
 #include "pivot_test_util.h"
 #include "pivotal/cal/pivot_quality.h"
@@ -80,8 +80,8 @@ TEST(PivotQuality, InvalidAndBrokenSamplesAreCountedNotUsed) {
   auto sim = simulate();
   sim.samples[3].status = PoseStatus::kInvalid;
   sim.samples[5].position.x() = std::numeric_limits<double>::quiet_NaN();
-  sim.samples[7].rotation *= 1.1;                      // far from orthonormal
-  sim.samples[9].rotation(0, 0) += 4e-4;               // six-digit rounding: repaired
+  sim.samples[7].rotation *= 1.1;         // far from orthonormal
+  sim.samples[9].rotation(0, 0) += 4e-4;  // six-digit rounding: repaired
   const auto r = pc::calibratePivot(sim.samples);
   ASSERT_TRUE(r.solved);
   EXPECT_EQ(r.samples_total, 200u);

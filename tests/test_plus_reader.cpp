@@ -1,11 +1,11 @@
 // PLUS sequence metafile reader: real recordings, hand-made files with known
 // content, and broken files (FORMATS.md, "PLUS sequence metafile").
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <fstream>
 #include <limits>
-
-#include <gtest/gtest.h>
 
 #include "io_test_util.h"
 #include "pivotal/io/plus_reader.h"
@@ -74,7 +74,8 @@ TEST(PlusReader, RealReferenceToRASCalibration) {
 
 TEST(PlusReader, RealWaterTankTrackerBuffer) {
   PIVOTAL_REQUIRE_SHARED("plus/WaterTankBottomTranslationTrackerBuffer-trimmed.igs.mha");
-  const std::string path = (test::sharedData() / "plus/WaterTankBottomTranslationTrackerBuffer-trimmed.igs.mha").string();
+  const std::string path =
+      (test::sharedData() / "plus/WaterTankBottomTranslationTrackerBuffer-trimmed.igs.mha").string();
   PlusSequenceReader reader(path);
   ASSERT_EQ(reader.tools(), (std::vector<std::string>{"ProbeToTracker", "ReferenceToTracker", "StylusToTracker"}));
   const auto frames = readAll(reader);
@@ -121,13 +122,19 @@ TEST(PlusReader, StatusRules) {
   // any other word (not OK).
   TempDir dir;
   const std::string path = dir.file("s.mha");
-  writeFile(path, kHeader +
-                      "Seq_Frame0000_ToolToTrackerTransform = " + kIdentity + "\n"
+  writeFile(path, kHeader + "Seq_Frame0000_ToolToTrackerTransform = " + kIdentity +
+                      "\n"
                       "Seq_Frame0000_ToolToTrackerTransformStatus = OK   \n"
-                      "Seq_Frame0000_NoStatusToTrackerTransform = " + kIdentity + "\n"
-                      "Seq_Frame0001_ToolToTrackerTransform = " + kIdentity + "\n"
+                      "Seq_Frame0000_NoStatusToTrackerTransform = " +
+                      kIdentity +
+                      "\n"
+                      "Seq_Frame0001_ToolToTrackerTransform = " +
+                      kIdentity +
+                      "\n"
                       "Seq_Frame0001_ToolToTrackerTransformStatus = MISSING\n"
-                      "Seq_Frame0001_NoStatusToTrackerTransform = " + kIdentity + "\n"
+                      "Seq_Frame0001_NoStatusToTrackerTransform = " +
+                      kIdentity +
+                      "\n"
                       "ElementDataFile = LOCAL\n");
   PlusSequenceReader reader(path);
   const auto frames = readAll(reader);
@@ -145,8 +152,10 @@ TEST(PlusReader, ToolAbsentInLaterFrameIsMissing) {
   TempDir dir;
   const std::string path = dir.file("m.mha");
   writeFile(path, kHeader + frame(0, kIdentity, "OK", 0.0) +
-                      "Seq_Frame0001_ReferenceToTrackerTransform = " + kIdentity + "\n"
-                      "Seq_Frame0001_Timestamp = 0.1\n" + frame(2, kIdentity, "OK", 0.2) + "ElementDataFile = LOCAL\n");
+                      "Seq_Frame0001_ReferenceToTrackerTransform = " + kIdentity +
+                      "\n"
+                      "Seq_Frame0001_Timestamp = 0.1\n" +
+                      frame(2, kIdentity, "OK", 0.2) + "ElementDataFile = LOCAL\n");
   PlusSequenceReader reader(path);
   const auto frames = readAll(reader);
   ASSERT_EQ(frames.size(), 3u);
@@ -240,14 +249,16 @@ TEST(PlusReader, CrashLeftFileYieldsCompleteFramesAndSaysSo) {
   const std::string path = dir.file("crash.igs.mha");
   std::string text = "ObjectType = Image\nNDims = 3\nDimSize = 0 0 1000            \n";
   for (int i = 0; i < 3; ++i) text += frame(i, kIdentity, "OK", i);
-  text += "Seq_Frame0003_StylusToTrackerTransform = " + kIdentity + "\nSeq_Frame0003_StylusToTrackerTransformStatus = OK\n";
+  text +=
+      "Seq_Frame0003_StylusToTrackerTransform = " + kIdentity + "\nSeq_Frame0003_StylusToTrackerTransformStatus = OK\n";
   writeFile(path, text);
   PlusSequenceReader reader(path);
   EXPECT_EQ(readAll(reader).size(), 3u);
   ASSERT_EQ(reader.warnings().size(), 1u);
-  EXPECT_EQ(reader.warnings()[0], path +
-                                      ": ends after 3 of 1000 declared frames (no ElementDataFile line: the recording "
-                                      "was cut short); recovered 3; the incomplete last frame (from line 22) was dropped");
+  EXPECT_EQ(reader.warnings()[0],
+            path +
+                ": ends after 3 of 1000 declared frames (no ElementDataFile line: the recording "
+                "was cut short); recovered 3; the incomplete last frame (from line 22) was dropped");
 }
 
 TEST(PlusReader, TruncatedLastLineIsNotUsed) {
@@ -353,8 +364,8 @@ TEST(PlusReader, FramesGoingBackwardsNamesTheLine) {
 TEST(PlusReader, FieldTwiceInAFrameNamesTheLine) {
   TempDir dir;
   const std::string path = dir.file("twice.mha");
-  writeFile(path, kHeader + frame(0, kIdentity, "OK", 0) + frame(1, kIdentity, "OK", 1) +
-                      "Seq_Frame0001_Timestamp = 3\n");
+  writeFile(path,
+            kHeader + frame(0, kIdentity, "OK", 0) + frame(1, kIdentity, "OK", 1) + "Seq_Frame0001_Timestamp = 3\n");
   PIVOTAL_EXPECT_INPUT_ERROR(readToEnd(path), path + ":17: ", "appears twice in frame 1");
 }
 
@@ -434,8 +445,7 @@ TEST(PlusReader, LargeFileAcrossChunks) {
   ASSERT_NE(at, std::string::npos);
   text.replace(at + target.size(), 1, "?");
   writeFile(path, text);
-  PIVOTAL_EXPECT_INPUT_ERROR(readToEnd(path), path + ":" + std::to_string(17 + 6 * 25000 + 4) + ": ",
-                             "Timestamp");
+  PIVOTAL_EXPECT_INPUT_ERROR(readToEnd(path), path + ":" + std::to_string(17 + 6 * 25000 + 4) + ": ", "Timestamp");
 }
 
 }  // namespace

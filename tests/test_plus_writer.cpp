@@ -1,12 +1,12 @@
 // PLUS sequence metafile writer: the header PLUS and 3D Slicer expect, exact
 // round trips through the reader, and files cut short.
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <filesystem>
 #include <limits>
 #include <random>
-
-#include <gtest/gtest.h>
 
 #include "io_test_util.h"
 #include "pivotal/io/plus_reader.h"
@@ -72,8 +72,9 @@ TEST(PlusWriter, HeaderAsPlusAndSlicerExpect) {
         "BinaryDataByteOrderMSB = False\n", "CompressedData = False\n", "ElementSpacing = 1 1 1\n", "Offset = 0 0 0\n",
         "TransformMatrix = 1 0 0 0 1 0 0 0 1\n", "ElementType = MET_UCHAR\n", "Kinds = domain domain list\n",
         "Seq_Frame0000_StylusToTrackerTransform = 1 0 0 0 0 1 0 0 0 0 1 0 0 0 0 1\n",
-        "Seq_Frame0000_StylusToTrackerTransformStatus = OK\n", "Seq_Frame0000_ReferenceToTrackerTransformStatus = INVALID\n",
-        "Seq_Frame0001_Timestamp = 12.5\n", "Seq_Frame0001_ImageStatus = INVALID\n"})
+        "Seq_Frame0000_StylusToTrackerTransformStatus = OK\n",
+        "Seq_Frame0000_ReferenceToTrackerTransformStatus = INVALID\n", "Seq_Frame0001_Timestamp = 12.5\n",
+        "Seq_Frame0001_ImageStatus = INVALID\n"})
     EXPECT_NE(text.find(line), std::string::npos) << line;
   EXPECT_EQ(text.rfind("ObjectType = Image\n", 0), 0u);
   // DimSize is padded so that it can be rewritten in place.
@@ -117,8 +118,8 @@ TEST(PlusWriter, RoundTripIsExact) {
         if (polished && k % 4 != 3 && k < 12) {
           ASSERT_NEAR(got, put, 1e-15) << "frame " << i << " tool " << t << " entry " << k;
         } else {
-          ASSERT_TRUE(sameBits(got, put)) << "frame " << i << " tool " << t << " entry " << k << ": " << got << " vs "
-                                          << put;
+          ASSERT_TRUE(sameBits(got, put))
+              << "frame " << i << " tool " << t << " entry " << k << ": " << got << " vs " << put;
         }
       }
     }

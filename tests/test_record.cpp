@@ -1,5 +1,6 @@
 // `pivotal record`: any source into a PLUS sequence metafile that reads back
 // as the same frames, its stopping rules, its signals and its crash safety.
+#include <gtest/gtest.h>
 #include <sys/wait.h>
 
 #include <chrono>
@@ -8,16 +9,14 @@
 #include <random>
 #include <thread>
 
-#include <gtest/gtest.h>
-
+#include "cli_test_util.h"
 #include "igtl_test_server.h"
 #include "io_test_util.h"
 #include "pivotal/io/open_source.h"
 #include "pivotal/io/plus_reader.h"
 #include "pivotal/io/plus_writer.h"
-#include "pivotal/io/tool_stream.h"
 #include "pivotal/io/record.h"
-#include "cli_test_util.h"
+#include "pivotal/io/tool_stream.h"
 #include "test_util.h"
 
 namespace pivotal::io {
@@ -26,7 +25,6 @@ namespace {
 using test::readAll;
 using test::TempDir;
 using test::writeFile;
-
 
 using pivotal::test::CliRun;
 CliRun pivotal(const std::string& args, const std::string& env = {}) { return pivotal::test::runPivotal(args, env); }
@@ -81,7 +79,8 @@ class Record : public ::testing::Test {
       f.timestamp_s = 100.0 + 0.02 * i;
       for (ToolSample& s : f.tools) {
         s.tracker_from_tool.setIdentity();
-        s.tracker_from_tool.linear() = Eigen::Quaterniond(n(rng), n(rng), n(rng), n(rng)).normalized().toRotationMatrix();
+        s.tracker_from_tool.linear() =
+            Eigen::Quaterniond(n(rng), n(rng), n(rng), n(rng)).normalized().toRotationMatrix();
         s.tracker_from_tool.translation() = Eigen::Vector3d(n(rng), n(rng), n(rng)) * 100.0;
         s.status = i % 9 == 4 ? PoseStatus::kInvalid : PoseStatus::kOk;
       }
@@ -137,8 +136,9 @@ TEST_F(Record, PolhemusStationsRoundTripInMillimetres) {
 
 TEST_F(Record, SeqNrrdRoundTripsExactly) {
   const std::string nrrd = dir.file("s.seq.nrrd");
-  std::string text = "NRRD0004\ntype: unsigned char\ndimension: 3\nsizes: 1 1 4\nkinds: domain domain list\n"
-                     "encoding: gzip\n";
+  std::string text =
+      "NRRD0004\ntype: unsigned char\ndimension: 3\nsizes: 1 1 4\nkinds: domain domain list\n"
+      "encoding: gzip\n";
   for (int i = 0; i < 4; ++i) {
     const std::string n = "Seq_Frame000" + std::to_string(i) + "_";
     text += n + "StylusToTrackerTransform:=0.36 0.48 -0.8 1.125 -0.8 0.6 0 -2.5e-3 0.48 0.64 0.6 -1000." +
@@ -165,7 +165,8 @@ TEST_F(Record, LiveOpenIgtLinkStreamRecordsEveryMessage) {
   }
   test::IgtlTestServer server(script);
   const std::string out = dir.file("live.igs.mha");
-  const CliRun r = pivotal("record " + server.address() + " --tool Stylus --max-frames 20 --connect-timeout 5 -o " + out);
+  const CliRun r =
+      pivotal("record " + server.address() + " --tool Stylus --max-frames 20 --connect-timeout 5 -o " + out);
   ASSERT_EQ(r.code, 0) << r.output;
   PlusSequenceReader back(out);
   ASSERT_EQ(back.tools(), std::vector<std::string>{"StylusToTracker"});
@@ -273,9 +274,8 @@ TEST(RecordCrash, FramesBeforeASilenceReachTheDiskOnTheWallClock) {
   io::RecordOptions o;
   o.output = dir.file("live.igs.mha");
   o.flush_interval_s = 0.05;
-  std::thread recorder([&] {
-    io::recordSource(std::make_unique<SilentAfter>(5, std::chrono::milliseconds(3000)), o, {});
-  });
+  std::thread recorder(
+      [&] { io::recordSource(std::make_unique<SilentAfter>(5, std::chrono::milliseconds(3000)), o, {}); });
   // While the source is silent the partial file is what a crash would leave:
   // the PLUS reader recovers the 5 frames from it.
   std::size_t seen = 0;
@@ -297,9 +297,10 @@ TEST(RecordCrash, FramesBeforeASilenceReachTheDiskOnTheWallClock) {
 
 TEST_F(Record, BadInputExitsTwoNamingFileAndLineAndLeavesNoFile) {
   const std::string csv = dir.file("bad.csv");
-  writeFile(csv, "Tools,Port 1,Frame,Face,State,Q0,Qx,Qy,Qz,Tx,Ty,Tz,Error,Markers\n"
-                 "1,Port 1,1,1,OK,1,0,0,0,1,2,3,0.1,0\n"
-                 "1,Port 1,2,1,OK,1,zero,0,0,1,2,3,0.1,0\n");
+  writeFile(csv,
+            "Tools,Port 1,Frame,Face,State,Q0,Qx,Qy,Qz,Tx,Ty,Tz,Error,Markers\n"
+            "1,Port 1,1,1,OK,1,0,0,0,1,2,3,0.1,0\n"
+            "1,Port 1,2,1,OK,1,zero,0,0,1,2,3,0.1,0\n");
   const std::string out = dir.file("bad.igs.mha");
   const CliRun r = pivotal("record " + csv + " -o " + out);
   EXPECT_EQ(r.code, 2);

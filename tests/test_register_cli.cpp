@@ -1,11 +1,11 @@
 // `pivotal register` end to end, as a user runs it: simulate a landmark
 // session, digitize it, register it, and compare with the simulator's truth.
 
-#include <cmath>
-#include <fstream>
+#include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
-#include <gtest/gtest.h>
+#include <cmath>
+#include <fstream>
 
 #include "cli_test_util.h"
 #include "io_test_util.h"
@@ -40,12 +40,14 @@ class RegisterCli : public ::testing::Test {
       const json& l = truth["landmarks"][i];
       std::string label = l["label"].get<std::string>();
       for (char& c : label) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-      cps.push_back({{"id", std::to_string(i)}, {"label", " " + label}, {"position", l["model_mm"]},
+      cps.push_back({{"id", std::to_string(i)},
+                     {"label", " " + label},
+                     {"position", l["model_mm"]},
                      {"positionStatus", "defined"}});
     }
     json m;
-    m["markups"] = json::array({{{"type", "Fiducial"}, {"coordinateSystem", "LPS"}, {"coordinateUnits", "mm"},
-                                 {"controlPoints", cps}}});
+    m["markups"] = json::array(
+        {{{"type", "Fiducial"}, {"coordinateSystem", "LPS"}, {"coordinateUnits", "mm"}, {"controlPoints", cps}}});
     const std::string path = dir.file("model.mrk.json");
     test::writeFile(path, m.dump());
     return path;
@@ -53,9 +55,9 @@ class RegisterCli : public ::testing::Test {
 
   std::string digitized(const std::string& recording, const std::string& tool, const std::string& labels) {
     const std::string out = dir.file("digitized.json");
-    const CliRun r = runPivotal("digitize " + recording + " --tool-file " + tool +
-                                " --tool Stylus --reference Reference --mode landmarks --labels " + labels + " -o " +
-                                out + " -q");
+    const CliRun r =
+        runPivotal("digitize " + recording + " --tool-file " + tool +
+                   " --tool Stylus --reference Reference --mode landmarks --labels " + labels + " -o " + out + " -q");
     EXPECT_EQ(r.code, 0) << r.output;
     return out;
   }
@@ -102,7 +104,8 @@ TEST_F(RegisterCli, SimulatedSessionRecoversTheTruth) {
   EXPECT_LT(e.tail<3>().norm(), 0.1) << e.transpose();
   Eigen::Matrix<double, 6, 6> cov;
   for (int a = 0; a < 6; ++a)
-    for (int b = 0; b < 6; ++b) cov(a, b) = j["transform_sd"]["covariance"][static_cast<std::size_t>(a)][static_cast<std::size_t>(b)];
+    for (int b = 0; b < 6; ++b)
+      cov(a, b) = j["transform_sd"]["covariance"][static_cast<std::size_t>(a)][static_cast<std::size_t>(b)];
   EXPECT_LT(e.dot(cov.ldlt().solve(e)), 22.46) << "chi-square(6) 99.9% bound";
   EXPECT_NEAR(j["transform_sd"]["rotation_deg"][0].get<double>(), std::sqrt(cov(0, 0)) * 180.0 / M_PI, 1e-12);
 
@@ -146,9 +149,11 @@ TEST_F(RegisterCli, ShippedDemoWithMeshTargetsAndToolFile) {
   bool radius_warning = false;
   for (const json& w : j["warnings"]) radius_warning |= w.get<std::string>().find("ball centres") != std::string::npos;
   EXPECT_FALSE(radius_warning) << j["warnings"].dump();
-  const Eigen::Matrix<double, 6, 1> e = test::transformError(matrixOf(j["model_from_reference"]), matrixOf(truth["model_from_reference"]));
+  const Eigen::Matrix<double, 6, 1> e =
+      test::transformError(matrixOf(j["model_from_reference"]), matrixOf(truth["model_from_reference"]));
   for (int k = 0; k < 3; ++k) {
-    EXPECT_LT(std::abs(e[k]) * 180.0 / M_PI, 3.0 * j["transform_sd"]["rotation_deg"][static_cast<std::size_t>(k)].get<double>());
+    EXPECT_LT(std::abs(e[k]) * 180.0 / M_PI,
+              3.0 * j["transform_sd"]["rotation_deg"][static_cast<std::size_t>(k)].get<double>());
     EXPECT_LT(std::abs(e[3 + k]), 3.0 * j["transform_sd"]["translation_mm"][static_cast<std::size_t>(k)].get<double>());
   }
 }
@@ -156,7 +161,8 @@ TEST_F(RegisterCli, ShippedDemoWithMeshTargetsAndToolFile) {
 TEST_F(RegisterCli, OptionsScaleFleTargets) {
   // Landmark files written by hand: digitized CSV, model CSV scaled by 1.01.
   test::writeFile(dir.file("d.csv"), "label,x,y,z\nA,0,0,0\nB,80,5,3\nC,10,60,-4\nD,-30,25,40\nE,55,45,30\n");
-  test::writeFile(dir.file("m.csv"), "A,0,0,0\nB,80.8,5.05,3.03\nC,10.1,60.6,-4.04\nD,-30.3,25.25,40.4\nE,55.55,45.45,30.3\n");
+  test::writeFile(dir.file("m.csv"),
+                  "A,0,0,0\nB,80.8,5.05,3.03\nC,10.1,60.6,-4.04\nD,-30.3,25.25,40.4\nE,55.55,45.45,30.3\n");
   test::writeFile(dir.file("t.csv"), "label,x,y,z\ntip of nose,100,0,0\n");
   const std::string reg = dir.file("r.json");
   CliRun r = runPivotal("register --landmarks " + dir.file("d.csv") + " --model-landmarks " + dir.file("m.csv") +
@@ -171,14 +177,16 @@ TEST_F(RegisterCli, OptionsScaleFleTargets) {
   EXPECT_EQ(j["landmarks"]["predicted_tre_mm"][0]["target"], "tip of nose");
   EXPECT_LT(j["landmarks"]["fre_rms_mm"].get<double>(), 1e-9);
   // Rigid: the 1% scale is left as FRE.
-  r = runPivotal("register --landmarks " + dir.file("d.csv") + " --model-landmarks " + dir.file("m.csv") + " -o " + reg + " -q");
+  r = runPivotal("register --landmarks " + dir.file("d.csv") + " --model-landmarks " + dir.file("m.csv") + " -o " +
+                 reg + " -q");
   ASSERT_EQ(r.code, 0) << r.output;
   j = readJsonFile(reg);
   EXPECT_EQ(j["method"], "landmarks");
   EXPECT_GT(j["landmarks"]["fre_rms_mm"].get<double>(), 0.1);
   // Three landmarks: no leave-one-out, said so.
   test::writeFile(dir.file("d3.csv"), "A,0,0,0\nB,80,5,3\nC,10,60,-4\n");
-  r = runPivotal("register --landmarks " + dir.file("d3.csv") + " --model-landmarks " + dir.file("d3.csv") + " -o " + reg);
+  r = runPivotal("register --landmarks " + dir.file("d3.csv") + " --model-landmarks " + dir.file("d3.csv") + " -o " +
+                 reg);
   ASSERT_EQ(r.code, 0) << r.output;
   EXPECT_NE(r.output.find(", leave-one-out n/a"), std::string::npos) << r.output;
   EXPECT_TRUE(readJsonFile(reg)["landmarks"]["per_landmark"][0]["loo_error_mm"].is_null());
@@ -200,7 +208,8 @@ TEST_F(RegisterCli, RefusalWritesTheReasonOnly) {
   // Collinear: refused, the threshold named.
   test::writeFile(dir.file("m.csv"), "A,0,0,0\nB,80,0,0\nC,40,0,0\n");
   test::writeFile(dir.file("d.csv"), "A,0,0,0\nB,80,0,0\nC,40,0,0\n");
-  r = runPivotal("register --landmarks " + dir.file("d.csv") + " --model-landmarks " + dir.file("m.csv") + " -o " + reg);
+  r = runPivotal("register --landmarks " + dir.file("d.csv") + " --model-landmarks " + dir.file("m.csv") + " -o " +
+                 reg);
   EXPECT_EQ(r.code, 1) << r.output;
   EXPECT_NE(r.output.find("collinearity_threshold"), std::string::npos) << r.output;
 }

@@ -1,11 +1,11 @@
 // Files of the registration stage: landmark files in every format, each in
 // its declared space, and ITK transforms as 3D Slicer writes them.
 
-#include <cmath>
-#include <random>
+#include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
-#include <gtest/gtest.h>
+#include <cmath>
+#include <random>
 
 #include "io_test_util.h"
 #include "pivotal/io/itk_transform.h"
@@ -20,7 +20,8 @@ using io::LandmarkSide;
 using io::readLandmarkFile;
 using test::writeFile;
 
-const char* kMrk = R"({"@schema": "https://raw.githubusercontent.com/slicer/slicer/master/Modules/Loadable/Markups/Resources/Schema/markups-schema-v1.0.3.json#",
+const char* kMrk =
+    R"({"@schema": "https://raw.githubusercontent.com/slicer/slicer/master/Modules/Loadable/Markups/Resources/Schema/markups-schema-v1.0.3.json#",
  "markups": [{"type": "Fiducial", "coordinateSystem": "%s", "coordinateUnits": "mm",
    "controlPoints": [{"id": "1", "label": "ASIS-L", "position": [1, 2, 3], "positionStatus": "defined"},
                      {"id": "2", "label": "ASIS-R", "position": [-4, 5.5, 6], "positionStatus": "defined"}]}]})";
@@ -121,8 +122,7 @@ TEST(LandmarkFiles, BadFilesNameFileAndLine) {
   PIVOTAL_EXPECT_INPUT_ERROR(readLandmarkFile(dir.file("f.json")), dir.file("f.json") + ": /landmarks/0/uncertainty_mm",
                              "number");
   writeFile(dir.file("g.mrk.json"), R"({"markups": [{"coordinateSystem": "XYZ"}]})");
-  PIVOTAL_EXPECT_INPUT_ERROR(readLandmarkFile(dir.file("g.mrk.json")), dir.file("g.mrk.json") + ": /markups/0",
-                             "XYZ");
+  PIVOTAL_EXPECT_INPUT_ERROR(readLandmarkFile(dir.file("g.mrk.json")), dir.file("g.mrk.json") + ": /markups/0", "XYZ");
   writeFile(dir.file("h.txt"), "A,1,2,3\n");
   PIVOTAL_EXPECT_INPUT_ERROR(readLandmarkFile(dir.file("h.txt")), dir.file("h.txt"), "unknown landmark file type");
   PIVOTAL_EXPECT_INPUT_ERROR(readLandmarkFile(dir.file("none.csv")), dir.file("none.csv"), "cannot open");
@@ -143,8 +143,9 @@ TEST(ItkTransform, KnownSlicerCase) {
   EXPECT_NE(text.find("\nParameters: 1 0 0 0 1 0 0 0 1 -12 14 -6\n"), std::string::npos) << text;
   EXPECT_NE(text.find("\nFixedParameters: 0 0 0\n"), std::string::npos);
   // And the file Slicer wrote reads back as what Slicer showed.
-  writeFile(dir.file("s.txt"), "#Insight Transform File V1.0\n#Transform 0\nTransform: AffineTransform_double_3_3\n"
-                               "Parameters: 1 0 0 0 1 0 0 0 1 -12 14 -6\nFixedParameters: 0 0 0\n");
+  writeFile(dir.file("s.txt"),
+            "#Insight Transform File V1.0\n#Transform 0\nTransform: AffineTransform_double_3_3\n"
+            "Parameters: 1 0 0 0 1 0 0 0 1 -12 14 -6\nFixedParameters: 0 0 0\n");
   EXPECT_LT((io::readItkTransform(dir.file("s.txt")) - shown).cwiseAbs().maxCoeff(), 1e-15);
 }
 
@@ -162,8 +163,9 @@ TEST(ItkTransform, RoundTripAndCentreOfRotation) {
   }
   // FixedParameters c: x' = M (x − c) + c + t. A rotation by 90° about z about
   // the point (10, 0, 0) (LPS, from parent) maps (10, 0, 0) to itself.
-  writeFile(dir.file("c.tfm"), "#Insight Transform File V1.0\n#Transform 0\nTransform: AffineTransform_double_3_3\n"
-                               "Parameters: 0 -1 0 1 0 0 0 0 1 0 0 0\nFixedParameters: 10 0 0\n");
+  writeFile(dir.file("c.tfm"),
+            "#Insight Transform File V1.0\n#Transform 0\nTransform: AffineTransform_double_3_3\n"
+            "Parameters: 0 -1 0 1 0 0 0 0 1 0 0 0\nFixedParameters: 10 0 0\n");
   const Eigen::Matrix4d shown = io::readItkTransform(dir.file("c.tfm"));
   const Eigen::Vector4d fixed_ras(-10, 0, 0, 1);  // (10, 0, 0) LPS in RAS
   EXPECT_LT((shown * fixed_ras - fixed_ras).norm(), 1e-12);
@@ -187,8 +189,9 @@ TEST(ItkTransform, BadFiles) {
   PIVOTAL_EXPECT_INPUT_ERROR(io::readItkTransform(dir.file("d.tfm")), dir.file("d.tfm") + ":1:", "not an ITK");
   writeFile(dir.file("e.tfm"), head + "Transform: AffineTransform_double_3_3\nParameters: 1 0 0 0 1 0 0 0 1 x 2 3\n");
   PIVOTAL_EXPECT_INPUT_ERROR(io::readItkTransform(dir.file("e.tfm")), dir.file("e.tfm") + ":4:", "'x'");
-  writeFile(dir.file("f.tfm"), head + "Transform: AffineTransform_double_3_3\nParameters: 1 0 0 0 1 0 0 0 1 0 0 0\n"
-                                      "#Transform 1\nTransform: AffineTransform_double_3_3\n");
+  writeFile(dir.file("f.tfm"), head +
+                                   "Transform: AffineTransform_double_3_3\nParameters: 1 0 0 0 1 0 0 0 1 0 0 0\n"
+                                   "#Transform 1\nTransform: AffineTransform_double_3_3\n");
   PIVOTAL_EXPECT_INPUT_ERROR(io::readItkTransform(dir.file("f.tfm")), dir.file("f.tfm") + ":6:", "more than one");
   PIVOTAL_EXPECT_INPUT_ERROR(io::writeItkTransform(dir.file("g.mat"), Eigen::Matrix4d::Identity()), dir.file("g.mat"),
                              ".tfm or .txt");

@@ -2,13 +2,13 @@
 // TRE and FLE against Monte Carlo, the transform's covariance against the
 // actual error over seeds, leave-one-out flags, refusals and label matching.
 
-#include <algorithm>
-#include <cmath>
-#include <random>
+#include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <boost/math/distributions/students_t.hpp>
-#include <gtest/gtest.h>
+#include <cmath>
+#include <random>
 
 #include "pivotal/register/landmark_registration.h"
 #include "register_test_util.h"
@@ -169,7 +169,8 @@ TEST(LandmarkRegistration, PredictedTreMatchesMonteCarlo) {
     RecordProperty("tre_ratio_" + std::to_string(k), std::to_string(predicted[k] / mc));
   }
   // At the centroid TRE is FLE/√N.
-  EXPECT_NEAR(pipeline::predictedTre(m, Eigen::Vector3d(135.0 / 6, 100.0 / 6, 84.0 / 6), fle), fle / std::sqrt(6.0), 1e-12);
+  EXPECT_NEAR(pipeline::predictedTre(m, Eigen::Vector3d(135.0 / 6, 100.0 / 6, 84.0 / 6), fle), fle / std::sqrt(6.0),
+              1e-12);
 }
 
 TEST(LandmarkRegistration, SimilarityTreMatchesMonteCarlo) {
@@ -252,7 +253,8 @@ TEST(LandmarkRegistration, TransformSdConsistentWithActualError) {
       RecordProperty((given ? "z_median_given_" : "z_median_estimated_") + std::to_string(k), std::to_string(median));
       // Tolerances 4.5 standard errors of each statistic at this trial count:
       // median ratio ≈ 1.17/√n, RMS of a normal ≈ 0.71/√n.
-      EXPECT_NEAR(median / median_expected, 1.0, 4.5 * 1.17 / std::sqrt(trials)) << (given ? "given " : "estimated ") << k;
+      EXPECT_NEAR(median / median_expected, 1.0, 4.5 * 1.17 / std::sqrt(trials))
+          << (given ? "given " : "estimated ") << k;
       if (given) {
         EXPECT_NEAR(rms, 1.0, 4.5 * 0.71 / std::sqrt(trials)) << k;
       }
@@ -409,7 +411,7 @@ TEST(LandmarkRegistration, SubsetAndCaseInsensitiveLabels) {
   std::vector<LabeledPoint> dig = p.digitized, mod = p.model;
   dig[0].label = "  l1";
   dig[1].label = "L2 ";
-  dig[5].label = "extra";  // no model partner
+  dig[5].label = "extra";       // no model partner
   mod[4].label = "notTouched";  // not digitized
   const auto r = registerLandmarks(dig, mod);
   EXPECT_EQ(r.count, 4u);
@@ -438,7 +440,8 @@ TEST(LandmarkRegistration, TipOffsetContributionReportedApart) {
   EXPECT_NEAR(s.fre_rms_mm, r.fre_rms_mm, 1e-9);
   const Eigen::Vector3d c(10, 10, 10);
   EXPECT_NEAR((apply(s.model_from_reference, apply(truth().inverse(), c)) -
-               apply(r.model_from_reference, apply(truth().inverse(), c))).norm(),
+               apply(r.model_from_reference, apply(truth().inverse(), c)))
+                  .norm(),
               std::hypot(0.3, 0.2), 1e-9);
   // From the digitized file when no tool file is given.
   Pair withsys = p;

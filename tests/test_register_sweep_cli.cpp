@@ -3,19 +3,19 @@
 // landmarks), and compare with the simulator's truth; the registered cloud
 // carries its signed distances; a mesh in metres is refused with a hint.
 
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
 #include <cmath>
 #include <fstream>
 #include <vector>
-
-#include <Eigen/Geometry>
-#include <gtest/gtest.h>
 
 #include "cli_test_util.h"
 #include "io_test_util.h"
 #include "pivotal/io/cloud_io.h"
 #include "pivotal/io/itk_transform.h"
-#include "pivotal/io/mesh_io.h"
 #include "pivotal/io/landmark_files.h"
+#include "pivotal/io/mesh_io.h"
 #include "register_test_util.h"
 #include "test_util.h"
 
@@ -59,8 +59,8 @@ class RegisterSweepCli : public ::testing::Test {
     truth = readJsonFile(truth_path);
     tool = test::writeTruthToolFile(truth, dir.file("tool.json"));
     sweep = dir.file("sweep.pcd");
-    r = runPivotal("digitize " + rec + " --tool-file " + tool + " --tool Stylus --reference Reference --mode sweep -o " +
-                   sweep + " -q");
+    r = runPivotal("digitize " + rec + " --tool-file " + tool +
+                   " --tool Stylus --reference Reference --mode sweep -o " + sweep + " -q");
     ASSERT_EQ(r.code, 0) << r.output;
   }
 
@@ -79,7 +79,8 @@ class RegisterSweepCli : public ::testing::Test {
 };
 
 TEST_F(RegisterSweepCli, SweepFromAGivenStartRecoversTheTruth) {
-  const std::string reg = dir.file("registration.json"), ply = dir.file("registered.ply"), pcd = dir.file("registered.pcd");
+  const std::string reg = dir.file("registration.json"), ply = dir.file("registered.ply"),
+                    pcd = dir.file("registered.pcd");
   const CliRun r = runPivotal("register --sweep " + sweep + " --mesh " + phantomStl() + " --tool-file " + tool +
                               " --init " + perturbedInit() + " -o " + reg + " -o " + ply + " -o " + pcd);
   ASSERT_EQ(r.code, 0) << r.output;
@@ -129,9 +130,9 @@ TEST_F(RegisterSweepCli, JointLandmarksAndSweepEndToEnd) {
 
   const std::string reg = dir.file("registration.json"), ply = dir.file("registered.ply"),
                     pcd = dir.file("registered.pcd"), tfm = dir.file("model.tfm"), mrk = dir.file("lm.mrk.json");
-  r = runPivotal("register --landmarks " + dig + " --model-landmarks " + model_path + " --sweep " + sweep +
-                 " --mesh " + phantomStl() + " --tool-file " + tool + " -o " + reg + " -o " + ply + " -o " + pcd +
-                 " -o " + tfm + " -o " + mrk);
+  r = runPivotal("register --landmarks " + dig + " --model-landmarks " + model_path + " --sweep " + sweep + " --mesh " +
+                 phantomStl() + " --tool-file " + tool + " -o " + reg + " -o " + ply + " -o " + pcd + " -o " + tfm +
+                 " -o " + mrk);
   ASSERT_EQ(r.code, 0) << r.output;
   const json j = readJsonFile(reg);
   EXPECT_EQ(j["method"], "landmarks+surface-joint");
@@ -198,8 +199,8 @@ TEST_F(RegisterSweepCli, JointLandmarksAndSweepEndToEnd) {
 
 TEST_F(RegisterSweepCli, MeshInMetresIsRefusedWithAHint) {
   const std::string reg = dir.file("registration.json");
-  const CliRun r = runPivotal("register --sweep " + sweep + " --mesh " + phantomStl() +
-                              " --mesh-units in --init " + perturbedInit() + " -o " + reg);
+  const CliRun r = runPivotal("register --sweep " + sweep + " --mesh " + phantomStl() + " --mesh-units in --init " +
+                              perturbedInit() + " -o " + reg);
   EXPECT_EQ(r.code, 0) << "inches make a larger mesh, which is not refused: " << r.output;
   // Simulate a model saved in metres: the mm mesh read as metres-to-mm of 1/1000.
   io::Mesh small = io::readMesh(phantomStl());

@@ -2,13 +2,13 @@
 // runs its script without errors, and the DOM holds every section and figure.
 // The registration sections are fed from a registration.json fixture with the
 // documented keys and a registered cloud with signed distances.
+#include <gtest/gtest.h>
+
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
-#include <sstream>
-
-#include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
+#include <sstream>
 
 #include "cli_test_util.h"
 #include "pivotal/io/cloud_io.h"
@@ -53,24 +53,32 @@ std::string chromium() {
 // its sessions, then the report made again from those files.
 fs::path demoReportWithRegistration(const test::TempDir& dir) {
   const fs::path out = dir.path() / "demo";
-  const test::CliRun r = test::runPivotal("run " + std::string(PIVOTAL_SOURCE_DIR) + "/configs/demo.json -q --out " + out.string());
+  const test::CliRun r =
+      test::runPivotal("run " + std::string(PIVOTAL_SOURCE_DIR) + "/configs/demo.json -q --out " + out.string());
   EXPECT_EQ(r.code, 0) << r.output;
   const json truth = test::readJsonFile(std::string(PIVOTAL_SOURCE_DIR) + "/testdata/sweep_demo.truth.json");
   json reg;
   reg["model_from_reference"] = truth["model_from_reference"];
   reg["method"] = "landmarks+icp";
-  reg["landmarks"] = {{"fre_rms_mm", 0.21},
-                      {"per_landmark", json::array()},
-                      {"predicted_tre_mm", json::array()},
-                      {"fle_mm", 0.06}};
+  reg["landmarks"] = {
+      {"fre_rms_mm", 0.21}, {"per_landmark", json::array()}, {"predicted_tre_mm", json::array()}, {"fle_mm", 0.06}};
   for (int i = 1; i <= 6; ++i) {
     const std::string l = "P" + std::to_string(i);
-    reg["landmarks"]["per_landmark"].push_back({{"label", l}, {"residual_mm", 0.1 + 0.02 * i}, {"loo_error_mm", 0.2 + 0.03 * i}});
+    reg["landmarks"]["per_landmark"].push_back(
+        {{"label", l}, {"residual_mm", 0.1 + 0.02 * i}, {"loo_error_mm", 0.2 + 0.03 * i}});
     reg["landmarks"]["predicted_tre_mm"].push_back({{"target", l}, {"tre_mm", 0.15 + 0.01 * i}});
   }
-  reg["surface"] = {{"converged", true}, {"iterations", 14}, {"points_used", 700}, {"inlier_fraction", 0.97},
-                    {"rms_mm", 0.31}, {"mean_mm", 0.25}, {"median_mm", 0.22}, {"p95_mm", 0.6}, {"max_mm", 1.1},
-                    {"signed_mean_mm", 0.02}, {"weak_directions", json::array({"sliding along the long axis"})}};
+  reg["surface"] = {{"converged", true},
+                    {"iterations", 14},
+                    {"points_used", 700},
+                    {"inlier_fraction", 0.97},
+                    {"rms_mm", 0.31},
+                    {"mean_mm", 0.25},
+                    {"median_mm", 0.22},
+                    {"p95_mm", 0.6},
+                    {"max_mm", 1.1},
+                    {"signed_mean_mm", 0.02},
+                    {"weak_directions", json::array({"sliding along the long axis"})}};
   reg["transform_sd"] = {{"rotation_deg", {0.05, 0.04, 0.06}}, {"translation_mm", {0.1, 0.12, 0.09}}};
   reg["warnings"] = {"the sweep covers one side of the model only; touch the other side too"};
   for (const char* s : {"landmarks", "sweep"}) std::ofstream(out / "phantom" / s / "registration.json") << reg.dump(2);
@@ -95,10 +103,22 @@ fs::path demoReportWithRegistration(const test::TempDir& dir) {
   return out / "phantom/report.html";
 }
 
-const char* const kIds[] = {"warnings", "stages", "calibration", "fig-cal-residuals", "fig-cal-histogram",
-                            "fig-cal-coverage", "cal-tip-offset", "landmarks-landmarks", "fig-landmarks-landmarks",
-                            "sweep-sweep", "registration-landmarks", "registration-sweep",
-                            "fig-distance-histogram-sweep", "fig-views-sweep", "transform-sweep", "provenance"};
+const char* const kIds[] = {"warnings",
+                            "stages",
+                            "calibration",
+                            "fig-cal-residuals",
+                            "fig-cal-histogram",
+                            "fig-cal-coverage",
+                            "cal-tip-offset",
+                            "landmarks-landmarks",
+                            "fig-landmarks-landmarks",
+                            "sweep-sweep",
+                            "registration-landmarks",
+                            "registration-sweep",
+                            "fig-distance-histogram-sweep",
+                            "fig-views-sweep",
+                            "transform-sweep",
+                            "provenance"};
 
 TEST(ReportHtml, SelfContainedWithEverySection) {
   test::TempDir dir;
@@ -118,11 +138,14 @@ TEST(ReportHtml, SelfContainedWithEverySection) {
 
 TEST(ReportHtml, RendersInHeadlessChromiumWithoutScriptErrors) {
   const std::string browser = chromium();
-  if (browser.empty()) GTEST_SKIP() << "chromium not installed (Debian package 'chromium'; scripts/install-deps.sh installs it)";
+  if (browser.empty())
+    GTEST_SKIP() << "chromium not installed (Debian package 'chromium'; scripts/install-deps.sh installs it)";
   test::TempDir dir;
   const fs::path html = demoReportWithRegistration(dir);
-  const std::string common = "timeout 120 " + browser + " --headless --no-sandbox --disable-gpu --no-first-run "
-                             "--user-data-dir=" + dir.file("profile") + " --window-size=1200,2000 ";
+  const std::string common = "timeout 120 " + browser +
+                             " --headless --no-sandbox --disable-gpu --no-first-run "
+                             "--user-data-dir=" +
+                             dir.file("profile") + " --window-size=1200,2000 ";
   const std::string url = "file://" + html.string();
   int code = 0;
   // One launch for the screenshot with the console logged, one for the DOM.

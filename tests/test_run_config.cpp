@@ -1,15 +1,15 @@
 // The run config: a table of bad configs (each names the JSON pointer at fault
 // and says what was expected), defaults, path resolution and subject files.
+#include <gtest/gtest.h>
+
 #include <filesystem>
 #include <fstream>
 #include <functional>
-
-#include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
 #include "cli_test_util.h"
-#include "pivotal/io/markups_io.h"
 #include "pivotal/batch/run_config.h"
+#include "pivotal/io/markups_io.h"
 #include "test_util.h"
 
 namespace pivotal {
@@ -34,15 +34,21 @@ json baseConfig(const test::TempDir& dir) {
   io::writeMarkupsJson(dir.file("model.mrk.json"), model);
   return json::parse(R"({
     "study": "t",
-    "tool": {"name": "Stylus", "calibration": {"source": ")" + testdata("pivot_demo.igs.mha") + R"(", "tip_radius_mm": 1.5}},
+    "tool": {"name": "Stylus", "calibration": {"source": ")" +
+                     testdata("pivot_demo.igs.mha") + R"(", "tip_radius_mm": 1.5}},
     "reference": "Reference",
     "sessions": [
-      {"name": "lm", "mode": "landmarks", "source": ")" + testdata("landmarks_demo.igs.mha") + R"(",
+      {"name": "lm", "mode": "landmarks", "source": ")" +
+                     testdata("landmarks_demo.igs.mha") + R"(",
        "landmarks": {"labels": ["P1","P2","P3","P4","P5","P6"]}, "model_landmarks": "model.mrk.json",
-       "mesh": ")" + testdata("phantom.stl") + R"("},
-      {"name": "sw", "mode": "sweep", "source": {"path": ")" + testdata("sweep_demo.igs.mha") + R"("},
-       "mesh": ")" + testdata("phantom.stl") + R"(", "initialise_from": "lm"},
-      {"name": "sw2", "mode": "sweep", "source": ")" + testdata("sweep_demo.igs.mha") + R"("}
+       "mesh": ")" + testdata("phantom.stl") +
+                     R"("},
+      {"name": "sw", "mode": "sweep", "source": {"path": ")" +
+                     testdata("sweep_demo.igs.mha") + R"("},
+       "mesh": ")" + testdata("phantom.stl") +
+                     R"(", "initialise_from": "lm"},
+      {"name": "sw2", "mode": "sweep", "source": ")" +
+                     testdata("sweep_demo.igs.mha") + R"("}
     ]})");
 }
 
@@ -56,18 +62,24 @@ struct BadCase {
 const std::vector<BadCase>& badCases() {
   static const std::vector<BadCase> cases = {
       {"TopLevelArray", [](json& j) { j = json::array(); }, "/", "expected an object"},
-      {"UnknownTopKey", [](json& j) { j["sesions"] = j["sessions"]; j.erase("sessions"); }, "/sesions",
-       "did you mean 'sessions'"},
+      {"UnknownTopKey",
+       [](json& j) {
+         j["sesions"] = j["sessions"];
+         j.erase("sessions");
+       },
+       "/sesions", "did you mean 'sessions'"},
       {"NoSessions", [](json& j) { j.erase("sessions"); }, "/", "missing key 'subjects'"},
       {"MissingMode", [](json& j) { j["sessions"][0].erase("mode"); }, "/sessions/0", "missing key 'mode'"},
       {"BadMode", [](json& j) { j["sessions"][0]["mode"] = "sweeps"; }, "/sessions/0/mode",
        "expected one of landmarks, sweep"},
       {"SourceNotFound", [](json& j) { j["sessions"][0]["source"] = "nowhere.igs.mha"; }, "/sessions/0/source",
        "file not found"},
-      {"SourceIsFolder", [](json& j) { j["sessions"][1]["source"] = {{"path", "."}, {"format", "plus"}}; },
+      {"SourceIsFolder",
+       [](json& j) {
+         j["sessions"][1]["source"] = {{"path", "."}, {"format", "plus"}};
+       },
        "/sessions/1/source/path", "is a folder, expected a file"},
-      {"MeshNotFound", [](json& j) { j["sessions"][2]["mesh"] = "missing.stl"; }, "/sessions/2/mesh",
-       "file not found"},
+      {"MeshNotFound", [](json& j) { j["sessions"][2]["mesh"] = "missing.stl"; }, "/sessions/2/mesh", "file not found"},
       {"MeshIsFolder", [](json& j) { j["sessions"][2]["mesh"] = "."; }, "/sessions/2/mesh", "is a folder"},
       {"MeshUnknownType", [](json& j) { j["sessions"][2]["mesh"] = "model.mrk.json"; }, "/sessions/2/mesh",
        "unknown mesh type"},
@@ -89,8 +101,11 @@ const std::vector<BadCase>& badCases() {
        "expected one of robust, lsq, two-step, sphere"},
       {"RmsAsString", [](json& j) { j["tool"]["calibration"]["max_rms_mm"] = "2"; }, "/tool/calibration/max_rms_mm",
        "expected a number in mm"},
-      {"ToolFileNotFound", [](json& j) { j["tool"] = {{"tool_file", "tool.json"}}; }, "/tool/tool_file",
-       "file not found"},
+      {"ToolFileNotFound",
+       [](json& j) {
+         j["tool"] = {{"tool_file", "tool.json"}};
+       },
+       "/tool/tool_file", "file not found"},
       {"DuplicateSession", [](json& j) { j["sessions"][2]["name"] = "sw"; }, "/sessions/2/name",
        "a second session named"},
       {"ReservedSessionName", [](json& j) { j["sessions"][2]["name"] = "calibration"; }, "/sessions/2/name",
@@ -115,16 +130,25 @@ const std::vector<BadCase>& badCases() {
        "/sessions/0/landmarks/ranges/0", "expected [from, to]"},
       {"LiveSource", [](json& j) { j["sessions"][2]["source"] = "igtl://localhost:18944"; }, "/sessions/2/source",
        "live sources are not supported"},
-      {"ZeroPairingGap", [](json& j) { j["sessions"][0]["pairing"] = {{"max_pairing_gap_s", 0}}; },
+      {"ZeroPairingGap",
+       [](json& j) {
+         j["sessions"][0]["pairing"] = {{"max_pairing_gap_s", 0}};
+       },
        "/sessions/0/pairing", "max pairing gap must be > 0"},
       {"ModelLandmarksOnSweep", [](json& j) { j["sessions"][2]["model_landmarks"] = "model.mrk.json"; },
        "/sessions/2/model_landmarks", "belong to a landmarks session"},
       {"BadMeshUnits", [](json& j) { j["sessions"][2]["mesh_units"] = "mm3"; }, "/sessions/2/mesh_units",
        "mm, cm, m or in"},
-      {"BadOutputFormat", [](json& j) { j["outputs"] = {{"landmark_formats", {".xyz"}}}; },
+      {"BadOutputFormat",
+       [](json& j) {
+         j["outputs"] = {{"landmark_formats", {".xyz"}}};
+       },
        "/outputs/landmark_formats/0", ".xyz"},
-      {"UnknownOutputsKey", [](json& j) { j["outputs"] = {{"html_reports", false}}; }, "/outputs/html_reports",
-       "did you mean 'html_report'"},
+      {"UnknownOutputsKey",
+       [](json& j) {
+         j["outputs"] = {{"html_reports", false}};
+       },
+       "/outputs/html_reports", "did you mean 'html_report'"},
       {"SubjectsAndSessions", [](json& j) { j["subjects"] = json::array(); }, "/sessions", "not both"},
       {"SubjectsGlobMatchesNothing",
        [](json& j) {
@@ -139,8 +163,11 @@ const std::vector<BadCase>& badCases() {
          j["subjects"] = {s, s};
        },
        "/subjects/1/name", "a second subject named \"a\""},
-      {"DefaultsTypo", [](json& j) { j["defaults"] = {{"landmark", json::object()}}; }, "/defaults/landmark",
-       "did you mean 'landmarks'"},
+      {"DefaultsTypo",
+       [](json& j) {
+         j["defaults"] = {{"landmark", json::object()}};
+       },
+       "/defaults/landmark", "did you mean 'landmarks'"},
       {"BadSeed", [](json& j) { j["tool"]["calibration"]["seed"] = -3; }, "/tool/calibration/seed",
        "expected a non-negative integer"},
       {"FlagAsString", [](json& j) { j["tool"]["calibration"]["slip_gate"] = "yes"; }, "/tool/calibration/slip_gate",
@@ -207,7 +234,8 @@ TEST(RunConfig, JsonSyntaxErrorNamesLine) {
 TEST(RunConfig, DefaultsMergeUnderSessionsAndSubjectsOverrideTheTool) {
   test::TempDir dir;
   json j = baseConfig(dir);
-  j["defaults"] = {{"landmarks", {{"dwell_tolerance_mm", 2.5}, {"min_frames", 7}}}, {"sweep", {{"min_spacing_mm", 1.25}}}};
+  j["defaults"] = {{"landmarks", {{"dwell_tolerance_mm", 2.5}, {"min_frames", 7}}},
+                   {"sweep", {{"min_spacing_mm", 1.25}}}};
   j["sessions"][0]["landmarks"]["min_frames"] = 9;
   json subject = {{"name", "s1"}, {"sessions", j["sessions"]}, {"tool", {{"calibration", {{"max_rms_mm", 2.0}}}}}};
   j.erase("sessions");

@@ -70,8 +70,8 @@ io::Mesh cylinderMesh(double radius, double length, int segments, int rings) {
 }
 
 // A noisy sweep over the square [lo, hi]² of the plane z = 0, in the reference frame.
-std::vector<Eigen::Vector3d> planarSweep(const Eigen::Isometry3d& truth, int count, double lo, double hi,
-                                         double sigma, std::mt19937_64& rng) {
+std::vector<Eigen::Vector3d> planarSweep(const Eigen::Isometry3d& truth, int count, double lo, double hi, double sigma,
+                                         std::mt19937_64& rng) {
   std::uniform_real_distribution<double> u(lo, hi);
   std::normal_distribution<double> g(0.0, sigma);
   std::vector<Eigen::Vector3d> pts;
@@ -103,8 +103,8 @@ TEST(SurfaceRegistration, NoisySweepOverPhantomIsAccurate) {
   for (std::uint64_t seed = 1; seed <= 3; ++seed) {
     const auto sweep = sessionSweep(phantom(), 0.1, 0.0, seed);
     std::mt19937_64 rng(seed);
-    const auto r = registerSurface(phantomIndex(), sweep.points, perturbed(sweep.model_from_reference, 5.0, 5.0, rng),
-                                   defaults());
+    const auto r =
+        registerSurface(phantomIndex(), sweep.points, perturbed(sweep.model_from_reference, 5.0, 5.0, rng), defaults());
     const auto [rot, tra] = transformError(r.model_from_reference, sweep.model_from_reference);
     EXPECT_TRUE(r.converged) << seed;
     EXPECT_LT(rot, 0.05) << seed;
@@ -276,8 +276,8 @@ Nees neesOverSeeds(int trials, double rho) {
       n = i == 0 ? fresh : Eigen::Vector3d(rho * n + std::sqrt(1.0 - rho * rho) * fresh);
       sweep.points[i] += n;
     }
-    const auto r = registerSurface(phantomIndex(), sweep.points, perturbed(sweep.model_from_reference, 3.0, 3.0, rng),
-                                   defaults());
+    const auto r =
+        registerSurface(phantomIndex(), sweep.points, perturbed(sweep.model_from_reference, 3.0, 3.0, rng), defaults());
     const auto e = errorVector(r.model_from_reference, sweep.model_from_reference);
     out.mean += e.dot(r.covariance.ldlt().solve(e));
     out.z2 += e.cwiseAbs2().cwiseQuotient(r.covariance.diagonal());
@@ -286,10 +286,10 @@ Nees neesOverSeeds(int trials, double rho) {
   out.mean /= trials;
   out.z2 /= trials;
   out.autocorrelation /= trials;
-  std::printf("rho %.2f, %d sweeps: mean NEES %.2f (6 expected), per-axis mean z² %.2f %.2f %.2f %.2f %.2f %.2f, "
-              "mean reported autocorrelation %.2f\n",
-              rho, trials, out.mean, out.z2(0), out.z2(1), out.z2(2), out.z2(3), out.z2(4), out.z2(5),
-              out.autocorrelation);
+  std::printf(
+      "rho %.2f, %d sweeps: mean NEES %.2f (6 expected), per-axis mean z² %.2f %.2f %.2f %.2f %.2f %.2f, "
+      "mean reported autocorrelation %.2f\n",
+      rho, trials, out.mean, out.z2(0), out.z2(1), out.z2(2), out.z2(3), out.z2(4), out.z2(5), out.autocorrelation);
   return out;
 }
 
@@ -450,7 +450,8 @@ TEST(SurfaceRegistration, GlobalStartOnAFullSweep) {
     Eigen::Isometry3d truth = Eigen::Isometry3d::Identity();
     std::normal_distribution<double> g(0.0, 1.0);
     const double ax = g(rng), ay = g(rng), az = g(rng);
-    truth.linear() = Eigen::AngleAxisd(2.5 * (k + 1) / trials, Eigen::Vector3d(ax, ay, az).normalized()).toRotationMatrix();
+    truth.linear() =
+        Eigen::AngleAxisd(2.5 * (k + 1) / trials, Eigen::Vector3d(ax, ay, az).normalized()).toRotationMatrix();
     truth.translation() = Eigen::Vector3d(100.0 * k, -50, 20);
     std::vector<Eigen::Vector3d> pts;
     for (int i = 0; i < 1500; ++i) {
@@ -473,7 +474,8 @@ TEST(SurfaceRegistration, GlobalStartWarnsOnASmallPatch) {
   const auto region = [](double x_min, double half, bool top) {
     std::vector<Eigen::Vector3d> pts;
     for (const auto& v : phantom().vertices)
-      if (v.x() >= x_min && (half <= 0.0 || (std::abs(v.x()) < half && std::abs(v.y()) < half)) && (!top || v.z() > 0.0))
+      if (v.x() >= x_min && (half <= 0.0 || (std::abs(v.x()) < half && std::abs(v.y()) < half)) &&
+          (!top || v.z() > 0.0))
         pts.push_back(v);
     return pts;
   };

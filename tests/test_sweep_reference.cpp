@@ -205,14 +205,13 @@ TEST_P(SweepAgainstReference, BitIdentical) {
   expectIdentical(d.take(), want, "take()");
 }
 
-INSTANTIATE_TEST_SUITE_P(
-    Sessions, SweepAgainstReference,
-    ::testing::Values(Case{"Defaults", 3, 0.0, SweepSettings{}},
-                      Case{"Interpolated", 4, 0.004, SweepSettings{}},
-                      Case{"SlowLimitNoDwell", 5, 0.0, settings(0.3, 30.0, 1.0, 0.0)},
-                      Case{"NoSpacingTightDwell", 6, 0.0, settings(0.0, 300.0, 1.0, 0.2)},
-                      Case{"InterpolatedWide", 7, -0.006, settings(2.0, 150.0, 3.0, 1.0)}),
-    [](const ::testing::TestParamInfo<Case>& i) { return std::string(i.param.name); });
+INSTANTIATE_TEST_SUITE_P(Sessions, SweepAgainstReference,
+                         ::testing::Values(Case{"Defaults", 3, 0.0, SweepSettings{}},
+                                           Case{"Interpolated", 4, 0.004, SweepSettings{}},
+                                           Case{"SlowLimitNoDwell", 5, 0.0, settings(0.3, 30.0, 1.0, 0.0)},
+                                           Case{"NoSpacingTightDwell", 6, 0.0, settings(0.0, 300.0, 1.0, 0.2)},
+                                           Case{"InterpolatedWide", 7, -0.006, settings(2.0, 150.0, 3.0, 1.0)}),
+                         [](const ::testing::TestParamInfo<Case>& i) { return std::string(i.param.name); });
 
 }  // namespace
 }  // namespace pivotal::pipeline

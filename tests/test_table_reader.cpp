@@ -2,9 +2,9 @@
 // tables"): real LSQRRecipes recordings, every rotation form, units,
 // stations, and broken files.
 
-#include <cmath>
-
 #include <gtest/gtest.h>
+
+#include <cmath>
 
 #include "io_test_util.h"
 #include "pivotal/io/table_reader.h"
@@ -37,10 +37,10 @@ TEST(TableReader, RealLsqrRecipesClean) {
   // Line 1: 4.29 -128.91 -1025.49 | qx 0.114906 qy -0.700638 qz 0.19231 qw 0.677436 (scalar last).
   const Pose& p = frames[0].tools[0].tracker_from_tool;
   EXPECT_EQ(p.translation(), Eigen::Vector3d(4.29, -128.91, -1025.49));
-  const Eigen::Matrix3d expected =
-      Eigen::Quaterniond(6.7743600000000004e-001, 1.1490599999999999e-001, -7.0063799999999998e-001, 1.9231000000000001e-001)
-          .normalized()
-          .toRotationMatrix();
+  const Eigen::Matrix3d expected = Eigen::Quaterniond(6.7743600000000004e-001, 1.1490599999999999e-001,
+                                                      -7.0063799999999998e-001, 1.9231000000000001e-001)
+                                       .normalized()
+                                       .toRotationMatrix();
   EXPECT_LT((p.linear() - expected).cwiseAbs().maxCoeff(), 1e-12);
   EXPECT_EQ(frames[0].line, 1);
   // Without a time column a pose is timed by its index, and describe() says so.
@@ -97,13 +97,14 @@ TEST(TableReader, PolhemusEulerAnglesAndInches) {
   const Pose& a = frames[0].tools[0].tracker_from_tool;
   EXPECT_LT((a.translation() - Eigen::Vector3d(25.4, 50.8, -12.7)).norm(), 1e-12);
   EXPECT_LT((a.linear() * Eigen::Vector3d::UnitX() - Eigen::Vector3d::UnitY()).norm(), 1e-15);  // azimuth 90
-  EXPECT_LT((frames[1].tools[0].tracker_from_tool.linear() * Eigen::Vector3d::UnitY() - Eigen::Vector3d::UnitZ()).norm(),
-            1e-15);  // roll 90
+  EXPECT_LT(
+      (frames[1].tools[0].tracker_from_tool.linear() * Eigen::Vector3d::UnitY() - Eigen::Vector3d::UnitZ()).norm(),
+      1e-15);  // roll 90
   const double d = kPi / 180.0;
-  const Eigen::Matrix3d expected = (Eigen::AngleAxisd(30 * d, Eigen::Vector3d::UnitZ()) *
-                                    Eigen::AngleAxisd(20 * d, Eigen::Vector3d::UnitY()) *
-                                    Eigen::AngleAxisd(10 * d, Eigen::Vector3d::UnitX()))
-                                       .toRotationMatrix();
+  const Eigen::Matrix3d expected =
+      (Eigen::AngleAxisd(30 * d, Eigen::Vector3d::UnitZ()) * Eigen::AngleAxisd(20 * d, Eigen::Vector3d::UnitY()) *
+       Eigen::AngleAxisd(10 * d, Eigen::Vector3d::UnitX()))
+          .toRotationMatrix();
   EXPECT_LT((frames[2].tools[0].tracker_from_tool.linear() - expected).cwiseAbs().maxCoeff(), 1e-15);
   // Aliases az,el,ro and explicit units.
   const auto cm = readTable(dir.file("p.txt"), "_,x,y,z,az,el,ro", "cm");
@@ -114,7 +115,8 @@ TEST(TableReader, UnitsScalePositions) {
   TempDir dir;
   writeFile(dir.file("u.txt"), "1 2 3 1 0 0 0\n");
   const std::string columns = "x,y,z,qw,qx,qy,qz";
-  EXPECT_EQ(readTable(dir.file("u.txt"), columns)[0].tools[0].tracker_from_tool.translation(), Eigen::Vector3d(1, 2, 3));
+  EXPECT_EQ(readTable(dir.file("u.txt"), columns)[0].tools[0].tracker_from_tool.translation(),
+            Eigen::Vector3d(1, 2, 3));
   EXPECT_EQ(readTable(dir.file("u.txt"), columns, "cm")[0].tools[0].tracker_from_tool.translation(),
             Eigen::Vector3d(10, 20, 30));
   EXPECT_EQ(readTable(dir.file("u.txt"), columns, "m")[0].tools[0].tracker_from_tool.translation(),
@@ -129,8 +131,9 @@ TEST(TableReader, UnitsScalePositions) {
 
 TEST(TableReader, TimeFrameAndSkippedColumns) {
   TempDir dir;
-  writeFile(dir.file("t.txt"), "# time frame x y z qw qx qy qz flag\n\n1778067471.318767388 7 1 2 3 1 0 0 0 99\n"
-                               "   # a comment\n1778067471.335 8 1 2 3 1 0 0 0 99\n");
+  writeFile(dir.file("t.txt"),
+            "# time frame x y z qw qx qy qz flag\n\n1778067471.318767388 7 1 2 3 1 0 0 0 99\n"
+            "   # a comment\n1778067471.335 8 1 2 3 1 0 0 0 99\n");
   TableReader reader(dir.file("t.txt"), TableOptions{"time,frame,x,y,z,qw,qx,qy,qz,skip", "", "Tool"});
   EXPECT_EQ(reader.describe().find("frame index"), std::string::npos);
   const auto frames = readAll(reader);
@@ -248,7 +251,9 @@ TEST(TableReader, EmptyFileIsAnError) {
 TEST(TableReader, BinaryFileGivenAsText) {
   TempDir dir;
   const std::string path = dir.file("b.txt");
-  const char bytes[] = "1 2 3 0 0 0 1\n\x7f" "ELF\0\0\0\x02\n";
+  const char bytes[] =
+      "1 2 3 0 0 0 1\n\x7f"
+      "ELF\0\0\0\x02\n";
   writeFile(path, std::string(bytes, sizeof(bytes) - 1));
   PIVOTAL_EXPECT_INPUT_ERROR(readTable(path, "x,y,z,qx,qy,qz,qw"), path + ":2: ", "NUL byte");
 }

@@ -1,11 +1,10 @@
 // Tool files: pivotal calibrate's tool.json (from a real run of the binary)
 // and PLUS XML calibrations in both directions, and their errors.
+#include <gtest/gtest.h>
 #include <sys/wait.h>
 
 #include <cstdio>
 #include <fstream>
-
-#include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
 #include "io_test_util.h"
@@ -34,9 +33,9 @@ TEST(ToolFile, ReadsWhatCalibrateWrites) {
   for (int i = 0; i < 3; ++i) {
     EXPECT_DOUBLE_EQ(t.tip_offset_mm[i], j["tip_offset_mm"][static_cast<std::size_t>(i)].get<double>());
     for (int k = 0; k < 3; ++k)
-      EXPECT_DOUBLE_EQ(t.tip_offset_covariance_mm2(i, k),
-                       j["tip_offset_covariance_mm2"][static_cast<std::size_t>(i)][static_cast<std::size_t>(k)]
-                           .get<double>());
+      EXPECT_DOUBLE_EQ(
+          t.tip_offset_covariance_mm2(i, k),
+          j["tip_offset_covariance_mm2"][static_cast<std::size_t>(i)][static_cast<std::size_t>(k)].get<double>());
   }
   EXPECT_TRUE(t.has_covariance);
   EXPECT_GT(t.tip_offset_covariance_mm2.trace(), 0.0);
@@ -61,10 +60,12 @@ TEST(ToolFile, JsonErrorsNameThePointer) {
                              "3 numbers");
   PIVOTAL_EXPECT_INPUT_ERROR(io::parseToolJson(R"({"tool": "S"})", "t.json"), "t.json: /tip_offset_mm", "missing");
   PIVOTAL_EXPECT_INPUT_ERROR(
-      io::parseToolJson(R"({"tip_offset_mm": [1,2,3], "tip_offset_covariance_mm2": [[1,0,0],[0,1],[0,0,1]]})", "t.json"),
+      io::parseToolJson(R"({"tip_offset_mm": [1,2,3], "tip_offset_covariance_mm2": [[1,0,0],[0,1],[0,0,1]]})",
+                        "t.json"),
       "t.json: /tip_offset_covariance_mm2/1", "row of 3");
   PIVOTAL_EXPECT_INPUT_ERROR(
-      io::parseToolJson(R"({"tip_offset_mm": [1,2,3], "tip_offset_covariance_mm2": [[1,0,0],[0,-1,0],[0,0,1]]})", "t.json"),
+      io::parseToolJson(R"({"tip_offset_mm": [1,2,3], "tip_offset_covariance_mm2": [[1,0,0],[0,-1,0],[0,0,1]]})",
+                        "t.json"),
       "t.json: /tip_offset_covariance_mm2", "not a covariance");
   PIVOTAL_EXPECT_INPUT_ERROR(io::parseToolJson(R"({"tip_offset_mm": [1,2,3], "tip_radius_mm": -1})", "t.json"),
                              "t.json: /tip_radius_mm", ">= 0");
@@ -76,7 +77,8 @@ const char* kMatrix = "0 -1 0 1  1 0 0 2  0 0 1 3  0 0 0 1";
 
 TEST(ToolFile, PlusXmlTipToToolIsTheTranslation) {
   const std::string xml = std::string(R"(<PlusConfiguration><CoordinateDefinitions>
-      <Transform From="StylusTip" To="Stylus" Matrix=")") + kMatrix + R"(" Error="0.48" Date="x"/>
+      <Transform From="StylusTip" To="Stylus" Matrix=")") +
+                          kMatrix + R"(" Error="0.48" Date="x"/>
       </CoordinateDefinitions></PlusConfiguration>)";
   const io::ToolCalibration t = io::parsePlusToolXml(xml, "c.xml", "");
   EXPECT_EQ(t.kind, "PLUS XML");
@@ -110,15 +112,21 @@ TEST(ToolFile, PlusXmlErrors) {
       io::parsePlusToolXml(R"(<R><Transform From="StylusTip" To="Stylus" Matrix="1 0 0"/></R>)", "c.xml", ""),
       "c.xml: <Transform From=\"StylusTip\" To=\"Stylus\"> Matrix", "16 finite numbers");
   PIVOTAL_EXPECT_INPUT_ERROR(io::parsePlusToolXml(R"(<R><Transform From="StylusTip" To="Stylus"
-      Matrix="2 0 0 0 0 1 0 0 0 0 1 0 0 0 0 1"/></R>)", "c.xml", ""), "c.xml: ", "not a rotation");
+      Matrix="2 0 0 0 0 1 0 0 0 0 1 0 0 0 0 1"/></R>)",
+                                                  "c.xml", ""),
+                             "c.xml: ", "not a rotation");
   PIVOTAL_EXPECT_INPUT_ERROR(io::parsePlusToolXml(R"(<R><Transform From="StylusTip" To="Stylus"
-      Matrix="1 0 0 0 0 1 0 0 0 0 1 0 0 0 1 1"/></R>)", "c.xml", ""), "c.xml: ", "last row");
+      Matrix="1 0 0 0 0 1 0 0 0 0 1 0 0 0 1 1"/></R>)",
+                                                  "c.xml", ""),
+                             "c.xml: ", "last row");
 }
 
 TEST(ToolFile, ReadsByContent) {
   test::TempDir dir;
   const std::string x = dir.file("stylus.cfg"), j = dir.file("tool.txt"), e = dir.file("empty");
-  test::writeFile(x, R"(<?xml version="1.0"?><R><Transform From="StylusTip" To="Stylus" Matrix="1 0 0 4 0 1 0 5 0 0 1 6 0 0 0 1"/></R>)");
+  test::writeFile(
+      x,
+      R"(<?xml version="1.0"?><R><Transform From="StylusTip" To="Stylus" Matrix="1 0 0 4 0 1 0 5 0 0 1 6 0 0 0 1"/></R>)");
   test::writeFile(j, R"({"tip_offset_mm": [7, 8, 9]})");
   test::writeFile(e, "  \n");
   EXPECT_EQ(io::readToolFile(x).tip_offset_mm, Eigen::Vector3d(4, 5, 6));

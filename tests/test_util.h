@@ -2,12 +2,12 @@
 // Helpers shared by the test suites: where the real data is, scratch folders,
 // and the scale setting for heavy statistical tests.
 
+#include <gtest/gtest.h>
+
 #include <cstdlib>
 #include <filesystem>
 #include <random>
 #include <string>
-
-#include <gtest/gtest.h>
 
 namespace pivotal::test {
 
@@ -18,11 +18,11 @@ inline std::filesystem::path sharedData() {
 }
 
 /// Skips the current test, with the reason, when a real-data file is absent.
-#define PIVOTAL_REQUIRE_SHARED(relpath)                                                  \
-  do {                                                                                   \
-    if (!std::filesystem::exists(::pivotal::test::sharedData() / (relpath)))            \
+#define PIVOTAL_REQUIRE_SHARED(relpath)                                                      \
+  do {                                                                                       \
+    if (!std::filesystem::exists(::pivotal::test::sharedData() / (relpath)))                 \
       GTEST_SKIP() << "real data not found: " << (::pivotal::test::sharedData() / (relpath)) \
-                   << " (set PIVOTAL_SHARED_DATA)";                                      \
+                   << " (set PIVOTAL_SHARED_DATA)";                                          \
   } while (0)
 
 /// A fresh scratch folder per test, removed at the end of the test.
@@ -30,12 +30,10 @@ class TempDir {
  public:
   TempDir() {
     const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    std::string name = std::string(info ? info->test_suite_name() : "t") + "_" +
-                       (info ? info->name() : "x");
+    std::string name = std::string(info ? info->test_suite_name() : "t") + "_" + (info ? info->name() : "x");
     for (auto& c : name)
       if (c == '/') c = '_';
-    path_ = std::filesystem::temp_directory_path() /
-            ("pivotal_" + name + "_" + std::to_string(std::random_device{}()));
+    path_ = std::filesystem::temp_directory_path() / ("pivotal_" + name + "_" + std::to_string(std::random_device{}()));
     std::filesystem::create_directories(path_);
   }
   ~TempDir() {

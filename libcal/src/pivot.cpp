@@ -1,11 +1,10 @@
 #include "pivotal/cal/pivot.h"
 
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
 #include <sstream>
 #include <stdexcept>
-
-#include <Eigen/Eigenvalues>
 
 #include "pivot_methods.h"
 #include "pivotal/cal/pivot_lsq.h"
@@ -33,14 +32,12 @@ std::string fmtDirection(const Eigen::Vector3d& v) {
 // Advice for a direction of p that saw little rotation, in the words a
 // technician acts on. The eigenvector is the axis the rotations were mostly
 // about; if it is the shaft, the pointer was hardly tilted at all.
-std::string coverageAdvice(const Eigen::Vector3d& direction, const Eigen::Vector3d& tip_offset,
-                           double coverage_deg, double advised_deg) {
+std::string coverageAdvice(const Eigen::Vector3d& direction, const Eigen::Vector3d& tip_offset, double coverage_deg,
+                           double advised_deg) {
   const double half = coverage_deg / 2.0;
-  const double along_shaft =
-      tip_offset.norm() > 0 ? std::abs(direction.dot(tip_offset.normalized())) : 0.0;
-  std::string what = along_shaft > 0.87
-                         ? "the pointer was hardly tilted away from its shaft axis"
-                         : "the pointer was tilted mostly in one plane";
+  const double along_shaft = tip_offset.norm() > 0 ? std::abs(direction.dot(tip_offset.normalized())) : 0.0;
+  std::string what = along_shaft > 0.87 ? "the pointer was hardly tilted away from its shaft axis"
+                                        : "the pointer was tilted mostly in one plane";
   return what + ": the tip offset along sensor direction " + fmtDirection(direction) +
          " saw rotation equivalent to only ±" + fmt(half, 0) + "°; pivot it further, about ±" +
          fmt(advised_deg / 2.0, 0) + "° each way (forward/back and left/right; turning about the shaft is not needed)";
@@ -50,17 +47,20 @@ std::string coverageAdvice(const Eigen::Vector3d& direction, const Eigen::Vector
 
 const char* toString(PivotMethod method) {
   switch (method) {
-    case PivotMethod::kRobust: return "robust";
-    case PivotMethod::kLeastSquares: return "lsq";
-    case PivotMethod::kTwoStep: return "two-step";
-    case PivotMethod::kSphere: return "sphere";
+    case PivotMethod::kRobust:
+      return "robust";
+    case PivotMethod::kLeastSquares:
+      return "lsq";
+    case PivotMethod::kTwoStep:
+      return "two-step";
+    case PivotMethod::kSphere:
+      return "sphere";
   }
   return "unknown";
 }
 
 std::optional<PivotMethod> parsePivotMethod(const std::string& name) {
-  for (const auto m : {PivotMethod::kRobust, PivotMethod::kLeastSquares, PivotMethod::kTwoStep,
-                       PivotMethod::kSphere})
+  for (const auto m : {PivotMethod::kRobust, PivotMethod::kLeastSquares, PivotMethod::kTwoStep, PivotMethod::kSphere})
     if (name == toString(m)) return m;
   return std::nullopt;
 }
@@ -70,8 +70,7 @@ std::string PivotOptions::check() const {
   if (!(threshold_sigmas > 0.0)) return "threshold_sigmas must be > 0";
   if (!(min_threshold_mm >= 0.0)) return "min_threshold_mm must be >= 0";
   if (hypotheses < 1) return "hypotheses must be >= 1";
-  if (!(orthonormal_tolerance > 0.0 && orthonormal_tolerance < 0.5))
-    return "orthonormal_tolerance must be in (0, 0.5)";
+  if (!(orthonormal_tolerance > 0.0 && orthonormal_tolerance < 0.5)) return "orthonormal_tolerance must be in (0, 0.5)";
   if (!(max_rms_mm > 0.0)) return "max_rms_mm must be > 0";
   if (!(min_coverage_deg >= 0.0)) return "min_coverage_deg must be >= 0";
   if (recommended_samples < 0) return "recommended_samples must be >= 0";
@@ -143,9 +142,9 @@ PivotResult calibratePivot(const std::vector<PivotSample>& samples, const PivotO
                            ? "the pointer hardly rotated (largest coverage " + fmt(cov_deg(2), 2) +
                                  "°): the tip offset cannot be observed; pivot it about ±45° each way"
                            : "rotation about one axis only: the tip offset along sensor direction " +
-                                 fmtDirection(eig.eigenvectors().col(0)) +
-                                 " is not observed (coverage " + fmt(cov_deg(0), 2) + "° against " +
-                                 fmt(cov_deg(2), 1) + "° about the others); tilt the pointer in a cone, not about one axis";
+                                 fmtDirection(eig.eigenvectors().col(0)) + " is not observed (coverage " +
+                                 fmt(cov_deg(0), 2) + "° against " + fmt(cov_deg(2), 1) +
+                                 "° about the others); tilt the pointer in a cone, not about one axis";
       return result;
     }
   }
@@ -248,7 +247,8 @@ PivotResult calibratePivot(const std::vector<PivotSample>& samples, const PivotO
     // Every direction is short of rotation: one message, not three.
     result.warnings.push_back("the pointer was hardly pivoted: rotation coverage is only " +
                               fmt(result.coverage_deg(0), 0) + "°/" + fmt(result.coverage_deg(1), 0) + "°/" +
-                              fmt(result.coverage_deg(2), 0) + "° (equivalent full tilt spans); pivot it further, about ±" +
+                              fmt(result.coverage_deg(2), 0) +
+                              "° (equivalent full tilt spans); pivot it further, about ±" +
                               fmt(options.advised_span_deg / 2.0, 0) + "° each way (forward/back and left/right)");
   } else {
     for (int k = 0; k < 3; ++k)
@@ -257,19 +257,21 @@ PivotResult calibratePivot(const std::vector<PivotSample>& samples, const PivotO
                                                  result.coverage_deg(k), options.advised_span_deg));
   }
   if (result.samples_rejected > 0 && options.method == PivotMethod::kRobust)
-    result.warnings.push_back(std::to_string(result.samples_rejected) + " poses were rejected as outliers (residual > " +
-                              fmt(result.threshold_mm, 2) + " mm)");
+    result.warnings.push_back(std::to_string(result.samples_rejected) +
+                              " poses were rejected as outliers (residual > " + fmt(result.threshold_mm, 2) + " mm)");
   if (result.slip.slipped)
-    result.warnings.push_back("the tip seems to have moved in the divot: the pivot point of one part of the recording is " +
-                              fmt(result.slip.max_shift_mm, 2) + " mm from the overall one; hold the tip firmly in the divot and record again");
+    result.warnings.push_back(
+        "the tip seems to have moved in the divot: the pivot point of one part of the recording is " +
+        fmt(result.slip.max_shift_mm, 2) +
+        " mm from the overall one; hold the tip firmly in the divot and record again");
 
   // Gates.
   if (!(result.rms_error_mm <= options.max_rms_mm))
     result.gate_failures.push_back("RMS error " + fmt(result.rms_error_mm, 2) + " mm exceeds the limit of " +
                                    fmt(options.max_rms_mm, 2) + " mm");
   if (!(result.coverage_deg(0) >= options.min_coverage_deg))
-    result.gate_failures.push_back("rotation coverage " + fmt(result.coverage_deg(0), 1) + "° is below the minimum of " +
-                                   fmt(options.min_coverage_deg, 1) + "°");
+    result.gate_failures.push_back("rotation coverage " + fmt(result.coverage_deg(0), 1) +
+                                   "° is below the minimum of " + fmt(options.min_coverage_deg, 1) + "°");
   if (options.slip_gate && result.slip.slipped)
     result.gate_failures.push_back("the tip slipped in the divot (shift " + fmt(result.slip.max_shift_mm, 2) + " mm)");
   return result;

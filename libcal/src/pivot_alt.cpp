@@ -1,7 +1,6 @@
-#include <cmath>
-
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
+#include <cmath>
 
 #include "pivot_methods.h"
 
@@ -28,8 +27,7 @@ std::optional<PivotFit> twoStepFit(const SampleArrays& s) {
   fit.tip_offset = eig.eigenvectors() * ((eig.eigenvectors().transpose() * rhs).cwiseQuotient(lambda));
   // q as the mean tip point, centred on the first position for precision.
   Eigen::Vector3d sum = Eigen::Vector3d::Zero();
-  for (std::size_t i = 0; i < n; ++i)
-    sum += s.positions[i] - s.positions[0] + s.rotations[i] * fit.tip_offset;
+  for (std::size_t i = 0; i < n; ++i) sum += s.positions[i] - s.positions[0] + s.rotations[i] * fit.tip_offset;
   fit.pivot_point = s.positions[0] + sum / static_cast<double>(n);
   return fit;
 }
@@ -52,8 +50,7 @@ std::optional<PivotFit> sphereFit(const SampleArrays& s) {
   const Eigen::SelfAdjointEigenSolver<Eigen::Matrix4d> eig(normal);
   const Eigen::Vector4d lambda = eig.eigenvalues();
   if (!(lambda(0) > 1e-12 * lambda(3))) return std::nullopt;
-  const Eigen::Vector4d sol =
-      eig.eigenvectors() * ((eig.eigenvectors().transpose() * rhs).cwiseQuotient(lambda));
+  const Eigen::Vector4d sol = eig.eigenvectors() * ((eig.eigenvectors().transpose() * rhs).cwiseQuotient(lambda));
   Eigen::Vector3d c = sol.head<3>();
   double radius = std::sqrt(std::max(0.0, sol(3) + c.squaredNorm()));
   // Gauss–Newton on d_i = |y_i − c| − r.
@@ -79,8 +76,7 @@ std::optional<PivotFit> sphereFit(const SampleArrays& s) {
   PivotFit fit;
   fit.pivot_point = mean + c;
   Eigen::Vector3d sum = Eigen::Vector3d::Zero();
-  for (std::size_t i = 0; i < n; ++i)
-    sum += s.rotations[i].transpose() * (fit.pivot_point - s.positions[i]);
+  for (std::size_t i = 0; i < n; ++i) sum += s.rotations[i].transpose() * (fit.pivot_point - s.positions[i]);
   fit.tip_offset = sum / static_cast<double>(n);
   if (!fit.tip_offset.allFinite() || !fit.pivot_point.allFinite()) return std::nullopt;
   return fit;

@@ -1,10 +1,9 @@
 #include "pivotal/cal/pivot_lsq.h"
 
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <thread>
 #include <vector>
-
-#include <Eigen/Eigenvalues>
 
 namespace pivotal::cal {
 
@@ -58,8 +57,8 @@ std::optional<LsqSolution> solve(const PivotAccumulator& sums, double min_relati
   return out;
 }
 
-PivotAccumulator accumulate(const Eigen::Matrix3d* rotations, const Eigen::Vector3d* positions,
-                            std::size_t count, const char* mask) {
+PivotAccumulator accumulate(const Eigen::Matrix3d* rotations, const Eigen::Vector3d* positions, std::size_t count,
+                            const char* mask) {
   const auto serial = [&](std::size_t begin, std::size_t end) {
     PivotAccumulator acc;
     for (std::size_t i = begin; i < end; ++i)

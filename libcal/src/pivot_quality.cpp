@@ -1,11 +1,10 @@
 #include "pivotal/cal/pivot_quality.h"
 
-#include <algorithm>
-#include <cmath>
-
 #include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 #include <Eigen/SVD>
+#include <algorithm>
+#include <cmath>
 
 namespace pivotal::cal {
 namespace {
@@ -101,8 +100,7 @@ double rotationSpanDegrees(const SampleArrays& s, const char* mask) {
   double min_dot = 1.0;
   if (q.size() <= 3000) {
     for (std::size_t a = 0; a < q.size(); ++a)
-      for (std::size_t b = a + 1; b < q.size(); ++b)
-        min_dot = std::min(min_dot, std::abs(q[a].dot(q[b])));
+      for (std::size_t b = a + 1; b < q.size(); ++b) min_dot = std::min(min_dot, std::abs(q[a].dot(q[b])));
   } else {
     std::size_t from = 0;
     for (int round = 0; round < 4; ++round) {
@@ -122,16 +120,14 @@ double rotationSpanDegrees(const SampleArrays& s, const char* mask) {
   return 2.0 * std::acos(std::min(1.0, min_dot)) * 180.0 / kPi;
 }
 
-SlipCheck slipCheck(const SampleArrays& s, const char* mask, const PivotFit& fit,
-                    const PivotOptions& options) {
+SlipCheck slipCheck(const SampleArrays& s, const char* mask, const PivotFit& fit, const PivotOptions& options) {
   SlipCheck out;
   std::vector<std::size_t> used;
   for (std::size_t i = 0; i < s.count; ++i)
     if (selected(mask, i)) used.push_back(i);
   constexpr std::size_t kMinPerChunk = 10;
   const std::size_t chunks =
-      std::min<std::size_t>(static_cast<std::size_t>(std::max(options.slip_chunks, 0)),
-                            used.size() / kMinPerChunk);
+      std::min<std::size_t>(static_cast<std::size_t>(std::max(options.slip_chunks, 0)), used.size() / kMinPerChunk);
   if (chunks < 2) return out;
   out.chunks = static_cast<int>(chunks);
   for (std::size_t k = 0; k < chunks; ++k) {
@@ -160,8 +156,7 @@ SlipCheck slipCheck(const SampleArrays& s, const char* mask, const PivotFit& fit
     out.shift_mm.push_back(shift_mm);
     out.shift_sigma.push_back(sigma > 0.0 ? shift_mm / sigma : 0.0);
     out.max_shift_mm = std::max(out.max_shift_mm, shift_mm);
-    if (shift_mm > options.slip_tolerance_mm && (sigma == 0.0 || shift_mm > 4.0 * sigma))
-      out.slipped = true;
+    if (shift_mm > options.slip_tolerance_mm && (sigma == 0.0 || shift_mm > 4.0 * sigma)) out.slipped = true;
   }
   return out;
 }

@@ -95,8 +95,8 @@ RobustFit robustFit(const SampleArrays& s, const PivotOptions& options) {
   double scale = medianOf(tmp) / kChi3MedianDistance;
   double threshold = 0.0;
   for (int iter = 0; iter < 50; ++iter) {
-    threshold = fixed_threshold ? options.threshold_mm
-                                : std::max(options.min_threshold_mm, options.threshold_sigmas * scale);
+    threshold =
+        fixed_threshold ? options.threshold_mm : std::max(options.min_threshold_mm, options.threshold_sigmas * scale);
     bool changed = false;
     std::size_t count = 0;
     for (std::size_t i = 0; i < n; ++i) {

@@ -4,18 +4,24 @@
 #include <cmath>
 #include <limits>
 
-
 namespace pivotal {
 
 const char* toString(PoseStatus status) {
   switch (status) {
-    case PoseStatus::kOk: return "OK";
-    case PoseStatus::kInvalid: return "invalid (source status not OK)";
-    case PoseStatus::kMissing: return "missing";
-    case PoseStatus::kNonFinite: return "NaN or Inf";
-    case PoseStatus::kNotOrthonormal: return "rotation not orthonormal";
-    case PoseStatus::kZeroQuaternion: return "quaternion not of unit length";
-    case PoseStatus::kStale: return "stale (too old to pair)";
+    case PoseStatus::kOk:
+      return "OK";
+    case PoseStatus::kInvalid:
+      return "invalid (source status not OK)";
+    case PoseStatus::kMissing:
+      return "missing";
+    case PoseStatus::kNonFinite:
+      return "NaN or Inf";
+    case PoseStatus::kNotOrthonormal:
+      return "rotation not orthonormal";
+    case PoseStatus::kZeroQuaternion:
+      return "quaternion not of unit length";
+    case PoseStatus::kStale:
+      return "stale (too old to pair)";
   }
   return "unknown";
 }
@@ -25,8 +31,7 @@ PoseStatus sanitizeRotation(Eigen::Matrix3d& rotation, double tolerance, double*
     if (error_out != nullptr) *error_out = std::numeric_limits<double>::infinity();
     return PoseStatus::kNonFinite;
   }
-  const double error =
-      (rotation.transpose() * rotation - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
+  const double error = (rotation.transpose() * rotation - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
   if (error_out != nullptr) *error_out = error;
   if (error > tolerance || rotation.determinant() <= 0.0) return PoseStatus::kNotOrthonormal;
   // Nearest rotation in the Frobenius norm (the polar factor), by Björck's
@@ -50,8 +55,7 @@ PoseStatus sanitizePose(Pose& pose, double tolerance) {
   return status;
 }
 
-PoseStatus rotationFromQuaternion(double w, double x, double y, double z,
-                                  Eigen::Matrix3d& rotation, double tolerance) {
+PoseStatus rotationFromQuaternion(double w, double x, double y, double z, Eigen::Matrix3d& rotation, double tolerance) {
   const double n = std::sqrt(w * w + x * x + y * y + z * z);
   if (!std::isfinite(n)) return PoseStatus::kNonFinite;
   // Norm error of q maps to about twice that error in RᵀR − I.

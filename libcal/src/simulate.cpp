@@ -1,12 +1,11 @@
 #include "pivotal/cal/simulate.h"
 
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <numeric>
 #include <random>
 #include <stdexcept>
-
-#include <Eigen/Geometry>
 
 namespace pivotal::cal {
 namespace {
@@ -70,7 +69,8 @@ PivotSimulation simulatePivot(const PivotSimOptions& o) {
   std::iota(order.begin(), order.end(), std::size_t{0});
   std::shuffle(order.begin(), order.end(), rng);
   const auto n_out = static_cast<std::size_t>(std::llround(o.outlier_fraction * static_cast<double>(n)));
-  const auto n_inv = std::min(n - n_out, static_cast<std::size_t>(std::llround(o.invalid_fraction * static_cast<double>(n))));
+  const auto n_inv =
+      std::min(n - n_out, static_cast<std::size_t>(std::llround(o.invalid_fraction * static_cast<double>(n))));
   for (std::size_t k = 0; k < n_out; ++k) sim.is_outlier[order[k]] = 1;
 
   const Eigen::Matrix3d upright = uprightRotation(o.tip_offset_mm);

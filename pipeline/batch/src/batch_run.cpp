@@ -13,21 +13,19 @@
 #include <fstream>
 #include <map>
 #include <mutex>
+#include <nlohmann/json.hpp>
 #include <set>
 #include <sstream>
 
-#include <nlohmann/json.hpp>
-
-#include "pivotal/io/json_file.h"
-
+#include "pivotal/batch/truth_compare.h"
+#include "pivotal/calibrate/calibration.h"
 #include "pivotal/io/atomic_file.h"
 #include "pivotal/io/error.h"
 #include "pivotal/io/file_hash.h"
-#include "pivotal/calibrate/calibration.h"
+#include "pivotal/io/json_file.h"
 #include "pivotal/io/library_versions.h"
-#include "pivotal/report/report_html.h"
-#include "pivotal/batch/truth_compare.h"
 #include "pivotal/io/version.h"
+#include "pivotal/report/report_html.h"
 
 namespace pivotal::pipeline {
 namespace {
@@ -53,8 +51,10 @@ struct Input {
 
 std::vector<Input> subjectInputs(const SubjectConfig& s) {
   std::vector<Input> in;
-  if (s.tool.calibrates()) in.push_back({"calibration recording", s.tool.calibration_source.path});
-  else in.push_back({"tool file", s.tool.tool_file});
+  if (s.tool.calibrates())
+    in.push_back({"calibration recording", s.tool.calibration_source.path});
+  else
+    in.push_back({"tool file", s.tool.tool_file});
   if (!s.tool.calibration_truth.empty()) in.push_back({"calibration truth", s.tool.calibration_truth});
   for (const auto& sc : s.sessions) {
     in.push_back({sc.name + " recording", sc.source.path});
@@ -99,9 +99,7 @@ class SubjectRunner {
  private:
   bool stopRequested() const { return opt_.stop != nullptr && opt_.stop->load() != 0; }
   void afterStep(const std::string& stage);
-  void step(const std::string& name) {
-    rep_.progress({s_.name, name, done_, total_, false, false, ""});
-  }
+  void step(const std::string& name) { rep_.progress({s_.name, name, done_, total_, false, false, ""}); }
   void stageCalibration(StageOutcome& st, std::string& tool_file);
   void stageSession(const SessionConfig& sc, const std::string& tool_file, StageOutcome& st);
   void stageRegistration(const SessionConfig& sc, const std::string& tool_file, StageOutcome& st);
@@ -243,8 +241,10 @@ void SubjectRunner::stageRegistration(const SessionConfig& sc, const std::string
   std::vector<std::string> names{"registration.json"};
   if (run.solved) {
     names.push_back("model.tfm");
-    if (sc.mode == DigitizeMode::kLandmarks) names.push_back("landmarks_model.mrk.json");
-    else names.push_back("registered.pcd");  // the sweep in the model frame, with signed distances
+    if (sc.mode == DigitizeMode::kLandmarks)
+      names.push_back("landmarks_model.mrk.json");
+    else
+      names.push_back("registered.pcd");  // the sweep in the model frame, with signed distances
   }
   for (const std::string& n : names) {
     writeRegisterOutput(run, (d / n).string());
@@ -265,8 +265,8 @@ void SubjectRunner::stageRegistration(const SessionConfig& sc, const std::string
   }
   const json surf = reg.value("surface", json());
   if (surf.is_object())
-    st.figures += (st.figures.empty() ? "" : "; ") + std::string("surface rms ") + fmt(3, surf.value("rms_mm", 0.0)) +
-                  " mm";
+    st.figures +=
+        (st.figures.empty() ? "" : "; ") + std::string("surface rms ") + fmt(3, surf.value("rms_mm", 0.0)) + " mm";
 }
 
 json SubjectRunner::manifest(const std::string& status, const json& inputs, const std::string& config_sha) const {
@@ -322,11 +322,16 @@ SubjectOutcome SubjectRunner::run() {
   const json previous = readJson(dir_ / "run.json");
   if (!opt_.force && previous.is_object() && previous.value("config_sha256", "") == config_sha &&
       previous.value("git_revision", "") == gitRevision() && previous.contains("inputs") &&
-      previous["inputs"] == inputs && (previous.value("status", "") == "complete" || previous.value("status", "") == "failed")) {
+      previous["inputs"] == inputs &&
+      (previous.value("status", "") == "complete" || previous.value("status", "") == "failed")) {
     out_.status = "skipped";
     for (const auto& st : previous.value("stages", json::array()))
-      out_.stages.push_back({st.value("name", ""), st.value("kind", ""), st.value("status", ""),
-                             st.value("message", ""), st.value("figures", ""), {}});
+      out_.stages.push_back({st.value("name", ""),
+                             st.value("kind", ""),
+                             st.value("status", ""),
+                             st.value("message", ""),
+                             st.value("figures", ""),
+                             {}});
     rep_.log(LogLevel::kInfo, s_.name + ": unchanged since its last run (" + previous.value("finished_utc", "") +
                                   "), skipped; --force runs it again");
     return out_;
@@ -338,8 +343,9 @@ SubjectOutcome SubjectRunner::run() {
   bool interrupted = false;
   auto finishStage = [&](const StageOutcome& st) {
     out_.stages.push_back(st);
-    if (st.status != "ok") rep_.log(st.status == "error" ? LogLevel::kError : LogLevel::kWarn,
-                                    s_.name + "/" + st.name + ": " + st.status + ": " + st.message);
+    if (st.status != "ok")
+      rep_.log(st.status == "error" ? LogLevel::kError : LogLevel::kWarn,
+               s_.name + "/" + st.name + ": " + st.status + ": " + st.message);
     afterStep(st.name);
     if (stopRequested()) interrupted = true;
   };
@@ -402,8 +408,10 @@ SubjectOutcome SubjectRunner::run() {
   }
   std::string status = "complete";
   for (const auto& st : out_.stages) {
-    if (st.status == "error") status = "error";
-    else if ((st.status == "failed" || st.status == "not_run") && status == "complete") status = "failed";
+    if (st.status == "error")
+      status = "error";
+    else if ((st.status == "failed" || st.status == "not_run") && status == "complete")
+      status = "failed";
   }
   if (interrupted) status = "interrupted";
   if (!interrupted) {
@@ -483,8 +491,10 @@ int BatchResult::exitCode() const {
   if (signal != 0) return 128 + signal;
   int code = 0;
   for (const auto& s : subjects) {
-    if (s.status == "error") code = 2;
-    else if ((s.status == "failed" || s.status == "interrupted") && code == 0) code = 1;
+    if (s.status == "error")
+      code = 2;
+    else if ((s.status == "failed" || s.status == "interrupted") && code == 0)
+      code = 1;
   }
   return code;
 }

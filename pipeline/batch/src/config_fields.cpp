@@ -52,16 +52,20 @@ std::string joinIssues(const std::vector<ConfigIssue>& issues) {
 }
 }  // namespace
 
-ConfigError::ConfigError(std::vector<ConfigIssue> issues) : io::InputError(joinIssues(issues)), issues_(std::move(issues)) {}
+ConfigError::ConfigError(std::vector<ConfigIssue> issues)
+    : io::InputError(joinIssues(issues)), issues_(std::move(issues)) {}
 
 namespace config {
 
 std::string childPointer(const std::string& pointer, const std::string& key) {
   std::string k;
   for (char c : key) {
-    if (c == '~') k += "~0";
-    else if (c == '/') k += "~1";
-    else k += c;
+    if (c == '~')
+      k += "~0";
+    else if (c == '/')
+      k += "~1";
+    else
+      k += c;
   }
   return pointer + "/" + k;
 }
@@ -79,9 +83,12 @@ std::string describeValue(const json& v) {
   return "an object";
 }
 
-Reader::Reader(const json& object, std::string pointer, Issues& issues) : pointer_(std::move(pointer)), issues_(issues) {
-  if (object.is_object()) object_ = &object;
-  else issues_.add(pointer_.empty() ? "/" : pointer_, "expected an object, got " + describeValue(object));
+Reader::Reader(const json& object, std::string pointer, Issues& issues)
+    : pointer_(std::move(pointer)), issues_(issues) {
+  if (object.is_object())
+    object_ = &object;
+  else
+    issues_.add(pointer_.empty() ? "/" : pointer_, "expected an object, got " + describeValue(object));
 }
 
 const json* Reader::child(const std::string& key) {
@@ -182,7 +189,7 @@ void Reader::ranges(const char* key, std::vector<std::pair<double, double>>& out
     const json& e = (*v)[i];
     if (!e.is_array() || e.size() != 2 || !e[0].is_number() || !e[1].is_number()) {
       issues_.add(childPointer(at(key), i), std::string("expected [from, to], two numbers (") + unit + "), got " +
-                                               (e.is_array() ? e.dump() : describeValue(e)));
+                                                (e.is_array() ? e.dump() : describeValue(e)));
       return;
     }
     r.emplace_back(e[0].get<double>(), e[1].get<double>());

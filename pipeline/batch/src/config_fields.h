@@ -6,16 +6,15 @@
 
 #include <cmath>
 #include <cstdint>
+#include <nlohmann/json.hpp>
 #include <set>
 #include <string>
 #include <utility>
 #include <vector>
 
-#include <nlohmann/json.hpp>
-
+#include "pivotal/batch/run_config.h"
 #include "pivotal/cal/pivot.h"
 #include "pivotal/digitize/digitize.h"
-#include "pivotal/batch/run_config.h"
 #include "pivotal/digitize/tip_stream.h"
 
 namespace pivotal::pipeline::config {
@@ -92,9 +91,7 @@ class Writer {
  public:
   json out = json::object();
   void num(const char* key, double& v, const char*) { out[key] = v; }
-  void optionalNum(const char* key, double& v, const char*) {
-    out[key] = std::isnan(v) ? json(nullptr) : json(v);
-  }
+  void optionalNum(const char* key, double& v, const char*) { out[key] = std::isnan(v) ? json(nullptr) : json(v); }
   void integer(const char* key, int& v) { out[key] = v; }
   void unsignedInteger(const char* key, std::uint64_t& v) { out[key] = v; }
   void flag(const char* key, bool& v) { out[key] = v; }

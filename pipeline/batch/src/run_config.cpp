@@ -47,8 +47,10 @@ void absolutizeSource(json& obj, const char* key, const fs::path& base) {
   if (!obj.is_object()) return;
   auto it = obj.find(key);
   if (it == obj.end()) return;
-  if (it->is_string()) *it = absolutePath(it->get<std::string>(), base);
-  else absolutizeKey(*it, "path", base);
+  if (it->is_string())
+    *it = absolutePath(it->get<std::string>(), base);
+  else
+    absolutizeKey(*it, "path", base);
 }
 
 // Every path a tool object names, made absolute against the file it is written in.
@@ -117,8 +119,8 @@ bool parseJson(const std::string& text, const std::string& file, json& out, Issu
   } catch (const json::parse_error& e) {
     issues.list.push_back({file, "", "not valid JSON at " + lineColumn(text, e.byte) + " (" + e.what() + ")"});
   } catch (const TooDeep&) {
-    issues.list.push_back({file, "", "nested deeper than " + std::to_string(kMaxConfigDepth) +
-                                         " levels: not a pivotal config"});
+    issues.list.push_back(
+        {file, "", "nested deeper than " + std::to_string(kMaxConfigDepth) + " levels: not a pivotal config"});
   }
   out = json();
   return false;
@@ -137,7 +139,8 @@ void readSource(const json& v, const std::string& pointer, Issues& issues, io::S
     issues.add(config::childPointer(pointer, "format"),
                "expected one of auto, plus, nrrd, ndi, table, matrix, got \"" + spec.format + "\"");
   if (std::find(std::begin(kUnits), std::end(kUnits), spec.units) == std::end(kUnits))
-    issues.add(config::childPointer(pointer, "units"), "expected a unit of length: mm, cm, m or in, got \"" + spec.units + "\"");
+    issues.add(config::childPointer(pointer, "units"),
+               "expected a unit of length: mm, cm, m or in, got \"" + spec.units + "\"");
   if (spec.path.rfind("igtl://", 0) == 0)
     issues.add(pointer, "live sources are not supported by pivotal run: record the session first (pivotal record)");
 }
@@ -200,8 +203,10 @@ SessionConfig readSession(const json& j, const std::string& pointer, Issues& iss
   r.text("name", s.name);
   if (r.ok() && r.child("mode") == nullptr) issues.add(pointer, "missing key 'mode' (landmarks or sweep)");
   r.choice("mode", s.mode, config::kModes);
-  if (const json* src = r.child("source")) readSource(*src, r.at("source"), issues, s.source);
-  else if (r.ok()) issues.add(pointer, "missing key 'source' (the session's recording)");
+  if (const json* src = r.child("source"))
+    readSource(*src, r.at("source"), issues, s.source);
+  else if (r.ok())
+    issues.add(pointer, "missing key 'source' (the session's recording)");
   readSection(r, "pairing", s.pairing);
   readSection(r, "landmarks", s.landmarks);
   readSection(r, "sweep", s.sweep);
@@ -214,8 +219,10 @@ SessionConfig readSession(const json& j, const std::string& pointer, Issues& iss
   r.finish();
   if (!r.ok()) return s;
   checkSettings(s.pairing, r.at("pairing"), issues);
-  if (s.mode == DigitizeMode::kLandmarks) checkSettings(s.landmarks, r.at("landmarks"), issues);
-  else checkSettings(s.sweep, r.at("sweep"), issues);
+  if (s.mode == DigitizeMode::kLandmarks)
+    checkSettings(s.landmarks, r.at("landmarks"), issues);
+  else
+    checkSettings(s.sweep, r.at("sweep"), issues);
   if (io::millimetresPerUnit(s.mesh_units) <= 0.0)
     issues.add(r.at("mesh_units"), "expected a unit of length: mm, cm, m or in, got \"" + s.mesh_units + "\"");
   if (s.mode == DigitizeMode::kSweep && !s.model_landmarks.empty())
@@ -244,7 +251,7 @@ json withDefaults(json session, const json& defaults) {
 }
 
 struct StudyContext {
-  json tool;          ///< study tool, paths absolute
+  json tool;  ///< study tool, paths absolute
   bool has_tool = false;
   std::string reference;
   json defaults = json::object();
@@ -264,8 +271,10 @@ SubjectConfig readSubject(const json& j, const std::string& file, const std::str
   std::string tool_pointer = "/tool";
   bool tool_given = study.has_tool;
   if (const json* t = r.child("tool")) {
-    if (tool.is_object() && t->is_object()) tool.merge_patch(absolutizeTool(*t, base));
-    else tool = absolutizeTool(*t, base);
+    if (tool.is_object() && t->is_object())
+      tool.merge_patch(absolutizeTool(*t, base));
+    else
+      tool = absolutizeTool(*t, base);
     tool_pointer = r.at("tool");
     tool_given = true;
   }
@@ -301,8 +310,8 @@ SubjectConfig readSubject(const json& j, const std::string& file, const std::str
     const SessionConfig& sc = s.sessions[i];
     if (!safeName(sc.name) || sc.name == "calibration")
       issues.add(config::childPointer(p, "name"), "session name \"" + sc.name +
-                                                     "\" must be a folder name (letters, digits, '-', '_', '.') other "
-                                                     "than 'calibration'");
+                                                      "\" must be a folder name (letters, digits, '-', '_', '.') other "
+                                                      "than 'calibration'");
     else if (!names.insert(sc.name).second)
       issues.add(config::childPointer(p, "name"), "a second session named \"" + sc.name + "\"");
   }
@@ -318,8 +327,9 @@ SubjectConfig readSubject(const json& j, const std::string& file, const std::str
       issues.add(p, "no session named \"" + sc.initialise_from + "\"" +
                         (near.empty() ? std::string() : "; did you mean '" + near + "'?"));
     } else if (it->mode != DigitizeMode::kLandmarks || it->model_landmarks.empty()) {
-      issues.add(p, "session \"" + sc.initialise_from + "\" cannot initialise a registration: it must be a landmarks "
-                    "session with model_landmarks");
+      issues.add(p, "session \"" + sc.initialise_from +
+                        "\" cannot initialise a registration: it must be a landmarks "
+                        "session with model_landmarks");
     } else if (&*it == &sc) {
       issues.add(p, "a session cannot initialise itself");
     }
@@ -413,8 +423,9 @@ void checkInputs(SubjectConfig& s, const json& raw_sessions, Issues& issues) {
         for (const std::string& label : sc.landmarks.labels) {
           const bool found = std::any_of(model.points.begin(), model.points.end(),
                                          [&](const io::MarkupPoint& m) { return m.label == label; });
-          if (!found) issues.add(p + "/landmarks/labels", "label \"" + label + "\" is not among the model landmarks in " +
-                                                              sc.model_landmarks);
+          if (!found)
+            issues.add(p + "/landmarks/labels",
+                       "label \"" + label + "\" is not among the model landmarks in " + sc.model_landmarks);
         }
       } catch (const std::exception& e) {
         issues.add(p + "/model_landmarks", e.what());
@@ -509,8 +520,10 @@ StudyConfig parseStudyConfig(const std::string& text, const std::string& path, c
   } else if (sessions != nullptr) {
     std::string name = study.study;
     if (const auto it = top.find("subject"); it != top.end()) {
-      if (it->is_string()) name = it->get<std::string>();
-      else issues.add("/subject", "expected a string, got " + config::describeValue(*it));
+      if (it->is_string())
+        name = it->get<std::string>();
+      else
+        issues.add("/subject", "expected a string, got " + config::describeValue(*it));
     }
     json one = json::object();
     one["name"] = name;
@@ -541,8 +554,8 @@ StudyConfig parseStudyConfig(const std::string& text, const std::string& path, c
   for (auto& [subject, raw] : parsed) {
     const std::string where = subject.pointer.empty() ? subject.config_file : subject.pointer;
     if (!seen.emplace(subject.name, where).second)
-      issues.add(subject.pointer + "/name", "a second subject named \"" + subject.name + "\" (first at " +
-                                                seen[subject.name] + ")");
+      issues.add(subject.pointer + "/name",
+                 "a second subject named \"" + subject.name + "\" (first at " + seen[subject.name] + ")");
     if (check.inputs) {
       Issues sub{subject.config_file, {}};
       checkInputs(subject, raw, sub);
@@ -601,8 +614,10 @@ json sessionJson(const SessionConfig& session, bool with_settings) {
   j["source"] = sectionJson(s.source);
   if (with_settings) {
     j["pairing"] = sectionJson(s.pairing);
-    if (s.mode == DigitizeMode::kLandmarks) j["landmarks"] = sectionJson(s.landmarks);
-    else j["sweep"] = sectionJson(s.sweep);
+    if (s.mode == DigitizeMode::kLandmarks)
+      j["landmarks"] = sectionJson(s.landmarks);
+    else
+      j["sweep"] = sectionJson(s.sweep);
   }
   j["truth"] = s.truth;
   j["mesh"] = s.mesh;

@@ -1,18 +1,16 @@
 #include "pivotal/batch/truth_compare.h"
 
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <map>
-
-#include <Eigen/Geometry>
 #include <nlohmann/json.hpp>
 
-#include "pivotal/io/json_file.h"
-
 #include "pivotal/io/cloud_io.h"
+#include "pivotal/io/json_file.h"
 
 namespace pivotal::pipeline {
 namespace {

@@ -4,14 +4,13 @@
 #include <cmath>
 #include <cstdio>
 #include <ctime>
-#include <sstream>
-
 #include <nlohmann/json.hpp>
 #include <pugixml.hpp>
+#include <sstream>
 
+#include "pivotal/calibrate/calibration.h"
 #include "pivotal/io/atomic_file.h"
 #include "pivotal/io/error.h"
-#include "pivotal/calibrate/calibration.h"
 #include "pivotal/io/version.h"
 
 namespace pivotal::pipeline {
@@ -179,11 +178,12 @@ std::string humanSummary(const CalibrationRun& run, const cal::PivotOptions& opt
     << "  residual |x + R p - q|: RMS " << fixed(r.rms_error_mm, 3) << "  mean " << fixed(r.mean_error_mm, 3)
     << "  max " << fixed(r.max_error_mm, 3) << " mm   (gate: RMS <= " << fixed(options.max_rms_mm, 2) << " mm)\n"
     << "  rotation coverage per direction of p: " << fixed(r.coverage_deg(0), 0) << "° " << fixed(r.coverage_deg(1), 0)
-    << "° " << fixed(r.coverage_deg(2), 0) << "°   (advice: ±" << fixed(options.advised_span_deg / 2, 0) << "° each way = "
-    << fixed(options.advised_span_deg, 0) << "°; gate: >= " << fixed(options.min_coverage_deg, 0) << "°)\n"
+    << "° " << fixed(r.coverage_deg(2), 0) << "°   (advice: ±" << fixed(options.advised_span_deg / 2, 0)
+    << "° each way = " << fixed(options.advised_span_deg, 0) << "°; gate: >= " << fixed(options.min_coverage_deg, 0)
+    << "°)\n"
     << "  largest rotation between two poses: " << fixed(r.rotation_span_deg, 1) << "°\n"
-    << "  condition number cond(X): " << fixed(r.condition_number, 2) << "   (cond(XᵀX) = "
-    << fixed(r.condition_number * r.condition_number, 1) << ")\n";
+    << "  condition number cond(X): " << fixed(r.condition_number, 2)
+    << "   (cond(XᵀX) = " << fixed(r.condition_number * r.condition_number, 1) << ")\n";
   if (r.slip.chunks > 0)
     s << "  slip check: " << r.slip.chunks << " time-ordered chunks, largest pivot shift "
       << fixed(r.slip.max_shift_mm, 3) << " mm" << (r.slip.slipped ? "  SLIP" : "") << "\n";

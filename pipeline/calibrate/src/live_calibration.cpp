@@ -151,8 +151,8 @@ LiveCalibrationOutcome runLiveCalibration(const CalibrationInput& input, const c
   run.source_warnings = stream.source().warnings();
   run.source_warnings.push_back("live: " + std::to_string(out.frames_received) + " frames received, " +
                                 std::to_string(run.samples.size()) + " accepted as samples, " +
-                                std::to_string(out.frames_unusable) + " without a usable pose; stopped: " +
-                                out.stop_reason);
+                                std::to_string(out.frames_unusable) +
+                                " without a usable pose; stopped: " + out.stop_reason);
   run.result = cal::calibratePivot(run.samples, options);
   if (!out.targets_met) out.targets_met = targetsMet(run.result, run.samples.size(), settings);
   return out;

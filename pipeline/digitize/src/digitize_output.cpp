@@ -2,13 +2,12 @@
 // user-facing contract (README, "Landmark JSON").
 
 #include <cmath>
+#include <nlohmann/json.hpp>
 #include <stdexcept>
 
-#include <nlohmann/json.hpp>
-
+#include "pivotal/digitize/digitize_run.h"
 #include "pivotal/io/atomic_file.h"
 #include "pivotal/io/markups_io.h"
-#include "pivotal/digitize/digitize_run.h"
 #include "pivotal/io/version.h"
 
 namespace pivotal::pipeline {
@@ -72,8 +71,8 @@ io::MarkupSet markupsOf(const DigitizeRun& run) {
   io::MarkupSet set;
   set.space = "RAS";
   for (const Landmark& l : run.landmarks.landmarks)
-    set.points.push_back({l.label, l.position_mm, "pivotal: frame " + run.frame + ", 1 sigma " +
-                                                      std::to_string(l.uncertainty_mm) + " mm"});
+    set.points.push_back({l.label, l.position_mm,
+                          "pivotal: frame " + run.frame + ", 1 sigma " + std::to_string(l.uncertainty_mm) + " mm"});
   return set;
 }
 
@@ -113,9 +112,12 @@ std::string digitizeReportJson(const DigitizeRun& run) {
     for (const Landmark& l : r.landmarks) j["landmarks"].push_back(landmarkObject(l, true));
     j["not_landmarks"] = json::array();
     for (const RejectedDwell& d : r.rejected)
-      j["not_landmarks"].push_back({{"frame_first", d.frame_first}, {"frame_last", d.frame_last},
-                                    {"t_start_s", d.t_start_s}, {"t_end_s", d.t_end_s},
-                                    {"position_mm", vec(d.position_mm)}, {"pivot_deg", d.pivot_deg},
+      j["not_landmarks"].push_back({{"frame_first", d.frame_first},
+                                    {"frame_last", d.frame_last},
+                                    {"t_start_s", d.t_start_s},
+                                    {"t_end_s", d.t_end_s},
+                                    {"position_mm", vec(d.position_mm)},
+                                    {"pivot_deg", d.pivot_deg},
                                     {"reason", d.reason}});
   } else {
     const SweepResult& w = run.sweep;

@@ -1,5 +1,7 @@
 // Running the digitizing stage and summarising it for a person.
 
+#include "pivotal/digitize/digitize_run.h"
+
 #include <chrono>
 #include <memory>
 #include <sstream>
@@ -8,7 +10,6 @@
 #include "pivotal/io/igtl_source.h"
 #include "pivotal/io/tool_file.h"
 #include "pivotal/io/tool_stream.h"
-#include "pivotal/digitize/digitize_run.h"
 
 namespace pivotal::pipeline {
 namespace {
@@ -38,8 +39,10 @@ DigitizeRun runDigitize(const DigitizeInput& in) {
   DigitizeRun run;
   run.mode = in.mode;
   run.pairing = in.pairing;
-  if (in.mode == DigitizeMode::kLandmarks) in.landmarks.check();
-  else in.sweep.check();
+  if (in.mode == DigitizeMode::kLandmarks)
+    in.landmarks.check();
+  else
+    in.sweep.check();
   // A live source calls back while it waits, so that what arrived is flushed
   // even when the stream falls silent; the checkpoint exists once the stream does.
   std::function<void()> flush_if_due;
@@ -50,9 +53,10 @@ DigitizeRun runDigitize(const DigitizeInput& in) {
     spec.live_tools = {in.tool};
     if (!in.reference.empty()) spec.live_tools.push_back(in.reference);
   }
-  if (in.checkpoint) spec.on_wait = [&flush_if_due] {
-    if (flush_if_due) flush_if_due();
-  };
+  if (in.checkpoint)
+    spec.on_wait = [&flush_if_due] {
+      if (flush_if_due) flush_if_due();
+    };
   TipStream stream(io::openSource(spec, &run.format_note), in.tool, in.reference, in.pairing);
   // The PLUS XML element is picked by the resolved tool (an NDI port alias
   // or an exact pose name both give `Stylus`); no --tool: the only element.
@@ -62,14 +66,15 @@ DigitizeRun runDigitize(const DigitizeInput& in) {
   run.frame = stream.frameName();
   run.source_description = stream.source().describe();
   run.interpolated = stream.interpolating();
-  if (!in.reference.empty() && !run.interpolated &&
-      in.pairing.tool_time_offset_s != in.pairing.reference_time_offset_s)
+  if (!in.reference.empty() && !run.interpolated && in.pairing.tool_time_offset_s != in.pairing.reference_time_offset_s)
     run.warnings.push_back("the source pairs " + run.tool_pose_name + " itself: time offsets only shift timestamps");
 
   std::unique_ptr<LandmarkDigitizer> landmarks;
   std::unique_ptr<SweepDigitizer> sweep;
-  if (in.mode == DigitizeMode::kLandmarks) landmarks = std::make_unique<LandmarkDigitizer>(run.tool, in.landmarks);
-  else sweep = std::make_unique<SweepDigitizer>(run.tool, in.sweep);
+  if (in.mode == DigitizeMode::kLandmarks)
+    landmarks = std::make_unique<LandmarkDigitizer>(run.tool, in.landmarks);
+  else
+    sweep = std::make_unique<SweepDigitizer>(run.tool, in.sweep);
   // Fills `out` with the result so far (the final one moves the cloud out).
   const auto complete = [&](DigitizeRun& out, bool final) {
     if (landmarks) {
@@ -95,8 +100,10 @@ DigitizeRun runDigitize(const DigitizeInput& in) {
   PairedPose p;
   std::int64_t frames = 0;
   while (stream.next(p)) {
-    if (landmarks) landmarks->add(p);
-    else sweep->add(p);
+    if (landmarks)
+      landmarks->add(p);
+    else
+      sweep->add(p);
     ++frames;
     if (in.on_frame) in.on_frame(frames);
     if (in.checkpoint) {
@@ -123,8 +130,8 @@ std::string digitizeSummary(const DigitizeRun& run) {
     << "  frames " << c.frames << " (" << c.invalid << " invalid, " << c.unpaired << " unpaired); points in frame '"
     << run.frame << "'\n";
   if (run.interpolated)
-    s << "  reference interpolated in time: skew mean " << fmt(4, c.skew_mean_s) << " s, max "
-      << fmt(4, c.skew_max_s) << " s\n";
+    s << "  reference interpolated in time: skew mean " << fmt(4, c.skew_mean_s) << " s, max " << fmt(4, c.skew_max_s)
+      << " s\n";
   if (run.mode == DigitizeMode::kLandmarks) {
     for (const Landmark& l : run.landmarks.landmarks)
       s << "  " << l.label << ": (" << fmt(2, l.position_mm.x()) << ", " << fmt(2, l.position_mm.y()) << ", "

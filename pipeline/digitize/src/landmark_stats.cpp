@@ -1,9 +1,10 @@
 // Robust mean, spread and uncertainty of one landmark (README, "Landmarks").
 
+#include "landmark_stats.h"
+
 #include <algorithm>
 #include <cmath>
 
-#include "landmark_stats.h"
 #include "pivotal/cal/pose.h"
 
 namespace pivotal::pipeline::detail {

@@ -1,10 +1,9 @@
 #pragma once
 // Internal: the statistics of one landmark from its frames.
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "pivotal/digitize/digitize.h"
 
@@ -14,9 +13,9 @@ namespace pivotal::pipeline::detail {
 struct TipSample {
   std::int64_t index = 0;
   double t = 0.0;
-  Eigen::Vector3d g = Eigen::Vector3d::Zero();  ///< tip point, Eq. 1
+  Eigen::Vector3d g = Eigen::Vector3d::Zero();             ///< tip point, Eq. 1
   Eigen::Matrix3d rotation = Eigen::Matrix3d::Identity();  ///< frame_from_tool rotation
-  std::int64_t press = -1;  ///< trigger press this frame belongs to, -1 released
+  std::int64_t press = -1;                                 ///< trigger press this frame belongs to, -1 released
 };
 
 /// Largest rotation of samples [begin, end) away from the first [deg].

@@ -76,7 +76,8 @@ std::vector<Segment> rangeSegments(const std::vector<TipSample>& s, const Landma
 
 // A ranking, not a probability: 1 for a steady, long, well-pivoted dwell.
 double confidenceOf(const Landmark& l, const LandmarkSettings& set) {
-  if (set.trigger != LandmarkTrigger::kDwell) return 1.0 - static_cast<double>(l.frames_rejected) / static_cast<double>(l.frame_count);
+  if (set.trigger != LandmarkTrigger::kDwell)
+    return 1.0 - static_cast<double>(l.frames_rejected) / static_cast<double>(l.frame_count);
   const double steady = std::clamp(1.0 - l.spread_rms_mm / set.dwell_tolerance_mm, 0.0, 1.0);
   const double longer = std::min(1.0, (l.t_end_s - l.t_start_s) / (2.0 * set.min_dwell_s));
   const double pivot = set.min_pivot_deg > 0.0 ? std::min(1.0, l.pivot_deg / (2.0 * set.min_pivot_deg)) : 1.0;
@@ -89,7 +90,8 @@ void LandmarkSettings::check() const {
   if (!(dwell_tolerance_mm > 0.0)) throw std::invalid_argument("dwell tolerance must be > 0 mm");
   if (!(min_dwell_s >= 0.0)) throw std::invalid_argument("minimum dwell must be >= 0 s");
   if (min_frames < 2) throw std::invalid_argument("minimum frames per landmark must be >= 2");
-  if (!(min_pivot_deg >= 0.0 && min_pivot_deg < 180.0)) throw std::invalid_argument("minimum pivot must be in [0, 180) deg");
+  if (!(min_pivot_deg >= 0.0 && min_pivot_deg < 180.0))
+    throw std::invalid_argument("minimum pivot must be in [0, 180) deg");
   if (!(max_gap_s > 0.0)) throw std::invalid_argument("maximum gap must be > 0 s");
   if (!(outlier_factor >= 1.0)) throw std::invalid_argument("outlier factor must be >= 1");
   const bool ranged = trigger == LandmarkTrigger::kTimeRanges || trigger == LandmarkTrigger::kFrameRanges;
@@ -137,7 +139,8 @@ void LandmarkDigitizer::add(const PairedPose& p) {
   }
   d.counts.skew_max_s = std::max(d.counts.skew_max_s, p.skew_s);
   d.skew_sum += p.skew_s;
-  d.samples.push_back({p.index, p.timestamp_s, p.frame_from_tool * d.tool.tip_offset_mm, p.frame_from_tool.linear(), d.press});
+  d.samples.push_back(
+      {p.index, p.timestamp_s, p.frame_from_tool * d.tool.tip_offset_mm, p.frame_from_tool.linear(), d.press});
 }
 
 LandmarkResult LandmarkDigitizer::result() const {
@@ -150,7 +153,7 @@ LandmarkResult LandmarkDigitizer::result() const {
   if (set.trigger == LandmarkTrigger::kTriggerColumn && !d.any_trigger)
     throw std::invalid_argument("trigger mode: the source records no trigger (give a table a 'trigger' column)");
 
-  const std::vector<Segment> segments = set.trigger == LandmarkTrigger::kDwell          ? dwellSegments(samples, set)
+  const std::vector<Segment> segments = set.trigger == LandmarkTrigger::kDwell           ? dwellSegments(samples, set)
                                         : set.trigger == LandmarkTrigger::kTriggerColumn ? triggerSegments(samples)
                                                                                          : rangeSegments(samples, set);
   for (const auto& [b, e] : segments) {
@@ -183,10 +186,11 @@ LandmarkResult LandmarkDigitizer::result() const {
     r.landmarks[i].label = i < set.labels.size() ? set.labels[i] : "L" + std::to_string(i + 1);
   r.label_mismatch = !set.labels.empty() && set.labels.size() != r.landmarks.size();
   if (r.label_mismatch)
-    r.warnings.push_back("found " + std::to_string(r.landmarks.size()) + " landmarks for " +
-                         std::to_string(set.labels.size()) + " labels: check them in the report (" +
-                         (r.landmarks.size() > set.labels.size() ? "the extra ones are labelled L<n>"
-                                                                  : "the last labels are unused") + ")");
+    r.warnings.push_back(
+        "found " + std::to_string(r.landmarks.size()) + " landmarks for " + std::to_string(set.labels.size()) +
+        " labels: check them in the report (" +
+        (r.landmarks.size() > set.labels.size() ? "the extra ones are labelled L<n>" : "the last labels are unused") +
+        ")");
   if (r.landmarks.empty()) r.warnings.push_back("no landmark found");
   return r;
 }

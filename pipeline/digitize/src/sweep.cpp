@@ -7,8 +7,8 @@
 #include <stdexcept>
 #include <vector>
 
-#include "pivotal/io/huge_pages.h"
 #include "pivotal/digitize/digitize.h"
+#include "pivotal/io/huge_pages.h"
 
 namespace pivotal::pipeline {
 

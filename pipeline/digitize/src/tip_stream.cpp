@@ -44,8 +44,8 @@ bool TipStream::readFrame() {
   pending_.push_back(p);
   if (use_reference_) {
     const io::ToolSample& r = frame_.tools[reference_index_];
-    refs_.push_back({frame_.timestamp_s + settings_.reference_time_offset_s, r.tracker_from_tool,
-                     r.status == PoseStatus::kOk});
+    refs_.push_back(
+        {frame_.timestamp_s + settings_.reference_time_offset_s, r.tracker_from_tool, r.status == PoseStatus::kOk});
   }
   return true;
 }
@@ -94,8 +94,10 @@ bool TipStream::next(PairedPose& out) {
     if (use_reference_ && out.status == PoseStatus::kOk) {
       // reference_from_tool = reference_from_tracker * tracker_from_tool.
       const io::ToolSample& r = frame_.tools[reference_index_];
-      if (r.status != PoseStatus::kOk) out.status = PoseStatus::kInvalid;
-      else out.frame_from_tool = Pose(r.tracker_from_tool.inverse(Eigen::Isometry) * tool.tracker_from_tool);
+      if (r.status != PoseStatus::kOk)
+        out.status = PoseStatus::kInvalid;
+      else
+        out.frame_from_tool = Pose(r.tracker_from_tool.inverse(Eigen::Isometry) * tool.tracker_from_tool);
     } else if (out.status == PoseStatus::kOk) {
       out.frame_from_tool = tool.tracker_from_tool;
     }

@@ -4,16 +4,15 @@
 
 #include "pivotal/register/landmark_registration.h"
 
+#include <Eigen/Eigenvalues>
+#include <Eigen/Geometry>
 #include <algorithm>
+#include <boost/math/distributions/chi_squared.hpp>
+#include <boost/math/distributions/fisher_f.hpp>
 #include <cctype>
 #include <cmath>
 #include <map>
 #include <sstream>
-
-#include <Eigen/Eigenvalues>
-#include <Eigen/Geometry>
-#include <boost/math/distributions/chi_squared.hpp>
-#include <boost/math/distributions/fisher_f.hpp>
 
 namespace pivotal::pipeline {
 namespace {
@@ -69,7 +68,8 @@ Fit solve(const std::vector<Eigen::Vector3d>& src, const std::vector<Eigen::Vect
   f.transform = Eigen::umeyama(a, b, scale);
   f.scale = scale ? std::cbrt(f.transform.topLeftCorner<3, 3>().determinant()) : 1.0;
   for (Eigen::Index i = 0; i < n; ++i)
-    f.sum_sq += ((f.transform.topLeftCorner<3, 3>() * a.col(i) + f.transform.block<3, 1>(0, 3)) - b.col(i)).squaredNorm();
+    f.sum_sq +=
+        ((f.transform.topLeftCorner<3, 3>() * a.col(i) + f.transform.block<3, 1>(0, 3)) - b.col(i)).squaredNorm();
   return f;
 }
 
@@ -139,8 +139,7 @@ Eigen::Vector3d LandmarkRegistrationResult::translationSdMm() const {
 LandmarkRegistrationResult registerLandmarks(const std::vector<LabeledPoint>& digitized_in_reference,
                                              const std::vector<LabeledPoint>& model,
                                              const LandmarkRegistrationOptions& options) {
-  if (!(options.collinearity_threshold >= 0.0))
-    throw std::invalid_argument("collinearity_threshold must be >= 0");
+  if (!(options.collinearity_threshold >= 0.0)) throw std::invalid_argument("collinearity_threshold must be >= 0");
   if (!std::isnan(options.fle_mm) && !(options.fle_mm > 0.0 && std::isfinite(options.fle_mm)))
     throw std::invalid_argument("fle_mm must be a positive number (or left out to estimate it)");
   if (!(options.confidence_level > 0.0 && options.confidence_level < 1.0))
@@ -243,8 +242,8 @@ LandmarkRegistrationResult registerLandmarks(const std::vector<LabeledPoint>& di
     r.fle_ci_high_mm = std::sqrt(3.0 * fit.sum_sq / lo_q);
     if (n < 6)
       r.warnings.push_back("FLE estimated from only " + std::to_string(n) + " landmarks (" + std::to_string(r.fle_dof) +
-                           " degrees of freedom): its " + fmt(100 * options.confidence_level, 2) +
-                           "% interval is " + fmt(r.fle_ci_low_mm) + " to " + fmt(r.fle_ci_high_mm) + " mm");
+                           " degrees of freedom): its " + fmt(100 * options.confidence_level, 2) + "% interval is " +
+                           fmt(r.fle_ci_low_mm) + " to " + fmt(r.fle_ci_high_mm) + " mm");
   } else {
     r.fle_mm = options.fle_mm;
     r.fle_ci_low_mm = r.fle_ci_high_mm = kNaN;
@@ -344,9 +343,10 @@ LandmarkRegistrationResult registerLandmarks(const std::vector<LabeledPoint>& di
   }
   if (r.fle_estimated && std::isfinite(r.digitized_uncertainty_rms_mm) && r.digitized_uncertainty_rms_mm > 0.0 &&
       r.fle_ci_low_mm > 3.0 * r.digitized_uncertainty_rms_mm)
-    r.warnings.push_back("FLE " + fmt(r.fle_mm) + " mm is well above the digitized landmarks' own uncertainty (" +
-                         fmt(r.digitized_uncertainty_rms_mm) +
-                         " mm RMS): the model landmarks, or where they were touched, disagree beyond the tracker's noise");
+    r.warnings.push_back(
+        "FLE " + fmt(r.fle_mm) + " mm is well above the digitized landmarks' own uncertainty (" +
+        fmt(r.digitized_uncertainty_rms_mm) +
+        " mm RMS): the model landmarks, or where they were touched, disagree beyond the tracker's noise");
   if (scale && std::abs(r.scale - 1.0) > 0.02)
     r.warnings.push_back("scale " + fmt(r.scale, 5) + " differs from 1 by more than 2%: check the units of both files");
   if (!r.unmatched_digitized.empty())

@@ -187,19 +187,19 @@ void runBatch(const MeshIndex::Impl& impl, const std::vector<Eigen::Vector3d>& q
               const std::vector<double>& radius, Radius use, std::vector<ClosestPoint>& out, int threads,
               std::atomic<std::size_t>& retried) {
   if (!radius.empty() && radius.size() != queries.size())
-    throw std::invalid_argument("mesh index: " + std::to_string(radius.size()) + (use == Radius::kHint ? " hints" : " bounds") +
-                                " for " + std::to_string(queries.size()) + " queries");
+    throw std::invalid_argument("mesh index: " + std::to_string(radius.size()) +
+                                (use == Radius::kHint ? " hints" : " bounds") + " for " +
+                                std::to_string(queries.size()) + " queries");
   out.resize(queries.size());
   const auto run = [&] {
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, queries.size(), 256),
-                      [&](const tbb::blocked_range<std::size_t>& r) {
-                        std::size_t again = 0;
-                        for (std::size_t i = r.begin(); i != r.end(); ++i)
-                          out[i] = queryOne(impl, queries[i],
-                                            radius.empty() ? std::numeric_limits<double>::infinity() : radius[i], use,
-                                            &again);
-                        if (again) retried += again;
-                      });
+    tbb::parallel_for(
+        tbb::blocked_range<std::size_t>(0, queries.size(), 256), [&](const tbb::blocked_range<std::size_t>& r) {
+          std::size_t again = 0;
+          for (std::size_t i = r.begin(); i != r.end(); ++i)
+            out[i] = queryOne(impl, queries[i], radius.empty() ? std::numeric_limits<double>::infinity() : radius[i],
+                              use, &again);
+          if (again) retried += again;
+        });
   };
   if (threads <= 0) {
     run();
@@ -216,8 +216,7 @@ void runBatch(const MeshIndex::Impl& impl, const std::vector<Eigen::Vector3d>& q
 // test and of the answer's normals (on the 1M-triangle phantom, sweep-order
 // queries on one thread ran about a quarter faster). Only ties between
 // equally near triangles depend on the order.
-void spatialOrder(const io::Mesh& mesh, const Eigen::Vector3d& lo, const Eigen::Vector3d& hi,
-                  MeshIndex::Impl& impl) {
+void spatialOrder(const io::Mesh& mesh, const Eigen::Vector3d& lo, const Eigen::Vector3d& hi, MeshIndex::Impl& impl) {
   const std::size_t nt = mesh.triangles.size();
   const Eigen::Vector3d scale = detail::mortonScale(lo, hi);
   // (code, caller's index): unique, so the parallel sort is deterministic.
@@ -225,9 +224,10 @@ void spatialOrder(const io::Mesh& mesh, const Eigen::Vector3d& lo, const Eigen::
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nt, 4096), [&](const tbb::blocked_range<std::size_t>& r) {
     for (std::size_t t = r.begin(); t != r.end(); ++t) {
       const auto& tri = mesh.triangles[t];
-      const Eigen::Vector3d c = (mesh.vertices[static_cast<std::size_t>(tri[0])] +
-                                 mesh.vertices[static_cast<std::size_t>(tri[1])] +
-                                 mesh.vertices[static_cast<std::size_t>(tri[2])]) / 3.0;
+      const Eigen::Vector3d c =
+          (mesh.vertices[static_cast<std::size_t>(tri[0])] + mesh.vertices[static_cast<std::size_t>(tri[1])] +
+           mesh.vertices[static_cast<std::size_t>(tri[2])]) /
+          3.0;
       keys[t] = {detail::mortonCode(c, lo, scale), static_cast<std::uint32_t>(t)};
     }
   });
@@ -305,7 +305,8 @@ void buildTopology(MeshIndex::Impl& impl) {
         const auto& tri = mesh.triangles[t];
         for (int e = 0; e < 3; ++e) {
           const auto i = static_cast<std::uint32_t>(tri[e]), j = static_cast<std::uint32_t>(tri[(e + 1) % 3]);
-          if (std::min(i, j) == v) slots.push_back({std::max(i, j), 3 * std::uint64_t{t} + static_cast<std::uint64_t>(e)});
+          if (std::min(i, j) == v)
+            slots.push_back({std::max(i, j), 3 * std::uint64_t{t} + static_cast<std::uint64_t>(e)});
         }
       }
       std::sort(slots.begin(), slots.end());
@@ -314,9 +315,10 @@ void buildTopology(MeshIndex::Impl& impl) {
         while (h < slots.size() && slots[h].upper == slots[g].upper) ++h;
         if (h - g != 2) seen_open = true;
         for (std::size_t k = g; k < h; ++k)
-          impl.edge_neighbor[slots[k].slot] = h - g == 1   ? MeshIndex::Impl::kBoundary
-                                              : h - g == 2 ? static_cast<std::uint32_t>(slots[k == g ? g + 1 : g].slot / 3)
-                                                           : MeshIndex::Impl::kNonManifold;
+          impl.edge_neighbor[slots[k].slot] = h - g == 1 ? MeshIndex::Impl::kBoundary
+                                              : h - g == 2
+                                                  ? static_cast<std::uint32_t>(slots[k == g ? g + 1 : g].slot / 3)
+                                                  : MeshIndex::Impl::kNonManifold;
         if (h - g > 2) {  // rare: its pseudo-normal goes in the table
           Eigen::Vector3d sum = Eigen::Vector3d::Zero();
           for (std::size_t k = g; k < h; ++k) sum += impl.face_normal[slots[k].slot / 3];
@@ -367,8 +369,8 @@ MeshIndex::MeshIndex(const io::Mesh& mesh, const MeshIndexOptions& options) : im
   for (const auto& t : mesh.triangles)
     for (int k = 0; k < 3; ++k)
       if (t[k] < 0 || t[k] >= nv) throw std::invalid_argument("mesh index: a triangle index is out of range");
-  impl.backend = options.backend.value_or(meshIndexBackendAvailable(MeshIndexBackend::kEmbree) ? MeshIndexBackend::kEmbree
-                                                                                               : MeshIndexBackend::kVtk);
+  impl.backend = options.backend.value_or(
+      meshIndexBackendAvailable(MeshIndexBackend::kEmbree) ? MeshIndexBackend::kEmbree : MeshIndexBackend::kVtk);
   if (!meshIndexBackendAvailable(impl.backend))
     throw std::invalid_argument(std::string("mesh index: this build has no ") + meshIndexBackendName(impl.backend) +
                                 " backend");

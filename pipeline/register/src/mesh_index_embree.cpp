@@ -67,7 +67,8 @@ EmbreeSearch::EmbreeSearch(const SearchMesh& mesh) : mesh_(mesh) {
   slack_ = static_cast<float>(1e-5 * mesh.extent);
   vertices_.resize(3 * mesh.vertices.size() + 1);  // before any Embree object: may throw
   for (std::size_t i = 0; i < mesh.vertices.size(); ++i)
-    for (int k = 0; k < 3; ++k) vertices_[3 * i + static_cast<std::size_t>(k)] = static_cast<float>(mesh.vertices[i][k]);
+    for (int k = 0; k < 3; ++k)
+      vertices_[3 * i + static_cast<std::size_t>(k)] = static_cast<float>(mesh.vertices[i][k]);
   device_ = rtcNewDevice(nullptr);
   if (!device_) throw std::runtime_error("mesh index: Embree device could not be created");
   scene_ = rtcNewScene(device_);
@@ -112,6 +113,8 @@ NearestTriangle EmbreeSearch::nearest(const Eigen::Vector3d& q, double radius) c
 
 }  // namespace
 
-std::unique_ptr<TriangleSearch> makeEmbreeSearch(const SearchMesh& mesh) { return std::make_unique<EmbreeSearch>(mesh); }
+std::unique_ptr<TriangleSearch> makeEmbreeSearch(const SearchMesh& mesh) {
+  return std::make_unique<EmbreeSearch>(mesh);
+}
 
 }  // namespace pivotal::pipeline::detail

@@ -55,7 +55,8 @@ VtkSearch::VtkSearch(const SearchMesh& mesh) : mesh_(mesh) {
   for (std::size_t i = 0; i < mesh.vertices.size(); ++i)
     points->SetPoint(static_cast<vtkIdType>(i), mesh.vertices[i].data());
   auto polys = vtkSmartPointer<vtkCellArray>::New();
-  polys->AllocateExact(static_cast<vtkIdType>(mesh.triangles.size()), static_cast<vtkIdType>(3 * mesh.triangles.size()));
+  polys->AllocateExact(static_cast<vtkIdType>(mesh.triangles.size()),
+                       static_cast<vtkIdType>(3 * mesh.triangles.size()));
   for (const Eigen::Vector3i& t : mesh.triangles) {
     const vtkIdType ids[3] = {t[0], t[1], t[2]};
     polys->InsertNextCell(3, ids);

@@ -2,16 +2,15 @@
 // contract (README, "registration.json").
 
 #include <cmath>
+#include <nlohmann/json.hpp>
 #include <sstream>
 #include <stdexcept>
-
-#include <nlohmann/json.hpp>
 
 #include "pivotal/io/atomic_file.h"
 #include "pivotal/io/itk_transform.h"
 #include "pivotal/io/markups_io.h"
-#include "pivotal/register/register_run.h"
 #include "pivotal/io/version.h"
+#include "pivotal/register/register_run.h"
 
 namespace pivotal::pipeline {
 namespace {
@@ -205,8 +204,9 @@ std::string registrationSummary(const RegisterRun& run) {
     const LandmarkRegistrationResult& l = *run.landmarks;
     s << "  landmarks: " << l.count << " matched, FRE " << l.fre_rms_mm << " mm RMS (max " << l.fre_max_mm << ")\n"
       << "  FLE " << l.fle_mm << " mm";
-    if (l.fle_estimated) s << " (estimated, " << 100 * run.input.confidence_level << "% interval " << l.fle_ci_low_mm
-                           << " to " << l.fle_ci_high_mm << ")";
+    if (l.fle_estimated)
+      s << " (estimated, " << 100 * run.input.confidence_level << "% interval " << l.fle_ci_low_mm << " to "
+        << l.fle_ci_high_mm << ")";
     s << "\n";
     for (const TargetTre& t : l.predicted_tre)
       s << "  predicted TRE at " << t.target << ": " << t.tre_mm << " mm (with tip offset " << t.tre_with_tip_offset_mm
@@ -226,8 +226,8 @@ std::string registrationSummary(const RegisterRun& run) {
     s << "  surface: " << r.points_used << " of " << r.signed_distance_mm.size() << " points used, "
       << (r.converged ? "converged" : "NOT converged") << " in " << r.iterations << " iterations (start: " << r.init
       << ")\n"
-      << "  distance to the mesh: RMS " << r.rms_mm << " mm, median " << r.median_mm << ", 95% " << r.p95_mm
-      << ", max " << r.max_mm << ", signed mean " << r.signed_mean_mm << "\n";
+      << "  distance to the mesh: RMS " << r.rms_mm << " mm, median " << r.median_mm << ", 95% " << r.p95_mm << ", max "
+      << r.max_mm << ", signed mean " << r.signed_mean_mm << "\n";
   }
   for (const auto& w : run.warnings) s << "  warning: " << w << "\n";
   return s.str();

@@ -8,10 +8,10 @@
 #include <stdexcept>
 
 #include "pivotal/io/error.h"
+#include "pivotal/io/landmark_files.h"
 #include "pivotal/io/matrix_reader.h"
 #include "pivotal/io/mesh_io.h"
 #include "pivotal/io/tool_file.h"
-#include "pivotal/io/landmark_files.h"
 #include "pivotal/register/mesh_index.h"
 
 namespace pivotal::pipeline {
@@ -39,9 +39,8 @@ std::vector<std::pair<std::string, Eigen::Vector3d>> meshTargets(const io::Mesh&
   out.emplace_back("mesh centroid", c / area);
   for (int k = 0; k < 8; ++k) {
     const Eigen::Vector3d p((k & 1) ? hi.x() : lo.x(), (k & 2) ? hi.y() : lo.y(), (k & 4) ? hi.z() : lo.z());
-    out.emplace_back(std::string("bbox corner ") + ((k & 1) ? "x+" : "x-") + ((k & 2) ? "y+" : "y-") +
-                         ((k & 4) ? "z+" : "z-"),
-                     p);
+    out.emplace_back(
+        std::string("bbox corner ") + ((k & 1) ? "x+" : "x-") + ((k & 2) ? "y+" : "y-") + ((k & 4) ? "z+" : "z-"), p);
   }
   return out;
 }
@@ -77,11 +76,13 @@ void registerSweep(const RegisterInput& input, const io::Mesh& mesh, bool have_t
                            " mm); the tool file's is used");
   }
   settings.tip_radius_mm = run.tip_radius_mm;
-  if (const std::string why = settings.check(); !why.empty()) throw std::invalid_argument("surface registration: " + why);
+  if (const std::string why = settings.check(); !why.empty())
+    throw std::invalid_argument("surface registration: " + why);
 
   std::vector<LandmarkPair> pairs;
   if (run.landmarks && input.joint) {
-    for (const LandmarkResidual& r : run.landmarks->per_landmark) pairs.push_back({r.label, r.digitized_mm, r.model_mm, 1.0});
+    for (const LandmarkResidual& r : run.landmarks->per_landmark)
+      pairs.push_back({r.label, r.digitized_mm, r.model_mm, 1.0});
     // FLE is an RMS 3D error: per axis σ = FLE / √3.
     if (run.landmarks->fle_mm > 0.0) settings.landmark_sigma_mm = run.landmarks->fle_mm / std::sqrt(3.0);
   }
@@ -135,7 +136,8 @@ Eigen::Matrix4d readTransformMatrix(const std::string& path) {
   if (s.status != PoseStatus::kOk)
     io::throwInputError(path, frame.line, std::string("not a rigid transform (") + toString(s.status) + ")");
   io::Frame more;
-  if (reader.next(more)) io::throwInputError(path, more.line, "more than one matrix (expected one model_from_reference)");
+  if (reader.next(more))
+    io::throwInputError(path, more.line, "more than one matrix (expected one model_from_reference)");
   return s.tracker_from_tool.matrix();
 }
 
@@ -163,7 +165,8 @@ RegisterRun runRegistration(const RegisterInput& input) {
   if (!input.mesh.empty()) {
     io::MeshReadOptions mo;
     mo.units = input.mesh_units;
-    if (const std::string problem = mo.check(); !problem.empty()) throw std::invalid_argument("--mesh-units: " + problem);
+    if (const std::string problem = mo.check(); !problem.empty())
+      throw std::invalid_argument("--mesh-units: " + problem);
     mesh = io::readMesh(input.mesh, mo);
     // One model space: LPS, as Slicer reads a mesh without a SPACE tag.
     if (mesh->declared_space == "RAS")
@@ -171,7 +174,8 @@ RegisterRun runRegistration(const RegisterInput& input) {
     if (io::probablyWrongUnits(*mesh)) {
       // A sweep in mm against a mesh in metres cannot register: refuse then.
       if (with_surface)
-        io::throwInputError(input.mesh, 0, "the mesh is less than 1 mm across: it is probably in metres (--mesh-units m)");
+        io::throwInputError(input.mesh, 0,
+                            "the mesh is less than 1 mm across: it is probably in metres (--mesh-units m)");
       run.warnings.push_back(input.mesh + ": less than 1 mm across; is it in metres? (--mesh-units m)");
     }
   }
@@ -207,9 +211,10 @@ RegisterRun runRegistration(const RegisterInput& input) {
       }
       run.tip_radius_compensated_mm = run.tip_radius_mm;
     } else if (run.tip_radius_mm > 0.0) {
-      run.warnings.push_back("tip radius " + std::to_string(run.tip_radius_mm) +
-                             " mm: digitized landmarks are ball centres; model landmarks on the surface (not in divots) "
-                             "sit one radius away along the normal, which adds to FRE");
+      run.warnings.push_back(
+          "tip radius " + std::to_string(run.tip_radius_mm) +
+          " mm: digitized landmarks are ball centres; model landmarks on the surface (not in divots) "
+          "sit one radius away along the normal, which adds to FRE");
     }
     try {
       run.landmarks = registerLandmarks(dig.points, model.points, opt);
@@ -226,7 +231,8 @@ RegisterRun runRegistration(const RegisterInput& input) {
   }
   if (with_surface) registerSweep(input, *mesh, tool.has_value(), run);
   if (run.init && with_landmarks && !with_surface)
-    run.warnings.push_back("--init is the starting point of surface registration; the landmark registration needs none");
+    run.warnings.push_back(
+        "--init is the starting point of surface registration; the landmark registration needs none");
   return run;
 }
 

@@ -14,17 +14,17 @@ namespace pivotal::pipeline::detail {
 struct Residuals {
   std::vector<Eigen::Vector3d> query;  ///< transformed subset points (model frame)
   std::vector<ClosestPoint> closest;
-  std::vector<double> e;  ///< signed distance - tip radius (NaN: no correspondence)
-  std::vector<double> w;  ///< robust weight (0: not used)
-  double scale = 0.0;     ///< robust scale [mm]
+  std::vector<double> e;      ///< signed distance - tip radius (NaN: no correspondence)
+  std::vector<double> w;      ///< robust weight (0: not used)
+  double scale = 0.0;         ///< robust scale [mm]
   double kernel_scale = 0.0;  ///< scale the weights used: the robust scale or the annealing floor
   std::size_t candidates = 0;
 };
 
 struct Normal {
-  Eigen::Matrix<double, 6, 6> H = Eigen::Matrix<double, 6, 6>::Zero();     ///< Σ w J Jᵀ
-  Eigen::Matrix<double, 6, 1> b = Eigen::Matrix<double, 6, 1>::Zero();     ///< Σ w e J
-  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();                      ///< weighted, model frame
+  Eigen::Matrix<double, 6, 6> H = Eigen::Matrix<double, 6, 6>::Zero();  ///< Σ w J Jᵀ
+  Eigen::Matrix<double, 6, 1> b = Eigen::Matrix<double, 6, 1>::Zero();  ///< Σ w e J
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();                   ///< weighted, model frame
   double radius = 1.0;  ///< weighted RMS distance from the centroid [mm]
   double weight_sum = 0.0;
   std::size_t used = 0;
@@ -51,8 +51,8 @@ class IcpState {
   void landmarkTerms(const Eigen::Isometry3d& T, const Eigen::Vector3d& c, Eigen::Matrix<double, 6, 6>& H,
                      Eigen::Matrix<double, 6, 1>& b) const;
   /// Gauss-Newton steps on `subset` from T (updated); r holds the residuals at the end.
-  LevelOutcome runLevel(Eigen::Isometry3d& T, const std::vector<std::size_t>& subset, int max_iterations,
-                        Residuals& r, double anneal_start_mm) const;
+  LevelOutcome runLevel(Eigen::Isometry3d& T, const std::vector<std::size_t>& subset, int max_iterations, Residuals& r,
+                        double anneal_start_mm) const;
 
   static Eigen::Matrix<double, 6, 6> inverse(const Eigen::Matrix<double, 6, 6>& H, double radius);
   static Eigen::Matrix<double, 6, 1> solve(const Eigen::Matrix<double, 6, 6>& H, const Eigen::Matrix<double, 6, 1>& b,

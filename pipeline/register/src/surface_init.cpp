@@ -23,7 +23,7 @@ constexpr double kSmallPatchRatio = 0.4;
 struct Moments {
   Eigen::Vector3d mean = Eigen::Vector3d::Zero();
   Eigen::Matrix3d axes = Eigen::Matrix3d::Identity();  // columns, ascending variance
-  double longest_sd = 0.0;  // standard deviation along the last axis [mm]
+  double longest_sd = 0.0;                             // standard deviation along the last axis [mm]
 };
 
 Moments fromCovariance(const Eigen::Vector3d& mean, const Eigen::Matrix3d& cov) {
@@ -117,9 +117,10 @@ SurfaceRegistrationResult registerSurfaceGlobal(const MeshIndex& index, const io
     }
   SurfaceRegistrationResult res = registerSurface(index, points_reference, best.matrix(), settings);
   res.init = "global";
-  res.warnings.insert(res.warnings.begin(),
-                      "global initialisation: best of " + std::to_string(candidates) +
-                          " principal-axis candidates; check the result (a symmetric model can fit in more than one pose)");
+  res.warnings.insert(
+      res.warnings.begin(),
+      "global initialisation: best of " + std::to_string(candidates) +
+          " principal-axis candidates; check the result (a symmetric model can fit in more than one pose)");
   // A patch's principal axes say little about the model's: on the
   // benchmark phantom (120 mm long) the start found 1 of 10 poses from a
   // 30 mm square patch, against 10 of 10 from one end of it (BENCHMARK.md,

@@ -12,8 +12,8 @@
 #include <cstdint>
 #include <limits>
 #include <numeric>
-#include <utility>
 #include <stdexcept>
+#include <utility>
 
 #include "morton.h"
 #include "surface_icp.h"
@@ -49,8 +49,8 @@ namespace {
 
 double quantile(std::vector<double> v, double q) {
   if (v.empty()) return 0.0;
-  const auto k = static_cast<std::size_t>(std::min<double>(static_cast<double>(v.size() - 1),
-                                                           std::floor(q * static_cast<double>(v.size() - 1) + 0.5)));
+  const auto k = static_cast<std::size_t>(
+      std::min<double>(static_cast<double>(v.size() - 1), std::floor(q * static_cast<double>(v.size() - 1) + 0.5)));
   std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(k), v.end());
   return v[k];
 }
@@ -234,8 +234,8 @@ LevelOutcome IcpState::runLevel(Eigen::Isometry3d& T, const std::vector<std::siz
     bounds.resize(subset.size());
     for (std::size_t j = 0; j < subset.size(); ++j) {
       const double move = angle * (r.query[j] - n.centroid).norm() + t.norm();
-      bounds[j] = r.closest[j].found() ? r.closest[j].distance + 1.01 * move + 1e-6
-                                       : std::numeric_limits<double>::infinity();
+      bounds[j] =
+          r.closest[j].found() ? r.closest[j].distance + 1.01 * move + 1e-6 : std::numeric_limits<double>::infinity();
     }
     bounded = hints = true;
     if (annealed && angle < min_rot && t.norm() < s_.min_translation_change_mm) {
@@ -327,9 +327,9 @@ SurfaceRegistrationResult registerSurface(const MeshIndex& mesh, const std::vect
     detail::mortonOrder(points_reference, subset);
     // The first level anneals from anneal_start_mm, the finer ones from 4x
     // the scale the previous one ended with.
-    const auto outcome = icp.runLevel(T, subset, settings.max_iterations, r,
-                                      first_level ? settings.anneal_start_mm
-                                                  : std::min(settings.anneal_start_mm, 4.0 * r.scale));
+    const auto outcome =
+        icp.runLevel(T, subset, settings.max_iterations, r,
+                     first_level ? settings.anneal_start_mm : std::min(settings.anneal_start_mm, 4.0 * r.scale));
     first_level = false;
     res.iterations += outcome.iterations;
     converged = outcome.converged;
@@ -413,10 +413,10 @@ SurfaceRegistrationResult registerSurface(const MeshIndex& mesh, const std::vect
         ++pairs;
       }
     }
-    const double rho = lag0 > 0.0 && pairs > 0
-                           ? std::clamp((lag1 / static_cast<double>(pairs)) / (lag0 / static_cast<double>(ne.used)),
-                                        0.0, 0.99)
-                           : 0.0;
+    const double rho =
+        lag0 > 0.0 && pairs > 0
+            ? std::clamp((lag1 / static_cast<double>(pairs)) / (lag0 / static_cast<double>(ne.used)), 0.0, 0.99)
+            : 0.0;
     const double independent = (1.0 - rho) / (1.0 + rho);
     res.residual_autocorrelation = rho;
     res.effective_points = independent * static_cast<double>(ne.used);

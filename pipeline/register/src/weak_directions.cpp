@@ -28,9 +28,10 @@ std::string vec(const Eigen::Vector3d& v, int precision) {
 std::string axisName(Eigen::Vector3d d) {
   d.normalize();
   for (int k = 0; k < 3; ++k)
-    if (std::abs(d[k]) > std::cos(10.0 * 3.14159265358979323846 / 180.0)) return std::string(1, static_cast<char>('x' + k));
+    if (std::abs(d[k]) > std::cos(10.0 * 3.14159265358979323846 / 180.0))
+      return std::string(1, static_cast<char>('x' + k));
   if (d[(std::abs(d.x()) >= std::abs(d.y()) && std::abs(d.x()) >= std::abs(d.z())) ? 0
-        : std::abs(d.y()) >= std::abs(d.z())                                      ? 1
+        : std::abs(d.y()) >= std::abs(d.z())                                       ? 1
                                                                                    : 2] < 0.0)
     d = -d;
   return vec(d, 2);

@@ -7,18 +7,16 @@
 // provenance.
 #include "pivotal/report/report_html.h"
 
+#include <Eigen/Geometry>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <sstream>
 
-#include <Eigen/Geometry>
-#include <nlohmann/json.hpp>
-
-#include "pivotal/io/json_file.h"
-
 #include "pivotal/io/cloud_io.h"
+#include "pivotal/io/json_file.h"
 #include "pivotal/io/mesh_io.h"
 #include "report_svg.h"
 
@@ -94,7 +92,9 @@ std::string page(const std::string& title, const std::string& body) {
          "</script></body></html>\n";
 }
 
-std::string statusSpan(const std::string& s) { return "<span class=\"status-" + escape(s) + "\">" + escape(s) + "</span>"; }
+std::string statusSpan(const std::string& s) {
+  return "<span class=\"status-" + escape(s) + "\">" + escape(s) + "</span>";
+}
 
 struct Context {
   fs::path folder;
@@ -118,10 +118,9 @@ std::string calibrationSection(Context& c) {
   o << "<p class=\"meta\">" << escape(rep.value("source", "")) << " — method " << escape(rep.value("method", ""))
     << ", " << rep.value("samples_used", 0) << " of " << rep.value("samples_total", 0) << " samples used, "
     << rep.value("samples_rejected", 0) << " rejected as outliers, " << rep.value("samples_invalid", 0)
-    << " without a usable pose. " << (rep.value("passed", false) ? "All quality gates passed." : "<b>A quality gate failed.</b>")
-    << "</p>";
-  if (!rep.value("solved", false))
-    o << "<p><b>Calibration refused:</b> " << escape(rep.value("refusal", "")) << "</p>";
+    << " without a usable pose. "
+    << (rep.value("passed", false) ? "All quality gates passed." : "<b>A quality gate failed.</b>") << "</p>";
+  if (!rep.value("solved", false)) o << "<p><b>Calibration refused:</b> " << escape(rep.value("refusal", "")) << "</p>";
   const json truth = c.truth.is_object() ? c.truth.value("calibration", json()) : json();
   const bool has_truth = truth.is_object() && truth.value("available", false);
   o << "<table id=\"cal-tip-offset\"><thead><tr><th>figure</th><th>estimate</th><th>1σ (per axis)</th>"
@@ -164,7 +163,8 @@ std::string calibrationSection(Context& c) {
   o << svg::histogram("fig-cal-histogram", res, cls, 30, "residual [mm]", false);
   o << "</div><h3>Rotation coverage: how well each direction of the tip offset was observed</h3>";
   std::vector<double> cov;
-  for (const auto& v : rep.value("coverage_deg", json::array())) cov.push_back(v.is_number() ? v.get<double>() : std::nan(""));
+  for (const auto& v : rep.value("coverage_deg", json::array()))
+    cov.push_back(v.is_number() ? v.get<double>() : std::nan(""));
   o << svg::bars("fig-cal-coverage", {"least", "middle", "most"}, {{"coverage", "in", cov}}, "coverage [deg]", 90.0,
                  "advice: ±45° each way (reads 90°)");
   o << "<p class=\"meta\">Coverage is the full span of a uniform tilt with the same spread of rotation seen by that "
@@ -186,8 +186,10 @@ std::string landmarkSection(Context& c, const std::string& name, const Registrat
   o << "<section id=\"landmarks-" << escape(name) << "\" class=\"landmarks\"><h2>Landmarks: " << escape(name)
     << "</h2><p class=\"meta\">" << escape(rep.value("source", "")) << " — points in the frame of "
     << escape(rep.value("frame", "")) << "</p>";
-  const json per = r.present ? r.reg.value("landmarks", json::object()).value("per_landmark", json::array()) : json::array();
-  const json tre = r.present ? r.reg.value("landmarks", json::object()).value("predicted_tre_mm", json::array()) : json::array();
+  const json per =
+      r.present ? r.reg.value("landmarks", json::object()).value("per_landmark", json::array()) : json::array();
+  const json tre =
+      r.present ? r.reg.value("landmarks", json::object()).value("predicted_tre_mm", json::array()) : json::array();
   auto find = [](const json& list, const char* key, const std::string& label) -> json {
     for (const auto& e : list)
       if (e.value(key, "") == label) return e;
@@ -195,11 +197,13 @@ std::string landmarkSection(Context& c, const std::string& name, const Registrat
   };
   std::vector<std::string> labels;
   std::vector<double> unc, resid, loo, ptre, terr, ttre;
-  const json true_tre = truth.is_object() ? truth.value("registration", json::object()).value("true_tre_mm", json::array())
-                                          : json::array();
+  const json true_tre = truth.is_object()
+                            ? truth.value("registration", json::object()).value("true_tre_mm", json::array())
+                            : json::array();
   o << "<table class=\"sortable\"><thead><tr><th>label</th><th>position [mm]</th><th>spread RMS [mm]</th>"
        "<th>1σ [mm]</th><th class=\"truth\">true error of the point [mm]</th><th>residual [mm]</th>"
-       "<th>leave-one-out [mm]</th><th>predicted TRE [mm]</th><th class=\"truth\">true TRE [mm]</th></tr></thead><tbody>";
+       "<th>leave-one-out [mm]</th><th>predicted TRE [mm]</th><th class=\"truth\">true TRE "
+       "[mm]</th></tr></thead><tbody>";
   for (const auto& l : rep.value("landmarks", json::array())) {
     const std::string label = l.value("label", "");
     const json p = find(per, "label", label), t = find(tre, "target", label);
@@ -214,8 +218,7 @@ std::string landmarkSection(Context& c, const std::string& name, const Registrat
     o << "<tr><td>" << escape(label) << "</td><td>" << triple(l["position_mm"], 2) << "</td><td class=\"n\">"
       << f(num(l, "spread_rms_mm")) << "</td><td class=\"n\">" << f(unc.back()) << "</td><td class=\"n truth\">"
       << f(terr.back()) << "</td><td class=\"n\">" << f(resid.back()) << "</td><td class=\"n\">" << f(loo.back())
-      << "</td><td class=\"n\">" << f(ptre.back()) << "</td><td class=\"n truth\">" << f(ttre.back())
-      << "</td></tr>";
+      << "</td><td class=\"n\">" << f(ptre.back()) << "</td><td class=\"n truth\">" << f(ttre.back()) << "</td></tr>";
   }
   o << "</tbody></table>";
   std::vector<svg::Series> series{{"1σ", "unc", unc}};
@@ -237,7 +240,8 @@ std::string landmarkSection(Context& c, const std::string& name, const Registrat
 
 // The registered points and their signed distances: the registration's own
 // cloud when it wrote one, else the sweep moved by model_from_reference.
-void registeredPoints(const fs::path& dir, const json& reg, std::vector<Eigen::Vector3d>& pts, std::vector<double>& dist) {
+void registeredPoints(const fs::path& dir, const json& reg, std::vector<Eigen::Vector3d>& pts,
+                      std::vector<double>& dist) {
   for (const char* n : {"registered.pcd", "registered.ply", "sweep_registered.pcd", "sweep_registered.ply"}) {
     if (!fs::exists(dir / n)) continue;
     for (const auto& p : io::readCloud((dir / n).string())) {
@@ -268,10 +272,10 @@ std::string sweepSection(Context& c, const std::string& name) {
   std::ostringstream o;
   o << "<section id=\"sweep-" << escape(name) << "\" class=\"sweep\"><h2>Surface sweep: " << escape(name)
     << "</h2><p class=\"meta\">" << escape(rep.value("source", "")) << " — " << rep.value("points", 0)
-    << " points kept in the frame of " << escape(rep.value("frame", "")) << "; dropped: "
-    << rep.value("dropped_spacing", 0) << " too close, " << rep.value("dropped_speed", 0) << " too fast, "
-    << rep.value("dropped_dwell", 0) << " while pausing. Tip speed RMS " << f(num(rep, "tip_speed_rms_mm_s"), 1)
-    << " mm/s.</p>";
+    << " points kept in the frame of " << escape(rep.value("frame", ""))
+    << "; dropped: " << rep.value("dropped_spacing", 0) << " too close, " << rep.value("dropped_speed", 0)
+    << " too fast, " << rep.value("dropped_dwell", 0) << " while pausing. Tip speed RMS "
+    << f(num(rep, "tip_speed_rms_mm_s"), 1) << " mm/s.</p>";
   if (truth.is_object() && truth.contains("points_compared"))
     o << "<p class=\"truth\">True error of the digitized points (simulation): RMS " << f(num(truth, "rms_error_mm"))
       << " mm, 95% below " << f(num(truth, "p95_error_mm")) << " mm, max " << f(num(truth, "max_error_mm"))
@@ -288,12 +292,15 @@ std::string registrationSection(Context& c, const std::string& name, const json&
                          ? c.truth.value("sessions", json::object()).value(name, json()).value("registration", json())
                          : json();
   std::ostringstream o;
-  o << "<section id=\"registration-" << escape(name) << "\" class=\"registration\"><h2>Registration to the model: "
-    << escape(name) << "</h2><p class=\"meta\">method " << escape(reg.value("method", "")) << "</p>";
-  o << "<table id=\"transform-" << escape(name) << "\"><thead><tr><th colspan=\"4\">model_from_reference</th></tr></thead><tbody>";
+  o << "<section id=\"registration-" << escape(name)
+    << "\" class=\"registration\"><h2>Registration to the model: " << escape(name) << "</h2><p class=\"meta\">method "
+    << escape(reg.value("method", "")) << "</p>";
+  o << "<table id=\"transform-" << escape(name)
+    << "\"><thead><tr><th colspan=\"4\">model_from_reference</th></tr></thead><tbody>";
   for (const auto& row : reg.value("model_from_reference", json::array())) {
     o << "<tr>";
-    for (const auto& v : row) o << "<td class=\"n\">" << f(v.is_number() ? v.get<double>() : std::nan(""), 4) << "</td>";
+    for (const auto& v : row)
+      o << "<td class=\"n\">" << f(v.is_number() ? v.get<double>() : std::nan(""), 4) << "</td>";
     o << "</tr>";
   }
   o << "</tbody></table>";
@@ -304,13 +311,14 @@ std::string registrationSection(Context& c, const std::string& name, const json&
   if (truth.is_object())
     o << "<p class=\"truth\">True error of the transform (simulation): rotation " << f(num(truth, "rotation_error_deg"))
       << " deg, translation " << f(num(truth, "translation_error_mm")) << " mm"
-      << (truth.contains("true_tre_rms_mm") ? "; true target error RMS " + f(num(truth, "true_tre_rms_mm")) +
-                                                  " mm at the true landmarks"
-                                            : std::string())
+      << (truth.contains("true_tre_rms_mm")
+              ? "; true target error RMS " + f(num(truth, "true_tre_rms_mm")) + " mm at the true landmarks"
+              : std::string())
       << ".</p>";
   const json lm = reg.value("landmarks", json());
   if (lm.is_object())
-    o << "<p>Landmark fit: FRE RMS " << f(num(lm, "fre_rms_mm")) << " mm, FLE used " << f(num(lm, "fle_mm")) << " mm.</p>";
+    o << "<p>Landmark fit: FRE RMS " << f(num(lm, "fre_rms_mm")) << " mm, FLE used " << f(num(lm, "fle_mm"))
+      << " mm.</p>";
   const json surf = reg.value("surface", json());
   if (surf.is_object()) {
     o << "<table><thead><tr><th>surface fit</th><th>value</th></tr></thead><tbody>";
@@ -333,8 +341,10 @@ std::string registrationSection(Context& c, const std::string& name, const json&
     bool any = false;
     for (double d : dist) any = any || std::isfinite(d);
     o << "<div class=\"figs\">";
-    if (any) o << svg::histogram("fig-distance-histogram-" + name, dist, {}, 40, "signed distance to the mesh [mm]", true);
-    else o << "<p class=\"meta\">Per-point distances were not written; the histogram needs them.</p>";
+    if (any)
+      o << svg::histogram("fig-distance-histogram-" + name, dist, {}, 40, "signed distance to the mesh [mm]", true);
+    else
+      o << "<p class=\"meta\">Per-point distances were not written; the histogram needs them.</p>";
     o << "</div>";
     io::Mesh mesh;
     const std::string mesh_path = session_cfg.value("mesh", "");
@@ -378,10 +388,12 @@ std::string subjectReportHtml(const std::string& manifest_json, const std::strin
        << escape(c.manifest.value("pivotal_version", "")) << " (" << escape(c.manifest.value("git_revision", ""))
        << "), started " << escape(c.manifest.value("started_utc", "")) << "</p></header>\n";
   body << "<section id=\"warnings\"" << (c.warnings.empty() ? " class=\"none\"" : "") << "><h2>Warnings</h2>";
-  if (c.warnings.empty()) body << "<p>No warnings: every stage ran and passed its checks.</p>";
+  if (c.warnings.empty())
+    body << "<p>No warnings: every stage ran and passed its checks.</p>";
   else {
     body << "<ul>";
-    for (const auto& [where, what] : c.warnings) body << "<li><b>" << escape(where) << ":</b> " << escape(what) << "</li>";
+    for (const auto& [where, what] : c.warnings)
+      body << "<li><b>" << escape(where) << ":</b> " << escape(what) << "</li>";
     body << "</ul>";
   }
   body << "</section>\n<section id=\"stages\"><h2>Stages</h2><table class=\"sortable\"><thead><tr><th>stage</th>"
@@ -411,8 +423,7 @@ std::string subjectReportHtml(const std::string& manifest_json, const std::strin
          << escape(i.value("sha256", "")) << "</code></td></tr>";
   body << "</tbody></table><p class=\"meta\">Libraries: ";
   const json libraries = c.manifest.value("libraries", json::object());
-  for (const auto& [k, v] : libraries.items())
-    body << escape(k) << " " << escape(v.get<std::string>()) << "; ";
+  for (const auto& [k, v] : libraries.items()) body << escape(k) << " " << escape(v.get<std::string>()) << "; ";
   body << "</p></section>\n";
   return page("pivotal report: " + subject, body.str());
 }

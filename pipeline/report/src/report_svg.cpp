@@ -54,10 +54,10 @@ std::string axes(const Frame& f, const std::string& x_label, const std::string& 
     o << "<text x=\"" << num(f.left - 4) << "\" y=\"" << num(f.py(t) + 4) << "\" text-anchor=\"end\">" << label(t)
       << "</text><line class=\"grid\" x1=\"" << num(f.left) << "\" y1=\"" << num(f.py(t)) << "\" x2=\""
       << num(f.w - f.right) << "\" y2=\"" << num(f.py(t)) << "\"/>";
-  o << "<text x=\"" << num((f.left + f.w - f.right) / 2) << "\" y=\"" << num(f.h - 6)
-    << "\" text-anchor=\"middle\">" << escape(x_label) << "</text>";
-  o << "<text transform=\"translate(12," << num((f.top + f.h - f.bottom) / 2) << ") rotate(-90)\" text-anchor=\"middle\">"
-    << escape(y_label) << "</text></g>";
+  o << "<text x=\"" << num((f.left + f.w - f.right) / 2) << "\" y=\"" << num(f.h - 6) << "\" text-anchor=\"middle\">"
+    << escape(x_label) << "</text>";
+  o << "<text transform=\"translate(12," << num((f.top + f.h - f.bottom) / 2)
+    << ") rotate(-90)\" text-anchor=\"middle\">" << escape(y_label) << "</text></g>";
   return o.str();
 }
 
@@ -89,11 +89,20 @@ std::string escape(const std::string& text) {
   std::string o;
   for (char c : text) {
     switch (c) {
-      case '&': o += "&amp;"; break;
-      case '<': o += "&lt;"; break;
-      case '>': o += "&gt;"; break;
-      case '"': o += "&quot;"; break;
-      default: o += c;
+      case '&':
+        o += "&amp;";
+        break;
+      case '<':
+        o += "&lt;";
+        break;
+      case '>':
+        o += "&gt;";
+        break;
+      case '"':
+        o += "&quot;";
+        break;
+      default:
+        o += c;
     }
   }
   return o;
@@ -122,8 +131,8 @@ std::string scatter(const std::string& id, const std::vector<Dot>& dots, const s
   if (std::isfinite(line_y))
     o << "<line class=\"limit\" x1=\"" << num(f.left) << "\" y1=\"" << num(f.py(line_y)) << "\" x2=\""
       << num(f.w - f.right) << "\" y2=\"" << num(f.py(line_y)) << "\"/><text class=\"limit-label\" x=\""
-      << num(f.w - f.right - 4) << "\" y=\"" << num(f.py(line_y) - 4) << "\" text-anchor=\"end\">"
-      << escape(line_label) << "</text>";
+      << num(f.w - f.right - 4) << "\" y=\"" << num(f.py(line_y) - 4) << "\" text-anchor=\"end\">" << escape(line_label)
+      << "</text>";
   o << "</svg>";
   return o.str();
 }
@@ -197,7 +206,8 @@ std::string bars(const std::string& id, const std::vector<std::string>& labels, 
   const double bar_h = 9, group_gap = 8;
   f.left = 90;
   f.top = 24;
-  f.h = f.top + f.bottom + static_cast<double>(labels.size()) * (bar_h * static_cast<double>(series.size()) + group_gap);
+  f.h =
+      f.top + f.bottom + static_cast<double>(labels.size()) * (bar_h * static_cast<double>(series.size()) + group_gap);
   double hi = marker > 0 ? marker : 0.0;
   for (const auto& s : series)
     for (double v : s.values)
@@ -274,9 +284,9 @@ std::string views(const std::string& id, const std::vector<Eigen::Vector3d>& ver
     const double ox = 10 + v * (size + 10), oy = 20;
     auto X = [&](const Eigen::Vector3d& p) { return ox + (p[a] - lo[a]) * scale; };
     auto Y = [&](const Eigen::Vector3d& p) { return oy + size - (p[b] - lo[b]) * scale; };
-    o << "<g class=\"view\" id=\"" << escape(id) << "-" << v << "\"><text x=\"" << num(ox) << "\" y=\"14\">"
-      << names[v] << "</text><rect class=\"frame\" x=\"" << num(ox) << "\" y=\"" << num(oy) << "\" width=\""
-      << num(size) << "\" height=\"" << num(size) << "\"/>";
+    o << "<g class=\"view\" id=\"" << escape(id) << "-" << v << "\"><text x=\"" << num(ox) << "\" y=\"14\">" << names[v]
+      << "</text><rect class=\"frame\" x=\"" << num(ox) << "\" y=\"" << num(oy) << "\" width=\"" << num(size)
+      << "\" height=\"" << num(size) << "\"/>";
     // The mesh's silhouette: triangles rasterized into cells, drawn as runs.
     std::vector<char> grid(static_cast<std::size_t>(n * n), 0);
     for (const auto& t : triangles) {

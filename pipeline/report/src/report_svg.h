@@ -2,10 +2,9 @@
 // Small inline-SVG figures for the HTML report. Every figure is an <svg> with
 // the id given, axis labels and <title> tooltips; nothing is fetched.
 
+#include <Eigen/Core>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 namespace pivotal::pipeline::svg {
 
@@ -13,8 +12,8 @@ std::string escape(const std::string& text);
 
 struct Dot {
   double x = 0.0, y = 0.0;
-  std::string cls;    ///< CSS class: "in", "out"
-  std::string tip;    ///< tooltip
+  std::string cls;  ///< CSS class: "in", "out"
+  std::string tip;  ///< tooltip
 };
 
 /// Points over x (e.g. residual over time), with an optional dashed

@@ -5,8 +5,8 @@
 
 #include "pivotal/io/error.h"
 #include "pivotal/io/plus_writer.h"
-#include "pivotal/simulate/simulate_session.h"
 #include "pivotal/io/version.h"
+#include "pivotal/simulate/simulate_session.h"
 
 namespace pivotal::pipeline {
 

@@ -3,13 +3,12 @@
 // (tracker frame) from poses of a pointer pivoting in a divot, with the
 // quality report of the seed's step 6.
 
+#include <Eigen/Core>
 #include <cstddef>
 #include <cstdint>
 #include <optional>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "pivotal/cal/pose.h"
 
@@ -20,8 +19,8 @@ struct PivotSample {
   Eigen::Matrix3d rotation = Eigen::Matrix3d::Identity();  ///< R_i
   Eigen::Vector3d position = Eigen::Vector3d::Zero();      ///< x_i [mm]
   double timestamp_s = 0.0;
-  std::int64_t index = 0;                 ///< frame index in the recording
-  PoseStatus status = PoseStatus::kOk;    ///< as the source reported it
+  std::int64_t index = 0;               ///< frame index in the recording
+  PoseStatus status = PoseStatus::kOk;  ///< as the source reported it
 };
 
 enum class PivotMethod {
@@ -49,16 +48,16 @@ struct PivotOptions {
   /// Smallest derived threshold [mm], so that a near-perfect simulation does
   /// not reject its own rounding noise.
   double min_threshold_mm = 0.05;
-  int hypotheses = 200;            ///< minimal-set hypotheses tried by the robust method
-  std::uint64_t seed = 1;          ///< RNG seed of the robust method
+  int hypotheses = 200;                                  ///< minimal-set hypotheses tried by the robust method
+  std::uint64_t seed = 1;                                ///< RNG seed of the robust method
   double orthonormal_tolerance = kOrthonormalTolerance;  ///< max|RᵀR − I| re-orthonormalized
 
   // Quality gates (a failed gate exits 1 and still writes the report).
-  double max_rms_mm = 5.0;         ///< like PLUS's default maximum error
-  double min_coverage_deg = 15.0;  ///< smallest coverage_deg entry allowed
-  int recommended_samples = 20;    ///< fewer gives a warning (seed: ≥ 20 samples)
-  double advised_span_deg = 90.0;  ///< the seed's ±45° each way, shown next to coverage
-  double warn_coverage_deg = 60.0; ///< coverage below this gives a warning with advice
+  double max_rms_mm = 5.0;          ///< like PLUS's default maximum error
+  double min_coverage_deg = 15.0;   ///< smallest coverage_deg entry allowed
+  int recommended_samples = 20;     ///< fewer gives a warning (seed: ≥ 20 samples)
+  double advised_span_deg = 90.0;   ///< the seed's ±45° each way, shown next to coverage
+  double warn_coverage_deg = 60.0;  ///< coverage below this gives a warning with advice
 
   // Refusal: below this coverage a direction of p counts as unobservable.
   double min_observable_deg = 1.0;
@@ -74,10 +73,10 @@ struct PivotOptions {
 
 /// Time-ordered chunk calibrations (a tip that slipped in the divot moves q).
 struct SlipCheck {
-  int chunks = 0;                          ///< chunks actually solved
+  int chunks = 0;                             ///< chunks actually solved
   std::vector<Eigen::Vector3d> pivot_points;  ///< per chunk [mm]
-  std::vector<double> shift_mm;            ///< |q_chunk − q|
-  std::vector<double> shift_sigma;         ///< shift over its 1σ
+  std::vector<double> shift_mm;               ///< |q_chunk − q|
+  std::vector<double> shift_sigma;            ///< shift over its 1σ
   double max_shift_mm = 0.0;
   bool slipped = false;
 };
@@ -103,9 +102,9 @@ struct PivotResult {
   Eigen::Matrix3d residual_covariance_sensor = Eigen::Matrix3d::Zero();
 
   // Per sample, in input order (residual NaN for unusable samples).
-  std::vector<double> residual_mm;   ///< |x_i + R_i p − q|
-  std::vector<char> inlier;          ///< used in the final fit
-  std::vector<PoseStatus> status;    ///< after the rotation check
+  std::vector<double> residual_mm;  ///< |x_i + R_i p − q|
+  std::vector<char> inlier;         ///< used in the final fit
+  std::vector<PoseStatus> status;   ///< after the rotation check
 
   std::size_t samples_total = 0;
   std::size_t samples_usable = 0;    ///< status OK after checks

@@ -15,10 +15,9 @@
 // C = ΣRᵢᵀ(xᵢ − s) − n R̄ᵀ(x̄ − s). That is 21 flops per sample, and partial
 // sums merge exactly, which lets large inputs run in parallel.
 
+#include <Eigen/Core>
 #include <cstddef>
 #include <optional>
-
-#include <Eigen/Core>
 
 namespace pivotal::cal {
 
@@ -48,29 +47,28 @@ class PivotAccumulator {
 
  private:
   std::size_t n_ = 0;
-  Eigen::Vector3d shift_ = Eigen::Vector3d::Zero();   ///< s, the first position
-  Eigen::Matrix3d sum_r_ = Eigen::Matrix3d::Zero();   ///< ΣR
-  Eigen::Vector3d sum_d_ = Eigen::Vector3d::Zero();   ///< Σ(x − s)
-  Eigen::Vector3d sum_rtd_ = Eigen::Vector3d::Zero(); ///< ΣRᵀ(x − s)
+  Eigen::Vector3d shift_ = Eigen::Vector3d::Zero();    ///< s, the first position
+  Eigen::Matrix3d sum_r_ = Eigen::Matrix3d::Zero();    ///< ΣR
+  Eigen::Vector3d sum_d_ = Eigen::Vector3d::Zero();    ///< Σ(x − s)
+  Eigen::Vector3d sum_rtd_ = Eigen::Vector3d::Zero();  ///< ΣRᵀ(x − s)
 };
 
 /// The solution of A p = −C with the spectrum of A.
 struct LsqSolution {
-  Eigen::Vector3d tip_offset = Eigen::Vector3d::Zero();   ///< p, sensor frame [mm]
-  Eigen::Vector3d pivot_point = Eigen::Vector3d::Zero();  ///< q, tracker frame [mm]
-  Eigen::Vector3d coverage_eigenvalues = Eigen::Vector3d::Zero();  ///< of A, ascending
+  Eigen::Vector3d tip_offset = Eigen::Vector3d::Zero();               ///< p, sensor frame [mm]
+  Eigen::Vector3d pivot_point = Eigen::Vector3d::Zero();              ///< q, tracker frame [mm]
+  Eigen::Vector3d coverage_eigenvalues = Eigen::Vector3d::Zero();     ///< of A, ascending
   Eigen::Matrix3d coverage_directions = Eigen::Matrix3d::Identity();  ///< columns: eigenvectors
 };
 
 /// Solves through the symmetric eigendecomposition of A (never inverting a
 /// singular matrix): nullopt when fewer than 3 samples or when the smallest
 /// eigenvalue is below `min_relative_eigenvalue` × the largest (or zero).
-std::optional<LsqSolution> solve(const PivotAccumulator& sums,
-                                 double min_relative_eigenvalue = 1e-12);
+std::optional<LsqSolution> solve(const PivotAccumulator& sums, double min_relative_eigenvalue = 1e-12);
 
 /// Accumulates samples [begin, end) of parallel arrays, in parallel for large
 /// ranges. `mask`, when non-null, selects samples with mask[i] != 0.
-PivotAccumulator accumulate(const Eigen::Matrix3d* rotations, const Eigen::Vector3d* positions,
-                            std::size_t count, const char* mask = nullptr);
+PivotAccumulator accumulate(const Eigen::Matrix3d* rotations, const Eigen::Vector3d* positions, std::size_t count,
+                            const char* mask = nullptr);
 
 }  // namespace pivotal::cal

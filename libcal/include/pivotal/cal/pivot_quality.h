@@ -4,10 +4,9 @@
 // arrays of the usable samples; `mask` (when non-null) selects the samples
 // that were used in the fit.
 
+#include <Eigen/Core>
 #include <cstddef>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "pivotal/cal/pivot.h"
 #include "pivotal/cal/pivot_lsq.h"
@@ -58,7 +57,6 @@ Eigen::Vector3d coverageDegrees(const Eigen::Vector3d& eigenvalues, std::size_t 
 double rotationSpanDegrees(const SampleArrays& s, const char* mask);
 
 /// Compares the mean tip point g = x + R p of time-ordered chunks with q.
-SlipCheck slipCheck(const SampleArrays& s, const char* mask, const PivotFit& fit,
-                    const PivotOptions& options);
+SlipCheck slipCheck(const SampleArrays& s, const char* mask, const PivotFit& fit, const PivotOptions& options);
 
 }  // namespace pivotal::cal

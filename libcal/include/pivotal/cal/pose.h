@@ -2,9 +2,8 @@
 // Poses, their frame naming convention, and the checks every rotation passes
 // before pivotal uses it.
 
-#include <cstdint>
-
 #include <Eigen/Geometry>
+#include <cstdint>
 
 namespace pivotal {
 
@@ -23,12 +22,12 @@ using Pose = Eigen::Isometry3d;
 /// the others are kept and counted so that reports say what was dropped.
 enum class PoseStatus : std::uint8_t {
   kOk = 0,
-  kInvalid,          ///< the source marked it not OK (missing, out of volume, ...)
-  kMissing,          ///< the source has no value for this tool in this frame
-  kNonFinite,        ///< NaN or Inf in the rotation or translation
-  kNotOrthonormal,   ///< |RᵀR − I| beyond tolerance, or a reflection
-  kZeroQuaternion,   ///< quaternion of (near) zero length, or far from unit
-  kStale,            ///< too old to be paired with the frame (live sources)
+  kInvalid,         ///< the source marked it not OK (missing, out of volume, ...)
+  kMissing,         ///< the source has no value for this tool in this frame
+  kNonFinite,       ///< NaN or Inf in the rotation or translation
+  kNotOrthonormal,  ///< |RᵀR − I| beyond tolerance, or a reflection
+  kZeroQuaternion,  ///< quaternion of (near) zero length, or far from unit
+  kStale,           ///< too old to be paired with the frame (live sources)
 };
 
 const char* toString(PoseStatus status);
@@ -39,8 +38,7 @@ inline constexpr double kOrthonormalTolerance = 2e-3;
 
 /// Checks a rotation; within tolerance it is re-orthonormalized in place (the
 /// nearest rotation, by SVD). `error_out`, if given, receives max|RᵀR − I|.
-PoseStatus sanitizeRotation(Eigen::Matrix3d& rotation,
-                            double tolerance = kOrthonormalTolerance,
+PoseStatus sanitizeRotation(Eigen::Matrix3d& rotation, double tolerance = kOrthonormalTolerance,
                             double* error_out = nullptr);
 
 /// Checks translation for NaN/Inf and the rotation as above, in place.
@@ -48,8 +46,7 @@ PoseStatus sanitizePose(Pose& pose, double tolerance = kOrthonormalTolerance);
 
 /// Builds a rotation from a quaternion (w scalar); a quaternion whose norm is
 /// off unit by more than `tolerance` (zero length included) is refused.
-PoseStatus rotationFromQuaternion(double w, double x, double y, double z,
-                                  Eigen::Matrix3d& rotation,
+PoseStatus rotationFromQuaternion(double w, double x, double y, double z, Eigen::Matrix3d& rotation,
                                   double tolerance = kOrthonormalTolerance);
 
 /// Rotation angle between two rotations, radians, in [0, π].

@@ -2,11 +2,10 @@
 // Synthetic pivot recordings with known ground truth, for the tests, the
 // benchmarks and `pivotal simulate pivot`.
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "pivotal/cal/pivot.h"
 
@@ -21,29 +20,29 @@ enum class PivotMotion {
 
 struct PivotSimOptions {
   int samples = 200;
-  double rate_hz = 40.0;                 ///< frame rate [Hz]
-  double start_time_s = 100.0;           ///< first timestamp [s]
-  Eigen::Vector3d tip_offset_mm{-12.5, 3.0, -158.0};    ///< true p, sensor frame
+  double rate_hz = 40.0;                                  ///< frame rate [Hz]
+  double start_time_s = 100.0;                            ///< first timestamp [s]
+  Eigen::Vector3d tip_offset_mm{-12.5, 3.0, -158.0};      ///< true p, sensor frame
   Eigen::Vector3d pivot_point_mm{140.0, -60.0, -1040.0};  ///< true q, tracker frame
   PivotMotion motion = PivotMotion::kCone;
-  double cone_deg = 45.0;                ///< largest tilt from the upright pose [deg]
-  double spin_deg = 20.0;                ///< turning about the shaft, ± [deg]
-  double position_noise_mm = 0.1;        ///< per-axis σ of position noise [mm]
-  double orientation_noise_deg = 0.05;   ///< per-axis σ of orientation noise [deg]
-  double outlier_fraction = 0.0;         ///< poses with the tip out of the divot
-  double outlier_min_mm = 5.0;           ///< outlier displacement range [mm]
+  double cone_deg = 45.0;               ///< largest tilt from the upright pose [deg]
+  double spin_deg = 20.0;               ///< turning about the shaft, ± [deg]
+  double position_noise_mm = 0.1;       ///< per-axis σ of position noise [mm]
+  double orientation_noise_deg = 0.05;  ///< per-axis σ of orientation noise [deg]
+  double outlier_fraction = 0.0;        ///< poses with the tip out of the divot
+  double outlier_min_mm = 5.0;          ///< outlier displacement range [mm]
   double outlier_max_mm = 50.0;
-  double invalid_fraction = 0.0;         ///< frames the tracker reports as invalid
-  double slip_mm = 0.0;                  ///< the divot point jumps by this much...
-  double slip_at = 0.5;                  ///< ...at this fraction of the recording
+  double invalid_fraction = 0.0;  ///< frames the tracker reports as invalid
+  double slip_mm = 0.0;           ///< the divot point jumps by this much...
+  double slip_at = 0.5;           ///< ...at this fraction of the recording
   std::uint64_t seed = 1;
 
   [[nodiscard]] std::string check() const;  ///< empty when usable
 };
 
 struct PivotSimulation {
-  std::vector<PivotSample> samples;   ///< what the tracker reports (noisy)
-  std::vector<char> is_outlier;       ///< per sample
+  std::vector<PivotSample> samples;  ///< what the tracker reports (noisy)
+  std::vector<char> is_outlier;      ///< per sample
   Eigen::Vector3d tip_offset_mm = Eigen::Vector3d::Zero();
   Eigen::Vector3d pivot_point_mm = Eigen::Vector3d::Zero();  ///< before any slip
 };

@@ -1,5 +1,8 @@
 #include "pivotal/io/atomic_file.h"
 
+#include <fcntl.h>
+#include <unistd.h>
+
 #include <algorithm>
 #include <cerrno>
 #include <cstdio>
@@ -7,9 +10,6 @@
 #include <cstring>
 #include <filesystem>
 #include <random>
-
-#include <fcntl.h>
-#include <unistd.h>
 
 #include "pivotal/io/error.h"
 
@@ -84,7 +84,8 @@ void writeFileAtomic(const std::string& path, const std::string& content) {
 
 std::string outputExtension(const std::string& path) {
   std::string name = std::filesystem::path(path).filename().string();
-  std::transform(name.begin(), name.end(), name.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  std::transform(name.begin(), name.end(), name.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
   for (const char* compound : {".igs.mha", ".seq.mha", ".seq.nrrd", ".mrk.json"}) {
     const std::string c(compound);
     if (name.size() > c.size() && name.compare(name.size() - c.size(), c.size(), c) == 0) return c;

@@ -1,12 +1,12 @@
 // Versions of the libraries this build links, for run.json provenance.
 #include "pivotal/io/library_versions.h"
 
+#include <oneapi/tbb/version.h>
 #include <openssl/crypto.h>
 #include <pcl/pcl_config.h>
 
 #include <Eigen/Core>
 #include <nlohmann/json.hpp>
-#include <oneapi/tbb/version.h>
 #include <pugixml.hpp>
 
 namespace pivotal {

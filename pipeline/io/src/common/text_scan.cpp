@@ -4,12 +4,12 @@
 #include <cerrno>
 #include <charconv>
 #include <cmath>
+#include <condition_variable>
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
-#include <system_error>
-#include <condition_variable>
 #include <mutex>
+#include <system_error>
 #include <thread>
 
 #include "pivotal/io/error.h"
@@ -210,8 +210,7 @@ bool LineReader::next(std::string_view& line) {
     scanned_ = 0;
     terminated_ = found;
     ++line_number_;
-    if (nul_ != SIZE_MAX && nul_ >= start && nul_ < stop)
-      fail("holds a NUL byte: binary data, not a text file");
+    if (nul_ != SIZE_MAX && nul_ >= start && nul_ < stop) fail("holds a NUL byte: binary data, not a text file");
     if (stop - start > max_line_) {
       --line_number_;
       failLongLine();

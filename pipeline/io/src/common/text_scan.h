@@ -112,8 +112,8 @@ inline const char* parseDouble(const char* p, const char* end, double& value) {
 
 /// Result of reading a list of numbers from a text field.
 struct NumberList {
-  int count = 0;              ///< numbers read (at most max + 1, to detect too many)
-  std::string_view bad;       ///< the first token that is not a number, if any
+  int count = 0;         ///< numbers read (at most max + 1, to detect too many)
+  std::string_view bad;  ///< the first token that is not a number, if any
 };
 
 /// Reads the numbers of `text` into `out` (room for `max`; one more is counted

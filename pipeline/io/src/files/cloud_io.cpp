@@ -24,9 +24,9 @@
 
 #include "cloud_check.h"
 #include "cloud_text.h"
-#include "pivotal/io/huge_pages.h"
 #include "pivotal/io/atomic_file.h"
 #include "pivotal/io/error.h"
+#include "pivotal/io/huge_pages.h"
 
 namespace pivotal::io {
 
@@ -42,12 +42,10 @@ struct FieldSpec {
   std::uint32_t offset;
   std::uint8_t type;
 };
-constexpr FieldSpec kFields[] = {{"x", 0, pcl::PCLPointField::FLOAT32},
-                                 {"y", 4, pcl::PCLPointField::FLOAT32},
-                                 {"z", 8, pcl::PCLPointField::FLOAT32},
-                                 {"timestamp", 12, pcl::PCLPointField::FLOAT64},
-                                 {"frame", 20, pcl::PCLPointField::FLOAT64},
-                                 {"distance", 28, pcl::PCLPointField::FLOAT32}};
+constexpr FieldSpec kFields[] = {
+    {"x", 0, pcl::PCLPointField::FLOAT32},      {"y", 4, pcl::PCLPointField::FLOAT32},
+    {"z", 8, pcl::PCLPointField::FLOAT32},      {"timestamp", 12, pcl::PCLPointField::FLOAT64},
+    {"frame", 20, pcl::PCLPointField::FLOAT64}, {"distance", 28, pcl::PCLPointField::FLOAT32}};
 constexpr std::uint32_t kPointStep = 32;
 
 pcl::PCLPointCloud2 blobOf(const std::vector<CloudPoint>& points) {

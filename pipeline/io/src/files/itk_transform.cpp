@@ -2,13 +2,12 @@
 
 #include "pivotal/io/itk_transform.h"
 
+#include <Eigen/LU>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
 #include <sstream>
-
-#include <Eigen/LU>
 
 #include "pivotal/io/atomic_file.h"
 #include "pivotal/io/error.h"
@@ -26,8 +25,7 @@ void writeItkTransform(const std::string& path, const Eigen::Matrix4d& to_parent
   const std::string ext = outputExtension(path);
   if (ext != ".tfm" && ext != ".txt") throwInputError(path, 0, "an ITK transform file ends in .tfm or .txt");
   const double det = to_parent_ras.topLeftCorner<3, 3>().determinant();
-  if (!to_parent_ras.allFinite() || !(std::abs(det) > 1e-12))
-    throwInputError(path, 0, "transform is not invertible");
+  if (!to_parent_ras.allFinite() || !(std::abs(det) > 1e-12)) throwInputError(path, 0, "transform is not invertible");
   const Eigen::Matrix4d f = rasFromLps();
   const Eigen::Matrix4d file = f * to_parent_ras.inverse() * f;  // LPS, from parent
   std::ostringstream s;
@@ -58,12 +56,14 @@ Eigen::Matrix4d readItkTransform(const std::string& path) {
     while (s >> tok) {
       char* end = nullptr;
       const double x = std::strtod(tok.c_str(), &end);
-      if (*end != '\0' || !std::isfinite(x)) throwInputError(path, n, std::string(what) + ": '" + tok + "' is not a number");
+      if (*end != '\0' || !std::isfinite(x))
+        throwInputError(path, n, std::string(what) + ": '" + tok + "' is not a number");
       v.push_back(x);
     }
     if (v.size() != count)
-      throwInputError(path, n, std::string(what) + ": expected " + std::to_string(count) + " numbers, got " +
-                                   std::to_string(v.size()));
+      throwInputError(
+          path, n,
+          std::string(what) + ": expected " + std::to_string(count) + " numbers, got " + std::to_string(v.size()));
     return v;
   };
   while (std::getline(in, line)) {

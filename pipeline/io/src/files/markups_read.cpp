@@ -5,9 +5,8 @@
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
-#include <sstream>
-
 #include <nlohmann/json.hpp>
+#include <sstream>
 
 #include "pivotal/io/atomic_file.h"
 #include "pivotal/io/error.h"
@@ -142,8 +141,8 @@ MarkupSet readFcsv(const std::string& path) {
   std::istringstream in(slurp(path));
   MarkupSet set;
   set.space = "RAS";  // Slicer 3 files have no CoordinateSystem line and are RAS
-  std::vector<std::string> columns = {"id", "x", "y", "z", "ow", "ox", "oy", "oz", "vis", "sel", "lock",
-                                      "label", "desc", "associatedNodeID"};
+  std::vector<std::string> columns = {"id", "x",   "y",   "z",    "ow",    "ox",   "oy",
+                                      "oz", "vis", "sel", "lock", "label", "desc", "associatedNodeID"};
   std::string line;
   for (std::int64_t n = 1; std::getline(in, line); ++n) {
     if (!line.empty() && line.back() == '\r') line.pop_back();
@@ -156,9 +155,12 @@ MarkupSet readFcsv(const std::string& path) {
       const std::string value(detail::trim(std::string_view(text).substr(eq + 1)));
       if (key == "coordinatesystem") {
         const std::string v = detail::toLower(value);
-        if (v == "0" || v == "ras") set.space = "RAS";
-        else if (v == "1" || v == "lps") set.space = "LPS";
-        else throwInputError(path, n, "CoordinateSystem '" + value + "' (expected 0, 1, RAS or LPS)");
+        if (v == "0" || v == "ras")
+          set.space = "RAS";
+        else if (v == "1" || v == "lps")
+          set.space = "LPS";
+        else
+          throwInputError(path, n, "CoordinateSystem '" + value + "' (expected 0, 1, RAS or LPS)");
       } else if (key == "columns") {
         columns = splitCsv(value, path, n);
         for (std::string& c : columns) c = detail::toLower(detail::trim(c));
@@ -176,12 +178,14 @@ MarkupSet readFcsv(const std::string& path) {
     MarkupPoint p;
     for (const int c : {cx, cy, cz}) {
       if (static_cast<std::size_t>(c) >= f.size())
-        throwInputError(path, n, "expected at least " + std::to_string(c + 1) + " fields, got " + std::to_string(f.size()));
+        throwInputError(path, n,
+                        "expected at least " + std::to_string(c + 1) + " fields, got " + std::to_string(f.size()));
       char* end = nullptr;
       const std::string field(detail::trim(f[static_cast<std::size_t>(c)]));
       const double v = std::strtod(field.c_str(), &end);
       if (field.empty() || *end != '\0' || !std::isfinite(v))
-        throwInputError(path, n, "column " + columns[static_cast<std::size_t>(c)] + ": '" + field + "' is not a number");
+        throwInputError(path, n,
+                        "column " + columns[static_cast<std::size_t>(c)] + ": '" + field + "' is not a number");
       p.position_mm[c == cx ? 0 : c == cy ? 1 : 2] = v;
     }
     if (cl >= 0 && static_cast<std::size_t>(cl) < f.size()) p.label = f[static_cast<std::size_t>(cl)];
@@ -221,10 +225,14 @@ MarkupSet readLandmarkCsv(const std::string& path) {
         for (std::size_t i = 0; i < f.size(); ++i) {
           const std::string h = detail::toLower(f[i]);
           const int ii = static_cast<int>(i);
-          if (h == "label" || h == "name") cl = ii;
-          else if (h == "x" || h == "x_mm") cx = ii;
-          else if (h == "y" || h == "y_mm") cy = ii;
-          else if (h == "z" || h == "z_mm") cz = ii;
+          if (h == "label" || h == "name")
+            cl = ii;
+          else if (h == "x" || h == "x_mm")
+            cx = ii;
+          else if (h == "y" || h == "y_mm")
+            cy = ii;
+          else if (h == "z" || h == "z_mm")
+            cz = ii;
         }
         if (cl < 0 || cx < 0 || cy < 0 || cz < 0)
           throwInputError(path, n, "header row must name the columns label, x, y and z");
@@ -233,14 +241,16 @@ MarkupSet readLandmarkCsv(const std::string& path) {
     }
     const std::size_t need = static_cast<std::size_t>(std::max({cl, cx, cy, cz})) + 1;
     if (f.size() < need)
-      throwInputError(path, n, "expected " + std::to_string(need) + " fields (label,x,y,z), got " + std::to_string(f.size()));
+      throwInputError(path, n,
+                      "expected " + std::to_string(need) + " fields (label,x,y,z), got " + std::to_string(f.size()));
     const char* names[] = {"x", "y", "z"};
     const int cols[] = {cx, cy, cz};
     double* outs[] = {&x, &y, &z};
     for (int k = 0; k < 3; ++k)
       if (!number(cols[k], outs[k]))
-        throwInputError(path, n, std::string("column ") + names[k] + ": '" + f[static_cast<std::size_t>(cols[k])] +
-                                     "' is not a number");
+        throwInputError(
+            path, n,
+            std::string("column ") + names[k] + ": '" + f[static_cast<std::size_t>(cols[k])] + "' is not a number");
     set.points.push_back({f[static_cast<std::size_t>(cl)], Eigen::Vector3d(x, y, z), {}});
   }
   return set;

@@ -2,10 +2,9 @@
 // space the set declares, and that space is written into the file.
 
 #include <cmath>
+#include <nlohmann/json.hpp>
 #include <sstream>
 #include <stdexcept>
-
-#include <nlohmann/json.hpp>
 
 #include "pivotal/io/atomic_file.h"
 #include "pivotal/io/markups_io.h"
@@ -36,15 +35,16 @@ MarkupSet inSpace(const MarkupSet& set, const std::string& space) {
   MarkupSet out = set;
   out.space = space;
   if (from != space)
-    for (MarkupPoint& p : out.points) p.position_mm = Eigen::Vector3d(-p.position_mm.x(), -p.position_mm.y(), p.position_mm.z());
+    for (MarkupPoint& p : out.points)
+      p.position_mm = Eigen::Vector3d(-p.position_mm.x(), -p.position_mm.y(), p.position_mm.z());
   return out;
 }
 
 void writeMarkupsJson(const std::string& path, const MarkupSet& set) {
   requireSpace(set, path);
   // Slicer keeps orientations in RAS: the identity reads as diag(-1,-1,1) in LPS.
-  const json orientation = set.space == "RAS" ? json::array({1, 0, 0, 0, 1, 0, 0, 0, 1})
-                                              : json::array({-1, 0, 0, 0, -1, 0, 0, 0, 1});
+  const json orientation =
+      set.space == "RAS" ? json::array({1, 0, 0, 0, 1, 0, 0, 0, 1}) : json::array({-1, 0, 0, 0, -1, 0, 0, 0, 1});
   json points = json::array();
   for (std::size_t i = 0; i < set.points.size(); ++i) {
     const MarkupPoint& p = set.points[i];

@@ -171,10 +171,10 @@ std::vector<std::vector<int>> readCells(VtkCursor& c, const std::vector<std::str
   if (conn_line.size() != 2 || conn_line[0] != "CONNECTIVITY") c.fail("expected CONNECTIVITY after OFFSETS");
   const DataType conn_type = dataType(c, conn_line[1]);
   std::vector<int> conn(n_conn);
-  for (std::size_t i = 0; i < n_conn; ++i) conn[i] = static_cast<int>(index(c, c.number(binary, conn_type.bytes, false)));
+  for (std::size_t i = 0; i < n_conn; ++i)
+    conn[i] = static_cast<int>(index(c, c.number(binary, conn_type.bytes, false)));
   c.endBlock(binary);
-  for (std::size_t i = 1; i < n_off; ++i)
-    cells.emplace_back(conn.begin() + offs[i - 1], conn.begin() + offs[i]);
+  for (std::size_t i = 1; i < n_off; ++i) cells.emplace_back(conn.begin() + offs[i - 1], conn.begin() + offs[i]);
   return cells;
 }
 
@@ -212,9 +212,12 @@ void readVtkMesh(const std::string& path, Mesh& mesh) {
       const bool strips = w[0] == "TRIANGLE_STRIPS";
       for (const std::vector<int>& cell : readCells(c, w, binary, offsets)) {
         for (std::size_t k = 2; k < cell.size(); ++k) {
-          if (!strips) mesh.triangles.emplace_back(cell[0], cell[k - 1], cell[k]);  // polygons: fans
-          else if (k % 2 == 0) mesh.triangles.emplace_back(cell[k - 2], cell[k - 1], cell[k]);
-          else mesh.triangles.emplace_back(cell[k - 1], cell[k - 2], cell[k]);  // strips alternate winding
+          if (!strips)
+            mesh.triangles.emplace_back(cell[0], cell[k - 1], cell[k]);  // polygons: fans
+          else if (k % 2 == 0)
+            mesh.triangles.emplace_back(cell[k - 2], cell[k - 1], cell[k]);
+          else
+            mesh.triangles.emplace_back(cell[k - 1], cell[k - 2], cell[k]);  // strips alternate winding
         }
       }
       polygons = true;

@@ -1,14 +1,14 @@
 // tool.json as `pivotal calibrate` writes it (README, "tool.json"), and the
 // dispatch between it and a PLUS XML calibration.
 
+#include "pivotal/io/tool_file.h"
+
 #include <cmath>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <sstream>
 
-#include <nlohmann/json.hpp>
-
 #include "pivotal/io/error.h"
-#include "pivotal/io/tool_file.h"
 
 namespace pivotal::io {
 namespace {
@@ -78,14 +78,16 @@ ToolCalibration parseToolJson(const std::string& text, const std::string& path) 
   if (root.contains("solved")) {
     if (!root["solved"].is_boolean()) fail(path, "/solved", "expected true or false");
     if (!root["solved"].get<bool>())
-      fail(path, "/solved", "the calibration was refused (" + root.value("refusal", std::string("no reason given")) +
-                                "): it has no tip offset to digitize with");
+      fail(path, "/solved",
+           "the calibration was refused (" + root.value("refusal", std::string("no reason given")) +
+               "): it has no tip offset to digitize with");
   }
   if (root.contains("passed")) {
     if (!root["passed"].is_boolean()) fail(path, "/passed", "expected true or false");
     if (!root["passed"].get<bool>())
-      t.warnings.push_back(path + ": the calibration failed its quality gates (\"passed\": false); "
-                                  "digitized points inherit its error");
+      t.warnings.push_back(path +
+                           ": the calibration failed its quality gates (\"passed\": false); "
+                           "digitized points inherit its error");
   }
   t.tip_offset_mm = vector3(root, "tip_offset_mm", path);
   if (root.contains("tip_offset_covariance_mm2")) {

@@ -3,9 +3,8 @@
 // configuration or a calibration results XML. Parsed with pugixml.
 
 #include <cmath>
-#include <sstream>
-
 #include <pugixml.hpp>
+#include <sstream>
 
 #include "pivotal/cal/pose.h"
 #include "pivotal/io/error.h"
@@ -60,8 +59,8 @@ ToolCalibration parsePlusToolXml(const std::string& text, const std::string& pat
   pugi::xml_document doc;
   const pugi::xml_parse_result parsed = doc.load_buffer(text.data(), text.size());
   if (!parsed)
-    throwInputError(path, 0, std::string("not valid XML at byte ") + std::to_string(parsed.offset) + ": " +
-                                 parsed.description());
+    throwInputError(
+        path, 0, std::string("not valid XML at byte ") + std::to_string(parsed.offset) + ": " + parsed.description());
   std::vector<pugi::xml_node> candidates;
   std::string seen;
   for (const pugi::xpath_node& x : doc.select_nodes("//Transform[@From and @To]")) {
@@ -72,10 +71,10 @@ ToolCalibration parsePlusToolXml(const std::string& text, const std::string& pat
     if (tool.empty() || of == tool) candidates.push_back(n);
   }
   if (candidates.empty())
-    throwInputError(path, 0, "no <Transform> between a tool tip and " + (tool.empty() ? "its tool" : "tool '" + tool + "'") +
-                                 " (From=\"" + (tool.empty() ? "StylusTip" : tool + "Tip") + "\" To=\"" +
-                                 (tool.empty() ? "Stylus" : tool) + "\")" +
-                                 (seen.empty() ? "" : "; the file has " + seen));
+    throwInputError(path, 0,
+                    "no <Transform> between a tool tip and " + (tool.empty() ? "its tool" : "tool '" + tool + "'") +
+                        " (From=\"" + (tool.empty() ? "StylusTip" : tool + "Tip") + "\" To=\"" +
+                        (tool.empty() ? "Stylus" : tool) + "\")" + (seen.empty() ? "" : "; the file has " + seen));
   if (candidates.size() > 1)
     throwInputError(path, 0, "several tip transforms (" + seen + "): name the tool with --tool");
   const pugi::xml_node n = candidates.front();
@@ -91,10 +90,12 @@ ToolCalibration parsePlusToolXml(const std::string& text, const std::string& pat
   t.path = path;
   t.tool = tip_to_tool ? to : from;
   t.tip_offset_mm = tip_to_tool ? Eigen::Vector3d(m.translation()) : Eigen::Vector3d(m.inverse().translation());
-  t.warnings.push_back(path + ": a PLUS calibration carries no covariance of the tip offset: its uncertainty is "
-                              "not counted in the landmarks' uncertainty");
+  t.warnings.push_back(path +
+                       ": a PLUS calibration carries no covariance of the tip offset: its uncertainty is "
+                       "not counted in the landmarks' uncertainty");
   if (n.attribute("Error"))
-    t.warnings.push_back(path + ": PLUS calibration error " + n.attribute("Error").value() + " mm (" + describe(n) + ")");
+    t.warnings.push_back(path + ": PLUS calibration error " + n.attribute("Error").value() + " mm (" + describe(n) +
+                         ")");
   return t;
 }
 

@@ -1,13 +1,7 @@
 #include "igtl_link.h"
 
-#include <algorithm>
-#include <cstring>
-#include <iostream>
-#include <sstream>
-#include <vector>
-
-#include <igtlMessageHeader.h>
 #include <igtlClientSocket.h>
+#include <igtlMessageHeader.h>
 #include <igtlQuaternionTrackingDataMessage.h>
 #include <igtlTimeStamp.h>
 #include <igtlTrackingDataMessage.h>
@@ -17,6 +11,12 @@
 #include <igtl_tdata.h>
 #include <igtl_transform.h>
 
+#include <algorithm>
+#include <cstring>
+#include <iostream>
+#include <sstream>
+#include <vector>
+
 namespace pivotal::io::detail {
 
 namespace {
@@ -25,9 +25,7 @@ namespace {
 // a server that stalls mid-message has lost sync and is reconnected.
 constexpr int kMessageTimeoutMs = 2000;
 
-std::string fixedString(const char* text, std::size_t size) {
-  return std::string(text, strnlen(text, size));
-}
+std::string fixedString(const char* text, std::size_t size) { return std::string(text, strnlen(text, size)); }
 
 // igtl::Matrix4x4 is row-major [row][column]; translation in column 3 (mm).
 Pose poseFromMatrix(const igtl::Matrix4x4& m) {
@@ -186,7 +184,7 @@ struct IgtlLink::Impl {
   IgtlDecoder decoder;
   unsigned char header[IGTL_HEADER_SIZE] = {};
   std::vector<unsigned char> body;  // reused; at most kMaxBodyBytes (checked before it grows)
-  int timeout_ms = -1;  // the socket's receive timeout now (setsockopt only on change)
+  int timeout_ms = -1;              // the socket's receive timeout now (setsockopt only on change)
 
   void setTimeout(int ms) {
     if (ms == timeout_ms) return;

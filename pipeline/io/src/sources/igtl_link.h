@@ -14,24 +14,24 @@
 namespace pivotal::io::detail {
 
 struct IgtlPose {
-  std::string name;                    ///< device name (TRANSFORM) or element name (TDATA/QTDATA)
+  std::string name;  ///< device name (TRANSFORM) or element name (TDATA/QTDATA)
   Pose tracker_from_tool = Pose::Identity();
   PoseStatus status = PoseStatus::kOk;
 };
 
 struct IgtlMessage {
-  std::string type;                    ///< "TRANSFORM", "TDATA", "QTDATA"
+  std::string type;  ///< "TRANSFORM", "TDATA", "QTDATA"
   std::string device;
-  double timestamp_s = 0.0;            ///< header timestamp (0: the sender set none)
-  bool is_list = false;                ///< TDATA/QTDATA: a snapshot of every visible tool
+  double timestamp_s = 0.0;  ///< header timestamp (0: the sender set none)
+  bool is_list = false;      ///< TDATA/QTDATA: a snapshot of every visible tool
   std::vector<IgtlPose> poses;
 };
 
 enum class ReadResult {
-  kMessage,   ///< `message` holds poses
-  kTimeout,   ///< nothing arrived within the wait (or a signal interrupted it)
-  kSkipped,   ///< a message was read and counted as unusable
-  kLost,      ///< the connection closed, stalled mid-message, or lost sync
+  kMessage,  ///< `message` holds poses
+  kTimeout,  ///< nothing arrived within the wait (or a signal interrupted it)
+  kSkipped,  ///< a message was read and counted as unusable
+  kLost,     ///< the connection closed, stalled mid-message, or lost sync
 };
 
 /// A body larger than this is refused: no tracking message comes near it,

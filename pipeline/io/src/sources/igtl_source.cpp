@@ -2,8 +2,8 @@
 
 #include <algorithm>
 #include <chrono>
-#include <csignal>
 #include <cmath>
+#include <csignal>
 #include <cstdio>
 #include <map>
 #include <thread>
@@ -36,8 +36,8 @@ struct IgtlSource::Impl {
     Pose pose = Pose::Identity();
     PoseStatus status = PoseStatus::kMissing;
     double time_s = 0.0;
-    std::string list_device;           // set while last fed by a TDATA/QTDATA snapshot of this device
-    std::string fed_by;                // the device (or element) that fed the last pose
+    std::string list_device;  // set while last fed by a TDATA/QTDATA snapshot of this device
+    std::string fed_by;       // the device (or element) that fed the last pose
   };
   IgtlOptions options;
   std::string address;
@@ -45,7 +45,7 @@ struct IgtlSource::Impl {
   detail::IgtlMessage message;
   IgtlCounts counts;
   std::vector<Tool> tools;
-  std::map<std::string, int> device_index;     // device name -> tool, -1: not carried
+  std::map<std::string, int> device_index;      // device name -> tool, -1: not carried
   std::map<std::string, std::int64_t> ignored;  // devices not carried, bounded
   std::vector<std::string> notes;
   std::string end_reason;
@@ -56,8 +56,10 @@ struct IgtlSource::Impl {
   bool primed = false;  // the primary's first message is applied but its frame not yet delivered
 
   void note(const std::string& text) {
-    if (notes.size() < kMaxNotes) notes.push_back(text);
-    else if (notes.size() == kMaxNotes) notes.push_back("further notes left out");
+    if (notes.size() < kMaxNotes)
+      notes.push_back(text);
+    else if (notes.size() == kMaxNotes)
+      notes.push_back("further notes left out");
   }
 
   int toolOf(const std::string& device) {
@@ -264,7 +266,8 @@ std::vector<std::string> IgtlSource::warnings() const {
   if (c.bad_pose > 0) out.push_back(std::to_string(c.bad_pose) + " poses with an unusable rotation");
   if (!d.ignored.empty()) {
     std::string names;
-    for (const auto& [name, n] : d.ignored) names += (names.empty() ? "" : ", ") + name + " (" + std::to_string(n) + ")";
+    for (const auto& [name, n] : d.ignored)
+      names += (names.empty() ? "" : ", ") + name + " (" + std::to_string(n) + ")";
     out.push_back("devices not asked for: " + names);
   }
   return out;

@@ -35,16 +35,19 @@ bool readMatrix(detail::LineReader& lines, Pose& pose, std::int64_t& first_line)
     const std::string_view text = detail::trim(line);
     if (text.empty() || text.front() == '#') continue;
     const detail::NumberList n = detail::parseNumbers(text, v, 4, true);
-    if (!n.bad.empty()) throwInputError(lines.path(), lines.lineNumber(), "'" + std::string(n.bad) + "' is not a number");
+    if (!n.bad.empty())
+      throwInputError(lines.path(), lines.lineNumber(), "'" + std::string(n.bad) + "' is not a number");
     if (n.count != 4)
       throwInputError(lines.path(), lines.lineNumber(),
-                      "expected 4 numbers (a row of a 4x4 matrix), found " + (n.count > 4 ? std::string("more") : std::to_string(n.count)));
+                      "expected 4 numbers (a row of a 4x4 matrix), found " +
+                          (n.count > 4 ? std::string("more") : std::to_string(n.count)));
     if (rows == 0) first_line = lines.lineNumber();
     for (int c = 0; c < 4; ++c) pose.matrix()(rows, c) = v[c];
     if (++rows < 4) continue;
     const double off = std::abs(v[0]) + std::abs(v[1]) + std::abs(v[2]) + std::abs(v[3] - 1.0);
     if (!(off <= 1e-6))
-      throwInputError(lines.path(), lines.lineNumber(), "last row of a 4x4 pose must be 0 0 0 1, found '" + std::string(text) + "'");
+      throwInputError(lines.path(), lines.lineNumber(),
+                      "last row of a 4x4 pose must be 0 0 0 1, found '" + std::string(text) + "'");
     return true;
   }
   if (rows > 0)
@@ -97,8 +100,9 @@ struct MatrixReader::Impl {
       if (e.is_regular_file() && !name.empty() && name[0] != '.') files.push_back(e.path());
     }
     if (files.empty()) throwInputError(path, 0, "folder holds no matrix files");
-    std::sort(files.begin(), files.end(),
-              [](const fs::path& a, const fs::path& b) { return naturalLess(a.filename().string(), b.filename().string()); });
+    std::sort(files.begin(), files.end(), [](const fs::path& a, const fs::path& b) {
+      return naturalLess(a.filename().string(), b.filename().string());
+    });
     named_by_time = std::all_of(files.begin(), files.end(), [](const fs::path& p) {
       const std::string stem = p.stem().string();
       return allDigits(stem) && stem.size() >= 16 && stem.size() <= 19;

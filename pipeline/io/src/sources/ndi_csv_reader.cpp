@@ -170,11 +170,11 @@ std::vector<std::string> NdiCsvReader::warnings() const { return impl_->warnings
 
 std::string NdiCsvReader::describe() const {
   const Impl& m = *impl_;
-  std::string d = "NDI Track CSV export " + m.path + " (" + std::to_string(m.tools.size()) + (m.tools.size() == 1 ? " tool" : " tools");
+  std::string d = "NDI Track CSV export " + m.path + " (" + std::to_string(m.tools.size()) +
+                  (m.tools.size() == 1 ? " tool" : " tools");
   for (std::size_t i = 0; i < m.tools.size(); ++i)
     d += std::string(i == 0 ? ": " : ", ") + m.tools[i] + " = '" + m.labels[i] + "'";
-  d += m.layout.time >= 0 ? "; time = Time [sec] column, Unix epoch [s]"
-                          : "; no time column: time = NDI frame number";
+  d += m.layout.time >= 0 ? "; time = Time [sec] column, Unix epoch [s]" : "; no time column: time = NDI frame number";
   return d + ")";
 }
 

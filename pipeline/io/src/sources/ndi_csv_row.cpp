@@ -78,16 +78,26 @@ NdiGroupLayout parseNdiHeader(std::string_view line) {
   for (int at = 1; fields.next(f); ++at) {
     if (isPortLabel(f)) break;  // the next tool's group
     const std::string name = toLower(f);
-    if (name == "frame") set(l.frame, at);
-    else if (startsWith(name, "time")) set(l.time, at);
-    else if (name == "state" && l.markers < 0) set(l.state, at);
-    else if (name == "q0") set(l.q0, at);
-    else if (name == "qx") set(l.qx, at);
-    else if (name == "qy") set(l.qy, at);
-    else if (name == "qz") set(l.qz, at);
-    else if (name == "tx" && l.markers < 0) set(l.tx, at);
-    else if (name == "ty" && l.markers < 0) set(l.ty, at);
-    else if (name == "tz" && l.markers < 0) set(l.tz, at);
+    if (name == "frame")
+      set(l.frame, at);
+    else if (startsWith(name, "time"))
+      set(l.time, at);
+    else if (name == "state" && l.markers < 0)
+      set(l.state, at);
+    else if (name == "q0")
+      set(l.q0, at);
+    else if (name == "qx")
+      set(l.qx, at);
+    else if (name == "qy")
+      set(l.qy, at);
+    else if (name == "qz")
+      set(l.qz, at);
+    else if (name == "tx" && l.markers < 0)
+      set(l.tx, at);
+    else if (name == "ty" && l.markers < 0)
+      set(l.ty, at);
+    else if (name == "tz" && l.markers < 0)
+      set(l.tz, at);
     else if (name == "rx" || name == "ry" || name == "rz")
       throw NdiRowError("header: Euler angle (Rx,Ry,Rz) exports are not supported; export quaternions (Q0,Qx,Qy,Qz)");
     else if (name == "markers" && l.markers < 0) {
@@ -97,8 +107,14 @@ NdiGroupLayout parseNdiHeader(std::string_view line) {
     }
     l.fixed = at + 1;
   }
-  for (const auto& [slot, name] : {std::pair{l.state, "State"}, {l.q0, "Q0"}, {l.qx, "Qx"}, {l.qy, "Qy"},
-                                   {l.qz, "Qz"}, {l.tx, "Tx"}, {l.ty, "Ty"}, {l.tz, "Tz"}})
+  for (const auto& [slot, name] : {std::pair{l.state, "State"},
+                                   {l.q0, "Q0"},
+                                   {l.qx, "Qx"},
+                                   {l.qy, "Qy"},
+                                   {l.qz, "Qz"},
+                                   {l.tx, "Tx"},
+                                   {l.ty, "Ty"},
+                                   {l.tz, "Tz"}})
     if (slot < 0) throw NdiRowError(std::string("header: no ") + name + " column in the first tool's group");
   if (l.fixed > kMaxFixed) throw NdiRowError("header: more than " + std::to_string(kMaxFixed) + " columns per tool");
   return l;

@@ -150,7 +150,8 @@ void NrrdSequenceReader::Impl::open() {
       break;
     }
     for (const HeldField& h : held)
-      if (h.name == f.name) fail(lines.lineNumber(), "field " + h.name + " appears twice in frame " + std::to_string(f.number));
+      if (h.name == f.name)
+        fail(lines.lineNumber(), "field " + h.name + " appears twice in frame " + std::to_string(f.number));
     held.push_back({text, std::string(f.name), std::string(f.value), lines.lineNumber()});
   }
   fields = detail::classifyFields(held, tools);
@@ -227,7 +228,8 @@ std::vector<std::string> NrrdSequenceReader::warnings() const {
   if (m.dropped_line > 0)
     note += "; the incomplete last frame (from line " + std::to_string(m.dropped_line) + ") was dropped";
   if (!m.header_end) {
-    out.push_back(m.path + ": header ends after " + n + (declared ? " of " + std::to_string(*declared) + " declared" : "") +
+    out.push_back(m.path + ": header ends after " + n +
+                  (declared ? " of " + std::to_string(*declared) + " declared" : "") +
                   " frames without the blank line that closes it (cut short); recovered " + n + note);
   } else if (declared && *declared != m.emitted) {
     out.push_back(m.path + ": holds " + n + " frames but its sizes declare " + std::to_string(*declared));
@@ -237,7 +239,8 @@ std::vector<std::string> NrrdSequenceReader::warnings() const {
 
 std::string NrrdSequenceReader::describe() const {
   const Impl& m = *impl_;
-  std::string d = "PLUS sequence NRRD " + m.path + " (" + std::to_string(m.tools.size()) + (m.tools.size() == 1 ? " tool" : " tools");
+  std::string d = "PLUS sequence NRRD " + m.path + " (" + std::to_string(m.tools.size()) +
+                  (m.tools.size() == 1 ? " tool" : " tools");
   if (const auto declared = declaredFrames()) d += ", " + std::to_string(*declared) + " frames declared";
   d += ", image data " + m.encoding + (m.data_file.empty() ? "" : " in " + m.data_file) + ", not read";
   if (!m.timed_field && !m.fields.empty()) d += "; no Timestamp field: time = frame index [s]";

@@ -21,10 +21,10 @@ constexpr int kSniffLines = 8;
 
 // What the first lines of a text file look like.
 struct Sniff {
-  bool plus_header = false;   // first line `ObjectType = ...`
-  bool ndi_header = false;    // first line `Tools,...` (NDI Track CSV export)
-  bool nrrd_magic = false;    // first line `NRRD0004` (PLUS .seq.nrrd)
-  int numbers = 0;            // numbers per line when all sniffed lines agree
+  bool plus_header = false;  // first line `ObjectType = ...`
+  bool ndi_header = false;   // first line `Tools,...` (NDI Track CSV export)
+  bool nrrd_magic = false;   // first line `NRRD0004` (PLUS .seq.nrrd)
+  int numbers = 0;           // numbers per line when all sniffed lines agree
 };
 
 // With a layout given (`layout_given`), lines that do not fit are left for
@@ -55,15 +55,15 @@ Sniff sniff(const std::string& path, bool layout_given) {
     const detail::NumberList n = detail::parseNumbers(text, v, 64, true);
     if (layout_given && (!n.bad.empty() || (seen > 0 && n.count != s.numbers))) return s;
     if (!n.bad.empty())
-      throwInputError(path, lines.lineNumber(), "cannot tell the format: '" + std::string(n.bad) +
-                                                    "' is not a number (give --format)");
+      throwInputError(path, lines.lineNumber(),
+                      "cannot tell the format: '" + std::string(n.bad) + "' is not a number (give --format)");
     if (seen == 0) {
       s.numbers = n.count;
       first_line = lines.lineNumber();
     } else if (n.count != s.numbers) {
-      throwInputError(path, lines.lineNumber(), "cannot tell the format: " + std::to_string(n.count) +
-                                                    " numbers here, " + std::to_string(s.numbers) + " at line " +
-                                                    std::to_string(first_line));
+      throwInputError(path, lines.lineNumber(),
+                      "cannot tell the format: " + std::to_string(n.count) + " numbers here, " +
+                          std::to_string(s.numbers) + " at line " + std::to_string(first_line));
     }
     ++seen;
   }
@@ -150,7 +150,8 @@ std::unique_ptr<FrameSource> openSource(const SourceSpec& spec, std::string* pic
   if (format == "nrrd") return nrrd("--format nrrd");
   if (format == "table") return table("--format table");
   if (format == "matrix") return matrix("--format matrix");
-  if (format != "auto") throwInputError(path, 0, "unknown format '" + spec.format + "' (auto, plus, nrrd, ndi, table or matrix)");
+  if (format != "auto")
+    throwInputError(path, 0, "unknown format '" + spec.format + "' (auto, plus, nrrd, ndi, table or matrix)");
 
   if (folder) return matrix("a folder: one matrix per file");
   const std::string ext = detail::toLower(fs::path(path).extension().string());
@@ -163,8 +164,9 @@ std::unique_ptr<FrameSource> openSource(const SourceSpec& spec, std::string* pic
   if (s.nrrd_magic) return nrrd("first line NRRD...");
   if (!spec.columns.empty()) return table("--columns given");
   if (s.numbers == 4) return matrix("lines of 4 numbers");
-  throwInputError(path, 0, "cannot tell the column layout: " + std::to_string(s.numbers) +
-                               " numbers per line; give --columns, e.g. x,y,z,qx,qy,qz,qw");
+  throwInputError(path, 0,
+                  "cannot tell the column layout: " + std::to_string(s.numbers) +
+                      " numbers per line; give --columns, e.g. x,y,z,qx,qy,qz,qw");
 }
 
 }  // namespace pivotal::io

@@ -67,9 +67,9 @@ inline SplitResult splitFrameField(std::string_view line, FrameFieldLine& out) {
 enum class FieldKind : std::uint8_t { kTransform, kStatus, kTimestamp, kIgnored };
 
 struct FieldSpec {
-  std::string name;             ///< the field name as in the file
+  std::string name;  ///< the field name as in the file
   FieldKind kind = FieldKind::kIgnored;
-  std::size_t tool = 0;         ///< index into the tool list (transform and status)
+  std::size_t tool = 0;  ///< index into the tool list (transform and status)
 };
 
 }  // namespace pivotal::io::detail

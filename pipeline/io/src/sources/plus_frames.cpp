@@ -55,7 +55,8 @@ std::vector<FieldSpec> classifyFields(const std::vector<HeldField>& held, std::v
   for (const std::size_t i : old_status) {
     const std::string_view base = std::string_view(fields[i].name).substr(0, fields[i].name.size() - 6);
     const auto it = std::find(tools.begin(), tools.end(), base);
-    if (it != tools.end()) fields[i] = {fields[i].name, FieldKind::kStatus, static_cast<std::size_t>(it - tools.begin())};
+    if (it != tools.end())
+      fields[i] = {fields[i].name, FieldKind::kStatus, static_cast<std::size_t>(it - tools.begin())};
   }
   return fields;
 }

@@ -99,4 +99,3 @@ class PlusFrameAssembler {
 };
 
 }  // namespace pivotal::io::detail
-

@@ -25,14 +25,14 @@ struct PlusSequenceReader::Impl {
   std::vector<std::string> warnings;
   std::optional<std::int64_t> declared;
   std::unique_ptr<detail::PlusFrameAssembler> frames;
-  std::size_t taken = 0;           // frames of the current batch handed out
+  std::size_t taken = 0;  // frames of the current batch handed out
   std::int64_t emitted = 0;
   bool timed_field = false;
-  bool element_data = false;       // ElementDataFile reached: the data is over
-  bool done = false;               // nothing more to read
-  bool noted = false;              // next() has reported the end
-  std::int64_t cut_line = 0;       // an unterminated last line, not used
-  std::int64_t dropped_line = 0;   // first line of an incomplete last frame, dropped
+  bool element_data = false;      // ElementDataFile reached: the data is over
+  bool done = false;              // nothing more to read
+  bool noted = false;             // next() has reported the end
+  std::int64_t cut_line = 0;      // an unterminated last line, not used
+  std::int64_t dropped_line = 0;  // first line of an incomplete last frame, dropped
 
   [[noreturn]] void fail(std::int64_t line, const std::string& what) const { throwInputError(path, line, what); }
 
@@ -113,7 +113,8 @@ void PlusSequenceReader::Impl::readHeader() {
     if (key == "DimSize") readDimSize(value);
   }
   fields = detail::classifyFields(held, tools);
-  timed_field = std::any_of(fields.begin(), fields.end(), [](const FieldSpec& f) { return f.kind == FieldKind::kTimestamp; });
+  timed_field =
+      std::any_of(fields.begin(), fields.end(), [](const FieldSpec& f) { return f.kind == FieldKind::kTimestamp; });
   frames = std::make_unique<detail::PlusFrameAssembler>(&fields, tools.size());
   for (const HeldField& h : held) feedLine(h.text, h.line);
   if (pending_line > 0) {
@@ -217,7 +218,8 @@ std::vector<std::string> PlusSequenceReader::warnings() const {
 
 std::string PlusSequenceReader::describe() const {
   const Impl& m = *impl_;
-  std::string d = "PLUS sequence metafile " + m.path + " (" + std::to_string(m.tools.size()) + (m.tools.size() == 1 ? " tool" : " tools");
+  std::string d = "PLUS sequence metafile " + m.path + " (" + std::to_string(m.tools.size()) +
+                  (m.tools.size() == 1 ? " tool" : " tools");
   if (m.declared) d += ", " + std::to_string(*m.declared) + " frames declared";
   if (!m.timed_field && !m.fields.empty()) d += "; no Timestamp field: time = frame index [s]";
   return d + ")";

@@ -177,9 +177,13 @@ RecordResult recordSource(std::unique_ptr<io::FrameSource> source, const RecordO
       std::filesystem::remove(partial, ec);
       throw;
     }
-    io::throwInputError(o.output, 0, std::string("not written: ") + e.what() + "; the frames that reached the disk "
-                                     "are kept in " + partial + " (cut short; pivotal reads it back, recovering "
-                                     "its complete frames)");
+    io::throwInputError(o.output, 0,
+                        std::string("not written: ") + e.what() +
+                            "; the frames that reached the disk "
+                            "are kept in " +
+                            partial +
+                            " (cut short; pivotal reads it back, recovering "
+                            "its complete frames)");
   } catch (...) {
     writer.reset();
     std::filesystem::remove(partial, ec);

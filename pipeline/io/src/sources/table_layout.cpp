@@ -30,8 +30,7 @@ int* slotOf(TableLayout& l, const std::string& token, bool& known) {
   if (token == "frame") return &l.frame;
   if (token == "station") return &l.station;
   if (token == "trigger") return &l.trigger;
-  if (token.size() == 3 && token[0] == 'r' && token[1] >= '1' && token[1] <= '3' && token[2] >= '1' &&
-      token[2] <= '3')
+  if (token.size() == 3 && token[0] == 'r' && token[1] >= '1' && token[1] <= '3' && token[2] >= '1' && token[2] <= '3')
     return &l.r[static_cast<std::size_t>((token[1] - '1') * 3 + (token[2] - '1'))];
   known = false;
   return nullptr;
@@ -67,12 +66,14 @@ TableLayout parseTableLayout(const std::string& columns, const std::string& wher
   const int r = countSet({l.r[0], l.r[1], l.r[2], l.r[3], l.r[4], l.r[5], l.r[6], l.r[7], l.r[8]});
   const int e = countSet({l.azimuth, l.elevation, l.roll});
   if ((q != 0 && q != 4) || (r != 0 && r != 9) || (e != 0 && e != 3))
-    fail("incomplete rotation: a quaternion needs qw,qx,qy,qz, a matrix r11..r33, Euler angles "
-         "azimuth,elevation,roll");
+    fail(
+        "incomplete rotation: a quaternion needs qw,qx,qy,qz, a matrix r11..r33, Euler angles "
+        "azimuth,elevation,roll");
   if ((q != 0) + (r != 0) + (e != 0) != 1)
-    fail("give the rotation exactly one way: quaternion (qw,qx,qy,qz), matrix (r11..r33) or Euler angles "
-         "(azimuth,elevation,roll)");
-  l.rotation = q != 0 ? TableLayout::Rotation::kQuaternion
+    fail(
+        "give the rotation exactly one way: quaternion (qw,qx,qy,qz), matrix (r11..r33) or Euler angles "
+        "(azimuth,elevation,roll)");
+  l.rotation = q != 0   ? TableLayout::Rotation::kQuaternion
                : r != 0 ? TableLayout::Rotation::kMatrix
                         : TableLayout::Rotation::kEuler;
   // FORMATS.md: a Polhemus layout defaults to inches, every other to mm.

@@ -16,9 +16,9 @@ constexpr int kMaxColumns = 64;
 // One table line: a pose of one station.
 struct Row {
   std::int64_t station = 0;
-  double time = 0.0;   // from the time column, else the frame column
+  double time = 0.0;  // from the time column, else the frame column
   bool timed = false;
-  double frame_value = 0.0;  // the frame column, 0 without one
+  double frame_value = 0.0;       // the frame column, 0 without one
   std::optional<double> trigger;  // the trigger column, if any
   ToolSample sample;
   std::int64_t line = 0;
@@ -92,11 +92,13 @@ struct TableReader::Impl {
         return false;
       }
       if (!n.bad.empty())
-        throwInputError(path, at, "'" + std::string(n.bad) + "' is not a number" +
-                                      (at == 1 ? " (a header line? start it with #)" : ""));
+        throwInputError(
+            path, at,
+            "'" + std::string(n.bad) + "' is not a number" + (at == 1 ? " (a header line? start it with #)" : ""));
       if (n.count != layout.columns)
-        throwInputError(path, at, "expected " + std::to_string(layout.columns) + " numbers (layout " + columns +
-                                      "), found " + (n.count > kMaxColumns ? "more" : std::to_string(n.count)));
+        throwInputError(path, at,
+                        "expected " + std::to_string(layout.columns) + " numbers (layout " + columns + "), found " +
+                            (n.count > kMaxColumns ? "more" : std::to_string(n.count)));
       row.sample = makeSample(layout, v, mm_per_unit);
       row.line = at;
       row.timed = layout.time >= 0 || layout.frame >= 0;

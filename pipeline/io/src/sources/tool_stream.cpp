@@ -88,8 +88,8 @@ ToolSelection selectTool(const FrameSource& source, const std::string& tool, con
   if (sel.reference_index == sel.tool_index)
     throwInputError(where, 0, "tool and reference are the same pose (" + tool_pose + ")");
   if (parentPart(tool_pose) != parentPart(ref_pose))
-    throwInputError(where, 0, "cannot express " + tool_pose + " relative to " + ref_pose +
-                                  ": they are poses in different frames");
+    throwInputError(
+        where, 0, "cannot express " + tool_pose + " relative to " + ref_pose + ": they are poses in different frames");
   sel.use_reference = true;
   sel.frame_name = ref;
   sel.tool_pose_name = tool_part + "To" + ref;

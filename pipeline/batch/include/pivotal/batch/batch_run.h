@@ -15,21 +15,21 @@ namespace pivotal::pipeline {
 
 struct BatchProgress {
   std::string subject;
-  std::string step;        ///< the stage being run or just finished
-  int done = 0, total = 0; ///< steps of this subject
-  bool step_done = false;  ///< `step` just finished (else it just started)
-  bool finished = false;   ///< the subject is done (any status)
-  std::string status;      ///< when finished
+  std::string step;         ///< the stage being run or just finished
+  int done = 0, total = 0;  ///< steps of this subject
+  bool step_done = false;   ///< `step` just finished (else it just started)
+  bool finished = false;    ///< the subject is done (any status)
+  std::string status;       ///< when finished
 };
 
 enum class LogLevel { kError, kWarn, kInfo, kDebug };
 
 struct BatchOptions {
-  std::string out;           ///< overrides each study's `output` when not empty
-  int jobs = 1;              ///< subjects in parallel
-  int shard_index = 1;       ///< --shard I/N: run subjects I, I+N, I+2N, ... (1-based)
+  std::string out;      ///< overrides each study's `output` when not empty
+  int jobs = 1;         ///< subjects in parallel
+  int shard_index = 1;  ///< --shard I/N: run subjects I, I+N, I+2N, ... (1-based)
   int shard_count = 1;
-  bool force = false;        ///< re-run subjects whose inputs and config are unchanged
+  bool force = false;  ///< re-run subjects whose inputs and config are unchanged
   /// Set to the signal number (SIGINT, SIGTERM) by the caller's handler: the
   /// run stops at the next safe point (between stages).
   const std::atomic<int>* stop = nullptr;
@@ -40,11 +40,11 @@ struct BatchOptions {
 };
 
 struct StageOutcome {
-  std::string name;     ///< "calibration", a session's name, "report"
-  std::string kind;     ///< calibration | landmarks | sweep | registration | report
-  std::string status;   ///< ok | failed | error | not_run | interrupted
-  std::string message;  ///< why not ok
-  std::string figures;  ///< key figures for the summary ("rms 0.31 mm, 498/588 used")
+  std::string name;                  ///< "calibration", a session's name, "report"
+  std::string kind;                  ///< calibration | landmarks | sweep | registration | report
+  std::string status;                ///< ok | failed | error | not_run | interrupted
+  std::string message;               ///< why not ok
+  std::string figures;               ///< key figures for the summary ("rms 0.31 mm, 498/588 used")
   std::vector<std::string> outputs;  ///< files written, relative to the subject folder
 };
 

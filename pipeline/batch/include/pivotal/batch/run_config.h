@@ -10,34 +10,34 @@
 #include <vector>
 
 #include "pivotal/cal/pivot.h"
+#include "pivotal/digitize/digitize_run.h"
 #include "pivotal/io/error.h"
 #include "pivotal/io/open_source.h"
-#include "pivotal/digitize/digitize_run.h"
 #include "pivotal/register/register_run.h"
 
 namespace pivotal::pipeline {
 
 /// The pointer: a tool file, or a calibration recording calibrated per subject.
 struct ToolConfig {
-  std::string name = "Stylus";    ///< the pointer's tool name (`--tool`)
-  std::string tool_file;          ///< tool.json or PLUS XML; empty: calibrate
-  io::SourceSpec calibration_source;   ///< `calibration.source`
-  std::string calibration_reference;   ///< `calibration.reference` (empty: tracker frame)
-  double tip_radius_mm = 0.0;          ///< `calibration.tip_radius_mm` [mm]
-  cal::PivotOptions calibration;       ///< `calibration.*` settings
-  std::string calibration_truth;       ///< `calibration.truth`: simulator truth JSON, for the report
+  std::string name = "Stylus";        ///< the pointer's tool name (`--tool`)
+  std::string tool_file;              ///< tool.json or PLUS XML; empty: calibrate
+  io::SourceSpec calibration_source;  ///< `calibration.source`
+  std::string calibration_reference;  ///< `calibration.reference` (empty: tracker frame)
+  double tip_radius_mm = 0.0;         ///< `calibration.tip_radius_mm` [mm]
+  cal::PivotOptions calibration;      ///< `calibration.*` settings
+  std::string calibration_truth;      ///< `calibration.truth`: simulator truth JSON, for the report
   [[nodiscard]] bool calibrates() const { return tool_file.empty(); }
 };
 
 /// One digitizing session of a subject.
 struct SessionConfig {
-  std::string name;               ///< folder name under OUT/<subject>/
+  std::string name;  ///< folder name under OUT/<subject>/
   DigitizeMode mode = DigitizeMode::kLandmarks;
   io::SourceSpec source;
   PairingSettings pairing;
-  LandmarkSettings landmarks;     ///< landmark mode (labels, trigger, ranges, dwell rules)
-  SweepSettings sweep;            ///< sweep mode
-  std::string truth;              ///< simulator truth JSON, for the report (optional)
+  LandmarkSettings landmarks;  ///< landmark mode (labels, trigger, ranges, dwell rules)
+  SweepSettings sweep;         ///< sweep mode
+  std::string truth;           ///< simulator truth JSON, for the report (optional)
   // Registration of this session's points to the model.
   std::string mesh;               ///< reference mesh (model frame)
   std::string mesh_units = "mm";  ///< mm | cm | m | in
@@ -58,24 +58,24 @@ struct SessionConfig {
 struct OutputConfig {
   std::vector<std::string> landmark_formats{".json", ".mrk.json", ".fcsv"};
   std::vector<std::string> sweep_formats{".pcd"};
-  bool ascii = false;        ///< ASCII PCD/PLY instead of binary_compressed/binary
-  bool plus_xml = true;      ///< calibration also writes the PLUS XML (stylus.xml)
-  bool html_report = true;   ///< report.html per subject, index.html per study
+  bool ascii = false;       ///< ASCII PCD/PLY instead of binary_compressed/binary
+  bool plus_xml = true;     ///< calibration also writes the PLUS XML (stylus.xml)
+  bool html_report = true;  ///< report.html per subject, index.html per study
 };
 
 struct SubjectConfig {
   std::string name;
   ToolConfig tool;
-  std::string reference;     ///< reference tool (empty: tracker frame)
+  std::string reference;  ///< reference tool (empty: tracker frame)
   std::vector<SessionConfig> sessions;
-  std::string config_file;   ///< the file the subject was read from
-  std::string pointer;       ///< its JSON pointer there ("/subjects/3", "" for a whole file)
+  std::string config_file;  ///< the file the subject was read from
+  std::string pointer;      ///< its JSON pointer there ("/subjects/3", "" for a whole file)
 };
 
 struct StudyConfig {
-  std::string path;          ///< the config file
-  std::string study;         ///< study name (default: the file's stem)
-  std::string output;        ///< output folder, resolved against the config's folder
+  std::string path;    ///< the config file
+  std::string study;   ///< study name (default: the file's stem)
+  std::string output;  ///< output folder, resolved against the config's folder
   OutputConfig outputs;
   std::vector<SubjectConfig> subjects;
 };

@@ -19,19 +19,19 @@ cal::PivotSample pivotSample(const io::TrackedPose& pose);
 
 struct CalibrationInput {
   io::SourceSpec source;
-  std::string tool;        ///< --tool (may be empty for one-tool sources)
-  std::string reference;   ///< --reference (empty: tracker frame)
+  std::string tool;       ///< --tool (may be empty for one-tool sources)
+  std::string reference;  ///< --reference (empty: tracker frame)
   double tip_radius_mm = 0.0;
 };
 
 struct CalibrationRun {
   cal::PivotResult result;
   std::vector<cal::PivotSample> samples;
-  std::string tool_name;          ///< "Stylus" (from the pose name "StylusToTracker")
-  std::string tool_pose_name;     ///< "StylusToTracker"
-  std::string frame;              ///< "tracker" or the reference's name
+  std::string tool_name;       ///< "Stylus" (from the pose name "StylusToTracker")
+  std::string tool_pose_name;  ///< "StylusToTracker"
+  std::string frame;           ///< "tracker" or the reference's name
   std::string source_description;
-  std::string format_note;        ///< what `auto` picked
+  std::string format_note;  ///< what `auto` picked
   std::vector<std::string> source_warnings;
   double tip_radius_mm = 0.0;
 };

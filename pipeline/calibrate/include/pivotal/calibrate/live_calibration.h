@@ -16,14 +16,14 @@ namespace pivotal::pipeline {
 /// Settings of a live calibration; every target must hold before it stops by
 /// itself (the time limit and Ctrl-C stop it regardless).
 struct LiveCalibrationSettings {
-  int target_samples = 40;             ///< accepted samples (the seed asks for >= 20)
-  double target_coverage_deg = 60.0;   ///< smallest coverage_deg entry (±45° each way reads about 90°)
-  double target_rms_mm = 1.0;          ///< [mm] RMS residual of the current fit
-  double time_limit_s = 120.0;         ///< [s] stop collecting after this long; 0: no limit
-  double min_pose_change_deg = 3.0;    ///< [deg] accept a pose rotated this much from the last accepted one...
-  double min_pose_change_mm = 5.0;     ///< [mm] ...or moved this much
-  int progress_every = 10;             ///< refit and report every this many accepted samples
-  std::string record_path;             ///< every received frame goes here (.igs.mha); empty: no recording
+  int target_samples = 40;            ///< accepted samples (the seed asks for >= 20)
+  double target_coverage_deg = 60.0;  ///< smallest coverage_deg entry (±45° each way reads about 90°)
+  double target_rms_mm = 1.0;         ///< [mm] RMS residual of the current fit
+  double time_limit_s = 120.0;        ///< [s] stop collecting after this long; 0: no limit
+  double min_pose_change_deg = 3.0;   ///< [deg] accept a pose rotated this much from the last accepted one...
+  double min_pose_change_mm = 5.0;    ///< [mm] ...or moved this much
+  int progress_every = 10;            ///< refit and report every this many accepted samples
+  std::string record_path;            ///< every received frame goes here (.igs.mha); empty: no recording
 
   [[nodiscard]] std::string check() const;  ///< empty when usable
   /// Called after every received frame with the count so far (the CLI's
@@ -56,10 +56,10 @@ std::string progressLine(const cal::PivotResult& result, std::size_t samples, st
 
 struct LiveCalibrationOutcome {
   CalibrationRun run;
-  std::string stop_reason;          ///< "targets met", "time limit", "stopped", "idle timeout", ...
+  std::string stop_reason;  ///< "targets met", "time limit", "stopped", "idle timeout", ...
   bool targets_met = false;
-  std::int64_t frames_received = 0; ///< frames of the primary tool (all recorded)
-  std::int64_t frames_unusable = 0; ///< frames whose pose was not OK (stale, invalid, ...)
+  std::int64_t frames_received = 0;  ///< frames of the primary tool (all recorded)
+  std::int64_t frames_unusable = 0;  ///< frames whose pose was not OK (stale, invalid, ...)
 };
 
 /// Runs a live calibration on `input.source` (an igtl:// address with its

@@ -3,6 +3,7 @@
 // g = x + R p (Eq. 1), in the tracker frame or the reference's; landmarks are
 // dwells of the tip, sweeps are filtered point streams.
 
+#include <Eigen/Core>
 #include <cstddef>
 #include <cstdint>
 #include <memory>
@@ -10,11 +11,9 @@
 #include <utility>
 #include <vector>
 
-#include <Eigen/Core>
-
+#include "pivotal/digitize/tip_stream.h"
 #include "pivotal/io/cloud_io.h"
 #include "pivotal/io/tool_file.h"
-#include "pivotal/digitize/tip_stream.h"
 
 namespace pivotal::pipeline {
 
@@ -23,36 +22,36 @@ enum class LandmarkTrigger { kDwell, kTriggerColumn, kTimeRanges, kFrameRanges }
 
 struct LandmarkSettings {
   LandmarkTrigger trigger = LandmarkTrigger::kDwell;
-  double dwell_tolerance_mm = 1.5;   ///< the tip stays within this of the dwell's running mean [mm]
-  double min_dwell_s = 1.0;          ///< shortest dwell [s]
-  int min_frames = 5;                ///< fewest usable frames in a landmark
+  double dwell_tolerance_mm = 1.5;  ///< the tip stays within this of the dwell's running mean [mm]
+  double min_dwell_s = 1.0;         ///< shortest dwell [s]
+  int min_frames = 5;               ///< fewest usable frames in a landmark
   /// The pointer must pivot during a dwell, by at least this rotation away
   /// from the dwell's first pose [deg], as PLUS's landmark detection asks: a
   /// pointer lying still is not a landmark. 0 disables the rule.
   double min_pivot_deg = 10.0;
-  double max_gap_s = 0.5;            ///< a longer run of unusable frames ends a dwell [s]
+  double max_gap_s = 0.5;  ///< a longer run of unusable frames ends a dwell [s]
   /// Robust mean: points farther than this many times the median distance
   /// from the coordinate-wise median are left out of the mean.
   double outlier_factor = 3.0;
   std::vector<std::pair<double, double>> ranges;  ///< [t0, t1] in s, or [a, b] frame indices (inclusive)
-  std::vector<std::string> labels;   ///< in touch order
+  std::vector<std::string> labels;                ///< in touch order
   void check() const;
 };
 
 struct Landmark {
   std::string label;
   Eigen::Vector3d position_mm = Eigen::Vector3d::Zero();
-  double spread_rms_mm = 0.0;   ///< RMS distance of the dwell's points from position_mm
+  double spread_rms_mm = 0.0;  ///< RMS distance of the dwell's points from position_mm
   double spread_max_mm = 0.0;
   /// 1σ as the RMS 3D error, sqrt(trace(covariance)) [mm].
   double uncertainty_mm = 0.0;
-  Eigen::Matrix3d covariance_mm2 = Eigen::Matrix3d::Zero();     ///< systematic + random
+  Eigen::Matrix3d covariance_mm2 = Eigen::Matrix3d::Zero();             ///< systematic + random
   Eigen::Matrix3d systematic_covariance_mm2 = Eigen::Matrix3d::Zero();  ///< from the tip offset alone
-  double systematic_uncertainty_mm = 0.0;   ///< sqrt(trace(systematic))
-  double random_uncertainty_mm = 0.0;       ///< sqrt(trace(random)): spread / √n_eff
-  double effective_samples = 0.0;           ///< n corrected for the autocorrelation of the spread
-  double confidence = 0.0;                  ///< heuristic rank in [0, 1], see README
-  double pivot_deg = 0.0;                   ///< rotation range during the dwell
+  double systematic_uncertainty_mm = 0.0;                               ///< sqrt(trace(systematic))
+  double random_uncertainty_mm = 0.0;                                   ///< sqrt(trace(random)): spread / √n_eff
+  double effective_samples = 0.0;  ///< n corrected for the autocorrelation of the spread
+  double confidence = 0.0;         ///< heuristic rank in [0, 1], see README
+  double pivot_deg = 0.0;          ///< rotation range during the dwell
   std::int64_t frame_first = 0, frame_last = 0, frame_count = 0, frames_rejected = 0;
   double t_start_s = 0.0, t_end_s = 0.0;
 };
@@ -69,8 +68,8 @@ struct RejectedDwell {
 /// What every digitizing run counts.
 struct StreamCounts {
   std::int64_t frames = 0;
-  std::int64_t invalid = 0;     ///< the pointer's (or the reference's) pose unusable
-  std::int64_t unpaired = 0;    ///< no reference pose near enough in time
+  std::int64_t invalid = 0;                    ///< the pointer's (or the reference's) pose unusable
+  std::int64_t unpaired = 0;                   ///< no reference pose near enough in time
   double skew_max_s = 0.0, skew_mean_s = 0.0;  ///< pairing skew seen over the paired frames
 };
 
@@ -78,7 +77,7 @@ struct LandmarkResult {
   std::vector<Landmark> landmarks;
   std::vector<RejectedDwell> rejected;
   StreamCounts counts;
-  bool label_mismatch = false;          ///< found a different number of landmarks than labels
+  bool label_mismatch = false;  ///< found a different number of landmarks than labels
   std::vector<std::string> warnings;
 };
 
@@ -106,10 +105,10 @@ class LandmarkDigitizer {
 LandmarkResult digitizeLandmarks(TipStream& stream, const io::ToolCalibration& tool, const LandmarkSettings& s);
 
 struct SweepSettings {
-  double min_spacing_mm = 0.5;     ///< a point closer than this to the last kept point is dropped [mm]
-  double max_speed_mm_s = 300.0;   ///< faster tip motion (blur, lag) is dropped [mm/s]; 0: no limit
-  double dwell_radius_mm = 1.0;    ///< dwell suppression: the tip staying within this radius ... [mm]
-  double dwell_time_s = 0.5;       ///< ... for longer than this keeps no more points until it leaves [s]; 0: off
+  double min_spacing_mm = 0.5;    ///< a point closer than this to the last kept point is dropped [mm]
+  double max_speed_mm_s = 300.0;  ///< faster tip motion (blur, lag) is dropped [mm/s]; 0: no limit
+  double dwell_radius_mm = 1.0;   ///< dwell suppression: the tip staying within this radius ... [mm]
+  double dwell_time_s = 0.5;      ///< ... for longer than this keeps no more points until it leaves [s]; 0: off
   void check() const;
 };
 
@@ -117,8 +116,8 @@ struct SweepResult {
   std::vector<io::CloudPoint> points;
   StreamCounts counts;
   std::int64_t dropped_spacing = 0, dropped_speed = 0, dropped_dwell = 0;
-  double speed_rms_mm_s = 0.0;                 ///< tip speed over the usable frames
-  double skew_error_mm = 0.0;                  ///< speed_rms × skew_mean: what the pairing skew may cost
+  double speed_rms_mm_s = 0.0;  ///< tip speed over the usable frames
+  double skew_error_mm = 0.0;   ///< speed_rms × skew_mean: what the pairing skew may cost
   std::vector<std::string> warnings;
 };
 

@@ -7,9 +7,9 @@
 #include <string>
 #include <vector>
 
+#include "pivotal/digitize/digitize.h"
 #include "pivotal/io/cloud_io.h"
 #include "pivotal/io/open_source.h"
-#include "pivotal/digitize/digitize.h"
 
 namespace pivotal::pipeline {
 
@@ -19,9 +19,9 @@ struct DigitizeRun;
 
 struct DigitizeInput {
   io::SourceSpec source;
-  std::string tool;        ///< --tool
-  std::string reference;   ///< --reference (empty: tracker frame)
-  std::string tool_file;   ///< tool.json or PLUS XML
+  std::string tool;       ///< --tool
+  std::string reference;  ///< --reference (empty: tracker frame)
+  std::string tool_file;  ///< tool.json or PLUS XML
   DigitizeMode mode = DigitizeMode::kLandmarks;
   PairingSettings pairing;
   LandmarkSettings landmarks;
@@ -44,10 +44,10 @@ struct DigitizeRun {
   std::string frame;           ///< "tracker" or the reference's name
   std::string source_description;
   std::string format_note;
-  bool interpolated = false;   ///< reference poses interpolated (time offsets differ)
+  bool interpolated = false;  ///< reference poses interpolated (time offsets differ)
   PairingSettings pairing;
-  LandmarkResult landmarks;    ///< landmark mode
-  SweepResult sweep;           ///< sweep mode
+  LandmarkResult landmarks;           ///< landmark mode
+  SweepResult sweep;                  ///< sweep mode
   std::vector<std::string> warnings;  ///< tool file, source and stage warnings
   /// Live sources: why the stream ended ("stopped", "max frames", "duration",
   /// "idle timeout", "server lost"); empty for recordings.

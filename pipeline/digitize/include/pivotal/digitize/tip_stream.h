@@ -27,12 +27,12 @@ struct PairingSettings {
 
 /// One pointer pose in the output frame.
 struct PairedPose {
-  std::int64_t index = 0;        ///< frame index of the pointer sample
-  double timestamp_s = 0.0;      ///< corrected time of the pointer sample
-  Pose frame_from_tool = Pose::Identity();  ///< tracker_from_tool or reference_from_tool
+  std::int64_t index = 0;                    ///< frame index of the pointer sample
+  double timestamp_s = 0.0;                  ///< corrected time of the pointer sample
+  Pose frame_from_tool = Pose::Identity();   ///< tracker_from_tool or reference_from_tool
   PoseStatus status = PoseStatus::kMissing;  ///< kStale: no reference pose near enough in time
-  double skew_s = 0.0;           ///< |time of the nearest reference sample used − wanted time|
-  std::optional<double> trigger; ///< the frame's trigger column, if the source has one
+  double skew_s = 0.0;                       ///< |time of the nearest reference sample used − wanted time|
+  std::optional<double> trigger;             ///< the frame's trigger column, if the source has one
 };
 
 /// With equal offsets (the usual case) the pointer is paired with the
@@ -53,7 +53,7 @@ class TipStream {
 
  private:
   struct RefSample {
-    double t = 0.0;  ///< corrected time
+    double t = 0.0;                ///< corrected time
     Pose pose = Pose::Identity();  ///< tracker_from_reference
     bool ok = false;
   };

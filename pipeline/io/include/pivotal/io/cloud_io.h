@@ -3,12 +3,11 @@
 // digitizing and registration stages work on these Eigen-typed points, and
 // only cloud_io.cpp sees PCL.
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <limits>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 namespace pivotal::io {
 

@@ -21,9 +21,9 @@ struct ToolSample {
 /// One frame: a timestamp and one sample per tool of the source, in the order
 /// of FrameSource::tools().
 struct Frame {
-  std::int64_t index = 0;      ///< 0-based position in the source
-  double timestamp_s = 0.0;    ///< the source's own time [s] (double: epoch times)
-  std::int64_t line = 0;       ///< first line of this frame in the file (0: not a text file)
+  std::int64_t index = 0;    ///< 0-based position in the source
+  double timestamp_s = 0.0;  ///< the source's own time [s] (double: epoch times)
+  std::int64_t line = 0;     ///< first line of this frame in the file (0: not a text file)
   std::vector<ToolSample> tools;
   /// A switch or foot-pedal value recorded with the frame (≠ 0: pressed);
   /// empty when the source records none.

@@ -17,7 +17,7 @@ namespace pivotal::io {
 /// command line or a config.
 struct IgtlOptions {
   std::string host = "127.0.0.1";
-  int port = 18944;                  ///< OpenIGTLink's default port
+  int port = 18944;  ///< OpenIGTLink's default port
   /// Tools to carry, primary first (a frame is emitted per primary message).
   /// A bare name `Stylus` is the pose `StylusToTracker` and matches devices
   /// (or TDATA elements) named `Stylus` or `StylusToTracker`; a name with
@@ -26,13 +26,13 @@ struct IgtlOptions {
   /// the primary's first message and names the pose after the device that
   /// sent it.
   std::vector<std::string> tools;
-  double max_skew_ms = 50.0;         ///< [ms] older partner poses are kStale; 0: no limit (Slicer sends only on change)
-  std::int64_t max_frames = 0;       ///< stop after this many frames; 0: no limit
-  double duration_s = 0.0;           ///< [s] stop after this long; 0: no limit
-  double idle_timeout_s = 0.0;       ///< [s] stop after this long without a message; 0: wait forever
-  double connect_timeout_s = 10.0;   ///< [s] retry a server that is not up for this long
-  double reconnect_timeout_s = 30.0; ///< [s] after losing the server, give up after this long
-  bool request_tdata = true;         ///< send STT_TDATA and STT_QTDATA after connecting
+  double max_skew_ms = 50.0;        ///< [ms] older partner poses are kStale; 0: no limit (Slicer sends only on change)
+  std::int64_t max_frames = 0;      ///< stop after this many frames; 0: no limit
+  double duration_s = 0.0;          ///< [s] stop after this long; 0: no limit
+  double idle_timeout_s = 0.0;      ///< [s] stop after this long without a message; 0: wait forever
+  double connect_timeout_s = 10.0;  ///< [s] retry a server that is not up for this long
+  double reconnect_timeout_s = 30.0;        ///< [s] after losing the server, give up after this long
+  bool request_tdata = true;                ///< send STT_TDATA and STT_QTDATA after connecting
   const std::atomic<bool>* stop = nullptr;  ///< set by a signal handler: end cleanly
   /// Called on the reading thread whenever a wait for a message timed out
   /// (about every 50 ms of silence), so that a caller can flush what it has.
@@ -41,14 +41,14 @@ struct IgtlOptions {
 
 /// Messages the source could not use, by reason; each is counted and skipped.
 struct IgtlCounts {
-  std::int64_t messages = 0;        ///< headers received
-  std::int64_t used = 0;            ///< messages that updated a carried tool
-  std::int64_t bad_crc = 0;         ///< body CRC did not match the header's
-  std::int64_t bad_size = 0;        ///< body size impossible for its type, or above the cap
-  std::int64_t bad_header = 0;      ///< header version other than 1
-  std::int64_t unknown_type = 0;    ///< a type pivotal does not read (body skipped)
-  std::int64_t bad_pose = 0;        ///< rotation not orthonormal or NaN (kept as invalid)
-  std::int64_t reconnects = 0;      ///< connections re-established after a loss
+  std::int64_t messages = 0;      ///< headers received
+  std::int64_t used = 0;          ///< messages that updated a carried tool
+  std::int64_t bad_crc = 0;       ///< body CRC did not match the header's
+  std::int64_t bad_size = 0;      ///< body size impossible for its type, or above the cap
+  std::int64_t bad_header = 0;    ///< header version other than 1
+  std::int64_t unknown_type = 0;  ///< a type pivotal does not read (body skipped)
+  std::int64_t bad_pose = 0;      ///< rotation not orthonormal or NaN (kept as invalid)
+  std::int64_t reconnects = 0;    ///< connections re-established after a loss
 };
 
 /// Parses `igtl://HOST[:PORT]` into `options` (host and port only). Throws

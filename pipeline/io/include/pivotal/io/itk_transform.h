@@ -5,9 +5,8 @@
 // resampling ("from parent") direction, the inverse of the one Slicer
 // displays and that moves points.
 
-#include <string>
-
 #include <Eigen/Core>
+#include <string>
 
 namespace pivotal::io {
 

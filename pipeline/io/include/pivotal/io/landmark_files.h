@@ -4,11 +4,10 @@
 // written, which 3D Slicer reads as LPS), digitized landmarks to tracker-side
 // numbers (what Slicer shows unchanged in RAS, DESIGN.md).
 
+#include <Eigen/Core>
 #include <limits>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 namespace pivotal::io {
 

@@ -3,11 +3,10 @@
 // Slicer markups") and in pivotal's own landmark JSON, for the digitizing
 // stage to write and the registration stage to read.
 
+#include <Eigen/Core>
 #include <limits>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 namespace pivotal::io {
 

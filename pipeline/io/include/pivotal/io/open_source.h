@@ -14,11 +14,11 @@ namespace pivotal::io {
 
 /// What the user said about a source on the command line or in a config.
 struct SourceSpec {
-  std::string path;                 ///< file or folder
-  std::string format = "auto";      ///< auto | plus | nrrd | ndi | table | matrix
-  std::string columns;              ///< table layout, e.g. "x,y,z,qx,qy,qz,qw" (table only)
-  std::string units;                ///< mm | cm | m | in; empty: the layout's default (mm)
-  std::string tool_name = "Tool";   ///< name given to the single tool of a table or matrix source
+  std::string path;                ///< file or folder
+  std::string format = "auto";     ///< auto | plus | nrrd | ndi | table | matrix
+  std::string columns;             ///< table layout, e.g. "x,y,z,qx,qy,qz,qw" (table only)
+  std::string units;               ///< mm | cm | m | in; empty: the layout's default (mm)
+  std::string tool_name = "Tool";  ///< name given to the single tool of a table or matrix source
 
   // Live sources only (path igtl://HOST[:PORT], default port 18944); the
   // meaning of each field is that of io::IgtlOptions (igtl_source.h).
@@ -30,7 +30,7 @@ struct SourceSpec {
   double connect_timeout_s = 10.0;      ///< [s] keep retrying a server that is not up yet
   double reconnect_timeout_s = 30.0;    ///< [s] after losing the server, give up after this long
   const std::atomic<bool>* stop = nullptr;  ///< set (e.g. by a SIGINT handler) to end the stream cleanly
-  std::function<void()> on_wait;        ///< called while a live source waits for a message (IgtlOptions::on_wait)
+  std::function<void()> on_wait;            ///< called while a live source waits for a message (IgtlOptions::on_wait)
 };
 
 /// Opens the source. `picked`, when given, receives a one-line note of what

@@ -56,7 +56,7 @@ class PlusSequenceWriter {
   // The full-disk fault of the tests (atomic_file.h). Not an AtomicFileWriter:
   // a recording must outlive a crash as it is, with DimSize rewritten in place.
   long long fail_after_ = -1;
-  std::int64_t appended_ = 0;    // bytes appended to the file
+  std::int64_t appended_ = 0;  // bytes appended to the file
 
   void append(const std::string& bytes);
   void rewriteDimSize();

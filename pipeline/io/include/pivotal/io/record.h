@@ -13,11 +13,11 @@
 namespace pivotal::io {
 
 struct RecordOptions {
-  std::string output;           ///< the .igs.mha to write
-  std::string tool;             ///< empty: every tool of the source; else only this pose
-  std::string reference;        ///< with `tool`: express it in this tool's frame
-  std::int64_t max_frames = 0;  ///< stop after this many frames (0: no limit)
-  double duration_s = 0.0;      ///< [s] stop once this much source time or wall time has passed (0: no limit)
+  std::string output;             ///< the .igs.mha to write
+  std::string tool;               ///< empty: every tool of the source; else only this pose
+  std::string reference;          ///< with `tool`: express it in this tool's frame
+  std::int64_t max_frames = 0;    ///< stop after this many frames (0: no limit)
+  double duration_s = 0.0;        ///< [s] stop once this much source time or wall time has passed (0: no limit)
   double flush_interval_s = 1.0;  ///< [s] wall clock between flushes of the file
 };
 
@@ -29,10 +29,10 @@ using StopPoll = std::function<StopRequest(std::int64_t frames_written)>;
 
 struct RecordResult {
   std::int64_t frames = 0;
-  std::int64_t frames_invalid = 0;  ///< frames where some written pose is not OK
-  std::vector<std::string> poses;   ///< pose names written (`StylusToTracker`, ...)
-  std::string stopped_by;           ///< "end of source", "--max-frames", "--duration", "interrupt", "abort"
-  bool aborted = false;             ///< stopped by StopRequest::kAbort
+  std::int64_t frames_invalid = 0;    ///< frames where some written pose is not OK
+  std::vector<std::string> poses;     ///< pose names written (`StylusToTracker`, ...)
+  std::string stopped_by;             ///< "end of source", "--max-frames", "--duration", "interrupt", "abort"
+  bool aborted = false;               ///< stopped by StopRequest::kAbort
   std::vector<std::string> warnings;  ///< the source's warnings
 };
 
@@ -43,7 +43,6 @@ struct RecordResult {
 /// limits, interrupt, abort) the file is closed with its true frame count and
 /// renamed to options.output. Throws io::InputError for bad input (the
 /// partial file is then removed).
-RecordResult recordSource(std::unique_ptr<FrameSource> source, const RecordOptions& options,
-                          const StopPoll& poll);
+RecordResult recordSource(std::unique_ptr<FrameSource> source, const RecordOptions& options, const StopPoll& poll);
 
 }  // namespace pivotal::io

@@ -17,15 +17,15 @@ namespace pivotal::io {
 struct TableLayout {
   enum class Rotation { kQuaternion, kMatrix, kEuler };
 
-  int columns = 0;                  ///< numbers per line
-  int x = -1, y = -1, z = -1;       ///< position
+  int columns = 0;             ///< numbers per line
+  int x = -1, y = -1, z = -1;  ///< position
   int qw = -1, qx = -1, qy = -1, qz = -1;
   std::array<int, 9> r{-1, -1, -1, -1, -1, -1, -1, -1, -1};  ///< r11 r12 r13 r21 ... r33
-  int azimuth = -1, elevation = -1, roll = -1;  ///< [deg], Polhemus R = Rz(az)·Ry(el)·Rx(roll)
-  int time = -1;                    ///< [s]
+  int azimuth = -1, elevation = -1, roll = -1;               ///< [deg], Polhemus R = Rz(az)·Ry(el)·Rx(roll)
+  int time = -1;                                             ///< [s]
   int frame = -1;
   int station = -1;
-  int trigger = -1;                 ///< a switch or pedal column (≠ 0: pressed)
+  int trigger = -1;  ///< a switch or pedal column (≠ 0: pressed)
   Rotation rotation = Rotation::kQuaternion;
   /// The unit positions are in when the user names none: inches for a
   /// Polhemus (Euler) layout, millimetres otherwise (FORMATS.md).

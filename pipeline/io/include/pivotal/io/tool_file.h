@@ -3,10 +3,9 @@
 // or a PLUS calibration (`<Transform From="StylusTip" To="Stylus" Matrix=...>`
 // anywhere in a PLUS config or results XML).
 
+#include <Eigen/Core>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 namespace pivotal::io {
 

@@ -37,7 +37,7 @@ struct ToolSelection {
   /// Compose reference_from_tracker * tracker_from_tool per frame; false when
   /// there is no reference or the source carries `TOOLToREFERENCE` itself.
   bool use_reference = false;
-  std::string tool_pose_name;       ///< "StylusToTracker", or "StylusToReference" (taken or composed)
+  std::string tool_pose_name;          ///< "StylusToTracker", or "StylusToReference" (taken or composed)
   std::string frame_name = "tracker";  ///< "tracker" or the reference tool's name
 };
 
@@ -52,7 +52,7 @@ ToolSelection selectTool(const FrameSource& source, const std::string& tool, con
 struct TrackedPose {
   std::int64_t index = 0;
   double timestamp_s = 0.0;
-  Pose pose = Pose::Identity();   ///< tracker_from_tool, or reference_from_tool
+  Pose pose = Pose::Identity();  ///< tracker_from_tool, or reference_from_tool
   PoseStatus status = PoseStatus::kMissing;
 };
 
@@ -62,8 +62,7 @@ struct TrackedPose {
 class ToolStream {
  public:
   /// `tool` may be empty when the source holds exactly one tool.
-  ToolStream(std::unique_ptr<FrameSource> source, const std::string& tool,
-             const std::string& reference = {});
+  ToolStream(std::unique_ptr<FrameSource> source, const std::string& tool, const std::string& reference = {});
 
   bool next(TrackedPose& out);
 

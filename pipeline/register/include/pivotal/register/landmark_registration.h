@@ -10,13 +10,12 @@
 // numbers of a mesh file as written). model_from_reference maps the first
 // onto the second: x_model = s R x_reference + t.
 
+#include <Eigen/Core>
 #include <limits>
 #include <stdexcept>
 #include <string>
 #include <utility>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "pivotal/io/landmark_files.h"
 
@@ -24,7 +23,6 @@ namespace pivotal::pipeline {
 
 /// A labelled point (digitized or model landmark), as the landmark files give it.
 using io::LabeledPoint;
-
 
 /// A registration that cannot be given: too few matched labels, (nearly)
 /// collinear landmarks, duplicate or missing labels. The message says why.
@@ -60,7 +58,7 @@ struct LandmarkResidual {
   Eigen::Vector3d digitized_mm = Eigen::Vector3d::Zero();   ///< reference frame
   Eigen::Vector3d model_mm = Eigen::Vector3d::Zero();       ///< model space
   Eigen::Vector3d registered_mm = Eigen::Vector3d::Zero();  ///< digitized mapped to the model
-  double residual_mm = 0.0;  ///< |registered − model|
+  double residual_mm = 0.0;                                 ///< |registered − model|
   /// |T₋ₖ d_k − m_k| with T₋ₖ registered without landmark k; NaN when N = 3.
   double loo_error_mm = std::numeric_limits<double>::quiet_NaN();
   /// loo² / (FLE₋ₖ² + TRE₋ₖ²(m_k)), ~F(3, 3(N−1)−6) (χ²₃/3 when FLE is given) for an ordinary landmark.
@@ -72,8 +70,8 @@ struct LandmarkResidual {
 struct TargetTre {
   std::string target;
   Eigen::Vector3d position_mm = Eigen::Vector3d::Zero();  ///< model space
-  double tre_mm = 0.0;                 ///< FWM eq. 46 (random, from FLE)
-  double tre_with_tip_offset_mm = 0.0; ///< sqrt(tre² + tip_offset_tre²)
+  double tre_mm = 0.0;                                    ///< FWM eq. 46 (random, from FLE)
+  double tre_with_tip_offset_mm = 0.0;                    ///< sqrt(tre² + tip_offset_tre²)
 };
 
 struct LandmarkRegistrationResult {
@@ -102,8 +100,8 @@ struct LandmarkRegistrationResult {
   double scale_sd = 0.0;  ///< with allow_scale
   std::vector<std::string> matched, unmatched_digitized, unmatched_model, warnings;
 
-  [[nodiscard]] Eigen::Vector3d rotationSdRad() const;     ///< about model x, y, z
-  [[nodiscard]] Eigen::Vector3d translationSdMm() const;   ///< of t
+  [[nodiscard]] Eigen::Vector3d rotationSdRad() const;    ///< about model x, y, z
+  [[nodiscard]] Eigen::Vector3d translationSdMm() const;  ///< of t
 };
 
 /// "ASIS-L " and "asis-l" match: surrounding spaces trimmed, case ignored.

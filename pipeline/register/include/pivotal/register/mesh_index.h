@@ -39,7 +39,7 @@ struct ClosestPoint {
   /// Unit gradient of the signed distance at the query: (query - point) /
   /// distance, oriented by the sign; the pseudo-normal when distance is 0.
   Eigen::Vector3d gradient = Eigen::Vector3d::Zero();
-  double distance = std::numeric_limits<double>::infinity();  ///< unsigned [mm]
+  double distance = std::numeric_limits<double>::infinity();         ///< unsigned [mm]
   double signed_distance = std::numeric_limits<double>::infinity();  ///< [mm], see the header comment
   std::int64_t triangle = -1;  ///< index into the mesh's triangles; -1 when nothing lies within the bound
   bool on_boundary = false;    ///< closest point on an open boundary edge or vertex

@@ -4,12 +4,11 @@
 // registration.json, the ITK transform for 3D Slicer and the registered
 // landmarks. Settings carry the CLI's names and units.
 
+#include <Eigen/Core>
 #include <limits>
 #include <optional>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "pivotal/io/cloud_io.h"
 #include "pivotal/register/landmark_registration.h"
@@ -18,19 +17,19 @@
 namespace pivotal::pipeline {
 
 struct RegisterInput {
-  std::string landmarks;        ///< --landmarks: digitized (.json from digitize, .mrk.json, .fcsv, .csv)
-  std::string model_landmarks;  ///< --model-landmarks: model space (.mrk.json, .fcsv, .json, .csv)
-  std::string sweep;            ///< --sweep: PCD or PLY (surface registration)
-  std::string mesh;             ///< --mesh: STL, PLY, OBJ, VTK
+  std::string landmarks;          ///< --landmarks: digitized (.json from digitize, .mrk.json, .fcsv, .csv)
+  std::string model_landmarks;    ///< --model-landmarks: model space (.mrk.json, .fcsv, .json, .csv)
+  std::string sweep;              ///< --sweep: PCD or PLY (surface registration)
+  std::string mesh;               ///< --mesh: STL, PLY, OBJ, VTK
   std::string mesh_units = "mm";  ///< --mesh-units
-  std::string init;             ///< --init: 4×4 model_from_reference text (surface initialisation)
-  std::string tool_file;        ///< --tool-file: tip offset covariance and tip radius
-  std::string tool;             ///< --tool: picks the element of a PLUS XML tool file
-  std::string targets;          ///< --targets: TRE targets, a landmark file in model space
-  bool scale = false;           ///< --scale: similarity transform
+  std::string init;               ///< --init: 4×4 model_from_reference text (surface initialisation)
+  std::string tool_file;          ///< --tool-file: tip offset covariance and tip radius
+  std::string tool;               ///< --tool: picks the element of a PLUS XML tool file
+  std::string targets;            ///< --targets: TRE targets, a landmark file in model space
+  bool scale = false;             ///< --scale: similarity transform
   double fle_mm = std::numeric_limits<double>::quiet_NaN();  ///< --fle-mm (NaN: estimated)
-  double collinearity_threshold = 0.05;                        ///< --collinearity-threshold
-  double confidence_level = 0.95;                              ///< --confidence (FLE interval)
+  double collinearity_threshold = 0.05;                      ///< --collinearity-threshold
+  double confidence_level = 0.95;                            ///< --confidence (FLE interval)
   /// Surface registration settings (--max-iterations, --kernel, --trim, ...);
   /// its tip_radius_mm is replaced by the tool file's, else the cloud's.
   SurfaceRegistrationSettings surface;

@@ -36,8 +36,8 @@ struct SurfaceRegistrationSettings {
   /// trimming and no convergence until it has reached the data's scale.
   double anneal_start_mm = 3.0;
   double anneal_factor = 0.7;
-  double trim_fraction = 0.1;  ///< the worst fraction gets no weight (never a residual within 3 robust scales)
-  bool reject_boundary = true;              ///< drop points whose closest point is on an open boundary
+  double trim_fraction = 0.1;   ///< the worst fraction gets no weight (never a residual within 3 robust scales)
+  bool reject_boundary = true;  ///< drop points whose closest point is on an open boundary
   /// Coarse to fine: points per level, spread evenly over the sweep (0: all).
   std::vector<int> levels = {1000, 5000, 0};
   int threads = 0;                 ///< correspondence search threads (0: all cores)
@@ -60,18 +60,18 @@ struct LandmarkPair {
 
 struct SurfaceRegistrationResult {
   Eigen::Matrix4d model_from_reference = Eigen::Matrix4d::Identity();
-  bool converged = false;  ///< the finest level met the convergence criteria
-  int iterations = 0;      ///< Gauss-Newton steps over all levels
+  bool converged = false;        ///< the finest level met the convergence criteria
+  int iterations = 0;            ///< Gauss-Newton steps over all levels
   std::size_t points_used = 0;   ///< inliers (non-zero weight) at the final transform, full sweep
   double inlier_fraction = 0.0;  ///< points_used / sweep points
   // Distance statistics over the inliers at the final transform, of the
   // residual e_i = signed distance of the ball centre - tip radius [mm].
-  double rms_mm = 0.0;          ///< sqrt(mean e²)
-  double mean_mm = 0.0;         ///< mean |e|
-  double median_mm = 0.0;       ///< median |e|
-  double p95_mm = 0.0;          ///< 95th percentile of |e|
-  double max_mm = 0.0;          ///< max |e|
-  double signed_mean_mm = 0.0;  ///< mean e (> 0: the sweep sits outside the surface)
+  double rms_mm = 0.0;           ///< sqrt(mean e²)
+  double mean_mm = 0.0;          ///< mean |e|
+  double median_mm = 0.0;        ///< median |e|
+  double p95_mm = 0.0;           ///< 95th percentile of |e|
+  double max_mm = 0.0;           ///< max |e|
+  double signed_mean_mm = 0.0;   ///< mean e (> 0: the sweep sits outside the surface)
   double robust_scale_mm = 0.0;  ///< 1.4826·median|e| over the candidates, the weighting scale
   /// Lag-1 autocorrelation ρ of the weighted residuals of consecutive sweep
   /// points (clamped to [0, 0.99]), and the effective number of independent
