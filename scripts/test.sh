@@ -1,12 +1,14 @@
 #!/usr/bin/env bash
-# Installs what is missing, builds everything with warnings as errors, and
-# runs the whole test suite through CTest; then the same suite under
+# Installs what is missing, checks the formatting (clang-format-14) and the
+# layering of includes (part of the build), builds everything with warnings
+# as errors, and runs the whole test suite through CTest; then the same suite under
 # AddressSanitizer + UBSan and the fuzz targets (scripts/sanitize.sh), then
 # ThreadSanitizer over pivotal's own threads (scripts/tsan.sh).
 # PIVOTAL_SKIP_SANITIZE=1 stops after the first pass.
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 bash "$root/scripts/install-deps.sh"
+bash "$root/scripts/check-format.sh"
 bash "$root/scripts/build.sh" -DPIVOTAL_BUILD_TESTS=ON -DPIVOTAL_WERROR=ON
 (cd "${PIVOTAL_BUILD_DIR:-$root/build}" && ctest --output-on-failure -j "${PIVOTAL_JOBS:-2}" --timeout 900)
 # One line for CI logs: the size of the bad-input catalogue (tests/test_bad_input.cpp).
