@@ -7,13 +7,12 @@
 #include "cmd_simulate_session.h"
 #include "pivotal/cal/simulate.h"
 #include "pivotal/io/atomic_file.h"
+#include "pivotal/io/json_util.h"
 #include "pivotal/io/plus_writer.h"
 #include "pivotal/io/version.h"
 
 namespace pivotal::app {
 namespace {
-
-nlohmann::json vec(const Eigen::Vector3d& v) { return nlohmann::json::array({v.x(), v.y(), v.z()}); }
 
 int simulatePivotCommand(const cal::PivotSimOptions& o, const std::string& motion, const std::string& out,
                          const std::string& truth_path, const std::string& tool) {
@@ -41,8 +40,8 @@ int simulatePivotCommand(const cal::PivotSimOptions& o, const std::string& motio
     t["kind"] = "pivot";
     t["tool"] = tool;
     t["frame"] = "tracker";
-    t["tip_offset_mm"] = vec(sim.tip_offset_mm);
-    t["pivot_point_mm"] = vec(sim.pivot_point_mm);
+    t["tip_offset_mm"] = io::vectorJson<nlohmann::json>(sim.tip_offset_mm);
+    t["pivot_point_mm"] = io::vectorJson<nlohmann::json>(sim.pivot_point_mm);
     nlohmann::json outliers = nlohmann::json::array();
     nlohmann::json invalid = nlohmann::json::array();
     for (std::size_t i = 0; i < sim.samples.size(); ++i) {

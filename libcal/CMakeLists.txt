@@ -1,6 +1,7 @@
 # libcal: the calibration stage. Eigen and the standard library only; no PCL,
 # no io.
 add_library(pivotal_cal
+  src/numbers.cpp
   src/pose.cpp
   src/pivot_lsq.cpp
   src/pivot_alt.cpp

@@ -7,26 +7,19 @@
 #include <stdexcept>
 
 #include "pivot_methods.h"
+#include "pivotal/cal/numbers.h"
 #include "pivotal/cal/pivot_lsq.h"
 #include "pivotal/cal/pivot_quality.h"
 
 namespace pivotal::cal {
 namespace {
 
-std::string fmt(double v, int precision = 1) {
-  std::ostringstream s;
-  s.setf(std::ios::fixed);
-  s.precision(precision);
-  s << v;
-  return s.str();
-}
-
 std::string fmtDirection(const Eigen::Vector3d& v) {
   // Sign chosen so the largest component is positive: a direction, not an arrow.
   Eigen::Index k = 0;
   v.cwiseAbs().maxCoeff(&k);
   const Eigen::Vector3d d = v(k) < 0 ? Eigen::Vector3d(-v) : v;
-  return "(" + fmt(d.x(), 2) + ", " + fmt(d.y(), 2) + ", " + fmt(d.z(), 2) + ")";
+  return "(" + fixed(d, 2, ", ") + ")";
 }
 
 // Advice for a direction of p that saw little rotation, in the words a
@@ -39,8 +32,9 @@ std::string coverageAdvice(const Eigen::Vector3d& direction, const Eigen::Vector
   std::string what = along_shaft > 0.87 ? "the pointer was hardly tilted away from its shaft axis"
                                         : "the pointer was tilted mostly in one plane";
   return what + ": the tip offset along sensor direction " + fmtDirection(direction) +
-         " saw rotation equivalent to only ±" + fmt(half, 0) + "°; pivot it further, about ±" +
-         fmt(advised_deg / 2.0, 0) + "° each way (forward/back and left/right; turning about the shaft is not needed)";
+         " saw rotation equivalent to only ±" + fixed(half, 0) + "°; pivot it further, about ±" +
+         fixed(advised_deg / 2.0, 0) +
+         "° each way (forward/back and left/right; turning about the shaft is not needed)";
 }
 
 }  // namespace
@@ -139,11 +133,11 @@ PivotResult calibratePivot(const std::vector<PivotSample>& samples, const PivotO
       result.coverage_directions = eig.eigenvectors();
       result.coverage_deg = cov_deg;
       result.refusal = cov_deg(2) < options.min_observable_deg
-                           ? "the pointer hardly rotated (largest coverage " + fmt(cov_deg(2), 2) +
+                           ? "the pointer hardly rotated (largest coverage " + fixed(cov_deg(2), 2) +
                                  "°): the tip offset cannot be observed; pivot it about ±45° each way"
                            : "rotation about one axis only: the tip offset along sensor direction " +
                                  fmtDirection(eig.eigenvectors().col(0)) + " is not observed (coverage " +
-                                 fmt(cov_deg(0), 2) + "° against " + fmt(cov_deg(2), 1) +
+                                 fixed(cov_deg(0), 2) + "° against " + fixed(cov_deg(2), 1) +
                                  "° about the others); tilt the pointer in a cone, not about one axis";
       return result;
     }
@@ -246,10 +240,10 @@ PivotResult calibratePivot(const std::vector<PivotSample>& samples, const PivotO
   if (result.coverage_deg(2) < options.warn_coverage_deg) {
     // Every direction is short of rotation: one message, not three.
     result.warnings.push_back("the pointer was hardly pivoted: rotation coverage is only " +
-                              fmt(result.coverage_deg(0), 0) + "°/" + fmt(result.coverage_deg(1), 0) + "°/" +
-                              fmt(result.coverage_deg(2), 0) +
+                              fixed(result.coverage_deg(0), 0) + "°/" + fixed(result.coverage_deg(1), 0) + "°/" +
+                              fixed(result.coverage_deg(2), 0) +
                               "° (equivalent full tilt spans); pivot it further, about ±" +
-                              fmt(options.advised_span_deg / 2.0, 0) + "° each way (forward/back and left/right)");
+                              fixed(options.advised_span_deg / 2.0, 0) + "° each way (forward/back and left/right)");
   } else {
     for (int k = 0; k < 3; ++k)
       if (result.coverage_deg(k) < options.warn_coverage_deg)
@@ -258,22 +252,23 @@ PivotResult calibratePivot(const std::vector<PivotSample>& samples, const PivotO
   }
   if (result.samples_rejected > 0 && options.method == PivotMethod::kRobust)
     result.warnings.push_back(std::to_string(result.samples_rejected) +
-                              " poses were rejected as outliers (residual > " + fmt(result.threshold_mm, 2) + " mm)");
+                              " poses were rejected as outliers (residual > " + fixed(result.threshold_mm, 2) + " mm)");
   if (result.slip.slipped)
     result.warnings.push_back(
         "the tip seems to have moved in the divot: the pivot point of one part of the recording is " +
-        fmt(result.slip.max_shift_mm, 2) +
+        fixed(result.slip.max_shift_mm, 2) +
         " mm from the overall one; hold the tip firmly in the divot and record again");
 
   // Gates.
   if (!(result.rms_error_mm <= options.max_rms_mm))
-    result.gate_failures.push_back("RMS error " + fmt(result.rms_error_mm, 2) + " mm exceeds the limit of " +
-                                   fmt(options.max_rms_mm, 2) + " mm");
+    result.gate_failures.push_back("RMS error " + fixed(result.rms_error_mm, 2) + " mm exceeds the limit of " +
+                                   fixed(options.max_rms_mm, 2) + " mm");
   if (!(result.coverage_deg(0) >= options.min_coverage_deg))
-    result.gate_failures.push_back("rotation coverage " + fmt(result.coverage_deg(0), 1) +
-                                   "° is below the minimum of " + fmt(options.min_coverage_deg, 1) + "°");
+    result.gate_failures.push_back("rotation coverage " + fixed(result.coverage_deg(0), 1) +
+                                   "° is below the minimum of " + fixed(options.min_coverage_deg, 1) + "°");
   if (options.slip_gate && result.slip.slipped)
-    result.gate_failures.push_back("the tip slipped in the divot (shift " + fmt(result.slip.max_shift_mm, 2) + " mm)");
+    result.gate_failures.push_back("the tip slipped in the divot (shift " + fixed(result.slip.max_shift_mm, 2) +
+                                   " mm)");
   return result;
 }
 

@@ -6,10 +6,11 @@
 #include <algorithm>
 #include <cmath>
 
+#include "pivotal/cal/numbers.h"
+
 namespace pivotal::cal {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 using Matrix6d = Eigen::Matrix<double, 6, 6>;
 
 bool selected(const char* mask, std::size_t i) { return mask == nullptr || mask[i] != 0; }

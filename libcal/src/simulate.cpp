@@ -7,6 +7,8 @@
 #include <random>
 #include <stdexcept>
 
+#include "pivotal/cal/numbers.h"
+
 namespace pivotal::cal {
 namespace {
 
@@ -21,7 +23,6 @@ Eigen::Vector3d draw3(Dist& dist, Rng& rng) {
   return v;
 }
 
-constexpr double kPi = 3.14159265358979323846;
 constexpr double kDeg = kPi / 180.0;
 
 // Sensor orientation with the shaft (the direction from the tip to the sensor,

@@ -18,11 +18,12 @@
 #include <sstream>
 
 #include "pivotal/batch/truth_compare.h"
+#include "pivotal/cal/numbers.h"
 #include "pivotal/calibrate/calibration.h"
 #include "pivotal/io/atomic_file.h"
 #include "pivotal/io/error.h"
 #include "pivotal/io/file_hash.h"
-#include "pivotal/io/json_file.h"
+#include "pivotal/io/json_util.h"
 #include "pivotal/io/library_versions.h"
 #include "pivotal/io/version.h"
 #include "pivotal/report/report_html.h"
@@ -32,12 +33,6 @@ namespace {
 
 namespace fs = std::filesystem;
 using json = nlohmann::ordered_json;
-
-std::string fmt(int digits, double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.*f", digits, v);
-  return buf;
-}
 
 json librariesJson() {
   json libs;
@@ -66,7 +61,7 @@ std::vector<Input> subjectInputs(const SubjectConfig& s) {
   return in;
 }
 
-json readJson(const fs::path& p) { return loadJsonOrNull(p); }
+json readJson(const fs::path& p) { return io::loadJsonOrNull(p); }
 
 /// Serializes callbacks from the worker threads.
 class Reporter {
@@ -151,8 +146,8 @@ void SubjectRunner::stageCalibration(StageOutcome& st, std::string& tool_file) {
   }
   tool_file = (d / "tool.json").string();
   const cal::PivotResult& r = run.result;
-  st.figures = "rms " + fmt(3, r.rms_error_mm) + " mm, " + std::to_string(r.samples_used) + "/" +
-               std::to_string(r.samples_total) + " used, min coverage " + fmt(0, r.coverage_deg.minCoeff()) + " deg";
+  st.figures = "rms " + fixed(r.rms_error_mm, 3) + " mm, " + std::to_string(r.samples_used) + "/" +
+               std::to_string(r.samples_total) + " used, min coverage " + fixed(r.coverage_deg.minCoeff(), 0) + " deg";
   if (!r.passed()) {
     st.status = "failed";
     std::string g;
@@ -192,7 +187,7 @@ void SubjectRunner::stageSession(const SessionConfig& sc, const std::string& too
     if (!sc.landmarks.labels.empty()) st.figures += " of " + std::to_string(sc.landmarks.labels.size()) + " labels";
     double worst = 0.0;
     for (const auto& l : lm) worst = std::max(worst, l.uncertainty_mm);
-    if (!lm.empty()) st.figures += ", worst 1-sigma " + fmt(2, worst) + " mm";
+    if (!lm.empty()) st.figures += ", worst 1-sigma " + fixed(worst, 2) + " mm";
   } else {
     st.figures = std::to_string(run.sweep.points.size()) + " points";
   }
@@ -261,12 +256,12 @@ void SubjectRunner::stageRegistration(const SessionConfig& sc, const std::string
     double worst = 0.0;
     for (const auto& t : lm.value("predicted_tre_mm", json::array()))
       worst = std::max(worst, t.value("tre_with_tip_offset_mm", t.value("tre_mm", 0.0)));
-    st.figures = "FRE " + fmt(3, lm.value("fre_rms_mm", 0.0)) + " mm, predicted TRE up to " + fmt(2, worst) + " mm";
+    st.figures = "FRE " + fixed(lm.value("fre_rms_mm", 0.0), 3) + " mm, predicted TRE up to " + fixed(worst, 2) + " mm";
   }
   const json surf = reg.value("surface", json());
   if (surf.is_object())
     st.figures +=
-        (st.figures.empty() ? "" : "; ") + std::string("surface rms ") + fmt(3, surf.value("rms_mm", 0.0)) + " mm";
+        (st.figures.empty() ? "" : "; ") + std::string("surface rms ") + fixed(surf.value("rms_mm", 0.0), 3) + " mm";
 }
 
 json SubjectRunner::manifest(const std::string& status, const json& inputs, const std::string& config_sha) const {

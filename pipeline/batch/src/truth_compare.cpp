@@ -9,8 +9,9 @@
 #include <map>
 #include <nlohmann/json.hpp>
 
+#include "pivotal/cal/numbers.h"
 #include "pivotal/io/cloud_io.h"
-#include "pivotal/io/json_file.h"
+#include "pivotal/io/json_util.h"
 
 namespace pivotal::pipeline {
 namespace {
@@ -18,7 +19,7 @@ namespace {
 namespace fs = std::filesystem;
 using json = nlohmann::ordered_json;
 
-json load(const fs::path& p) { return loadJsonOrNull(p); }
+json load(const fs::path& p) { return io::loadJsonOrNull(p); }
 
 Eigen::Vector3d vec(const json& a) {
   if (!a.is_array() || a.size() != 3 || !a[0].is_number()) return Eigen::Vector3d::Constant(std::nan(""));
@@ -157,7 +158,7 @@ json registrationTruth(const json& truth, const fs::path& dir) {
   const Eigen::Matrix3d dr = est.topLeftCorner<3, 3>() * tru.topLeftCorner<3, 3>().transpose();
   const double cos_angle = std::clamp((dr.trace() - 1.0) / 2.0, -1.0, 1.0);
   json j;
-  j["rotation_error_deg"] = std::acos(cos_angle) * 180.0 / M_PI;
+  j["rotation_error_deg"] = std::acos(cos_angle) * 180.0 / kPi;
   j["translation_error_mm"] = (est.topRightCorner<3, 1>() - tru.topRightCorner<3, 1>()).norm();
   json tre = json::array();
   std::vector<double> errs;

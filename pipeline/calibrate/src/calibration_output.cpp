@@ -8,31 +8,17 @@
 #include <pugixml.hpp>
 #include <sstream>
 
+#include "pivotal/cal/numbers.h"
 #include "pivotal/calibrate/calibration.h"
 #include "pivotal/io/atomic_file.h"
 #include "pivotal/io/error.h"
+#include "pivotal/io/json_util.h"
 #include "pivotal/io/version.h"
 
 namespace pivotal::pipeline {
 namespace {
 
 using json = nlohmann::ordered_json;  // keys in the documented order
-
-json vec(const Eigen::Vector3d& v) { return json::array({v.x(), v.y(), v.z()}); }
-
-template <typename M>
-json rows(const M& m) {
-  json out = json::array();
-  for (Eigen::Index r = 0; r < m.rows(); ++r) {
-    json row = json::array();
-    for (Eigen::Index c = 0; c < m.cols(); ++c) row.push_back(m(r, c));
-    out.push_back(row);
-  }
-  return out;
-}
-
-// A JSON number must be finite; a NaN (an unusable sample's residual) is null.
-json num(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
 
 json toolObject(const CalibrationRun& run) {
   const cal::PivotResult& r = run.result;
@@ -44,12 +30,12 @@ json toolObject(const CalibrationRun& run) {
   j["solved"] = r.solved;
   j["passed"] = r.passed();
   if (!r.solved) j["refusal"] = r.refusal;
-  j["tip_offset_mm"] = vec(r.tip_offset_mm);
-  j["pivot_point_mm"] = vec(r.pivot_point_mm);
-  j["tip_offset_sd_mm"] = vec(r.tip_offset_sd_mm);
-  j["pivot_point_sd_mm"] = vec(r.pivot_point_sd_mm);
-  j["tip_offset_covariance_mm2"] = rows(Eigen::Matrix3d(r.covariance.bottomRightCorner<3, 3>()));
-  j["covariance_qp_mm2"] = rows(r.covariance);
+  j["tip_offset_mm"] = io::vectorJson(r.tip_offset_mm);
+  j["pivot_point_mm"] = io::vectorJson(r.pivot_point_mm);
+  j["tip_offset_sd_mm"] = io::vectorJson(r.tip_offset_sd_mm);
+  j["pivot_point_sd_mm"] = io::vectorJson(r.pivot_point_sd_mm);
+  j["tip_offset_covariance_mm2"] = io::rowsJson(Eigen::Matrix3d(r.covariance.bottomRightCorner<3, 3>()));
+  j["covariance_qp_mm2"] = io::rowsJson(r.covariance);
   j["rms_error_mm"] = r.rms_error_mm;
   j["mean_error_mm"] = r.mean_error_mm;
   j["max_error_mm"] = r.max_error_mm;
@@ -59,10 +45,11 @@ json toolObject(const CalibrationRun& run) {
   j["samples_invalid"] = r.samples_invalid;
   j["inlier_threshold_mm"] = r.threshold_mm;
   j["rotation_span_deg"] = r.rotation_span_deg;
-  j["coverage_deg"] = vec(r.coverage_deg);
-  j["coverage_directions"] = json::array(
-      {vec(r.coverage_directions.col(0)), vec(r.coverage_directions.col(1)), vec(r.coverage_directions.col(2))});
-  j["condition_number"] = num(r.condition_number);
+  j["coverage_deg"] = io::vectorJson(r.coverage_deg);
+  j["coverage_directions"] =
+      json::array({io::vectorJson(r.coverage_directions.col(0)), io::vectorJson(r.coverage_directions.col(1)),
+                   io::vectorJson(r.coverage_directions.col(2))});
+  j["condition_number"] = io::finiteOrNull(r.condition_number);
   j["condition_number_kind"] = "cond2(X) of the stacked design matrix; cond(XtX) is its square";
   j["tip_radius_mm"] = run.tip_radius_mm;
   json slip;
@@ -80,16 +67,6 @@ json toolObject(const CalibrationRun& run) {
   return j;
 }
 
-std::string fixed(double v, int precision) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.*f", precision, v);
-  return buf;
-}
-
-std::string triple(const Eigen::Vector3d& v, int precision) {
-  return fixed(v.x(), precision) + " " + fixed(v.y(), precision) + " " + fixed(v.z(), precision);
-}
-
 }  // namespace
 
 std::string toolJson(const CalibrationRun& run) { return toolObject(run).dump(2) + "\n"; }
@@ -102,7 +79,7 @@ std::string reportJson(const CalibrationRun& run) {
     json row;
     row["index"] = run.samples[i].index;
     row["timestamp_s"] = run.samples[i].timestamp_s;
-    row["residual_mm"] = i < r.residual_mm.size() ? num(r.residual_mm[i]) : json(nullptr);
+    row["residual_mm"] = i < r.residual_mm.size() ? io::finiteOrNull(r.residual_mm[i]) : json(nullptr);
     row["inlier"] = i < r.inlier.size() && r.inlier[i] != 0;
     row["status"] = i < r.status.size() ? toString(r.status[i]) : "unknown";
     samples.push_back(row);
@@ -111,13 +88,13 @@ std::string reportJson(const CalibrationRun& run) {
   json slip = j["slip_check"];
   json chunks = json::array();
   for (std::size_t k = 0; k < r.slip.pivot_points.size(); ++k)
-    chunks.push_back({{"pivot_point_mm", vec(r.slip.pivot_points[k])},
+    chunks.push_back({{"pivot_point_mm", io::vectorJson(r.slip.pivot_points[k])},
                       {"shift_mm", r.slip.shift_mm[k]},
                       {"shift_sigma", r.slip.shift_sigma[k]}});
   slip["chunk_results"] = chunks;
   j["slip_check"] = slip;
-  j["residual_covariance_sensor_mm2"] = rows(r.residual_covariance_sensor);
-  j["covariance_isotropic_qp_mm2"] = rows(r.covariance_isotropic);
+  j["residual_covariance_sensor_mm2"] = io::rowsJson(r.residual_covariance_sensor);
+  j["covariance_isotropic_qp_mm2"] = io::rowsJson(r.covariance_isotropic);
   j["robust_scale_mm"] = r.scale_mm;
   return j.dump(2) + "\n";
 }
@@ -171,10 +148,10 @@ std::string humanSummary(const CalibrationRun& run, const cal::PivotOptions& opt
     << " rejected as outliers";
   if (r.method == cal::PivotMethod::kRobust) s << " (threshold " << fixed(r.threshold_mm, 2) << " mm)";
   s << "\n"
-    << "  tip offset p (sensor frame):   " << triple(r.tip_offset_mm, 3) << " mm   1σ " << triple(r.tip_offset_sd_mm, 3)
-    << "\n"
-    << "  pivot point q (" << run.frame << " frame): " << triple(r.pivot_point_mm, 3) << " mm   1σ "
-    << triple(r.pivot_point_sd_mm, 3) << "\n"
+    << "  tip offset p (sensor frame):   " << fixed(r.tip_offset_mm, 3, " ") << " mm   1σ "
+    << fixed(r.tip_offset_sd_mm, 3, " ") << "\n"
+    << "  pivot point q (" << run.frame << " frame): " << fixed(r.pivot_point_mm, 3, " ") << " mm   1σ "
+    << fixed(r.pivot_point_sd_mm, 3, " ") << "\n"
     << "  residual |x + R p - q|: RMS " << fixed(r.rms_error_mm, 3) << "  mean " << fixed(r.mean_error_mm, 3)
     << "  max " << fixed(r.max_error_mm, 3) << " mm   (gate: RMS <= " << fixed(options.max_rms_mm, 2) << " mm)\n"
     << "  rotation coverage per direction of p: " << fixed(r.coverage_deg(0), 0) << "° " << fixed(r.coverage_deg(1), 0)

@@ -6,6 +6,7 @@
 #include <ostream>
 #include <stdexcept>
 
+#include "pivotal/cal/numbers.h"
 #include "pivotal/io/igtl_source.h"
 #include "pivotal/io/plus_writer.h"
 #include "pivotal/io/tool_stream.h"
@@ -15,7 +16,6 @@ namespace pivotal::pipeline {
 namespace {
 
 using Clock = std::chrono::steady_clock;
-constexpr double kPi = 3.14159265358979323846;
 
 // Passes frames through and writes every one of them to a PLUS sequence
 // metafile, flushed at least once a second while frames come in (a crash

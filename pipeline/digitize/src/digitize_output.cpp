@@ -7,6 +7,7 @@
 
 #include "pivotal/digitize/digitize_run.h"
 #include "pivotal/io/atomic_file.h"
+#include "pivotal/io/json_util.h"
 #include "pivotal/io/markups_io.h"
 #include "pivotal/io/version.h"
 
@@ -15,13 +16,10 @@ namespace {
 
 using json = nlohmann::ordered_json;
 
-json vec(const Eigen::Vector3d& v) { return json::array({v.x(), v.y(), v.z()}); }
-json rows(const Eigen::Matrix3d& m) { return json::array({vec(m.row(0)), vec(m.row(1)), vec(m.row(2))}); }
-
 json landmarkObject(const Landmark& l, bool full) {
   json j;
   j["label"] = l.label;
-  j["position_mm"] = vec(l.position_mm);
+  j["position_mm"] = io::vectorJson(l.position_mm);
   j["spread_rms_mm"] = l.spread_rms_mm;
   j["spread_max_mm"] = l.spread_max_mm;
   j["uncertainty_mm"] = l.uncertainty_mm;
@@ -34,8 +32,8 @@ json landmarkObject(const Landmark& l, bool full) {
   j["systematic_uncertainty_mm"] = l.systematic_uncertainty_mm;
   if (!full) return j;
   j["random_uncertainty_mm"] = l.random_uncertainty_mm;
-  j["covariance_mm2"] = rows(l.covariance_mm2);
-  j["systematic_covariance_mm2"] = rows(l.systematic_covariance_mm2);
+  j["covariance_mm2"] = io::rowsJson(l.covariance_mm2);
+  j["systematic_covariance_mm2"] = io::rowsJson(l.systematic_covariance_mm2);
   j["effective_samples"] = l.effective_samples;
   j["frames_rejected"] = l.frames_rejected;
   j["pivot_deg"] = l.pivot_deg;
@@ -48,7 +46,7 @@ json header(const DigitizeRun& run) {
   j["tool"] = run.tool.tool;
   j["tool_pose"] = run.tool_pose_name;
   j["tool_file"] = run.tool.path;
-  j["tip_offset_mm"] = vec(run.tool.tip_offset_mm);
+  j["tip_offset_mm"] = io::vectorJson(run.tool.tip_offset_mm);
   j["tip_radius_mm"] = run.tool.tip_radius_mm;
   j["source"] = run.source_description;
   return j;
@@ -100,7 +98,7 @@ std::string digitizeReportJson(const DigitizeRun& run) {
   j["mode"] = run.mode == DigitizeMode::kLandmarks ? "landmarks" : "sweep";
   j["succeeded"] = digitizeSucceeded(run);
   j["tool_kind"] = run.tool.kind;
-  j["tip_offset_covariance_mm2"] = rows(run.tool.tip_offset_covariance_mm2);
+  j["tip_offset_covariance_mm2"] = io::rowsJson(run.tool.tip_offset_covariance_mm2);
   j["tool_time_offset_s"] = run.pairing.tool_time_offset_s;
   j["reference_time_offset_s"] = run.pairing.reference_time_offset_s;
   j["reference_interpolated"] = run.interpolated;
@@ -116,7 +114,7 @@ std::string digitizeReportJson(const DigitizeRun& run) {
                                     {"frame_last", d.frame_last},
                                     {"t_start_s", d.t_start_s},
                                     {"t_end_s", d.t_end_s},
-                                    {"position_mm", vec(d.position_mm)},
+                                    {"position_mm", io::vectorJson(d.position_mm)},
                                     {"pivot_deg", d.pivot_deg},
                                     {"reason", d.reason}});
   } else {

@@ -7,20 +7,13 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "pivotal/cal/numbers.h"
 #include "pivotal/io/igtl_source.h"
 #include "pivotal/io/tool_file.h"
 #include "pivotal/io/tool_stream.h"
 
 namespace pivotal::pipeline {
 namespace {
-
-std::string fmt(int digits, double v) {
-  std::ostringstream s;
-  s.setf(std::ios::fixed);
-  s.precision(digits);
-  s << v;
-  return s.str();
-}
 
 // The warnings every run (and every checkpoint) ends with.
 void addClosingWarnings(DigitizeRun& run, const StreamCounts& counts, const std::vector<std::string>& stage,
@@ -130,22 +123,22 @@ std::string digitizeSummary(const DigitizeRun& run) {
     << "  frames " << c.frames << " (" << c.invalid << " invalid, " << c.unpaired << " unpaired); points in frame '"
     << run.frame << "'\n";
   if (run.interpolated)
-    s << "  reference interpolated in time: skew mean " << fmt(4, c.skew_mean_s) << " s, max " << fmt(4, c.skew_max_s)
-      << " s\n";
+    s << "  reference interpolated in time: skew mean " << fixed(c.skew_mean_s, 4) << " s, max "
+      << fixed(c.skew_max_s, 4) << " s\n";
   if (run.mode == DigitizeMode::kLandmarks) {
     for (const Landmark& l : run.landmarks.landmarks)
-      s << "  " << l.label << ": (" << fmt(2, l.position_mm.x()) << ", " << fmt(2, l.position_mm.y()) << ", "
-        << fmt(2, l.position_mm.z()) << ") mm  ±" << fmt(2, l.uncertainty_mm) << " mm (tip offset "
-        << fmt(2, l.systematic_uncertainty_mm) << ")  spread " << fmt(2, l.spread_rms_mm) << " rms, frames "
-        << l.frame_first << "-" << l.frame_last << " (" << fmt(2, l.t_start_s) << "-" << fmt(2, l.t_end_s)
-        << " s), pivot " << fmt(0, l.pivot_deg) << " deg, confidence " << fmt(2, l.confidence) << "\n";
+      s << "  " << l.label << ": (" << fixed(l.position_mm.x(), 2) << ", " << fixed(l.position_mm.y(), 2) << ", "
+        << fixed(l.position_mm.z(), 2) << ") mm  ±" << fixed(l.uncertainty_mm, 2) << " mm (tip offset "
+        << fixed(l.systematic_uncertainty_mm, 2) << ")  spread " << fixed(l.spread_rms_mm, 2) << " rms, frames "
+        << l.frame_first << "-" << l.frame_last << " (" << fixed(l.t_start_s, 2) << "-" << fixed(l.t_end_s, 2)
+        << " s), pivot " << fixed(l.pivot_deg, 0) << " deg, confidence " << fixed(l.confidence, 2) << "\n";
     for (const RejectedDwell& r : run.landmarks.rejected)
       s << "  not a landmark: frames " << r.frame_first << "-" << r.frame_last << ": " << r.reason << "\n";
   } else {
     const SweepResult& w = run.sweep;
     s << "  kept " << w.points.size() << " points; dropped " << w.dropped_spacing << " (spacing), " << w.dropped_speed
-      << " (speed), " << w.dropped_dwell << " (dwell); tip speed rms " << fmt(1, w.speed_rms_mm_s)
-      << " mm/s, pairing skew error about " << fmt(3, w.skew_error_mm) << " mm\n";
+      << " (speed), " << w.dropped_dwell << " (dwell); tip speed rms " << fixed(w.speed_rms_mm_s, 1)
+      << " mm/s, pairing skew error about " << fixed(w.skew_error_mm, 3) << " mm\n";
   }
   for (const auto& w : run.warnings) s << "  warning: " << w << "\n";
   return s.str();

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "pivotal/cal/numbers.h"
 #include "pivotal/cal/pose.h"
 
 namespace pivotal::pipeline::detail {
@@ -23,7 +24,7 @@ double pivotRangeDeg(const std::vector<TipSample>& s, std::size_t begin, std::si
   // pairwise rotation, and one pass.
   double best = 0.0;
   for (std::size_t k = begin + 1; k < end; ++k) best = std::max(best, rotationAngle(s[begin].rotation, s[k].rotation));
-  return best * 180.0 / M_PI;
+  return best * 180.0 / kPi;
 }
 
 void landmarkStatistics(const std::vector<TipSample>& s, std::size_t begin, std::size_t end,

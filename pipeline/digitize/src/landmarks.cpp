@@ -7,6 +7,7 @@
 #include <stdexcept>
 
 #include "landmark_stats.h"
+#include "pivotal/cal/numbers.h"
 #include "pivotal/digitize/digitize.h"
 
 namespace pivotal::pipeline {
@@ -14,14 +15,6 @@ namespace {
 
 using detail::TipSample;
 using Segment = std::pair<std::size_t, std::size_t>;  // [begin, end) into the samples
-
-std::string fmt(double v, int digits = 1) {
-  std::ostringstream s;
-  s.setf(std::ios::fixed);
-  s.precision(digits);
-  s << v;
-  return s.str();
-}
 
 // Greedy dwell segmentation, one pass: a dwell grows while each new tip point
 // lies within the tolerance of the dwell's running mean. Up to two
@@ -98,7 +91,7 @@ void LandmarkSettings::check() const {
   if (ranged && ranges.empty()) throw std::invalid_argument("no ranges given");
   for (const auto& [lo, hi] : ranges)
     if (!(std::isfinite(lo) && std::isfinite(hi) && lo <= hi))
-      throw std::invalid_argument("range " + fmt(lo, 3) + ":" + fmt(hi, 3) + " is empty or not finite");
+      throw std::invalid_argument("range " + fixed(lo, 3) + ":" + fixed(hi, 3) + " is empty or not finite");
   for (std::size_t i = 0; i < labels.size(); ++i) {
     if (labels[i].empty()) throw std::invalid_argument("label " + std::to_string(i + 1) + " is empty");
     for (std::size_t j = 0; j < i; ++j)
@@ -167,7 +160,7 @@ LandmarkResult LandmarkDigitizer::result() const {
       if (duration < set.min_dwell_s || n < static_cast<std::size_t>(set.min_frames)) continue;  // motion, not a dwell
       rej.pivot_deg = detail::pivotRangeDeg(samples, b, e);
       if (rej.pivot_deg < set.min_pivot_deg) {
-        rej.reason = "the pointer did not pivot (" + fmt(rej.pivot_deg) + " deg < " + fmt(set.min_pivot_deg) +
+        rej.reason = "the pointer did not pivot (" + fixed(rej.pivot_deg, 1) + " deg < " + fixed(set.min_pivot_deg, 1) +
                      " deg): a pointer at rest, not a landmark";
         r.rejected.push_back(rej);
         continue;

@@ -14,18 +14,13 @@
 #include <map>
 #include <sstream>
 
+#include "pivotal/cal/numbers.h"
+
 namespace pivotal::pipeline {
 namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 constexpr double kMaxCoordinateMm = 1e7;  // beyond this, squares lose the precision the fit needs
-
-std::string fmt(double v, int digits = 3) {
-  std::ostringstream s;
-  s.precision(digits);
-  s << v;
-  return s.str();
-}
 
 Eigen::Matrix3d skew(const Eigen::Vector3d& v) {
   Eigen::Matrix3d m;
@@ -207,13 +202,13 @@ LandmarkRegistrationResult registerLandmarks(const std::vector<LabeledPoint>& di
   if (r.line_spread_ratio < options.collinearity_threshold)
     throw RegistrationRefused("the " + std::string(spread_model <= spread_dig ? "model" : "digitized") +
                               " landmarks are " + (r.line_spread_ratio < 1e-9 ? "collinear" : "nearly collinear") +
-                              ": line_spread_ratio " + fmt(r.line_spread_ratio) + " is below collinearity_threshold " +
-                              fmt(options.collinearity_threshold) +
+                              ": line_spread_ratio " + significant(r.line_spread_ratio, 3) +
+                              " is below collinearity_threshold " + significant(options.collinearity_threshold, 3) +
                               " (RMS distance from their best-fit line over RMS spread along it); the rotation about "
                               "that line is not determined: add a landmark away from the line");
   if (r.line_spread_ratio < options.collinearity_warning)
-    r.warnings.push_back("landmarks nearly collinear (line_spread_ratio " + fmt(r.line_spread_ratio) + " < " +
-                         fmt(options.collinearity_warning) +
+    r.warnings.push_back("landmarks nearly collinear (line_spread_ratio " + significant(r.line_spread_ratio, 3) +
+                         " < " + significant(options.collinearity_warning, 3) +
                          "): the rotation about their line is weak; see transform_sd");
 
   const bool scale = options.allow_scale;
@@ -242,8 +237,9 @@ LandmarkRegistrationResult registerLandmarks(const std::vector<LabeledPoint>& di
     r.fle_ci_high_mm = std::sqrt(3.0 * fit.sum_sq / lo_q);
     if (n < 6)
       r.warnings.push_back("FLE estimated from only " + std::to_string(n) + " landmarks (" + std::to_string(r.fle_dof) +
-                           " degrees of freedom): its " + fmt(100 * options.confidence_level, 2) + "% interval is " +
-                           fmt(r.fle_ci_low_mm) + " to " + fmt(r.fle_ci_high_mm) + " mm");
+                           " degrees of freedom): its " + significant(100 * options.confidence_level, 2) +
+                           "% interval is " + significant(r.fle_ci_low_mm, 3) + " to " +
+                           significant(r.fle_ci_high_mm, 3) + " mm");
   } else {
     r.fle_mm = options.fle_mm;
     r.fle_ci_low_mm = r.fle_ci_high_mm = kNaN;
@@ -333,7 +329,7 @@ LandmarkRegistrationResult registerLandmarks(const std::vector<LabeledPoint>& di
       else
         l.loo_p_value = boost::math::cdf(boost::math::complement(boost::math::chi_squared(3), 3.0 * l.loo_score));
       l.flagged = l.loo_p_value < alpha && l.loo_error_mm > 1e-6;
-      if (l.flagged) flagged.push_back(l.label + " (leave-one-out error " + fmt(l.loo_error_mm) + " mm)");
+      if (l.flagged) flagged.push_back(l.label + " (leave-one-out error " + significant(l.loo_error_mm, 3) + " mm)");
     }
   }
   if (!flagged.empty()) {
@@ -344,11 +340,12 @@ LandmarkRegistrationResult registerLandmarks(const std::vector<LabeledPoint>& di
   if (r.fle_estimated && std::isfinite(r.digitized_uncertainty_rms_mm) && r.digitized_uncertainty_rms_mm > 0.0 &&
       r.fle_ci_low_mm > 3.0 * r.digitized_uncertainty_rms_mm)
     r.warnings.push_back(
-        "FLE " + fmt(r.fle_mm) + " mm is well above the digitized landmarks' own uncertainty (" +
-        fmt(r.digitized_uncertainty_rms_mm) +
+        "FLE " + significant(r.fle_mm, 3) + " mm is well above the digitized landmarks' own uncertainty (" +
+        significant(r.digitized_uncertainty_rms_mm, 3) +
         " mm RMS): the model landmarks, or where they were touched, disagree beyond the tracker's noise");
   if (scale && std::abs(r.scale - 1.0) > 0.02)
-    r.warnings.push_back("scale " + fmt(r.scale, 5) + " differs from 1 by more than 2%: check the units of both files");
+    r.warnings.push_back("scale " + significant(r.scale, 5) +
+                         " differs from 1 by more than 2%: check the units of both files");
   if (!r.unmatched_digitized.empty())
     r.warnings.push_back(std::to_string(r.unmatched_digitized.size()) + " digitized landmark(s) without a model label");
   if (!r.unmatched_model.empty())

@@ -6,8 +6,10 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "pivotal/cal/numbers.h"
 #include "pivotal/io/atomic_file.h"
 #include "pivotal/io/itk_transform.h"
+#include "pivotal/io/json_util.h"
 #include "pivotal/io/markups_io.h"
 #include "pivotal/io/version.h"
 #include "pivotal/register/register_run.h"
@@ -17,26 +19,7 @@ namespace {
 
 using json = nlohmann::ordered_json;
 
-constexpr double kRadToDeg = 180.0 / 3.14159265358979323846;
-
-// NaN and infinities are not JSON: null.
-json num(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
-json vec(const Eigen::Vector3d& v) { return json::array({num(v.x()), num(v.y()), num(v.z())}); }
-json strings(const std::vector<std::string>& v) {
-  json a = json::array();
-  for (const auto& s : v) a.push_back(s);
-  return a;
-}
-template <int N>
-json rows(const Eigen::Matrix<double, N, N>& m) {
-  json a = json::array();
-  for (int r = 0; r < N; ++r) {
-    json row = json::array();
-    for (int c = 0; c < N; ++c) row.push_back(num(m(r, c)));
-    a.push_back(row);
-  }
-  return a;
-}
+constexpr double kRadToDeg = 180.0 / kPi;
 
 json landmarksObject(const RegisterRun& run) {
   const LandmarkRegistrationResult& l = *run.landmarks;
@@ -52,27 +35,27 @@ json landmarksObject(const RegisterRun& run) {
     json p;
     p["label"] = r.label;
     p["residual_mm"] = r.residual_mm;
-    p["loo_error_mm"] = num(r.loo_error_mm);
-    p["loo_score"] = num(r.loo_score);
-    p["loo_p_value"] = num(r.loo_p_value);
+    p["loo_error_mm"] = io::finiteOrNull(r.loo_error_mm);
+    p["loo_score"] = io::finiteOrNull(r.loo_score);
+    p["loo_p_value"] = io::finiteOrNull(r.loo_p_value);
     p["flagged"] = r.flagged;
-    p["digitized_mm"] = vec(r.digitized_mm);
-    p["model_mm"] = vec(r.model_mm);
-    p["registered_mm"] = vec(r.registered_mm);
+    p["digitized_mm"] = io::vectorJson(r.digitized_mm);
+    p["model_mm"] = io::vectorJson(r.model_mm);
+    p["registered_mm"] = io::vectorJson(r.registered_mm);
     per.push_back(p);
   }
   j["per_landmark"] = per;
   j["fle_mm"] = l.fle_mm;
   j["fle_estimated"] = l.fle_estimated;
-  j["fle_ci_mm"] = json::array({num(l.fle_ci_low_mm), num(l.fle_ci_high_mm)});
+  j["fle_ci_mm"] = json::array({io::finiteOrNull(l.fle_ci_low_mm), io::finiteOrNull(l.fle_ci_high_mm)});
   j["fle_ci_level"] = run.input.confidence_level;
   j["fle_dof"] = l.fle_dof;
-  j["digitized_uncertainty_rms_mm"] = num(l.digitized_uncertainty_rms_mm);
+  j["digitized_uncertainty_rms_mm"] = io::finiteOrNull(l.digitized_uncertainty_rms_mm);
   json tre = json::array();
   for (const TargetTre& t : l.predicted_tre) {
     json p;
     p["target"] = t.target;
-    p["position_mm"] = vec(t.position_mm);
+    p["position_mm"] = io::vectorJson(t.position_mm);
     p["tre_mm"] = t.tre_mm;
     p["tre_with_tip_offset_mm"] = t.tre_with_tip_offset_mm;
     tre.push_back(p);
@@ -81,9 +64,9 @@ json landmarksObject(const RegisterRun& run) {
   j["tip_offset_tre_mm"] = l.tip_offset_tre_mm;
   j["line_spread_ratio"] = l.line_spread_ratio;
   j["collinearity_threshold"] = run.input.collinearity_threshold;
-  j["matched"] = strings(l.matched);
-  j["unmatched_digitized"] = strings(l.unmatched_digitized);
-  j["unmatched_model"] = strings(l.unmatched_model);
+  j["matched"] = json(l.matched);
+  j["unmatched_digitized"] = json(l.unmatched_digitized);
+  j["unmatched_model"] = json(l.unmatched_model);
   return j;
 }
 
@@ -94,28 +77,28 @@ json surfaceObject(const RegisterRun& run) {
   j["iterations"] = r.iterations;
   j["points_used"] = r.points_used;
   j["points_total"] = r.signed_distance_mm.size();
-  j["inlier_fraction"] = num(r.inlier_fraction);
-  j["rms_mm"] = num(r.rms_mm);
-  j["mean_mm"] = num(r.mean_mm);
-  j["median_mm"] = num(r.median_mm);
-  j["p95_mm"] = num(r.p95_mm);
-  j["max_mm"] = num(r.max_mm);
-  j["signed_mean_mm"] = num(r.signed_mean_mm);
-  j["robust_scale_mm"] = num(r.robust_scale_mm);
-  j["residual_autocorrelation"] = num(r.residual_autocorrelation);
-  j["effective_points"] = num(r.effective_points);
+  j["inlier_fraction"] = io::finiteOrNull(r.inlier_fraction);
+  j["rms_mm"] = io::finiteOrNull(r.rms_mm);
+  j["mean_mm"] = io::finiteOrNull(r.mean_mm);
+  j["median_mm"] = io::finiteOrNull(r.median_mm);
+  j["p95_mm"] = io::finiteOrNull(r.p95_mm);
+  j["max_mm"] = io::finiteOrNull(r.max_mm);
+  j["signed_mean_mm"] = io::finiteOrNull(r.signed_mean_mm);
+  j["robust_scale_mm"] = io::finiteOrNull(r.robust_scale_mm);
+  j["residual_autocorrelation"] = io::finiteOrNull(r.residual_autocorrelation);
+  j["effective_points"] = io::finiteOrNull(r.effective_points);
   j["tip_radius_mm"] = run.tip_radius_mm;
-  j["weak_directions"] = strings(r.weak_directions);
+  j["weak_directions"] = json(r.weak_directions);
   json eig = json::array();
-  for (int k = 0; k < 6; ++k) eig.push_back(num(r.information_eigenvalues(k)));
+  for (int k = 0; k < 6; ++k) eig.push_back(io::finiteOrNull(r.information_eigenvalues(k)));
   j["information_eigenvalues"] = eig;
   j["init"] = r.init;
   j["kernel"] = run.input.surface.kernel;
   j["trim_fraction"] = run.input.surface.trim_fraction;
   if (!r.landmark_residual_mm.empty()) {
-    j["landmark_rms_mm"] = num(r.landmark_rms_mm);
-    j["landmark_share_rotation"] = vec(r.landmark_share_rotation);
-    j["landmark_share_translation"] = vec(r.landmark_share_translation);
+    j["landmark_rms_mm"] = io::finiteOrNull(r.landmark_rms_mm);
+    j["landmark_share_rotation"] = io::vectorJson(r.landmark_share_rotation);
+    j["landmark_share_translation"] = io::vectorJson(r.landmark_share_translation);
   }
   return j;
 }
@@ -146,7 +129,7 @@ std::string registrationJson(const RegisterRun& run) {
   j["solved"] = run.solved;
   j["refusal"] = run.refusal;
   j["method"] = run.method;
-  j["model_from_reference"] = run.solved ? rows<4>(run.model_from_reference) : json(nullptr);
+  j["model_from_reference"] = run.solved ? io::rowsJson(run.model_from_reference) : json(nullptr);
   j["model_space"] = run.model_space;
   j["reference_frame"] = run.reference_frame;
   j["landmarks"] = run.landmarks ? landmarksObject(run) : json(nullptr);
@@ -155,26 +138,26 @@ std::string registrationJson(const RegisterRun& run) {
     json sd;
     const Eigen::Vector3d rot = run.covariance.topLeftCorner<3, 3>().diagonal().cwiseMax(0.0).cwiseSqrt() * kRadToDeg;
     const Eigen::Vector3d tr = run.covariance.bottomRightCorner<3, 3>().diagonal().cwiseMax(0.0).cwiseSqrt();
-    sd["rotation_deg"] = vec(rot);
-    sd["translation_mm"] = vec(tr);
+    sd["rotation_deg"] = io::vectorJson(rot);
+    sd["translation_mm"] = io::vectorJson(tr);
     if (run.surface) {
       // At the sweep's centroid: what the sweep measures, free of the lever
       // arm to the reference frame's origin.
-      sd["centroid_mm"] = vec(run.surface->centroid_model_mm);
-      sd["translation_at_centroid_mm"] =
-          vec(run.surface->covariance_at_centroid.bottomRightCorner<3, 3>().diagonal().cwiseMax(0.0).cwiseSqrt());
+      sd["centroid_mm"] = io::vectorJson(run.surface->centroid_model_mm);
+      sd["translation_at_centroid_mm"] = io::vectorJson(
+          run.surface->covariance_at_centroid.bottomRightCorner<3, 3>().diagonal().cwiseMax(0.0).cwiseSqrt());
     } else if (run.landmarks) {
-      sd["centroid_mm"] = vec(run.landmarks->centroid_mm);
-      sd["translation_at_centroid_mm"] = vec(run.landmarks->translation_sd_at_centroid_mm);
+      sd["centroid_mm"] = io::vectorJson(run.landmarks->centroid_mm);
+      sd["translation_at_centroid_mm"] = io::vectorJson(run.landmarks->translation_sd_at_centroid_mm);
     }
-    sd["covariance"] = rows<6>(run.covariance);
+    sd["covariance"] = io::rowsJson(run.covariance);
     j["transform_sd"] = sd;
   } else {
     j["transform_sd"] = nullptr;
   }
   j["tip_radius_mm"] = run.tip_radius_mm;
-  j["init"] = run.init ? rows<4>(*run.init) : json(nullptr);
-  j["warnings"] = strings(run.warnings);
+  j["init"] = run.init ? io::rowsJson(*run.init) : json(nullptr);
+  j["warnings"] = json(run.warnings);
   json inputs;
   inputs["landmarks"] = run.input.landmarks;
   inputs["model_landmarks"] = run.input.model_landmarks;
@@ -184,7 +167,7 @@ std::string registrationJson(const RegisterRun& run) {
   inputs["targets"] = run.input.targets;
   inputs["init"] = run.input.init;
   inputs["scale"] = run.input.scale;
-  inputs["fle_mm"] = num(run.input.fle_mm);
+  inputs["fle_mm"] = io::finiteOrNull(run.input.fle_mm);
   j["inputs"] = inputs;
   j["pivotal_version"] = version();
   j["git_revision"] = gitRevision();

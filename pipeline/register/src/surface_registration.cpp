@@ -16,6 +16,7 @@
 #include <utility>
 
 #include "morton.h"
+#include "pivotal/cal/numbers.h"
 #include "surface_icp.h"
 
 namespace pivotal::pipeline {
@@ -196,7 +197,7 @@ LevelOutcome IcpState::runLevel(Eigen::Isometry3d& T, const std::vector<std::siz
   std::vector<double> bounds(subset.size(), first_bound);
   bool bounded = std::isfinite(first_bound);
   bool hints = false;  // the first bound is a limit, the later ones hints
-  const double min_rot = s_.min_rotation_change_deg * 3.14159265358979323846 / 180.0;
+  const double min_rot = s_.min_rotation_change_deg * kPi / 180.0;
   for (int it = 0; it < max_iterations; ++it) {
     // Annealed kernel: wide at first so that a wrong early correspondence is
     // not locked in, narrowing geometrically to the data's robust scale.

@@ -12,29 +12,23 @@
 #include <cstdio>
 #include <string>
 
+#include "pivotal/cal/numbers.h"
 #include "pivotal/register/surface_registration.h"
 
 namespace pivotal::pipeline {
 
 namespace {
 
-std::string vec(const Eigen::Vector3d& v, int precision) {
-  char buf[96];
-  std::snprintf(buf, sizeof buf, "(%.*f, %.*f, %.*f)", precision, v.x(), precision, v.y(), precision, v.z());
-  return buf;
-}
-
 // "x", "y", "z" within 10 degrees of an axis (either sign), else the vector.
 std::string axisName(Eigen::Vector3d d) {
   d.normalize();
   for (int k = 0; k < 3; ++k)
-    if (std::abs(d[k]) > std::cos(10.0 * 3.14159265358979323846 / 180.0))
-      return std::string(1, static_cast<char>('x' + k));
+    if (std::abs(d[k]) > std::cos(10.0 * kPi / 180.0)) return std::string(1, static_cast<char>('x' + k));
   if (d[(std::abs(d.x()) >= std::abs(d.y()) && std::abs(d.x()) >= std::abs(d.z())) ? 0
         : std::abs(d.y()) >= std::abs(d.z())                                       ? 1
                                                                                    : 2] < 0.0)
     d = -d;
-  return vec(d, 2);
+  return "(" + fixed(d, 2, ", ") + ")";
 }
 
 }  // namespace
@@ -80,7 +74,7 @@ std::vector<std::string> describeWeakDirections(const Eigen::Matrix<double, 6, 6
     out.emplace_back("translation in every direction");
   }
   if (rotations.size() >= 3) {
-    out.push_back("rotation about every axis through " + vec(centroid, 1) + " mm");
+    out.push_back("rotation about every axis through (" + fixed(centroid, 1, ", ") + ") mm");
     return out;
   }
   for (const auto& u : rotations) {
@@ -89,7 +83,7 @@ std::vector<std::string> describeWeakDirections(const Eigen::Matrix<double, 6, 6
     for (const auto& t : translations) b -= b.dot(t) * t;  // free anyway
     // Screw axis of the motion x -> x + w × (x - c) + b: through c + w × b / |w|².
     const Eigen::Vector3d through = centroid + w.cross(b) / w.squaredNorm();
-    out.push_back("rotation about " + axisName(w) + " through " + vec(through, 1) + " mm");
+    out.push_back("rotation about " + axisName(w) + " through (" + fixed(through, 1, ", ") + ") mm");
   }
   return out;
 }

@@ -15,8 +15,9 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "pivotal/cal/numbers.h"
 #include "pivotal/io/cloud_io.h"
-#include "pivotal/io/json_file.h"
+#include "pivotal/io/json_util.h"
 #include "pivotal/io/mesh_io.h"
 #include "report_svg.h"
 
@@ -27,14 +28,10 @@ namespace fs = std::filesystem;
 using json = nlohmann::ordered_json;
 using svg::escape;
 
-json load(const fs::path& p) { return loadJsonOrNull(p); }
+json load(const fs::path& p) { return io::loadJsonOrNull(p); }
 
-std::string f(double v, int digits = 3) {
-  if (!std::isfinite(v)) return "–";
-  char buf[48];
-  std::snprintf(buf, sizeof buf, "%.*f", digits, v);
-  return buf;
-}
+// A table cell: the number, or a dash where there is none.
+std::string f(double v, int digits = 3) { return std::isfinite(v) ? fixed(v, digits) : "–"; }
 
 double num(const json& j, const char* key, double fallback = std::nan("")) {
   if (!j.is_object()) return fallback;

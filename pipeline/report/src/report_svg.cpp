@@ -6,14 +6,10 @@
 #include <limits>
 #include <sstream>
 
+#include "pivotal/cal/numbers.h"
+
 namespace pivotal::pipeline::svg {
 namespace {
-
-std::string num(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.1f", v);
-  return buf;
-}
 
 std::string label(double v) {
   char buf[32];
@@ -42,28 +38,28 @@ struct Frame {
 std::string axes(const Frame& f, const std::string& x_label, const std::string& y_label) {
   std::ostringstream o;
   o << "<g class=\"axes\">";
-  o << "<line x1=\"" << num(f.left) << "\" y1=\"" << num(f.h - f.bottom) << "\" x2=\"" << num(f.w - f.right)
-    << "\" y2=\"" << num(f.h - f.bottom) << "\"/>";
-  o << "<line x1=\"" << num(f.left) << "\" y1=\"" << num(f.top) << "\" x2=\"" << num(f.left) << "\" y2=\""
-    << num(f.h - f.bottom) << "\"/>";
+  o << "<line x1=\"" << fixed(f.left, 1) << "\" y1=\"" << fixed(f.h - f.bottom, 1) << "\" x2=\""
+    << fixed(f.w - f.right, 1) << "\" y2=\"" << fixed(f.h - f.bottom, 1) << "\"/>";
+  o << "<line x1=\"" << fixed(f.left, 1) << "\" y1=\"" << fixed(f.top, 1) << "\" x2=\"" << fixed(f.left, 1)
+    << "\" y2=\"" << fixed(f.h - f.bottom, 1) << "\"/>";
   const double sx = tickStep(f.x0, f.x1, 6), sy = tickStep(f.y0, f.y1, 5);
   for (double t = std::ceil(f.x0 / sx) * sx; t <= f.x1 + 1e-9; t += sx)
-    o << "<text x=\"" << num(f.px(t)) << "\" y=\"" << num(f.h - f.bottom + 14) << "\" text-anchor=\"middle\">"
+    o << "<text x=\"" << fixed(f.px(t), 1) << "\" y=\"" << fixed(f.h - f.bottom + 14, 1) << "\" text-anchor=\"middle\">"
       << label(t) << "</text>";
   for (double t = std::ceil(f.y0 / sy) * sy; t <= f.y1 + 1e-9; t += sy)
-    o << "<text x=\"" << num(f.left - 4) << "\" y=\"" << num(f.py(t) + 4) << "\" text-anchor=\"end\">" << label(t)
-      << "</text><line class=\"grid\" x1=\"" << num(f.left) << "\" y1=\"" << num(f.py(t)) << "\" x2=\""
-      << num(f.w - f.right) << "\" y2=\"" << num(f.py(t)) << "\"/>";
-  o << "<text x=\"" << num((f.left + f.w - f.right) / 2) << "\" y=\"" << num(f.h - 6) << "\" text-anchor=\"middle\">"
-    << escape(x_label) << "</text>";
-  o << "<text transform=\"translate(12," << num((f.top + f.h - f.bottom) / 2)
+    o << "<text x=\"" << fixed(f.left - 4, 1) << "\" y=\"" << fixed(f.py(t) + 4, 1) << "\" text-anchor=\"end\">"
+      << label(t) << "</text><line class=\"grid\" x1=\"" << fixed(f.left, 1) << "\" y1=\"" << fixed(f.py(t), 1)
+      << "\" x2=\"" << fixed(f.w - f.right, 1) << "\" y2=\"" << fixed(f.py(t), 1) << "\"/>";
+  o << "<text x=\"" << fixed((f.left + f.w - f.right) / 2, 1) << "\" y=\"" << fixed(f.h - 6, 1)
+    << "\" text-anchor=\"middle\">" << escape(x_label) << "</text>";
+  o << "<text transform=\"translate(12," << fixed((f.top + f.h - f.bottom) / 2, 1)
     << ") rotate(-90)\" text-anchor=\"middle\">" << escape(y_label) << "</text></g>";
   return o.str();
 }
 
 std::string open(const std::string& id, const Frame& f) {
   return "<svg id=\"" + escape(id) + "\" class=\"figure\" xmlns=\"http://www.w3.org/2000/svg\" viewBox=\"0 0 " +
-         num(f.w) + " " + num(f.h) + "\" width=\"" + num(f.w) + "\" height=\"" + num(f.h) + "\">";
+         fixed(f.w, 1) + " " + fixed(f.h, 1) + "\" width=\"" + fixed(f.w, 1) + "\" height=\"" + fixed(f.h, 1) + "\">";
 }
 
 // Diverging colour for a signed distance: blue (inside) - white - red (outside).
@@ -126,13 +122,13 @@ std::string scatter(const std::string& id, const std::vector<Dot>& dots, const s
   std::ostringstream o;
   o << open(id, f) << axes(f, x_label, y_label);
   for (const Dot& d : dots)
-    o << "<circle class=\"" << d.cls << "\" cx=\"" << num(f.px(d.x)) << "\" cy=\"" << num(f.py(d.y))
+    o << "<circle class=\"" << d.cls << "\" cx=\"" << fixed(f.px(d.x), 1) << "\" cy=\"" << fixed(f.py(d.y), 1)
       << "\" r=\"2.2\"><title>" << escape(d.tip) << "</title></circle>";
   if (std::isfinite(line_y))
-    o << "<line class=\"limit\" x1=\"" << num(f.left) << "\" y1=\"" << num(f.py(line_y)) << "\" x2=\""
-      << num(f.w - f.right) << "\" y2=\"" << num(f.py(line_y)) << "\"/><text class=\"limit-label\" x=\""
-      << num(f.w - f.right - 4) << "\" y=\"" << num(f.py(line_y) - 4) << "\" text-anchor=\"end\">" << escape(line_label)
-      << "</text>";
+    o << "<line class=\"limit\" x1=\"" << fixed(f.left, 1) << "\" y1=\"" << fixed(f.py(line_y), 1) << "\" x2=\""
+      << fixed(f.w - f.right, 1) << "\" y2=\"" << fixed(f.py(line_y), 1) << "\"/><text class=\"limit-label\" x=\""
+      << fixed(f.w - f.right - 4, 1) << "\" y=\"" << fixed(f.py(line_y) - 4, 1) << "\" text-anchor=\"end\">"
+      << escape(line_label) << "</text>";
   o << "</svg>";
   return o.str();
 }
@@ -189,10 +185,10 @@ std::string histogram(const std::string& id, const std::vector<double>& values, 
       const int n = count[k][static_cast<std::size_t>(b)];
       if (n == 0) continue;
       const double x = lo + b * bw;
-      o << "<rect class=\"" << kinds[k] << "\" x=\"" << num(f.px(x)) << "\" y=\"" << num(f.py(base + n))
-        << "\" width=\"" << num(std::max(1.0, f.px(x + bw) - f.px(x) - 1)) << "\" height=\""
-        << num(f.py(base) - f.py(base + n)) << "\"><title>" << label(x) << " to " << label(x + bw) << ": " << n << " "
-        << escape(kinds[k]) << "</title></rect>";
+      o << "<rect class=\"" << kinds[k] << "\" x=\"" << fixed(f.px(x), 1) << "\" y=\"" << fixed(f.py(base + n), 1)
+        << "\" width=\"" << fixed(std::max(1.0, f.px(x + bw) - f.px(x) - 1), 1) << "\" height=\""
+        << fixed(f.py(base) - f.py(base + n), 1) << "\"><title>" << label(x) << " to " << label(x + bw) << ": " << n
+        << " " << escape(kinds[k]) << "</title></rect>";
       base += n;
     }
   }
@@ -219,35 +215,37 @@ std::string bars(const std::string& id, const std::vector<std::string>& labels, 
   // Axis along x only (the y "axis" is the labels).
   const double sx = tickStep(f.x0, f.x1, 6);
   for (double t = 0; t <= f.x1 + 1e-9; t += sx)
-    o << "<line class=\"grid\" x1=\"" << num(f.px(t)) << "\" y1=\"" << num(f.top) << "\" x2=\"" << num(f.px(t))
-      << "\" y2=\"" << num(f.h - f.bottom) << "\"/><text x=\"" << num(f.px(t)) << "\" y=\"" << num(f.h - f.bottom + 14)
-      << "\" text-anchor=\"middle\">" << label(t) << "</text>";
-  o << "<text x=\"" << num((f.left + f.w) / 2) << "\" y=\"" << num(f.h - 6) << "\" text-anchor=\"middle\">"
+    o << "<line class=\"grid\" x1=\"" << fixed(f.px(t), 1) << "\" y1=\"" << fixed(f.top, 1) << "\" x2=\""
+      << fixed(f.px(t), 1) << "\" y2=\"" << fixed(f.h - f.bottom, 1) << "\"/><text x=\"" << fixed(f.px(t), 1)
+      << "\" y=\"" << fixed(f.h - f.bottom + 14, 1) << "\" text-anchor=\"middle\">" << label(t) << "</text>";
+  o << "<text x=\"" << fixed((f.left + f.w) / 2, 1) << "\" y=\"" << fixed(f.h - 6, 1) << "\" text-anchor=\"middle\">"
     << escape(unit) << "</text>";
   double x_legend = 4;
   for (const auto& s : series) {
-    o << "<rect class=\"" << s.cls << "\" x=\"" << num(x_legend) << "\" y=\"4\" width=\"10\" height=\"10\"/><text x=\""
-      << num(x_legend + 14) << "\" y=\"13\">" << escape(s.name) << "</text>";
+    o << "<rect class=\"" << s.cls << "\" x=\"" << fixed(x_legend, 1)
+      << "\" y=\"4\" width=\"10\" height=\"10\"/><text x=\"" << fixed(x_legend + 14, 1) << "\" y=\"13\">"
+      << escape(s.name) << "</text>";
     x_legend += 22 + 6.2 * static_cast<double>(s.name.size());
   }
   for (std::size_t i = 0; i < labels.size(); ++i) {
     const double y0 = f.top + static_cast<double>(i) * (bar_h * static_cast<double>(series.size()) + group_gap);
-    o << "<text x=\"" << num(f.left - 6) << "\" y=\"" << num(y0 + bar_h * static_cast<double>(series.size()) / 2 + 4)
-      << "\" text-anchor=\"end\">" << escape(labels[i]) << "</text>";
+    o << "<text x=\"" << fixed(f.left - 6, 1) << "\" y=\""
+      << fixed(y0 + bar_h * static_cast<double>(series.size()) / 2 + 4, 1) << "\" text-anchor=\"end\">"
+      << escape(labels[i]) << "</text>";
     for (std::size_t k = 0; k < series.size(); ++k) {
       const double v = i < series[k].values.size() ? series[k].values[i] : std::nan("");
       if (!std::isfinite(v)) continue;
-      o << "<rect class=\"" << series[k].cls << "\" x=\"" << num(f.left) << "\" y=\""
-        << num(y0 + static_cast<double>(k) * bar_h) << "\" width=\"" << num(std::max(0.5, f.px(v) - f.left))
-        << "\" height=\"" << num(bar_h - 1) << "\"><title>" << escape(labels[i]) << " " << escape(series[k].name)
+      o << "<rect class=\"" << series[k].cls << "\" x=\"" << fixed(f.left, 1) << "\" y=\""
+        << fixed(y0 + static_cast<double>(k) * bar_h, 1) << "\" width=\"" << fixed(std::max(0.5, f.px(v) - f.left), 1)
+        << "\" height=\"" << fixed(bar_h - 1, 1) << "\"><title>" << escape(labels[i]) << " " << escape(series[k].name)
         << ": " << label(v) << " " << escape(unit) << "</title></rect>";
     }
   }
   if (marker > 0)
-    o << "<line class=\"limit\" x1=\"" << num(f.px(marker)) << "\" y1=\"" << num(f.top) << "\" x2=\""
-      << num(f.px(marker)) << "\" y2=\"" << num(f.h - f.bottom) << "\"/><text class=\"limit-label\" x=\""
-      << num(f.px(marker) - 3) << "\" y=\"" << num(f.top - 2) << "\" text-anchor=\"end\">" << escape(marker_label)
-      << "</text>";
+    o << "<line class=\"limit\" x1=\"" << fixed(f.px(marker), 1) << "\" y1=\"" << fixed(f.top, 1) << "\" x2=\""
+      << fixed(f.px(marker), 1) << "\" y2=\"" << fixed(f.h - f.bottom, 1) << "\"/><text class=\"limit-label\" x=\""
+      << fixed(f.px(marker) - 3, 1) << "\" y=\"" << fixed(f.top - 2, 1) << "\" text-anchor=\"end\">"
+      << escape(marker_label) << "</text>";
   o << "</svg>";
   return o.str();
 }
@@ -274,8 +272,8 @@ std::string views(const std::string& id, const std::vector<Eigen::Vector3d>& ver
   const double size = 250;  // px per view
   std::ostringstream o;
   o << "<svg id=\"" << escape(id) << "\" class=\"figure\" xmlns=\"http://www.w3.org/2000/svg\" viewBox=\"0 0 "
-    << num(3 * size + 40) << " " << num(size + 60) << "\" width=\"" << num(3 * size + 40) << "\" height=\""
-    << num(size + 60) << "\">";
+    << fixed(3 * size + 40, 1) << " " << fixed(size + 60, 1) << "\" width=\"" << fixed(3 * size + 40, 1)
+    << "\" height=\"" << fixed(size + 60, 1) << "\">";
   const double extent = std::max({hi.x() - lo.x(), hi.y() - lo.y(), hi.z() - lo.z(), 1e-9});
   const double scale = size / extent;
   const int n = static_cast<int>(size / cell);
@@ -284,9 +282,9 @@ std::string views(const std::string& id, const std::vector<Eigen::Vector3d>& ver
     const double ox = 10 + v * (size + 10), oy = 20;
     auto X = [&](const Eigen::Vector3d& p) { return ox + (p[a] - lo[a]) * scale; };
     auto Y = [&](const Eigen::Vector3d& p) { return oy + size - (p[b] - lo[b]) * scale; };
-    o << "<g class=\"view\" id=\"" << escape(id) << "-" << v << "\"><text x=\"" << num(ox) << "\" y=\"14\">" << names[v]
-      << "</text><rect class=\"frame\" x=\"" << num(ox) << "\" y=\"" << num(oy) << "\" width=\"" << num(size)
-      << "\" height=\"" << num(size) << "\"/>";
+    o << "<g class=\"view\" id=\"" << escape(id) << "-" << v << "\"><text x=\"" << fixed(ox, 1) << "\" y=\"14\">"
+      << names[v] << "</text><rect class=\"frame\" x=\"" << fixed(ox, 1) << "\" y=\"" << fixed(oy, 1) << "\" width=\""
+      << fixed(size, 1) << "\" height=\"" << fixed(size, 1) << "\"/>";
     // The mesh's silhouette: triangles rasterized into cells, drawn as runs.
     std::vector<char> grid(static_cast<std::size_t>(n * n), 0);
     for (const auto& t : triangles) {
@@ -319,15 +317,15 @@ std::string views(const std::string& id, const std::vector<Eigen::Vector3d>& ver
         }
         const int start = x;
         while (x < n && grid[static_cast<std::size_t>(y * n + x)] != 0) ++x;
-        o << "<rect x=\"" << num(ox + start * cell) << "\" y=\"" << num(oy + size - (y + 1) * cell) << "\" width=\""
-          << num((x - start) * cell) << "\" height=\"" << num(cell) << "\"/>";
+        o << "<rect x=\"" << fixed(ox + start * cell, 1) << "\" y=\"" << fixed(oy + size - (y + 1) * cell, 1)
+          << "\" width=\"" << fixed((x - start) * cell, 1) << "\" height=\"" << fixed(cell, 1) << "\"/>";
       }
     }
     o << "</g><g class=\"points\">";
     const std::size_t stride = std::max<std::size_t>(1, points.size() / 2500);
     for (std::size_t i = 0; i < points.size(); i += stride) {
       const double d = i < distance_mm.size() ? distance_mm[i] : std::nan("");
-      o << "<circle cx=\"" << num(X(points[i])) << "\" cy=\"" << num(Y(points[i])) << "\" r=\"1.6\" fill=\""
+      o << "<circle cx=\"" << fixed(X(points[i]), 1) << "\" cy=\"" << fixed(Y(points[i]), 1) << "\" r=\"1.6\" fill=\""
         << colour(d, range) << "\"/>";
     }
     o << "</g></g>";
@@ -336,13 +334,13 @@ std::string views(const std::string& id, const std::vector<Eigen::Vector3d>& ver
   const double bx = 10, by = size + 34, bw = 240;
   for (int k = 0; k < 24; ++k) {
     const double d = -range + (2 * range) * (k + 0.5) / 24;
-    o << "<rect x=\"" << num(bx + k * bw / 24) << "\" y=\"" << num(by) << "\" width=\"" << num(bw / 24 + 0.5)
-      << "\" height=\"10\" fill=\"" << colour(d, range) << "\"/>";
+    o << "<rect x=\"" << fixed(bx + k * bw / 24, 1) << "\" y=\"" << fixed(by, 1) << "\" width=\""
+      << fixed(bw / 24 + 0.5, 1) << "\" height=\"10\" fill=\"" << colour(d, range) << "\"/>";
   }
-  o << "<text x=\"" << num(bx) << "\" y=\"" << num(by + 22) << "\">" << label(-range) << " mm (inside)</text><text x=\""
-    << num(bx + bw) << "\" y=\"" << num(by + 22) << "\" text-anchor=\"end\">+" << label(range)
-    << " mm (outside)</text><text x=\"" << num(bx + bw + 16) << "\" y=\"" << num(by + 9)
-    << "\">signed distance of each point to the mesh; grey: not computed</text></svg>";
+  o << "<text x=\"" << fixed(bx, 1) << "\" y=\"" << fixed(by + 22, 1) << "\">" << label(-range)
+    << " mm (inside)</text><text x=\"" << fixed(bx + bw, 1) << "\" y=\"" << fixed(by + 22, 1)
+    << "\" text-anchor=\"end\">+" << label(range) << " mm (outside)</text><text x=\"" << fixed(bx + bw + 16, 1)
+    << "\" y=\"" << fixed(by + 9, 1) << "\">signed distance of each point to the mesh; grey: not computed</text></svg>";
   return o.str();
 }
 

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "pivotal/cal/numbers.h"
 #include "pivotal/simulate/simulate_session.h"
 
 namespace pivotal::pipeline {
@@ -130,7 +131,7 @@ std::vector<Eigen::Vector3d> pickSpreadVertices(const io::Mesh& mesh, int count)
 io::Mesh makePhantomMesh(int rings, int segments) {
   if (rings < 4 || segments < 4) throw std::invalid_argument("makePhantomMesh: at least 4 rings and 4 segments");
   io::Mesh m;
-  const double pi = 3.14159265358979323846;
+  const double pi = kPi;
   const Eigen::Vector3d nose = Eigen::Vector3d(0.6, 0.5, 0.62).normalized();
   // A lumpy ellipsoid: no plane or axis of symmetry (the lumps and the nose
   // break them), so a registration to it is well posed.

@@ -4,27 +4,14 @@
 #include <nlohmann/json.hpp>
 
 #include "pivotal/io/error.h"
+#include "pivotal/io/json_util.h"
 #include "pivotal/io/plus_writer.h"
 #include "pivotal/io/version.h"
 #include "pivotal/simulate/simulate_session.h"
 
 namespace pivotal::pipeline {
 
-namespace {
-
-nlohmann::json vec(const Eigen::Vector3d& v) { return nlohmann::json::array({v.x(), v.y(), v.z()}); }
-
-nlohmann::json matrix(const Pose& pose) {
-  nlohmann::json rows = nlohmann::json::array();
-  for (int r = 0; r < 4; ++r) {
-    nlohmann::json row = nlohmann::json::array();
-    for (int c = 0; c < 4; ++c) row.push_back(pose.matrix()(r, c));
-    rows.push_back(row);
-  }
-  return rows;
-}
-
-}  // namespace
+namespace {}  // namespace
 
 void writeSessionRecording(const std::string& path, const SessionSimulation& sim, const SessionNames& names) {
   // Written beside the target and renamed when complete.
@@ -57,16 +44,16 @@ std::string sessionTruthJson(const SessionSimulation& sim, const SessionSimOptio
   t["frame"] = names.reference;
   t["mesh"] = names.mesh;
   t["recording"] = names.recording;
-  t["model_from_reference"] = matrix(o.model_from_reference);
-  t["tip_offset_mm"] = vec(o.tip_offset_mm);
+  t["model_from_reference"] = io::rowsJson<nlohmann::json>(o.model_from_reference.matrix());
+  t["tip_offset_mm"] = io::vectorJson<nlohmann::json>(o.tip_offset_mm);
   t["tip_radius_mm"] = o.tip_radius_mm;
   nlohmann::json landmarks = nlohmann::json::array();
   for (const auto& lm : sim.landmarks)
     landmarks.push_back({{"label", lm.label},
-                         {"model_mm", vec(lm.model_mm)},
-                         {"reference_mm", vec(lm.reference_mm)},
-                         {"tip_center_reference_mm", vec(lm.tip_center_reference_mm)},
-                         {"normal_model", vec(lm.normal_model)},
+                         {"model_mm", io::vectorJson<nlohmann::json>(lm.model_mm)},
+                         {"reference_mm", io::vectorJson<nlohmann::json>(lm.reference_mm)},
+                         {"tip_center_reference_mm", io::vectorJson<nlohmann::json>(lm.tip_center_reference_mm)},
+                         {"normal_model", io::vectorJson<nlohmann::json>(lm.normal_model)},
                          {"frame_first", lm.frame_first},
                          {"frame_last", lm.frame_last},
                          {"t_start_s", sim.frames[lm.frame_first].timestamp_s},

@@ -9,13 +9,14 @@
 #include <random>
 #include <stdexcept>
 
+#include "pivotal/cal/numbers.h"
 #include "simulate_mesh.h"
 
 namespace pivotal::pipeline {
 
 namespace {
 
-constexpr double kDeg = 3.14159265358979323846 / 180.0;
+constexpr double kDeg = kPi / 180.0;
 
 struct Builder {
   const SessionSimOptions& o;
@@ -75,7 +76,7 @@ struct Builder {
     for (int i = 1, n = framesFor(seconds); i <= n; ++i) {
       const double s = static_cast<double>(i) / (n + 1);
       const double w = s * s * (3.0 - 2.0 * s);
-      const Eigen::Vector3d c = (1.0 - w) * a + w * b + lift * std::sin(3.14159265358979323846 * s) * up;
+      const Eigen::Vector3d c = (1.0 - w) * a + w * b + lift * std::sin(kPi * s) * up;
       add(phase, c, qa_.slerp(w, qb_).toRotationMatrix(), c);
     }
   }
@@ -174,8 +175,8 @@ SessionSimulation simulateLandmarkSession(const io::Mesh& mesh, std::vector<Eige
     const int frames = b.framesFor(o.dwell_s);
     for (int i = 0; i < frames; ++i) {
       const double s = static_cast<double>(i) / frames;
-      const double tilt = o.pivot_deg * kDeg * std::sin(3.14159265358979323846 * 2.0 * s);
-      const double turn = 2.0 * 3.14159265358979323846 * 0.75 * s + 0.5 * static_cast<double>(k);
+      const double tilt = o.pivot_deg * kDeg * std::sin(kPi * 2.0 * s);
+      const double turn = 2.0 * kPi * 0.75 * s + 0.5 * static_cast<double>(k);
       const Eigen::Vector3d axis = std::cos(turn) * u + std::sin(turn) * v;
       b.add(SessionPhase::kDwell, lm.tip_center_reference_mm, Eigen::AngleAxisd(tilt, axis).toRotationMatrix() * q0,
             lm.reference_mm, static_cast<int>(k));
@@ -198,7 +199,7 @@ SessionSimulation simulateSweepSession(const io::Mesh& mesh, const SessionSimOpt
   const double h = o.lift_mm + 5.0;  // rays start this far above the surface
   for (int k = 0; k < o.strokes; ++k) {
     const detail::SurfacePoint start = geometry.sample(rng);
-    std::uniform_real_distribution<double> angle(0.0, 2.0 * 3.14159265358979323846);
+    std::uniform_real_distribution<double> angle(0.0, 2.0 * kPi);
     const Eigen::Vector3d u = start.normal.unitOrthogonal(), v = start.normal.cross(u);
     const double a = angle(rng);
     const Eigen::Vector3d dir = std::cos(a) * u + std::sin(a) * v;

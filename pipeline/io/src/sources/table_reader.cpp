@@ -4,6 +4,7 @@
 #include <cmath>
 #include <deque>
 
+#include "pivotal/cal/numbers.h"
 #include "pivotal/io/error.h"
 #include "text_scan.h"
 
@@ -27,7 +28,7 @@ struct Row {
 // Polhemus attitude (FORMATS.md): R = Rz(azimuth)·Ry(elevation)·Rx(roll),
 // intrinsic z-y'-x'', degrees.
 Eigen::Matrix3d polhemusRotation(double azimuth_deg, double elevation_deg, double roll_deg) {
-  constexpr double kRad = 3.14159265358979323846 / 180.0;
+  constexpr double kRad = kPi / 180.0;
   return (Eigen::AngleAxisd(azimuth_deg * kRad, Eigen::Vector3d::UnitZ()) *
           Eigen::AngleAxisd(elevation_deg * kRad, Eigen::Vector3d::UnitY()) *
           Eigen::AngleAxisd(roll_deg * kRad, Eigen::Vector3d::UnitX()))
