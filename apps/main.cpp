@@ -1,10 +1,12 @@
 // pivotal: one binary, one subcommand per stage (COLMAP-style dispatch table).
+#include <cstdlib>
 #include <cstring>
 #include <iostream>
 #include <string>
 
 #include "cli_common.h"
 #include "pivotal/batch/run_config.h"
+#include "pivotal/io/atomic_file.h"
 #include "pivotal/io/version.h"
 
 namespace pivotal::app {
@@ -44,6 +46,10 @@ void usage(std::ostream& out) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  // Fault tests fill the disk of a child process: the test hook is set here,
+  // at the program's edge, never read from the environment by the library.
+  if (const char* v = std::getenv("PIVOTAL_TEST_FAIL_WRITES_AFTER"); v != nullptr && *v != '\0')
+    pivotal::io::setWriteFaultForTesting(std::atoll(v));
   if (argc < 2) {
     usage(std::cerr);
     return pivotal::app::kExitBadInput;

@@ -20,8 +20,8 @@ namespace {
 // Sets the fault for this process while in scope.
 class FullDisk {
  public:
-  explicit FullDisk(long bytes) { ::setenv("PIVOTAL_TEST_FAIL_WRITES_AFTER", std::to_string(bytes).c_str(), 1); }
-  ~FullDisk() { ::unsetenv("PIVOTAL_TEST_FAIL_WRITES_AFTER"); }
+  explicit FullDisk(long bytes) { io::setWriteFaultForTesting(bytes); }
+  ~FullDisk() { io::setWriteFaultForTesting(-1); }
   FullDisk(const FullDisk&) = delete;
   FullDisk& operator=(const FullDisk&) = delete;
 };

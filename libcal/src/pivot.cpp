@@ -76,25 +76,24 @@ std::string PivotOptions::check() const {
   return {};
 }
 
-PivotResult calibratePivot(const std::vector<PivotSample>& samples, const PivotOptions& options) {
-  if (const std::string problem = options.check(); !problem.empty())
-    throw std::invalid_argument("pivot calibration settings: " + problem);
+namespace {
 
-  PivotResult result;
-  result.method = options.method;
-  const std::size_t total = samples.size();
-  result.samples_total = total;
-  result.status.resize(total);
-  result.residual_mm.assign(total, std::numeric_limits<double>::quiet_NaN());
-  result.inlier.assign(total, 0);
-
-  // Rotation checks: re-orthonormalize what is close, flag the rest.
+// The poses the fit may use: status OK, finite, and a rotation within the
+// orthonormality tolerance (re-orthonormalized); result.status says why not.
+struct UsablePoses {
   std::vector<Eigen::Matrix3d> rotations;
   std::vector<Eigen::Vector3d> positions;
-  std::vector<std::size_t> origin;
-  rotations.reserve(total);
-  positions.reserve(total);
-  origin.reserve(total);
+  std::vector<std::size_t> origin;  // index in the samples
+  [[nodiscard]] std::size_t size() const { return rotations.size(); }
+  [[nodiscard]] SampleArrays arrays() const { return {rotations.data(), positions.data(), rotations.size()}; }
+};
+
+UsablePoses usablePoses(const std::vector<PivotSample>& samples, const PivotOptions& options, PivotResult& result) {
+  const std::size_t total = samples.size();
+  UsablePoses u;
+  u.rotations.reserve(total);
+  u.positions.reserve(total);
+  u.origin.reserve(total);
   for (std::size_t i = 0; i < total; ++i) {
     PoseStatus st = samples[i].status;
     Eigen::Matrix3d r = samples[i].rotation;
@@ -102,96 +101,90 @@ PivotResult calibratePivot(const std::vector<PivotSample>& samples, const PivotO
     if (st == PoseStatus::kOk) st = sanitizeRotation(r, options.orthonormal_tolerance);
     result.status[i] = st;
     if (st != PoseStatus::kOk) continue;
-    rotations.push_back(r);
-    positions.push_back(samples[i].position);
-    origin.push_back(i);
+    u.rotations.push_back(r);
+    u.positions.push_back(samples[i].position);
+    u.origin.push_back(i);
   }
-  const std::size_t usable = rotations.size();
-  result.samples_usable = usable;
-  result.samples_invalid = total - usable;
-  if (usable == 0) {
-    result.refusal = total == 0 ? "no poses in the recording"
-                                : "no usable pose: all " + std::to_string(total) +
-                                      " frames are invalid (source status not OK, NaN, or bad rotation)";
-    return result;
-  }
-  if (usable < 3) {
-    result.refusal = "only " + std::to_string(usable) +
-                     " usable poses; pivot calibration needs at least 3 (the protocol asks for 20 or more)";
-    return result;
-  }
-  const SampleArrays arrays{rotations.data(), positions.data(), usable};
+  return u;
+}
 
-  // Observability over all usable poses: rotation about one axis only leaves
-  // the tip offset along that axis unobservable.
-  {
-    const PivotAccumulator all = accumulate(arrays.rotations, arrays.positions, usable);
-    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(all.coverageMatrix());
-    const Eigen::Vector3d cov_deg = coverageDegrees(eig.eigenvalues(), usable);
-    if (!(cov_deg(0) >= options.min_observable_deg) || !(cov_deg(0) >= 0.01 * cov_deg(2))) {
-      result.coverage_eigenvalues = eig.eigenvalues();
-      result.coverage_directions = eig.eigenvectors();
-      result.coverage_deg = cov_deg;
-      result.refusal = cov_deg(2) < options.min_observable_deg
-                           ? "the pointer hardly rotated (largest coverage " + fixed(cov_deg(2), 2) +
-                                 "°): the tip offset cannot be observed; pivot it about ±45° each way"
-                           : "rotation about one axis only: the tip offset along sensor direction " +
-                                 fmtDirection(eig.eigenvectors().col(0)) + " is not observed (coverage " +
-                                 fixed(cov_deg(0), 2) + "° against " + fixed(cov_deg(2), 1) +
-                                 "° about the others); tilt the pointer in a cone, not about one axis";
-      return result;
-    }
-  }
+// Too few usable poses: the refusal, else "".
+std::string tooFewPoses(std::size_t total, std::size_t usable) {
+  if (usable == 0)
+    return total == 0 ? "no poses in the recording"
+                      : "no usable pose: all " + std::to_string(total) +
+                            " frames are invalid (source status not OK, NaN, or bad rotation)";
+  if (usable < 3)
+    return "only " + std::to_string(usable) +
+           " usable poses; pivot calibration needs at least 3 (the protocol asks for 20 or more)";
+  return {};
+}
 
-  // Fit.
-  PivotFit fit;
-  std::vector<char> used(usable, 1);
+// Observability over all usable poses: rotation about one axis only leaves
+// the tip offset along that axis unobservable. Sets the refusal (and the
+// coverage that explains it) and returns false when so.
+bool observable(const SampleArrays& arrays, const PivotOptions& options, PivotResult& result) {
+  const PivotAccumulator all = accumulate(arrays.rotations, arrays.positions, arrays.count);
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(all.coverageMatrix());
+  const Eigen::Vector3d cov_deg = coverageDegrees(eig.eigenvalues(), arrays.count);
+  if (cov_deg(0) >= options.min_observable_deg && cov_deg(0) >= 0.01 * cov_deg(2)) return true;
+  result.coverage_eigenvalues = eig.eigenvalues();
+  result.coverage_directions = eig.eigenvectors();
+  result.coverage_deg = cov_deg;
+  result.refusal = cov_deg(2) < options.min_observable_deg
+                       ? "the pointer hardly rotated (largest coverage " + fixed(cov_deg(2), 2) +
+                             "°): the tip offset cannot be observed; pivot it about ±45° each way"
+                       : "rotation about one axis only: the tip offset along sensor direction " +
+                             fmtDirection(eig.eigenvectors().col(0)) + " is not observed (coverage " +
+                             fixed(cov_deg(0), 2) + "° against " + fixed(cov_deg(2), 1) +
+                             "° about the others); tilt the pointer in a cone, not about one axis";
+  return false;
+}
+
+// The fit by the chosen method; `used` marks the samples it keeps (the
+// robust method's inliers). nullopt with result.refusal set when it fails.
+std::optional<PivotFit> fitByMethod(const SampleArrays& arrays, const PivotOptions& options, std::vector<char>& used,
+                                    PivotResult& result) {
   switch (options.method) {
     case PivotMethod::kLeastSquares: {
-      const auto sol = solve(accumulate(arrays.rotations, arrays.positions, usable));
+      const auto sol = solve(accumulate(arrays.rotations, arrays.positions, arrays.count));
       if (!sol) {
         result.refusal = "the least-squares system is singular";
-        return result;
+        return std::nullopt;
       }
-      fit = PivotFit{sol->tip_offset, sol->pivot_point};
-      break;
+      return PivotFit{sol->tip_offset, sol->pivot_point};
     }
     case PivotMethod::kTwoStep: {
       const auto f = detail::twoStepFit(arrays);
-      if (!f) {
-        result.refusal = "the two-step system is singular";
-        return result;
-      }
-      fit = *f;
-      break;
+      if (!f) result.refusal = "the two-step system is singular";
+      return f;
     }
     case PivotMethod::kSphere: {
       const auto f = detail::sphereFit(arrays);
-      if (!f) {
-        result.refusal = "the sphere fit failed (positions do not span a sphere)";
-        return result;
-      }
-      fit = *f;
-      break;
+      if (!f) result.refusal = "the sphere fit failed (positions do not span a sphere)";
+      return f;
     }
     case PivotMethod::kRobust: {
       detail::RobustFit rf = detail::robustFit(arrays, options);
       if (!rf.failure.empty()) {
         result.refusal = "robust calibration found no consensus: " + rf.failure;
-        return result;
+        return std::nullopt;
       }
-      fit = rf.fit;
       used = std::move(rf.inlier);
       result.threshold_mm = rf.threshold_mm;
       result.scale_mm = rf.scale_mm;
-      break;
+      return rf.fit;
     }
   }
-  result.solved = true;
-  result.tip_offset_mm = fit.tip_offset;
-  result.pivot_point_mm = fit.pivot_point;
+  return std::nullopt;
+}
 
-  // Quality over the samples used.
+// Quality over the samples used: coverage, conditioning, covariance,
+// residuals (per sample, by its index in the recording), span, slip check.
+void quality(const UsablePoses& poses, const std::vector<char>& used, const PivotFit& fit, const PivotOptions& options,
+             PivotResult& result) {
+  const SampleArrays arrays = poses.arrays();
+  const std::size_t usable = poses.size();
   const PivotAccumulator sums = accumulate(arrays.rotations, arrays.positions, usable, used.data());
   {
     const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(sums.coverageMatrix());
@@ -214,8 +207,8 @@ PivotResult calibratePivot(const std::vector<PivotSample>& samples, const PivotO
   double max = 0.0;
   std::size_t n_used = 0;
   for (std::size_t k = 0; k < usable; ++k) {
-    result.residual_mm[origin[k]] = residuals[k];
-    result.inlier[origin[k]] = used[k];
+    result.residual_mm[poses.origin[k]] = residuals[k];
+    result.inlier[poses.origin[k]] = used[k];
     if (used[k] == 0) continue;
     ++n_used;
     sum += residuals[k];
@@ -229,13 +222,16 @@ PivotResult calibratePivot(const std::vector<PivotSample>& samples, const PivotO
   result.max_error_mm = max;
   result.rotation_span_deg = rotationSpanDegrees(arrays, used.data());
   result.slip = slipCheck(arrays, used.data(), fit, options);
+}
 
-  // Warnings, in words the user can act on.
+// Warnings, in words the user can act on.
+void addWarnings(const PivotOptions& options, PivotResult& result) {
   if (result.samples_invalid > 0)
-    result.warnings.push_back(std::to_string(result.samples_invalid) + " of " + std::to_string(total) +
+    result.warnings.push_back(std::to_string(result.samples_invalid) + " of " + std::to_string(result.samples_total) +
                               " frames had no usable pose and were skipped");
-  if (n_used < static_cast<std::size_t>(options.recommended_samples))
-    result.warnings.push_back("only " + std::to_string(n_used) + " poses were used; the protocol asks for at least " +
+  if (result.samples_used < static_cast<std::size_t>(options.recommended_samples))
+    result.warnings.push_back("only " + std::to_string(result.samples_used) +
+                              " poses were used; the protocol asks for at least " +
                               std::to_string(options.recommended_samples));
   if (result.coverage_deg(2) < options.warn_coverage_deg) {
     // Every direction is short of rotation: one message, not three.
@@ -247,7 +243,7 @@ PivotResult calibratePivot(const std::vector<PivotSample>& samples, const PivotO
   } else {
     for (int k = 0; k < 3; ++k)
       if (result.coverage_deg(k) < options.warn_coverage_deg)
-        result.warnings.push_back(coverageAdvice(result.coverage_directions.col(k), fit.tip_offset,
+        result.warnings.push_back(coverageAdvice(result.coverage_directions.col(k), result.tip_offset_mm,
                                                  result.coverage_deg(k), options.advised_span_deg));
   }
   if (result.samples_rejected > 0 && options.method == PivotMethod::kRobust)
@@ -258,8 +254,10 @@ PivotResult calibratePivot(const std::vector<PivotSample>& samples, const PivotO
         "the tip seems to have moved in the divot: the pivot point of one part of the recording is " +
         fixed(result.slip.max_shift_mm, 2) +
         " mm from the overall one; hold the tip firmly in the divot and record again");
+}
 
-  // Gates.
+// The quality gates (a failed gate exits 1 and still writes the report).
+void applyGates(const PivotOptions& options, PivotResult& result) {
   if (!(result.rms_error_mm <= options.max_rms_mm))
     result.gate_failures.push_back("RMS error " + fixed(result.rms_error_mm, 2) + " mm exceeds the limit of " +
                                    fixed(options.max_rms_mm, 2) + " mm");
@@ -269,6 +267,37 @@ PivotResult calibratePivot(const std::vector<PivotSample>& samples, const PivotO
   if (options.slip_gate && result.slip.slipped)
     result.gate_failures.push_back("the tip slipped in the divot (shift " + fixed(result.slip.max_shift_mm, 2) +
                                    " mm)");
+}
+
+}  // namespace
+
+PivotResult calibratePivot(const std::vector<PivotSample>& samples, const PivotOptions& options) {
+  if (const std::string problem = options.check(); !problem.empty())
+    throw std::invalid_argument("pivot calibration settings: " + problem);
+
+  PivotResult result;
+  result.method = options.method;
+  const std::size_t total = samples.size();
+  result.samples_total = total;
+  result.status.resize(total);
+  result.residual_mm.assign(total, std::numeric_limits<double>::quiet_NaN());
+  result.inlier.assign(total, 0);
+
+  const UsablePoses poses = usablePoses(samples, options, result);
+  result.samples_usable = poses.size();
+  result.samples_invalid = total - poses.size();
+  result.refusal = tooFewPoses(total, poses.size());
+  if (!result.refusal.empty() || !observable(poses.arrays(), options, result)) return result;
+
+  std::vector<char> used(poses.size(), 1);
+  const std::optional<PivotFit> fit = fitByMethod(poses.arrays(), options, used, result);
+  if (!fit) return result;
+  result.solved = true;
+  result.tip_offset_mm = fit->tip_offset;
+  result.pivot_point_mm = fit->pivot_point;
+  quality(poses, used, *fit, options, result);
+  addWarnings(options, result);
+  applyGates(options, result);
   return result;
 }
 

@@ -131,64 +131,67 @@ Eigen::Vector3d LandmarkRegistrationResult::translationSdMm() const {
   return covariance.bottomRightCorner<3, 3>().diagonal().cwiseMax(0.0).cwiseSqrt();
 }
 
-LandmarkRegistrationResult registerLandmarks(const std::vector<LabeledPoint>& digitized_in_reference,
-                                             const std::vector<LabeledPoint>& model,
-                                             const LandmarkRegistrationOptions& options) {
-  if (!(options.collinearity_threshold >= 0.0)) throw std::invalid_argument("collinearity_threshold must be >= 0");
-  if (!std::isnan(options.fle_mm) && !(options.fle_mm > 0.0 && std::isfinite(options.fle_mm)))
-    throw std::invalid_argument("fle_mm must be a positive number (or left out to estimate it)");
-  if (!(options.confidence_level > 0.0 && options.confidence_level < 1.0))
-    throw std::invalid_argument("confidence_level must lie in (0, 1)");
+namespace {
 
-  // Labels: unique and non-empty on each side.
-  const auto index = [](const std::vector<LabeledPoint>& pts, const char* side) {
-    std::map<std::string, std::size_t> map;
-    for (std::size_t i = 0; i < pts.size(); ++i) {
-      const std::string key = normalizedLabel(pts[i].label);
-      if (key.empty())
-        throw RegistrationRefused(std::string(side) + " landmark " + std::to_string(i + 1) +
-                                  " has no label (landmarks are matched by label)");
-      if (!pts[i].position_mm.allFinite())
-        throw RegistrationRefused(std::string(side) + " landmark '" + pts[i].label + "' has no finite position");
-      if (pts[i].position_mm.cwiseAbs().maxCoeff() > kMaxCoordinateMm)
-        throw RegistrationRefused(std::string(side) + " landmark '" + pts[i].label +
-                                  "' lies more than 10 km from the origin: check the units");
-      if (!map.emplace(key, i).second)
-        throw RegistrationRefused(std::string("duplicate ") + side + " label '" + pts[i].label +
-                                  "' (labels are compared without case and surrounding spaces)");
-    }
-    return map;
-  };
-  const auto dig_index = index(digitized_in_reference, "digitized");
-  index(model, "model");
+// Label → index, refusing empty, duplicate (after normalizedLabel) or
+// non-finite landmarks on one side.
+std::map<std::string, std::size_t> labelIndex(const std::vector<LabeledPoint>& pts, const char* side) {
+  std::map<std::string, std::size_t> map;
+  for (std::size_t i = 0; i < pts.size(); ++i) {
+    const std::string key = normalizedLabel(pts[i].label);
+    if (key.empty())
+      throw RegistrationRefused(std::string(side) + " landmark " + std::to_string(i + 1) +
+                                " has no label (landmarks are matched by label)");
+    if (!pts[i].position_mm.allFinite())
+      throw RegistrationRefused(std::string(side) + " landmark '" + pts[i].label + "' has no finite position");
+    if (pts[i].position_mm.cwiseAbs().maxCoeff() > kMaxCoordinateMm)
+      throw RegistrationRefused(std::string(side) + " landmark '" + pts[i].label +
+                                "' lies more than 10 km from the origin: check the units");
+    if (!map.emplace(key, i).second)
+      throw RegistrationRefused(std::string("duplicate ") + side + " label '" + pts[i].label +
+                                "' (labels are compared without case and surrounding spaces)");
+  }
+  return map;
+}
 
-  LandmarkRegistrationResult r;
-  std::vector<Eigen::Vector3d> src, dst;
-  std::vector<std::size_t> dig_of;  // digitized index per match
-  std::vector<double> unc, sys;
-  for (const LabeledPoint& m : model) {
-    const auto it = dig_index.find(normalizedLabel(m.label));
+// The landmarks matched by label, in the model file's order.
+struct Matches {
+  std::vector<Eigen::Vector3d> src, dst;  // digitized (reference frame), model
+  std::vector<double> uncertainty_mm;     // the digitized landmarks' own, where known
+  std::vector<double> systematic_mm;      // their tip-offset part, where known
+};
+
+// Pairs the landmarks by label; fills r's per_landmark, matched and unmatched lists.
+Matches matchByLabel(const std::vector<LabeledPoint>& digitized, const std::vector<LabeledPoint>& model,
+                     LandmarkRegistrationResult& r) {
+  const auto dig_index = labelIndex(digitized, "digitized");
+  labelIndex(model, "model");
+  Matches m;
+  for (const LabeledPoint& mp : model) {
+    const auto it = dig_index.find(normalizedLabel(mp.label));
     if (it == dig_index.end()) {
-      r.unmatched_model.push_back(m.label);
+      r.unmatched_model.push_back(mp.label);
       continue;
     }
-    const LabeledPoint& d = digitized_in_reference[it->second];
-    src.push_back(d.position_mm);
-    dst.push_back(m.position_mm);
-    dig_of.push_back(it->second);
-    r.matched.push_back(m.label);
-    r.per_landmark.push_back({m.label, d.position_mm, m.position_mm});
-    if (std::isfinite(d.uncertainty_mm)) unc.push_back(d.uncertainty_mm);
-    if (std::isfinite(d.systematic_uncertainty_mm)) sys.push_back(d.systematic_uncertainty_mm);
+    const LabeledPoint& d = digitized[it->second];
+    m.src.push_back(d.position_mm);
+    m.dst.push_back(mp.position_mm);
+    r.matched.push_back(mp.label);
+    r.per_landmark.push_back({mp.label, d.position_mm, mp.position_mm});
+    if (std::isfinite(d.uncertainty_mm)) m.uncertainty_mm.push_back(d.uncertainty_mm);
+    if (std::isfinite(d.systematic_uncertainty_mm)) m.systematic_mm.push_back(d.systematic_uncertainty_mm);
   }
-  {
-    std::map<std::string, bool> in_model;
-    for (const LabeledPoint& m : model) in_model[normalizedLabel(m.label)] = true;
-    for (const LabeledPoint& d : digitized_in_reference)
-      if (in_model.count(normalizedLabel(d.label)) == 0) r.unmatched_digitized.push_back(d.label);
-  }
-  const std::size_t n = src.size();
-  r.count = n;
+  std::map<std::string, bool> in_model;
+  for (const LabeledPoint& mp : model) in_model[normalizedLabel(mp.label)] = true;
+  for (const LabeledPoint& d : digitized)
+    if (in_model.count(normalizedLabel(d.label)) == 0) r.unmatched_digitized.push_back(d.label);
+  r.count = m.src.size();
+  return m;
+}
+
+// Refuses fewer than three matches and (nearly) collinear sets; warns when nearly so.
+void requireWellPosed(const Matches& m, const LandmarkRegistrationOptions& options, LandmarkRegistrationResult& r) {
+  const std::size_t n = m.src.size();
   if (n < 3)
     throw RegistrationRefused(std::to_string(n) + " landmark label" + (n == 1 ? "" : "s") +
                               " matched between the digitized and the model landmarks; at least 3 are needed" +
@@ -197,7 +200,7 @@ LandmarkRegistrationResult registerLandmarks(const std::vector<LabeledPoint>& di
                                    : " (check the labels: " + std::to_string(r.unmatched_digitized.size()) +
                                          " digitized and " + std::to_string(r.unmatched_model.size()) +
                                          " model labels have no partner)"));
-  const double spread_model = lineSpreadRatio(dst), spread_dig = lineSpreadRatio(src);
+  const double spread_model = lineSpreadRatio(m.dst), spread_dig = lineSpreadRatio(m.src);
   r.line_spread_ratio = std::min(spread_model, spread_dig);
   if (r.line_spread_ratio < options.collinearity_threshold)
     throw RegistrationRefused("the " + std::string(spread_model <= spread_dig ? "model" : "digitized") +
@@ -210,22 +213,29 @@ LandmarkRegistrationResult registerLandmarks(const std::vector<LabeledPoint>& di
     r.warnings.push_back("landmarks nearly collinear (line_spread_ratio " + significant(r.line_spread_ratio, 3) +
                          " < " + significant(options.collinearity_warning, 3) +
                          "): the rotation about their line is weak; see transform_sd");
+}
 
-  const bool scale = options.allow_scale;
-  const Fit fit = solve(src, dst, scale);
+// The transform, each landmark's registered position and residual, FRE.
+Fit fitAndResiduals(const Matches& m, bool scale, LandmarkRegistrationResult& r) {
+  const std::size_t n = m.src.size();
+  const Fit fit = solve(m.src, m.dst, scale);
   r.model_from_reference = fit.transform;
   r.scale = fit.scale;
   double max_res = 0.0;
   for (std::size_t i = 0; i < n; ++i) {
     LandmarkResidual& l = r.per_landmark[i];
-    l.registered_mm = apply(fit.transform, src[i]);
-    l.residual_mm = (l.registered_mm - dst[i]).norm();
+    l.registered_mm = apply(fit.transform, m.src[i]);
+    l.residual_mm = (l.registered_mm - m.dst[i]).norm();
     max_res = std::max(max_res, l.residual_mm);
   }
   r.fre_rms_mm = std::sqrt(fit.sum_sq / static_cast<double>(n));
   r.fre_max_mm = max_res;
+  return fit;
+}
 
-  // FLE: given, or from FRE (FWM eq. 10) with a χ² interval on 3N − 6 dof.
+// FLE: given, or from FRE (FWM eq. 10) with a χ² interval on 3N − 6 dof.
+void estimateFle(const Fit& fit, std::size_t n, bool scale, const LandmarkRegistrationOptions& options,
+                 LandmarkRegistrationResult& r) {
   r.fle_dof = static_cast<int>(3 * n) - (scale ? 7 : 6);
   r.fle_estimated = std::isnan(options.fle_mm);
   if (r.fle_estimated) {
@@ -244,12 +254,16 @@ LandmarkRegistrationResult registerLandmarks(const std::vector<LabeledPoint>& di
     r.fle_mm = options.fle_mm;
     r.fle_ci_low_mm = r.fle_ci_high_mm = kNaN;
   }
+}
 
-  // Linearised paired-point problem about the model centroid c, with
-  // x_i = m_i − c and σ² = FLE²/3 per axis: δ(x) = ω × x + δt_c (+ δs x).
-  // ω, δt_c and δs decorrelate for centred points: Cov(ω) = σ² (Σ|x|²I − xxᵀ)⁻¹,
-  // Cov(δt_c) = σ²/N I, Var(δs) = σ²/Σ|x|². The matrix's own translation is
-  // δt = δt_c + ω × (t − c) + δs (t − c).
+// Linearised paired-point problem about the model centroid c, with
+// x_i = m_i − c and σ² = FLE²/3 per axis: δ(x) = ω × x + δt_c (+ δs x).
+// ω, δt_c and δs decorrelate for centred points: Cov(ω) = σ² (Σ|x|²I − xxᵀ)⁻¹,
+// Cov(δt_c) = σ²/N I, Var(δs) = σ²/Σ|x|². The matrix's own translation is
+// δt = δt_c + ω × (t − c) + δs (t − c).
+void transformCovariance(const std::vector<Eigen::Vector3d>& dst, const Fit& fit, bool scale,
+                         LandmarkRegistrationResult& r) {
+  const std::size_t n = dst.size();
   const double sigma2 = r.fle_mm * r.fle_mm / 3.0;
   const Eigen::Vector3d c = centroidOf(dst);
   r.centroid_mm = c;
@@ -269,69 +283,85 @@ LandmarkRegistrationResult registerLandmarks(const std::vector<LabeledPoint>& di
   r.covariance = a * cov_c * a.transpose();
   r.translation_sd_at_centroid_mm = cov_c.block<3, 3>(3, 3).diagonal().cwiseSqrt();
   r.scale_sd = std::sqrt(cov_c(6, 6)) * r.scale;
+}
 
-  // Tip offset: an error δp of the calibrated tip moves every landmark by
-  // R_i δp, the same vector when the pointer is held alike; a common shift
-  // passes whole into the registration's translation, so every target moves
-  // by it. Its RMS size sqrt(trace Σ_p) is reported apart from FWM's random part.
+// Tip offset: an error δp of the calibrated tip moves every landmark by
+// R_i δp, the same vector when the pointer is held alike; a common shift
+// passes whole into the registration's translation, so every target moves
+// by it. Its RMS size sqrt(trace Σ_p) is reported apart from FWM's random part.
+// Also the RMS of the digitized landmarks' own uncertainty.
+void tipOffsetError(const Matches& m, const LandmarkRegistrationOptions& options, LandmarkRegistrationResult& r) {
   if (options.tip_offset_covariance_mm2.trace() > 0.0)
     r.tip_offset_tre_mm = std::sqrt(options.tip_offset_covariance_mm2.trace());
   else if (options.tip_offset_sd_mm > 0.0)
     r.tip_offset_tre_mm = options.tip_offset_sd_mm;
-  else if (!sys.empty()) {
+  else if (!m.systematic_mm.empty()) {
     double s2 = 0.0;
-    for (const double v : sys) s2 += v * v;
-    r.tip_offset_tre_mm = std::sqrt(s2 / static_cast<double>(sys.size()));
+    for (const double v : m.systematic_mm) s2 += v * v;
+    r.tip_offset_tre_mm = std::sqrt(s2 / static_cast<double>(m.systematic_mm.size()));
   }
-  if (!unc.empty()) {
+  if (!m.uncertainty_mm.empty()) {
     double s2 = 0.0;
-    for (const double v : unc) s2 += v * v;
-    r.digitized_uncertainty_rms_mm = std::sqrt(s2 / static_cast<double>(unc.size()));
+    for (const double v : m.uncertainty_mm) s2 += v * v;
+    r.digitized_uncertainty_rms_mm = std::sqrt(s2 / static_cast<double>(m.uncertainty_mm.size()));
   }
+}
 
-  // Predicted TRE (FWM eq. 46) at the targets.
+// Predicted TRE (FWM eq. 46) at the targets (default: the landmarks' centroid).
+void predictAtTargets(const std::vector<Eigen::Vector3d>& dst, bool scale, const LandmarkRegistrationOptions& options,
+                      LandmarkRegistrationResult& r) {
   std::vector<std::pair<std::string, Eigen::Vector3d>> targets = options.targets;
-  if (targets.empty()) targets.emplace_back("landmark centroid", c);
+  if (targets.empty()) targets.emplace_back("landmark centroid", r.centroid_mm);
   for (const auto& t : targets) {
     TargetTre tt{t.first, t.second, predictedTre(dst, t.second, r.fle_mm, scale), 0.0};
     tt.tre_with_tip_offset_mm = std::hypot(tt.tre_mm, r.tip_offset_tre_mm);
     r.predicted_tre.push_back(tt);
   }
+}
 
-  // Leave-one-out: register without landmark k, measure it. Under the model
-  // its error e_k has E|e_k|² = FLE² + TRE₋ₖ²(m_k) and is independent of the
-  // other landmarks' residuals, so score = |e_k|² / (FLE₋ₖ² + TRE₋ₖ²) is
-  // F(3, dof₋ₖ) (FLE estimated without k), or χ²₃/3 (FLE given).
+// Leave-one-out: register without landmark k, measure it. Under the model
+// its error e_k has E|e_k|² = FLE² + TRE₋ₖ²(m_k) and is independent of the
+// other landmarks' residuals, so score = |e_k|² / (FLE₋ₖ² + TRE₋ₖ²) is
+// F(3, dof₋ₖ) (FLE estimated without k), or χ²₃/3 (FLE given). Returns the
+// flagged landmarks, described.
+std::vector<std::string> leaveOneOut(const Matches& m, bool scale, const LandmarkRegistrationOptions& options,
+                                     LandmarkRegistrationResult& r) {
+  const std::size_t n = m.src.size();
   std::vector<std::string> flagged;
-  if (n >= 4) {
-    const double alpha = options.loo_alpha / static_cast<double>(n);
-    for (std::size_t k = 0; k < n; ++k) {
-      std::vector<Eigen::Vector3d> s2, d2;
-      for (std::size_t i = 0; i < n; ++i)
-        if (i != k) {
-          s2.push_back(src[i]);
-          d2.push_back(dst[i]);
-        }
-      if (std::min(lineSpreadRatio(s2), lineSpreadRatio(d2)) < options.collinearity_threshold) continue;
-      const Fit f = solve(s2, d2, scale);
-      LandmarkResidual& l = r.per_landmark[k];
-      l.loo_error_mm = (apply(f.transform, src[k]) - dst[k]).norm();
-      const int dof = static_cast<int>(3 * (n - 1)) - (scale ? 7 : 6);
-      const double fle2 = r.fle_estimated ? fleSquaredFromFre(f.sum_sq, dof) : r.fle_mm * r.fle_mm;
-      const double tre = predictedTre(d2, dst[k], std::sqrt(fle2), scale);
-      const double denom = fle2 + tre * tre;
-      // Exact data (no noise at all) has no scale to compare with.
-      if (!(denom > 1e-18) && l.loo_error_mm < 1e-6) continue;
-      l.loo_score = l.loo_error_mm * l.loo_error_mm / std::max(denom, 1e-300);
-      if (!std::isfinite(l.loo_score)) continue;
-      if (r.fle_estimated)
-        l.loo_p_value = boost::math::cdf(boost::math::complement(boost::math::fisher_f(3, dof), l.loo_score));
-      else
-        l.loo_p_value = boost::math::cdf(boost::math::complement(boost::math::chi_squared(3), 3.0 * l.loo_score));
-      l.flagged = l.loo_p_value < alpha && l.loo_error_mm > 1e-6;
-      if (l.flagged) flagged.push_back(l.label + " (leave-one-out error " + significant(l.loo_error_mm, 3) + " mm)");
-    }
+  if (n < 4) return flagged;
+  const double alpha = options.loo_alpha / static_cast<double>(n);
+  for (std::size_t k = 0; k < n; ++k) {
+    std::vector<Eigen::Vector3d> s2, d2;
+    for (std::size_t i = 0; i < n; ++i)
+      if (i != k) {
+        s2.push_back(m.src[i]);
+        d2.push_back(m.dst[i]);
+      }
+    if (std::min(lineSpreadRatio(s2), lineSpreadRatio(d2)) < options.collinearity_threshold) continue;
+    const Fit f = solve(s2, d2, scale);
+    LandmarkResidual& l = r.per_landmark[k];
+    l.loo_error_mm = (apply(f.transform, m.src[k]) - m.dst[k]).norm();
+    const int dof = static_cast<int>(3 * (n - 1)) - (scale ? 7 : 6);
+    const double fle2 = r.fle_estimated ? fleSquaredFromFre(f.sum_sq, dof) : r.fle_mm * r.fle_mm;
+    const double tre = predictedTre(d2, m.dst[k], std::sqrt(fle2), scale);
+    const double denom = fle2 + tre * tre;
+    // Exact data (no noise at all) has no scale to compare with.
+    if (!(denom > 1e-18) && l.loo_error_mm < 1e-6) continue;
+    l.loo_score = l.loo_error_mm * l.loo_error_mm / std::max(denom, 1e-300);
+    if (!std::isfinite(l.loo_score)) continue;
+    if (r.fle_estimated)
+      l.loo_p_value = boost::math::cdf(boost::math::complement(boost::math::fisher_f(3, dof), l.loo_score));
+    else
+      l.loo_p_value = boost::math::cdf(boost::math::complement(boost::math::chi_squared(3), 3.0 * l.loo_score));
+    l.flagged = l.loo_p_value < alpha && l.loo_error_mm > 1e-6;
+    if (l.flagged) flagged.push_back(l.label + " (leave-one-out error " + significant(l.loo_error_mm, 3) + " mm)");
   }
+  return flagged;
+}
+
+// The warnings that need the whole result: outlying landmarks, an FLE above
+// the landmarks' own noise, a scale far from 1, unmatched labels.
+void finalWarnings(const std::vector<std::string>& flagged, bool scale, LandmarkRegistrationResult& r) {
   if (!flagged.empty()) {
     std::string w = "landmark" + std::string(flagged.size() > 1 ? "s" : "") + " standing out in leave-one-out: ";
     for (std::size_t i = 0; i < flagged.size(); ++i) w += (i ? ", " : "") + flagged[i];
@@ -350,6 +380,29 @@ LandmarkRegistrationResult registerLandmarks(const std::vector<LabeledPoint>& di
     r.warnings.push_back(std::to_string(r.unmatched_digitized.size()) + " digitized landmark(s) without a model label");
   if (!r.unmatched_model.empty())
     r.warnings.push_back(std::to_string(r.unmatched_model.size()) + " model landmark(s) not digitized");
+}
+
+}  // namespace
+
+LandmarkRegistrationResult registerLandmarks(const std::vector<LabeledPoint>& digitized_in_reference,
+                                             const std::vector<LabeledPoint>& model,
+                                             const LandmarkRegistrationOptions& options) {
+  if (!(options.collinearity_threshold >= 0.0)) throw std::invalid_argument("collinearity_threshold must be >= 0");
+  if (!std::isnan(options.fle_mm) && !(options.fle_mm > 0.0 && std::isfinite(options.fle_mm)))
+    throw std::invalid_argument("fle_mm must be a positive number (or left out to estimate it)");
+  if (!(options.confidence_level > 0.0 && options.confidence_level < 1.0))
+    throw std::invalid_argument("confidence_level must lie in (0, 1)");
+
+  LandmarkRegistrationResult r;
+  const Matches m = matchByLabel(digitized_in_reference, model, r);
+  requireWellPosed(m, options, r);
+  const bool scale = options.allow_scale;
+  const Fit fit = fitAndResiduals(m, scale, r);
+  estimateFle(fit, m.src.size(), scale, options, r);
+  transformCovariance(m.dst, fit, scale, r);
+  tipOffsetError(m, options, r);
+  predictAtTargets(m.dst, scale, options, r);
+  finalWarnings(leaveOneOut(m, scale, options, r), scale, r);
   return r;
 }
 

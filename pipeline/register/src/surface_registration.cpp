@@ -307,25 +307,29 @@ void validate(const std::vector<Eigen::Vector3d>& points, const SurfaceRegistrat
 
 }  // namespace
 
-SurfaceRegistrationResult registerSurface(const MeshIndex& mesh, const std::vector<Eigen::Vector3d>& points_reference,
-                                          const Eigen::Matrix4d& initial, const SurfaceRegistrationSettings& settings,
-                                          const std::vector<LandmarkPair>& landmarks) {
-  validate(points_reference, settings);
-  using detail::Mat6;
-  using detail::Vec6;
-  SurfaceRegistrationResult res;
-  res.init = "given";
-  const detail::IcpState icp(mesh, points_reference, settings, landmarks);
-  Eigen::Isometry3d T(initial);
-  detail::Residuals r;
+namespace {
+
+using detail::Mat6;
+using detail::Vec6;
+
+// Where the coarse-to-fine levels left off: the size of the last level's
+// subset and the subset itself (in Morton order).
+struct LevelsDone {
   std::size_t last_count = 0;
   std::vector<std::size_t> last_subset;
+};
+
+// Runs the levels from T (updated in place); r holds the last level's residuals.
+LevelsDone runLevels(const detail::IcpState& icp, const std::vector<Eigen::Vector3d>& points,
+                     const SurfaceRegistrationSettings& settings, Eigen::Isometry3d& T, detail::Residuals& r,
+                     SurfaceRegistrationResult& res) {
+  LevelsDone done;
   bool converged = false, first_level = true;
   for (const int level : settings.levels) {
-    auto subset = detail::spreadSubset(points_reference.size(), level);
-    if (subset.size() == last_count) continue;  // the same level again
-    last_count = subset.size();
-    detail::mortonOrder(points_reference, subset);
+    auto subset = detail::spreadSubset(points.size(), level);
+    if (subset.size() == done.last_count) continue;  // the same level again
+    done.last_count = subset.size();
+    detail::mortonOrder(points, subset);
     // The first level anneals from anneal_start_mm, the finer ones from 4x
     // the scale the previous one ended with.
     const auto outcome =
@@ -334,7 +338,7 @@ SurfaceRegistrationResult registerSurface(const MeshIndex& mesh, const std::vect
     first_level = false;
     res.iterations += outcome.iterations;
     converged = outcome.converged;
-    last_subset = std::move(subset);
+    done.last_subset = std::move(subset);
     if (outcome.failed) {
       res.warnings.push_back("fewer than 6 sweep points have a usable correspondence: registration stopped");
       converged = false;
@@ -342,29 +346,37 @@ SurfaceRegistrationResult registerSurface(const MeshIndex& mesh, const std::vect
     }
   }
   res.converged = converged;
-  res.model_from_reference = T.matrix();
+  return done;
+}
 
-  // The whole sweep at the final transform: statistics, covariance, weak directions.
-  const auto all = detail::spreadSubset(points_reference.size(), 0);
-  if (last_count != all.size()) {
+// The residuals of the whole sweep at the final transform, in input order.
+void wholeSweepResiduals(const detail::IcpState& icp, const MeshIndex& mesh, std::size_t count,
+                         const SurfaceRegistrationSettings& settings, const Eigen::Isometry3d& T,
+                         const LevelsDone& levels, detail::Residuals& r) {
+  const auto all = detail::spreadSubset(count, 0);
+  if (levels.last_count != all.size()) {
     icp.evaluate(T, all, nullptr, false, r);
-  } else {
-    toInputOrder(last_subset, r);
-    // The finest level was the whole sweep, evaluated at T already: only the
-    // points its bounded search did not reach need an unbounded one (they
-    // keep weight 0: they lie beyond the kernel).
-    for (std::size_t j = 0; j < all.size(); ++j) {
-      if (r.closest[j].found()) continue;
-      r.closest[j] = mesh.closest(r.query[j]);
-      if (r.closest[j].found()) r.e[j] = r.closest[j].signed_distance - settings.tip_radius_mm;
-    }
+    return;
   }
+  toInputOrder(levels.last_subset, r);
+  // The finest level was the whole sweep, evaluated at T already: only the
+  // points its bounded search did not reach need an unbounded one (they
+  // keep weight 0: they lie beyond the kernel).
+  for (std::size_t j = 0; j < all.size(); ++j) {
+    if (r.closest[j].found()) continue;
+    r.closest[j] = mesh.closest(r.query[j]);
+    if (r.closest[j].found()) r.e[j] = r.closest[j].signed_distance - settings.tip_radius_mm;
+  }
+}
+
+// Distance statistics over the inliers (non-zero weight).
+void distanceStatistics(const detail::Residuals& r, std::size_t count, SurfaceRegistrationResult& res) {
   res.signed_distance_mm = r.e;
-  res.inlier.assign(all.size(), 0);
+  res.inlier.assign(count, 0);
   res.robust_scale_mm = r.scale;
   std::vector<double> abs_e;
   double sum2 = 0.0, sum = 0.0, sum_signed = 0.0;
-  for (std::size_t j = 0; j < all.size(); ++j) {
+  for (std::size_t j = 0; j < count; ++j) {
     if (r.w[j] <= 0.0) continue;
     res.inlier[j] = 1;
     abs_e.push_back(std::abs(r.e[j]));
@@ -373,7 +385,7 @@ SurfaceRegistrationResult registerSurface(const MeshIndex& mesh, const std::vect
     sum_signed += r.e[j];
   }
   res.points_used = abs_e.size();
-  res.inlier_fraction = static_cast<double>(res.points_used) / static_cast<double>(all.size());
+  res.inlier_fraction = static_cast<double>(res.points_used) / static_cast<double>(count);
   if (!abs_e.empty()) {
     const auto n = static_cast<double>(abs_e.size());
     res.rms_mm = std::sqrt(sum2 / n);
@@ -383,71 +395,87 @@ SurfaceRegistrationResult registerSurface(const MeshIndex& mesh, const std::vect
     res.p95_mm = detail::quantile(abs_e, 0.95);
     res.max_mm = *std::max_element(abs_e.begin(), abs_e.end());
   }
+}
+
+// Correlated errors: tracker noise is correlated from frame to frame, and
+// a mesh or calibration error is shared by neighbouring points, so the
+// residuals of consecutive sweep points (input order, the digitizing
+// order) are not independent, and σ² (Σ w J Jᵀ)⁻¹ would be optimistic. As
+// for digitized landmarks (landmark_stats.cpp), the sweep's information
+// is scaled by the effective fraction of independent points (1 − ρ)/(1 + ρ)
+// (AR(1)), ρ the lag-1 autocorrelation of the weighted residuals √w e.
+double lagOneAutocorrelation(const detail::Residuals& r, std::size_t count, std::size_t used) {
+  double lag0 = 0.0, lag1 = 0.0;
+  std::size_t pairs = 0;
+  for (std::size_t j = 0; j < count; ++j) {
+    if (r.w[j] <= 0.0) continue;
+    lag0 += r.w[j] * r.e[j] * r.e[j];
+    if (j + 1 < count && r.w[j + 1] > 0.0) {
+      lag1 += std::sqrt(r.w[j] * r.w[j + 1]) * r.e[j] * r.e[j + 1];
+      ++pairs;
+    }
+  }
+  return lag0 > 0.0 && pairs > 0
+             ? std::clamp((lag1 / static_cast<double>(pairs)) / (lag0 / static_cast<double>(used)), 0.0, 0.99)
+             : 0.0;
+}
+
+// Covariance σ² (Σ w J Jᵀ)⁻¹ / f with σ the robust scale (1.4826·MAD,
+// which is the noise σ for Gaussian residuals whatever the outliers) and
+// f the fraction of independent points (lagOneAutocorrelation); joint:
+// (f Σ w J Jᵀ / σ² + Σ J_lᵀ J_l / σ_l²)⁻¹. Directions without information
+// get a huge (floored-eigenvalue) variance rather than infinity.
+// Σ w J Jᵀ rather than Huber's sandwich (Σ ψ' J Jᵀ)⁻¹ (Σ ψ² J Jᵀ)
+// (Σ ψ' J Jᵀ)⁻¹: for Gaussian noise and Tukey's 4.685 the two differ by
+// 1/E[w] = 1.093 against E[ψ²]/E[ψ']² = 1.052, yet over 1000 seeded
+// sweeps (test_surface_registration, PIVOTAL_TEST_SCALE=5) this one gives
+// a mean NEES of 5.91 ± 0.11 for 6: the 4% is within what is measured.
+// Also the weak directions of the sweep's own information.
+void covarianceAndWeakDirections(const detail::IcpState& icp, const detail::Residuals& r, std::size_t count,
+                                 const Eigen::Isometry3d& T, const std::vector<LandmarkPair>& landmarks,
+                                 const SurfaceRegistrationSettings& settings, SurfaceRegistrationResult& res) {
   const detail::Normal ne = icp.normalEquations(r);
   res.centroid_model_mm = ne.centroid;
-  if (ne.used >= 6) {
-    // Covariance σ² (Σ w J Jᵀ)⁻¹ / f with σ the robust scale (1.4826·MAD,
-    // which is the noise σ for Gaussian residuals whatever the outliers) and
-    // f the fraction of independent points below; joint:
-    // (f Σ w J Jᵀ / σ² + Σ J_lᵀ J_l / σ_l²)⁻¹. Directions without information
-    // get a huge (floored-eigenvalue) variance rather than infinity.
-    // Σ w J Jᵀ rather than Huber's sandwich (Σ ψ' J Jᵀ)⁻¹ (Σ ψ² J Jᵀ)
-    // (Σ ψ' J Jᵀ)⁻¹: for Gaussian noise and Tukey's 4.685 the two differ by
-    // 1/E[w] = 1.093 against E[ψ²]/E[ψ']² = 1.052, yet over 1000 seeded
-    // sweeps (test_surface_registration, PIVOTAL_TEST_SCALE=5) this one gives
-    // a mean NEES of 5.91 ± 0.11 for 6: the 4% is within what is measured.
-    const double var = r.scale * r.scale;
-    // Correlated errors: tracker noise is correlated from frame to frame, and
-    // a mesh or calibration error is shared by neighbouring points, so the
-    // residuals of consecutive sweep points (input order, the digitizing
-    // order) are not independent, and σ² (Σ w J Jᵀ)⁻¹ would be optimistic. As
-    // for digitized landmarks (landmark_stats.cpp), the sweep's information
-    // is scaled by the effective fraction of independent points (1 − ρ)/(1 + ρ)
-    // (AR(1)), ρ the lag-1 autocorrelation of the weighted residuals √w e.
-    double lag0 = 0.0, lag1 = 0.0;
-    std::size_t pairs = 0;
-    for (std::size_t j = 0; j < all.size(); ++j) {
-      if (r.w[j] <= 0.0) continue;
-      lag0 += r.w[j] * r.e[j] * r.e[j];
-      if (j + 1 < all.size() && r.w[j + 1] > 0.0) {
-        lag1 += std::sqrt(r.w[j] * r.w[j + 1]) * r.e[j] * r.e[j + 1];
-        ++pairs;
-      }
+  if (ne.used < 6) return;
+  const double var = r.scale * r.scale;
+  const double rho = lagOneAutocorrelation(r, count, ne.used);
+  const double independent = (1.0 - rho) / (1.0 + rho);
+  res.residual_autocorrelation = rho;
+  res.effective_points = independent * static_cast<double>(ne.used);
+  Mat6 H = independent * ne.H / var;
+  if (!landmarks.empty()) {
+    Mat6 Hl;
+    Vec6 bl;
+    icp.landmarkTerms(T, ne.centroid, Hl, bl);
+    H += Hl;
+    for (int k = 0; k < 3; ++k) {
+      res.landmark_share_rotation[k] = H(k, k) > 0.0 ? Hl(k, k) / H(k, k) : 0.0;
+      res.landmark_share_translation[k] = H(k + 3, k + 3) > 0.0 ? Hl(k + 3, k + 3) / H(k + 3, k + 3) : 0.0;
     }
-    const double rho =
-        lag0 > 0.0 && pairs > 0
-            ? std::clamp((lag1 / static_cast<double>(pairs)) / (lag0 / static_cast<double>(ne.used)), 0.0, 0.99)
-            : 0.0;
-    const double independent = (1.0 - rho) / (1.0 + rho);
-    res.residual_autocorrelation = rho;
-    res.effective_points = independent * static_cast<double>(ne.used);
-    Mat6 H = independent * ne.H / var;
-    if (!landmarks.empty()) {
-      Mat6 Hl;
-      Vec6 bl;
-      icp.landmarkTerms(T, ne.centroid, Hl, bl);
-      H += Hl;
-      for (int k = 0; k < 3; ++k) {
-        res.landmark_share_rotation[k] = H(k, k) > 0.0 ? Hl(k, k) / H(k, k) : 0.0;
-        res.landmark_share_translation[k] = H(k + 3, k + 3) > 0.0 ? Hl(k + 3, k + 3) / H(k + 3, k + 3) : 0.0;
-      }
-    }
-    const double dof = static_cast<double>(ne.used) / std::max(1.0, static_cast<double>(ne.used) - 6.0);
-    res.covariance_at_centroid = dof * detail::IcpState::inverse(H, ne.radius);
-    // Re-express: change of the translation column = t_c + ω × (t - c).
-    Mat6 A = Mat6::Identity();
-    A.bottomLeftCorner<3, 3>() = -detail::skew(Eigen::Vector3d(T.translation() - ne.centroid));
-    res.covariance = A * res.covariance_at_centroid * A.transpose();
-    res.weak_directions = describeWeakDirections(ne.H / std::max(ne.weight_sum, 1e-300), ne.centroid, ne.radius,
-                                                 settings.weak_ratio, &res.information_eigenvalues);
   }
+  const double dof = static_cast<double>(ne.used) / std::max(1.0, static_cast<double>(ne.used) - 6.0);
+  res.covariance_at_centroid = dof * detail::IcpState::inverse(H, ne.radius);
+  // Re-express: change of the translation column = t_c + ω × (t - c).
+  Mat6 A = Mat6::Identity();
+  A.bottomLeftCorner<3, 3>() = -detail::skew(Eigen::Vector3d(T.translation() - ne.centroid));
+  res.covariance = A * res.covariance_at_centroid * A.transpose();
+  res.weak_directions = describeWeakDirections(ne.H / std::max(ne.weight_sum, 1e-300), ne.centroid, ne.radius,
+                                               settings.weak_ratio, &res.information_eigenvalues);
+}
+
+// How far each paired landmark lies from its model counterpart at T.
+void landmarkResiduals(const Eigen::Isometry3d& T, const std::vector<LandmarkPair>& landmarks,
+                       SurfaceRegistrationResult& res) {
   for (const auto& l : landmarks) res.landmark_residual_mm.push_back((T * l.reference_mm - l.model_mm).norm());
   if (!landmarks.empty()) {
     double s2 = 0.0;
     for (const double d : res.landmark_residual_mm) s2 += d * d;
     res.landmark_rms_mm = std::sqrt(s2 / static_cast<double>(landmarks.size()));
   }
+}
 
+void surfaceWarnings(const SurfaceRegistrationSettings& settings, std::size_t landmark_count,
+                     SurfaceRegistrationResult& res) {
   if (!res.converged && res.warnings.empty())
     res.warnings.push_back("surface registration did not converge in " + std::to_string(settings.max_iterations) +
                            " iterations on the finest level");
@@ -457,9 +485,31 @@ SurfaceRegistrationResult registerSurface(const MeshIndex& mesh, const std::vect
   if (!res.weak_directions.empty()) {
     std::string w = "the sweep does not constrain all six degrees of freedom; weak: ";
     for (std::size_t k = 0; k < res.weak_directions.size(); ++k) w += (k ? "; " : "") + res.weak_directions[k];
-    if (landmarks.size() < 3) w += " (digitize more of the surface, or add landmarks)";
+    if (landmark_count < 3) w += " (digitize more of the surface, or add landmarks)";
     res.warnings.push_back(w);
   }
+}
+
+}  // namespace
+
+SurfaceRegistrationResult registerSurface(const MeshIndex& mesh, const std::vector<Eigen::Vector3d>& points_reference,
+                                          const Eigen::Matrix4d& initial, const SurfaceRegistrationSettings& settings,
+                                          const std::vector<LandmarkPair>& landmarks) {
+  validate(points_reference, settings);
+  SurfaceRegistrationResult res;
+  res.init = "given";
+  const detail::IcpState icp(mesh, points_reference, settings, landmarks);
+  Eigen::Isometry3d T(initial);
+  detail::Residuals r;
+  const LevelsDone levels = runLevels(icp, points_reference, settings, T, r, res);
+  res.model_from_reference = T.matrix();
+  // The whole sweep at the final transform: statistics, covariance, weak directions.
+  const std::size_t count = points_reference.size();
+  wholeSweepResiduals(icp, mesh, count, settings, T, levels, r);
+  distanceStatistics(r, count, res);
+  covarianceAndWeakDirections(icp, r, count, T, landmarks, settings, res);
+  landmarkResiduals(T, landmarks, res);
+  surfaceWarnings(settings, landmarks.size(), res);
   return res;
 }
 

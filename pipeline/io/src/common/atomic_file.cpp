@@ -4,9 +4,9 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cerrno>
 #include <cstdio>
-#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <random>
@@ -14,12 +14,14 @@
 #include "pivotal/io/error.h"
 
 namespace pivotal::io {
-long long testFailWritesAfter() {
-  const char* v = std::getenv("PIVOTAL_TEST_FAIL_WRITES_AFTER");
-  return v != nullptr && *v != '\0' ? std::atoll(v) : -1;
-}
+namespace {
+std::atomic<long long> write_fault_after{-1};
+}  // namespace
 
-AtomicFileWriter::AtomicFileWriter(const std::string& path) : path_(path), fail_after_(testFailWritesAfter()) {
+void setWriteFaultForTesting(long long after_bytes) { write_fault_after.store(after_bytes); }
+long long writeFaultForTesting() { return write_fault_after.load(); }
+
+AtomicFileWriter::AtomicFileWriter(const std::string& path) : path_(path), fail_after_(writeFaultForTesting()) {
   namespace fs = std::filesystem;
   const fs::path target(path);
   std::error_code ec;

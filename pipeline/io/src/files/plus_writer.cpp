@@ -50,7 +50,7 @@ std::string plusTransformField(const std::string& pose_name) {
 }
 
 PlusSequenceWriter::PlusSequenceWriter(std::string path, std::vector<std::string> pose_names)
-    : path_(std::move(path)), fail_after_(testFailWritesAfter()) {
+    : path_(std::move(path)), fail_after_(writeFaultForTesting()) {
   for (const std::string& name : pose_names) fields_.push_back(plusTransformField(name));
   out_.open(path_, std::ios::binary | std::ios::trunc);
   if (!out_) throwInputError(path_, 0, std::string("cannot open for writing: ") + std::strerror(errno));

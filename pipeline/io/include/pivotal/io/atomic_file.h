@@ -34,10 +34,14 @@ class AtomicFileWriter {
 /// failure (full disk, no permission), removing the temporary file.
 void writeFileAtomic(const std::string& path, const std::string& content);
 
-/// Fault tests: PIVOTAL_TEST_FAIL_WRITES_AFTER=N makes every file writer
-/// fail with ENOSPC once N bytes of a file are written, as a full disk does.
-/// -1 when unset.
-long long testFailWritesAfter();
+/// Fault tests: after setWriteFaultForTesting(N), every file writer opened
+/// from then on (AtomicFileWriter, the PLUS recorder) fails with ENOSPC once
+/// N bytes of its file are written, as a full disk does; -1 (the default)
+/// turns it off. Library code never reads the environment: the program sets
+/// this from PIVOTAL_TEST_FAIL_WRITES_AFTER (apps/main.cpp), so that a test
+/// can fill the disk of a child process.
+void setWriteFaultForTesting(long long after_bytes);
+long long writeFaultForTesting();
 
 /// Lower-cased extension including compound PLUS ones: ".igs.mha", ".seq.mha",
 /// ".mrk.json", else the last one (".json", ".xml").
