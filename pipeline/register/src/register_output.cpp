@@ -13,6 +13,7 @@
 #include "pivotal/io/markups_io.h"
 #include "pivotal/io/version.h"
 #include "pivotal/register/register_run.h"
+#include "pivotal/register/transform_sd.h"
 
 namespace pivotal::pipeline {
 namespace {
@@ -124,6 +125,13 @@ io::MarkupSet registeredMarkups(const RegisterRun& run) {
 
 }  // namespace
 
+TransformSd transformSd(const RegisterRun& run) {
+  TransformSd sd;
+  sd.rotation_deg = run.covariance.topLeftCorner<3, 3>().diagonal().cwiseMax(0.0).cwiseSqrt() * kRadToDeg;
+  sd.translation_mm = run.covariance.bottomRightCorner<3, 3>().diagonal().cwiseMax(0.0).cwiseSqrt();
+  return sd;
+}
+
 std::string registrationJson(const RegisterRun& run) {
   json j;
   j["solved"] = run.solved;
@@ -136,10 +144,9 @@ std::string registrationJson(const RegisterRun& run) {
   j["surface"] = run.surface ? surfaceObject(run) : json(nullptr);
   if (run.solved) {
     json sd;
-    const Eigen::Vector3d rot = run.covariance.topLeftCorner<3, 3>().diagonal().cwiseMax(0.0).cwiseSqrt() * kRadToDeg;
-    const Eigen::Vector3d tr = run.covariance.bottomRightCorner<3, 3>().diagonal().cwiseMax(0.0).cwiseSqrt();
-    sd["rotation_deg"] = io::vectorJson(rot);
-    sd["translation_mm"] = io::vectorJson(tr);
+    const TransformSd t = transformSd(run);
+    sd["rotation_deg"] = io::vectorJson(t.rotation_deg);
+    sd["translation_mm"] = io::vectorJson(t.translation_mm);
     if (run.surface) {
       // At the sweep's centroid: what the sweep measures, free of the lever
       // arm to the reference frame's origin.
