@@ -7,6 +7,8 @@
 #include <atomic>
 #include <csignal>
 #include <cstdio>
+#include <cstdlib>
+#include <functional>
 #include <iostream>
 #include <map>
 
@@ -25,6 +27,20 @@ void onRunSignal(int sig) {
     std::signal(sig, SIG_DFL);
     std::raise(sig);
   }
+}
+
+/// The test-only hook: after the step named "<subject>/<stage>" (or "<stage>")
+/// of PIVOTAL_TEST_RAISE_AFTER_STEP completes, raise the signal named by
+/// PIVOTAL_TEST_RAISE_SIGNAL (INT, the default, or TERM), so that the tests
+/// stop a run at a known point through the real handlers. Empty when unset.
+std::function<void(const std::string&, const std::string&)> raiseAfterStepHook() {
+  const char* hook = std::getenv("PIVOTAL_TEST_RAISE_AFTER_STEP");
+  if (hook == nullptr) return {};
+  const char* name = std::getenv("PIVOTAL_TEST_RAISE_SIGNAL");
+  const int sig = name != nullptr && std::string(name) == "TERM" ? SIGTERM : SIGINT;
+  return [step = std::string(hook), sig](const std::string& subject, const std::string& stage) {
+    if (step == stage || step == subject + "/" + stage) std::raise(sig);
+  };
 }
 
 /// Progress: on a terminal a bar per subject, redrawn in place; otherwise
@@ -198,6 +214,7 @@ int RunRun(int argc, char** argv) {
     Progress progress(quiet, lv);
     opt.progress = [&](const pipeline::BatchProgress& p) { progress.update(p); };
     opt.log = [&](pipeline::LogLevel l, const std::string& t) { progress.log(l, t); };
+    opt.after_step = raiseAfterStepHook();
     g_stop = 0;
     opt.stop = &g_stop;
     std::signal(SIGINT, onRunSignal);

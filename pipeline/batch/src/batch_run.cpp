@@ -7,10 +7,7 @@
 
 #include <algorithm>
 #include <csignal>
-#include <cstdio>
-#include <cstdlib>
 #include <filesystem>
-#include <fstream>
 #include <map>
 #include <mutex>
 #include <nlohmann/json.hpp>
@@ -77,6 +74,11 @@ class Reporter {
     std::lock_guard<std::mutex> lock(m_);
     opt_.log(level, text);
   }
+  void afterStep(const std::string& subject, const std::string& stage) {
+    if (!opt_.after_step) return;
+    std::lock_guard<std::mutex> lock(m_);
+    opt_.after_step(subject, stage);
+  }
 
  private:
   const BatchOptions& opt_;
@@ -116,11 +118,7 @@ class SubjectRunner {
 void SubjectRunner::afterStep(const std::string& stage) {
   ++done_;
   rep_.progress({s_.name, stage, done_, total_, true, false, ""});
-  const char* hook = std::getenv(kRaiseAfterStepEnv);
-  if (hook != nullptr && (hook == stage || hook == s_.name + "/" + stage)) {
-    const char* sig = std::getenv("PIVOTAL_TEST_RAISE_SIGNAL");
-    std::raise(sig != nullptr && std::string(sig) == "TERM" ? SIGTERM : SIGINT);
-  }
+  rep_.afterStep(s_.name, stage);
 }
 
 void SubjectRunner::stageCalibration(StageOutcome& st, std::string& tool_file) {

@@ -37,6 +37,10 @@ struct BatchOptions {
   std::function<void(const BatchProgress&)> progress;
   /// Called (serialized) with warnings and notes.
   std::function<void(LogLevel, const std::string&)> log;
+  /// Called (serialized) after each stage of a subject completes, with the
+  /// subject's and the stage's names (the CLI's test hook raises a signal
+  /// from here).
+  std::function<void(const std::string& subject, const std::string& stage)> after_step;
 };
 
 struct StageOutcome {
@@ -70,10 +74,5 @@ BatchResult runBatch(const std::vector<StudyConfig>& studies, const BatchOptions
 
 /// The summary table printed at the end (subject, stage, status, key figures).
 std::string summaryTable(const BatchResult& result);
-
-/// The environment variable of the test-only hook: after the step named
-/// "<subject>/<stage>" (or "<stage>") completes, the runner raises the signal
-/// named by PIVOTAL_TEST_RAISE_SIGNAL (INT, default, or TERM).
-inline constexpr const char* kRaiseAfterStepEnv = "PIVOTAL_TEST_RAISE_AFTER_STEP";
 
 }  // namespace pivotal::pipeline
