@@ -53,7 +53,7 @@ class Progress {
     if (quiet_) return;
     if (!tty_) {
       if (p.finished)
-        std::cerr << "pivotal run: " << p.subject << ": " << p.status << "\n";
+        std::cerr << "pivotal run: " << p.subject << ": " << pipeline::toString(p.status) << "\n";
       else if (p.step_done)
         std::cerr << "pivotal run: " << p.subject << ": " << p.step << " done (" << p.done << "/" << p.total << ")\n";
       return;
@@ -66,7 +66,7 @@ class Progress {
     if (p.finished) {
       // A finished subject leaves the bars for one permanent line.
       clear();
-      std::cerr << "pivotal run: " << p.subject << ": " << p.status << "\n";
+      std::cerr << "pivotal run: " << p.subject << ": " << pipeline::toString(p.status) << "\n";
       bars_.erase(it);
       order_.erase(std::find(order_.begin(), order_.end(), p.subject));
     } else {
@@ -101,7 +101,7 @@ class Progress {
       std::cerr << "  " << name.substr(0, 20) << std::string(name.size() < 20 ? 20 - name.size() : 0, ' ') << " ["
                 << std::string(static_cast<std::size_t>(filled), '#')
                 << std::string(static_cast<std::size_t>(width - filled), '-') << "] "
-                << (b.finished ? b.status : b.step) << "\x1b[K\n";
+                << (b.finished ? pipeline::toString(b.status) : b.step) << "\x1b[K\n";
       ++drawn_;
     }
   }

@@ -6,6 +6,6 @@ pivotal_add_stage(batch
     src/run_config.cpp
     src/truth_compare.cpp
     src/batch_run.cpp
-  PUBLIC pivotal::calibrate pivotal::digitize pivotal::register
-  PRIVATE pivotal::report TBB::tbb
+  PUBLIC pivotal::calibrate pivotal::digitize pivotal::register pivotal::report
+  PRIVATE TBB::tbb
 )

@@ -11,6 +11,7 @@
 #include <map>
 #include <mutex>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <set>
 #include <sstream>
 
@@ -26,6 +27,30 @@
 #include "pivotal/report/report_html.h"
 
 namespace pivotal::pipeline {
+
+BatchProgress BatchProgress::started(std::string subject, std::string step, int done, int total) {
+  BatchProgress p;
+  p.subject = std::move(subject);
+  p.step = std::move(step);
+  p.done = done;
+  p.total = total;
+  return p;
+}
+
+BatchProgress BatchProgress::stepDone(std::string subject, std::string step, int done, int total) {
+  BatchProgress p = started(std::move(subject), std::move(step), done, total);
+  p.step_done = true;
+  return p;
+}
+
+BatchProgress BatchProgress::subjectDone(std::string subject, SubjectStatus status) {
+  BatchProgress p;
+  p.subject = std::move(subject);
+  p.finished = true;
+  p.status = status;
+  return p;
+}
+
 namespace {
 
 namespace fs = std::filesystem;
@@ -59,6 +84,12 @@ std::vector<Input> subjectInputs(const SubjectConfig& s) {
 }
 
 json readJson(const fs::path& p) { return io::loadJsonOrNull(p); }
+
+/// A run.json status a re-run may skip (never an interrupted run's).
+bool completeOrFailed(const std::string& status) {
+  const std::optional<SubjectStatus> s = parseSubjectStatus(status);
+  return s == SubjectStatus::kComplete || s == SubjectStatus::kFailed;
+}
 
 /// Serializes callbacks from the worker threads.
 class Reporter {
@@ -96,13 +127,13 @@ class SubjectRunner {
  private:
   bool stopRequested() const { return opt_.stop != nullptr && opt_.stop->load() != 0; }
   void afterStep(const std::string& stage);
-  void step(const std::string& name) { rep_.progress({s_.name, name, done_, total_, false, false, ""}); }
+  void step(const std::string& name) { rep_.progress(BatchProgress::started(s_.name, name, done_, total_)); }
   void stageCalibration(StageOutcome& st, std::string& tool_file);
   void stageSession(const SessionConfig& sc, const std::string& tool_file, StageOutcome& st);
   void stageRegistration(const SessionConfig& sc, const std::string& tool_file, StageOutcome& st);
   /// The file a session wrote its points to, for registration.
   [[nodiscard]] std::string sessionPoints(const SessionConfig& sc) const;
-  json manifest(const std::string& status, const json& inputs, const std::string& config_sha) const;
+  json manifest(SubjectStatus status, const json& inputs, const std::string& config_sha) const;
 
   const StudyConfig& study_;
   const SubjectConfig& s_;
@@ -117,7 +148,7 @@ class SubjectRunner {
 
 void SubjectRunner::afterStep(const std::string& stage) {
   ++done_;
-  rep_.progress({s_.name, stage, done_, total_, true, false, ""});
+  rep_.progress(BatchProgress::stepDone(s_.name, stage, done_, total_));
   rep_.afterStep(s_.name, stage);
 }
 
@@ -132,8 +163,7 @@ void SubjectRunner::stageCalibration(StageOutcome& st, std::string& tool_file) {
   io::writeFileAtomic((d / "report.json").string(), reportJson(run));
   st.outputs.push_back("calibration/report.json");
   if (!run.result.solved) {
-    st.status = "failed";
-    st.message = "calibration refused: " + run.result.refusal;
+    st.fail(StageStatus::kFailed, "calibration refused: " + run.result.refusal);
     return;
   }
   writeCalibrationOutput(run, (d / "tool.json").string());
@@ -147,10 +177,9 @@ void SubjectRunner::stageCalibration(StageOutcome& st, std::string& tool_file) {
   st.figures = "rms " + fixed(r.rms_error_mm, 3) + " mm, " + std::to_string(r.samples_used) + "/" +
                std::to_string(r.samples_total) + " used, min coverage " + fixed(r.coverage_deg.minCoeff(), 0) + " deg";
   if (!r.passed()) {
-    st.status = "failed";
     std::string g;
     for (const auto& f : r.gate_failures) g += (g.empty() ? "" : "; ") + f;
-    st.message = "quality gate failed: " + g;
+    st.fail(StageStatus::kFailed, "quality gate failed: " + g);
   }
 }
 
@@ -189,16 +218,11 @@ void SubjectRunner::stageSession(const SessionConfig& sc, const std::string& too
   } else {
     st.figures = std::to_string(run.sweep.points.size()) + " points";
   }
-  if (!digitizeSucceeded(run)) {
-    st.status = "failed";
-    st.message = landmarks ? (run.landmarks.landmarks.empty() ? "no landmark found"
-                                                              : "a different number of landmarks than labels")
-                           : "empty sweep";
-  }
-  if (!landmarks && run.sweep.points.empty()) {
-    st.status = "failed";
-    st.message = "empty sweep";
-  }
+  if (!digitizeSucceeded(run))
+    st.fail(StageStatus::kFailed,
+            landmarks ? (run.landmarks.landmarks.empty() ? "no landmark found"
+                                                         : "a different number of landmarks than labels")
+                      : "empty sweep");
 }
 
 std::string SubjectRunner::sessionPoints(const SessionConfig& sc) const {
@@ -244,8 +268,7 @@ void SubjectRunner::stageRegistration(const SessionConfig& sc, const std::string
     st.outputs.push_back(sc.name + "/" + n);
   }
   if (!run.solved) {
-    st.status = "failed";
-    st.message = "registration refused: " + run.refusal;
+    st.fail(StageStatus::kFailed, "registration refused: " + run.refusal);
     return;
   }
   const json reg = json::parse(registrationJson(run));
@@ -262,11 +285,11 @@ void SubjectRunner::stageRegistration(const SessionConfig& sc, const std::string
         (st.figures.empty() ? "" : "; ") + std::string("surface rms ") + fixed(surf.value("rms_mm", 0.0), 3) + " mm";
 }
 
-json SubjectRunner::manifest(const std::string& status, const json& inputs, const std::string& config_sha) const {
+json SubjectRunner::manifest(SubjectStatus status, const json& inputs, const std::string& config_sha) const {
   json m;
   m["subject"] = s_.name;
   m["study"] = study_.study;
-  m["status"] = status;
+  m["status"] = toString(status);
   m["config_file"] = s_.config_file;
   m["config_pointer"] = s_.pointer;
   m["config_sha256"] = config_sha;
@@ -280,8 +303,8 @@ json SubjectRunner::manifest(const std::string& status, const json& inputs, cons
   json stages = json::array();
   for (const auto& st : out_.stages)
     stages.push_back({{"name", st.name},
-                      {"kind", st.kind},
-                      {"status", st.status},
+                      {"kind", toString(st.kind)},
+                      {"status", toString(st.status)},
                       {"message", st.message},
                       {"figures", st.figures},
                       {"outputs", st.outputs}});
@@ -307,24 +330,24 @@ SubjectOutcome SubjectRunner::run() {
       inputs.push_back({{"role", i.role}, {"path", i.path}, {"size_bytes", d.size_bytes}, {"sha256", d.sha256}});
     }
   } catch (const std::exception& e) {
-    out_.status = "error";
-    out_.stages.push_back({"inputs", "inputs", "error", e.what(), "", {}});
+    out_.status = SubjectStatus::kError;
+    out_.stages.emplace_back("inputs", StageKind::kInputs, StageStatus::kError, e.what());
     rep_.log(LogLevel::kError, s_.name + ": " + e.what());
     return out_;
   }
   const json previous = readJson(dir_ / "run.json");
   if (!opt_.force && previous.is_object() && previous.value("config_sha256", "") == config_sha &&
       previous.value("git_revision", "") == gitRevision() && previous.contains("inputs") &&
-      previous["inputs"] == inputs &&
-      (previous.value("status", "") == "complete" || previous.value("status", "") == "failed")) {
-    out_.status = "skipped";
-    for (const auto& st : previous.value("stages", json::array()))
-      out_.stages.push_back({st.value("name", ""),
-                             st.value("kind", ""),
-                             st.value("status", ""),
-                             st.value("message", ""),
-                             st.value("figures", ""),
-                             {}});
+      previous["inputs"] == inputs && completeOrFailed(previous.value("status", ""))) {
+    out_.status = SubjectStatus::kSkipped;
+    for (const auto& st : previous.value("stages", json::array())) {
+      const auto kind = parseStageKind(st.value("kind", ""));
+      const auto status = parseStageStatus(st.value("status", ""));
+      if (!kind || !status) continue;
+      StageOutcome o(st.value("name", ""), *kind, *status, st.value("message", ""));
+      o.figures = st.value("figures", "");
+      out_.stages.push_back(o);
+    }
     rep_.log(LogLevel::kInfo, s_.name + ": unchanged since its last run (" + previous.value("finished_utc", "") +
                                   "), skipped; --force runs it again");
     return out_;
@@ -336,9 +359,9 @@ SubjectOutcome SubjectRunner::run() {
   bool interrupted = false;
   auto finishStage = [&](const StageOutcome& st) {
     out_.stages.push_back(st);
-    if (st.status != "ok")
-      rep_.log(st.status == "error" ? LogLevel::kError : LogLevel::kWarn,
-               s_.name + "/" + st.name + ": " + st.status + ": " + st.message);
+    if (st.status != StageStatus::kOk)
+      rep_.log(st.status == StageStatus::kError ? LogLevel::kError : LogLevel::kWarn,
+               s_.name + "/" + st.name + ": " + toString(st.status) + ": " + st.message);
     afterStep(st.name);
     if (stopRequested()) interrupted = true;
   };
@@ -346,22 +369,20 @@ SubjectOutcome SubjectRunner::run() {
   bool tool_ok = true;
   if (s_.tool.calibrates()) {
     step("calibration");
-    StageOutcome st{"calibration", "calibration", "ok", "", "", {}};
+    StageOutcome st("calibration", StageKind::kCalibration);
     try {
       stageCalibration(st, tool_file);
     } catch (const std::exception& e) {
-      st.status = "error";
-      st.message = e.what();
+      st.fail(StageStatus::kError, e.what());
     }
     tool_ok = !tool_file.empty();
     finishStage(st);
   }
   for (const SessionConfig& sc : s_.sessions) {
-    StageOutcome st{sc.name, sc.mode == DigitizeMode::kLandmarks ? "landmarks" : "sweep", "ok", "", "", {}};
+    StageOutcome st(sc.name, sc.mode == DigitizeMode::kLandmarks ? StageKind::kLandmarks : StageKind::kSweep);
     if (interrupted) break;
     if (!tool_ok) {
-      st.status = "not_run";
-      st.message = "no tool calibration";
+      st.fail(StageStatus::kNotRun, "no tool calibration");
       out_.stages.push_back(st);
       continue;
     }
@@ -369,24 +390,22 @@ SubjectOutcome SubjectRunner::run() {
     try {
       stageSession(sc, tool_file, st);
     } catch (const std::exception& e) {
-      st.status = "error";
-      st.message = e.what();
+      st.fail(StageStatus::kError, e.what());
     }
     finishStage(st);
   }
   // Registrations, once every session is digitized (a sweep starts from a landmarks session's result).
   for (const SessionConfig& sc : s_.sessions) {
     if (interrupted || !sc.registers()) continue;
-    StageOutcome st{sc.name + ":registration", "registration", "ok", "", "", {}};
+    StageOutcome st(sc.name + ":registration", StageKind::kRegistration);
     const auto digitized = std::find_if(out_.stages.begin(), out_.stages.end(), [&](const StageOutcome& o) {
       return o.name == sc.name || o.name == sc.initialise_from;
     });
     bool inputs_ok = digitized != out_.stages.end();
     for (const StageOutcome& o : out_.stages)
-      if ((o.name == sc.name || o.name == sc.initialise_from) && o.status != "ok") inputs_ok = false;
+      if ((o.name == sc.name || o.name == sc.initialise_from) && o.status != StageStatus::kOk) inputs_ok = false;
     if (!inputs_ok) {
-      st.status = "not_run";
-      st.message = "its digitized points are missing or failed";
+      st.fail(StageStatus::kNotRun, "its digitized points are missing or failed");
       out_.stages.push_back(st);
       continue;
     }
@@ -394,22 +413,22 @@ SubjectOutcome SubjectRunner::run() {
     try {
       stageRegistration(sc, tool_file, st);
     } catch (const std::exception& e) {
-      st.status = "error";
-      st.message = e.what();
+      st.fail(StageStatus::kError, e.what());
     }
     finishStage(st);
   }
-  std::string status = "complete";
+  SubjectStatus status = SubjectStatus::kComplete;
   for (const auto& st : out_.stages) {
-    if (st.status == "error")
-      status = "error";
-    else if ((st.status == "failed" || st.status == "not_run") && status == "complete")
-      status = "failed";
+    if (st.status == StageStatus::kError)
+      status = SubjectStatus::kError;
+    else if ((st.status == StageStatus::kFailed || st.status == StageStatus::kNotRun) &&
+             status == SubjectStatus::kComplete)
+      status = SubjectStatus::kFailed;
   }
-  if (interrupted) status = "interrupted";
+  if (interrupted) status = SubjectStatus::kInterrupted;
   if (!interrupted) {
     step("report");
-    StageOutcome st{"report", "report", "ok", "", "", {}};
+    StageOutcome st("report", StageKind::kReport);
     try {
       const std::string cmp = truthComparisonJson(s_, dir_.string());
       if (!cmp.empty()) {
@@ -423,12 +442,11 @@ SubjectOutcome SubjectRunner::run() {
         st.outputs.push_back("report.html");
       }
     } catch (const std::exception& e) {
-      st.status = "error";
-      st.message = e.what();
-      status = "error";
+      st.fail(StageStatus::kError, e.what());
+      status = SubjectStatus::kError;
     }
     finishStage(st);
-    if (interrupted) status = "interrupted";
+    if (interrupted) status = SubjectStatus::kInterrupted;
   }
   out_.status = status;
   // run.json last: a complete one means every output above it is complete.
@@ -436,7 +454,7 @@ SubjectOutcome SubjectRunner::run() {
     io::writeFileAtomic((dir_ / "run.json").string(), manifest(status, inputs, config_sha).dump(2) + "\n");
   } catch (const std::exception& e) {
     rep_.log(LogLevel::kError, s_.name + ": " + e.what());
-    out_.status = "error";
+    out_.status = SubjectStatus::kError;
   }
   return out_;
 }
@@ -484,9 +502,9 @@ int BatchResult::exitCode() const {
   if (signal != 0) return 128 + signal;
   int code = 0;
   for (const auto& s : subjects) {
-    if (s.status == "error")
+    if (s.status == SubjectStatus::kError)
       code = 2;
-    else if ((s.status == "failed" || s.status == "interrupted") && code == 0)
+    else if ((s.status == SubjectStatus::kFailed || s.status == SubjectStatus::kInterrupted) && code == 0)
       code = 1;
   }
   return code;
@@ -536,7 +554,7 @@ BatchResult runBatch(const std::vector<StudyConfig>& studies, const BatchOptions
             if (options.stop != nullptr && options.stop->load() != 0) continue;  // not started: left for a re-run
             SubjectRunner runner(*job.study, *job.subject, job.out, options, rep);
             result.subjects[i] = runner.run();
-            rep.progress({job.subject->name, "", 0, 0, false, true, result.subjects[i].status});
+            rep.progress(BatchProgress::subjectDone(job.subject->name, result.subjects[i].status));
             ran[i].store(1, std::memory_order_release);  // the job's last access
           }
         },
@@ -550,8 +568,9 @@ BatchResult runBatch(const std::vector<StudyConfig>& studies, const BatchOptions
       SubjectOutcome o;
       o.study = jobs[i].study->study;
       o.subject = jobs[i].subject->name;
-      o.status = "interrupted";
-      o.stages.push_back({"-", "-", "not_run", "stopped before it started", "", {}});
+      o.status = SubjectStatus::kInterrupted;
+      // A row for the summary table only (never written): its kind is not shown.
+      o.stages.emplace_back("-", StageKind::kInputs, StageStatus::kNotRun, "stopped before it started");
       kept.push_back(o);
     }
   }
@@ -570,10 +589,10 @@ std::string summaryTable(const BatchResult& result) {
   for (const auto& s : result.subjects) {
     bool first = true;
     for (const auto& st : s.stages) {
-      std::string status = st.status;
-      if (s.status == "skipped") status += " (skipped, unchanged)";
+      std::string status = toString(st.status);
+      if (s.status == SubjectStatus::kSkipped) status += " (skipped, unchanged)";
       std::string fig = st.figures;
-      if (!st.message.empty() && st.status != "ok") fig += (fig.empty() ? "" : "; ") + st.message;
+      if (!st.message.empty() && st.status != StageStatus::kOk) fig += (fig.empty() ? "" : "; ") + st.message;
       rows.push_back({first ? s.subject : "", st.name, status, fig});
       first = false;
     }

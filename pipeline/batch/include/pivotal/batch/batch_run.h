@@ -10,16 +10,24 @@
 #include <vector>
 
 #include "pivotal/batch/run_config.h"
+#include "pivotal/report/outcome.h"
 
 namespace pivotal::pipeline {
 
 struct BatchProgress {
   std::string subject;
-  std::string step;         ///< the stage being run or just finished
-  int done = 0, total = 0;  ///< steps of this subject
-  bool step_done = false;   ///< `step` just finished (else it just started)
-  bool finished = false;    ///< the subject is done (any status)
-  std::string status;       ///< when finished
+  std::string step;                                 ///< the stage being run or just finished
+  int done = 0, total = 0;                          ///< steps of this subject
+  bool step_done = false;                           ///< `step` just finished (else it just started)
+  bool finished = false;                            ///< the subject is done (any status)
+  SubjectStatus status = SubjectStatus::kComplete;  ///< when finished
+
+  /// `step` of `subject` starts; `done` of `total` steps are done.
+  static BatchProgress started(std::string subject, std::string step, int done, int total);
+  /// `step` of `subject` just finished, the `done`-th of `total`.
+  static BatchProgress stepDone(std::string subject, std::string step, int done, int total);
+  /// `subject` is done.
+  static BatchProgress subjectDone(std::string subject, SubjectStatus status);
 };
 
 enum class LogLevel { kError, kWarn, kInfo, kDebug };
@@ -43,20 +51,9 @@ struct BatchOptions {
   std::function<void(const std::string& subject, const std::string& stage)> after_step;
 };
 
-struct StageOutcome {
-  std::string name;                  ///< "calibration", a session's name, "report"
-  std::string kind;                  ///< calibration | landmarks | sweep | registration | report
-  std::string status;                ///< ok | failed | error | not_run | interrupted
-  std::string message;               ///< why not ok
-  std::string figures;               ///< key figures for the summary ("rms 0.31 mm, 498/588 used")
-  std::vector<std::string> outputs;  ///< files written, relative to the subject folder
-};
-
 struct SubjectOutcome {
   std::string study, subject, folder;
-  /// complete | failed (a stage failed its checks) | error (bad input) |
-  /// interrupted | skipped (unchanged since a complete run)
-  std::string status;
+  SubjectStatus status = SubjectStatus::kComplete;
   std::vector<StageOutcome> stages;
 };
 
