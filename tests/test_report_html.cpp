@@ -1,18 +1,25 @@
 // The HTML report in a real browser: headless Chromium renders it (screenshot),
 // runs its script without errors, and the DOM holds every section and figure.
-// The registration sections are fed from a registration.json fixture with the
-// documented keys and a registered cloud with signed distances.
+// The registration sections are fed from a registration fixture (a RegisterRun
+// with landmark and surface fits) and a registered cloud with signed distances.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <sstream>
 
 #include "cli_test_util.h"
+#include "pivotal/batch/run_config.h"
 #include "pivotal/io/cloud_io.h"
+#include "pivotal/io/library_versions.h"
+#include "pivotal/io/version.h"
 #include "pivotal/report/report_html.h"
+#include "pivotal/report/truth_compare.h"
 #include "test_util.h"
 
 namespace pivotal {
@@ -49,41 +56,83 @@ std::string chromium() {
   return {};
 }
 
-// The demo subject, then a registration.json fixture and a registered cloud in
-// its sessions, then the report made again from those files.
-fs::path demoReportWithRegistration(const test::TempDir& dir) {
-  const fs::path out = dir.path() / "demo";
-  const test::CliRun r =
-      test::runPivotal("run " + std::string(PIVOTAL_SOURCE_DIR) + "/configs/demo.json -q --out " + out.string());
-  EXPECT_EQ(r.code, 0) << r.output;
-  const json truth = test::readJsonFile(std::string(PIVOTAL_SOURCE_DIR) + "/testdata/sweep_demo.truth.json");
-  json reg;
-  reg["model_from_reference"] = truth["model_from_reference"];
-  reg["method"] = "landmarks+icp";
-  reg["landmarks"] = {
-      {"fre_rms_mm", 0.21}, {"per_landmark", json::array()}, {"predicted_tre_mm", json::array()}, {"fle_mm", 0.06}};
+// The stages of the demo subject run in process, as `pivotal run` runs them
+// (with the tool file it calibrated), for the report's results.
+struct DemoResults {
+  pipeline::CalibrationRun calibration;
+  std::map<std::string, pipeline::DigitizeRun> digitized;
+  std::map<std::string, pipeline::RegisterRun> registered;
+};
+
+// A registration fixture: the true transform, six landmarks' residuals and
+// predicted TREs, a surface fit with a weak direction, a technician's warning.
+pipeline::RegisterRun registrationFixture(const json& truth) {
+  pipeline::RegisterRun reg;
+  reg.solved = true;
+  reg.method = "landmarks+icp";
+  for (int i = 0; i < 4; ++i)
+    for (int k = 0; k < 4; ++k) reg.model_from_reference(i, k) = truth["model_from_reference"][i][k].get<double>();
+  pipeline::LandmarkRegistrationResult lm;
+  lm.fre_rms_mm = 0.21;
+  lm.fle_mm = 0.06;
   for (int i = 1; i <= 6; ++i) {
     const std::string l = "P" + std::to_string(i);
-    reg["landmarks"]["per_landmark"].push_back(
-        {{"label", l}, {"residual_mm", 0.1 + 0.02 * i}, {"loo_error_mm", 0.2 + 0.03 * i}});
-    reg["landmarks"]["predicted_tre_mm"].push_back({{"target", l}, {"tre_mm", 0.15 + 0.01 * i}});
+    pipeline::LandmarkResidual r;
+    r.label = l;
+    r.residual_mm = 0.1 + 0.02 * i;
+    r.loo_error_mm = 0.2 + 0.03 * i;
+    lm.per_landmark.push_back(r);
+    pipeline::TargetTre t;
+    t.target = l;
+    t.tre_mm = 0.15 + 0.01 * i;
+    lm.predicted_tre.push_back(t);
   }
-  reg["surface"] = {{"converged", true},
-                    {"iterations", 14},
-                    {"points_used", 700},
-                    {"inlier_fraction", 0.97},
-                    {"rms_mm", 0.31},
-                    {"mean_mm", 0.25},
-                    {"median_mm", 0.22},
-                    {"p95_mm", 0.6},
-                    {"max_mm", 1.1},
-                    {"signed_mean_mm", 0.02},
-                    {"weak_directions", json::array({"sliding along the long axis"})}};
-  reg["transform_sd"] = {{"rotation_deg", {0.05, 0.04, 0.06}}, {"translation_mm", {0.1, 0.12, 0.09}}};
-  reg["warnings"] = {"the sweep covers one side of the model only; touch the other side too"};
-  for (const char* s : {"landmarks", "sweep"}) std::ofstream(out / "phantom" / s / "registration.json") << reg.dump(2);
+  reg.landmarks = lm;
+  pipeline::SurfaceRegistrationResult surf;
+  surf.converged = true;
+  surf.iterations = 14;
+  surf.points_used = 700;
+  surf.inlier_fraction = 0.97;
+  surf.rms_mm = 0.31;
+  surf.mean_mm = 0.25;
+  surf.median_mm = 0.22;
+  surf.p95_mm = 0.6;
+  surf.max_mm = 1.1;
+  surf.signed_mean_mm = 0.02;
+  surf.weak_directions = {"sliding along the long axis"};
+  reg.surface = surf;
+  // 1σ of rotation 0.05, 0.04, 0.06 deg and of translation 0.1, 0.12, 0.09 mm.
+  const double rad = 3.14159265358979323846 / 180.0;
+  const Eigen::Matrix<double, 6, 1> sd =
+      (Eigen::Matrix<double, 6, 1>() << 0.05 * rad, 0.04 * rad, 0.06 * rad, 0.1, 0.12, 0.09).finished();
+  reg.covariance = sd.cwiseAbs2().asDiagonal();
+  reg.warnings = {"the sweep covers one side of the model only; touch the other side too"};
+  return reg;
+}
+
+DemoResults runDemoStages(const pipeline::SubjectConfig& s, const std::string& tool_file, const json& truth) {
+  DemoResults d;
+  pipeline::CalibrationInput ci;
+  ci.source = s.tool.calibration_source;
+  ci.tool = s.tool.name;
+  ci.reference = s.tool.calibration_reference;
+  ci.tip_radius_mm = s.tool.tip_radius_mm;
+  d.calibration = pipeline::runCalibration(ci, s.tool.calibration);
+  for (const pipeline::SessionConfig& sc : s.sessions) {
+    pipeline::DigitizeInput in;
+    in.source = sc.source;
+    in.tool = s.tool.name;
+    in.reference = s.reference;
+    in.tool_file = tool_file;
+    in.mode = sc.mode;
+    in.pairing = sc.pairing;
+    in.landmarks = sc.landmarks;
+    in.sweep = sc.sweep;
+    d.digitized.emplace(sc.name, pipeline::runDigitize(in));
+    d.registered.emplace(sc.name, registrationFixture(truth));
+  }
   // Registered points with signed distances (the truth contacts, in the model frame).
-  std::vector<io::CloudPoint> pts;
+  pipeline::RegisterRun& sweep = d.registered.at("sweep");
   const auto& m = truth["model_from_reference"];
   int k = 0;
   for (const auto& row : truth["sweep_contacts"]["rows"]) {
@@ -93,13 +142,58 @@ fs::path demoReportWithRegistration(const test::TempDir& dir) {
       p.position_mm[i] = m[i][0].get<double>() * x[0] + m[i][1].get<double>() * x[1] + m[i][2].get<double>() * x[2] +
                          m[i][3].get<double>();
     p.distance_mm = static_cast<float>(0.4 * std::sin(0.05 * k++));
-    pts.push_back(p);
+    sweep.registered_sweep.push_back(p);
   }
-  io::CloudMetadata meta;
-  meta.frame = "model";
-  io::writeCloud((out / "phantom/sweep/registered.pcd").string(), pts, meta);
-  const std::string manifest = readText(out / "phantom/run.json");
-  std::ofstream(out / "phantom/report.html") << pipeline::subjectReportHtml(manifest, (out / "phantom").string());
+  return d;
+}
+
+// The demo subject through `pivotal run` (its folder and the study index),
+// then its report made again from its stages' results with a registration
+// fixture in its sessions.
+fs::path demoReportWithRegistration(const test::TempDir& dir) {
+  const fs::path out = dir.path() / "demo";
+  const std::string config = std::string(PIVOTAL_SOURCE_DIR) + "/configs/demo.json";
+  const test::CliRun r = test::runPivotal("run " + config + " -q --out " + out.string());
+  EXPECT_EQ(r.code, 0) << r.output;
+  const json truth = test::readJsonFile(std::string(PIVOTAL_SOURCE_DIR) + "/testdata/sweep_demo.truth.json");
+  const pipeline::StudyConfig study = pipeline::readStudyConfig(config);
+  const pipeline::SubjectConfig& s = study.subjects.at(0);
+  const DemoResults d = runDemoStages(s, (out / "phantom/calibration/tool.json").string(), truth);
+  pipeline::SubjectReport report;
+  report.subject = s.name;
+  report.study = study.study;
+  report.status = pipeline::SubjectStatus::kComplete;
+  using pipeline::StageKind;
+  report.stages.emplace_back("calibration", StageKind::kCalibration);
+  report.stages.emplace_back("landmarks", StageKind::kLandmarks);
+  report.stages.emplace_back("sweep", StageKind::kSweep);
+  report.stages.emplace_back("landmarks:registration", StageKind::kRegistration);
+  report.stages.emplace_back("sweep:registration", StageKind::kRegistration);
+  pipeline::InputFile recording;
+  recording.role = "calibration recording";
+  recording.path = s.tool.calibration_source.path;
+  recording.size_bytes = fs::file_size(recording.path);
+  report.provenance.inputs.push_back(recording);
+  report.provenance.build.pivotal_version = version();
+  report.provenance.build.git_revision = gitRevision();
+  report.provenance.build.libraries = libraryVersions();
+  report.results.calibration = &d.calibration;
+  report.results.calibration_truth = s.tool.calibration_truth;
+  for (const pipeline::SessionConfig& sc : s.sessions) {
+    pipeline::SessionResults sr;
+    sr.name = sc.name;
+    sr.mode = sc.mode;
+    sr.truth = sc.truth;
+    sr.mesh = sc.mesh;
+    sr.mesh_units = sc.mesh_units;
+    sr.digitized = &d.digitized.at(sc.name);
+    sr.registration = &d.registered.at(sc.name);
+    report.results.sessions.push_back(sr);
+  }
+  const std::optional<pipeline::TruthComparison> cmp = pipeline::compareWithTruth(report.results);
+  EXPECT_TRUE(cmp.has_value());
+  report.truth = cmp ? &*cmp : nullptr;
+  std::ofstream(out / "phantom/report.html") << pipeline::subjectReportHtml(report);
   return out / "phantom/report.html";
 }
 

@@ -4,7 +4,6 @@ pivotal_add_stage(batch
   SOURCES
     src/config_fields.cpp
     src/run_config.cpp
-    src/truth_compare.cpp
     src/batch_run.cpp
   PUBLIC pivotal::calibrate pivotal::digitize pivotal::register pivotal::report
   PRIVATE TBB::tbb

@@ -1,9 +1,11 @@
-# report: the outcome of each stage, the self-contained HTML accuracy report
-# per subject and the study index.
+# report: the outcome of each stage, the comparison with the simulator's
+# truth, the self-contained HTML accuracy report per subject and the study
+# index, all from the stages' results in memory.
 pivotal_add_stage(report
   SOURCES
     src/outcome.cpp
+    src/truth_compare.cpp
     src/report_html.cpp
     src/report_svg.cpp
-  PRIVATE pivotal::io
+  PUBLIC pivotal::calibrate pivotal::digitize pivotal::register
 )

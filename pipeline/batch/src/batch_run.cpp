@@ -1,5 +1,6 @@
 // The batch runner: subjects in parallel (oneTBB), stages in order within a
-// subject, provenance in run.json, skip-unchanged, and stops at safe points.
+// subject, each stage's result kept in memory for the truth comparison and
+// the report, provenance in run.json, skip-unchanged, and stops at safe points.
 #include "pivotal/batch/batch_run.h"
 
 #include <oneapi/tbb/parallel_for.h>
@@ -14,8 +15,8 @@
 #include <optional>
 #include <set>
 #include <sstream>
+#include <utility>
 
-#include "pivotal/batch/truth_compare.h"
 #include "pivotal/cal/numbers.h"
 #include "pivotal/calibrate/calibration.h"
 #include "pivotal/io/atomic_file.h"
@@ -25,6 +26,7 @@
 #include "pivotal/io/library_versions.h"
 #include "pivotal/io/version.h"
 #include "pivotal/report/report_html.h"
+#include "pivotal/report/truth_compare.h"
 
 namespace pivotal::pipeline {
 
@@ -56,39 +58,160 @@ namespace {
 namespace fs = std::filesystem;
 using json = nlohmann::ordered_json;
 
-json librariesJson() {
-  json libs;
-  for (const auto& [name, v] : libraryVersions()) libs[name] = v;
-  return libs;
+BuildInfo currentBuild() {
+  BuildInfo b;
+  b.pivotal_version = version();
+  b.git_revision = gitRevision();
+  b.libraries = libraryVersions();
+  return b;
 }
 
-struct Input {
-  std::string role, path;
+// ---- run.json, of a subject and of a study: written here and only here ----
+
+void putBuild(json& j, const BuildInfo& b) {
+  j["pivotal_version"] = b.pivotal_version;
+  j["git_revision"] = b.git_revision;
+  json libs;
+  for (const auto& [name, v] : b.libraries) libs[name] = v;
+  j["libraries"] = libs;
+}
+
+json stagesJson(const std::vector<StageOutcome>& stages) {
+  json out = json::array();
+  for (const StageOutcome& st : stages)
+    out.push_back({{"name", st.name},
+                   {"kind", toString(st.kind)},
+                   {"status", toString(st.status)},
+                   {"message", st.message},
+                   {"figures", st.figures},
+                   {"outputs", st.outputs}});
+  return out;
+}
+
+json inputsJson(const std::vector<InputFile>& inputs) {
+  json out = json::array();
+  for (const InputFile& i : inputs)
+    out.push_back({{"role", i.role}, {"path", i.path}, {"size_bytes", i.size_bytes}, {"sha256", i.sha256}});
+  return out;
+}
+
+std::string studyJson(const StudySummary& s) {
+  json subjects = json::array();
+  for (const StudySubject& row : s.subjects) {
+    json r;
+    r["subject"] = row.subject;
+    r["status"] = row.statusText();
+    r["finished_utc"] = row.finished_utc;
+    r["stages"] = stagesJson(row.stages);
+    subjects.push_back(r);
+  }
+  json j;
+  j["study"] = s.study;
+  j["config_file"] = s.config_file;
+  j["config_sha256"] = s.config_sha256;
+  putBuild(j, s.build);
+  j["started_utc"] = s.started_utc;
+  j["finished_utc"] = s.finished_utc;
+  j["subjects"] = subjects;
+  return j.dump(2) + "\n";
+}
+
+// ---- reading a subject's run.json back ----
+
+/// What a later run needs of a subject's earlier run.json: the skip check
+/// (config, inputs, revision, status) and the study index (status and stages
+/// of the subjects this run did not write).
+struct PreviousRun {
+  std::string config_sha256, git_revision, finished_utc;
+  std::optional<SubjectStatus> status;
+  std::optional<std::vector<InputFile>> inputs;  ///< nullopt: missing, or not as run.json writes them
+  std::vector<StageOutcome> stages;              ///< those it holds as run.json writes them
 };
 
-std::vector<Input> subjectInputs(const SubjectConfig& s) {
-  std::vector<Input> in;
-  if (s.tool.calibrates())
-    in.push_back({"calibration recording", s.tool.calibration_source.path});
-  else
-    in.push_back({"tool file", s.tool.tool_file});
-  if (!s.tool.calibration_truth.empty()) in.push_back({"calibration truth", s.tool.calibration_truth});
-  for (const auto& sc : s.sessions) {
-    in.push_back({sc.name + " recording", sc.source.path});
-    if (!sc.truth.empty()) in.push_back({sc.name + " truth", sc.truth});
-    if (!sc.mesh.empty()) in.push_back({sc.name + " mesh", sc.mesh});
-    if (!sc.model_landmarks.empty()) in.push_back({sc.name + " model landmarks", sc.model_landmarks});
-    if (!sc.registration.targets.empty()) in.push_back({sc.name + " TRE targets", sc.registration.targets});
-  }
-  return in;
+std::string textOf(const json& j, const char* key) {
+  const auto it = j.find(key);
+  return it != j.end() && it->is_string() ? it->get<std::string>() : std::string();
 }
 
-json readJson(const fs::path& p) { return io::loadJsonOrNull(p); }
+std::optional<InputFile> inputOf(const json& j) {
+  if (!j.is_object() || j.size() != 4 || !j.contains("role") || !j["role"].is_string() || !j.contains("path") ||
+      !j["path"].is_string() || !j.contains("size_bytes") || !j["size_bytes"].is_number_integer() ||
+      !j.contains("sha256") || !j["sha256"].is_string())
+    return std::nullopt;
+  InputFile f;
+  f.role = j["role"].get<std::string>();
+  f.path = j["path"].get<std::string>();
+  f.size_bytes = j["size_bytes"].get<std::uint64_t>();
+  f.sha256 = j["sha256"].get<std::string>();
+  return f;
+}
 
-/// A run.json status a re-run may skip (never an interrupted run's).
-bool completeOrFailed(const std::string& status) {
-  const std::optional<SubjectStatus> s = parseSubjectStatus(status);
-  return s == SubjectStatus::kComplete || s == SubjectStatus::kFailed;
+std::optional<StageOutcome> stageOf(const json& j) {
+  if (!j.is_object()) return std::nullopt;
+  const auto kind = parseStageKind(textOf(j, "kind"));
+  const auto status = parseStageStatus(textOf(j, "status"));
+  if (!kind || !status) return std::nullopt;
+  StageOutcome st(textOf(j, "name"), *kind, *status, textOf(j, "message"));
+  st.figures = textOf(j, "figures");
+  const auto outputs = j.find("outputs");
+  if (outputs != j.end() && outputs->is_array())
+    for (const auto& o : *outputs)
+      if (o.is_string()) st.outputs.push_back(o.get<std::string>());
+  return st;
+}
+
+/// nullopt when the file is absent, not JSON, or not an object.
+std::optional<PreviousRun> readRunJson(const fs::path& path) {
+  const json m = io::loadJsonOrNull(path);
+  if (!m.is_object()) return std::nullopt;
+  PreviousRun p;
+  p.config_sha256 = textOf(m, "config_sha256");
+  p.git_revision = textOf(m, "git_revision");
+  p.finished_utc = textOf(m, "finished_utc");
+  p.status = parseSubjectStatus(textOf(m, "status"));
+  const auto inputs = m.find("inputs");
+  if (inputs != m.end() && inputs->is_array()) {
+    p.inputs.emplace();
+    for (const auto& i : *inputs) {
+      const std::optional<InputFile> f = inputOf(i);
+      if (!f) {
+        p.inputs.reset();
+        break;
+      }
+      p.inputs->push_back(*f);
+    }
+  }
+  const auto stages = m.find("stages");
+  if (stages != m.end() && stages->is_array())
+    for (const auto& st : *stages)
+      if (auto o = stageOf(st)) p.stages.push_back(*o);
+  return p;
+}
+
+// ---- the runner ----
+
+/// The input files of a subject, by role (their digests not yet taken).
+std::vector<InputFile> subjectInputs(const SubjectConfig& s) {
+  std::vector<InputFile> in;
+  auto add = [&in](std::string role, const std::string& path) {
+    InputFile f;
+    f.role = std::move(role);
+    f.path = path;
+    in.push_back(f);
+  };
+  if (s.tool.calibrates())
+    add("calibration recording", s.tool.calibration_source.path);
+  else
+    add("tool file", s.tool.tool_file);
+  if (!s.tool.calibration_truth.empty()) add("calibration truth", s.tool.calibration_truth);
+  for (const auto& sc : s.sessions) {
+    add(sc.name + " recording", sc.source.path);
+    if (!sc.truth.empty()) add(sc.name + " truth", sc.truth);
+    if (!sc.mesh.empty()) add(sc.name + " mesh", sc.mesh);
+    if (!sc.model_landmarks.empty()) add(sc.name + " model landmarks", sc.model_landmarks);
+    if (!sc.registration.targets.empty()) add(sc.name + " TRE targets", sc.registration.targets);
+  }
+  return in;
 }
 
 /// Serializes callbacks from the worker threads.
@@ -116,24 +239,68 @@ class Reporter {
   std::mutex m_;
 };
 
+/// The key figures of a registration for the summary.
+std::string registrationFigures(const RegisterRun& run) {
+  std::string figures;
+  if (run.landmarks) {
+    double worst = 0.0;
+    for (const TargetTre& t : run.landmarks->predicted_tre) worst = std::max(worst, t.tre_with_tip_offset_mm);
+    figures = "FRE " + fixed(run.landmarks->fre_rms_mm, 3) + " mm, predicted TRE up to " + fixed(worst, 2) + " mm";
+  }
+  if (run.surface)
+    figures += (figures.empty() ? "" : "; ") + std::string("surface rms ") + fixed(run.surface->rms_mm, 3) + " mm";
+  return figures;
+}
+
+/// One subject through its stages. Each stage's result stays in memory until
+/// the report is made from them.
 class SubjectRunner {
  public:
   SubjectRunner(const StudyConfig& study, const SubjectConfig& subject, const fs::path& out, const BatchOptions& opt,
                 Reporter& reporter)
-      : study_(study), s_(subject), dir_(out / subject.name), opt_(opt), rep_(reporter) {}
+      : study_(study),
+        s_(subject),
+        dir_(out / subject.name),
+        opt_(opt),
+        rep_(reporter),
+        tool_file_(s_.tool.tool_file) {}
 
   SubjectOutcome run();
 
  private:
+  // The parts of run(), in order.
+  bool hashInputs();
+  bool unchangedSinceLastRun();
+  void calibrate();
+  void digitizeSessions();
+  void registerSessions();
+  [[nodiscard]] SubjectStatus statusOfStages() const;
+  SubjectStatus report(SubjectStatus status);
+  void writeManifest(SubjectStatus status);
+
+  /// Runs one stage: progress, its work (an exception makes it `error`),
+  /// then finishStage. Returns the stage's status.
+  template <typename Work>
+  StageStatus runStage(StageOutcome st, Work&& work);
+  /// Records the stage, logs why it is not ok, calls the after-step hook and
+  /// notes a requested stop.
+  void finishStage(StageOutcome st);
   bool stopRequested() const { return opt_.stop != nullptr && opt_.stop->load() != 0; }
-  void afterStep(const std::string& stage);
   void step(const std::string& name) { rep_.progress(BatchProgress::started(s_.name, name, done_, total_)); }
-  void stageCalibration(StageOutcome& st, std::string& tool_file);
-  void stageSession(const SessionConfig& sc, const std::string& tool_file, StageOutcome& st);
-  void stageRegistration(const SessionConfig& sc, const std::string& tool_file, StageOutcome& st);
+
+  // The stages' work.
+  void stageCalibration(StageOutcome& st);
+  void stageSession(const SessionConfig& sc, StageOutcome& st);
+  void stageRegistration(const SessionConfig& sc, StageOutcome& st);
+  void stageReport(SubjectStatus status, StageOutcome& st);
+  /// The session (and the one it is initialised from) was digitized and is ok.
+  [[nodiscard]] bool digitizedOk(const SessionConfig& sc) const;
   /// The file a session wrote its points to, for registration.
   [[nodiscard]] std::string sessionPoints(const SessionConfig& sc) const;
-  json manifest(SubjectStatus status, const json& inputs, const std::string& config_sha) const;
+  /// The results so far, for the truth comparison and the report.
+  [[nodiscard]] SubjectResults results() const;
+  /// run.json.
+  [[nodiscard]] std::string manifestJson(SubjectStatus status, const std::string& finished_utc) const;
 
   const StudyConfig& study_;
   const SubjectConfig& s_;
@@ -142,26 +309,52 @@ class SubjectRunner {
   Reporter& rep_;
   SubjectOutcome out_;
   int done_ = 0, total_ = 0;
-  std::string started_;
-  std::string config_;
+  bool interrupted_ = false;
+  Provenance provenance_;
+  std::string config_, config_sha_;  ///< resolvedSubjectJson and its SHA-256
+  std::string tool_file_;            ///< the tool file, given or calibrated ("": none)
+  // Each stage's result, once its JSON is written (what the report shows).
+  std::optional<CalibrationRun> calibration_;
+  std::map<std::string, DigitizeRun> digitized_;   ///< by session name
+  std::map<std::string, RegisterRun> registered_;  ///< by session name
 };
 
-void SubjectRunner::afterStep(const std::string& stage) {
-  ++done_;
-  rep_.progress(BatchProgress::stepDone(s_.name, stage, done_, total_));
-  rep_.afterStep(s_.name, stage);
+template <typename Work>
+StageStatus SubjectRunner::runStage(StageOutcome st, Work&& work) {
+  step(st.name);
+  try {
+    work(st);
+  } catch (const std::exception& e) {
+    st.fail(StageStatus::kError, e.what());
+  }
+  const StageStatus status = st.status;
+  finishStage(std::move(st));
+  return status;
 }
 
-void SubjectRunner::stageCalibration(StageOutcome& st, std::string& tool_file) {
+void SubjectRunner::finishStage(StageOutcome st) {
+  if (st.status != StageStatus::kOk)
+    rep_.log(st.status == StageStatus::kError ? LogLevel::kError : LogLevel::kWarn,
+             s_.name + "/" + st.name + ": " + toString(st.status) + ": " + st.message);
+  const std::string name = st.name;
+  out_.stages.push_back(std::move(st));
+  ++done_;
+  rep_.progress(BatchProgress::stepDone(s_.name, name, done_, total_));
+  rep_.afterStep(s_.name, name);
+  if (stopRequested()) interrupted_ = true;
+}
+
+void SubjectRunner::stageCalibration(StageOutcome& st) {
   CalibrationInput in;
   in.source = s_.tool.calibration_source;
   in.tool = s_.tool.name;
   in.reference = s_.tool.calibration_reference;
   in.tip_radius_mm = s_.tool.tip_radius_mm;
-  const CalibrationRun run = runCalibration(in, s_.tool.calibration);
+  CalibrationRun result = runCalibration(in, s_.tool.calibration);
   const fs::path d = dir_ / "calibration";
-  io::writeFileAtomic((d / "report.json").string(), reportJson(run));
+  io::writeFileAtomic((d / "report.json").string(), reportJson(result));
   st.outputs.push_back("calibration/report.json");
+  const CalibrationRun& run = calibration_.emplace(std::move(result));
   if (!run.result.solved) {
     st.fail(StageStatus::kFailed, "calibration refused: " + run.result.refusal);
     return;
@@ -172,7 +365,7 @@ void SubjectRunner::stageCalibration(StageOutcome& st, std::string& tool_file) {
     writeCalibrationOutput(run, (d / "stylus.xml").string());
     st.outputs.push_back("calibration/stylus.xml");
   }
-  tool_file = (d / "tool.json").string();
+  tool_file_ = (d / "tool.json").string();
   const cal::PivotResult& r = run.result;
   st.figures = "rms " + fixed(r.rms_error_mm, 3) + " mm, " + std::to_string(r.samples_used) + "/" +
                std::to_string(r.samples_total) + " used, min coverage " + fixed(r.coverage_deg.minCoeff(), 0) + " deg";
@@ -183,17 +376,17 @@ void SubjectRunner::stageCalibration(StageOutcome& st, std::string& tool_file) {
   }
 }
 
-void SubjectRunner::stageSession(const SessionConfig& sc, const std::string& tool_file, StageOutcome& st) {
+void SubjectRunner::stageSession(const SessionConfig& sc, StageOutcome& st) {
   DigitizeInput in;
   in.source = sc.source;
   in.tool = s_.tool.name;
   in.reference = s_.reference;
-  in.tool_file = tool_file;
+  in.tool_file = tool_file_;
   in.mode = sc.mode;
   in.pairing = sc.pairing;
   in.landmarks = sc.landmarks;
   in.sweep = sc.sweep;
-  const DigitizeRun run = runDigitize(in);
+  DigitizeRun result = runDigitize(in);
   const fs::path d = dir_ / sc.name;
   const bool landmarks = sc.mode == DigitizeMode::kLandmarks;
   const io::CloudEncoding enc = study_.outputs.ascii ? io::CloudEncoding::kAscii : io::CloudEncoding::kBinaryCompressed;
@@ -203,11 +396,12 @@ void SubjectRunner::stageSession(const SessionConfig& sc, const std::string& too
     formats.push_back(".json");
   for (const std::string& ext : formats) {
     const std::string name = (landmarks ? "landmarks" : "sweep") + ext;
-    writeDigitizeOutput(run, (d / name).string(), enc);
+    writeDigitizeOutput(result, (d / name).string(), enc);
     st.outputs.push_back(sc.name + "/" + name);
   }
-  io::writeFileAtomic((d / "report.json").string(), digitizeReportJson(run));
+  io::writeFileAtomic((d / "report.json").string(), digitizeReportJson(result));
   st.outputs.push_back(sc.name + "/report.json");
+  const DigitizeRun& run = digitized_.emplace(sc.name, std::move(result)).first->second;
   if (landmarks) {
     const auto& lm = run.landmarks.landmarks;
     st.figures = std::to_string(lm.size()) + " landmarks";
@@ -236,9 +430,9 @@ std::string SubjectRunner::sessionPoints(const SessionConfig& sc) const {
 // model landmarks) of the session it is initialised from. Writes
 // registration.json, model.tfm (ITK, for 3D Slicer) and, for landmarks,
 // landmarks_model.mrk.json into the session's folder.
-void SubjectRunner::stageRegistration(const SessionConfig& sc, const std::string& tool_file, StageOutcome& st) {
+void SubjectRunner::stageRegistration(const SessionConfig& sc, StageOutcome& st) {
   RegisterInput in = sc.registration;
-  in.tool_file = tool_file;
+  in.tool_file = tool_file_;
   in.tool = s_.tool.name;
   in.mesh = sc.mesh;
   in.mesh_units = sc.mesh_units;
@@ -253,242 +447,263 @@ void SubjectRunner::stageRegistration(const SessionConfig& sc, const std::string
         in.model_landmarks = o.model_landmarks;
       }
   }
-  const RegisterRun run = runRegistration(in);
+  RegisterRun result = runRegistration(in);
   const fs::path d = dir_ / sc.name;
-  std::vector<std::string> names{"registration.json"};
-  if (run.solved) {
-    names.push_back("model.tfm");
-    if (sc.mode == DigitizeMode::kLandmarks)
-      names.push_back("landmarks_model.mrk.json");
-    else
-      names.push_back("registered.pcd");  // the sweep in the model frame, with signed distances
-  }
-  for (const std::string& n : names) {
-    writeRegisterOutput(run, (d / n).string());
-    st.outputs.push_back(sc.name + "/" + n);
-  }
+  writeRegisterOutput(result, (d / "registration.json").string());
+  st.outputs.push_back(sc.name + "/registration.json");
+  const RegisterRun& run = registered_.emplace(sc.name, std::move(result)).first->second;
   if (!run.solved) {
     st.fail(StageStatus::kFailed, "registration refused: " + run.refusal);
     return;
   }
-  const json reg = json::parse(registrationJson(run));
-  const json lm = reg.value("landmarks", json());
-  if (lm.is_object()) {
-    double worst = 0.0;
-    for (const auto& t : lm.value("predicted_tre_mm", json::array()))
-      worst = std::max(worst, t.value("tre_with_tip_offset_mm", t.value("tre_mm", 0.0)));
-    st.figures = "FRE " + fixed(lm.value("fre_rms_mm", 0.0), 3) + " mm, predicted TRE up to " + fixed(worst, 2) + " mm";
+  // The transform for Slicer, and the landmarks or the sweep (with its signed
+  // distances: registered.pcd) in the model frame.
+  for (const char* n :
+       {"model.tfm", sc.mode == DigitizeMode::kLandmarks ? "landmarks_model.mrk.json" : "registered.pcd"}) {
+    writeRegisterOutput(run, (d / n).string());
+    st.outputs.push_back(sc.name + "/" + n);
   }
-  const json surf = reg.value("surface", json());
-  if (surf.is_object())
-    st.figures +=
-        (st.figures.empty() ? "" : "; ") + std::string("surface rms ") + fixed(surf.value("rms_mm", 0.0), 3) + " mm";
+  st.figures = registrationFigures(run);
 }
 
-json SubjectRunner::manifest(SubjectStatus status, const json& inputs, const std::string& config_sha) const {
+void SubjectRunner::stageReport(SubjectStatus status, StageOutcome& st) {
+  const SubjectResults res = results();
+  const std::optional<TruthComparison> truth = compareWithTruth(res);
+  if (truth) {
+    io::writeFileAtomic((dir_ / "truth.json").string(), truthJson(*truth));
+    st.outputs.push_back("truth.json");
+    st.figures = truthSummary(*truth);
+  }
+  if (study_.outputs.html_report) {
+    SubjectReport r;
+    r.subject = s_.name;
+    r.study = study_.study;
+    r.status = status;
+    r.stages = out_.stages;
+    r.provenance = provenance_;
+    r.results = res;
+    r.truth = truth ? &*truth : nullptr;
+    io::writeFileAtomic((dir_ / "report.html").string(), subjectReportHtml(r));
+    st.outputs.push_back("report.html");
+  }
+}
+
+SubjectResults SubjectRunner::results() const {
+  SubjectResults r;
+  r.calibration = calibration_ ? &*calibration_ : nullptr;
+  if (s_.tool.calibrates()) r.calibration_truth = s_.tool.calibration_truth;
+  for (const SessionConfig& sc : s_.sessions) {
+    SessionResults s;
+    s.name = sc.name;
+    s.mode = sc.mode;
+    s.truth = sc.truth;
+    s.mesh = sc.mesh;
+    s.mesh_units = sc.mesh_units;
+    const auto d = digitized_.find(sc.name);
+    s.digitized = d != digitized_.end() ? &d->second : nullptr;
+    const auto g = registered_.find(sc.name);
+    s.registration = g != registered_.end() ? &g->second : nullptr;
+    r.sessions.push_back(s);
+  }
+  return r;
+}
+
+std::string SubjectRunner::manifestJson(SubjectStatus status, const std::string& finished_utc) const {
   json m;
   m["subject"] = s_.name;
   m["study"] = study_.study;
   m["status"] = toString(status);
   m["config_file"] = s_.config_file;
   m["config_pointer"] = s_.pointer;
-  m["config_sha256"] = config_sha;
+  m["config_sha256"] = config_sha_;
   m["config"] = json::parse(config_);
-  m["inputs"] = inputs;
-  m["pivotal_version"] = version();
-  m["git_revision"] = gitRevision();
-  m["libraries"] = librariesJson();
-  m["started_utc"] = started_;
-  m["finished_utc"] = utcTimestamp();
-  json stages = json::array();
-  for (const auto& st : out_.stages)
-    stages.push_back({{"name", st.name},
-                      {"kind", toString(st.kind)},
-                      {"status", toString(st.status)},
-                      {"message", st.message},
-                      {"figures", st.figures},
-                      {"outputs", st.outputs}});
-  m["stages"] = stages;
-  return m;
+  m["inputs"] = inputsJson(provenance_.inputs);
+  putBuild(m, provenance_.build);
+  m["started_utc"] = provenance_.started_utc;
+  m["finished_utc"] = finished_utc;
+  m["stages"] = stagesJson(out_.stages);
+  return m.dump(2) + "\n";
 }
 
-SubjectOutcome SubjectRunner::run() {
-  out_.study = study_.study;
-  out_.subject = s_.name;
-  out_.folder = dir_.string();
-  started_ = utcTimestamp();
-  config_ = resolvedSubjectJson(s_, study_.outputs);
-  const std::string config_sha = io::sha256Hex(config_);
-  total_ = static_cast<int>(s_.sessions.size()) + (s_.tool.calibrates() ? 1 : 0) + 1;
-  for (const SessionConfig& sc : s_.sessions) total_ += sc.registers() ? 1 : 0;
-  step("inputs");
-  // Provenance first: the inputs' hashes decide whether this subject may be skipped.
-  json inputs = json::array();
+// Provenance first: the inputs' hashes decide whether this subject may be
+// skipped. False (the subject is in error) when an input cannot be read.
+bool SubjectRunner::hashInputs() {
   try {
-    for (const Input& i : subjectInputs(s_)) {
-      const io::FileDigest d = io::digestFile(i.path);
-      inputs.push_back({{"role", i.role}, {"path", i.path}, {"size_bytes", d.size_bytes}, {"sha256", d.sha256}});
+    for (InputFile& f : subjectInputs(s_)) {
+      const io::FileDigest d = io::digestFile(f.path);
+      f.size_bytes = d.size_bytes;
+      f.sha256 = d.sha256;
+      provenance_.inputs.push_back(f);
     }
   } catch (const std::exception& e) {
     out_.status = SubjectStatus::kError;
     out_.stages.emplace_back("inputs", StageKind::kInputs, StageStatus::kError, e.what());
     rep_.log(LogLevel::kError, s_.name + ": " + e.what());
-    return out_;
+    return false;
   }
-  const json previous = readJson(dir_ / "run.json");
-  if (!opt_.force && previous.is_object() && previous.value("config_sha256", "") == config_sha &&
-      previous.value("git_revision", "") == gitRevision() && previous.contains("inputs") &&
-      previous["inputs"] == inputs && completeOrFailed(previous.value("status", ""))) {
-    out_.status = SubjectStatus::kSkipped;
-    for (const auto& st : previous.value("stages", json::array())) {
-      const auto kind = parseStageKind(st.value("kind", ""));
-      const auto status = parseStageStatus(st.value("status", ""));
-      if (!kind || !status) continue;
-      StageOutcome o(st.value("name", ""), *kind, *status, st.value("message", ""));
-      o.figures = st.value("figures", "");
-      out_.stages.push_back(o);
-    }
-    rep_.log(LogLevel::kInfo, s_.name + ": unchanged since its last run (" + previous.value("finished_utc", "") +
-                                  "), skipped; --force runs it again");
-    return out_;
-  }
-  // A run that dies without a trace (power cut, SIGKILL) must not leave the
-  // previous run.json claiming the outputs now half rewritten are complete.
-  std::error_code ec;
-  fs::remove(dir_ / "run.json", ec);
-  bool interrupted = false;
-  auto finishStage = [&](const StageOutcome& st) {
-    out_.stages.push_back(st);
-    if (st.status != StageStatus::kOk)
-      rep_.log(st.status == StageStatus::kError ? LogLevel::kError : LogLevel::kWarn,
-               s_.name + "/" + st.name + ": " + toString(st.status) + ": " + st.message);
-    afterStep(st.name);
-    if (stopRequested()) interrupted = true;
-  };
-  std::string tool_file = s_.tool.tool_file;
-  bool tool_ok = true;
-  if (s_.tool.calibrates()) {
-    step("calibration");
-    StageOutcome st("calibration", StageKind::kCalibration);
-    try {
-      stageCalibration(st, tool_file);
-    } catch (const std::exception& e) {
-      st.fail(StageStatus::kError, e.what());
-    }
-    tool_ok = !tool_file.empty();
-    finishStage(st);
-  }
+  return true;
+}
+
+// The same config, inputs and revision as a complete (or failed) run: the
+// subject is skipped with the stages of that run. Its run.json is all there
+// is of the previous run, so it is read back here.
+bool SubjectRunner::unchangedSinceLastRun() {
+  if (opt_.force) return false;
+  const std::optional<PreviousRun> previous = readRunJson(dir_ / "run.json");
+  if (!previous || previous->config_sha256 != config_sha_ || previous->git_revision != gitRevision() ||
+      previous->inputs != provenance_.inputs ||
+      (previous->status != SubjectStatus::kComplete && previous->status != SubjectStatus::kFailed))
+    return false;
+  out_.status = SubjectStatus::kSkipped;
+  out_.stages = previous->stages;
+  rep_.log(LogLevel::kInfo,
+           s_.name + ": unchanged since its last run (" + previous->finished_utc + "), skipped; --force runs it again");
+  return true;
+}
+
+void SubjectRunner::calibrate() {
+  runStage(StageOutcome("calibration", StageKind::kCalibration), [&](StageOutcome& st) { stageCalibration(st); });
+}
+
+void SubjectRunner::digitizeSessions() {
   for (const SessionConfig& sc : s_.sessions) {
+    if (interrupted_) break;
     StageOutcome st(sc.name, sc.mode == DigitizeMode::kLandmarks ? StageKind::kLandmarks : StageKind::kSweep);
-    if (interrupted) break;
-    if (!tool_ok) {
+    if (tool_file_.empty()) {
       st.fail(StageStatus::kNotRun, "no tool calibration");
       out_.stages.push_back(st);
       continue;
     }
-    step(sc.name);
-    try {
-      stageSession(sc, tool_file, st);
-    } catch (const std::exception& e) {
-      st.fail(StageStatus::kError, e.what());
-    }
-    finishStage(st);
+    runStage(st, [&](StageOutcome& o) { stageSession(sc, o); });
   }
-  // Registrations, once every session is digitized (a sweep starts from a landmarks session's result).
+}
+
+bool SubjectRunner::digitizedOk(const SessionConfig& sc) const {
+  bool found = false;
+  for (const StageOutcome& o : out_.stages) {
+    if (o.name != sc.name && o.name != sc.initialise_from) continue;
+    found = true;
+    if (o.status != StageStatus::kOk) return false;
+  }
+  return found;
+}
+
+// Once every session is digitized: a sweep starts from a landmarks session's result.
+void SubjectRunner::registerSessions() {
   for (const SessionConfig& sc : s_.sessions) {
-    if (interrupted || !sc.registers()) continue;
+    if (interrupted_ || !sc.registers()) continue;
     StageOutcome st(sc.name + ":registration", StageKind::kRegistration);
-    const auto digitized = std::find_if(out_.stages.begin(), out_.stages.end(), [&](const StageOutcome& o) {
-      return o.name == sc.name || o.name == sc.initialise_from;
-    });
-    bool inputs_ok = digitized != out_.stages.end();
-    for (const StageOutcome& o : out_.stages)
-      if ((o.name == sc.name || o.name == sc.initialise_from) && o.status != StageStatus::kOk) inputs_ok = false;
-    if (!inputs_ok) {
+    if (!digitizedOk(sc)) {
       st.fail(StageStatus::kNotRun, "its digitized points are missing or failed");
       out_.stages.push_back(st);
       continue;
     }
-    step(st.name);
-    try {
-      stageRegistration(sc, tool_file, st);
-    } catch (const std::exception& e) {
-      st.fail(StageStatus::kError, e.what());
-    }
-    finishStage(st);
+    runStage(st, [&](StageOutcome& o) { stageRegistration(sc, o); });
   }
+}
+
+// error when a stage had bad input, else failed when one failed or did not run.
+SubjectStatus SubjectRunner::statusOfStages() const {
   SubjectStatus status = SubjectStatus::kComplete;
-  for (const auto& st : out_.stages) {
+  for (const StageOutcome& st : out_.stages) {
     if (st.status == StageStatus::kError)
       status = SubjectStatus::kError;
     else if ((st.status == StageStatus::kFailed || st.status == StageStatus::kNotRun) &&
              status == SubjectStatus::kComplete)
       status = SubjectStatus::kFailed;
   }
-  if (interrupted) status = SubjectStatus::kInterrupted;
-  if (!interrupted) {
-    step("report");
-    StageOutcome st("report", StageKind::kReport);
-    try {
-      const std::string cmp = truthComparisonJson(s_, dir_.string());
-      if (!cmp.empty()) {
-        io::writeFileAtomic((dir_ / "truth.json").string(), cmp);
-        st.outputs.push_back("truth.json");
-        st.figures = truthSummary(cmp);
-      }
-      if (study_.outputs.html_report) {
-        io::writeFileAtomic((dir_ / "report.html").string(),
-                            subjectReportHtml(manifest(status, inputs, config_sha).dump(), dir_.string()));
-        st.outputs.push_back("report.html");
-      }
-    } catch (const std::exception& e) {
-      st.fail(StageStatus::kError, e.what());
-      status = SubjectStatus::kError;
-    }
-    finishStage(st);
-    if (interrupted) status = SubjectStatus::kInterrupted;
-  }
+  return status;
+}
+
+// truth.json and report.html, from the results in memory; `status` is the
+// subject's over the stages before it, and comes back updated.
+SubjectStatus SubjectRunner::report(SubjectStatus status) {
+  const StageStatus done =
+      runStage(StageOutcome("report", StageKind::kReport), [&](StageOutcome& st) { stageReport(status, st); });
+  if (done == StageStatus::kError) status = SubjectStatus::kError;
+  if (interrupted_) status = SubjectStatus::kInterrupted;
+  return status;
+}
+
+// run.json last: a complete one means every output above it is complete.
+void SubjectRunner::writeManifest(SubjectStatus status) {
   out_.status = status;
-  // run.json last: a complete one means every output above it is complete.
   try {
-    io::writeFileAtomic((dir_ / "run.json").string(), manifest(status, inputs, config_sha).dump(2) + "\n");
+    const std::string finished = utcTimestamp();
+    io::writeFileAtomic((dir_ / "run.json").string(), manifestJson(status, finished));
+    out_.finished_utc = finished;
   } catch (const std::exception& e) {
     rep_.log(LogLevel::kError, s_.name + ": " + e.what());
     out_.status = SubjectStatus::kError;
   }
+}
+
+SubjectOutcome SubjectRunner::run() {
+  out_.study = study_.study;
+  out_.subject = s_.name;
+  out_.folder = dir_.string();
+  provenance_.started_utc = utcTimestamp();
+  provenance_.build = currentBuild();
+  config_ = resolvedSubjectJson(s_, study_.outputs);
+  config_sha_ = io::sha256Hex(config_);
+  total_ = static_cast<int>(s_.sessions.size()) + (s_.tool.calibrates() ? 1 : 0) + 1;
+  for (const SessionConfig& sc : s_.sessions) total_ += sc.registers() ? 1 : 0;
+  step("inputs");
+  if (!hashInputs() || unchangedSinceLastRun()) return out_;
+  // A run that dies without a trace (power cut, SIGKILL) must not leave the
+  // previous run.json claiming the outputs now half rewritten are complete.
+  std::error_code ec;
+  fs::remove(dir_ / "run.json", ec);
+  if (s_.tool.calibrates()) calibrate();
+  digitizeSessions();
+  registerSessions();
+  SubjectStatus status = statusOfStages();
+  if (interrupted_)
+    status = SubjectStatus::kInterrupted;
+  else
+    status = report(status);
+  writeManifest(status);
   return out_;
 }
 
-/// The study's run.json and index.html, from every subject's run.json in the
-/// output folder (so the last shard to finish writes the complete index).
-void writeStudyFiles(const StudyConfig& study, const fs::path& out, const std::string& started, Reporter& rep) {
-  json subjects = json::array();
+/// The study's run.json and index.html, over every subject of the study: of
+/// those whose run.json this run wrote, from `written` (by folder); of the
+/// others (another shard's, skipped or not started), from their run.json in
+/// the output folder, the only trace of them there is. So the last shard to
+/// finish writes the complete index.
+void writeStudyFiles(const StudyConfig& study, const fs::path& out, const std::string& started,
+                     const std::map<std::string, const SubjectOutcome*>& written, Reporter& rep) {
+  StudySummary sum;
   for (const SubjectConfig& s : study.subjects) {
-    const json m = readJson(out / s.name / "run.json");
-    json row;
-    row["subject"] = s.name;
-    row["status"] = m.is_object() ? m.value("status", "unknown") : "not run";
-    row["finished_utc"] = m.is_object() ? m.value("finished_utc", "") : "";
-    row["stages"] = m.is_object() ? m.value("stages", json::array()) : json::array();
-    subjects.push_back(row);
+    StudySubject row;
+    row.subject = s.name;
+    const auto it = written.find((out / s.name).string());
+    if (it != written.end()) {
+      row.ran = true;
+      row.status = it->second->status;
+      row.finished_utc = it->second->finished_utc;
+      row.stages = it->second->stages;
+    } else if (const std::optional<PreviousRun> m = readRunJson(out / s.name / "run.json")) {
+      row.ran = true;
+      row.status = m->status;
+      row.finished_utc = m->finished_utc;
+      row.stages = m->stages;
+    }
+    sum.subjects.push_back(row);
   }
-  json j;
-  j["study"] = study.study;
-  j["config_file"] = study.path;
+  sum.study = study.study;
+  sum.config_file = study.path;
   try {
-    j["config_sha256"] = io::digestFile(study.path).sha256;
+    sum.config_sha256 = io::digestFile(study.path).sha256;
   } catch (const std::exception&) {
-    j["config_sha256"] = "";
+    sum.config_sha256 = "";
   }
-  j["pivotal_version"] = version();
-  j["git_revision"] = gitRevision();
-  j["libraries"] = librariesJson();
-  j["started_utc"] = started;
-  j["finished_utc"] = utcTimestamp();
-  j["subjects"] = subjects;
+  sum.build = currentBuild();
+  sum.started_utc = started;
+  sum.finished_utc = utcTimestamp();
   try {
-    io::writeFileAtomic((out / "run.json").string(), j.dump(2) + "\n");
-    if (study.outputs.html_report) io::writeFileAtomic((out / "index.html").string(), studyIndexHtml(j.dump()));
+    io::writeFileAtomic((out / "run.json").string(), studyJson(sum));
+    if (study.outputs.html_report) io::writeFileAtomic((out / "index.html").string(), studyIndexHtml(sum));
   } catch (const std::exception& e) {
     rep.log(LogLevel::kError, study.study + ": " + e.what());
   }
@@ -515,9 +730,10 @@ BatchResult runBatch(const std::vector<StudyConfig>& studies, const BatchOptions
   if (options.shard_count < 1 || options.shard_index < 1 || options.shard_index > options.shard_count)
     throw std::invalid_argument("--shard I/N needs 1 <= I <= N");
   struct Job {
+    Job(const StudyConfig& st, const SubjectConfig& s, fs::path o) : study(&st), subject(&s), out(std::move(o)) {}
     const StudyConfig* study;
     const SubjectConfig* subject;
-    fs::path out;
+    fs::path out;  ///< the study's output folder
   };
   std::vector<Job> all;
   std::map<std::string, std::string> where;  // out/subject → config, to refuse collisions
@@ -528,7 +744,7 @@ BatchResult runBatch(const std::vector<StudyConfig>& studies, const BatchOptions
       const std::string from = s.config_file + (s.pointer.empty() ? "" : " " + s.pointer);
       if (!where.emplace(key, from).second)
         throw std::invalid_argument("two subjects write to " + key + ": " + where[key] + " and " + from);
-      all.push_back({&st, &s, out});
+      all.emplace_back(st, s, out);
     }
   }
   std::vector<Job> jobs;
@@ -576,10 +792,13 @@ BatchResult runBatch(const std::vector<StudyConfig>& studies, const BatchOptions
   }
   result.subjects = kept;
   if (options.stop != nullptr) result.signal = options.stop->load();
+  std::map<std::string, const SubjectOutcome*> manifests;  // subject folder → its outcome, when run.json was written
+  for (const SubjectOutcome& o : result.subjects)
+    if (!o.finished_utc.empty()) manifests.emplace(o.folder, &o);
   std::set<std::string> written;
   for (const StudyConfig& st : studies) {
     const fs::path out = options.out.empty() ? fs::path(st.output) : fs::absolute(options.out);
-    if (written.insert(out.string()).second || studies.size() == 1) writeStudyFiles(st, out, started, rep);
+    if (written.insert(out.string()).second || studies.size() == 1) writeStudyFiles(st, out, started, manifests, rep);
   }
   return result;
 }

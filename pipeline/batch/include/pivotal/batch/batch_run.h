@@ -1,8 +1,9 @@
 #pragma once
 // `pivotal run`: every subject of one or more study configs through the
 // stages (calibration, digitizing, registration), in parallel (oneTBB), each
-// writing OUT/<subject>/<stage>/..., a run.json manifest and a report.html.
-// A failing subject does not stop the others.
+// writing OUT/<subject>/<stage>/..., a run.json manifest and a report.html
+// made from the stages' results in memory. A failing subject does not stop
+// the others.
 
 #include <atomic>
 #include <functional>
@@ -55,6 +56,9 @@ struct SubjectOutcome {
   std::string study, subject, folder;
   SubjectStatus status = SubjectStatus::kComplete;
   std::vector<StageOutcome> stages;
+  /// When this run wrote the subject's run.json; empty when it wrote none
+  /// (skipped, not started, bad input, or the write failed).
+  std::string finished_utc;
 };
 
 struct BatchResult {
