@@ -7,6 +7,8 @@
 #include <atomic>
 #include <csignal>
 #include <cstdio>
+#include <cstdlib>
+#include <functional>
 #include <iostream>
 #include <map>
 
@@ -27,6 +29,20 @@ void onRunSignal(int sig) {
   }
 }
 
+/// The test-only hook: after the step named "<subject>/<stage>" (or "<stage>")
+/// of PIVOTAL_TEST_RAISE_AFTER_STEP completes, raise the signal named by
+/// PIVOTAL_TEST_RAISE_SIGNAL (INT, the default, or TERM), so that the tests
+/// stop a run at a known point through the real handlers. Empty when unset.
+std::function<void(const std::string&, const std::string&)> raiseAfterStepHook() {
+  const char* hook = std::getenv("PIVOTAL_TEST_RAISE_AFTER_STEP");
+  if (hook == nullptr) return {};
+  const char* name = std::getenv("PIVOTAL_TEST_RAISE_SIGNAL");
+  const int sig = name != nullptr && std::string(name) == "TERM" ? SIGTERM : SIGINT;
+  return [step = std::string(hook), sig](const std::string& subject, const std::string& stage) {
+    if (step == stage || step == subject + "/" + stage) std::raise(sig);
+  };
+}
+
 /// Progress: on a terminal a bar per subject, redrawn in place; otherwise
 /// plain lines, one per finished step.
 class Progress {
@@ -37,7 +53,7 @@ class Progress {
     if (quiet_) return;
     if (!tty_) {
       if (p.finished)
-        std::cerr << "pivotal run: " << p.subject << ": " << p.status << "\n";
+        std::cerr << "pivotal run: " << p.subject << ": " << pipeline::toString(p.status) << "\n";
       else if (p.step_done)
         std::cerr << "pivotal run: " << p.subject << ": " << p.step << " done (" << p.done << "/" << p.total << ")\n";
       return;
@@ -50,7 +66,7 @@ class Progress {
     if (p.finished) {
       // A finished subject leaves the bars for one permanent line.
       clear();
-      std::cerr << "pivotal run: " << p.subject << ": " << p.status << "\n";
+      std::cerr << "pivotal run: " << p.subject << ": " << pipeline::toString(p.status) << "\n";
       bars_.erase(it);
       order_.erase(std::find(order_.begin(), order_.end(), p.subject));
     } else {
@@ -85,7 +101,7 @@ class Progress {
       std::cerr << "  " << name.substr(0, 20) << std::string(name.size() < 20 ? 20 - name.size() : 0, ' ') << " ["
                 << std::string(static_cast<std::size_t>(filled), '#')
                 << std::string(static_cast<std::size_t>(width - filled), '-') << "] "
-                << (b.finished ? b.status : b.step) << "\x1b[K\n";
+                << (b.finished ? pipeline::toString(b.status) : b.step) << "\x1b[K\n";
       ++drawn_;
     }
   }
@@ -198,6 +214,7 @@ int RunRun(int argc, char** argv) {
     Progress progress(quiet, lv);
     opt.progress = [&](const pipeline::BatchProgress& p) { progress.update(p); };
     opt.log = [&](pipeline::LogLevel l, const std::string& t) { progress.log(l, t); };
+    opt.after_step = raiseAfterStepHook();
     g_stop = 0;
     opt.stop = &g_stop;
     std::signal(SIGINT, onRunSignal);

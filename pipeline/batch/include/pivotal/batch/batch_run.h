@@ -1,8 +1,9 @@
 #pragma once
 // `pivotal run`: every subject of one or more study configs through the
 // stages (calibration, digitizing, registration), in parallel (oneTBB), each
-// writing OUT/<subject>/<stage>/..., a run.json manifest and a report.html.
-// A failing subject does not stop the others.
+// writing OUT/<subject>/<stage>/..., a run.json manifest and a report.html
+// made from the stages' results in memory. A failing subject does not stop
+// the others.
 
 #include <atomic>
 #include <functional>
@@ -10,16 +11,24 @@
 #include <vector>
 
 #include "pivotal/batch/run_config.h"
+#include "pivotal/report/outcome.h"
 
 namespace pivotal::pipeline {
 
 struct BatchProgress {
   std::string subject;
-  std::string step;         ///< the stage being run or just finished
-  int done = 0, total = 0;  ///< steps of this subject
-  bool step_done = false;   ///< `step` just finished (else it just started)
-  bool finished = false;    ///< the subject is done (any status)
-  std::string status;       ///< when finished
+  std::string step;                                 ///< the stage being run or just finished
+  int done = 0, total = 0;                          ///< steps of this subject
+  bool step_done = false;                           ///< `step` just finished (else it just started)
+  bool finished = false;                            ///< the subject is done (any status)
+  SubjectStatus status = SubjectStatus::kComplete;  ///< when finished
+
+  /// `step` of `subject` starts; `done` of `total` steps are done.
+  static BatchProgress started(std::string subject, std::string step, int done, int total);
+  /// `step` of `subject` just finished, the `done`-th of `total`.
+  static BatchProgress stepDone(std::string subject, std::string step, int done, int total);
+  /// `subject` is done.
+  static BatchProgress subjectDone(std::string subject, SubjectStatus status);
 };
 
 enum class LogLevel { kError, kWarn, kInfo, kDebug };
@@ -37,23 +46,19 @@ struct BatchOptions {
   std::function<void(const BatchProgress&)> progress;
   /// Called (serialized) with warnings and notes.
   std::function<void(LogLevel, const std::string&)> log;
-};
-
-struct StageOutcome {
-  std::string name;                  ///< "calibration", a session's name, "report"
-  std::string kind;                  ///< calibration | landmarks | sweep | registration | report
-  std::string status;                ///< ok | failed | error | not_run | interrupted
-  std::string message;               ///< why not ok
-  std::string figures;               ///< key figures for the summary ("rms 0.31 mm, 498/588 used")
-  std::vector<std::string> outputs;  ///< files written, relative to the subject folder
+  /// Called (serialized) after each stage of a subject completes, with the
+  /// subject's and the stage's names (the CLI's test hook raises a signal
+  /// from here).
+  std::function<void(const std::string& subject, const std::string& stage)> after_step;
 };
 
 struct SubjectOutcome {
   std::string study, subject, folder;
-  /// complete | failed (a stage failed its checks) | error (bad input) |
-  /// interrupted | skipped (unchanged since a complete run)
-  std::string status;
+  SubjectStatus status = SubjectStatus::kComplete;
   std::vector<StageOutcome> stages;
+  /// When this run wrote the subject's run.json; empty when it wrote none
+  /// (skipped, not started, bad input, or the write failed).
+  std::string finished_utc;
 };
 
 struct BatchResult {
@@ -70,10 +75,5 @@ BatchResult runBatch(const std::vector<StudyConfig>& studies, const BatchOptions
 
 /// The summary table printed at the end (subject, stage, status, key figures).
 std::string summaryTable(const BatchResult& result);
-
-/// The environment variable of the test-only hook: after the step named
-/// "<subject>/<stage>" (or "<stage>") completes, the runner raises the signal
-/// named by PIVOTAL_TEST_RAISE_SIGNAL (INT, default, or TERM).
-inline constexpr const char* kRaiseAfterStepEnv = "PIVOTAL_TEST_RAISE_AFTER_STEP";
 
 }  // namespace pivotal::pipeline
