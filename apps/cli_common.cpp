@@ -1,6 +1,7 @@
 #include "cli_common.h"
 
 #include <CLI/CLI.hpp>
+#include <algorithm>
 #include <iostream>
 #include <sstream>
 #include <stdexcept>
@@ -50,6 +51,26 @@ std::string suggestion(const CLI::App& app, const std::string& message) {
 }
 
 }  // namespace
+
+void requireValidOptions(const CLI::App& app, const cal::SettingProblems& problems,
+                         const std::map<std::string, std::string>& flags) {
+  std::string all;
+  for (const cal::SettingProblem& p : problems) {
+    const std::string key = p.key();
+    std::string flag;
+    if (const auto it = flags.find(key); it != flags.end()) {
+      flag = it->second;
+    } else {
+      std::string dashed = "--" + key;
+      std::replace(dashed.begin(), dashed.end(), '_', '-');
+      if (app.get_option_no_throw(dashed) != nullptr) flag = dashed;
+    }
+    // "--fle-mm must be positive"; "--labels: label 'A' is given twice ..."
+    const std::string said = flag.empty() ? p.text() : p.label.empty() ? flag + " " + p.rule : flag + ": " + p.text();
+    all += (all.empty() ? "" : "; ") + said;
+  }
+  if (!all.empty()) throw UsageError(all);
+}
 
 CLI::Validator nonNegativeNumber() {
   return CLI::Validator(

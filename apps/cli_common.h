@@ -3,9 +3,12 @@
 // and the one place that turns exceptions into a one-line error.
 
 #include <functional>
+#include <map>
 #include <optional>
 #include <stdexcept>
 #include <string>
+
+#include "pivotal/cal/settings_check.h"
 
 namespace CLI {
 class App;
@@ -26,6 +29,14 @@ class UsageError : public std::invalid_argument {
  public:
   using std::invalid_argument::invalid_argument;
 };
+
+/// Throws UsageError listing every problem of a settings check, each said as
+/// its option: "--fle-mm must be positive; --labels: label 'A' is given twice ...".
+/// A problem's key names the option `flags` maps it to, else the option
+/// "--" + key with '-' for '_' when `app` has one; a setting without an
+/// option keeps its own words.
+void requireValidOptions(const CLI::App& app, const cal::SettingProblems& problems,
+                         const std::map<std::string, std::string>& flags = {});
 
 /// Runs `body`, mapping io::InputError / std::invalid_argument / CLI errors to
 /// "pivotal CMD: error: ..." on stderr and exit 2.

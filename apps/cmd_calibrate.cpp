@@ -26,8 +26,8 @@ int RunCalibrate(int argc, char** argv) {
                    "igtl://HOST:PORT (live)");
   app.add_option("--tool", in.tool, "tool name (Stylus reads StylusToTracker) or exact pose name");
   app.add_option("--reference", in.reference, "express poses relative to this tool (e.g. Reference)");
-  app.add_option("--method", method, "robust|lsq|two-step|sphere")
-      ->check(CLI::IsMember({"robust", "lsq", "two-step", "sphere"}))
+  app.add_option("--method", method, cal::joinNames(cal::namesIn(cal::kPivotMethodNames), "|", "|"))
+      ->check(CLI::IsMember(cal::namesIn(cal::kPivotMethodNames)))
       ->capture_default_str();
   app.add_option("--threshold-mm", opt.threshold_mm, "inlier threshold of the robust method (0: from the data)")
       ->capture_default_str();
@@ -47,13 +47,14 @@ int RunCalibrate(int argc, char** argv) {
   return guarded("calibrate", [&]() -> int {
     opt.method = *cal::parsePivotMethod(method);
     if (in.tip_radius_mm < 0) throw UsageError("--tip-radius-mm must be >= 0");
+    requireValidOptions(app, opt.check());
     for (const auto& o : outputs) {
       const std::string ext = io::outputExtension(o);
       if (ext != ".json" && ext != ".xml")
         throw UsageError("-o " + o + ": unknown output type '" + ext + "' (use .json or .xml)");
     }
     if (io::isIgtlAddress(in.source.path))
-      return runLiveCalibrate(in, opt, live, outputs, report, app.count("--quiet") > 0);
+      return runLiveCalibrate(app, in, opt, live, outputs, report, app.count("--quiet") > 0);
     rejectLiveOptions(live);
     const pipeline::CalibrationRun run = pipeline::runCalibration(in, opt);
     // A refused calibration has no tip offset: writing a tool file would

@@ -33,9 +33,11 @@ void rejectLiveOptions(const LiveCalibrateArgs& args) {
     if (o->count() > 0) throw UsageError(o->get_name() + " applies to a live igtl:// source only");
 }
 
-int runLiveCalibrate(pipeline::CalibrationInput in, const cal::PivotOptions& options, const LiveCalibrateArgs& args,
-                     const std::vector<std::string>& outputs, const std::string& report, bool quiet) {
+int runLiveCalibrate(const CLI::App& app, pipeline::CalibrationInput in, const cal::PivotOptions& options,
+                     const LiveCalibrateArgs& args, const std::vector<std::string>& outputs, const std::string& report,
+                     bool quiet) {
   if (in.tool.empty()) throw UsageError("a live source needs --tool (e.g. --tool Stylus)");
+  requireValidOptions(app, args.settings.check(), {{"time_limit_s", "--time-limit"}});
   in.source.max_skew_ms = args.max_skew_ms;
   in.source.idle_timeout_s = args.idle_timeout_s;
   in.source.connect_timeout_s = args.connect_timeout_s;

@@ -25,9 +25,11 @@ void addLiveCalibrateOptions(CLI::App& app, LiveCalibrateArgs& args);
 /// Throws std::invalid_argument when a live-only option was given for a file.
 void rejectLiveOptions(const LiveCalibrateArgs& args);
 
-/// Runs the live calibration and writes the outputs; returns the exit code
+/// Checks the live settings (a usage error naming the options of `app`), runs
+/// the live calibration and writes the outputs; returns the exit code
 /// (0, 1 failed gate or refusal, 130/143 aborted by a second Ctrl-C / SIGTERM).
-int runLiveCalibrate(pipeline::CalibrationInput in, const cal::PivotOptions& options, const LiveCalibrateArgs& args,
-                     const std::vector<std::string>& outputs, const std::string& report, bool quiet);
+int runLiveCalibrate(const CLI::App& app, pipeline::CalibrationInput in, const cal::PivotOptions& options,
+                     const LiveCalibrateArgs& args, const std::vector<std::string>& outputs, const std::string& report,
+                     bool quiet);
 
 }  // namespace pivotal::app

@@ -132,6 +132,8 @@ int RunDigitize(int argc, char** argv) {
     } else if (trigger == "column") {
       lm.trigger = pipeline::LandmarkTrigger::kTriggerColumn;
     }
+    requireValidOptions(app, pipeline::checkSettings(in),
+                        {{"ranges", frame_ranges.empty() ? "--ranges" : "--frame-ranges"}});
     for (const auto& o : outputs) pipeline::checkDigitizeOutput(in.mode, o);
     const io::CloudEncoding enc =
         app.count("--ascii") > 0 ? io::CloudEncoding::kAscii : io::CloudEncoding::kBinaryCompressed;

@@ -49,7 +49,9 @@ int RunRegister(int argc, char** argv) {
   app.add_option("--min-translation-mm", in.surface.min_translation_change_mm,
                  "converged below this translation step [mm]")
       ->capture_default_str();
-  app.add_option("--kernel", in.surface.kernel, "robust weight: tukey or huber")->capture_default_str();
+  std::string kernel = pipeline::toString(in.surface.kernel);
+  const std::vector<std::string> kernels = cal::namesIn(pipeline::kRobustKernelNames);
+  app.add_option("--kernel", kernel, "robust weight: " + cal::joinNames(kernels, ", ", " or "))->capture_default_str();
   app.add_option("--kernel-width", in.surface.kernel_width, "kernel width in robust scales (Tukey 4.685, Huber 1.345)")
       ->capture_default_str();
   app.add_option("--trim", in.surface.trim_fraction,
@@ -104,7 +106,14 @@ int RunRegister(int argc, char** argv) {
         in.surface.levels.push_back(n);
       }
     }
-    if (const std::string why = in.surface.check(); !why.empty()) throw UsageError("surface settings: " + why);
+    if (const auto k = pipeline::parseRobustKernel(kernel))
+      in.surface.kernel = *k;
+    else
+      throw UsageError("--kernel must be " + cal::joinNames(kernels, ", ", " or ") + ", not \"" + kernel + "\"");
+    requireValidOptions(app, in.surface.check(),
+                        {{"min_rotation_change_deg", "--min-rotation-deg"},
+                         {"min_translation_change_mm", "--min-translation-mm"},
+                         {"trim_fraction", "--trim"}});
     for (const auto& o : outputs) {
       pipeline::checkRegisterOutput(o);
       const std::string ext = io::outputExtension(o);

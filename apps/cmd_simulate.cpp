@@ -118,6 +118,7 @@ int RunSimulate(int argc, char** argv) {
     o.motion = motion == "one-axis" ? cal::PivotMotion::kOneAxis
                : motion == "still"  ? cal::PivotMotion::kStill
                                     : cal::PivotMotion::kCone;
+    requireValidOptions(*pivot, o.check());
     return simulatePivotCommand(o, motion, out, truth, tool);
   });
 }

@@ -60,6 +60,7 @@ int runSession(const SessionCommands& s, bool landmarks) {
       throw UsageError("--model-from-reference is not a rigid transform");
     o.model_from_reference.linear() = r;
   }
+  requireValidOptions(landmarks ? *s.landmarks : *s.sweep, o.check());
   io::MeshReadOptions mo;
   mo.units = s.units;
   const io::Mesh mesh = io::readMesh(s.mesh, mo);

@@ -9,6 +9,8 @@ add_library(pivotal_cal
   src/pivot_quality.cpp
   src/pivot.cpp
   src/simulate.cpp
+  src/names.cpp
+  src/settings_check.cpp
 )
 add_library(pivotal::cal ALIAS pivotal_cal)
 target_include_directories(pivotal_cal PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

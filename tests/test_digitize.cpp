@@ -302,18 +302,55 @@ TEST(DigitizeLandmarks, TriggerColumnOfATable) {
 TEST(DigitizeLandmarks, SettingsChecked) {
   LandmarkSettings s;
   s.dwell_tolerance_mm = 0;
-  EXPECT_THROW(s.check(), std::invalid_argument);
+  EXPECT_THROW(cal::requireValid(s.check()), std::invalid_argument);
   s = {};
   s.trigger = pipeline::LandmarkTrigger::kTimeRanges;
-  EXPECT_THROW(s.check(), std::invalid_argument);
+  EXPECT_THROW(cal::requireValid(s.check()), std::invalid_argument);
   s.ranges = {{2.0, 1.0}};
-  EXPECT_THROW(s.check(), std::invalid_argument);
+  EXPECT_THROW(cal::requireValid(s.check()), std::invalid_argument);
   pipeline::SweepSettings w;
   w.min_spacing_mm = -1;
-  EXPECT_THROW(w.check(), std::invalid_argument);
+  EXPECT_THROW(cal::requireValid(w.check()), std::invalid_argument);
   PairingSettings p;
   p.max_pairing_gap_s = 0;
-  EXPECT_THROW(p.check(), std::invalid_argument);
+  EXPECT_THROW(cal::requireValid(p.check()), std::invalid_argument);
+}
+
+// check() lists every problem, not the first one, each naming its field (the
+// config key); the error lists them all.
+TEST(DigitizeLandmarks, SettingsCheckListsEveryProblemByField) {
+  EXPECT_TRUE(LandmarkSettings{}.check().empty());
+  EXPECT_TRUE(pipeline::SweepSettings{}.check().empty());
+  EXPECT_TRUE(PairingSettings{}.check().empty());
+  LandmarkSettings s;
+  s.dwell_tolerance_mm = 0;
+  s.min_frames = 1;
+  s.max_gap_s = -1;
+  s.labels = {"A", "", "A"};
+  const cal::SettingProblems problems = s.check();
+  std::vector<std::string> fields;
+  for (const auto& p : problems) fields.push_back(p.field);
+  EXPECT_EQ(fields, (std::vector<std::string>{"dwell_tolerance_mm", "min_frames", "max_gap_s", "labels", "labels"}));
+  try {
+    cal::requireValid(problems, "landmarks");
+    FAIL() << "accepted";
+  } catch (const std::invalid_argument& e) {
+    const std::string what = e.what();
+    EXPECT_EQ(what.rfind("landmarks: dwell tolerance must be > 0 mm; ", 0), 0u) << what;
+    EXPECT_NE(what.find("minimum frames per landmark must be >= 2"), std::string::npos) << what;
+    EXPECT_NE(what.find("maximum gap must be > 0 s"), std::string::npos) << what;
+    EXPECT_NE(what.find("label 2 is empty"), std::string::npos) << what;
+    EXPECT_NE(what.find("label 'A' is given twice (labels 1 and 3)"), std::string::npos) << what;
+  }
+  pipeline::SweepSettings w;
+  w.min_spacing_mm = -1;
+  w.dwell_time_s = -1;
+  EXPECT_EQ(w.check().size(), 2u);
+  PairingSettings p;
+  p.tool_time_offset_s = std::nan("");
+  p.max_pairing_gap_s = 0;
+  ASSERT_EQ(p.check().size(), 2u);
+  EXPECT_EQ(p.check()[1].field, "max_pairing_gap_s");
 }
 
 // A sweep stroked over the plane z = 0 (reference frame) in lanes at 40 mm/s,

@@ -2,6 +2,7 @@
 // and says what was expected), defaults, path resolution and subject files.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <functional>
@@ -286,6 +287,54 @@ TEST(RunConfig, DefaultConfigListsEveryKeyAndValidatesOnceInputsAreNamed) {
   // The resolved config round-trips: it is itself a valid subject.
   const json resolved = json::parse(pipeline::resolvedSubjectJson(s.subjects[0], s.outputs));
   EXPECT_EQ(resolved["sessions"][0]["landmarks"]["min_frames"], 5);
+}
+
+// A section's check() lists every problem: each becomes an issue at the
+// section's pointer that names its key.
+TEST(RunConfig, EverySettingOutOfRangeIsAnIssueNamingItsKey) {
+  test::TempDir dir;
+  json j = baseConfig(dir);
+  j["sessions"][0]["landmarks"]["dwell_tolerance_mm"] = -1;
+  j["sessions"][0]["landmarks"]["min_frames"] = 1;
+  j["tool"]["calibration"]["hypotheses"] = 0;
+  j["tool"]["calibration"]["max_rms_mm"] = 0;
+  try {
+    pipeline::parseStudyConfig(j.dump(), dir.file("study.json"));
+    FAIL() << "accepted";
+  } catch (const pipeline::ConfigError& e) {
+    std::vector<std::string> texts;
+    for (const auto& issue : e.issues()) texts.push_back(issue.pointer + ": " + issue.message);
+    const auto has = [&](const std::string& t) { return std::find(texts.begin(), texts.end(), t) != texts.end(); };
+    EXPECT_TRUE(has("/sessions/0/landmarks: dwell tolerance must be > 0 mm (dwell_tolerance_mm)")) << e.what();
+    EXPECT_TRUE(has("/sessions/0/landmarks: minimum frames per landmark must be >= 2 (min_frames)")) << e.what();
+    EXPECT_TRUE(has("/tool/calibration: hypotheses must be >= 1")) << e.what();
+    EXPECT_TRUE(has("/tool/calibration: max_rms_mm must be > 0")) << e.what();
+  }
+}
+
+// The CLI says every problem of its settings as the options that set them (exit 2).
+TEST(SettingsCli, EveryOptionOutOfRangeIsNamed) {
+  test::TempDir dir;
+  const test::CliRun d =
+      test::runPivotal("digitize " + testdata("landmarks_demo.igs.mha") + " --tool-file " + dir.file("none.json") +
+                       " --mode landmarks --dwell-tolerance-mm 0 --min-frames 1 "
+                       "--max-pairing-gap-s 0 -o " +
+                       dir.file("l.json"));
+  EXPECT_EQ(d.code, 2) << d.output;
+  EXPECT_NE(d.output.find("--max-pairing-gap-s: max pairing gap must be > 0 s; --dwell-tolerance-mm: dwell "
+                          "tolerance must be > 0 mm; --min-frames: minimum frames per landmark must be >= 2; see "
+                          "'pivotal digitize --help'"),
+            std::string::npos)
+      << d.output;
+  const test::CliRun c = test::runPivotal("calibrate " + testdata("pivot_demo.igs.mha") +
+                                          " --tool Stylus --max-rms-mm 0 --threshold-mm -1 -o " + dir.file("t.json"));
+  EXPECT_EQ(c.code, 2) << c.output;
+  EXPECT_NE(c.output.find("--threshold-mm must be >= 0 (0: derived from the data); --max-rms-mm must be > 0"),
+            std::string::npos)
+      << c.output;
+  const test::CliRun s = test::runPivotal("simulate pivot -o " + dir.file("p.igs.mha") + " --samples 0 --cone-deg 95");
+  EXPECT_EQ(s.code, 2) << s.output;
+  EXPECT_NE(s.output.find("--samples must be >= 1; --cone-deg must be in [0, 90)"), std::string::npos) << s.output;
 }
 
 TEST(RunConfig, ClosestMatch) {

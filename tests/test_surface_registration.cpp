@@ -87,8 +87,9 @@ SurfaceRegistrationSettings defaults() { return {}; }
 TEST(SurfaceRegistration, SettingsAreChecked) {
   SurfaceRegistrationSettings s;
   EXPECT_TRUE(s.check().empty());
-  s.kernel = "cauchy";
-  EXPECT_NE(s.check().find("kernel"), std::string::npos);
+  EXPECT_FALSE(pipeline::parseRobustKernel("cauchy").has_value());
+  s.kernel = static_cast<pipeline::RobustKernel>(7);  // no such kernel
+  EXPECT_NE(cal::describe(s.check()).find("kernel"), std::string::npos);
   s = {};
   s.levels = {3};
   EXPECT_FALSE(s.check().empty());

@@ -40,45 +40,34 @@ std::string coverageAdvice(const Eigen::Vector3d& direction, const Eigen::Vector
 }  // namespace
 
 const char* toString(PivotMethod method) {
-  switch (method) {
-    case PivotMethod::kRobust:
-      return "robust";
-    case PivotMethod::kLeastSquares:
-      return "lsq";
-    case PivotMethod::kTwoStep:
-      return "two-step";
-    case PivotMethod::kSphere:
-      return "sphere";
-  }
-  return "unknown";
+  const char* name = nameIn(kPivotMethodNames, method);
+  return name[0] != '\0' ? name : "unknown";
 }
 
-std::optional<PivotMethod> parsePivotMethod(const std::string& name) {
-  for (const auto m : {PivotMethod::kRobust, PivotMethod::kLeastSquares, PivotMethod::kTwoStep, PivotMethod::kSphere})
-    if (name == toString(m)) return m;
-  return std::nullopt;
-}
+std::optional<PivotMethod> parsePivotMethod(const std::string& name) { return valueIn(kPivotMethodNames, name); }
 
-std::string PivotOptions::check() const {
-  if (!(threshold_mm >= 0.0)) return "threshold_mm must be >= 0 (0: derived from the data)";
-  if (!(threshold_sigmas > 0.0)) return "threshold_sigmas must be > 0";
-  if (!(min_threshold_mm >= 0.0)) return "min_threshold_mm must be >= 0";
-  if (hypotheses < 1) return "hypotheses must be >= 1";
-  if (!(orthonormal_tolerance > 0.0 && orthonormal_tolerance < 0.5)) return "orthonormal_tolerance must be in (0, 0.5)";
-  if (!(max_rms_mm > 0.0)) return "max_rms_mm must be > 0";
-  if (!(min_coverage_deg >= 0.0)) return "min_coverage_deg must be >= 0";
-  if (recommended_samples < 0) return "recommended_samples must be >= 0";
-  if (!(advised_span_deg >= 0.0)) return "advised_span_deg must be >= 0";
-  if (!(warn_coverage_deg >= 0.0)) return "warn_coverage_deg must be >= 0";
-  if (!(min_observable_deg > 0.0)) return "min_observable_deg must be > 0";
-  if (slip_chunks < 0) return "slip_chunks must be >= 0";
-  if (!(slip_tolerance_mm > 0.0)) return "slip_tolerance_mm must be > 0";
-  return {};
+SettingProblems PivotOptions::check() const {
+  SettingProblems p;
+  if (!(threshold_mm >= 0.0)) p.push_back({"threshold_mm", "must be >= 0 (0: derived from the data)"});
+  if (!(threshold_sigmas > 0.0)) p.push_back({"threshold_sigmas", "must be > 0"});
+  if (!(min_threshold_mm >= 0.0)) p.push_back({"min_threshold_mm", "must be >= 0"});
+  if (hypotheses < 1) p.push_back({"hypotheses", "must be >= 1"});
+  if (!(orthonormal_tolerance > 0.0 && orthonormal_tolerance < 0.5))
+    p.push_back({"orthonormal_tolerance", "must be in (0, 0.5)"});
+  if (!(max_rms_mm > 0.0)) p.push_back({"max_rms_mm", "must be > 0"});
+  if (!(min_coverage_deg >= 0.0)) p.push_back({"min_coverage_deg", "must be >= 0"});
+  if (recommended_samples < 0) p.push_back({"recommended_samples", "must be >= 0"});
+  if (!(advised_span_deg >= 0.0)) p.push_back({"advised_span_deg", "must be >= 0"});
+  if (!(warn_coverage_deg >= 0.0)) p.push_back({"warn_coverage_deg", "must be >= 0"});
+  if (!(min_observable_deg > 0.0)) p.push_back({"min_observable_deg", "must be > 0"});
+  if (slip_chunks < 0) p.push_back({"slip_chunks", "must be >= 0"});
+  if (!(slip_tolerance_mm > 0.0)) p.push_back({"slip_tolerance_mm", "must be > 0"});
+  if (nameIn(kPivotMethodNames, method)[0] == '\0') p.push_back({"method", "must be robust, lsq, two-step or sphere"});
+  return p;
 }
 
 PivotResult calibratePivot(const std::vector<PivotSample>& samples, const PivotOptions& options) {
-  if (const std::string problem = options.check(); !problem.empty())
-    throw std::invalid_argument("pivot calibration settings: " + problem);
+  requireValid(options.check(), "pivot calibration settings");
 
   PivotResult result;
   result.method = options.method;

@@ -35,25 +35,25 @@ Eigen::Matrix3d uprightRotation(const Eigen::Vector3d& tip_offset) {
 
 }  // namespace
 
-std::string PivotSimOptions::check() const {
-  if (samples < 1) return "samples must be >= 1";
-  if (!(rate_hz > 0.0)) return "rate_hz must be > 0";
-  if (!(tip_offset_mm.norm() > 0.0)) return "tip_offset_mm must not be zero";
-  if (!(cone_deg >= 0.0 && cone_deg < 90.0)) return "cone_deg must be in [0, 90)";
-  if (!(spin_deg >= 0.0 && spin_deg <= 180.0)) return "spin_deg must be in [0, 180]";
-  if (!(position_noise_mm >= 0.0)) return "position_noise_mm must be >= 0";
-  if (!(orientation_noise_deg >= 0.0)) return "orientation_noise_deg must be >= 0";
-  if (!(outlier_fraction >= 0.0 && outlier_fraction < 1.0)) return "outlier_fraction must be in [0, 1)";
-  if (!(outlier_min_mm >= 0.0 && outlier_max_mm >= outlier_min_mm))
-    return "outlier_min_mm/outlier_max_mm must satisfy 0 <= min <= max";
-  if (!(invalid_fraction >= 0.0 && invalid_fraction < 1.0)) return "invalid_fraction must be in [0, 1)";
-  if (!(slip_at >= 0.0 && slip_at <= 1.0)) return "slip_at must be in [0, 1]";
-  return {};
+SettingProblems PivotSimOptions::check() const {
+  SettingProblems p;
+  if (samples < 1) p.push_back({"samples", "must be >= 1"});
+  if (!(rate_hz > 0.0)) p.push_back({"rate_hz", "must be > 0"});
+  if (!(tip_offset_mm.norm() > 0.0)) p.push_back({"tip_offset_mm", "must not be zero"});
+  if (!(cone_deg >= 0.0 && cone_deg < 90.0)) p.push_back({"cone_deg", "must be in [0, 90)"});
+  if (!(spin_deg >= 0.0 && spin_deg <= 180.0)) p.push_back({"spin_deg", "must be in [0, 180]"});
+  if (!(position_noise_mm >= 0.0)) p.push_back({"position_noise_mm", "must be >= 0"});
+  if (!(orientation_noise_deg >= 0.0)) p.push_back({"orientation_noise_deg", "must be >= 0"});
+  if (!(outlier_fraction >= 0.0 && outlier_fraction < 1.0)) p.push_back({"outlier_fraction", "must be in [0, 1)"});
+  if (!(outlier_min_mm >= 0.0)) p.push_back({"outlier_min_mm", "must be >= 0"});
+  if (!(outlier_max_mm >= outlier_min_mm)) p.push_back({"outlier_max_mm", "must be >= outlier_min_mm"});
+  if (!(invalid_fraction >= 0.0 && invalid_fraction < 1.0)) p.push_back({"invalid_fraction", "must be in [0, 1)"});
+  if (!(slip_at >= 0.0 && slip_at <= 1.0)) p.push_back({"slip_at", "must be in [0, 1]"});
+  return p;
 }
 
 PivotSimulation simulatePivot(const PivotSimOptions& o) {
-  if (const std::string problem = o.check(); !problem.empty())
-    throw std::invalid_argument("pivot simulation settings: " + problem);
+  requireValid(o.check(), "pivot simulation settings");
   std::mt19937_64 rng(o.seed);
   std::normal_distribution<double> gauss(0.0, 1.0);
   std::uniform_real_distribution<double> unit(0.0, 1.0);

@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "pivotal/batch/run_config.h"
+#include "pivotal/cal/names.h"
 #include "pivotal/cal/pivot.h"
 #include "pivotal/digitize/digitize.h"
 #include "pivotal/digitize/tip_stream.h"
@@ -34,10 +35,7 @@ struct Issues {
 };
 
 template <typename E>
-struct Choice {
-  const char* name;
-  E value;
-};
+using Choice = cal::EnumName<E>;
 
 /// Reads the keys of one JSON object; unknown keys are reported by finish().
 class Reader {
@@ -61,19 +59,18 @@ class Reader {
   void text(const char* key, std::string& out);
   void texts(const char* key, std::vector<std::string>& out);
   void ranges(const char* key, std::vector<std::pair<double, double>>& out, const char* unit);
-  template <typename E, std::size_t N>
-  void choice(const char* key, E& out, const Choice<E> (&table)[N]) {
+  /// One of the names of `table` (a name table, pivotal/cal/names.h).
+  template <typename E, typename Table>
+  void choice(const char* key, E& out, const Table& table) {
     const json* v = child(key);
     if (v == nullptr) return;
-    std::string names;
-    for (const auto& c : table) {
-      if (v->is_string() && v->get<std::string>() == c.name) {
-        out = c.value;
+    if (v->is_string())
+      if (const auto value = cal::valueIn(table, v->get<std::string>())) {
+        out = *value;
         return;
       }
-      names += std::string(names.empty() ? "" : ", ") + c.name;
-    }
-    issues_.add(at(key), "expected one of " + names + ", got " + describeValue(*v));
+    issues_.add(at(key),
+                "expected one of " + cal::joinNames(cal::namesIn(table), ", ", ", ") + ", got " + describeValue(*v));
   }
 
   /// Reports every key not asked for, with the closest known key.
@@ -102,28 +99,23 @@ class Writer {
     for (const auto& r : v) a.push_back(json::array({r.first, r.second}));
     out[key] = a;
   }
-  template <typename E, std::size_t N>
-  void choice(const char* key, E& v, const Choice<E> (&table)[N]) {
-    for (const auto& c : table)
-      if (c.value == v) out[key] = c.name;
+  template <typename E, typename Table>
+  void choice(const char* key, E& v, const Table& table) {
+    out[key] = cal::nameIn(table, v);
   }
 };
 
-inline constexpr Choice<cal::PivotMethod> kMethods[] = {{"robust", cal::PivotMethod::kRobust},
-                                                        {"lsq", cal::PivotMethod::kLeastSquares},
-                                                        {"two-step", cal::PivotMethod::kTwoStep},
-                                                        {"sphere", cal::PivotMethod::kSphere}};
-inline constexpr Choice<LandmarkTrigger> kTriggers[] = {{"dwell", LandmarkTrigger::kDwell},
-                                                        {"column", LandmarkTrigger::kTriggerColumn},
-                                                        {"time_ranges", LandmarkTrigger::kTimeRanges},
-                                                        {"frame_ranges", LandmarkTrigger::kFrameRanges}};
-inline constexpr Choice<DigitizeMode> kModes[] = {{"landmarks", DigitizeMode::kLandmarks},
-                                                  {"sweep", DigitizeMode::kSweep}};
+inline constexpr Choice<LandmarkTrigger> kTriggers[] = {{LandmarkTrigger::kDwell, "dwell"},
+                                                        {LandmarkTrigger::kTriggerColumn, "column"},
+                                                        {LandmarkTrigger::kTimeRanges, "time_ranges"},
+                                                        {LandmarkTrigger::kFrameRanges, "frame_ranges"}};
+inline constexpr Choice<DigitizeMode> kModes[] = {{DigitizeMode::kLandmarks, "landmarks"},
+                                                  {DigitizeMode::kSweep, "sweep"}};
 
 /// `calibration` section: cal::PivotOptions field for field.
 template <typename V>
 void visit(V& v, cal::PivotOptions& o) {
-  v.choice("method", o.method, kMethods);
+  v.choice("method", o.method, cal::kPivotMethodNames);
   v.num("threshold_mm", o.threshold_mm, "mm");
   v.num("threshold_sigmas", o.threshold_sigmas, "");
   v.num("min_threshold_mm", o.min_threshold_mm, "mm");

@@ -154,12 +154,12 @@ void readSection(Reader& parent, const char* key, S& settings) {
   }
 }
 
-template <typename S>
-void checkSettings(const S& s, const std::string& pointer, Issues& issues) {
-  try {
-    s.check();
-  } catch (const std::invalid_argument& e) {
-    issues.add(pointer, e.what());
+// Every problem of a section's settings, at the section's pointer (a nested
+// struct's at its own), each naming its key.
+void addProblems(const cal::SettingProblems& problems, const std::string& pointer, Issues& issues) {
+  for (const cal::SettingProblem& p : problems) {
+    const std::string at = p.section().empty() ? pointer : pointer + "/" + p.section();
+    issues.add(at, p.label.empty() ? p.text() : p.text() + " (" + p.key() + ")");
   }
 }
 
@@ -177,8 +177,7 @@ ToolConfig readTool(const json& j, const std::string& pointer, Issues& issues) {
     config::visit(rc, t.calibration);
     rc.finish();
     if (rc.ok()) {
-      const std::string err = t.calibration.check();
-      if (!err.empty()) issues.add(rc.pointer(), err);
+      addProblems(t.calibration.check(), rc.pointer(), issues);
       if (!(t.tip_radius_mm >= 0.0)) issues.add(rc.at("tip_radius_mm"), "must be >= 0 mm");
     }
   }
@@ -218,11 +217,11 @@ SessionConfig readSession(const json& j, const std::string& pointer, Issues& iss
   r.text("initialise_from", s.initialise_from);
   r.finish();
   if (!r.ok()) return s;
-  checkSettings(s.pairing, r.at("pairing"), issues);
+  addProblems(s.pairing.check(), r.at("pairing"), issues);
   if (s.mode == DigitizeMode::kLandmarks)
-    checkSettings(s.landmarks, r.at("landmarks"), issues);
+    addProblems(s.landmarks.check(), r.at("landmarks"), issues);
   else
-    checkSettings(s.sweep, r.at("sweep"), issues);
+    addProblems(s.sweep.check(), r.at("sweep"), issues);
   if (io::millimetresPerUnit(s.mesh_units) <= 0.0)
     issues.add(r.at("mesh_units"), "expected a unit of length: mm, cm, m or in, got \"" + s.mesh_units + "\"");
   if (s.mode == DigitizeMode::kSweep && !s.model_landmarks.empty())

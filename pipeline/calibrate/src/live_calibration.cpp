@@ -58,14 +58,16 @@ std::string fixed(double v, int digits) {
 
 }  // namespace
 
-std::string LiveCalibrationSettings::check() const {
-  if (target_samples < 3) return "--target-samples must be at least 3";
-  if (!(target_coverage_deg >= 0.0)) return "--target-coverage-deg must be >= 0";
-  if (!(target_rms_mm > 0.0)) return "--target-rms-mm must be > 0";
-  if (!(time_limit_s >= 0.0)) return "--time-limit must be >= 0";
-  if (!(min_pose_change_deg >= 0.0) || !(min_pose_change_mm >= 0.0)) return "--min-pose-change-* must be >= 0";
-  if (progress_every < 1) return "progress interval must be at least 1";
-  return {};
+cal::SettingProblems LiveCalibrationSettings::check() const {
+  cal::SettingProblems p;
+  if (target_samples < 3) p.push_back({"target_samples", "must be at least 3"});
+  if (!(target_coverage_deg >= 0.0)) p.push_back({"target_coverage_deg", "must be >= 0"});
+  if (!(target_rms_mm > 0.0)) p.push_back({"target_rms_mm", "must be > 0"});
+  if (!(time_limit_s >= 0.0)) p.push_back({"time_limit_s", "must be >= 0"});
+  if (!(min_pose_change_deg >= 0.0)) p.push_back({"min_pose_change_deg", "must be >= 0"});
+  if (!(min_pose_change_mm >= 0.0)) p.push_back({"min_pose_change_mm", "must be >= 0"});
+  if (progress_every < 1) p.push_back({"progress_every", "must be at least 1", "progress interval"});
+  return p;
 }
 
 PivotCollector::PivotCollector(double min_change_deg, double min_change_mm)
@@ -105,7 +107,7 @@ std::string progressLine(const cal::PivotResult& result, std::size_t samples, st
 
 LiveCalibrationOutcome runLiveCalibration(const CalibrationInput& input, const cal::PivotOptions& options,
                                           const LiveCalibrationSettings& settings, std::ostream& progress) {
-  if (const std::string bad = settings.check(); !bad.empty()) throw std::invalid_argument(bad);
+  cal::requireValid(settings.check(), "live calibration settings");
   LiveCalibrationOutcome out;
   CalibrationRun& run = out.run;
   io::SourceSpec spec = input.source;

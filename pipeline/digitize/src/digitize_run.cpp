@@ -27,15 +27,18 @@ void addClosingWarnings(DigitizeRun& run, const StreamCounts& counts, const std:
 
 }  // namespace
 
+cal::SettingProblems checkSettings(const DigitizeInput& in) {
+  cal::SettingProblems problems = in.pairing.check();
+  for (cal::SettingProblem& p : in.mode == DigitizeMode::kLandmarks ? in.landmarks.check() : in.sweep.check())
+    problems.push_back(std::move(p));
+  return problems;
+}
+
 DigitizeRun runDigitize(const DigitizeInput& in) {
-  in.pairing.check();
+  cal::requireValid(checkSettings(in));
   DigitizeRun run;
   run.mode = in.mode;
   run.pairing = in.pairing;
-  if (in.mode == DigitizeMode::kLandmarks)
-    in.landmarks.check();
-  else
-    in.sweep.check();
   // A live source calls back while it waits, so that what arrived is flushed
   // even when the stream falls silent; the checkpoint exists once the stream does.
   std::function<void()> flush_if_due;

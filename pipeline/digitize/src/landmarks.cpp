@@ -79,26 +79,30 @@ double confidenceOf(const Landmark& l, const LandmarkSettings& set) {
 
 }  // namespace
 
-void LandmarkSettings::check() const {
-  if (!(dwell_tolerance_mm > 0.0)) throw std::invalid_argument("dwell tolerance must be > 0 mm");
-  if (!(min_dwell_s >= 0.0)) throw std::invalid_argument("minimum dwell must be >= 0 s");
-  if (min_frames < 2) throw std::invalid_argument("minimum frames per landmark must be >= 2");
+cal::SettingProblems LandmarkSettings::check() const {
+  cal::SettingProblems p;
+  if (!(dwell_tolerance_mm > 0.0)) p.push_back({"dwell_tolerance_mm", "must be > 0 mm", "dwell tolerance"});
+  if (!(min_dwell_s >= 0.0)) p.push_back({"min_dwell_s", "must be >= 0 s", "minimum dwell"});
+  if (min_frames < 2) p.push_back({"min_frames", "must be >= 2", "minimum frames per landmark"});
   if (!(min_pivot_deg >= 0.0 && min_pivot_deg < 180.0))
-    throw std::invalid_argument("minimum pivot must be in [0, 180) deg");
-  if (!(max_gap_s > 0.0)) throw std::invalid_argument("maximum gap must be > 0 s");
-  if (!(outlier_factor >= 1.0)) throw std::invalid_argument("outlier factor must be >= 1");
+    p.push_back({"min_pivot_deg", "must be in [0, 180) deg", "minimum pivot"});
+  if (!(max_gap_s > 0.0)) p.push_back({"max_gap_s", "must be > 0 s", "maximum gap"});
+  if (!(outlier_factor >= 1.0)) p.push_back({"outlier_factor", "must be >= 1", "outlier factor"});
   const bool ranged = trigger == LandmarkTrigger::kTimeRanges || trigger == LandmarkTrigger::kFrameRanges;
-  if (ranged && ranges.empty()) throw std::invalid_argument("no ranges given");
+  if (ranged && ranges.empty()) p.push_back({"ranges", "must be given with a time_ranges or frame_ranges trigger"});
   for (const auto& [lo, hi] : ranges)
     if (!(std::isfinite(lo) && std::isfinite(hi) && lo <= hi))
-      throw std::invalid_argument("range " + fixed(lo, 3) + ":" + fixed(hi, 3) + " is empty or not finite");
+      p.push_back({"ranges", "is empty or not finite", "range " + fixed(lo, 3) + ":" + fixed(hi, 3)});
   for (std::size_t i = 0; i < labels.size(); ++i) {
-    if (labels[i].empty()) throw std::invalid_argument("label " + std::to_string(i + 1) + " is empty");
+    if (labels[i].empty()) p.push_back({"labels", "is empty", "label " + std::to_string(i + 1)});
     for (std::size_t j = 0; j < i; ++j)
       if (labels[j] == labels[i])
-        throw std::invalid_argument("label '" + labels[i] + "' is given twice (labels " + std::to_string(j + 1) +
-                                    " and " + std::to_string(i + 1) + "): landmarks are told apart by label");
+        p.push_back({"labels",
+                     "is given twice (labels " + std::to_string(j + 1) + " and " + std::to_string(i + 1) +
+                         "): landmarks are told apart by label",
+                     "label '" + labels[i] + "'"});
   }
+  return p;
 }
 
 struct LandmarkDigitizer::State {
@@ -113,7 +117,7 @@ struct LandmarkDigitizer::State {
 
 LandmarkDigitizer::LandmarkDigitizer(const io::ToolCalibration& tool, const LandmarkSettings& set)
     : d_(std::make_unique<State>()) {
-  set.check();
+  cal::requireValid(set.check());
   d_->tool = tool;
   d_->set = set;
 }

@@ -27,16 +27,18 @@ namespace {
 
 }  // namespace
 
-void SweepSettings::check() const {
-  if (!(min_spacing_mm >= 0.0)) throw std::invalid_argument("minimum spacing must be >= 0 mm");
-  if (!(max_speed_mm_s >= 0.0)) throw std::invalid_argument("maximum speed must be >= 0 mm/s (0: no limit)");
-  if (!(dwell_radius_mm >= 0.0)) throw std::invalid_argument("dwell radius must be >= 0 mm");
-  if (!(dwell_time_s >= 0.0)) throw std::invalid_argument("dwell time must be >= 0 s (0: off)");
+cal::SettingProblems SweepSettings::check() const {
+  cal::SettingProblems p;
+  if (!(min_spacing_mm >= 0.0)) p.push_back({"min_spacing_mm", "must be >= 0 mm", "minimum spacing"});
+  if (!(max_speed_mm_s >= 0.0)) p.push_back({"max_speed_mm_s", "must be >= 0 mm/s (0: no limit)", "maximum speed"});
+  if (!(dwell_radius_mm >= 0.0)) p.push_back({"dwell_radius_mm", "must be >= 0 mm", "dwell radius"});
+  if (!(dwell_time_s >= 0.0)) p.push_back({"dwell_time_s", "must be >= 0 s (0: off)", "dwell time"});
+  return p;
 }
 
 SweepDigitizer::SweepDigitizer(const io::ToolCalibration& tool, const SweepSettings& s)
     : s_(s), tip_mm_(tool.tip_offset_mm) {
-  s.check();
+  cal::requireValid(s.check());
   spacing2_ = s.min_spacing_mm * s.min_spacing_mm;
   radius2_ = s.dwell_radius_mm * s.dwell_radius_mm;
   max_speed2_ = s.max_speed_mm_s * s.max_speed_mm_s;

@@ -8,17 +8,20 @@
 
 namespace pivotal::pipeline {
 
-void PairingSettings::check() const {
-  if (!std::isfinite(tool_time_offset_s)) throw std::invalid_argument("tool time offset must be finite");
-  if (!std::isfinite(reference_time_offset_s)) throw std::invalid_argument("reference time offset must be finite");
-  if (!(max_pairing_gap_s > 0.0)) throw std::invalid_argument("max pairing gap must be > 0 s");
+cal::SettingProblems PairingSettings::check() const {
+  cal::SettingProblems p;
+  if (!std::isfinite(tool_time_offset_s)) p.push_back({"tool_time_offset_s", "must be finite", "tool time offset"});
+  if (!std::isfinite(reference_time_offset_s))
+    p.push_back({"reference_time_offset_s", "must be finite", "reference time offset"});
+  if (!(max_pairing_gap_s > 0.0)) p.push_back({"max_pairing_gap_s", "must be > 0 s", "max pairing gap"});
+  return p;
 }
 
 TipStream::TipStream(std::unique_ptr<io::FrameSource> source, const std::string& tool, const std::string& reference,
                      const PairingSettings& settings)
     : source_(std::move(source)), settings_(settings) {
   if (!source_) throw std::invalid_argument("TipStream: no source");
-  settings_.check();
+  cal::requireValid(settings_.check());
   const io::ToolSelection sel = io::selectTool(*source_, tool, reference);
   tool_index_ = sel.tool_index;
   reference_index_ = sel.reference_index;

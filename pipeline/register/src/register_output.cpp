@@ -93,7 +93,7 @@ json surfaceObject(const RegisterRun& run) {
   for (int k = 0; k < 6; ++k) eig.push_back(io::finiteOrNull(r.information_eigenvalues(k)));
   j["information_eigenvalues"] = eig;
   j["init"] = r.init;
-  j["kernel"] = run.input.surface.kernel;
+  j["kernel"] = toString(run.input.surface.kernel);
   j["trim_fraction"] = run.input.surface.trim_fraction;
   if (!r.landmark_residual_mm.empty()) {
     j["landmark_rms_mm"] = io::finiteOrNull(r.landmark_rms_mm);

@@ -76,8 +76,7 @@ void registerSweep(const RegisterInput& input, const io::Mesh& mesh, bool have_t
                            " mm); the tool file's is used");
   }
   settings.tip_radius_mm = run.tip_radius_mm;
-  if (const std::string why = settings.check(); !why.empty())
-    throw std::invalid_argument("surface registration: " + why);
+  cal::requireValid(settings.check(), "surface registration");
 
   std::vector<LandmarkPair> pairs;
   if (run.landmarks && input.joint) {
@@ -165,8 +164,7 @@ RegisterRun runRegistration(const RegisterInput& input) {
   if (!input.mesh.empty()) {
     io::MeshReadOptions mo;
     mo.units = input.mesh_units;
-    if (const std::string problem = mo.check(); !problem.empty())
-      throw std::invalid_argument("--mesh-units: " + problem);
+    cal::requireValid(mo.check(), "--mesh-units");
     mesh = io::readMesh(input.mesh, mo);
     // One model space: LPS, as Slicer reads a mesh without a SPACE tag.
     if (mesh->declared_space == "RAS")

@@ -69,8 +69,7 @@ SurfaceRegistrationResult registerSurfaceGlobal(const MeshIndex& index, const io
                                                 const std::vector<Eigen::Vector3d>& points_reference,
                                                 const SurfaceRegistrationSettings& settings,
                                                 const GlobalInitSettings& global) {
-  if (const std::string why = settings.check(); !why.empty())
-    throw std::invalid_argument("surface registration: " + why);
+  cal::requireValid(settings.check(), "surface registration");
   if (points_reference.size() < 6 || mesh.triangles.empty())
     throw std::invalid_argument("surface registration: too few sweep points or an empty mesh for a global start");
   const Moments sweep = pointMoments(points_reference);

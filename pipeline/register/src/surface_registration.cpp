@@ -21,24 +21,33 @@
 
 namespace pivotal::pipeline {
 
-std::string SurfaceRegistrationSettings::check() const {
-  if (max_iterations < 1) return "max_iterations must be at least 1";
-  if (!(min_rotation_change_deg >= 0.0)) return "min_rotation_change_deg must be >= 0";
-  if (!(min_translation_change_mm >= 0.0)) return "min_translation_change_mm must be >= 0";
-  if (!(tip_radius_mm >= 0.0) || !std::isfinite(tip_radius_mm)) return "tip_radius_mm must be finite and >= 0";
-  if (kernel != "tukey" && kernel != "huber") return "kernel must be \"tukey\" or \"huber\", not \"" + kernel + "\"";
-  if (!(kernel_width > 0.0)) return "kernel_width must be > 0";
-  if (!(min_scale_mm > 0.0)) return "min_scale_mm must be > 0";
-  if (!(anneal_start_mm >= 0.0)) return "anneal_start_mm must be >= 0";
-  if (!(anneal_factor > 0.0 && anneal_factor < 1.0)) return "anneal_factor must be in (0, 1)";
-  if (!(trim_fraction >= 0.0 && trim_fraction < 0.9)) return "trim_fraction must be in [0, 0.9)";
-  if (levels.empty()) return "levels must name at least one level";
+const char* toString(RobustKernel kernel) { return cal::nameIn(kRobustKernelNames, kernel); }
+
+std::optional<RobustKernel> parseRobustKernel(std::string_view name) { return cal::valueIn(kRobustKernelNames, name); }
+
+cal::SettingProblems SurfaceRegistrationSettings::check() const {
+  cal::SettingProblems p;
+  if (max_iterations < 1) p.push_back({"max_iterations", "must be at least 1"});
+  if (!(min_rotation_change_deg >= 0.0)) p.push_back({"min_rotation_change_deg", "must be >= 0"});
+  if (!(min_translation_change_mm >= 0.0)) p.push_back({"min_translation_change_mm", "must be >= 0"});
+  if (!(tip_radius_mm >= 0.0) || !std::isfinite(tip_radius_mm))
+    p.push_back({"tip_radius_mm", "must be finite and >= 0"});
+  if (toString(kernel)[0] == '\0') p.push_back({"kernel", "must be tukey or huber"});
+  if (!(kernel_width > 0.0)) p.push_back({"kernel_width", "must be > 0"});
+  if (!(min_scale_mm > 0.0)) p.push_back({"min_scale_mm", "must be > 0"});
+  if (!(anneal_start_mm >= 0.0)) p.push_back({"anneal_start_mm", "must be >= 0"});
+  if (!(anneal_factor > 0.0 && anneal_factor < 1.0)) p.push_back({"anneal_factor", "must be in (0, 1)"});
+  if (!(trim_fraction >= 0.0 && trim_fraction < 0.9)) p.push_back({"trim_fraction", "must be in [0, 0.9)"});
+  if (levels.empty()) p.push_back({"levels", "must name at least one level"});
   for (const int n : levels)
-    if (n < 0 || (n > 0 && n < 6)) return "levels must be 0 (all points) or at least 6 points each";
-  if (!(landmark_sigma_mm > 0.0)) return "landmark_sigma_mm must be > 0";
-  if (!(landmark_weight >= 0.0)) return "landmark_weight must be >= 0";
-  if (!(weak_ratio > 0.0 && weak_ratio < 1.0)) return "weak_ratio must be in (0, 1)";
-  return {};
+    if (n < 0 || (n > 0 && n < 6)) {
+      p.push_back({"levels", "must be 0 (all points) or at least 6 points each"});
+      break;
+    }
+  if (!(landmark_sigma_mm > 0.0)) p.push_back({"landmark_sigma_mm", "must be > 0"});
+  if (!(landmark_weight >= 0.0)) p.push_back({"landmark_weight", "must be >= 0"});
+  if (!(weak_ratio > 0.0 && weak_ratio < 1.0)) p.push_back({"weak_ratio", "must be in (0, 1)"});
+  return p;
 }
 
 namespace detail {
@@ -97,7 +106,7 @@ void IcpState::evaluate(const Eigen::Isometry3d& T, const std::vector<std::size_
                           ? std::max(quantile(abs_e, 1.0 - s_.trim_fraction), 3.0 * r.scale)
                           : std::numeric_limits<double>::infinity();
   const double width = s_.kernel_width * r.kernel_scale;
-  const bool tukey = s_.kernel == "tukey";
+  const bool tukey = s_.kernel == RobustKernel::kTukey;
   for (std::size_t j = 0; j < subset.size(); ++j) {
     const ClosestPoint& c = r.closest[j];
     if (!c.found() || (s_.reject_boundary && open_ && c.on_boundary)) continue;
@@ -298,8 +307,7 @@ void toInputOrder(const std::vector<std::size_t>& subset, detail::Residuals& r) 
 }
 
 void validate(const std::vector<Eigen::Vector3d>& points, const SurfaceRegistrationSettings& settings) {
-  if (const std::string why = settings.check(); !why.empty())
-    throw std::invalid_argument("surface registration: " + why);
+  cal::requireValid(settings.check(), "surface registration");
   if (points.size() < 6)
     throw std::invalid_argument("surface registration: " + std::to_string(points.size()) +
                                 " sweep points (at least 6 needed)");

@@ -113,17 +113,23 @@ Pose defaultModelFromReference() {
   return pose;
 }
 
-std::string SessionSimOptions::check() const {
-  if (!(rate_hz > 0.0 && rate_hz <= 2000.0)) return "rate_hz must be in (0, 2000]";
-  if (!(tip_radius_mm >= 0.0 && tip_radius_mm < 20.0)) return "tip_radius_mm must be in [0, 20)";
-  if (!(tip_offset_mm.norm() > 1.0)) return "tip_offset_mm must be longer than 1 mm";
-  if (!(position_noise_mm >= 0.0) || !(orientation_noise_deg >= 0.0)) return "noise must be >= 0";
-  if (!(dropout_fraction >= 0.0 && dropout_fraction < 1.0)) return "dropout_fraction must be in [0, 1)";
-  if (!(rest_s >= 0.0 && dwell_s > 0.0 && travel_s > 0.0 && lift_s > 0.0)) return "durations must be positive";
-  if (!(pivot_deg >= 0.0 && pivot_deg <= 60.0)) return "pivot_deg must be in [0, 60]";
-  if (strokes < 1 || !(stroke_length_mm > 0.0) || !(stroke_speed_mm_per_s > 0.0))
-    return "strokes, stroke length and speed must be positive";
-  return {};
+cal::SettingProblems SessionSimOptions::check() const {
+  cal::SettingProblems p;
+  if (!(rate_hz > 0.0 && rate_hz <= 2000.0)) p.push_back({"rate_hz", "must be in (0, 2000]"});
+  if (!(tip_radius_mm >= 0.0 && tip_radius_mm < 20.0)) p.push_back({"tip_radius_mm", "must be in [0, 20)"});
+  if (!(tip_offset_mm.norm() > 1.0)) p.push_back({"tip_offset_mm", "must be longer than 1 mm"});
+  if (!(position_noise_mm >= 0.0)) p.push_back({"position_noise_mm", "must be >= 0"});
+  if (!(orientation_noise_deg >= 0.0)) p.push_back({"orientation_noise_deg", "must be >= 0"});
+  if (!(dropout_fraction >= 0.0 && dropout_fraction < 1.0)) p.push_back({"dropout_fraction", "must be in [0, 1)"});
+  if (!(rest_s >= 0.0)) p.push_back({"rest_s", "must be >= 0"});
+  if (!(dwell_s > 0.0)) p.push_back({"dwell_s", "must be > 0"});
+  if (!(travel_s > 0.0)) p.push_back({"travel_s", "must be > 0"});
+  if (!(lift_s > 0.0)) p.push_back({"lift_s", "must be > 0"});
+  if (!(pivot_deg >= 0.0 && pivot_deg <= 60.0)) p.push_back({"pivot_deg", "must be in [0, 60]"});
+  if (strokes < 1) p.push_back({"strokes", "must be at least 1"});
+  if (!(stroke_length_mm > 0.0)) p.push_back({"stroke_length_mm", "must be > 0"});
+  if (!(stroke_speed_mm_per_s > 0.0)) p.push_back({"stroke_speed_mm_per_s", "must be > 0"});
+  return p;
 }
 
 const char* toString(SessionPhase phase) {
@@ -144,7 +150,7 @@ const char* toString(SessionPhase phase) {
 
 SessionSimulation simulateLandmarkSession(const io::Mesh& mesh, std::vector<Eigen::Vector3d> landmarks_model,
                                           std::vector<std::string> labels, const SessionSimOptions& o, int count) {
-  if (const std::string e = o.check(); !e.empty()) throw std::invalid_argument("simulate landmarks: " + e);
+  cal::requireValid(o.check(), "simulate landmarks");
   if (landmarks_model.empty()) landmarks_model = pickSpreadVertices(mesh, count);
   if (landmarks_model.empty()) throw std::invalid_argument("simulate landmarks: no landmarks");
   if (!labels.empty() && labels.size() != landmarks_model.size())
@@ -189,7 +195,7 @@ SessionSimulation simulateLandmarkSession(const io::Mesh& mesh, std::vector<Eige
 }
 
 SessionSimulation simulateSweepSession(const io::Mesh& mesh, const SessionSimOptions& o) {
-  if (const std::string e = o.check(); !e.empty()) throw std::invalid_argument("simulate sweep: " + e);
+  cal::requireValid(o.check(), "simulate sweep");
   const detail::MeshGeometry geometry(mesh);
   std::mt19937_64 rng(o.seed);
   Builder b{o, {}, 0.0};

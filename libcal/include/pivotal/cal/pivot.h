@@ -10,7 +10,9 @@
 #include <string>
 #include <vector>
 
+#include "pivotal/cal/names.h"
 #include "pivotal/cal/pose.h"
+#include "pivotal/cal/settings_check.h"
 
 namespace pivotal::cal {
 
@@ -29,6 +31,11 @@ enum class PivotMethod {
   kTwoStep,       ///< eliminate q through pose differences, then q from p
   kSphere,        ///< fit a sphere to the sensor positions, then p from q
 };
+/// The methods' names, as `--method` and the config's `method` spell them.
+inline constexpr EnumName<PivotMethod> kPivotMethodNames[] = {{PivotMethod::kRobust, "robust"},
+                                                              {PivotMethod::kLeastSquares, "lsq"},
+                                                              {PivotMethod::kTwoStep, "two-step"},
+                                                              {PivotMethod::kSphere, "sphere"}};
 const char* toString(PivotMethod method);
 std::optional<PivotMethod> parsePivotMethod(const std::string& name);
 
@@ -67,8 +74,8 @@ struct PivotOptions {
   double slip_tolerance_mm = 1.0;  ///< pivot shift that counts as a slip, if also > 4σ
   bool slip_gate = false;          ///< a detected slip fails the calibration
 
-  /// Empty when the settings are usable, else what is wrong.
-  [[nodiscard]] std::string check() const;
+  /// Every setting out of range (empty when usable).
+  [[nodiscard]] SettingProblems check() const;
 };
 
 /// Time-ordered chunk calibrations (a tip that slipped in the divot moves q).

@@ -37,7 +37,7 @@ struct PivotSimOptions {
   double slip_at = 0.5;           ///< ...at this fraction of the recording
   std::uint64_t seed = 1;
 
-  [[nodiscard]] std::string check() const;  ///< empty when usable
+  [[nodiscard]] SettingProblems check() const;  ///< every setting out of range (empty when usable)
 };
 
 struct PivotSimulation {

@@ -73,9 +73,10 @@ void finish(const std::string& path, Mesh& mesh, double scale) {
 
 }  // namespace
 
-std::string MeshReadOptions::check() const {
-  if (millimetresPerUnit(units) == 0.0) return "units '" + units + "' is not one of mm, cm, m, in";
-  return {};
+cal::SettingProblems MeshReadOptions::check() const {
+  cal::SettingProblems p;
+  if (millimetresPerUnit(units) == 0.0) p.push_back({"units", "is not one of mm, cm, m, in", "units '" + units + "'"});
+  return p;
 }
 
 double millimetresPerUnit(const std::string& units) {
@@ -87,7 +88,8 @@ double millimetresPerUnit(const std::string& units) {
 }
 
 Mesh readMesh(const std::string& path, const MeshReadOptions& options) {
-  if (const std::string problem = options.check(); !problem.empty()) throwInputError(path, 0, problem);
+  if (const cal::SettingProblems problems = options.check(); !problems.empty())
+    throwInputError(path, 0, cal::describe(problems));
   std::error_code ec;
   if (!std::filesystem::is_regular_file(path, ec)) throwInputError(path, 0, "no such mesh file");
   Mesh mesh;

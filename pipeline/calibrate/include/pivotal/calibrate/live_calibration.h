@@ -25,7 +25,7 @@ struct LiveCalibrationSettings {
   int progress_every = 10;            ///< refit and report every this many accepted samples
   std::string record_path;            ///< every received frame goes here (.igs.mha); empty: no recording
 
-  [[nodiscard]] std::string check() const;  ///< empty when usable
+  [[nodiscard]] cal::SettingProblems check() const;  ///< every setting out of range (empty when usable)
   /// Called after every received frame with the count so far (the CLI's
   /// test hook raises a signal from here).
   std::function<void(std::int64_t)> on_frame;

@@ -33,9 +33,9 @@ struct LandmarkSettings {
   /// Robust mean: points farther than this many times the median distance
   /// from the coordinate-wise median are left out of the mean.
   double outlier_factor = 3.0;
-  std::vector<std::pair<double, double>> ranges;  ///< [t0, t1] in s, or [a, b] frame indices (inclusive)
-  std::vector<std::string> labels;                ///< in touch order
-  void check() const;
+  std::vector<std::pair<double, double>> ranges;     ///< [t0, t1] in s, or [a, b] frame indices (inclusive)
+  std::vector<std::string> labels;                   ///< in touch order
+  [[nodiscard]] cal::SettingProblems check() const;  ///< every setting out of range (empty when usable)
 };
 
 struct Landmark {
@@ -109,7 +109,7 @@ struct SweepSettings {
   double max_speed_mm_s = 300.0;  ///< faster tip motion (blur, lag) is dropped [mm/s]; 0: no limit
   double dwell_radius_mm = 1.0;   ///< dwell suppression: the tip staying within this radius ... [mm]
   double dwell_time_s = 0.5;      ///< ... for longer than this keeps no more points until it leaves [s]; 0: off
-  void check() const;
+  [[nodiscard]] cal::SettingProblems check() const;  ///< every setting out of range (empty when usable)
 };
 
 struct SweepResult {

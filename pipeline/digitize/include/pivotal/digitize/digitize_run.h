@@ -54,7 +54,11 @@ struct DigitizeRun {
   std::string end_reason;
 };
 
-/// Throws io::InputError on unreadable input, std::invalid_argument on bad settings.
+/// Every problem of the settings the run uses: the pairing's, then the mode's.
+[[nodiscard]] cal::SettingProblems checkSettings(const DigitizeInput& input);
+
+/// Throws io::InputError on unreadable input, std::invalid_argument on bad
+/// settings (every problem of checkSettings).
 DigitizeRun runDigitize(const DigitizeInput& input);
 
 /// Landmark mode succeeded: landmarks found, and as many as labels (if given).

@@ -8,6 +8,7 @@
 #include <optional>
 #include <string>
 
+#include "pivotal/cal/settings_check.h"
 #include "pivotal/io/frame_source.h"
 
 namespace pivotal::pipeline {
@@ -21,8 +22,8 @@ struct PairingSettings {
   /// Largest gap between the two reference samples that bracket a pointer
   /// sample; a wider gap (dropout) leaves that pointer sample unpaired [s].
   double max_pairing_gap_s = 0.1;
-  /// Throws std::invalid_argument naming the first bad setting.
-  void check() const;
+  /// Every setting out of range (empty when usable).
+  [[nodiscard]] cal::SettingProblems check() const;
 };
 
 /// One pointer pose in the output frame.

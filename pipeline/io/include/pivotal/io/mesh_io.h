@@ -7,6 +7,8 @@
 #include <string>
 #include <vector>
 
+#include "pivotal/cal/settings_check.h"
+
 namespace pivotal::io {
 
 struct Mesh {
@@ -24,7 +26,7 @@ struct Mesh {
 struct MeshReadOptions {
   std::string units = "mm";  ///< mm | cm | m | in: the unit the file's numbers are in
 
-  [[nodiscard]] std::string check() const;  ///< empty when usable
+  [[nodiscard]] cal::SettingProblems check() const;  ///< every setting out of range (empty when usable)
 };
 
 /// Millimetres per unit for "mm", "cm", "m", "in"; 0 for anything else.

@@ -16,21 +16,36 @@
 #include <Eigen/Geometry>
 #include <cstdint>
 #include <limits>
+#include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
+#include "pivotal/cal/names.h"
+#include "pivotal/cal/settings_check.h"
 #include "pivotal/register/mesh_index.h"
 
 namespace pivotal::pipeline {
 
+/// The robust weight of the ICP's residuals.
+enum class RobustKernel {
+  kTukey,  ///< Tukey's biweight: no weight beyond c robust scales
+  kHuber,  ///< Huber: weight c/|e| beyond c robust scales
+};
+/// The kernels' names, as `--kernel`, the config and registration.json spell them.
+inline constexpr cal::EnumName<RobustKernel> kRobustKernelNames[] = {{RobustKernel::kTukey, "tukey"},
+                                                                     {RobustKernel::kHuber, "huber"}};
+const char* toString(RobustKernel kernel);
+std::optional<RobustKernel> parseRobustKernel(std::string_view name);
+
 struct SurfaceRegistrationSettings {
-  int max_iterations = 40;                  ///< Gauss-Newton steps per level
-  double min_rotation_change_deg = 1e-4;    ///< a level has converged when a step turns less than this [deg]
-  double min_translation_change_mm = 1e-4;  ///< ... and moves the sweep's centroid less than this [mm]
-  double tip_radius_mm = 0.0;               ///< ball tip radius: points lie this far outside the surface [mm]
-  std::string kernel = "tukey";             ///< robust weight: "tukey" (biweight) or "huber"
-  double kernel_width = 4.685;              ///< in robust scales (4.685 Tukey, 1.345 Huber: 95% efficiency)
-  double min_scale_mm = 0.05;               ///< floor of the robust residual scale [mm]
+  int max_iterations = 40;                     ///< Gauss-Newton steps per level
+  double min_rotation_change_deg = 1e-4;       ///< a level has converged when a step turns less than this [deg]
+  double min_translation_change_mm = 1e-4;     ///< ... and moves the sweep's centroid less than this [mm]
+  double tip_radius_mm = 0.0;                  ///< ball tip radius: points lie this far outside the surface [mm]
+  RobustKernel kernel = RobustKernel::kTukey;  ///< robust weight
+  double kernel_width = 4.685;                 ///< in robust scales (4.685 Tukey, 1.345 Huber: 95% efficiency)
+  double min_scale_mm = 0.05;                  ///< floor of the robust residual scale [mm]
   /// Annealing: the kernel's scale is at least anneal_start_mm·factor^k at
   /// step k of each level (wide first, then the data's own scale); no
   /// trimming and no convergence until it has reached the data's scale.
@@ -47,7 +62,7 @@ struct SurfaceRegistrationSettings {
   /// fraction of the strongest direction's.
   double weak_ratio = 0.01;
 
-  [[nodiscard]] std::string check() const;  ///< empty when usable
+  [[nodiscard]] cal::SettingProblems check() const;  ///< every setting out of range (empty when usable)
 };
 
 /// A digitized landmark and its model counterpart, for joint registration.

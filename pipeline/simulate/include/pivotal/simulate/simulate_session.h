@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "pivotal/cal/pose.h"
+#include "pivotal/cal/settings_check.h"
 #include "pivotal/io/mesh_io.h"
 
 namespace pivotal::pipeline {
@@ -44,7 +45,7 @@ struct SessionSimOptions {
   double lift_mm = 15.0;                ///< how high the tip lifts off [mm]
   std::uint64_t seed = 1;
 
-  [[nodiscard]] std::string check() const;  ///< empty when usable
+  [[nodiscard]] cal::SettingProblems check() const;  ///< every setting out of range (empty when usable)
 };
 
 /// What the pointer is doing in a frame.
