@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "pivotal/batch/run_config.h"
+#include "pivotal/cal/names.h"
 #include "pivotal/io/error.h"
 
 namespace pivotal::app {
@@ -70,6 +71,12 @@ void requireValidOptions(const CLI::App& app, const cal::SettingProblems& proble
     all += (all.empty() ? "" : "; ") + said;
   }
   if (!all.empty()) throw UsageError(all);
+}
+
+io::LengthUnit lengthUnitOption(const std::string& option, const std::string& name) {
+  if (const auto unit = io::parseLengthUnit(std::string_view(name))) return *unit;
+  throw UsageError(option + ": units '" + name + "' is not one of " +
+                   cal::joinNames(io::lengthUnitNames(), ", ", ", "));
 }
 
 CLI::Validator nonNegativeNumber() {

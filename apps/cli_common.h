@@ -9,6 +9,7 @@
 #include <string>
 
 #include "pivotal/cal/settings_check.h"
+#include "pivotal/io/units.h"
 
 namespace CLI {
 class App;
@@ -37,6 +38,10 @@ class UsageError : public std::invalid_argument {
 /// option keeps its own words.
 void requireValidOptions(const CLI::App& app, const cal::SettingProblems& problems,
                          const std::map<std::string, std::string>& flags = {});
+
+/// The unit of length named exactly `name` (the unit table's names) for
+/// `option`, else a usage error: "--mesh-units: units 'x' is not one of mm, cm, m, in".
+io::LengthUnit lengthUnitOption(const std::string& option, const std::string& name);
 
 /// Runs `body`, mapping io::InputError / std::invalid_argument / CLI errors to
 /// "pivotal CMD: error: ..." on stderr and exit 2.

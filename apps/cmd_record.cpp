@@ -5,9 +5,11 @@
 
 #include "cli_common.h"
 #include "live_signals.h"
+#include "pivotal/cal/names.h"
 #include "pivotal/io/atomic_file.h"
 #include "pivotal/io/open_source.h"
 #include "pivotal/io/record.h"
+#include "source_options.h"
 
 namespace pivotal::app {
 namespace {}  // namespace
@@ -25,9 +27,11 @@ int RunRecord(int argc, char** argv) {
                  "PLUS .igs.mha/.seq.mha/.mhd/.seq.nrrd, NDI Track .csv, a pose table, 4x4 matrices, or "
                  "igtl://HOST:PORT (live)")
       ->required();
-  app.add_option("--format", spec.format, "auto|plus|nrrd|ndi|table|matrix")->capture_default_str();
+  // Any case, and "igtl" for a live address (io::parseSourceFormat), once the source is known.
+  std::string format = io::toString(spec.format);
+  app.add_option("--format", format, cal::joinNames(io::sourceFormatNames(), "|", "|"))->capture_default_str();
   app.add_option("--columns", spec.columns, "table layout, e.g. x,y,z,qx,qy,qz,qw or station,x,y,z,az,el,roll");
-  app.add_option("--units", spec.units, "position units of a table: mm|cm|m|in (default mm; Polhemus layouts in)");
+  addUnitsOption(app, spec);
   app.add_option("--tool", opt.tool, "record only this tool's pose (Stylus reads StylusToTracker), or an exact name");
   app.add_option("--reference", opt.reference, "with --tool: express the pose in this tool's frame");
   app.add_option("--max-frames", opt.max_frames, "stop after N frames (0: no limit)")->check(nonNegativeNumber());
@@ -45,6 +49,7 @@ int RunRecord(int argc, char** argv) {
     const std::string ext = io::outputExtension(opt.output);
     if (ext != ".igs.mha" && ext != ".seq.mha" && ext != ".mha")
       throw UsageError("-o " + opt.output + ": a PLUS sequence metafile must end in .igs.mha, .seq.mha or .mha");
+    spec.format = io::parseSourceFormat(format, spec.path);
     const bool quiet = app.count("--quiet") > 0;
     // The same limits go to the source: a live one then stops by itself.
     if (!opt.tool.empty()) spec.live_tools.push_back(opt.tool);

@@ -25,7 +25,10 @@ int RunRegister(int argc, char** argv) {
                  "the same labels on the model: .mrk.json, .fcsv, .json, .csv label,x,y,z");
   app.add_option("--sweep", in.sweep, "surface sweep cloud (.pcd, .ply) from pivotal digitize --mode sweep");
   app.add_option("--mesh", in.mesh, "reference mesh (.stl, .ply, .obj, .vtk); also gives the default TRE targets");
-  app.add_option("--mesh-units", in.mesh_units, "unit of the mesh's numbers: mm, cm, m, in")->capture_default_str();
+  std::string mesh_units = io::toString(in.mesh_units);
+  app.add_option("--mesh-units", mesh_units,
+                 "unit of the mesh's numbers: " + cal::joinNames(io::lengthUnitNames(), ", ", ", "))
+      ->capture_default_str();
   app.add_option("--init", in.init, "starting model_from_reference for surface registration: 4 rows of 4 numbers");
   app.add_option("--tool-file", in.tool_file, "tool.json (tip offset covariance: the systematic TRE part; tip radius)");
   app.add_option("--tool", in.tool, "tool name when the tool file is a PLUS XML with several");
@@ -75,6 +78,7 @@ int RunRegister(int argc, char** argv) {
   app.add_flag("-q,--quiet", "no summary on stderr");
   if (const auto code = parseCommandLine(app, "register", argc, argv)) return *code;
   return guarded("register", [&] {
+    in.mesh_units = lengthUnitOption("--mesh-units", mesh_units);
     if (app.count("--fle-mm") > 0) {
       if (!(fle > 0.0)) throw UsageError("--fle-mm must be positive");
       in.fle_mm = fle;

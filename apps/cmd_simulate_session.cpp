@@ -5,6 +5,7 @@
 #include <iostream>
 
 #include "cli_common.h"
+#include "pivotal/cal/names.h"
 #include "pivotal/io/atomic_file.h"
 #include "pivotal/io/markups_io.h"
 #include "pivotal/io/mesh_io.h"
@@ -28,7 +29,8 @@ namespace {
 
 void addShared(CLI::App* c, SessionCommands& s) {
   c->add_option("--mesh", s.mesh, "mesh of the phantom (STL, PLY, OBJ, VTK), model frame")->required();
-  c->add_option("--units", s.units, "unit of the mesh's numbers: mm|cm|m|in")->capture_default_str();
+  c->add_option("--units", s.units, "unit of the mesh's numbers: " + cal::joinNames(io::lengthUnitNames(), "|", "|"))
+      ->capture_default_str();
   c->add_option("-o,--output", s.out, "recording to write (.igs.mha)")->required();
   c->add_option("--truth", s.truth, "truth JSON to write");
   c->add_option("--model-from-reference", s.model_from_reference, "true transform, 16 numbers row-major")->expected(16);
@@ -62,7 +64,7 @@ int runSession(const SessionCommands& s, bool landmarks) {
   }
   requireValidOptions(landmarks ? *s.landmarks : *s.sweep, o.check());
   io::MeshReadOptions mo;
-  mo.units = s.units;
+  mo.units = lengthUnitOption("--units", s.units);
   const io::Mesh mesh = io::readMesh(s.mesh, mo);
   if (io::probablyWrongUnits(mesh))
     std::cerr << "pivotal simulate: warning: " << s.mesh << " is less than 1 mm across: in metres? (try --units m)\n";

@@ -1,14 +1,37 @@
 #include "source_options.h"
 
+#include "pivotal/cal/names.h"
+
 namespace pivotal::app {
 
 void addSourceOptions(CLI::App& app, io::SourceSpec& spec, const std::string& positional_help) {
   app.add_option("source", spec.path, positional_help)->required();
-  app.add_option("--format", spec.format, "auto|plus|nrrd|ndi|table|matrix")
-      ->check(CLI::IsMember({"auto", "plus", "nrrd", "ndi", "table", "matrix"}))
-      ->capture_default_str();
+  const std::vector<std::string> formats = io::sourceFormatNames();
+  app.add_option_function<std::string>(
+         "--format", [&spec](const std::string& name) { spec.format = *io::findSourceFormat(name); },
+         cal::joinNames(formats, "|", "|"))
+      ->check(CLI::IsMember(formats))
+      ->default_str(io::toString(spec.format));
   app.add_option("--columns", spec.columns, "table layout, e.g. x,y,z,qx,qy,qz,qw or time,x,y,z,qw,qx,qy,qz,trigger");
-  app.add_option("--units", spec.units, "position units of a table: mm|cm|m|in (default mm; Polhemus layouts in)");
+  addUnitsOption(app, spec);
+}
+
+CLI::Option* addUnitsOption(CLI::App& app, io::SourceSpec& spec) {
+  const std::string names = cal::joinNames(io::lengthUnitNames(), "|", "|");
+  // Tables read their unit in any case ("CM" too), as they always have.
+  const CLI::Validator known(
+      [](std::string& name) -> std::string {
+        return io::parseLengthUnit(CLI::detail::to_lower(name))
+                   ? std::string()
+                   : "unknown units '" + name + "' (" + cal::joinNames(io::lengthUnitNames(), ", ", " or ") + ")";
+      },
+      "");
+  return app
+      .add_option_function<std::string>(
+          "--units",
+          [&spec](const std::string& name) { spec.units = io::parseLengthUnit(CLI::detail::to_lower(name)); },
+          "position units of a table: " + names + " (default mm; Polhemus layouts in)")
+      ->check(known);
 }
 
 }  // namespace pivotal::app

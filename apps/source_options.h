@@ -8,7 +8,12 @@
 
 namespace pivotal::app {
 
-/// Adds SOURCE (positional, required), --format, --columns and --units.
+/// Adds SOURCE (positional, required), --format (the names of the format
+/// table, io::sourceFormats()), --columns and --units.
 void addSourceOptions(CLI::App& app, io::SourceSpec& spec, const std::string& positional_help);
+
+/// Adds --units: the unit of a table's positions, any of the unit table's
+/// names (io::kLengthUnits) in any case.
+CLI::Option* addUnitsOption(CLI::App& app, io::SourceSpec& spec);
 
 }  // namespace pivotal::app

@@ -280,7 +280,7 @@ TEST(DigitizeLandmarks, TriggerColumnOfATable) {
   test::writeFile(path, text);
   io::SourceSpec spec;
   spec.path = path;
-  spec.format = "table";
+  spec.format = io::SourceFormat::kTable;
   spec.columns = "time,x,y,z,qw,qx,qy,qz,trigger";
   TipStream s(io::openSource(spec), "", "", {});
   LandmarkSettings ls;

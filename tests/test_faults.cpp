@@ -107,7 +107,7 @@ std::string withoutDimSize(std::string text) {
 std::vector<io::Frame> framesOf(const std::string& path, std::vector<std::string>* warnings = nullptr) {
   io::SourceSpec spec;
   spec.path = path;
-  spec.format = "plus";
+  spec.format = io::SourceFormat::kPlus;
   auto source = io::openSource(spec);
   std::vector<io::Frame> frames = readAll(*source);
   if (warnings != nullptr) *warnings = source->warnings();

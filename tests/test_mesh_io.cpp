@@ -52,7 +52,7 @@ TEST(MeshIo, AsciiStlWithUpperCaseExtensionUnitsAndSpace) {
       "  endloop\n endfacet\n facet normal 0 0 1\n  outer loop\n   vertex 1 0 0\n   vertex 1 1 0\n   vertex 0 1 0\n"
       "  endloop\n endfacet\nendsolid\n");
   MeshReadOptions o;
-  o.units = "m";
+  o.units = LengthUnit::kMetre;
   const Mesh m = readMesh(dir.file("a.STL"), o);
   EXPECT_EQ(m.triangles.size(), 2u);
   EXPECT_EQ(m.vertices.size(), 4u);
@@ -117,7 +117,7 @@ TEST(MeshIo, ObjPlyAndVtkReadThroughPcl) {
             "property float z\nelement face 2\nproperty list uchar int vertex_indices\nend_header\n"
             "0 0 0\n2 0 0\n0 2 0\n0 0 2\n3 0 1 2\n3 0 1 3\n");
   MeshReadOptions cm;
-  cm.units = "cm";
+  cm.units = LengthUnit::kCentimetre;
   const Mesh ply = readMesh(dir.file("m.ply"), cm);
   EXPECT_EQ(ply.triangles.size(), 2u);
   EXPECT_EQ(ply.declared_space, "RAS");
@@ -155,8 +155,9 @@ TEST(MeshIo, HostileObjPlyVtkGiveInputError) {
     EXPECT_EQ(message.rfind(dir.file(name), 0), 0u) << name << ": " << message;
   }
   PIVOTAL_EXPECT_INPUT_ERROR(readMesh(dir.file("none.stl")), dir.file("none.stl"), "no such");
+  EXPECT_FALSE(parseLengthUnit(std::string_view("furlong")).has_value());
   MeshReadOptions bad;
-  bad.units = "furlong";
+  bad.units = static_cast<LengthUnit>(9);  // no such unit
   EXPECT_FALSE(bad.check().empty());
 }
 

@@ -246,9 +246,9 @@ TEST(NdiCsv, OpenSourcePicksNdiByTheFirstLine) {
   auto source = openSource(spec, &picked);
   EXPECT_EQ(picked, "NDI Track CSV export (first line Tools,...)");
   EXPECT_EQ(source->tools(), std::vector<std::string>{"JJHProbeToTracker"});
-  spec.format = "ndi";
+  spec.format = io::SourceFormat::kNdi;
   EXPECT_EQ(readAll(*openSource(spec)).size(), 1u);
-  spec.units = "in";
+  spec.units = io::LengthUnit::kInch;
   PIVOTAL_EXPECT_INPUT_ERROR(openSource(spec), dir.file("export.csv") + ": ", "tables only");
 }
 

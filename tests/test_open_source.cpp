@@ -28,7 +28,7 @@ std::unique_ptr<FrameSource> open(const std::string& path, std::string* picked =
                                   const std::string& format = "auto", const std::string& columns = {}) {
   SourceSpec spec;
   spec.path = path;
-  spec.format = format;
+  spec.format = parseSourceFormat(format, path);
   spec.columns = columns;
   return openSource(spec, picked);
 }
@@ -111,7 +111,7 @@ TEST(OpenSource, PathProblems) {
   PIVOTAL_EXPECT_INPUT_ERROR(open(dir.file("b.seq.nrrd")), dir.file("b.seq.nrrd") + ":1: ", "NRRD magic line");
   SourceSpec spec;
   spec.path = dir.file("a.mha");
-  spec.units = "in";
+  spec.units = LengthUnit::kInch;
   PIVOTAL_EXPECT_INPUT_ERROR(openSource(spec), dir.file("a.mha") + ": ", "apply to tables only");
 }
 
@@ -124,6 +124,39 @@ TEST(OpenSource, ExplicitFormats) {
   writeFile(dir.file("p.log"), kPlus);
   EXPECT_EQ(readAll(*open(dir.file("p.log"), &picked, "plus")).size(), 1u);
   EXPECT_EQ(picked, "PLUS sequence metafile (--format plus)");
+}
+
+// The format table: its names are what --format and the config accept, in
+// the order messages list them; each reads back as itself.
+TEST(SourceFormats, OneTableNamesEveryFormat) {
+  EXPECT_EQ(sourceFormatNames(), (std::vector<std::string>{"auto", "plus", "nrrd", "ndi", "table", "matrix"}));
+  for (const SourceFormatName& f : sourceFormats()) {
+    EXPECT_EQ(findSourceFormat(f.name), f.value) << f.name;
+    EXPECT_STREQ(toString(f.value), f.name);
+    EXPECT_NE(std::string(f.description), "") << f.name;
+  }
+  EXPECT_FALSE(findSourceFormat("PLUS").has_value());
+  EXPECT_EQ(parseSourceFormat("PLUS", "x.mha"), SourceFormat::kPlus);  // as typed: any case
+  EXPECT_EQ(parseSourceFormat("", "x.mha"), SourceFormat::kAuto);
+  EXPECT_EQ(parseSourceFormat("igtl", "igtl://localhost:18944"), SourceFormat::kAuto);
+  PIVOTAL_EXPECT_INPUT_ERROR(parseSourceFormat("igtl", "x.mha"),
+                             "x.mha: ", "unknown format 'igtl' (auto, plus, nrrd, ndi, table or matrix)");
+  EXPECT_TRUE(readsFolders(SourceFormat::kAuto));
+  EXPECT_TRUE(readsFolders(SourceFormat::kMatrix));
+  EXPECT_FALSE(readsFolders(SourceFormat::kPlus));
+  EXPECT_FALSE(readsFolders(SourceFormat::kTable));
+}
+
+TEST(LengthUnits, OneTableOfNamesAndFactors) {
+  EXPECT_EQ(lengthUnitNames(), (std::vector<std::string>{"mm", "cm", "m", "in"}));
+  EXPECT_DOUBLE_EQ(millimetresPer(LengthUnit::kInch), 25.4);
+  EXPECT_DOUBLE_EQ(millimetresPer(LengthUnit::kMetre), 1000.0);
+  EXPECT_EQ(parseLengthUnit(std::string_view("cm")), LengthUnit::kCentimetre);
+  EXPECT_FALSE(parseLengthUnit(std::string_view("CM")).has_value());
+  EXPECT_EQ(parseLengthUnit(std::string("CM"), "t.txt"), LengthUnit::kCentimetre);
+  PIVOTAL_EXPECT_INPUT_ERROR(parseLengthUnit(std::string("inch"), "t.txt"),
+                             "t.txt: ", "unknown units 'inch' (mm, cm, m or in)");
+  for (const LengthUnitRow& u : kLengthUnits) EXPECT_EQ(parseLengthUnit(std::string_view(toString(u.value))), u.value);
 }
 
 TEST(ResolveTool, ExactThenTrackerThenReference) {

@@ -14,7 +14,7 @@ namespace {
 pp::CalibrationRun calibrateLsqr(const std::string& file, pc::PivotMethod method) {
   pp::CalibrationInput in;
   in.source.path = (pivotal::test::sharedData() / "lsqrrecipes" / file).string();
-  in.source.format = "table";
+  in.source.format = pivotal::io::SourceFormat::kTable;
   in.source.columns = "x,y,z,qx,qy,qz,qw";
   pc::PivotOptions o;
   o.method = method;

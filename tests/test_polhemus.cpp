@@ -31,7 +31,7 @@ std::unique_ptr<FrameSource> open(const std::string& path, const std::string& co
   SourceSpec spec;
   spec.path = path;
   spec.columns = columns;
-  spec.units = units;
+  if (!units.empty()) spec.units = parseLengthUnit(units, path);
   return openSource(spec);
 }
 

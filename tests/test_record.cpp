@@ -33,7 +33,7 @@ std::vector<Frame> readSource(const std::string& path, const std::string& column
   SourceSpec spec;
   spec.path = path;
   spec.columns = columns;
-  spec.units = units;
+  if (!units.empty()) spec.units = parseLengthUnit(units, path);
   return readAll(*openSource(spec));
 }
 

@@ -21,14 +21,16 @@ using test::writeFile;
 constexpr double kPi = 3.14159265358979323846;
 
 std::vector<Frame> readTable(const std::string& path, const std::string& columns, const std::string& units = {}) {
-  TableReader reader(path, TableOptions{columns, units, "Tool"});
+  std::optional<LengthUnit> unit;
+  if (!units.empty()) unit = parseLengthUnit(units, path);
+  TableReader reader(path, TableOptions{columns, unit, "Tool"});
   return readAll(reader);
 }
 
 TEST(TableReader, RealLsqrRecipesClean) {
   PIVOTAL_REQUIRE_SHARED("lsqrrecipes/pivot_clean.txt");
   const std::string path = (test::sharedData() / "lsqrrecipes/pivot_clean.txt").string();
-  TableReader reader(path, TableOptions{"x,y,z,qx,qy,qz,qw", "", "Pointer"});
+  TableReader reader(path, TableOptions{"x,y,z,qx,qy,qz,qw", std::nullopt, "Pointer"});
   EXPECT_EQ(reader.tools(), std::vector<std::string>{"PointerToTracker"});
   const auto frames = readAll(reader);
   // wc -l: 481 lines, one pose each (CRLF, a trailing tab on every line).
@@ -89,7 +91,7 @@ TEST(TableReader, PolhemusEulerAnglesAndInches) {
   // R = Rz(azimuth) Ry(elevation) Rx(roll); positions in inches by default.
   TempDir dir;
   writeFile(dir.file("p.txt"), "1 1.0 2.0 -0.5 90 0 0\n1 0 0 0 0 0 90\n1 0 0 0 30 20 10\n");
-  TableReader reader(dir.file("p.txt"), TableOptions{"station,x,y,z,azimuth,elevation,roll", "", "Sensor"});
+  TableReader reader(dir.file("p.txt"), TableOptions{"station,x,y,z,azimuth,elevation,roll", std::nullopt, "Sensor"});
   EXPECT_EQ(reader.tools(), std::vector<std::string>{"SensorToTracker"});
   EXPECT_NE(reader.describe().find("positions [in]"), std::string::npos);
   const auto frames = readAll(reader);
@@ -134,7 +136,7 @@ TEST(TableReader, TimeFrameAndSkippedColumns) {
   writeFile(dir.file("t.txt"),
             "# time frame x y z qw qx qy qz flag\n\n1778067471.318767388 7 1 2 3 1 0 0 0 99\n"
             "   # a comment\n1778067471.335 8 1 2 3 1 0 0 0 99\n");
-  TableReader reader(dir.file("t.txt"), TableOptions{"time,frame,x,y,z,qw,qx,qy,qz,skip", "", "Tool"});
+  TableReader reader(dir.file("t.txt"), TableOptions{"time,frame,x,y,z,qw,qx,qy,qz,skip", std::nullopt, "Tool"});
   EXPECT_EQ(reader.describe().find("frame index"), std::string::npos);
   const auto frames = readAll(reader);
   ASSERT_EQ(frames.size(), 2u);
@@ -225,7 +227,7 @@ TEST(TableReader, StationsBecomeTools) {
             "1 3 0 0 0 0 0\n2 4 0 0 0 0 0\n"
             "2 5 0 0 0 0 0\n"
             "1 6 0 0 0 0 0\n3 9 0 0 0 0 0\n2 7 0 0 0 0 0\n");
-  TableReader reader(path, TableOptions{"station,x,y,z,az,el,ro", "mm", "Tool"});
+  TableReader reader(path, TableOptions{"station,x,y,z,az,el,ro", LengthUnit::kMillimetre, "Tool"});
   ASSERT_EQ(reader.tools(), (std::vector<std::string>{"Station1ToTracker", "Station2ToTracker"}));
   const auto frames = readAll(reader);
   ASSERT_EQ(frames.size(), 4u);
@@ -272,7 +274,7 @@ TEST(TableReader, LargeFileAcrossChunks) {
     text += line;
   }
   writeFile(path, text);
-  TableReader reader(path, TableOptions{"x,y,z,qx,qy,qz,qw,frame", "", "Tool"});
+  TableReader reader(path, TableOptions{"x,y,z,qx,qy,qz,qw,frame", std::nullopt, "Tool"});
   Frame f;
   int count = 0;
   while (reader.next(f)) {
@@ -288,7 +290,7 @@ TEST(TableReader, LargeFileAcrossChunks) {
   const std::size_t at = text.find("\n150000.25") + 3;
   text[at] = '\0';
   writeFile(path, text);
-  TableReader broken(path, TableOptions{"x,y,z,qx,qy,qz,qw,frame", "", "Tool"});
+  TableReader broken(path, TableOptions{"x,y,z,qx,qy,qz,qw,frame", std::nullopt, "Tool"});
   PIVOTAL_EXPECT_INPUT_ERROR(readAll(broken), path + ":150001: ", "NUL byte");
 }
 

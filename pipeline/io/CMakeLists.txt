@@ -11,6 +11,7 @@ pivotal_add_stage(io
     src/common/file_hash.cpp
     src/common/huge_pages.cpp
     src/common/version.cpp
+    src/common/units.cpp
     src/common/library_versions.cpp
     src/sources/plus_reader.cpp
     src/sources/plus_frames.cpp

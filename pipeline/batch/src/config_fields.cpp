@@ -149,14 +149,16 @@ void Reader::flag(const char* key, bool& out) {
   issues_.add(at(key), "expected true or false, got " + describeValue(*v));
 }
 
-void Reader::text(const char* key, std::string& out) {
+const std::string* Reader::stringAt(const char* key) {
   const json* v = child(key);
-  if (v == nullptr) return;
-  if (v->is_string()) {
-    out = v->get<std::string>();
-    return;
-  }
+  if (v == nullptr) return nullptr;
+  if (v->is_string()) return &v->get_ref<const std::string&>();
   issues_.add(at(key), "expected a string, got " + describeValue(*v));
+  return nullptr;
+}
+
+void Reader::text(const char* key, std::string& out) {
+  if (const std::string* s = stringAt(key)) out = *s;
 }
 
 void Reader::texts(const char* key, std::vector<std::string>& out) {
@@ -175,6 +177,36 @@ void Reader::texts(const char* key, std::vector<std::string>& out) {
     r.push_back((*v)[i].get<std::string>());
   }
   out = r;
+}
+
+void Reader::sourceFormat(const char* key, io::SourceFormat& out) {
+  const std::string* name = stringAt(key);
+  if (name == nullptr) return;
+  if (const auto format = io::findSourceFormat(*name))
+    out = *format;
+  else
+    issues_.add(at(key),
+                "expected one of " + cal::joinNames(io::sourceFormatNames(), ", ", ", ") + ", got \"" + *name + "\"");
+}
+
+void Reader::lengthUnit(const char* key, std::optional<io::LengthUnit>& out) { unit(key, out, true); }
+
+void Reader::lengthUnit(const char* key, io::LengthUnit& out) {
+  std::optional<io::LengthUnit> given = out;
+  unit(key, given, false);
+  if (given) out = *given;
+}
+
+void Reader::unit(const char* key, std::optional<io::LengthUnit>& out, bool empty_means_none) {
+  const std::string* name = stringAt(key);
+  if (name == nullptr) return;
+  if (name->empty() && empty_means_none)
+    out = std::nullopt;
+  else if (const auto parsed = io::parseLengthUnit(std::string_view(*name)))
+    out = *parsed;
+  else
+    issues_.add(at(key), "expected a unit of length: " + cal::joinNames(io::lengthUnitNames(), ", ", " or ") +
+                             ", got \"" + *name + "\"");
 }
 
 void Reader::ranges(const char* key, std::vector<std::pair<double, double>>& out, const char* unit) {

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdint>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <set>
 #include <string>
 #include <utility>
@@ -58,6 +59,11 @@ class Reader {
   void flag(const char* key, bool& out);
   void text(const char* key, std::string& out);
   void texts(const char* key, std::vector<std::string>& out);
+  /// A recording format's name (io::sourceFormats()).
+  void sourceFormat(const char* key, io::SourceFormat& out);
+  /// A unit of length's name; for an optional unit, "" is "not given".
+  void lengthUnit(const char* key, io::LengthUnit& out);
+  void lengthUnit(const char* key, std::optional<io::LengthUnit>& out);
   void ranges(const char* key, std::vector<std::pair<double, double>>& out, const char* unit);
   /// One of the names of `table` (a name table, pivotal/cal/names.h).
   template <typename E, typename Table>
@@ -77,6 +83,10 @@ class Reader {
   void finish();
 
  private:
+  /// The string under `key`; nullptr when absent, or not a string (reported).
+  const std::string* stringAt(const char* key);
+  void unit(const char* key, std::optional<io::LengthUnit>& out, bool empty_means_none);
+
   const json* object_ = nullptr;
   std::string pointer_;
   Issues& issues_;
@@ -94,6 +104,9 @@ class Writer {
   void flag(const char* key, bool& v) { out[key] = v; }
   void text(const char* key, std::string& v) { out[key] = v; }
   void texts(const char* key, std::vector<std::string>& v) { out[key] = v; }
+  void sourceFormat(const char* key, io::SourceFormat& v) { out[key] = io::toString(v); }
+  void lengthUnit(const char* key, io::LengthUnit& v) { out[key] = io::toString(v); }
+  void lengthUnit(const char* key, std::optional<io::LengthUnit>& v) { out[key] = v ? io::toString(*v) : ""; }
   void ranges(const char* key, std::vector<std::pair<double, double>>& v, const char*) {
     json a = json::array();
     for (const auto& r : v) a.push_back(json::array({r.first, r.second}));
@@ -168,9 +181,9 @@ void visit(V& v, SweepSettings& s) {
 template <typename V>
 void visit(V& v, io::SourceSpec& s) {
   v.text("path", s.path);
-  v.text("format", s.format);
+  v.sourceFormat("format", s.format);
   v.text("columns", s.columns);
-  v.text("units", s.units);
+  v.lengthUnit("units", s.units);
   v.text("tool_name", s.tool_name);
 }
 

@@ -27,9 +27,6 @@ using config::Issues;
 using config::json;
 using config::Reader;
 
-const char* const kFormats[] = {"auto", "plus", "nrrd", "ndi", "table", "matrix"};
-const char* const kUnits[] = {"", "mm", "cm", "m", "in"};
-
 std::string absolutePath(const std::string& p, const fs::path& base) {
   if (p.empty() || p.rfind("igtl://", 0) == 0) return p;
   fs::path q(p);
@@ -135,12 +132,6 @@ void readSource(const json& v, const std::string& pointer, Issues& issues, io::S
     r.finish();
   }
   if (spec.path.empty()) issues.add(pointer, "the recording's path is empty");
-  if (std::find(std::begin(kFormats), std::end(kFormats), spec.format) == std::end(kFormats))
-    issues.add(config::childPointer(pointer, "format"),
-               "expected one of auto, plus, nrrd, ndi, table, matrix, got \"" + spec.format + "\"");
-  if (std::find(std::begin(kUnits), std::end(kUnits), spec.units) == std::end(kUnits))
-    issues.add(config::childPointer(pointer, "units"),
-               "expected a unit of length: mm, cm, m or in, got \"" + spec.units + "\"");
   if (spec.path.rfind("igtl://", 0) == 0)
     issues.add(pointer, "live sources are not supported by pivotal run: record the session first (pivotal record)");
 }
@@ -212,7 +203,7 @@ SessionConfig readSession(const json& j, const std::string& pointer, Issues& iss
   readSection(r, "registration", s.registration);
   r.text("truth", s.truth);
   r.text("mesh", s.mesh);
-  r.text("mesh_units", s.mesh_units);
+  r.lengthUnit("mesh_units", s.mesh_units);
   r.text("model_landmarks", s.model_landmarks);
   r.text("initialise_from", s.initialise_from);
   r.finish();
@@ -222,8 +213,6 @@ SessionConfig readSession(const json& j, const std::string& pointer, Issues& iss
     addProblems(s.landmarks.check(), r.at("landmarks"), issues);
   else
     addProblems(s.sweep.check(), r.at("sweep"), issues);
-  if (io::millimetresPerUnit(s.mesh_units) <= 0.0)
-    issues.add(r.at("mesh_units"), "expected a unit of length: mm, cm, m or in, got \"" + s.mesh_units + "\"");
   if (s.mode == DigitizeMode::kSweep && !s.model_landmarks.empty())
     issues.add(r.at("model_landmarks"), "model landmarks belong to a landmarks session, not a sweep");
   if (!(s.registration.collinearity_threshold >= 0.0))
@@ -355,7 +344,7 @@ void checkSource(const io::SourceSpec& spec, const std::string& pointer, const s
                  const std::string& reference, Issues& issues) {
   if (spec.path.empty() || spec.path.rfind("igtl://", 0) == 0) return;
   std::error_code ec;
-  const bool folder_ok = spec.format == "auto" || spec.format == "matrix";
+  const bool folder_ok = io::readsFolders(spec.format);
   const std::size_t before = issues.list.size();
   checkFile(spec.path, pointer, issues, folder_ok);
   if (issues.list.size() != before) return;
@@ -406,7 +395,7 @@ void checkInputs(SubjectConfig& s, const json& raw_sessions, Issues& issues) {
           io::MeshReadOptions mo;
           mo.units = sc.mesh_units;
           if (io::probablyWrongUnits(io::readMesh(sc.mesh, mo)))
-            issues.add(p + "/mesh", "less than 1 mm across in " + sc.mesh_units +
+            issues.add(p + "/mesh", std::string("less than 1 mm across in ") + io::toString(sc.mesh_units) +
                                         ": probably in metres (set \"mesh_units\": \"m\"): " + sc.mesh);
         } catch (const std::exception& e) {
           issues.add(p + "/mesh", e.what());
@@ -620,7 +609,7 @@ json sessionJson(const SessionConfig& session, bool with_settings) {
   }
   j["truth"] = s.truth;
   j["mesh"] = s.mesh;
-  j["mesh_units"] = s.mesh_units;
+  j["mesh_units"] = io::toString(s.mesh_units);
   j["model_landmarks"] = s.model_landmarks;
   j["initialise_from"] = s.initialise_from;
   j["registration"] = sectionJson(s.registration);

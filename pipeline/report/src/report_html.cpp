@@ -347,7 +347,7 @@ std::string registrationSection(Context& c, const std::string& name, const json&
     const std::string mesh_path = session_cfg.value("mesh", "");
     if (!mesh_path.empty()) {
       io::MeshReadOptions mo;
-      mo.units = session_cfg.value("mesh_units", "mm");
+      mo.units = io::parseLengthUnit(session_cfg.value("mesh_units", "mm"), mesh_path);
       mesh = io::readMesh(mesh_path, mo);
     }
     double range = std::max(0.5, 2.0 * num(surf, "p95_mm", 1.0));

@@ -9,6 +9,7 @@
 #include <filesystem>
 
 #include "mesh_formats.h"
+#include "pivotal/cal/names.h"
 #include "pivotal/io/error.h"
 
 namespace pivotal::io {
@@ -75,16 +76,9 @@ void finish(const std::string& path, Mesh& mesh, double scale) {
 
 cal::SettingProblems MeshReadOptions::check() const {
   cal::SettingProblems p;
-  if (millimetresPerUnit(units) == 0.0) p.push_back({"units", "is not one of mm, cm, m, in", "units '" + units + "'"});
+  if (millimetresPer(units) == 0.0)
+    p.push_back({"units", "must be one of " + cal::joinNames(lengthUnitNames(), ", ", ", ")});
   return p;
-}
-
-double millimetresPerUnit(const std::string& units) {
-  if (units == "mm") return 1.0;
-  if (units == "cm") return 10.0;
-  if (units == "m") return 1000.0;
-  if (units == "in") return 25.4;
-  return 0.0;
 }
 
 Mesh readMesh(const std::string& path, const MeshReadOptions& options) {
@@ -105,7 +99,7 @@ Mesh readMesh(const std::string& path, const MeshReadOptions& options) {
     detail::readVtkMesh(path, mesh);
   else
     throwInputError(path, 0, "unknown mesh extension '" + ext + "' (use .stl, .ply, .obj or .vtk)");
-  finish(path, mesh, millimetresPerUnit(options.units));
+  finish(path, mesh, millimetresPer(options.units));
   return mesh;
 }
 

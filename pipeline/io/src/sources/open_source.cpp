@@ -2,6 +2,7 @@
 
 #include <filesystem>
 
+#include "pivotal/cal/names.h"
 #include "pivotal/io/error.h"
 #include "pivotal/io/igtl_source.h"
 #include "pivotal/io/matrix_reader.h"
@@ -17,14 +18,125 @@ namespace fs = std::filesystem;
 
 namespace {
 
+// What a format's opener gets: the spec, whether its path is a folder, why the
+// format was chosen ("--format plus", "extension .mha"), and where the note of
+// that choice goes.
+struct Opening {
+  const SourceSpec& spec;
+  bool folder;
+  std::string reason;
+  std::string* picked;
+
+  // "PLUS sequence metafile (extension .mha)"
+  void note(const std::string& what) const {
+    if (picked != nullptr) *picked = what + " (" + reason + ")";
+  }
+};
+
+using Opener = std::unique_ptr<FrameSource> (*)(const Opening&);
+
+// What `auto` knows of a format; each rule is tried for every format, in the
+// order of the steps of detect() below and of the table.
+struct Detection {
+  std::vector<std::string> extensions = {};  ///< the path ends in one of these (lower case)
+  const char* first_line = nullptr;          ///< the first data line starts with this
+  const char* first_line_reason = nullptr;   ///< ... said as "first line ObjectType = ..."
+  const char* folder_reason = nullptr;       ///< a folder is this format, said so
+  int numbers_per_line = 0;                  ///< lines of this many numbers are this format
+  bool by_columns = false;                   ///< --columns given: this format
+};
+
+// One recording format: a FrameSource, and this row. The order of the rows is
+// the order `auto` tries them in, and the order --format lists them in.
+struct FormatRow {
+  SourceFormat value;
+  const char* name;         ///< --format and the config's `format`
+  const char* description;  ///< what it reads
+  /// A folder is refused, "is a folder, expected <file_kind>"; nullptr: folders are read too.
+  const char* file_kind;
+  /// Positions are in mm, other --units refused ("<mm_kind> are in mm"); nullptr: --units apply.
+  const char* mm_kind;
+  Opener open;  ///< after those checks: notes the choice and opens the FrameSource
+  Detection detect;
+};
+
+const std::vector<FormatRow>& formatTable() {
+  static const std::vector<FormatRow> rows = {
+      {SourceFormat::kPlus,
+       "plus",
+       "PLUS sequence metafile (.igs.mha, .seq.mha, .mhd)",
+       "a PLUS sequence metafile",
+       "PLUS sequence metafiles",
+       [](const Opening& o) -> std::unique_ptr<FrameSource> {
+         o.note("PLUS sequence metafile");
+         return std::make_unique<PlusSequenceReader>(o.spec.path);
+       },
+       {{".mha", ".mhd"}, "ObjectType", "first line ObjectType = ..."}},
+      {SourceFormat::kNrrd,
+       "nrrd",
+       "PLUS sequence NRRD (.seq.nrrd)",
+       "a PLUS .seq.nrrd file",
+       "PLUS .seq.nrrd files",
+       [](const Opening& o) -> std::unique_ptr<FrameSource> {
+         o.note("PLUS sequence NRRD");
+         return std::make_unique<NrrdSequenceReader>(o.spec.path);
+       },
+       {{".nrrd", ".nhdr"}, "NRRD", "first line NRRD..."}},
+      {SourceFormat::kNdi,
+       "ndi",
+       "NDI Track CSV export",
+       "an NDI Track CSV export",
+       "NDI Track CSV exports",
+       [](const Opening& o) -> std::unique_ptr<FrameSource> {
+         o.note("NDI Track CSV export");
+         return std::make_unique<NdiCsvReader>(o.spec.path);
+       },
+       {{}, "Tools,", "first line Tools,..."}},
+      {SourceFormat::kTable,
+       "table",
+       "pose table with a declared column layout (--columns, --units)",
+       "a table file",
+       nullptr,
+       [](const Opening& o) -> std::unique_ptr<FrameSource> {
+         if (o.spec.columns.empty())
+           throwInputError(o.spec.path, 0, "a table needs its column layout: give --columns, e.g. x,y,z,qx,qy,qz,qw");
+         o.note("pose table with columns " + o.spec.columns);
+         return std::make_unique<TableReader>(o.spec.path,
+                                              TableOptions{o.spec.columns, o.spec.units, o.spec.tool_name});
+       },
+       {{}, nullptr, nullptr, nullptr, 0, true}},
+      {SourceFormat::kMatrix,
+       "matrix",
+       "4x4 matrix text, or a folder of one matrix per file",
+       nullptr,
+       "4x4 matrices",
+       [](const Opening& o) -> std::unique_ptr<FrameSource> {
+         o.note(o.folder ? "folder of 4x4 matrix files" : "4x4 matrix text");
+         return std::make_unique<MatrixReader>(o.spec.path, o.spec.tool_name);
+       },
+       {{}, nullptr, nullptr, "a folder: one matrix per file", 4, false}},
+  };
+  return rows;
+}
+
+// Opens `row`'s format: its refusals first (a folder, --units), then its opener.
+std::unique_ptr<FrameSource> openAs(const FormatRow& row, const Opening& o) {
+  if (row.file_kind != nullptr && o.folder)
+    throwInputError(o.spec.path, 0, std::string("is a folder, expected ") + row.file_kind);
+  if (row.mm_kind != nullptr && o.spec.units && *o.spec.units != LengthUnit::kMillimetre)
+    throwInputError(
+        o.spec.path, 0,
+        std::string("units '") + toString(*o.spec.units) + "' apply to tables only; " + row.mm_kind + " are in mm");
+  return row.open(o);
+}
+
 constexpr int kSniffLines = 8;
 
-// What the first lines of a text file look like.
+// What the first lines of a text file look like: the row whose first-line
+// mark they carry, else how many numbers each line holds.
 struct Sniff {
-  bool plus_header = false;  // first line `ObjectType = ...`
-  bool ndi_header = false;   // first line `Tools,...` (NDI Track CSV export)
-  bool nrrd_magic = false;   // first line `NRRD0004` (PLUS .seq.nrrd)
-  int numbers = 0;           // numbers per line when all sniffed lines agree
+  const FormatRow* marked = nullptr;
+  int numbers = 0;  // numbers per line when all sniffed lines agree
 };
 
 // With a layout given (`layout_given`), lines that do not fit are left for
@@ -40,18 +152,12 @@ Sniff sniff(const std::string& path, bool layout_given) {
   while (seen < kSniffLines && lines.next(line)) {
     const std::string_view text = detail::trim(line);
     if (text.empty() || text.front() == '#') continue;
-    if (seen == 0 && text.compare(0, 10, "ObjectType") == 0) {
-      s.plus_header = true;
-      return s;
-    }
-    if (seen == 0 && text.compare(0, 4, "NRRD") == 0) {
-      s.nrrd_magic = true;
-      return s;
-    }
-    if (seen == 0 && text.compare(0, 6, "Tools,") == 0) {
-      s.ndi_header = true;
-      return s;
-    }
+    if (seen == 0)
+      for (const FormatRow& row : formatTable())
+        if (row.detect.first_line != nullptr && text.rfind(row.detect.first_line, 0) == 0) {
+          s.marked = &row;
+          return s;
+        }
     const detail::NumberList n = detail::parseNumbers(text, v, 64, true);
     if (layout_given && (!n.bad.empty() || (seen > 0 && n.count != s.numbers))) return s;
     if (!n.bad.empty())
@@ -71,16 +177,48 @@ Sniff sniff(const std::string& path, bool layout_given) {
   return s;
 }
 
-void requireFile(const std::string& path, bool folder, const char* what) {
-  if (folder) throwInputError(path, 0, std::string("is a folder, expected ") + what);
+const FormatRow& rowOf(SourceFormat format) {
+  for (const FormatRow& row : formatTable())
+    if (row.value == format) return row;
+  throw std::invalid_argument("no such recording format");
+}
+
+// `auto`: a folder, then the extension, then the first lines (a mark, or
+// --columns, or a count of numbers per line), each rule over every format.
+std::unique_ptr<FrameSource> detect(const SourceSpec& spec, bool folder, std::string* picked) {
+  const std::string& path = spec.path;
+  const auto open = [&](const FormatRow& row, const std::string& reason) {
+    return openAs(row, Opening{spec, folder, reason, picked});
+  };
+  if (folder)
+    for (const FormatRow& row : formatTable())
+      if (row.detect.folder_reason != nullptr) return open(row, row.detect.folder_reason);
+  const std::string ext = detail::toLower(fs::path(path).extension().string());
+  for (const FormatRow& row : formatTable())
+    for (const std::string& e : row.detect.extensions)
+      if (ext == e) return open(row, "extension " + ext);
+  std::error_code ec;
+  if (fs::file_size(path, ec) == 0 && !ec) throwInputError(path, 0, "empty file");
+  const Sniff s = sniff(path, !spec.columns.empty());
+  if (s.marked != nullptr) return open(*s.marked, s.marked->detect.first_line_reason);
+  if (!spec.columns.empty())
+    for (const FormatRow& row : formatTable())
+      if (row.detect.by_columns) return open(row, "--columns given");
+  for (const FormatRow& row : formatTable())
+    if (row.detect.numbers_per_line > 0 && row.detect.numbers_per_line == s.numbers)
+      return open(row, "lines of " + std::to_string(s.numbers) + " numbers");
+  throwInputError(path, 0,
+                  "cannot tell the column layout: " + std::to_string(s.numbers) +
+                      " numbers per line; give --columns, e.g. x,y,z,qx,qy,qz,qw");
 }
 
 // A live OpenIGTLink client; the file-only settings do not apply.
 std::unique_ptr<FrameSource> openIgtl(const SourceSpec& spec, std::string* picked) {
   IgtlOptions o;
   parseIgtlAddress(spec.path, o);
-  if (!spec.format.empty() && spec.format != "auto" && spec.format != "igtl")
-    throwInputError(spec.path, 0, "--format " + spec.format + " does not apply to a live igtl:// source");
+  if (spec.format != SourceFormat::kAuto)
+    throwInputError(spec.path, 0,
+                    std::string("--format ") + toString(spec.format) + " does not apply to a live igtl:// source");
   o.tools = spec.live_tools;
   o.max_skew_ms = spec.max_skew_ms;
   o.max_frames = spec.max_frames;
@@ -96,6 +234,34 @@ std::unique_ptr<FrameSource> openIgtl(const SourceSpec& spec, std::string* picke
 
 }  // namespace
 
+const std::vector<SourceFormatName>& sourceFormats() {
+  static const std::vector<SourceFormatName> names = [] {
+    std::vector<SourceFormatName> n{
+        {SourceFormat::kAuto, "auto", "tell by the path: a folder, the extension, the first lines"}};
+    for (const FormatRow& row : formatTable()) n.push_back({row.value, row.name, row.description});
+    return n;
+  }();
+  return names;
+}
+
+std::vector<std::string> sourceFormatNames() { return cal::namesIn(sourceFormats()); }
+
+const char* toString(SourceFormat format) { return cal::nameIn(sourceFormats(), format); }
+
+std::optional<SourceFormat> findSourceFormat(std::string_view name) { return cal::valueIn(sourceFormats(), name); }
+
+SourceFormat parseSourceFormat(const std::string& name, const std::string& where) {
+  const std::string lower = detail::toLower(name);
+  if (lower.empty() || (lower == "igtl" && isIgtlAddress(where))) return SourceFormat::kAuto;
+  if (const auto format = findSourceFormat(lower)) return *format;
+  throwInputError(where, 0,
+                  "unknown format '" + name + "' (" + cal::joinNames(sourceFormatNames(), ", ", " or ") + ")");
+}
+
+bool readsFolders(SourceFormat format) {
+  return format == SourceFormat::kAuto || rowOf(format).detect.folder_reason != nullptr;
+}
+
 std::unique_ptr<FrameSource> openSource(const SourceSpec& spec, std::string* picked) {
   const std::string& path = spec.path;
   if (path.empty()) throwInputError("(source)", 0, "no path given");
@@ -104,69 +270,8 @@ std::unique_ptr<FrameSource> openSource(const SourceSpec& spec, std::string* pic
   const fs::file_status st = fs::status(path, ec);
   if (!fs::exists(st)) throwInputError(path, 0, "no such file or folder");
   const bool folder = fs::is_directory(st);
-  const std::string format = spec.format.empty() ? "auto" : detail::toLower(spec.format);
-  const auto note = [&](const std::string& text) {
-    if (picked != nullptr) *picked = text;
-  };
-  const std::string units = detail::toLower(spec.units);
-  const auto noUnits = [&](const char* what) {
-    if (!units.empty() && units != "mm")
-      throwInputError(path, 0, std::string("units '") + spec.units + "' apply to tables only; " + what + " are in mm");
-  };
-  const auto plus = [&](const std::string& reason) -> std::unique_ptr<FrameSource> {
-    requireFile(path, folder, "a PLUS sequence metafile");
-    noUnits("PLUS sequence metafiles");
-    note("PLUS sequence metafile (" + reason + ")");
-    return std::make_unique<PlusSequenceReader>(path);
-  };
-  const auto table = [&](const std::string& reason) -> std::unique_ptr<FrameSource> {
-    requireFile(path, folder, "a table file");
-    if (spec.columns.empty())
-      throwInputError(path, 0, "a table needs its column layout: give --columns, e.g. x,y,z,qx,qy,qz,qw");
-    note("pose table with columns " + spec.columns + " (" + reason + ")");
-    return std::make_unique<TableReader>(path, TableOptions{spec.columns, spec.units, spec.tool_name});
-  };
-  const auto matrix = [&](const std::string& reason) -> std::unique_ptr<FrameSource> {
-    noUnits("4x4 matrices");
-    note(std::string(folder ? "folder of 4x4 matrix files" : "4x4 matrix text") + " (" + reason + ")");
-    return std::make_unique<MatrixReader>(path, spec.tool_name);
-  };
-
-  const auto nrrd = [&](const std::string& reason) -> std::unique_ptr<FrameSource> {
-    requireFile(path, folder, "a PLUS .seq.nrrd file");
-    noUnits("PLUS .seq.nrrd files");
-    note("PLUS sequence NRRD (" + reason + ")");
-    return std::make_unique<NrrdSequenceReader>(path);
-  };
-  const auto ndi = [&](const std::string& reason) -> std::unique_ptr<FrameSource> {
-    requireFile(path, folder, "an NDI Track CSV export");
-    noUnits("NDI Track CSV exports");
-    note("NDI Track CSV export (" + reason + ")");
-    return std::make_unique<NdiCsvReader>(path);
-  };
-
-  if (format == "plus") return plus("--format plus");
-  if (format == "ndi") return ndi("--format ndi");
-  if (format == "nrrd") return nrrd("--format nrrd");
-  if (format == "table") return table("--format table");
-  if (format == "matrix") return matrix("--format matrix");
-  if (format != "auto")
-    throwInputError(path, 0, "unknown format '" + spec.format + "' (auto, plus, nrrd, ndi, table or matrix)");
-
-  if (folder) return matrix("a folder: one matrix per file");
-  const std::string ext = detail::toLower(fs::path(path).extension().string());
-  if (ext == ".mha" || ext == ".mhd") return plus("extension " + ext);
-  if (ext == ".nrrd" || ext == ".nhdr") return nrrd("extension " + ext);
-  if (fs::file_size(path, ec) == 0 && !ec) throwInputError(path, 0, "empty file");
-  const Sniff s = sniff(path, !spec.columns.empty());
-  if (s.plus_header) return plus("first line ObjectType = ...");
-  if (s.ndi_header) return ndi("first line Tools,...");
-  if (s.nrrd_magic) return nrrd("first line NRRD...");
-  if (!spec.columns.empty()) return table("--columns given");
-  if (s.numbers == 4) return matrix("lines of 4 numbers");
-  throwInputError(path, 0,
-                  "cannot tell the column layout: " + std::to_string(s.numbers) +
-                      " numbers per line; give --columns, e.g. x,y,z,qx,qy,qz,qw");
+  if (spec.format == SourceFormat::kAuto) return detect(spec, folder, picked);
+  return openAs(rowOf(spec.format), Opening{spec, folder, std::string("--format ") + toString(spec.format), picked});
 }
 
 }  // namespace pivotal::io

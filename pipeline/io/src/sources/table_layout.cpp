@@ -77,17 +77,8 @@ TableLayout parseTableLayout(const std::string& columns, const std::string& wher
                : r != 0 ? TableLayout::Rotation::kMatrix
                         : TableLayout::Rotation::kEuler;
   // FORMATS.md: a Polhemus layout defaults to inches, every other to mm.
-  l.default_units = e != 0 ? "in" : "mm";
+  l.default_units = e != 0 ? LengthUnit::kInch : LengthUnit::kMillimetre;
   return l;
-}
-
-double millimetresPer(const std::string& units, const std::string& where) {
-  const std::string u = detail::toLower(units);
-  if (u == "mm") return 1.0;
-  if (u == "cm") return 10.0;
-  if (u == "m") return 1000.0;
-  if (u == "in") return 25.4;
-  throwInputError(where, 0, "unknown units '" + units + "' (mm, cm, m or in)");
 }
 
 }  // namespace pivotal::io

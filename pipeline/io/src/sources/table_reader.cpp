@@ -69,7 +69,7 @@ struct TableReader::Impl {
   std::string columns;
   TableLayout layout;
   double mm_per_unit = 1.0;
-  std::string units;
+  LengthUnit units = LengthUnit::kMillimetre;
   detail::LineReader lines;
   std::vector<std::string> tools;
   std::vector<std::int64_t> stations;  // station number of each tool
@@ -189,8 +189,8 @@ TableReader::TableReader(const std::string& path, const TableOptions& options) :
   m.path = path;
   m.columns = options.columns;
   m.layout = parseTableLayout(options.columns, path);
-  m.units = options.units.empty() ? m.layout.default_units : options.units;
-  m.mm_per_unit = millimetresPer(m.units, path);
+  m.units = options.units.value_or(m.layout.default_units);
+  m.mm_per_unit = millimetresPer(m.units);
   m.lines.open(path);
   if (m.lines.fileSize() == 0) throwInputError(path, 0, "empty file");
   m.learnStations(options.tool_name.empty() ? "Tool" : options.tool_name);
@@ -204,7 +204,7 @@ std::vector<std::string> TableReader::warnings() const { return impl_->warnings;
 
 std::string TableReader::describe() const {
   const Impl& m = *impl_;
-  std::string d = "pose table " + m.path + " (columns " + m.columns + ", positions [" + m.units + "]";
+  std::string d = "pose table " + m.path + " (columns " + m.columns + ", positions [" + toString(m.units) + "]";
   if (m.layout.time < 0)
     d += m.layout.frame >= 0 ? "; no time column: time = frame column [s]" : "; no time column: time = frame index [s]";
   return d + ")";

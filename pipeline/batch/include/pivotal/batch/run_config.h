@@ -39,10 +39,10 @@ struct SessionConfig {
   SweepSettings sweep;         ///< sweep mode
   std::string truth;           ///< simulator truth JSON, for the report (optional)
   // Registration of this session's points to the model.
-  std::string mesh;               ///< reference mesh (model frame)
-  std::string mesh_units = "mm";  ///< mm | cm | m | in
-  std::string model_landmarks;    ///< model-side landmarks (.mrk.json, .fcsv, landmark .json)
-  std::string initialise_from;    ///< a landmarks session whose registration starts this one's
+  std::string mesh;  ///< reference mesh (model frame)
+  io::LengthUnit mesh_units = io::LengthUnit::kMillimetre;
+  std::string model_landmarks;  ///< model-side landmarks (.mrk.json, .fcsv, landmark .json)
+  std::string initialise_from;  ///< a landmarks session whose registration starts this one's
   /// `registration` settings: RegisterInput's scale, fle_mm (null: estimated),
   /// collinearity_threshold, confidence_level and targets; its file fields
   /// (landmarks, sweep, mesh, tool_file, ...) are filled in by the runner.

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "pivotal/cal/settings_check.h"
+#include "pivotal/io/units.h"
 
 namespace pivotal::io {
 
@@ -24,13 +25,10 @@ struct Mesh {
 };
 
 struct MeshReadOptions {
-  std::string units = "mm";  ///< mm | cm | m | in: the unit the file's numbers are in
+  LengthUnit units = LengthUnit::kMillimetre;  ///< the unit the file's numbers are in
 
   [[nodiscard]] cal::SettingProblems check() const;  ///< every setting out of range (empty when usable)
 };
-
-/// Millimetres per unit for "mm", "cm", "m", "in"; 0 for anything else.
-double millimetresPerUnit(const std::string& units);
 
 /// Largest extent of the axis-aligned bounding box [mm] (0 for no vertices).
 double boundingBoxExtent(const Mesh& mesh);

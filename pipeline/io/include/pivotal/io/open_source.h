@@ -5,19 +5,23 @@
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "pivotal/io/frame_source.h"
+#include "pivotal/io/source_format.h"
+#include "pivotal/io/units.h"
 
 namespace pivotal::io {
 
 /// What the user said about a source on the command line or in a config.
 struct SourceSpec {
-  std::string path;                ///< file or folder
-  std::string format = "auto";     ///< auto | plus | nrrd | ndi | table | matrix
-  std::string columns;             ///< table layout, e.g. "x,y,z,qx,qy,qz,qw" (table only)
-  std::string units;               ///< mm | cm | m | in; empty: the layout's default (mm)
+  std::string path;  ///< file or folder
+  SourceFormat format = SourceFormat::kAuto;
+  std::string columns;  ///< table layout, e.g. "x,y,z,qx,qy,qz,qw" (table only)
+  /// The unit of a table's positions; nullopt: the layout's default (mm, in for Polhemus layouts).
+  std::optional<LengthUnit> units;
   std::string tool_name = "Tool";  ///< name given to the single tool of a table or matrix source
 
   // Live sources only (path igtl://HOST[:PORT], default port 18944); the
@@ -33,8 +37,9 @@ struct SourceSpec {
   std::function<void()> on_wait;            ///< called while a live source waits for a message (IgtlOptions::on_wait)
 };
 
-/// Opens the source. `picked`, when given, receives a one-line note of what
-/// `auto` chose and why ("PLUS sequence metafile (extension .mha)").
+/// Opens the source in its format (the table of source_format.h; `auto`
+/// tells it from the path). `picked`, when given, receives a one-line note of
+/// what was chosen and why ("PLUS sequence metafile (extension .mha)").
 /// Throws InputError when the path is missing or the format cannot be told.
 std::unique_ptr<FrameSource> openSource(const SourceSpec& spec, std::string* picked = nullptr);
 

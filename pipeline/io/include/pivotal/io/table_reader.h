@@ -5,10 +5,12 @@
 #include <array>
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "pivotal/io/frame_source.h"
+#include "pivotal/io/units.h"
 
 namespace pivotal::io {
 
@@ -29,7 +31,7 @@ struct TableLayout {
   Rotation rotation = Rotation::kQuaternion;
   /// The unit positions are in when the user names none: inches for a
   /// Polhemus (Euler) layout, millimetres otherwise (FORMATS.md).
-  std::string default_units = "mm";
+  LengthUnit default_units = LengthUnit::kMillimetre;
 };
 
 /// Parses a comma-separated layout such as "x,y,z,qx,qy,qz,qw". Tokens: x y z,
@@ -38,13 +40,10 @@ struct TableLayout {
 /// InputError, naming `where`, when the layout cannot give one pose per line.
 TableLayout parseTableLayout(const std::string& columns, const std::string& where);
 
-/// Millimetres per unit for mm|cm|m|in; throws InputError naming `where` otherwise.
-double millimetresPer(const std::string& units, const std::string& where);
-
 struct TableOptions {
-  std::string columns;             ///< the layout, see parseTableLayout
-  std::string units;               ///< mm | cm | m | in; empty: the layout's default
-  std::string tool_name = "Tool";  ///< the tool is `<tool_name>ToTracker`
+  std::string columns;              ///< the layout, see parseTableLayout
+  std::optional<LengthUnit> units;  ///< nullopt: the layout's default
+  std::string tool_name = "Tool";   ///< the tool is `<tool_name>ToTracker`
 };
 
 /// Streams a table whose lines are whitespace- or comma-separated numbers;

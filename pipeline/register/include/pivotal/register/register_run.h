@@ -11,22 +11,23 @@
 #include <vector>
 
 #include "pivotal/io/cloud_io.h"
+#include "pivotal/io/units.h"
 #include "pivotal/register/landmark_registration.h"
 #include "pivotal/register/surface_registration.h"
 
 namespace pivotal::pipeline {
 
 struct RegisterInput {
-  std::string landmarks;          ///< --landmarks: digitized (.json from digitize, .mrk.json, .fcsv, .csv)
-  std::string model_landmarks;    ///< --model-landmarks: model space (.mrk.json, .fcsv, .json, .csv)
-  std::string sweep;              ///< --sweep: PCD or PLY (surface registration)
-  std::string mesh;               ///< --mesh: STL, PLY, OBJ, VTK
-  std::string mesh_units = "mm";  ///< --mesh-units
-  std::string init;               ///< --init: 4×4 model_from_reference text (surface initialisation)
-  std::string tool_file;          ///< --tool-file: tip offset covariance and tip radius
-  std::string tool;               ///< --tool: picks the element of a PLUS XML tool file
-  std::string targets;            ///< --targets: TRE targets, a landmark file in model space
-  bool scale = false;             ///< --scale: similarity transform
+  std::string landmarks;        ///< --landmarks: digitized (.json from digitize, .mrk.json, .fcsv, .csv)
+  std::string model_landmarks;  ///< --model-landmarks: model space (.mrk.json, .fcsv, .json, .csv)
+  std::string sweep;            ///< --sweep: PCD or PLY (surface registration)
+  std::string mesh;             ///< --mesh: STL, PLY, OBJ, VTK
+  io::LengthUnit mesh_units = io::LengthUnit::kMillimetre;  ///< --mesh-units
+  std::string init;       ///< --init: 4×4 model_from_reference text (surface initialisation)
+  std::string tool_file;  ///< --tool-file: tip offset covariance and tip radius
+  std::string tool;       ///< --tool: picks the element of a PLUS XML tool file
+  std::string targets;    ///< --targets: TRE targets, a landmark file in model space
+  bool scale = false;     ///< --scale: similarity transform
   double fle_mm = std::numeric_limits<double>::quiet_NaN();  ///< --fle-mm (NaN: estimated)
   double collinearity_threshold = 0.05;                      ///< --collinearity-threshold
   double confidence_level = 0.95;                            ///< --confidence (FLE interval)
