@@ -18,7 +18,7 @@ int RunRegister(int argc, char** argv) {
       "pivotal register"};
   pipeline::RegisterInput in;
   std::vector<std::string> outputs;
-  double fle = -1.0;
+  double fle = 0.0;
   app.add_option("--landmarks", in.landmarks,
                  "digitized landmarks: what pivotal digitize wrote (.json, .mrk.json, .fcsv), or .csv");
   app.add_option("--model-landmarks", in.model_landmarks,
@@ -42,7 +42,7 @@ int RunRegister(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--confidence", in.confidence_level, "level of the FLE interval")->capture_default_str();
   // Surface registration (ICP to the mesh).
-  double tip_radius = -1.0;
+  double tip_radius = 0.0;
   std::string levels;
   app.add_option("--tip-radius-mm", tip_radius, "ball tip radius [mm]; default: the tool file's, else the sweep's");
   app.add_option("--max-iterations", in.surface.max_iterations, "ICP steps per coarse-to-fine level")
@@ -78,23 +78,12 @@ int RunRegister(int argc, char** argv) {
   app.add_flag("-q,--quiet", "no summary on stderr");
   if (const auto code = parseCommandLine(app, "register", argc, argv)) return *code;
   return guarded("register", [&] {
+    // The options that are not a plain number or flag, into the settings ...
     in.mesh_units = lengthUnitOption("--mesh-units", mesh_units);
-    if (app.count("--fle-mm") > 0) {
-      if (!(fle > 0.0)) throw UsageError("--fle-mm must be positive");
-      in.fle_mm = fle;
-    }
-    if (!(in.confidence_level > 0.0 && in.confidence_level < 1.0))
-      throw UsageError("--confidence must lie between 0 and 1");
-    if (app.count("--tip-radius-mm") > 0) {
-      if (!(tip_radius >= 0.0)) throw UsageError("--tip-radius-mm must be >= 0");
-      in.tip_radius_mm = tip_radius;
-    }
+    if (app.count("--fle-mm") > 0) in.fle_mm = fle;
+    if (app.count("--tip-radius-mm") > 0) in.tip_radius_mm = tip_radius;
     if (app.count("--landmarks-init-only") > 0) in.joint = false;
-    if (!mesh_index.empty()) {
-      in.mesh_index = pipeline::parseMeshIndexBackend(mesh_index);
-      if (!pipeline::meshIndexBackendAvailable(*in.mesh_index))
-        throw std::invalid_argument("--mesh-index " + mesh_index + ": this build has no such backend");
-    }
+    if (!mesh_index.empty()) in.mesh_index = pipeline::parseMeshIndexBackend(mesh_index);
     if (!levels.empty()) {
       in.surface.levels.clear();
       std::stringstream ss(levels);
@@ -114,8 +103,11 @@ int RunRegister(int argc, char** argv) {
       in.surface.kernel = *k;
     else
       throw UsageError("--kernel must be " + cal::joinNames(kernels, ", ", " or ") + ", not \"" + kernel + "\"");
-    requireValidOptions(app, in.surface.check(),
-                        {{"min_rotation_change_deg", "--min-rotation-deg"},
+    // ... then every range check of them at once (RegisterSettings::check).
+    requireValidOptions(app, in.check(),
+                        {{"confidence_level", "--confidence"},
+                         {"global_init", "--global"},
+                         {"min_rotation_change_deg", "--min-rotation-deg"},
                          {"min_translation_change_mm", "--min-translation-mm"},
                          {"trim_fraction", "--trim"}});
     for (const auto& o : outputs) {

@@ -11,6 +11,7 @@
 #include "io_test_util.h"
 #include "pivotal/io/itk_transform.h"
 #include "pivotal/io/landmark_files.h"
+#include "pivotal/register/register_run.h"
 #include "register_test_util.h"
 #include "test_util.h"
 
@@ -243,6 +244,41 @@ TEST_F(RegisterCli, BadUsageAndInput) {
   r = runPivotal("register --landmarks " + d + " --model-landmarks " + d + " --init " + dir.file("none.txt") + out);
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.output.find("none.txt"), std::string::npos) << r.output;
+}
+
+// One check() holds every range check of the registration's settings: the
+// CLI names each option out of range at once, runRegistration refuses them.
+TEST_F(RegisterCli, EverySettingOutOfRangeIsNamedOnce) {
+  pipeline::RegisterSettings s;
+  EXPECT_TRUE(s.check().empty());
+  s.fle_mm = 0.0;
+  s.confidence_level = 1.0;
+  s.collinearity_threshold = -1.0;
+  s.tip_radius_mm = -2.0;
+  s.surface.trim_fraction = 0.95;
+  s.surface.max_iterations = 0;
+  const cal::SettingProblems p = s.check();
+  std::vector<std::string> fields;
+  for (const auto& q : p) fields.push_back(q.field);
+  EXPECT_EQ(fields, (std::vector<std::string>{"fle_mm", "collinearity_threshold", "confidence_level", "tip_radius_mm",
+                                              "surface/max_iterations", "surface/trim_fraction"}));
+  pipeline::RegisterInput in;
+  static_cast<pipeline::RegisterSettings&>(in) = s;
+  in.landmarks = in.model_landmarks = "x.csv";
+  EXPECT_THROW(pipeline::runRegistration(in), std::invalid_argument);
+
+  test::writeFile(dir.file("d.csv"), "A,0,0,0\nB,80,5,3\nC,10,60,-4\n");
+  const std::string d = dir.file("d.csv");
+  const CliRun r = runPivotal("register --landmarks " + d + " --model-landmarks " + d +
+                              " --fle-mm 0 --confidence 1 --collinearity-threshold -1 --tip-radius-mm -2 --trim 0.95 "
+                              "--max-iterations 0 -o " +
+                              dir.file("r.json"));
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("--fle-mm must be positive; --collinearity-threshold must be >= 0; --confidence must lie "
+                          "between 0 and 1; --tip-radius-mm must be >= 0; --max-iterations must be at least 1; --trim "
+                          "must be in [0, 0.9); see 'pivotal register --help'"),
+            std::string::npos)
+      << r.output;
 }
 
 }  // namespace

@@ -215,12 +215,7 @@ SessionConfig readSession(const json& j, const std::string& pointer, Issues& iss
     addProblems(s.sweep.check(), r.at("sweep"), issues);
   if (s.mode == DigitizeMode::kSweep && !s.model_landmarks.empty())
     issues.add(r.at("model_landmarks"), "model landmarks belong to a landmarks session, not a sweep");
-  if (!(s.registration.collinearity_threshold >= 0.0))
-    issues.add(r.at("registration") + "/collinearity_threshold", "must be >= 0");
-  if (!std::isnan(s.registration.fle_mm) && !(s.registration.fle_mm > 0.0))
-    issues.add(r.at("registration") + "/fle_mm", "must be > 0 mm, or null to estimate it");
-  if (!(s.registration.confidence_level > 0.0 && s.registration.confidence_level < 1.0))
-    issues.add(r.at("registration") + "/confidence_level", "must lie between 0 and 1");
+  addProblems(s.registration.check(), r.at("registration"), issues);
   if (!s.initialise_from.empty() && s.mesh.empty())
     issues.add(r.at("initialise_from"), "a session initialised from another is registered to a mesh: give 'mesh'");
   return s;

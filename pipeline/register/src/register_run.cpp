@@ -7,6 +7,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "pivotal/cal/names.h"
 #include "pivotal/io/error.h"
 #include "pivotal/io/landmark_files.h"
 #include "pivotal/io/matrix_reader.h"
@@ -127,6 +128,22 @@ void registerSweep(const RegisterInput& input, const io::Mesh& mesh, bool have_t
 
 }  // namespace
 
+cal::SettingProblems RegisterSettings::check() const {
+  cal::SettingProblems p;
+  if (!std::isnan(fle_mm) && !(fle_mm > 0.0)) p.push_back({"fle_mm", "must be positive"});
+  if (!(collinearity_threshold >= 0.0)) p.push_back({"collinearity_threshold", "must be >= 0"});
+  if (!(confidence_level > 0.0 && confidence_level < 1.0))
+    p.push_back({"confidence_level", "must lie between 0 and 1"});
+  if (!std::isnan(tip_radius_mm) && !(tip_radius_mm >= 0.0)) p.push_back({"tip_radius_mm", "must be >= 0"});
+  if (mesh_index && !meshIndexBackendAvailable(*mesh_index))
+    p.push_back(
+        {"mesh_index", std::string("is ") + meshIndexBackendName(*mesh_index) + ", which this build does not have"});
+  if (io::millimetresPer(mesh_units) == 0.0)
+    p.push_back({"mesh_units", "must be one of " + cal::joinNames(io::lengthUnitNames(), ", ", ", ")});
+  cal::addNested(p, "surface", surface.check());
+  return p;
+}
+
 Eigen::Matrix4d readTransformMatrix(const std::string& path) {
   io::MatrixReader reader(path, "Init");
   io::Frame frame;
@@ -150,8 +167,7 @@ RegisterRun runRegistration(const RegisterInput& input) {
   if (with_surface && input.mesh.empty()) throw std::invalid_argument("--sweep needs --mesh");
   if (!with_landmarks && !with_surface)
     throw std::invalid_argument("nothing to register: give --landmarks with --model-landmarks, or --sweep with --mesh");
-  if (!(input.collinearity_threshold >= 0.0)) throw std::invalid_argument("--collinearity-threshold must be >= 0");
-  if (!std::isnan(input.fle_mm) && !(input.fle_mm > 0.0)) throw std::invalid_argument("--fle-mm must be positive");
+  cal::requireValid(input.check(), "registration settings");
 
   if (!input.init.empty()) run.init = readTransformMatrix(input.init);
   std::optional<io::ToolCalibration> tool;
@@ -164,7 +180,6 @@ RegisterRun runRegistration(const RegisterInput& input) {
   if (!input.mesh.empty()) {
     io::MeshReadOptions mo;
     mo.units = input.mesh_units;
-    cal::requireValid(mo.check(), "--mesh-units");
     mesh = io::readMesh(input.mesh, mo);
     // One model space: LPS, as Slicer reads a mesh without a SPACE tag.
     if (mesh->declared_space == "RAS")

@@ -43,8 +43,8 @@ struct SessionConfig {
   io::LengthUnit mesh_units = io::LengthUnit::kMillimetre;
   std::string model_landmarks;  ///< model-side landmarks (.mrk.json, .fcsv, landmark .json)
   std::string initialise_from;  ///< a landmarks session whose registration starts this one's
-  /// `registration` settings: RegisterInput's scale, fle_mm (null: estimated),
-  /// collinearity_threshold, confidence_level and targets; its file fields
+  /// `registration`: its RegisterSettings (mesh_units is the session's own
+  /// key, above) and the files the config names (targets); the other files
   /// (landmarks, sweep, mesh, tool_file, ...) are filled in by the runner.
   RegisterInput registration;
   /// This session is registered: a landmarks session with model_landmarks,

@@ -17,30 +17,44 @@
 
 namespace pivotal::pipeline {
 
-struct RegisterInput {
+/// The files a registration reads (the runner of `pivotal run` names most of
+/// them itself: the session's points, the mesh, the tool file).
+struct RegisterFiles {
   std::string landmarks;        ///< --landmarks: digitized (.json from digitize, .mrk.json, .fcsv, .csv)
   std::string model_landmarks;  ///< --model-landmarks: model space (.mrk.json, .fcsv, .json, .csv)
   std::string sweep;            ///< --sweep: PCD or PLY (surface registration)
   std::string mesh;             ///< --mesh: STL, PLY, OBJ, VTK
-  io::LengthUnit mesh_units = io::LengthUnit::kMillimetre;  ///< --mesh-units
-  std::string init;       ///< --init: 4×4 model_from_reference text (surface initialisation)
-  std::string tool_file;  ///< --tool-file: tip offset covariance and tip radius
-  std::string tool;       ///< --tool: picks the element of a PLUS XML tool file
-  std::string targets;    ///< --targets: TRE targets, a landmark file in model space
-  bool scale = false;     ///< --scale: similarity transform
+  std::string init;             ///< --init: 4×4 model_from_reference text (surface initialisation)
+  std::string tool_file;        ///< --tool-file: tip offset covariance and tip radius
+  std::string tool;             ///< --tool: picks the element of a PLUS XML tool file
+  std::string targets;          ///< --targets: TRE targets, a landmark file in model space
+};
+
+/// The numerical settings of a registration; check() holds every range check
+/// of them, for the CLI and the config alike.
+struct RegisterSettings {
+  bool scale = false;                                        ///< --scale: similarity transform
   double fle_mm = std::numeric_limits<double>::quiet_NaN();  ///< --fle-mm (NaN: estimated)
   double collinearity_threshold = 0.05;                      ///< --collinearity-threshold
   double confidence_level = 0.95;                            ///< --confidence (FLE interval)
-  /// Surface registration settings (--max-iterations, --kernel, --trim, ...);
-  /// its tip_radius_mm is replaced by the tool file's, else the cloud's.
-  SurfaceRegistrationSettings surface;
   /// --tip-radius-mm: overrides the tool file and the cloud (NaN: not given).
   double tip_radius_mm = std::numeric_limits<double>::quiet_NaN();
   bool global_init = false;  ///< --global: a global start even when landmarks or --init are given
   bool joint = true;         ///< with landmarks and a sweep: register both together (false: landmarks only init)
   /// --mesh-index: the closest-point backend (nullopt: Embree when built in, else VTK).
   std::optional<MeshIndexBackend> mesh_index;
+  io::LengthUnit mesh_units = io::LengthUnit::kMillimetre;  ///< --mesh-units
+  /// Surface registration settings (--max-iterations, --kernel, --trim, ...);
+  /// its tip_radius_mm is replaced by the tool file's, else the cloud's, and
+  /// its landmark_sigma_mm by the landmarks' FLE.
+  SurfaceRegistrationSettings surface;
+
+  /// Every setting out of range (the surface's under "surface/"; empty when usable).
+  [[nodiscard]] cal::SettingProblems check() const;
 };
+
+/// What runRegistration reads: the files and the settings.
+struct RegisterInput : RegisterFiles, RegisterSettings {};
 
 struct RegisterRun {
   RegisterInput input;
@@ -69,7 +83,8 @@ struct RegisterRun {
 };
 
 /// Throws io::InputError (unreadable input) or std::invalid_argument (bad
-/// settings); a registration that cannot be given comes back !solved with
+/// settings: every problem of RegisterSettings::check, or files that do not
+/// go together); a registration that cannot be given comes back !solved with
 /// its refusal.
 RegisterRun runRegistration(const RegisterInput& input);
 
