@@ -70,7 +70,7 @@ int RunRegister(int argc, char** argv) {
   app.add_option("--threads", in.surface.threads, "closest-point search threads (0: all cores)")->capture_default_str();
   std::string mesh_index;
   app.add_option("--mesh-index", mesh_index, "closest-point BVH: embree (default when built in) or vtk")
-      ->check(CLI::IsMember({"embree", "vtk"}));
+      ->check(CLI::IsMember(cal::namesIn(pipeline::kMeshIndexBackendNames)));
   app.add_option("-o,--output", outputs,
                  "outputs by extension: registration .json; ITK transform .tfm/.txt for 3D "
                  "Slicer; registered landmarks .mrk.json")

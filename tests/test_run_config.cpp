@@ -6,7 +6,10 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <map>
 #include <nlohmann/json.hpp>
+#include <set>
+#include <sstream>
 
 #include "cli_test_util.h"
 #include "pivotal/batch/run_config.h"
@@ -173,6 +176,34 @@ const std::vector<BadCase>& badCases() {
        "expected a non-negative integer"},
       {"FlagAsString", [](json& j) { j["tool"]["calibration"]["slip_gate"] = "yes"; }, "/tool/calibration/slip_gate",
        "expected true or false"},
+      // The registration's settings (RegisterSettings, and its surface ICP's).
+      {"ZeroFle", [](json& j) { j["sessions"][1]["registration"]["fle_mm"] = 0; }, "/sessions/1/registration",
+       "fle_mm must be positive"},
+      {"NegativeTipRadiusForRegistration", [](json& j) { j["sessions"][1]["registration"]["tip_radius_mm"] = -1; },
+       "/sessions/1/registration", "tip_radius_mm must be >= 0"},
+      {"TrimOutOfRange", [](json& j) { j["sessions"][1]["registration"]["surface"]["trim_fraction"] = 0.95; },
+       "/sessions/1/registration/surface", "trim_fraction must be in [0, 0.9)"},
+      {"TooFewPointsInALevel",
+       [](json& j) {
+         j["sessions"][1]["registration"]["surface"]["levels"] = {3, 0};
+       },
+       "/sessions/1/registration/surface", "levels must be 0 (all points) or at least 6 points each"},
+      {"LevelNotAnInteger",
+       [](json& j) {
+         j["sessions"][1]["registration"]["surface"]["levels"] = {500, 0.5};
+       },
+       "/sessions/1/registration/surface/levels/1", "expected an integer"},
+      {"BadKernel", [](json& j) { j["sessions"][1]["registration"]["surface"]["kernel"] = "cauchy"; },
+       "/sessions/1/registration/surface/kernel", "expected one of tukey, huber"},
+      {"BadMeshIndex", [](json& j) { j["sessions"][1]["registration"]["mesh_index"] = "gpu"; },
+       "/sessions/1/registration/mesh_index", "expected one of embree, vtk, or null"},
+      {"SurfaceKeyTypo", [](json& j) { j["sessions"][1]["registration"]["surface"]["trim"] = 0.2; },
+       "/sessions/1/registration/surface/trim", "unknown key"},
+      {"WrongUnitInSurfaceKey",
+       [](json& j) { j["sessions"][1]["registration"]["surface"]["min_translation_change_cm"] = 0.01; },
+       "/sessions/1/registration/surface/min_translation_change_cm", "did you mean 'min_translation_change_mm'"},
+      {"InitNotFound", [](json& j) { j["sessions"][1]["registration"]["init"] = "start.txt"; },
+       "/sessions/1/registration/init", "file not found"},
   };
   return cases;
 }
@@ -335,6 +366,252 @@ TEST(SettingsCli, EveryOptionOutOfRangeIsNamed) {
   const test::CliRun s = test::runPivotal("simulate pivot -o " + dir.file("p.igs.mha") + " --samples 0 --cone-deg 95");
   EXPECT_EQ(s.code, 2) << s.output;
   EXPECT_NE(s.output.find("--samples must be >= 1; --cone-deg must be in [0, 90)"), std::string::npos) << s.output;
+}
+
+// The registration's settings in the config: every field of RegisterSettings
+// (mesh_units is the session's key) and of its surface ICP's, read, and
+// written back the same into the resolved config.
+TEST(RunConfig, RegistrationSettingsAreReadAndRoundTrip) {
+  test::TempDir dir;
+  json j = baseConfig(dir);
+  writeText(dir.file("start.txt"), "1 0 0 0\n0 1 0 0\n0 0 1 0\n0 0 0 1\n");
+  j["sessions"][1]["registration"] = json::parse(R"({
+    "fle_mm": 0.4, "tip_radius_mm": 1.25, "global_init": true, "joint": false, "mesh_index": "vtk",
+    "init": "start.txt",
+    "surface": {"max_iterations": 30, "min_rotation_change_deg": 0.001, "min_translation_change_mm": 0.002,
+                "kernel": "huber", "kernel_width": 1.345, "min_scale_mm": 0.1, "anneal_start_mm": 2.0,
+                "anneal_factor": 0.5, "trim_fraction": 0.2, "reject_boundary": false, "levels": [500, 0],
+                "threads": 2, "landmark_sigma_mm": 0.5, "landmark_weight": 2.0, "weak_ratio": 0.02}})");
+  const pipeline::StudyConfig s = pipeline::parseStudyConfig(j.dump(), dir.file("study.json"));
+  const pipeline::RegisterInput& r = s.subjects[0].sessions[1].registration;
+  EXPECT_DOUBLE_EQ(r.fle_mm, 0.4);
+  EXPECT_DOUBLE_EQ(r.tip_radius_mm, 1.25);
+  EXPECT_TRUE(r.global_init);
+  EXPECT_FALSE(r.joint);
+  EXPECT_EQ(r.mesh_index, pipeline::MeshIndexBackend::kVtk);
+  EXPECT_EQ(r.init, dir.file("start.txt"));
+  const pipeline::SurfaceRegistrationSettings& f = r.surface;
+  EXPECT_EQ(f.max_iterations, 30);
+  EXPECT_DOUBLE_EQ(f.min_rotation_change_deg, 0.001);
+  EXPECT_DOUBLE_EQ(f.min_translation_change_mm, 0.002);
+  EXPECT_EQ(f.kernel, pipeline::RobustKernel::kHuber);
+  EXPECT_DOUBLE_EQ(f.kernel_width, 1.345);
+  EXPECT_DOUBLE_EQ(f.min_scale_mm, 0.1);
+  EXPECT_DOUBLE_EQ(f.anneal_start_mm, 2.0);
+  EXPECT_DOUBLE_EQ(f.anneal_factor, 0.5);
+  EXPECT_DOUBLE_EQ(f.trim_fraction, 0.2);
+  EXPECT_FALSE(f.reject_boundary);
+  EXPECT_EQ(f.levels, (std::vector<int>{500, 0}));
+  EXPECT_EQ(f.threads, 2);
+  EXPECT_DOUBLE_EQ(f.landmark_sigma_mm, 0.5);
+  EXPECT_DOUBLE_EQ(f.landmark_weight, 2.0);
+  EXPECT_DOUBLE_EQ(f.weak_ratio, 0.02);
+  // The resolved subject is a config of its own that reads back the same.
+  const json resolved = json::parse(pipeline::resolvedSubjectJson(s.subjects[0], s.outputs));
+  const json& reg = resolved["sessions"][1]["registration"];
+  EXPECT_EQ(reg["surface"]["kernel"], "huber");
+  EXPECT_EQ(reg["surface"]["levels"], json::array({500, 0}));
+  EXPECT_EQ(reg["mesh_index"], "vtk");
+  EXPECT_EQ(resolved["sessions"][0]["registration"]["mesh_index"], nullptr);
+  json subject = resolved;
+  json again = {{"outputs", subject["outputs"]}};
+  subject.erase("outputs");
+  again["subjects"] = json::array({subject});
+  const pipeline::StudyConfig s2 = pipeline::parseStudyConfig(again.dump(), dir.file("again.json"));
+  EXPECT_EQ(pipeline::resolvedSubjectJson(s2.subjects[0], s2.outputs),
+            pipeline::resolvedSubjectJson(s.subjects[0], s.outputs));
+  // The default config names every key, and its values are the structs' defaults.
+  const json d = json::parse(pipeline::defaultConfigJson());
+  const json& dreg = d["subjects"][0]["sessions"][1]["registration"];
+  for (const char* key : {"scale", "fle_mm", "collinearity_threshold", "confidence_level", "tip_radius_mm",
+                          "global_init", "joint", "mesh_index", "targets", "init"})
+    EXPECT_TRUE(dreg.contains(key)) << key;
+  EXPECT_EQ(dreg["surface"]["kernel"], "tukey");
+  EXPECT_EQ(dreg["surface"]["trim_fraction"], 0.1);
+  EXPECT_EQ(dreg["surface"]["levels"], json::array({1000, 5000, 0}));
+  EXPECT_EQ(dreg["surface"].size(), 15u);  // every field but tip_radius_mm (the registration's own)
+}
+
+// `pivotal run` with a non-default ICP (kernel, width, trim, levels, steps)
+// registers the sweep exactly as `pivotal register` with the same flags on the
+// files the run digitized.
+TEST(RunConfig, RegistrationSettingsGiveTheRegistrationOfTheSameFlags) {
+  test::TempDir dir;
+  json j = json::parse(R"({"study": "icp", "reference": "Reference",
+    "tool": {"name": "Stylus", "calibration": {"tip_radius_mm": 1.5}}, "sessions": []})");
+  j["tool"]["calibration"]["source"] = testdata("pivot_demo.igs.mha");
+  j["sessions"].push_back({{"name", "lm"},
+                           {"mode", "landmarks"},
+                           {"source", testdata("landmarks_demo.igs.mha")},
+                           {"landmarks", {{"labels", {"P1", "P2", "P3", "P4", "P5", "P6"}}}},
+                           {"model_landmarks", testdata("phantom_landmarks.mrk.json")}});
+  j["sessions"].push_back({{"name", "sw"},
+                           {"mode", "sweep"},
+                           {"source", testdata("sweep_demo.igs.mha")},
+                           {"mesh", testdata("phantom.stl")},
+                           {"initialise_from", "lm"},
+                           {"registration",
+                            {{"surface",
+                              {{"kernel", "huber"},
+                               {"kernel_width", 1.345},
+                               {"trim_fraction", 0.2},
+                               {"levels", {500, 0}},
+                               {"max_iterations", 25}}}}}});
+  writeText(dir.file("icp.json"), j.dump(2));
+  const test::CliRun run = test::runPivotal("run " + dir.file("icp.json") + " --out " + dir.file("out") + " --quiet");
+  ASSERT_EQ(run.code, 0) << run.output;
+  const std::string subject = dir.file("out/icp");
+  const test::CliRun reg =
+      test::runPivotal("register --landmarks " + subject + "/lm/landmarks.json --model-landmarks " +
+                       testdata("phantom_landmarks.mrk.json") + " --sweep " + subject + "/sw/sweep.pcd --mesh " +
+                       testdata("phantom.stl") + " --tool-file " + subject + "/calibration/tool.json --tool Stylus" +
+                       " --kernel huber --kernel-width 1.345 --trim 0.2 --levels 500,0 --max-iterations 25 -q -o " +
+                       dir.file("cli.json"));
+  ASSERT_EQ(reg.code, 0) << reg.output;
+  const json by_run = test::readJsonFile(subject + "/sw/registration.json");
+  const json by_cli = test::readJsonFile(dir.file("cli.json"));
+  EXPECT_EQ(by_run["surface"]["kernel"], "huber");
+  EXPECT_EQ(by_run["surface"]["trim_fraction"], 0.2);
+  EXPECT_EQ(by_run["model_from_reference"], by_cli["model_from_reference"]);
+  EXPECT_EQ(by_run["transform_sd"], by_cli["transform_sd"]);
+  EXPECT_EQ(by_run["surface"], by_cli["surface"]);
+  // ... and not as the defaults would.
+  const test::CliRun defaults =
+      test::runPivotal("register --landmarks " + subject + "/lm/landmarks.json --model-landmarks " +
+                       testdata("phantom_landmarks.mrk.json") + " --sweep " + subject + "/sw/sweep.pcd --mesh " +
+                       testdata("phantom.stl") + " --tool-file " + subject +
+                       "/calibration/tool.json --tool Stylus -q -o " + dir.file("default.json"));
+  ASSERT_EQ(defaults.code, 0) << defaults.output;
+  EXPECT_NE(test::readJsonFile(dir.file("default.json"))["surface"], by_run["surface"]);
+}
+
+// Everything the CLI can set, `pivotal run` can set too: every option of
+// `pivotal calibrate`, `digitize` and `register` (as --help lists them) has
+// its key in the default config, or is named here with why it has none.
+TEST(RunConfig, EveryCliSettingHasAConfigKey) {
+  const json config = json::parse(test::runPivotal("run --print-default-config").output);
+  const std::string source = "/tool/calibration/source/";
+  const std::string session = "/subjects/0/sessions/0/";
+  const std::string sweep = "/subjects/0/sessions/1/";
+  const std::string surface = sweep + "registration/surface/";
+  // "" : not a setting of the config (outputs the runner names, or live sources,
+  // which pivotal run refuses: record them first).
+  const std::map<std::string, std::map<std::string, std::string>> keys = {
+      {"calibrate",
+       {{"--help", ""},
+        {"--format", source + "format"},
+        {"--columns", source + "columns"},
+        {"--units", source + "units"},
+        {"--tool", "/tool/name"},
+        {"--reference", "/tool/calibration/reference"},
+        {"--method", "/tool/calibration/method"},
+        {"--threshold-mm", "/tool/calibration/threshold_mm"},
+        {"--tip-radius-mm", "/tool/calibration/tip_radius_mm"},
+        {"--max-rms-mm", "/tool/calibration/max_rms_mm"},
+        {"--min-coverage-deg", "/tool/calibration/min_coverage_deg"},
+        {"--slip-gate", "/tool/calibration/slip_gate"},
+        {"--seed", "/tool/calibration/seed"},
+        {"--output", "/outputs/plus_xml"},
+        {"--report", ""},
+        {"--quiet", ""},
+        {"--record", ""},
+        {"--target-samples", ""},
+        {"--target-coverage-deg", ""},
+        {"--target-rms-mm", ""},
+        {"--time-limit", ""},
+        {"--min-pose-change-deg", ""},
+        {"--min-pose-change-mm", ""},
+        {"--max-skew-ms", ""},
+        {"--idle-timeout", ""},
+        {"--connect-timeout", ""}}},
+      {"digitize",
+       {{"--help", ""},
+        {"--format", session + "source/format"},
+        {"--columns", session + "source/columns"},
+        {"--units", session + "source/units"},
+        {"--tool-file", "/tool/tool_file"},
+        {"--tool", "/tool/name"},
+        {"--reference", "/reference"},
+        {"--mode", session + "mode"},
+        {"--labels", "/defaults/landmarks/labels"},
+        {"--output", "/outputs/landmark_formats"},
+        {"--report", ""},
+        {"--ascii", "/outputs/ascii"},
+        {"--quiet", ""},
+        {"--trigger", "/defaults/landmarks/trigger"},
+        {"--ranges", "/defaults/landmarks/ranges"},
+        {"--frame-ranges", "/defaults/landmarks/ranges"},
+        {"--dwell-tolerance-mm", "/defaults/landmarks/dwell_tolerance_mm"},
+        {"--min-dwell-s", "/defaults/landmarks/min_dwell_s"},
+        {"--min-frames", "/defaults/landmarks/min_frames"},
+        {"--min-pivot-deg", "/defaults/landmarks/min_pivot_deg"},
+        {"--max-gap-s", "/defaults/landmarks/max_gap_s"},
+        {"--min-spacing-mm", "/defaults/sweep/min_spacing_mm"},
+        {"--max-speed-mm-s", "/defaults/sweep/max_speed_mm_s"},
+        {"--dwell-radius-mm", "/defaults/sweep/dwell_radius_mm"},
+        {"--dwell-time-s", "/defaults/sweep/dwell_time_s"},
+        {"--tool-time-offset-s", "/defaults/pairing/tool_time_offset_s"},
+        {"--reference-time-offset-s", "/defaults/pairing/reference_time_offset_s"},
+        {"--max-pairing-gap-s", "/defaults/pairing/max_pairing_gap_s"},
+        {"--max-frames", ""},
+        {"--duration", ""},
+        {"--max-skew-ms", ""},
+        {"--idle-timeout", ""},
+        {"--connect-timeout", ""},
+        {"--reconnect-timeout", ""}}},
+      {"register",
+       {{"--help", ""},
+        {"--landmarks", ""},  // the landmarks session's digitized landmarks
+        {"--model-landmarks", session + "model_landmarks"},
+        {"--sweep", ""},  // the sweep session's cloud
+        {"--mesh", sweep + "mesh"},
+        {"--mesh-units", sweep + "mesh_units"},
+        {"--init", sweep + "registration/init"},
+        {"--tool-file", "/tool/tool_file"},
+        {"--tool", "/tool/name"},
+        {"--targets", session + "registration/targets"},
+        {"--scale", session + "registration/scale"},
+        {"--fle-mm", session + "registration/fle_mm"},
+        {"--collinearity-threshold", session + "registration/collinearity_threshold"},
+        {"--confidence", session + "registration/confidence_level"},
+        {"--tip-radius-mm", sweep + "registration/tip_radius_mm"},
+        {"--max-iterations", surface + "max_iterations"},
+        {"--min-rotation-deg", surface + "min_rotation_change_deg"},
+        {"--min-translation-mm", surface + "min_translation_change_mm"},
+        {"--kernel", surface + "kernel"},
+        {"--kernel-width", surface + "kernel_width"},
+        {"--trim", surface + "trim_fraction"},
+        {"--levels", surface + "levels"},
+        {"--landmark-weight", surface + "landmark_weight"},
+        {"--landmarks-init-only", sweep + "registration/joint"},
+        {"--global", sweep + "registration/global_init"},
+        {"--threads", surface + "threads"},
+        {"--mesh-index", sweep + "registration/mesh_index"},
+        {"--output", ""},
+        {"--quiet", ""}}},
+  };
+  for (const auto& [command, flags] : keys) {
+    const std::string help = test::runPivotal(command + " --help").output;
+    std::istringstream lines(help);
+    std::set<std::string> listed;
+    for (std::string line; std::getline(lines, line);) {
+      // "  --name ..." or "  -o,--output ...": the long name.
+      const std::size_t at = line.find("--");
+      if (line.rfind("  -", 0) != 0 || at == std::string::npos) continue;
+      const std::size_t end = line.find_first_of(" =", at);
+      listed.insert(line.substr(at, end - at));
+    }
+    EXPECT_GT(listed.size(), 10u) << command;
+    for (const std::string& flag : listed) {
+      const auto it = flags.find(flag);
+      ASSERT_NE(it, flags.end()) << "pivotal " << command << " " << flag << ": no config key named for it";
+      if (!it->second.empty()) {
+        EXPECT_TRUE(config.contains(json::json_pointer(it->second)))
+            << "pivotal " << command << " " << flag << ": " << it->second << " is not in --print-default-config";
+      }
+    }
+    for (const auto& [flag, key] : flags) EXPECT_EQ(listed.count(flag), 1u) << command << " " << flag;
+  }
 }
 
 TEST(RunConfig, ClosestMatch) {

@@ -118,15 +118,39 @@ void Reader::optionalNum(const char* key, double& out, const char* unit) {
   if (v != nullptr) num(key, out, unit);
 }
 
+namespace {
+// An integer that fits an int.
+bool intValue(const json& v, int& out) {
+  if (!v.is_number_integer() || v.get<long long>() < std::numeric_limits<int>::min() ||
+      v.get<long long>() > std::numeric_limits<int>::max())
+    return false;
+  out = v.get<int>();
+  return true;
+}
+}  // namespace
+
 void Reader::integer(const char* key, int& out) {
   const json* v = child(key);
+  if (v != nullptr && !intValue(*v, out)) issues_.add(at(key), "expected an integer, got " + describeValue(*v));
+}
+
+void Reader::integers(const char* key, std::vector<int>& out) {
+  const json* v = child(key);
   if (v == nullptr) return;
-  if (v->is_number_integer() && v->get<long long>() >= std::numeric_limits<int>::min() &&
-      v->get<long long>() <= std::numeric_limits<int>::max()) {
-    out = v->get<int>();
+  if (!v->is_array()) {
+    issues_.add(at(key), "expected an array of integers, got " + describeValue(*v));
     return;
   }
-  issues_.add(at(key), "expected an integer, got " + describeValue(*v));
+  std::vector<int> r;
+  for (std::size_t i = 0; i < v->size(); ++i) {
+    int n = 0;
+    if (!intValue((*v)[i], n)) {
+      issues_.add(childPointer(at(key), i), "expected an integer, got " + describeValue((*v)[i]));
+      return;
+    }
+    r.push_back(n);
+  }
+  out = r;
 }
 
 void Reader::unsignedInteger(const char* key, std::uint64_t& out) {

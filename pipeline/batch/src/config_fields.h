@@ -55,6 +55,7 @@ class Reader {
   /// A number, or null for "not given" (NaN).
   void optionalNum(const char* key, double& out, const char* unit);
   void integer(const char* key, int& out);
+  void integers(const char* key, std::vector<int>& out);
   void unsignedInteger(const char* key, std::uint64_t& out);
   void flag(const char* key, bool& out);
   void text(const char* key, std::string& out);
@@ -78,6 +79,32 @@ class Reader {
     issues_.add(at(key),
                 "expected one of " + cal::joinNames(cal::namesIn(table), ", ", ", ") + ", got " + describeValue(*v));
   }
+  /// The same, or null for "not given".
+  template <typename E, typename Table>
+  void optionalChoice(const char* key, std::optional<E>& out, const Table& table) {
+    const json* v = child(key);
+    if (v == nullptr) return;
+    if (v->is_null()) {
+      out = std::nullopt;
+      return;
+    }
+    if (v->is_string())
+      if (const auto value = cal::valueIn(table, v->get<std::string>())) {
+        out = *value;
+        return;
+      }
+    issues_.add(at(key), "expected one of " + cal::joinNames(cal::namesIn(table), ", ", ", ") + ", or null, got " +
+                             describeValue(*v));
+  }
+  /// A nested object: the fields of `settings`, unknown keys reported.
+  template <typename S>
+  void section(const char* key, S& settings) {
+    if (const json* v = child(key)) {
+      Reader r(*v, at(key), issues_);
+      visit(r, settings);
+      r.finish();
+    }
+  }
 
   /// Reports every key not asked for, with the closest known key.
   void finish();
@@ -100,6 +127,7 @@ class Writer {
   void num(const char* key, double& v, const char*) { out[key] = v; }
   void optionalNum(const char* key, double& v, const char*) { out[key] = std::isnan(v) ? json(nullptr) : json(v); }
   void integer(const char* key, int& v) { out[key] = v; }
+  void integers(const char* key, std::vector<int>& v) { out[key] = v; }
   void unsignedInteger(const char* key, std::uint64_t& v) { out[key] = v; }
   void flag(const char* key, bool& v) { out[key] = v; }
   void text(const char* key, std::string& v) { out[key] = v; }
@@ -115,6 +143,16 @@ class Writer {
   template <typename E, typename Table>
   void choice(const char* key, E& v, const Table& table) {
     out[key] = cal::nameIn(table, v);
+  }
+  template <typename E, typename Table>
+  void optionalChoice(const char* key, std::optional<E>& v, const Table& table) {
+    out[key] = v ? json(cal::nameIn(table, *v)) : json(nullptr);
+  }
+  template <typename S>
+  void section(const char* key, S& settings) {
+    Writer w;
+    visit(w, settings);
+    out[key] = w.out;
   }
 };
 
@@ -187,14 +225,50 @@ void visit(V& v, io::SourceSpec& s) {
   v.text("tool_name", s.tool_name);
 }
 
-/// `registration` section of a session: the settings of RegisterInput.
+/// `registration.surface`: SurfaceRegistrationSettings field for field, but
+/// tip_radius_mm, which the registration takes from registration.tip_radius_mm,
+/// the tool file or the sweep.
 template <typename V>
-void visit(V& v, RegisterInput& r) {
+void visit(V& v, SurfaceRegistrationSettings& s) {
+  v.integer("max_iterations", s.max_iterations);
+  v.num("min_rotation_change_deg", s.min_rotation_change_deg, "deg");
+  v.num("min_translation_change_mm", s.min_translation_change_mm, "mm");
+  v.choice("kernel", s.kernel, kRobustKernelNames);
+  v.num("kernel_width", s.kernel_width, "");
+  v.num("min_scale_mm", s.min_scale_mm, "mm");
+  v.num("anneal_start_mm", s.anneal_start_mm, "mm");
+  v.num("anneal_factor", s.anneal_factor, "");
+  v.num("trim_fraction", s.trim_fraction, "");
+  v.flag("reject_boundary", s.reject_boundary);
+  v.integers("levels", s.levels);
+  v.integer("threads", s.threads);
+  v.num("landmark_sigma_mm", s.landmark_sigma_mm, "mm");
+  v.num("landmark_weight", s.landmark_weight, "");
+  v.num("weak_ratio", s.weak_ratio, "");
+}
+
+/// RegisterSettings field for field, but mesh_units, which is the session's
+/// own key `mesh_units`.
+template <typename V>
+void visit(V& v, RegisterSettings& r) {
   v.flag("scale", r.scale);
   v.optionalNum("fle_mm", r.fle_mm, "mm");
   v.num("collinearity_threshold", r.collinearity_threshold, "");
   v.num("confidence_level", r.confidence_level, "");
+  v.optionalNum("tip_radius_mm", r.tip_radius_mm, "mm");
+  v.flag("global_init", r.global_init);
+  v.flag("joint", r.joint);
+  v.optionalChoice("mesh_index", r.mesh_index, kMeshIndexBackendNames);
+  v.section("surface", r.surface);
+}
+
+/// `registration` section of a session: its RegisterSettings, then the files
+/// the config names (the runner fills in the others).
+template <typename V>
+void visit(V& v, RegisterInput& r) {
+  visit(v, static_cast<RegisterSettings&>(r));
   v.text("targets", r.targets);
+  v.text("init", r.init);
 }
 
 /// `outputs` section.

@@ -64,7 +64,8 @@ json absolutizeTool(json tool, const fs::path& base) {
 json absolutizeSession(json s, const fs::path& base) {
   absolutizeSource(s, "source", base);
   for (const char* k : {"truth", "mesh", "model_landmarks"}) absolutizeKey(s, k, base);
-  if (s.is_object() && s.contains("registration")) absolutizeKey(s["registration"], "targets", base);
+  if (s.is_object() && s.contains("registration"))
+    for (const char* k : {"targets", "init"}) absolutizeKey(s["registration"], k, base);
   return s;
 }
 
@@ -136,15 +137,6 @@ void readSource(const json& v, const std::string& pointer, Issues& issues, io::S
     issues.add(pointer, "live sources are not supported by pivotal run: record the session first (pivotal record)");
 }
 
-template <typename S>
-void readSection(Reader& parent, const char* key, S& settings) {
-  if (const json* v = parent.child(key)) {
-    Reader r(*v, parent.at(key), parent.issues());
-    config::visit(r, settings);
-    r.finish();
-  }
-}
-
 // Every problem of a section's settings, at the section's pointer (a nested
 // struct's at its own), each naming its key.
 void addProblems(const cal::SettingProblems& problems, const std::string& pointer, Issues& issues) {
@@ -197,10 +189,10 @@ SessionConfig readSession(const json& j, const std::string& pointer, Issues& iss
     readSource(*src, r.at("source"), issues, s.source);
   else if (r.ok())
     issues.add(pointer, "missing key 'source' (the session's recording)");
-  readSection(r, "pairing", s.pairing);
-  readSection(r, "landmarks", s.landmarks);
-  readSection(r, "sweep", s.sweep);
-  readSection(r, "registration", s.registration);
+  r.section("pairing", s.pairing);
+  r.section("landmarks", s.landmarks);
+  r.section("sweep", s.sweep);
+  r.section("registration", s.registration);
   r.text("truth", s.truth);
   r.text("mesh", s.mesh);
   r.lengthUnit("mesh_units", s.mesh_units);
@@ -376,6 +368,17 @@ void checkInputs(SubjectConfig& s, const json& raw_sessions, Issues& issues) {
     checkSource(sc.source, sourcePointer(raw, p), t.name, s.reference, issues);
     if (!sc.truth.empty()) checkFile(sc.truth, p + "/truth", issues);
     if (!sc.registration.targets.empty()) checkFile(sc.registration.targets, p + "/registration/targets", issues);
+    if (!sc.registration.init.empty()) {
+      const std::size_t before = issues.list.size();
+      checkFile(sc.registration.init, p + "/registration/init", issues);
+      if (issues.list.size() == before) {
+        try {
+          readTransformMatrix(sc.registration.init);
+        } catch (const std::exception& e) {
+          issues.add(p + "/registration/init", e.what());
+        }
+      }
+    }
     if (!sc.mesh.empty()) {
       const std::size_t before = issues.list.size();
       checkFile(sc.mesh, p + "/mesh", issues);
@@ -433,7 +436,7 @@ StudyConfig parseStudyConfig(const std::string& text, const std::string& path, c
   std::string output = "out";
   r.text("output", output);
   study.output = absolutePath(output, base);
-  readSection(r, "outputs", study.outputs);
+  r.section("outputs", study.outputs);
   StudyContext ctx;
   r.text("reference", ctx.reference);
   if (const json* t = r.child("tool")) {
@@ -445,9 +448,9 @@ StudyConfig parseStudyConfig(const std::string& text, const std::string& path, c
     PairingSettings p;
     LandmarkSettings l;
     SweepSettings s;
-    readSection(rd, "pairing", p);
-    readSection(rd, "landmarks", l);
-    readSection(rd, "sweep", s);
+    rd.section("pairing", p);
+    rd.section("landmarks", l);
+    rd.section("sweep", s);
     rd.finish();
     if (rd.ok()) ctx.defaults = *d;
   }

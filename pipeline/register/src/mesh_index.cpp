@@ -421,14 +421,10 @@ double MeshIndex::triangleArea(std::size_t triangle) const {
 }
 MeshIndexBackend MeshIndex::backend() const { return impl_->backend; }
 
-const char* meshIndexBackendName(MeshIndexBackend backend) {
-  return backend == MeshIndexBackend::kEmbree ? "embree" : "vtk";
-}
+const char* meshIndexBackendName(MeshIndexBackend backend) { return cal::nameIn(kMeshIndexBackendNames, backend); }
 
 std::optional<MeshIndexBackend> parseMeshIndexBackend(const std::string& name) {
-  if (name == "embree") return MeshIndexBackend::kEmbree;
-  if (name == "vtk") return MeshIndexBackend::kVtk;
-  return std::nullopt;
+  return cal::valueIn(kMeshIndexBackendNames, name);
 }
 
 bool meshIndexBackendAvailable(MeshIndexBackend backend) {

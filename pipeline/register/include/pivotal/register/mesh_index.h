@@ -29,6 +29,7 @@
 #include <string>
 #include <vector>
 
+#include "pivotal/cal/names.h"
 #include "pivotal/io/mesh_io.h"
 
 namespace pivotal::pipeline {
@@ -52,7 +53,10 @@ enum class MeshIndexBackend {
   kVtk,     ///< VTK 9, vtkStaticCellLocator::FindClosestPointWithinRadius
 };
 
-/// "embree" or "vtk" (the names `--mesh-index` takes).
+/// The backends' names, as `--mesh-index` and the config's `mesh_index` spell them.
+inline constexpr cal::EnumName<MeshIndexBackend> kMeshIndexBackendNames[] = {{MeshIndexBackend::kEmbree, "embree"},
+                                                                             {MeshIndexBackend::kVtk, "vtk"}};
+/// "embree" or "vtk".
 const char* meshIndexBackendName(MeshIndexBackend backend);
 /// The backend named `name` ("embree", "vtk"); nullopt for any other name.
 std::optional<MeshIndexBackend> parseMeshIndexBackend(const std::string& name);
