@@ -420,18 +420,17 @@ void checkInputs(SubjectConfig& s, const json& raw_sessions, Issues& issues) {
   }
 }
 
-}  // namespace
+// A subject as read, with the raw JSON of its sessions (whose shape decides
+// the pointer of an input's issue).
+using ParsedSubject = std::pair<SubjectConfig, json>;
 
-StudyConfig parseStudyConfig(const std::string& text, const std::string& path, const ConfigCheck& check) {
-  Issues issues{path, {}};
-  StudyConfig study;
-  study.path = path;
-  const fs::path base = fs::absolute(fs::path(path)).parent_path();
-  study.study = fs::path(path).stem().string();
-  json top;
-  if (!parseJson(text, path, top, issues)) throw ConfigError(issues.list);
-  Reader r(top, "", issues);
-  if (!r.ok()) throw ConfigError(issues.list);
+json rawSessions(const json& subject) {
+  return subject.is_object() && subject.contains("sessions") ? subject["sessions"] : json();
+}
+
+// The study-wide keys: its name and output folder, the outputs, the
+// reference, the tool and the defaults every session starts from.
+StudyContext readStudyKeys(Reader& r, const fs::path& base, StudyConfig& study, Issues& issues) {
   r.text("study", study.study);
   std::string output = "out";
   r.text("output", output);
@@ -444,6 +443,7 @@ StudyConfig parseStudyConfig(const std::string& text, const std::string& path, c
     ctx.has_tool = true;
   }
   if (const json* d = r.child("defaults")) {
+    // Checked here as sections of their own; merged under each session later.
     Reader rd(*d, "/defaults", issues);
     PairingSettings p;
     LandmarkSettings l;
@@ -454,6 +454,77 @@ StudyConfig parseStudyConfig(const std::string& text, const std::string& path, c
     rd.finish();
     if (rd.ok()) ctx.defaults = *d;
   }
+  return ctx;
+}
+
+// The subject files a path or glob names (in name order), each a subject
+// named by its stem, its paths relative to its own folder.
+void readSubjectFiles(const std::string& pattern, const std::string& pointer, const StudyContext& ctx, Issues& issues,
+                      std::vector<ParsedSubject>& parsed) {
+  glob_t g{};
+  const int rc = glob(pattern.c_str(), 0, nullptr, &g);
+  std::vector<std::string> files;
+  if (rc == 0)
+    for (std::size_t k = 0; k < g.gl_pathc; ++k) files.emplace_back(g.gl_pathv[k]);
+  globfree(&g);
+  if (files.empty()) issues.add(pointer, "no subject file matches " + pattern);
+  std::sort(files.begin(), files.end());
+  for (const std::string& f : files) {
+    Issues sub{f, {}};
+    json sj;
+    std::string sub_text;
+    try {
+      sub_text = readText(f);
+    } catch (const io::InputError& err) {
+      issues.add(pointer, err.what());
+      continue;
+    }
+    if (parseJson(sub_text, f, sj, sub)) {
+      const fs::path sub_base = fs::absolute(fs::path(f)).parent_path();
+      parsed.emplace_back(readSubject(sj, f, "", sub_base, fs::path(f).stem().string(), ctx, sub), rawSessions(sj));
+    }
+    issues.list.insert(issues.list.end(), sub.list.begin(), sub.list.end());
+  }
+}
+
+// `subjects`: subject objects, or paths/globs of subject files.
+void readSubjects(const json& subjects, const std::string& path, const fs::path& base, const StudyContext& ctx,
+                  Issues& issues, std::vector<ParsedSubject>& parsed) {
+  if (!subjects.is_array()) {
+    issues.add("/subjects", "expected an array of subjects (objects, or paths/globs of subject files), got " +
+                                config::describeValue(subjects));
+    return;
+  }
+  for (std::size_t i = 0; i < subjects.size(); ++i) {
+    const std::string p = config::childPointer("/subjects", i);
+    const json& e = subjects[i];
+    if (e.is_string())
+      readSubjectFiles(absolutePath(e.get<std::string>(), base), p, ctx, issues, parsed);
+    else
+      parsed.emplace_back(readSubject(e, path, p, base, "subject" + std::to_string(i + 1), ctx, issues),
+                          rawSessions(e));
+  }
+}
+
+// `sessions` at the top: the config is one subject, named by `subject` (else the study).
+ParsedSubject readOneSubject(const json& top, const json& sessions, const std::string& path, const fs::path& base,
+                             const std::string& study_name, const StudyContext& ctx, Issues& issues) {
+  std::string name = study_name;
+  if (const auto it = top.find("subject"); it != top.end()) {
+    if (it->is_string())
+      name = it->get<std::string>();
+    else
+      issues.add("/subject", "expected a string, got " + config::describeValue(*it));
+  }
+  json one = json::object();
+  one["name"] = name;
+  one["sessions"] = sessions;
+  return {readSubject(one, path, "", base, name, ctx, issues), sessions};
+}
+
+// The subjects of a config: a study's `subjects`, or one subject's `sessions`.
+std::vector<ParsedSubject> readAllSubjects(Reader& r, const json& top, const std::string& path, const fs::path& base,
+                                           const std::string& study_name, const StudyContext& ctx, Issues& issues) {
   const json* subjects = r.child("subjects");
   const json* sessions = r.child("sessions");
   r.known("subject");
@@ -461,81 +532,35 @@ StudyConfig parseStudyConfig(const std::string& text, const std::string& path, c
     issues.add("/sessions", "give 'subjects' (a study) or 'sessions' (one subject), not both");
   // The study's own tool, checked once (subjects report only their overrides).
   if (ctx.has_tool && (subjects != nullptr)) readTool(ctx.tool, "/tool", issues);
-  std::vector<std::pair<SubjectConfig, json>> parsed;  // subject and its raw sessions
-  if (subjects != nullptr) {
-    if (!subjects->is_array()) {
-      issues.add("/subjects", "expected an array of subjects (objects, or paths/globs of subject files), got " +
-                                  config::describeValue(*subjects));
-    } else {
-      for (std::size_t i = 0; i < subjects->size(); ++i) {
-        const std::string p = config::childPointer("/subjects", i);
-        const json& e = (*subjects)[i];
-        if (e.is_string()) {
-          const std::string pattern = absolutePath(e.get<std::string>(), base);
-          glob_t g{};
-          const int rc = glob(pattern.c_str(), 0, nullptr, &g);
-          std::vector<std::string> files;
-          if (rc == 0)
-            for (std::size_t k = 0; k < g.gl_pathc; ++k) files.emplace_back(g.gl_pathv[k]);
-          globfree(&g);
-          if (files.empty()) issues.add(p, "no subject file matches " + pattern);
-          std::sort(files.begin(), files.end());
-          for (const std::string& f : files) {
-            Issues sub{f, {}};
-            json sj;
-            std::string sub_text;
-            try {
-              sub_text = readText(f);
-            } catch (const io::InputError& err) {
-              issues.add(p, err.what());
-              continue;
-            }
-            if (parseJson(sub_text, f, sj, sub)) {
-              const fs::path sub_base = fs::absolute(fs::path(f)).parent_path();
-              SubjectConfig sc = readSubject(sj, f, "", sub_base, fs::path(f).stem().string(), ctx, sub);
-              parsed.emplace_back(sc, sj.is_object() && sj.contains("sessions") ? sj["sessions"] : json());
-            }
-            issues.list.insert(issues.list.end(), sub.list.begin(), sub.list.end());
-          }
-        } else {
-          SubjectConfig sc = readSubject(e, path, p, base, "subject" + std::to_string(i + 1), ctx, issues);
-          parsed.emplace_back(sc, e.is_object() && e.contains("sessions") ? e["sessions"] : json());
-        }
+  std::vector<ParsedSubject> parsed;
+  if (subjects != nullptr)
+    readSubjects(*subjects, path, base, ctx, issues, parsed);
+  else if (sessions != nullptr)
+    parsed.push_back(readOneSubject(top, *sessions, path, base, study_name, ctx, issues));
+  else
+    issues.add("/", "missing key 'subjects' (a study) or 'sessions' (one subject)");
+  return parsed;
+}
+
+// The outputs' formats are ones the digitizer writes.
+void checkOutputFormats(const OutputConfig& outputs, Issues& issues) {
+  const auto check = [&](DigitizeMode mode, const std::vector<std::string>& formats, const char* pointer) {
+    for (std::size_t k = 0; k < formats.size(); ++k) {
+      try {
+        checkDigitizeOutput(mode, "x" + formats[k]);
+      } catch (const std::invalid_argument& e) {
+        issues.add(config::childPointer(pointer, k), e.what());
       }
     }
-  } else if (sessions != nullptr) {
-    std::string name = study.study;
-    if (const auto it = top.find("subject"); it != top.end()) {
-      if (it->is_string())
-        name = it->get<std::string>();
-      else
-        issues.add("/subject", "expected a string, got " + config::describeValue(*it));
-    }
-    json one = json::object();
-    one["name"] = name;
-    one["sessions"] = *sessions;
-    SubjectConfig sc = readSubject(one, path, "", base, name, ctx, issues);
-    parsed.emplace_back(sc, *sessions);
-  } else {
-    issues.add("/", "missing key 'subjects' (a study) or 'sessions' (one subject)");
-  }
-  r.finish();
-  for (std::size_t k = 0; k < study.outputs.landmark_formats.size(); ++k) {
-    try {
-      checkDigitizeOutput(DigitizeMode::kLandmarks, "x" + study.outputs.landmark_formats[k]);
-    } catch (const std::invalid_argument& e) {
-      issues.add(config::childPointer("/outputs/landmark_formats", k), e.what());
-    }
-  }
-  for (std::size_t k = 0; k < study.outputs.sweep_formats.size(); ++k) {
-    try {
-      checkDigitizeOutput(DigitizeMode::kSweep, "x" + study.outputs.sweep_formats[k]);
-    } catch (const std::invalid_argument& e) {
-      issues.add(config::childPointer("/outputs/sweep_formats", k), e.what());
-    }
-  }
-  if (study.outputs.sweep_formats.empty())
+  };
+  check(DigitizeMode::kLandmarks, outputs.landmark_formats, "/outputs/landmark_formats");
+  check(DigitizeMode::kSweep, outputs.sweep_formats, "/outputs/sweep_formats");
+  if (outputs.sweep_formats.empty())
     issues.add("/outputs/sweep_formats", "give at least one cloud format (.pcd or .ply)");
+}
+
+// Subject names are unique; with check.inputs, every subject's input files.
+void checkSubjects(std::vector<ParsedSubject>& parsed, const ConfigCheck& check, Issues& issues) {
   std::map<std::string, std::string> seen;
   for (auto& [subject, raw] : parsed) {
     const std::string where = subject.pointer.empty() ? subject.config_file : subject.pointer;
@@ -547,16 +572,37 @@ StudyConfig parseStudyConfig(const std::string& text, const std::string& path, c
       checkInputs(subject, raw, sub);
       issues.list.insert(issues.list.end(), sub.list.begin(), sub.list.end());
     }
-    study.subjects.push_back(subject);
   }
-  if (!issues.list.empty()) {
-    // The same problem reached through several subjects is reported once.
-    std::vector<ConfigIssue> unique;
-    std::set<std::string> texts;
-    for (const auto& i : issues.list)
-      if (texts.insert(i.text()).second) unique.push_back(i);
-    throw ConfigError(unique);
-  }
+}
+
+// Every issue, the same problem reached through several subjects once.
+[[noreturn]] void throwIssues(const std::vector<ConfigIssue>& issues) {
+  std::vector<ConfigIssue> unique;
+  std::set<std::string> texts;
+  for (const auto& i : issues)
+    if (texts.insert(i.text()).second) unique.push_back(i);
+  throw ConfigError(unique);
+}
+
+}  // namespace
+
+StudyConfig parseStudyConfig(const std::string& text, const std::string& path, const ConfigCheck& check) {
+  Issues issues{path, {}};
+  json top;
+  if (!parseJson(text, path, top, issues)) throw ConfigError(issues.list);
+  Reader r(top, "", issues);
+  if (!r.ok()) throw ConfigError(issues.list);
+  StudyConfig study;
+  study.path = path;
+  study.study = fs::path(path).stem().string();
+  const fs::path base = fs::absolute(fs::path(path)).parent_path();
+  const StudyContext ctx = readStudyKeys(r, base, study, issues);
+  std::vector<ParsedSubject> parsed = readAllSubjects(r, top, path, base, study.study, ctx, issues);
+  r.finish();
+  checkOutputFormats(study.outputs, issues);
+  checkSubjects(parsed, check, issues);
+  if (!issues.list.empty()) throwIssues(issues.list);
+  for (auto& subject : parsed) study.subjects.push_back(std::move(subject.first));
   return study;
 }
 
