@@ -3,8 +3,9 @@
 // each with a tool (a tool file, or a calibration recording with its
 // settings), a reference tool and digitizing sessions. Each section maps field
 // for field onto the settings struct of its stage (cal::PivotOptions,
-// PairingSettings, LandmarkSettings, SweepSettings), with the same names and
-// units, so `pivotal run --print-default-config` documents every key.
+// PairingSettings, LandmarkSettings, SweepSettings, RegisterSettings and its
+// SurfaceRegistrationSettings), with the same names and units, so
+// `pivotal run --print-default-config` documents every key.
 
 #include <string>
 #include <vector>
