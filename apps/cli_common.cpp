@@ -1,12 +1,14 @@
 #include "cli_common.h"
 
 #include <CLI/CLI.hpp>
+#include <algorithm>
 #include <iostream>
 #include <sstream>
 #include <stdexcept>
 #include <vector>
 
 #include "pivotal/batch/run_config.h"
+#include "pivotal/cal/names.h"
 #include "pivotal/io/error.h"
 
 namespace pivotal::app {
@@ -50,6 +52,32 @@ std::string suggestion(const CLI::App& app, const std::string& message) {
 }
 
 }  // namespace
+
+void requireValidOptions(const CLI::App& app, const cal::SettingProblems& problems,
+                         const std::map<std::string, std::string>& flags) {
+  std::string all;
+  for (const cal::SettingProblem& p : problems) {
+    const std::string key = p.key();
+    std::string flag;
+    if (const auto it = flags.find(key); it != flags.end()) {
+      flag = it->second;
+    } else {
+      std::string dashed = "--" + key;
+      std::replace(dashed.begin(), dashed.end(), '_', '-');
+      if (app.get_option_no_throw(dashed) != nullptr) flag = dashed;
+    }
+    // "--fle-mm must be positive"; "--labels: label 'A' is given twice ..."
+    const std::string said = flag.empty() ? p.text() : p.label.empty() ? flag + " " + p.rule : flag + ": " + p.text();
+    all += (all.empty() ? "" : "; ") + said;
+  }
+  if (!all.empty()) throw UsageError(all);
+}
+
+io::LengthUnit lengthUnitOption(const std::string& option, const std::string& name) {
+  if (const auto unit = io::parseLengthUnit(std::string_view(name))) return *unit;
+  throw UsageError(option + ": units '" + name + "' is not one of " +
+                   cal::joinNames(io::lengthUnitNames(), ", ", ", "));
+}
 
 CLI::Validator nonNegativeNumber() {
   return CLI::Validator(

@@ -18,14 +18,17 @@ int RunRegister(int argc, char** argv) {
       "pivotal register"};
   pipeline::RegisterInput in;
   std::vector<std::string> outputs;
-  double fle = -1.0;
+  double fle = 0.0;
   app.add_option("--landmarks", in.landmarks,
                  "digitized landmarks: what pivotal digitize wrote (.json, .mrk.json, .fcsv), or .csv");
   app.add_option("--model-landmarks", in.model_landmarks,
                  "the same labels on the model: .mrk.json, .fcsv, .json, .csv label,x,y,z");
   app.add_option("--sweep", in.sweep, "surface sweep cloud (.pcd, .ply) from pivotal digitize --mode sweep");
   app.add_option("--mesh", in.mesh, "reference mesh (.stl, .ply, .obj, .vtk); also gives the default TRE targets");
-  app.add_option("--mesh-units", in.mesh_units, "unit of the mesh's numbers: mm, cm, m, in")->capture_default_str();
+  std::string mesh_units = io::toString(in.mesh_units);
+  app.add_option("--mesh-units", mesh_units,
+                 "unit of the mesh's numbers: " + cal::joinNames(io::lengthUnitNames(), ", ", ", "))
+      ->capture_default_str();
   app.add_option("--init", in.init, "starting model_from_reference for surface registration: 4 rows of 4 numbers");
   app.add_option("--tool-file", in.tool_file, "tool.json (tip offset covariance: the systematic TRE part; tip radius)");
   app.add_option("--tool", in.tool, "tool name when the tool file is a PLUS XML with several");
@@ -39,7 +42,7 @@ int RunRegister(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--confidence", in.confidence_level, "level of the FLE interval")->capture_default_str();
   // Surface registration (ICP to the mesh).
-  double tip_radius = -1.0;
+  double tip_radius = 0.0;
   std::string levels;
   app.add_option("--tip-radius-mm", tip_radius, "ball tip radius [mm]; default: the tool file's, else the sweep's");
   app.add_option("--max-iterations", in.surface.max_iterations, "ICP steps per coarse-to-fine level")
@@ -49,7 +52,9 @@ int RunRegister(int argc, char** argv) {
   app.add_option("--min-translation-mm", in.surface.min_translation_change_mm,
                  "converged below this translation step [mm]")
       ->capture_default_str();
-  app.add_option("--kernel", in.surface.kernel, "robust weight: tukey or huber")->capture_default_str();
+  std::string kernel = pipeline::toString(in.surface.kernel);
+  const std::vector<std::string> kernels = cal::namesIn(pipeline::kRobustKernelNames);
+  app.add_option("--kernel", kernel, "robust weight: " + cal::joinNames(kernels, ", ", " or "))->capture_default_str();
   app.add_option("--kernel-width", in.surface.kernel_width, "kernel width in robust scales (Tukey 4.685, Huber 1.345)")
       ->capture_default_str();
   app.add_option("--trim", in.surface.trim_fraction,
@@ -65,7 +70,7 @@ int RunRegister(int argc, char** argv) {
   app.add_option("--threads", in.surface.threads, "closest-point search threads (0: all cores)")->capture_default_str();
   std::string mesh_index;
   app.add_option("--mesh-index", mesh_index, "closest-point BVH: embree (default when built in) or vtk")
-      ->check(CLI::IsMember({"embree", "vtk"}));
+      ->check(CLI::IsMember(cal::namesIn(pipeline::kMeshIndexBackendNames)));
   app.add_option("-o,--output", outputs,
                  "outputs by extension: registration .json; ITK transform .tfm/.txt for 3D "
                  "Slicer; registered landmarks .mrk.json")
@@ -73,22 +78,12 @@ int RunRegister(int argc, char** argv) {
   app.add_flag("-q,--quiet", "no summary on stderr");
   if (const auto code = parseCommandLine(app, "register", argc, argv)) return *code;
   return guarded("register", [&] {
-    if (app.count("--fle-mm") > 0) {
-      if (!(fle > 0.0)) throw UsageError("--fle-mm must be positive");
-      in.fle_mm = fle;
-    }
-    if (!(in.confidence_level > 0.0 && in.confidence_level < 1.0))
-      throw UsageError("--confidence must lie between 0 and 1");
-    if (app.count("--tip-radius-mm") > 0) {
-      if (!(tip_radius >= 0.0)) throw UsageError("--tip-radius-mm must be >= 0");
-      in.tip_radius_mm = tip_radius;
-    }
+    // The options that are not a plain number or flag, into the settings ...
+    in.mesh_units = lengthUnitOption("--mesh-units", mesh_units);
+    if (app.count("--fle-mm") > 0) in.fle_mm = fle;
+    if (app.count("--tip-radius-mm") > 0) in.tip_radius_mm = tip_radius;
     if (app.count("--landmarks-init-only") > 0) in.joint = false;
-    if (!mesh_index.empty()) {
-      in.mesh_index = pipeline::parseMeshIndexBackend(mesh_index);
-      if (!pipeline::meshIndexBackendAvailable(*in.mesh_index))
-        throw std::invalid_argument("--mesh-index " + mesh_index + ": this build has no such backend");
-    }
+    if (!mesh_index.empty()) in.mesh_index = pipeline::parseMeshIndexBackend(mesh_index);
     if (!levels.empty()) {
       in.surface.levels.clear();
       std::stringstream ss(levels);
@@ -104,7 +99,17 @@ int RunRegister(int argc, char** argv) {
         in.surface.levels.push_back(n);
       }
     }
-    if (const std::string why = in.surface.check(); !why.empty()) throw UsageError("surface settings: " + why);
+    if (const auto k = pipeline::parseRobustKernel(kernel))
+      in.surface.kernel = *k;
+    else
+      throw UsageError("--kernel must be " + cal::joinNames(kernels, ", ", " or ") + ", not \"" + kernel + "\"");
+    // ... then every range check of them at once (RegisterSettings::check).
+    requireValidOptions(app, in.check(),
+                        {{"confidence_level", "--confidence"},
+                         {"global_init", "--global"},
+                         {"min_rotation_change_deg", "--min-rotation-deg"},
+                         {"min_translation_change_mm", "--min-translation-mm"},
+                         {"trim_fraction", "--trim"}});
     for (const auto& o : outputs) {
       pipeline::checkRegisterOutput(o);
       const std::string ext = io::outputExtension(o);

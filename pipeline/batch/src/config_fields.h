@@ -7,12 +7,14 @@
 #include <cmath>
 #include <cstdint>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <set>
 #include <string>
 #include <utility>
 #include <vector>
 
 #include "pivotal/batch/run_config.h"
+#include "pivotal/cal/names.h"
 #include "pivotal/cal/pivot.h"
 #include "pivotal/digitize/digitize.h"
 #include "pivotal/digitize/tip_stream.h"
@@ -34,10 +36,7 @@ struct Issues {
 };
 
 template <typename E>
-struct Choice {
-  const char* name;
-  E value;
-};
+using Choice = cal::EnumName<E>;
 
 /// Reads the keys of one JSON object; unknown keys are reported by finish().
 class Reader {
@@ -56,30 +55,65 @@ class Reader {
   /// A number, or null for "not given" (NaN).
   void optionalNum(const char* key, double& out, const char* unit);
   void integer(const char* key, int& out);
+  void integers(const char* key, std::vector<int>& out);
   void unsignedInteger(const char* key, std::uint64_t& out);
   void flag(const char* key, bool& out);
   void text(const char* key, std::string& out);
   void texts(const char* key, std::vector<std::string>& out);
+  /// A recording format's name (io::sourceFormats()).
+  void sourceFormat(const char* key, io::SourceFormat& out);
+  /// A unit of length's name; for an optional unit, "" is "not given".
+  void lengthUnit(const char* key, io::LengthUnit& out);
+  void lengthUnit(const char* key, std::optional<io::LengthUnit>& out);
   void ranges(const char* key, std::vector<std::pair<double, double>>& out, const char* unit);
-  template <typename E, std::size_t N>
-  void choice(const char* key, E& out, const Choice<E> (&table)[N]) {
+  /// One of the names of `table` (a name table, pivotal/cal/names.h).
+  template <typename E, typename Table>
+  void choice(const char* key, E& out, const Table& table) {
     const json* v = child(key);
     if (v == nullptr) return;
-    std::string names;
-    for (const auto& c : table) {
-      if (v->is_string() && v->get<std::string>() == c.name) {
-        out = c.value;
+    if (v->is_string())
+      if (const auto value = cal::valueIn(table, v->get<std::string>())) {
+        out = *value;
         return;
       }
-      names += std::string(names.empty() ? "" : ", ") + c.name;
+    issues_.add(at(key),
+                "expected one of " + cal::joinNames(cal::namesIn(table), ", ", ", ") + ", got " + describeValue(*v));
+  }
+  /// The same, or null for "not given".
+  template <typename E, typename Table>
+  void optionalChoice(const char* key, std::optional<E>& out, const Table& table) {
+    const json* v = child(key);
+    if (v == nullptr) return;
+    if (v->is_null()) {
+      out = std::nullopt;
+      return;
     }
-    issues_.add(at(key), "expected one of " + names + ", got " + describeValue(*v));
+    if (v->is_string())
+      if (const auto value = cal::valueIn(table, v->get<std::string>())) {
+        out = *value;
+        return;
+      }
+    issues_.add(at(key), "expected one of " + cal::joinNames(cal::namesIn(table), ", ", ", ") + ", or null, got " +
+                             describeValue(*v));
+  }
+  /// A nested object: the fields of `settings`, unknown keys reported.
+  template <typename S>
+  void section(const char* key, S& settings) {
+    if (const json* v = child(key)) {
+      Reader r(*v, at(key), issues_);
+      visit(r, settings);
+      r.finish();
+    }
   }
 
   /// Reports every key not asked for, with the closest known key.
   void finish();
 
  private:
+  /// The string under `key`; nullptr when absent, or not a string (reported).
+  const std::string* stringAt(const char* key);
+  void unit(const char* key, std::optional<io::LengthUnit>& out, bool empty_means_none);
+
   const json* object_ = nullptr;
   std::string pointer_;
   Issues& issues_;
@@ -93,37 +127,46 @@ class Writer {
   void num(const char* key, double& v, const char*) { out[key] = v; }
   void optionalNum(const char* key, double& v, const char*) { out[key] = std::isnan(v) ? json(nullptr) : json(v); }
   void integer(const char* key, int& v) { out[key] = v; }
+  void integers(const char* key, std::vector<int>& v) { out[key] = v; }
   void unsignedInteger(const char* key, std::uint64_t& v) { out[key] = v; }
   void flag(const char* key, bool& v) { out[key] = v; }
   void text(const char* key, std::string& v) { out[key] = v; }
   void texts(const char* key, std::vector<std::string>& v) { out[key] = v; }
+  void sourceFormat(const char* key, io::SourceFormat& v) { out[key] = io::toString(v); }
+  void lengthUnit(const char* key, io::LengthUnit& v) { out[key] = io::toString(v); }
+  void lengthUnit(const char* key, std::optional<io::LengthUnit>& v) { out[key] = v ? io::toString(*v) : ""; }
   void ranges(const char* key, std::vector<std::pair<double, double>>& v, const char*) {
     json a = json::array();
     for (const auto& r : v) a.push_back(json::array({r.first, r.second}));
     out[key] = a;
   }
-  template <typename E, std::size_t N>
-  void choice(const char* key, E& v, const Choice<E> (&table)[N]) {
-    for (const auto& c : table)
-      if (c.value == v) out[key] = c.name;
+  template <typename E, typename Table>
+  void choice(const char* key, E& v, const Table& table) {
+    out[key] = cal::nameIn(table, v);
+  }
+  template <typename E, typename Table>
+  void optionalChoice(const char* key, std::optional<E>& v, const Table& table) {
+    out[key] = v ? json(cal::nameIn(table, *v)) : json(nullptr);
+  }
+  template <typename S>
+  void section(const char* key, S& settings) {
+    Writer w;
+    visit(w, settings);
+    out[key] = w.out;
   }
 };
 
-inline constexpr Choice<cal::PivotMethod> kMethods[] = {{"robust", cal::PivotMethod::kRobust},
-                                                        {"lsq", cal::PivotMethod::kLeastSquares},
-                                                        {"two-step", cal::PivotMethod::kTwoStep},
-                                                        {"sphere", cal::PivotMethod::kSphere}};
-inline constexpr Choice<LandmarkTrigger> kTriggers[] = {{"dwell", LandmarkTrigger::kDwell},
-                                                        {"column", LandmarkTrigger::kTriggerColumn},
-                                                        {"time_ranges", LandmarkTrigger::kTimeRanges},
-                                                        {"frame_ranges", LandmarkTrigger::kFrameRanges}};
-inline constexpr Choice<DigitizeMode> kModes[] = {{"landmarks", DigitizeMode::kLandmarks},
-                                                  {"sweep", DigitizeMode::kSweep}};
+inline constexpr Choice<LandmarkTrigger> kTriggers[] = {{LandmarkTrigger::kDwell, "dwell"},
+                                                        {LandmarkTrigger::kTriggerColumn, "column"},
+                                                        {LandmarkTrigger::kTimeRanges, "time_ranges"},
+                                                        {LandmarkTrigger::kFrameRanges, "frame_ranges"}};
+inline constexpr Choice<DigitizeMode> kModes[] = {{DigitizeMode::kLandmarks, "landmarks"},
+                                                  {DigitizeMode::kSweep, "sweep"}};
 
 /// `calibration` section: cal::PivotOptions field for field.
 template <typename V>
 void visit(V& v, cal::PivotOptions& o) {
-  v.choice("method", o.method, kMethods);
+  v.choice("method", o.method, cal::kPivotMethodNames);
   v.num("threshold_mm", o.threshold_mm, "mm");
   v.num("threshold_sigmas", o.threshold_sigmas, "");
   v.num("min_threshold_mm", o.min_threshold_mm, "mm");
@@ -176,20 +219,56 @@ void visit(V& v, SweepSettings& s) {
 template <typename V>
 void visit(V& v, io::SourceSpec& s) {
   v.text("path", s.path);
-  v.text("format", s.format);
+  v.sourceFormat("format", s.format);
   v.text("columns", s.columns);
-  v.text("units", s.units);
+  v.lengthUnit("units", s.units);
   v.text("tool_name", s.tool_name);
 }
 
-/// `registration` section of a session: the settings of RegisterInput.
+/// `registration.surface`: SurfaceRegistrationSettings field for field, but
+/// tip_radius_mm, which the registration takes from registration.tip_radius_mm,
+/// the tool file or the sweep.
 template <typename V>
-void visit(V& v, RegisterInput& r) {
+void visit(V& v, SurfaceRegistrationSettings& s) {
+  v.integer("max_iterations", s.max_iterations);
+  v.num("min_rotation_change_deg", s.min_rotation_change_deg, "deg");
+  v.num("min_translation_change_mm", s.min_translation_change_mm, "mm");
+  v.choice("kernel", s.kernel, kRobustKernelNames);
+  v.num("kernel_width", s.kernel_width, "");
+  v.num("min_scale_mm", s.min_scale_mm, "mm");
+  v.num("anneal_start_mm", s.anneal_start_mm, "mm");
+  v.num("anneal_factor", s.anneal_factor, "");
+  v.num("trim_fraction", s.trim_fraction, "");
+  v.flag("reject_boundary", s.reject_boundary);
+  v.integers("levels", s.levels);
+  v.integer("threads", s.threads);
+  v.num("landmark_sigma_mm", s.landmark_sigma_mm, "mm");
+  v.num("landmark_weight", s.landmark_weight, "");
+  v.num("weak_ratio", s.weak_ratio, "");
+}
+
+/// RegisterSettings field for field, but mesh_units, which is the session's
+/// own key `mesh_units`.
+template <typename V>
+void visit(V& v, RegisterSettings& r) {
   v.flag("scale", r.scale);
   v.optionalNum("fle_mm", r.fle_mm, "mm");
   v.num("collinearity_threshold", r.collinearity_threshold, "");
   v.num("confidence_level", r.confidence_level, "");
+  v.optionalNum("tip_radius_mm", r.tip_radius_mm, "mm");
+  v.flag("global_init", r.global_init);
+  v.flag("joint", r.joint);
+  v.optionalChoice("mesh_index", r.mesh_index, kMeshIndexBackendNames);
+  v.section("surface", r.surface);
+}
+
+/// `registration` section of a session: its RegisterSettings, then the files
+/// the config names (the runner fills in the others).
+template <typename V>
+void visit(V& v, RegisterInput& r) {
+  visit(v, static_cast<RegisterSettings&>(r));
   v.text("targets", r.targets);
+  v.text("init", r.init);
 }
 
 /// `outputs` section.

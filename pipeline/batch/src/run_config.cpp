@@ -27,9 +27,6 @@ using config::Issues;
 using config::json;
 using config::Reader;
 
-const char* const kFormats[] = {"auto", "plus", "nrrd", "ndi", "table", "matrix"};
-const char* const kUnits[] = {"", "mm", "cm", "m", "in"};
-
 std::string absolutePath(const std::string& p, const fs::path& base) {
   if (p.empty() || p.rfind("igtl://", 0) == 0) return p;
   fs::path q(p);
@@ -67,7 +64,8 @@ json absolutizeTool(json tool, const fs::path& base) {
 json absolutizeSession(json s, const fs::path& base) {
   absolutizeSource(s, "source", base);
   for (const char* k : {"truth", "mesh", "model_landmarks"}) absolutizeKey(s, k, base);
-  if (s.is_object() && s.contains("registration")) absolutizeKey(s["registration"], "targets", base);
+  if (s.is_object() && s.contains("registration"))
+    for (const char* k : {"targets", "init"}) absolutizeKey(s["registration"], k, base);
   return s;
 }
 
@@ -135,31 +133,16 @@ void readSource(const json& v, const std::string& pointer, Issues& issues, io::S
     r.finish();
   }
   if (spec.path.empty()) issues.add(pointer, "the recording's path is empty");
-  if (std::find(std::begin(kFormats), std::end(kFormats), spec.format) == std::end(kFormats))
-    issues.add(config::childPointer(pointer, "format"),
-               "expected one of auto, plus, nrrd, ndi, table, matrix, got \"" + spec.format + "\"");
-  if (std::find(std::begin(kUnits), std::end(kUnits), spec.units) == std::end(kUnits))
-    issues.add(config::childPointer(pointer, "units"),
-               "expected a unit of length: mm, cm, m or in, got \"" + spec.units + "\"");
   if (spec.path.rfind("igtl://", 0) == 0)
     issues.add(pointer, "live sources are not supported by pivotal run: record the session first (pivotal record)");
 }
 
-template <typename S>
-void readSection(Reader& parent, const char* key, S& settings) {
-  if (const json* v = parent.child(key)) {
-    Reader r(*v, parent.at(key), parent.issues());
-    config::visit(r, settings);
-    r.finish();
-  }
-}
-
-template <typename S>
-void checkSettings(const S& s, const std::string& pointer, Issues& issues) {
-  try {
-    s.check();
-  } catch (const std::invalid_argument& e) {
-    issues.add(pointer, e.what());
+// Every problem of a section's settings, at the section's pointer (a nested
+// struct's at its own), each naming its key.
+void addProblems(const cal::SettingProblems& problems, const std::string& pointer, Issues& issues) {
+  for (const cal::SettingProblem& p : problems) {
+    const std::string at = p.section().empty() ? pointer : pointer + "/" + p.section();
+    issues.add(at, p.label.empty() ? p.text() : p.text() + " (" + p.key() + ")");
   }
 }
 
@@ -177,8 +160,7 @@ ToolConfig readTool(const json& j, const std::string& pointer, Issues& issues) {
     config::visit(rc, t.calibration);
     rc.finish();
     if (rc.ok()) {
-      const std::string err = t.calibration.check();
-      if (!err.empty()) issues.add(rc.pointer(), err);
+      addProblems(t.calibration.check(), rc.pointer(), issues);
       if (!(t.tip_radius_mm >= 0.0)) issues.add(rc.at("tip_radius_mm"), "must be >= 0 mm");
     }
   }
@@ -207,32 +189,25 @@ SessionConfig readSession(const json& j, const std::string& pointer, Issues& iss
     readSource(*src, r.at("source"), issues, s.source);
   else if (r.ok())
     issues.add(pointer, "missing key 'source' (the session's recording)");
-  readSection(r, "pairing", s.pairing);
-  readSection(r, "landmarks", s.landmarks);
-  readSection(r, "sweep", s.sweep);
-  readSection(r, "registration", s.registration);
+  r.section("pairing", s.pairing);
+  r.section("landmarks", s.landmarks);
+  r.section("sweep", s.sweep);
+  r.section("registration", s.registration);
   r.text("truth", s.truth);
   r.text("mesh", s.mesh);
-  r.text("mesh_units", s.mesh_units);
+  r.lengthUnit("mesh_units", s.mesh_units);
   r.text("model_landmarks", s.model_landmarks);
   r.text("initialise_from", s.initialise_from);
   r.finish();
   if (!r.ok()) return s;
-  checkSettings(s.pairing, r.at("pairing"), issues);
+  addProblems(s.pairing.check(), r.at("pairing"), issues);
   if (s.mode == DigitizeMode::kLandmarks)
-    checkSettings(s.landmarks, r.at("landmarks"), issues);
+    addProblems(s.landmarks.check(), r.at("landmarks"), issues);
   else
-    checkSettings(s.sweep, r.at("sweep"), issues);
-  if (io::millimetresPerUnit(s.mesh_units) <= 0.0)
-    issues.add(r.at("mesh_units"), "expected a unit of length: mm, cm, m or in, got \"" + s.mesh_units + "\"");
+    addProblems(s.sweep.check(), r.at("sweep"), issues);
   if (s.mode == DigitizeMode::kSweep && !s.model_landmarks.empty())
     issues.add(r.at("model_landmarks"), "model landmarks belong to a landmarks session, not a sweep");
-  if (!(s.registration.collinearity_threshold >= 0.0))
-    issues.add(r.at("registration") + "/collinearity_threshold", "must be >= 0");
-  if (!std::isnan(s.registration.fle_mm) && !(s.registration.fle_mm > 0.0))
-    issues.add(r.at("registration") + "/fle_mm", "must be > 0 mm, or null to estimate it");
-  if (!(s.registration.confidence_level > 0.0 && s.registration.confidence_level < 1.0))
-    issues.add(r.at("registration") + "/confidence_level", "must lie between 0 and 1");
+  addProblems(s.registration.check(), r.at("registration"), issues);
   if (!s.initialise_from.empty() && s.mesh.empty())
     issues.add(r.at("initialise_from"), "a session initialised from another is registered to a mesh: give 'mesh'");
   return s;
@@ -356,7 +331,7 @@ void checkSource(const io::SourceSpec& spec, const std::string& pointer, const s
                  const std::string& reference, Issues& issues) {
   if (spec.path.empty() || spec.path.rfind("igtl://", 0) == 0) return;
   std::error_code ec;
-  const bool folder_ok = spec.format == "auto" || spec.format == "matrix";
+  const bool folder_ok = io::readsFolders(spec.format);
   const std::size_t before = issues.list.size();
   checkFile(spec.path, pointer, issues, folder_ok);
   if (issues.list.size() != before) return;
@@ -393,6 +368,17 @@ void checkInputs(SubjectConfig& s, const json& raw_sessions, Issues& issues) {
     checkSource(sc.source, sourcePointer(raw, p), t.name, s.reference, issues);
     if (!sc.truth.empty()) checkFile(sc.truth, p + "/truth", issues);
     if (!sc.registration.targets.empty()) checkFile(sc.registration.targets, p + "/registration/targets", issues);
+    if (!sc.registration.init.empty()) {
+      const std::size_t before = issues.list.size();
+      checkFile(sc.registration.init, p + "/registration/init", issues);
+      if (issues.list.size() == before) {
+        try {
+          readTransformMatrix(sc.registration.init);
+        } catch (const std::exception& e) {
+          issues.add(p + "/registration/init", e.what());
+        }
+      }
+    }
     if (!sc.mesh.empty()) {
       const std::size_t before = issues.list.size();
       checkFile(sc.mesh, p + "/mesh", issues);
@@ -407,7 +393,7 @@ void checkInputs(SubjectConfig& s, const json& raw_sessions, Issues& issues) {
           io::MeshReadOptions mo;
           mo.units = sc.mesh_units;
           if (io::probablyWrongUnits(io::readMesh(sc.mesh, mo)))
-            issues.add(p + "/mesh", "less than 1 mm across in " + sc.mesh_units +
+            issues.add(p + "/mesh", std::string("less than 1 mm across in ") + io::toString(sc.mesh_units) +
                                         ": probably in metres (set \"mesh_units\": \"m\"): " + sc.mesh);
         } catch (const std::exception& e) {
           issues.add(p + "/mesh", e.what());
@@ -434,23 +420,22 @@ void checkInputs(SubjectConfig& s, const json& raw_sessions, Issues& issues) {
   }
 }
 
-}  // namespace
+// A subject as read, with the raw JSON of its sessions (whose shape decides
+// the pointer of an input's issue).
+using ParsedSubject = std::pair<SubjectConfig, json>;
 
-StudyConfig parseStudyConfig(const std::string& text, const std::string& path, const ConfigCheck& check) {
-  Issues issues{path, {}};
-  StudyConfig study;
-  study.path = path;
-  const fs::path base = fs::absolute(fs::path(path)).parent_path();
-  study.study = fs::path(path).stem().string();
-  json top;
-  if (!parseJson(text, path, top, issues)) throw ConfigError(issues.list);
-  Reader r(top, "", issues);
-  if (!r.ok()) throw ConfigError(issues.list);
+json rawSessions(const json& subject) {
+  return subject.is_object() && subject.contains("sessions") ? subject["sessions"] : json();
+}
+
+// The study-wide keys: its name and output folder, the outputs, the
+// reference, the tool and the defaults every session starts from.
+StudyContext readStudyKeys(Reader& r, const fs::path& base, StudyConfig& study, Issues& issues) {
   r.text("study", study.study);
   std::string output = "out";
   r.text("output", output);
   study.output = absolutePath(output, base);
-  readSection(r, "outputs", study.outputs);
+  r.section("outputs", study.outputs);
   StudyContext ctx;
   r.text("reference", ctx.reference);
   if (const json* t = r.child("tool")) {
@@ -458,16 +443,88 @@ StudyConfig parseStudyConfig(const std::string& text, const std::string& path, c
     ctx.has_tool = true;
   }
   if (const json* d = r.child("defaults")) {
+    // Checked here as sections of their own; merged under each session later.
     Reader rd(*d, "/defaults", issues);
     PairingSettings p;
     LandmarkSettings l;
     SweepSettings s;
-    readSection(rd, "pairing", p);
-    readSection(rd, "landmarks", l);
-    readSection(rd, "sweep", s);
+    rd.section("pairing", p);
+    rd.section("landmarks", l);
+    rd.section("sweep", s);
     rd.finish();
     if (rd.ok()) ctx.defaults = *d;
   }
+  return ctx;
+}
+
+// The subject files a path or glob names (in name order), each a subject
+// named by its stem, its paths relative to its own folder.
+void readSubjectFiles(const std::string& pattern, const std::string& pointer, const StudyContext& ctx, Issues& issues,
+                      std::vector<ParsedSubject>& parsed) {
+  glob_t g{};
+  const int rc = glob(pattern.c_str(), 0, nullptr, &g);
+  std::vector<std::string> files;
+  if (rc == 0)
+    for (std::size_t k = 0; k < g.gl_pathc; ++k) files.emplace_back(g.gl_pathv[k]);
+  globfree(&g);
+  if (files.empty()) issues.add(pointer, "no subject file matches " + pattern);
+  std::sort(files.begin(), files.end());
+  for (const std::string& f : files) {
+    Issues sub{f, {}};
+    json sj;
+    std::string sub_text;
+    try {
+      sub_text = readText(f);
+    } catch (const io::InputError& err) {
+      issues.add(pointer, err.what());
+      continue;
+    }
+    if (parseJson(sub_text, f, sj, sub)) {
+      const fs::path sub_base = fs::absolute(fs::path(f)).parent_path();
+      parsed.emplace_back(readSubject(sj, f, "", sub_base, fs::path(f).stem().string(), ctx, sub), rawSessions(sj));
+    }
+    issues.list.insert(issues.list.end(), sub.list.begin(), sub.list.end());
+  }
+}
+
+// `subjects`: subject objects, or paths/globs of subject files.
+void readSubjects(const json& subjects, const std::string& path, const fs::path& base, const StudyContext& ctx,
+                  Issues& issues, std::vector<ParsedSubject>& parsed) {
+  if (!subjects.is_array()) {
+    issues.add("/subjects", "expected an array of subjects (objects, or paths/globs of subject files), got " +
+                                config::describeValue(subjects));
+    return;
+  }
+  for (std::size_t i = 0; i < subjects.size(); ++i) {
+    const std::string p = config::childPointer("/subjects", i);
+    const json& e = subjects[i];
+    if (e.is_string())
+      readSubjectFiles(absolutePath(e.get<std::string>(), base), p, ctx, issues, parsed);
+    else
+      parsed.emplace_back(readSubject(e, path, p, base, "subject" + std::to_string(i + 1), ctx, issues),
+                          rawSessions(e));
+  }
+}
+
+// `sessions` at the top: the config is one subject, named by `subject` (else the study).
+ParsedSubject readOneSubject(const json& top, const json& sessions, const std::string& path, const fs::path& base,
+                             const std::string& study_name, const StudyContext& ctx, Issues& issues) {
+  std::string name = study_name;
+  if (const auto it = top.find("subject"); it != top.end()) {
+    if (it->is_string())
+      name = it->get<std::string>();
+    else
+      issues.add("/subject", "expected a string, got " + config::describeValue(*it));
+  }
+  json one = json::object();
+  one["name"] = name;
+  one["sessions"] = sessions;
+  return {readSubject(one, path, "", base, name, ctx, issues), sessions};
+}
+
+// The subjects of a config: a study's `subjects`, or one subject's `sessions`.
+std::vector<ParsedSubject> readAllSubjects(Reader& r, const json& top, const std::string& path, const fs::path& base,
+                                           const std::string& study_name, const StudyContext& ctx, Issues& issues) {
   const json* subjects = r.child("subjects");
   const json* sessions = r.child("sessions");
   r.known("subject");
@@ -475,81 +532,35 @@ StudyConfig parseStudyConfig(const std::string& text, const std::string& path, c
     issues.add("/sessions", "give 'subjects' (a study) or 'sessions' (one subject), not both");
   // The study's own tool, checked once (subjects report only their overrides).
   if (ctx.has_tool && (subjects != nullptr)) readTool(ctx.tool, "/tool", issues);
-  std::vector<std::pair<SubjectConfig, json>> parsed;  // subject and its raw sessions
-  if (subjects != nullptr) {
-    if (!subjects->is_array()) {
-      issues.add("/subjects", "expected an array of subjects (objects, or paths/globs of subject files), got " +
-                                  config::describeValue(*subjects));
-    } else {
-      for (std::size_t i = 0; i < subjects->size(); ++i) {
-        const std::string p = config::childPointer("/subjects", i);
-        const json& e = (*subjects)[i];
-        if (e.is_string()) {
-          const std::string pattern = absolutePath(e.get<std::string>(), base);
-          glob_t g{};
-          const int rc = glob(pattern.c_str(), 0, nullptr, &g);
-          std::vector<std::string> files;
-          if (rc == 0)
-            for (std::size_t k = 0; k < g.gl_pathc; ++k) files.emplace_back(g.gl_pathv[k]);
-          globfree(&g);
-          if (files.empty()) issues.add(p, "no subject file matches " + pattern);
-          std::sort(files.begin(), files.end());
-          for (const std::string& f : files) {
-            Issues sub{f, {}};
-            json sj;
-            std::string sub_text;
-            try {
-              sub_text = readText(f);
-            } catch (const io::InputError& err) {
-              issues.add(p, err.what());
-              continue;
-            }
-            if (parseJson(sub_text, f, sj, sub)) {
-              const fs::path sub_base = fs::absolute(fs::path(f)).parent_path();
-              SubjectConfig sc = readSubject(sj, f, "", sub_base, fs::path(f).stem().string(), ctx, sub);
-              parsed.emplace_back(sc, sj.is_object() && sj.contains("sessions") ? sj["sessions"] : json());
-            }
-            issues.list.insert(issues.list.end(), sub.list.begin(), sub.list.end());
-          }
-        } else {
-          SubjectConfig sc = readSubject(e, path, p, base, "subject" + std::to_string(i + 1), ctx, issues);
-          parsed.emplace_back(sc, e.is_object() && e.contains("sessions") ? e["sessions"] : json());
-        }
+  std::vector<ParsedSubject> parsed;
+  if (subjects != nullptr)
+    readSubjects(*subjects, path, base, ctx, issues, parsed);
+  else if (sessions != nullptr)
+    parsed.push_back(readOneSubject(top, *sessions, path, base, study_name, ctx, issues));
+  else
+    issues.add("/", "missing key 'subjects' (a study) or 'sessions' (one subject)");
+  return parsed;
+}
+
+// The outputs' formats are ones the digitizer writes.
+void checkOutputFormats(const OutputConfig& outputs, Issues& issues) {
+  const auto check = [&](DigitizeMode mode, const std::vector<std::string>& formats, const char* pointer) {
+    for (std::size_t k = 0; k < formats.size(); ++k) {
+      try {
+        checkDigitizeOutput(mode, "x" + formats[k]);
+      } catch (const std::invalid_argument& e) {
+        issues.add(config::childPointer(pointer, k), e.what());
       }
     }
-  } else if (sessions != nullptr) {
-    std::string name = study.study;
-    if (const auto it = top.find("subject"); it != top.end()) {
-      if (it->is_string())
-        name = it->get<std::string>();
-      else
-        issues.add("/subject", "expected a string, got " + config::describeValue(*it));
-    }
-    json one = json::object();
-    one["name"] = name;
-    one["sessions"] = *sessions;
-    SubjectConfig sc = readSubject(one, path, "", base, name, ctx, issues);
-    parsed.emplace_back(sc, *sessions);
-  } else {
-    issues.add("/", "missing key 'subjects' (a study) or 'sessions' (one subject)");
-  }
-  r.finish();
-  for (std::size_t k = 0; k < study.outputs.landmark_formats.size(); ++k) {
-    try {
-      checkDigitizeOutput(DigitizeMode::kLandmarks, "x" + study.outputs.landmark_formats[k]);
-    } catch (const std::invalid_argument& e) {
-      issues.add(config::childPointer("/outputs/landmark_formats", k), e.what());
-    }
-  }
-  for (std::size_t k = 0; k < study.outputs.sweep_formats.size(); ++k) {
-    try {
-      checkDigitizeOutput(DigitizeMode::kSweep, "x" + study.outputs.sweep_formats[k]);
-    } catch (const std::invalid_argument& e) {
-      issues.add(config::childPointer("/outputs/sweep_formats", k), e.what());
-    }
-  }
-  if (study.outputs.sweep_formats.empty())
+  };
+  check(DigitizeMode::kLandmarks, outputs.landmark_formats, "/outputs/landmark_formats");
+  check(DigitizeMode::kSweep, outputs.sweep_formats, "/outputs/sweep_formats");
+  if (outputs.sweep_formats.empty())
     issues.add("/outputs/sweep_formats", "give at least one cloud format (.pcd or .ply)");
+}
+
+// Subject names are unique; with check.inputs, every subject's input files.
+void checkSubjects(std::vector<ParsedSubject>& parsed, const ConfigCheck& check, Issues& issues) {
   std::map<std::string, std::string> seen;
   for (auto& [subject, raw] : parsed) {
     const std::string where = subject.pointer.empty() ? subject.config_file : subject.pointer;
@@ -561,16 +572,37 @@ StudyConfig parseStudyConfig(const std::string& text, const std::string& path, c
       checkInputs(subject, raw, sub);
       issues.list.insert(issues.list.end(), sub.list.begin(), sub.list.end());
     }
-    study.subjects.push_back(subject);
   }
-  if (!issues.list.empty()) {
-    // The same problem reached through several subjects is reported once.
-    std::vector<ConfigIssue> unique;
-    std::set<std::string> texts;
-    for (const auto& i : issues.list)
-      if (texts.insert(i.text()).second) unique.push_back(i);
-    throw ConfigError(unique);
-  }
+}
+
+// Every issue, the same problem reached through several subjects once.
+[[noreturn]] void throwIssues(const std::vector<ConfigIssue>& issues) {
+  std::vector<ConfigIssue> unique;
+  std::set<std::string> texts;
+  for (const auto& i : issues)
+    if (texts.insert(i.text()).second) unique.push_back(i);
+  throw ConfigError(unique);
+}
+
+}  // namespace
+
+StudyConfig parseStudyConfig(const std::string& text, const std::string& path, const ConfigCheck& check) {
+  Issues issues{path, {}};
+  json top;
+  if (!parseJson(text, path, top, issues)) throw ConfigError(issues.list);
+  Reader r(top, "", issues);
+  if (!r.ok()) throw ConfigError(issues.list);
+  StudyConfig study;
+  study.path = path;
+  study.study = fs::path(path).stem().string();
+  const fs::path base = fs::absolute(fs::path(path)).parent_path();
+  const StudyContext ctx = readStudyKeys(r, base, study, issues);
+  std::vector<ParsedSubject> parsed = readAllSubjects(r, top, path, base, study.study, ctx, issues);
+  r.finish();
+  checkOutputFormats(study.outputs, issues);
+  checkSubjects(parsed, check, issues);
+  if (!issues.list.empty()) throwIssues(issues.list);
+  for (auto& subject : parsed) study.subjects.push_back(std::move(subject.first));
   return study;
 }
 
@@ -621,7 +653,7 @@ json sessionJson(const SessionConfig& session, bool with_settings) {
   }
   j["truth"] = s.truth;
   j["mesh"] = s.mesh;
-  j["mesh_units"] = s.mesh_units;
+  j["mesh_units"] = io::toString(s.mesh_units);
   j["model_landmarks"] = s.model_landmarks;
   j["initialise_from"] = s.initialise_from;
   j["registration"] = sectionJson(s.registration);

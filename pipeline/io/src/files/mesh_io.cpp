@@ -9,6 +9,7 @@
 #include <filesystem>
 
 #include "mesh_formats.h"
+#include "pivotal/cal/names.h"
 #include "pivotal/io/error.h"
 
 namespace pivotal::io {
@@ -73,21 +74,16 @@ void finish(const std::string& path, Mesh& mesh, double scale) {
 
 }  // namespace
 
-std::string MeshReadOptions::check() const {
-  if (millimetresPerUnit(units) == 0.0) return "units '" + units + "' is not one of mm, cm, m, in";
-  return {};
-}
-
-double millimetresPerUnit(const std::string& units) {
-  if (units == "mm") return 1.0;
-  if (units == "cm") return 10.0;
-  if (units == "m") return 1000.0;
-  if (units == "in") return 25.4;
-  return 0.0;
+cal::SettingProblems MeshReadOptions::check() const {
+  cal::SettingProblems p;
+  if (millimetresPer(units) == 0.0)
+    p.push_back({"units", "must be one of " + cal::joinNames(lengthUnitNames(), ", ", ", ")});
+  return p;
 }
 
 Mesh readMesh(const std::string& path, const MeshReadOptions& options) {
-  if (const std::string problem = options.check(); !problem.empty()) throwInputError(path, 0, problem);
+  if (const cal::SettingProblems problems = options.check(); !problems.empty())
+    throwInputError(path, 0, cal::describe(problems));
   std::error_code ec;
   if (!std::filesystem::is_regular_file(path, ec)) throwInputError(path, 0, "no such mesh file");
   Mesh mesh;
@@ -103,7 +99,7 @@ Mesh readMesh(const std::string& path, const MeshReadOptions& options) {
     detail::readVtkMesh(path, mesh);
   else
     throwInputError(path, 0, "unknown mesh extension '" + ext + "' (use .stl, .ply, .obj or .vtk)");
-  finish(path, mesh, millimetresPerUnit(options.units));
+  finish(path, mesh, millimetresPer(options.units));
   return mesh;
 }
 

@@ -3,8 +3,9 @@
 // each with a tool (a tool file, or a calibration recording with its
 // settings), a reference tool and digitizing sessions. Each section maps field
 // for field onto the settings struct of its stage (cal::PivotOptions,
-// PairingSettings, LandmarkSettings, SweepSettings), with the same names and
-// units, so `pivotal run --print-default-config` documents every key.
+// PairingSettings, LandmarkSettings, SweepSettings, RegisterSettings and its
+// SurfaceRegistrationSettings), with the same names and units, so
+// `pivotal run --print-default-config` documents every key.
 
 #include <string>
 #include <vector>
@@ -39,12 +40,12 @@ struct SessionConfig {
   SweepSettings sweep;         ///< sweep mode
   std::string truth;           ///< simulator truth JSON, for the report (optional)
   // Registration of this session's points to the model.
-  std::string mesh;               ///< reference mesh (model frame)
-  std::string mesh_units = "mm";  ///< mm | cm | m | in
-  std::string model_landmarks;    ///< model-side landmarks (.mrk.json, .fcsv, landmark .json)
-  std::string initialise_from;    ///< a landmarks session whose registration starts this one's
-  /// `registration` settings: RegisterInput's scale, fle_mm (null: estimated),
-  /// collinearity_threshold, confidence_level and targets; its file fields
+  std::string mesh;  ///< reference mesh (model frame)
+  io::LengthUnit mesh_units = io::LengthUnit::kMillimetre;
+  std::string model_landmarks;  ///< model-side landmarks (.mrk.json, .fcsv, landmark .json)
+  std::string initialise_from;  ///< a landmarks session whose registration starts this one's
+  /// `registration`: its RegisterSettings (mesh_units is the session's own
+  /// key, above) and the files the config names (targets); the other files
   /// (landmarks, sweep, mesh, tool_file, ...) are filled in by the runner.
   RegisterInput registration;
   /// This session is registered: a landmarks session with model_landmarks,

@@ -19,7 +19,7 @@ struct SessionResults {
   DigitizeMode mode = DigitizeMode::kLandmarks;
   std::string truth;                          ///< the simulator's truth file of the session ("": none)
   std::string mesh;                           ///< the model's mesh, drawn under the registered sweep ("": none)
-  std::string mesh_units = "mm";              ///< mm | cm | m | in
+  io::LengthUnit mesh_units = io::LengthUnit::kMillimetre;
   const DigitizeRun* digitized = nullptr;     ///< null: not digitized (not run, or bad input)
   const RegisterRun* registration = nullptr;  ///< null: not registered (not asked, not run, or bad input)
 };
