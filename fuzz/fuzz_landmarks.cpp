@@ -4,6 +4,7 @@
 #include "fuzz_util.h"
 #include "pivotal/io/itk_transform.h"
 #include "pivotal/io/landmark_files.h"
+#include "pivotal/register/landmark_registration.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   static const char* const kExtensions[] = {".csv", ".fcsv", ".mrk.json", ".json", ".tfm"};
