@@ -80,6 +80,19 @@ int RunDigitize(int argc, char** argv) {
   app.add_option("--max-gap-s", lm.max_gap_s, "a longer run of unusable frames ends a dwell")
       ->capture_default_str()
       ->group(g);
+  app.add_option("--merge-distance-mm", lm.merge_distance_mm,
+                 "dwells this close to each other, the tip staying this close between them, are one landmark (a "
+                 "tip sliding in its divot); 0: never merge")
+      ->capture_default_str()
+      ->group(g);
+  app.add_option("--max-drift-mm-s", lm.max_drift_mm_s,
+                 "a dwell whose tip drifts faster than this is motion, not a landmark (with merging on)")
+      ->capture_default_str()
+      ->group(g);
+  app.add_option("--duplicate-distance-mm", lm.duplicate_distance_mm,
+                 "landmarks closer than this are reported as the same divot touched twice; 0: no check")
+      ->capture_default_str()
+      ->group(g);
   const auto* s = "Sweeps";
   app.add_option("--min-spacing-mm", sw.min_spacing_mm, "minimum distance between kept points")
       ->capture_default_str()

@@ -111,6 +111,12 @@ std::shared_ptr<SessionCommands> addSessionCommands(CLI::App& app) {
   s->landmarks->add_option("--pivot-deg", s->o.pivot_deg, "pivoting about the tip while dwelling, ±")
       ->capture_default_str();
   s->landmarks->add_option("--travel-s", s->o.travel_s, "time between landmarks")->capture_default_str();
+  s->landmarks->add_option("--travel-lift-mm", s->o.travel_lift_mm, "how high the tip lifts between landmarks")
+      ->capture_default_str();
+  s->landmarks
+      ->add_option("--slide-mm", s->o.slide_mm,
+                   "the tip slides this far in its divot in the middle of each dwell (a tip not held firmly)")
+      ->capture_default_str();
   s->sweep = app.add_subcommand("sweep", "a pointer stroking the surface of a mesh, with lift-offs, as .igs.mha");
   addShared(s->sweep, *s);
   s->sweep->add_option("--strokes", s->o.strokes, "strokes over the surface")->capture_default_str();

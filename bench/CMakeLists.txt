@@ -9,6 +9,8 @@ pivotal_add_bench(bench_cal SOURCES bench_cal.cpp LIBS pivotal::cal)
 pivotal_add_bench(bench_io SOURCES bench_io.cpp LIBS pivotal::pipeline)
 pivotal_add_bench(bench_cloud SOURCES bench_cloud.cpp LIBS pivotal::pipeline)
 pivotal_add_bench(bench_digitize SOURCES bench_digitize.cpp LIBS pivotal::pipeline)
+# Landmark matching by geometry against the number of landmarks.
+pivotal_add_bench(bench_match SOURCES bench_match.cpp LIBS pivotal::register)
 # Closest points on a 1M-triangle mesh, per mesh-index backend.
 pivotal_add_bench(bench_closest SOURCES bench_closest.cpp LIBS pivotal::pipeline)
 target_include_directories(bench_closest PRIVATE ${PROJECT_SOURCE_DIR}/pipeline/simulate/src)

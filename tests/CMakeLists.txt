@@ -32,7 +32,7 @@ pivotal_add_test(test_cli SOURCES test_cli.cpp LIBS pivotal::io nlohmann_json::n
 add_dependencies(test_cli pivotal)
 # The digitizing stage: tool files, landmarks, sweeps, markups, `pivotal digitize`.
 pivotal_add_test(test_digitize SOURCES test_digitize.cpp test_tool_file.cpp test_markups.cpp test_digitize_real.cpp
-  test_sweep_reference.cpp
+  test_sweep_reference.cpp test_landmark_visits.cpp
   LIBS pivotal::digitize pivotal::simulate nlohmann_json::nlohmann_json)
 add_dependencies(test_digitize pivotal)
 # Recorded tracker formats (NDI Track CSV, Polhemus tables) and `pivotal record`.
@@ -53,6 +53,7 @@ pivotal_add_test(test_run SOURCES test_run_config.cpp test_batch_run.cpp test_re
 add_dependencies(test_run pivotal)
 # The registration stage: landmark registration, its files, ITK transforms, `pivotal register`.
 pivotal_add_test(test_register SOURCES test_register_landmarks.cpp test_register_files.cpp test_register_cli.cpp
+  test_landmark_matching.cpp
   LIBS pivotal::register Boost::headers nlohmann_json::nlohmann_json)
 add_dependencies(test_register pivotal)
 # The bad-input catalogue (every reader and the CLI on bad input) and write faults (issue 7).

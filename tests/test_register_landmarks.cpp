@@ -8,7 +8,9 @@
 #include <algorithm>
 #include <boost/math/distributions/students_t.hpp>
 #include <cmath>
+#include <cstdio>
 #include <random>
+#include <set>
 
 #include "pivotal/register/landmark_registration.h"
 #include "register_test_util.h"
@@ -18,8 +20,11 @@ namespace pivotal {
 namespace {
 
 using pipeline::LabeledPoint;
+using pipeline::LandmarkExclusion;
 using pipeline::LandmarkRegistrationOptions;
+using pipeline::OutlierExclusion;
 using pipeline::registerLandmarks;
+using pipeline::registerLandmarksExcludingOutliers;
 using pipeline::RegistrationRefused;
 
 Eigen::Matrix3d randomRotation(std::mt19937& rng) {
@@ -279,6 +284,71 @@ TEST(LandmarkRegistration, TransformCovarianceMahalanobis) {
   }
   RecordProperty("mahalanobis_mean", std::to_string(d2 / trials));
   EXPECT_NEAR(d2 / trials / 6.0, 1.0, 0.08);  // E[χ²₆] = 6
+}
+
+// Error of a registration at the digitized landmarks' centroid [mm].
+double errorAtCentroid(const Eigen::Matrix4d& estimate, const std::vector<LabeledPoint>& digitized) {
+  Eigen::Vector3d c = Eigen::Vector3d::Zero();
+  for (const auto& p : digitized) c += p.position_mm;
+  c /= static_cast<double>(digitized.size());
+  const Eigen::Matrix4d t = truth();
+  return ((estimate.topLeftCorner<3, 3>() - t.topLeftCorner<3, 3>()) * c + estimate.block<3, 1>(0, 3) -
+          t.block<3, 1>(0, 3))
+      .norm();
+}
+
+TEST(LandmarkRegistration, ExcludingOutliersDropsThePlantedOneAndKeepsBothResults) {
+  std::vector<Eigen::Vector3d> m = modelPoints();
+  m.push_back({60, -20, -25});
+  m.push_back({-20, 70, 10});
+  m.push_back({35, 45, -40});
+  const double fle = 0.3;
+  std::mt19937 rng(19);
+  const int seeds = 40;
+  int exact = 0, both = 0, wrong_exclusions = 0, clean_exclusions = 0;
+  for (int s = 0; s < seeds; ++s) {
+    Pair p = makePair(m, truth(), fle, rng);
+    clean_exclusions += static_cast<int>(registerLandmarksExcludingOutliers(p.digitized, p.model).excluded.size());
+    const std::size_t bad = static_cast<std::size_t>(s) % m.size();
+    Pair one = p;
+    one.model[bad].position_mm += Eigen::Vector3d(4.0, -3.0, 3.0);  // 5.8 mm off
+    const OutlierExclusion x = registerLandmarksExcludingOutliers(one.digitized, one.model);
+    // The first result keeps every landmark, untouched.
+    EXPECT_EQ(x.all.count, m.size());
+    EXPECT_EQ(x.all.fre_rms_mm, registerLandmarks(one.digitized, one.model).fre_rms_mm);
+    exact += x.excluded.size() == 1 && x.excluded[0].label == one.model[bad].label ? 1 : 0;
+    EXPECT_EQ(x.kept.count, m.size() - x.excluded.size());
+    if (!x.excluded.empty()) {
+      // Without it the registration is closer to the truth, and the warnings say so.
+      EXPECT_LT(errorAtCentroid(x.kept.model_from_reference, one.digitized),
+                errorAtCentroid(x.all.model_from_reference, one.digitized))
+          << "seed " << s;
+      EXPECT_LT(x.kept.fre_rms_mm, x.all.fre_rms_mm);
+    }
+    for (const LandmarkExclusion& e : x.excluded) {
+      bool named = false;
+      for (const std::string& w : x.kept.warnings) named = named || w.find("landmark " + e.label + " excluded") == 0;
+      EXPECT_TRUE(named) << e.label;
+    }
+    // Two bad landmarks: each may mask the other (it inflates the FLE the test
+    // compares with), so both are not always found; a good one is never taken.
+    Pair two = one;
+    const std::size_t bad2 = (bad + 3) % m.size();
+    two.model[bad2].position_mm += Eigen::Vector3d(-3.0, 3.5, 2.0);  // 5.0 mm off
+    const OutlierExclusion y = registerLandmarksExcludingOutliers(two.digitized, two.model);
+    std::set<std::string> dropped;
+    for (const LandmarkExclusion& e : y.excluded) dropped.insert(e.label);
+    both += dropped == std::set<std::string>{two.model[bad].label, two.model[bad2].label} ? 1 : 0;
+    for (const std::string& label : dropped)
+      wrong_exclusions += label != two.model[bad].label && label != two.model[bad2].label ? 1 : 0;
+  }
+  RecordProperty("both_found", std::to_string(both) + "/" + std::to_string(seeds));
+  std::printf("[ exclude  ] one outlier: %d/%d exact; two outliers: both found in %d/%d, %d good landmarks taken\n",
+              exact, seeds, both, seeds, wrong_exclusions);
+  EXPECT_GE(exact, seeds * 95 / 100);
+  EXPECT_GE(both, seeds / 2);
+  EXPECT_LE(wrong_exclusions, 1);
+  EXPECT_LE(clean_exclusions, 2);  // the flag's family-wise rate is 1% per registration
 }
 
 TEST(LandmarkRegistration, LeaveOneOutFlagsAPlantedOutlier) {

@@ -3,6 +3,7 @@
 pivotal_add_stage(register
   SOURCES
     src/landmark_registration.cpp
+    src/landmark_matching.cpp
     src/triangle_distance.cpp
     src/mesh_index.cpp
     src/mesh_index_vtk.cpp

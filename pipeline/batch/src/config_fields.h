@@ -158,6 +158,9 @@ void visit(V& v, LandmarkSettings& s) {
   v.integer("min_frames", s.min_frames);
   v.num("min_pivot_deg", s.min_pivot_deg, "deg");
   v.num("max_gap_s", s.max_gap_s, "s");
+  v.num("merge_distance_mm", s.merge_distance_mm, "mm");
+  v.num("max_drift_mm_s", s.max_drift_mm_s, "mm/s");
+  v.num("duplicate_distance_mm", s.duplicate_distance_mm, "mm");
   v.num("outlier_factor", s.outlier_factor, "");
   v.ranges("ranges", s.ranges, "s or frame index");
   v.texts("labels", s.labels);

@@ -41,6 +41,89 @@ std::vector<Segment> dwellSegments(const std::vector<TipSample>& s, const Landma
   return out;
 }
 
+// Distance from x to the segment [a, b].
+double distanceToSegment(const Eigen::Vector3d& x, const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+  const Eigen::Vector3d ab = b - a;
+  const double len2 = ab.squaredNorm();
+  const double u = len2 > 0.0 ? std::clamp((x - a).dot(ab) / len2, 0.0, 1.0) : 0.0;
+  return (x - (a + u * ab)).norm();
+}
+
+// The mean tip point of samples [b, e).
+Eigen::Vector3d meanOf(const std::vector<TipSample>& s, std::size_t b, std::size_t e) {
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  for (std::size_t i = b; i < e; ++i) sum += s[i].g;
+  return sum / static_cast<double>(e - b);
+}
+
+// One landmark per divot visit. A tip pivoting in a divot wanders with the
+// tip offset's error (|δp| sin θ at a tilt θ) and may slide a millimetre or
+// two; the greedy segmentation above then cuts one visit into several
+// pieces, and a slow pass of the tip over the surface can pass for one.
+// A dwell is a segment of at least three points that does not drift: the
+// mean of its last third moves away from the mean of its first third no
+// faster than max_drift_mm_s (else it is motion, a slow pass of the tip,
+// never a landmark). Consecutive dwells are one
+// visit when the next dwell's centre lies within merge_distance_mm of the
+// visit's centre (the mean of its dwells' points so far), the points between
+// them lie within merge_distance_mm of the way from that centre to the next
+// dwell's (the tip slid; it did not lift off or move on), but for glitches
+// of at most two in a row, and no gap in time between them exceeds max_gap_s. The points between merged dwells belong
+// to the visit; the robust mean of the landmark statistics leaves out the ones that stray. merge_distance_mm = 0 keeps
+// the segments as they are (no drift test, no merging: the segmentation of earlier versions).
+std::vector<Segment> mergeVisits(const std::vector<TipSample>& s, const std::vector<Segment>& raw,
+                                 const LandmarkSettings& set) {
+  if (!(set.merge_distance_mm > 0.0)) return raw;
+  const double limit = set.merge_distance_mm;
+  const auto isDwell = [&](const Segment& g) {
+    const std::size_t n = g.second - g.first;
+    if (n < 3) return false;
+    const std::size_t third = n / 3;
+    const double dt = 0.5 * (s[g.second - 1].t + s[g.second - third].t - s[g.first].t - s[g.first + third - 1].t);
+    const double drift = (meanOf(s, g.second - third, g.second) - meanOf(s, g.first, g.first + third)).norm();
+    return dt > 0.0 ? drift <= set.max_drift_mm_s * dt : drift <= set.dwell_tolerance_mm;
+  };
+
+  std::vector<Segment> out;
+  std::size_t k = 0;
+  while (k < raw.size()) {
+    if (!isDwell(raw[k])) {
+      ++k;  // motion
+      continue;
+    }
+    Segment visit = raw[k];
+    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+    for (std::size_t i = visit.first; i < visit.second; ++i) sum += s[i].g;
+    double count = static_cast<double>(visit.second - visit.first);
+    std::size_t last = k;
+    for (;;) {
+      std::size_t q = last + 1;
+      while (q < raw.size() && !isDwell(raw[q])) ++q;
+      if (q == raw.size()) break;
+      const Eigen::Vector3d centre = sum / count;
+      Eigen::Vector3d next_sum = Eigen::Vector3d::Zero();
+      for (std::size_t i = raw[q].first; i < raw[q].second; ++i) next_sum += s[i].g;
+      const auto next_count = static_cast<double>(raw[q].second - raw[q].first);
+      const Eigen::Vector3d next_centre = next_sum / next_count;
+      bool same = (next_centre - centre).norm() <= limit;
+      int far = 0;  // consecutive points off the way between: up to two are a glitch, three have left
+      for (std::size_t i = visit.second; i < raw[q].first && same; ++i) {
+        far = distanceToSegment(s[i].g, centre, next_centre) > limit ? far + 1 : 0;
+        same = far < 3;
+      }
+      for (std::size_t i = visit.second; i <= raw[q].first && same; ++i) same = s[i].t - s[i - 1].t <= set.max_gap_s;
+      if (!same) break;
+      visit.second = raw[q].second;
+      sum += next_sum;
+      count += next_count;
+      last = q;
+    }
+    out.push_back(visit);
+    k = last + 1;
+  }
+  return out;
+}
+
 std::vector<Segment> triggerSegments(const std::vector<TipSample>& s) {
   std::vector<Segment> out;
   for (std::size_t i = 0; i < s.size();) {
@@ -67,6 +150,18 @@ std::vector<Segment> rangeSegments(const std::vector<TipSample>& s, const Landma
   return out;
 }
 
+// Pairs of landmarks closer than `limit`, in order.
+std::vector<LandmarkDuplicate> likelyDuplicates(const std::vector<Landmark>& l, double limit) {
+  std::vector<LandmarkDuplicate> out;
+  if (!(limit > 0.0)) return out;
+  for (std::size_t i = 0; i < l.size(); ++i)
+    for (std::size_t j = i + 1; j < l.size(); ++j) {
+      const double d = (l[i].position_mm - l[j].position_mm).norm();
+      if (d < limit) out.push_back({i, j, d});
+    }
+  return out;
+}
+
 // A ranking, not a probability: 1 for a steady, long, well-pivoted dwell.
 double confidenceOf(const Landmark& l, const LandmarkSettings& set) {
   if (set.trigger != LandmarkTrigger::kDwell)
@@ -87,6 +182,11 @@ void LandmarkSettings::check() const {
     throw std::invalid_argument("minimum pivot must be in [0, 180) deg");
   if (!(max_gap_s > 0.0)) throw std::invalid_argument("maximum gap must be > 0 s");
   if (!(outlier_factor >= 1.0)) throw std::invalid_argument("outlier factor must be >= 1");
+  if (!(merge_distance_mm >= 0.0 && std::isfinite(merge_distance_mm)))
+    throw std::invalid_argument("merge distance must be finite and >= 0 mm");
+  if (!(max_drift_mm_s > 0.0)) throw std::invalid_argument("maximum drift must be > 0 mm/s");
+  if (!(duplicate_distance_mm >= 0.0 && std::isfinite(duplicate_distance_mm)))
+    throw std::invalid_argument("duplicate distance must be finite and >= 0 mm");
   const bool ranged = trigger == LandmarkTrigger::kTimeRanges || trigger == LandmarkTrigger::kFrameRanges;
   if (ranged && ranges.empty()) throw std::invalid_argument("no ranges given");
   for (const auto& [lo, hi] : ranges)
@@ -146,7 +246,8 @@ LandmarkResult LandmarkDigitizer::result() const {
   if (set.trigger == LandmarkTrigger::kTriggerColumn && !d.any_trigger)
     throw std::invalid_argument("trigger mode: the source records no trigger (give a table a 'trigger' column)");
 
-  const std::vector<Segment> segments = set.trigger == LandmarkTrigger::kDwell           ? dwellSegments(samples, set)
+  const std::vector<Segment> segments = set.trigger == LandmarkTrigger::kDwell
+                                            ? mergeVisits(samples, dwellSegments(samples, set), set)
                                         : set.trigger == LandmarkTrigger::kTriggerColumn ? triggerSegments(samples)
                                                                                          : rangeSegments(samples, set);
   for (const auto& [b, e] : segments) {
@@ -177,13 +278,25 @@ LandmarkResult LandmarkDigitizer::result() const {
   }
   for (std::size_t i = 0; i < r.landmarks.size(); ++i)
     r.landmarks[i].label = i < set.labels.size() ? set.labels[i] : "L" + std::to_string(i + 1);
+  r.duplicates = likelyDuplicates(r.landmarks, set.duplicate_distance_mm);
+  for (const LandmarkDuplicate& dup : r.duplicates)
+    r.warnings.push_back("landmarks " + r.landmarks[dup.first].label + " and " + r.landmarks[dup.second].label +
+                         " lie " + fixed(dup.distance_mm, 2) + " mm apart: probably the same divot touched twice");
   r.label_mismatch = !set.labels.empty() && set.labels.size() != r.landmarks.size();
-  if (r.label_mismatch)
+  if (r.label_mismatch) {
+    std::string same;
+    for (const LandmarkDuplicate& dup : r.duplicates)
+      same += std::string(same.empty() ? "" : ", ") + "landmarks " + std::to_string(dup.first + 1) + " and " +
+              std::to_string(dup.second + 1) + " (frames " + std::to_string(r.landmarks[dup.first].frame_first) + "-" +
+              std::to_string(r.landmarks[dup.first].frame_last) + " and " +
+              std::to_string(r.landmarks[dup.second].frame_first) + "-" +
+              std::to_string(r.landmarks[dup.second].frame_last) + ")";
     r.warnings.push_back(
         "found " + std::to_string(r.landmarks.size()) + " landmarks for " + std::to_string(set.labels.size()) +
         " labels: check them in the report (" +
         (r.landmarks.size() > set.labels.size() ? "the extra ones are labelled L<n>" : "the last labels are unused") +
-        ")");
+        ")" + (same.empty() ? std::string() : "; likely the same: " + same));
+  }
   if (r.landmarks.empty()) r.warnings.push_back("no landmark found");
   return r;
 }

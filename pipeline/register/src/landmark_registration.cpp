@@ -406,4 +406,32 @@ LandmarkRegistrationResult registerLandmarks(const std::vector<LabeledPoint>& di
   return r;
 }
 
+OutlierExclusion registerLandmarksExcludingOutliers(const std::vector<LabeledPoint>& digitized_in_reference,
+                                                    const std::vector<LabeledPoint>& model,
+                                                    const LandmarkRegistrationOptions& options) {
+  OutlierExclusion out;
+  out.all = registerLandmarks(digitized_in_reference, model, options);
+  out.kept = out.all;
+  std::vector<LabeledPoint> digitized = digitized_in_reference;
+  while (out.kept.count > 3) {
+    const LandmarkResidual* worst = nullptr;
+    for (const LandmarkResidual& l : out.kept.per_landmark)
+      if (l.flagged && (worst == nullptr || l.loo_p_value < worst->loo_p_value)) worst = &l;
+    if (worst == nullptr) break;
+    out.excluded.push_back({worst->label, worst->loo_error_mm, worst->loo_p_value});
+    const std::string key = normalizedLabel(worst->label);
+    digitized.erase(std::remove_if(digitized.begin(), digitized.end(),
+                                   [&](const LabeledPoint& p) { return normalizedLabel(p.label) == key; }),
+                    digitized.end());
+    out.kept = registerLandmarks(digitized, model, options);
+  }
+  for (const LandmarkExclusion& e : out.excluded)
+    out.kept.warnings.push_back("landmark " + e.label + " excluded as an outlier (leave-one-out error " +
+                                significant(e.loo_error_mm, 3) + " mm, p = " + significant(e.loo_p_value, 2) +
+                                "); the registration with it is reported beside this one");
+  if (!out.excluded.empty() && out.kept.count == 3)
+    out.kept.warnings.push_back("only 3 landmarks are left after the exclusions: no leave-one-out check remains");
+  return out;
+}
+
 }  // namespace pivotal::pipeline

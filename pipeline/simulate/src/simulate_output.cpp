@@ -90,6 +90,8 @@ std::string sessionTruthJson(const SessionSimulation& sim, const SessionSimOptio
                    {"dwell_s", o.dwell_s},
                    {"pivot_deg", o.pivot_deg},
                    {"travel_s", o.travel_s},
+                   {"travel_lift_mm", o.travel_lift_mm},
+                   {"slide_mm", o.slide_mm},
                    {"strokes", o.strokes},
                    {"stroke_length_mm", o.stroke_length_mm},
                    {"stroke_speed_mm_per_s", o.stroke_speed_mm_per_s},

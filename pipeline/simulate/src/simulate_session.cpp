@@ -5,6 +5,7 @@
 // from Eq. 1: R = S Q, x = S c + s − R p. Noise and dropouts come last.
 #include "pivotal/simulate/simulate_session.h"
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 #include <stdexcept>
@@ -121,6 +122,8 @@ std::string SessionSimOptions::check() const {
   if (!(dropout_fraction >= 0.0 && dropout_fraction < 1.0)) return "dropout_fraction must be in [0, 1)";
   if (!(rest_s >= 0.0 && dwell_s > 0.0 && travel_s > 0.0 && lift_s > 0.0)) return "durations must be positive";
   if (!(pivot_deg >= 0.0 && pivot_deg <= 60.0)) return "pivot_deg must be in [0, 60]";
+  if (!(travel_lift_mm >= 0.0 && travel_lift_mm <= 200.0)) return "travel_lift_mm must be in [0, 200]";
+  if (!(slide_mm >= 0.0 && slide_mm <= 20.0)) return "slide_mm must be in [0, 20]";
   if (strokes < 1 || !(stroke_length_mm > 0.0) || !(stroke_speed_mm_per_s > 0.0))
     return "strokes, stroke length and speed must be positive";
   return {};
@@ -153,6 +156,9 @@ SessionSimulation simulateLandmarkSession(const io::Mesh& mesh, std::vector<Eige
   const detail::MeshGeometry geometry(mesh);
   Builder b{o, {}, 0.0};
   const Pose reference_from_model = o.model_from_reference.inverse();
+  // Only drawn from when the tip slides, so sessions without a slide are as before.
+  std::mt19937_64 slide_rng(o.seed + 0x51d3ULL);
+  std::uniform_real_distribution<double> slide_angle(0.0, 2.0 * kPi);
   b.rest();
   for (std::size_t k = 0; k < landmarks_model.size(); ++k) {
     SimulatedLandmark lm;
@@ -167,10 +173,15 @@ SessionSimulation simulateLandmarkSession(const io::Mesh& mesh, std::vector<Eige
     const SessionFrame last = b.sim.frames.back();
     const Eigen::Matrix3d q_last = last.tracker_from_reference.linear().transpose() * last.tracker_from_stylus.linear();
     b.travel(SessionPhase::kTravel, last.tip_center_reference_mm, q_last, lm.tip_center_reference_mm, q0, n, o.travel_s,
-             30.0);
+             o.travel_lift_mm);
     // Dwell: pivot about the tip as a person does, tilting up to ±pivot_deg
     // with the tilt axis turning about the normal.
     const Eigen::Vector3d u = n.unitOrthogonal(), v = n.cross(u);
+    Eigen::Vector3d slide = Eigen::Vector3d::Zero();
+    if (o.slide_mm > 0.0) {
+      const double a = slide_angle(slide_rng);
+      slide = o.slide_mm * (std::cos(a) * u + std::sin(a) * v);
+    }
     lm.frame_first = b.sim.frames.size();
     const int frames = b.framesFor(o.dwell_s);
     for (int i = 0; i < frames; ++i) {
@@ -178,8 +189,11 @@ SessionSimulation simulateLandmarkSession(const io::Mesh& mesh, std::vector<Eige
       const double tilt = o.pivot_deg * kDeg * std::sin(kPi * 2.0 * s);
       const double turn = 2.0 * kPi * 0.75 * s + 0.5 * static_cast<double>(k);
       const Eigen::Vector3d axis = std::cos(turn) * u + std::sin(turn) * v;
-      b.add(SessionPhase::kDwell, lm.tip_center_reference_mm, Eigen::AngleAxisd(tilt, axis).toRotationMatrix() * q0,
-            lm.reference_mm, static_cast<int>(k));
+      // The slide: none in the first third, all of it from the last third on.
+      const double x = std::clamp(3.0 * s - 1.0, 0.0, 1.0);
+      const Eigen::Vector3d moved = x * x * (3.0 - 2.0 * x) * slide;
+      b.add(SessionPhase::kDwell, lm.tip_center_reference_mm + moved,
+            Eigen::AngleAxisd(tilt, axis).toRotationMatrix() * q0, lm.reference_mm + moved, static_cast<int>(k));
     }
     lm.frame_last = b.sim.frames.size() - 1;
     b.sim.landmarks.push_back(lm);

@@ -30,6 +30,19 @@ struct LandmarkSettings {
   /// pointer lying still is not a landmark. 0 disables the rule.
   double min_pivot_deg = 10.0;
   double max_gap_s = 0.5;  ///< a longer run of unusable frames ends a dwell [s]
+  /// One landmark per divot visit: consecutive dwells whose centres lie
+  /// within this of the visit's centre, with the tip never further than this
+  /// from it in between (it slid or wandered in its divot, it did not lift
+  /// off or move on), are one landmark [mm]. Keep it below half the smallest
+  /// spacing of the landmarks; 0 never merges (docs/digitize.md).
+  double merge_distance_mm = 3.0;
+  /// A dwell whose tip drifts faster than this (the mean of its last third
+  /// moving away from the mean of its first third) is motion, a slow pass
+  /// over the surface, not a landmark [mm/s]. Only with merging on.
+  double max_drift_mm_s = 3.0;
+  /// Two landmarks closer than this are reported as probably the same divot
+  /// touched twice [mm]; 0: no check.
+  double duplicate_distance_mm = 3.0;
   /// Robust mean: points farther than this many times the median distance
   /// from the coordinate-wise median are left out of the mean.
   double outlier_factor = 3.0;
@@ -73,9 +86,16 @@ struct StreamCounts {
   double skew_max_s = 0.0, skew_mean_s = 0.0;  ///< pairing skew seen over the paired frames
 };
 
+/// Two landmarks closer than LandmarkSettings::duplicate_distance_mm.
+struct LandmarkDuplicate {
+  std::size_t first = 0, second = 0;  ///< indices into LandmarkResult::landmarks
+  double distance_mm = 0.0;
+};
+
 struct LandmarkResult {
   std::vector<Landmark> landmarks;
   std::vector<RejectedDwell> rejected;
+  std::vector<LandmarkDuplicate> duplicates;
   StreamCounts counts;
   bool label_mismatch = false;  ///< found a different number of landmarks than labels
   std::vector<std::string> warnings;

@@ -114,6 +114,28 @@ LandmarkRegistrationResult registerLandmarks(const std::vector<LabeledPoint>& di
                                              const std::vector<LabeledPoint>& model,
                                              const LandmarkRegistrationOptions& options = {});
 
+/// A landmark left out because leave-one-out flagged it.
+struct LandmarkExclusion {
+  std::string label;
+  double loo_error_mm = 0.0;  ///< its leave-one-out error when it was dropped
+  double loo_p_value = 0.0;
+};
+
+/// Registration with and without the landmarks leave-one-out flags.
+struct OutlierExclusion {
+  LandmarkRegistrationResult all;           ///< every matched landmark
+  LandmarkRegistrationResult kept;          ///< after the exclusions (equal to `all` when none)
+  std::vector<LandmarkExclusion> excluded;  ///< in the order they were dropped
+};
+
+/// Drops flagged landmarks one at a time (the one with the smallest
+/// leave-one-out p-value first), registering again after each, until none is
+/// flagged or three landmarks are left. Never silent: `kept.warnings` names
+/// each exclusion and its leave-one-out error. Throws as registerLandmarks.
+OutlierExclusion registerLandmarksExcludingOutliers(const std::vector<LabeledPoint>& digitized_in_reference,
+                                                    const std::vector<LabeledPoint>& model,
+                                                    const LandmarkRegistrationOptions& options = {});
+
 /// FWM 1998 eq. 46: TRE²(r) ≈ FLE²/N (1 + 1/3 Σ_k d_k²/f_k²), with d_k the
 /// distance of r from principal axis k of the (model) landmarks and f_k the
 /// RMS distance of the landmarks from that axis. With `with_scale` the

@@ -33,9 +33,14 @@ struct SessionSimOptions {
   double dropout_fraction = 0.0;                               ///< frames where one tool is reported invalid
   double rest_s = 2.0;                                         ///< pointer lying still on the table first [s]
   // Landmark sessions
-  double dwell_s = 1.5;     ///< time on each landmark [s]
-  double pivot_deg = 20.0;  ///< pivoting amplitude about the tip while dwelling [deg]
-  double travel_s = 1.2;    ///< time between landmarks [s]
+  double dwell_s = 1.5;          ///< time on each landmark [s]
+  double pivot_deg = 20.0;       ///< pivoting amplitude about the tip while dwelling [deg]
+  double travel_s = 1.2;         ///< time between landmarks [s]
+  double travel_lift_mm = 30.0;  ///< how high the tip lifts while travelling between landmarks [mm]
+  /// A tip not held firmly in its divot: in the middle third of each dwell
+  /// the tip slides this far along the surface (a random tangent direction
+  /// per landmark) and stays there [mm]. The landmark's truth stays the divot.
+  double slide_mm = 0.0;
   // Sweep sessions
   int strokes = 8;                      ///< strokes over the surface
   double stroke_length_mm = 40.0;       ///< length of each stroke [mm]
