@@ -5,6 +5,7 @@
 // from Eq. 1: R = S Q, x = S c + s − R p. Noise and dropouts come last.
 #include "pivotal/simulate/simulate_session.h"
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 #include <stdexcept>
@@ -126,6 +127,8 @@ cal::SettingProblems SessionSimOptions::check() const {
   if (!(travel_s > 0.0)) p.push_back({"travel_s", "must be > 0"});
   if (!(lift_s > 0.0)) p.push_back({"lift_s", "must be > 0"});
   if (!(pivot_deg >= 0.0 && pivot_deg <= 60.0)) p.push_back({"pivot_deg", "must be in [0, 60]"});
+  if (!(travel_lift_mm >= 0.0 && travel_lift_mm <= 200.0)) p.push_back({"travel_lift_mm", "must be in [0, 200]"});
+  if (!(slide_mm >= 0.0 && slide_mm <= 20.0)) p.push_back({"slide_mm", "must be in [0, 20]"});
   if (strokes < 1) p.push_back({"strokes", "must be at least 1"});
   if (!(stroke_length_mm > 0.0)) p.push_back({"stroke_length_mm", "must be > 0"});
   if (!(stroke_speed_mm_per_s > 0.0)) p.push_back({"stroke_speed_mm_per_s", "must be > 0"});
@@ -159,6 +162,9 @@ SessionSimulation simulateLandmarkSession(const io::Mesh& mesh, std::vector<Eige
   const detail::MeshGeometry geometry(mesh);
   Builder b{o, {}, 0.0};
   const Pose reference_from_model = o.model_from_reference.inverse();
+  // Only drawn from when the tip slides, so sessions without a slide are as before.
+  std::mt19937_64 slide_rng(o.seed + 0x51d3ULL);
+  std::uniform_real_distribution<double> slide_angle(0.0, 2.0 * kPi);
   b.rest();
   for (std::size_t k = 0; k < landmarks_model.size(); ++k) {
     SimulatedLandmark lm;
@@ -173,10 +179,15 @@ SessionSimulation simulateLandmarkSession(const io::Mesh& mesh, std::vector<Eige
     const SessionFrame last = b.sim.frames.back();
     const Eigen::Matrix3d q_last = last.tracker_from_reference.linear().transpose() * last.tracker_from_stylus.linear();
     b.travel(SessionPhase::kTravel, last.tip_center_reference_mm, q_last, lm.tip_center_reference_mm, q0, n, o.travel_s,
-             30.0);
+             o.travel_lift_mm);
     // Dwell: pivot about the tip as a person does, tilting up to ±pivot_deg
     // with the tilt axis turning about the normal.
     const Eigen::Vector3d u = n.unitOrthogonal(), v = n.cross(u);
+    Eigen::Vector3d slide = Eigen::Vector3d::Zero();
+    if (o.slide_mm > 0.0) {
+      const double a = slide_angle(slide_rng);
+      slide = o.slide_mm * (std::cos(a) * u + std::sin(a) * v);
+    }
     lm.frame_first = b.sim.frames.size();
     const int frames = b.framesFor(o.dwell_s);
     for (int i = 0; i < frames; ++i) {
@@ -184,8 +195,11 @@ SessionSimulation simulateLandmarkSession(const io::Mesh& mesh, std::vector<Eige
       const double tilt = o.pivot_deg * kDeg * std::sin(kPi * 2.0 * s);
       const double turn = 2.0 * kPi * 0.75 * s + 0.5 * static_cast<double>(k);
       const Eigen::Vector3d axis = std::cos(turn) * u + std::sin(turn) * v;
-      b.add(SessionPhase::kDwell, lm.tip_center_reference_mm, Eigen::AngleAxisd(tilt, axis).toRotationMatrix() * q0,
-            lm.reference_mm, static_cast<int>(k));
+      // The slide: none in the first third, all of it from the last third on.
+      const double x = std::clamp(3.0 * s - 1.0, 0.0, 1.0);
+      const Eigen::Vector3d moved = x * x * (3.0 - 2.0 * x) * slide;
+      b.add(SessionPhase::kDwell, lm.tip_center_reference_mm + moved,
+            Eigen::AngleAxisd(tilt, axis).toRotationMatrix() * q0, lm.reference_mm + moved, static_cast<int>(k));
     }
     lm.frame_last = b.sim.frames.size() - 1;
     b.sim.landmarks.push_back(lm);

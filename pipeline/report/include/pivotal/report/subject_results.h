@@ -17,8 +17,8 @@ namespace pivotal::pipeline {
 struct SessionResults {
   std::string name;
   DigitizeMode mode = DigitizeMode::kLandmarks;
-  std::string truth;                          ///< the simulator's truth file of the session ("": none)
-  std::string mesh;                           ///< the model's mesh, drawn under the registered sweep ("": none)
+  std::string truth;  ///< the simulator's truth file of the session ("": none)
+  std::string mesh;   ///< the model's mesh, drawn under the registered sweep ("": none)
   io::LengthUnit mesh_units = io::LengthUnit::kMillimetre;
   const DigitizeRun* digitized = nullptr;     ///< null: not digitized (not run, or bad input)
   const RegisterRun* registration = nullptr;  ///< null: not registered (not asked, not run, or bad input)
