@@ -3,9 +3,11 @@
 // and hostile files that must give InputError, not a crash.
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <cmath>
 #include <cstring>
 #include <random>
+#include <thread>
 
 #include "io_test_util.h"
 #include "pivotal/io/cloud_io.h"
@@ -168,6 +170,45 @@ TEST(CloudIo, HostileFilesGiveInputError) {
     writeFile(dir.file(name), file.second);
     const std::string message = test::inputErrorOf([&] { readCloud(dir.file(name)); });
     EXPECT_EQ(message.rfind(dir.file(name), 0), 0u) << name << ": " << message;
+  }
+}
+
+// A live capture renames a new checkpoint over the cloud while a viewer reads
+// it: every read sees one whole version (its header and its points), never the
+// header of one and the points of the next.
+TEST(CloudIo, ReadingWhileTheFileIsReplacedSeesOneWholeVersion) {
+  test::TempDir dir;
+  for (const char* ext : {".pcd", ".ply"}) {
+    const std::string path = dir.file(std::string("live") + ext);
+    const auto cloud = [](std::size_t n) {
+      std::vector<io::CloudPoint> pts(n);
+      for (std::size_t i = 0; i < n; ++i)
+        pts[i].position_mm = Eigen::Vector3d(static_cast<double>(n), static_cast<double>(i), 2.0);
+      return pts;
+    };
+    io::writeCloud(path, cloud(10), {});
+    std::atomic<bool> stop{false};
+    std::thread writer([&] {
+      for (std::size_t k = 0; !stop.load(); ++k) io::writeCloud(path, cloud(10 + 40 * (k % 8)), {});
+    });
+    int reads = 0;
+    const auto until = std::chrono::steady_clock::now() + std::chrono::milliseconds(1500);
+    bool whole = true;
+    while (std::chrono::steady_clock::now() < until && whole) {
+      try {
+        const auto pts = io::readCloud(path);
+        // Each version's points carry its own size in x.
+        for (const auto& q : pts) whole = whole && q.position_mm.x() == static_cast<double>(pts.size());
+        ++reads;
+      } catch (const io::InputError& e) {
+        ADD_FAILURE() << ext << ": " << e.what();
+        whole = false;
+      }
+    }
+    stop = true;
+    writer.join();
+    EXPECT_TRUE(whole) << ext;
+    EXPECT_GT(reads, 10) << ext;
   }
 }
 

@@ -23,13 +23,14 @@ struct Prefix {
   std::uint64_t size = 0;  // the whole file's size
 };
 
-Prefix readPrefix(const std::string& path) {
+Prefix readPrefix(const std::string& path, const std::string& open_as) {
+  const std::string& file = open_as.empty() ? path : open_as;
   std::error_code ec;
-  if (std::filesystem::is_directory(path, ec)) throwInputError(path, 0, "is a directory, expected a cloud file");
-  std::ifstream in(path, std::ios::binary);
+  if (std::filesystem::is_directory(file, ec)) throwInputError(path, 0, "is a directory, expected a cloud file");
+  std::ifstream in(file, std::ios::binary);
   if (!in) throwInputError(path, 0, "cannot open: " + std::string(std::strerror(errno)));
   Prefix p;
-  p.size = std::filesystem::file_size(path, ec);
+  p.size = std::filesystem::file_size(file, ec);
   if (ec) throwInputError(path, 0, "cannot read its size");
   if (p.size == 0) throwInputError(path, 0, "file is empty");
   p.bytes.resize(static_cast<std::size_t>(std::min<std::uint64_t>(p.size, kMaxHeader)));
@@ -89,8 +90,8 @@ std::size_t plyTypeSize(const std::string& t) {
   return 0;
 }
 
-CloudHeader checkPcdFile(const std::string& path) {
-  const Prefix p = readPrefix(path);
+CloudHeader checkPcdFile(const std::string& path, const std::string& open_as) {
+  const Prefix p = readPrefix(path, open_as);
   std::size_t end = 0;
   const auto lines = headerLines(
       path, p, [](const std::string& l) { return l.rfind("DATA", 0) == 0; }, end);
@@ -182,8 +183,8 @@ CloudHeader checkPcdFile(const std::string& path) {
   return h;
 }
 
-CloudHeader checkPlyFile(const std::string& path) {
-  const Prefix p = readPrefix(path);
+CloudHeader checkPlyFile(const std::string& path, const std::string& open_as) {
+  const Prefix p = readPrefix(path, open_as);
   if (p.bytes.compare(0, 3, "ply") != 0 || p.bytes.size() < 4 || (p.bytes[3] != '\n' && p.bytes[3] != '\r'))
     throwInputError(path, 1, "not a PLY file (no 'ply' magic)");
   std::size_t end = 0;

@@ -35,10 +35,12 @@ struct CloudHeader {
 
 /// Throws InputError naming the path for an empty, truncated or malformed
 /// file, or a header whose counts the file's size cannot hold. Requires x, y, z.
-CloudHeader checkPcdFile(const std::string& path);
+/// `open_as`, when given, is what is opened (a pinned /proc/self/fd path of
+/// `path`, see readCloud); messages name `path`.
+CloudHeader checkPcdFile(const std::string& path, const std::string& open_as = {});
 /// As above for PLY: requires a vertex element with scalar x, y, z first
 /// (clouds and meshes both need it); list properties only outside it.
-CloudHeader checkPlyFile(const std::string& path);
+CloudHeader checkPlyFile(const std::string& path, const std::string& open_as = {});
 
 /// The `pivotal {json}` comment pivotal writes into its clouds, or "".
 std::string pivotalComment(const CloudHeader& header);

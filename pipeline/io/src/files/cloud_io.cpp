@@ -6,6 +6,7 @@
 // (of any numeric type) reads as well as our own.
 #include "pivotal/io/cloud_io.h"
 
+#include <fcntl.h>
 #include <pcl/PCLPointCloud2.h>
 #include <pcl/io/pcd_io.h>
 #include <pcl/io/ply_io.h>
@@ -248,9 +249,10 @@ const pcl::PCLPointField* findField(const pcl::PCLPointCloud2& c, const char* na
   return nullptr;
 }
 
-std::vector<CloudPoint> readPoints(const std::string& path, bool pcd, std::uint64_t declared) {
+std::vector<CloudPoint> readPoints(const std::string& path, const std::string& open_as, bool pcd,
+                                   std::uint64_t declared) {
   pcl::PCLPointCloud2 c;
-  const int rc = pcd ? pcl::PCDReader().read(path, c) : pcl::PLYReader().read(path, c);
+  const int rc = pcd ? pcl::PCDReader().read(open_as, c) : pcl::PLYReader().read(open_as, c);
   if (rc < 0) throwInputError(path, 0, "PCL could not read the cloud (malformed data)");
   const std::uint64_t n = std::uint64_t{c.width} * c.height;
   if (n != declared || c.data.size() < n * c.point_step)
@@ -337,17 +339,39 @@ void writeCloud(const std::string& path, const std::vector<CloudPoint>& points, 
   copyWithMetadata(path, tmp, pcd, meta);
 }
 
+// The file as it is when opened: its header is checked and its points read by
+// two readers (ours, then PCL's), each opening it by name, so a writer that
+// replaces it in between (a live capture's checkpoint, renamed over it) would
+// pair one version's header with another's points. Both open the same
+// inode through /proc/self/fd instead; without /proc, the path itself.
+class PinnedFile {
+ public:
+  explicit PinnedFile(const std::string& path) : fd_(::open(path.c_str(), O_RDONLY | O_CLOEXEC)) {
+    const std::string proc = "/proc/self/fd/" + std::to_string(fd_);
+    std::error_code ec;
+    name_ = fd_ >= 0 && std::filesystem::exists(proc, ec) ? proc : path;
+  }
+  ~PinnedFile() {
+    if (fd_ >= 0) ::close(fd_);
+  }
+  PinnedFile(const PinnedFile&) = delete;
+  PinnedFile& operator=(const PinnedFile&) = delete;
+  [[nodiscard]] const std::string& name() const { return name_; }
+
+ private:
+  int fd_;
+  std::string name_;
+};
+
 std::vector<CloudPoint> readCloud(const std::string& path, CloudMetadata* meta) {
   const std::string ext = outputExtension(path);
-  detail::CloudHeader header;
-  if (ext == ".pcd")
-    header = detail::checkPcdFile(path);
-  else if (ext == ".ply")
-    header = detail::checkPlyFile(path);
-  else
+  if (ext != ".pcd" && ext != ".ply")
     throwInputError(path, 0, "unknown cloud extension '" + ext + "' (use .pcd or .ply)");
+  const PinnedFile file(path);
+  const detail::CloudHeader header =
+      ext == ".pcd" ? detail::checkPcdFile(path, file.name()) : detail::checkPlyFile(path, file.name());
   std::vector<CloudPoint> out;
-  if (header.points > 0) out = readPoints(path, ext == ".pcd", header.points);  // PCL refuses empty clouds
+  if (header.points > 0) out = readPoints(path, file.name(), ext == ".pcd", header.points);  // PCL refuses empty clouds
   if (meta != nullptr) {
     *meta = CloudMetadata{};
     const auto j = nlohmann::json::parse(detail::pivotalComment(header), nullptr, false);
