@@ -41,6 +41,18 @@ int RunRegister(int argc, char** argv) {
                  "refuse when line_spread_ratio (RMS distance from the best-fit line / RMS spread along it) is below")
       ->capture_default_str();
   app.add_option("--confidence", in.confidence_level, "level of the FLE interval")->capture_default_str();
+  std::string match = pipeline::toString(in.match);
+  app.add_option("--match", match,
+                 "pair the landmarks by label, or by geometry alone (auto: labels missing, generic or in the "
+                 "wrong order, extra or missing points; refused when the layout is too symmetric to tell)")
+      ->check(CLI::IsMember(cal::namesIn(pipeline::kLandmarkMatchModeNames)))
+      ->capture_default_str();
+  app.add_flag("--exclude-outliers", in.exclude_outliers,
+               "drop the landmarks leave-one-out flags, one at a time, register again, and report both results");
+  double duplicate = 0.0;
+  app.add_option("--duplicate-distance-mm", duplicate,
+                 "digitized landmarks closer than this are named as the same divot touched twice (default: half "
+                 "the model landmarks' smallest spacing)");
   // Surface registration (ICP to the mesh).
   double tip_radius = 0.0;
   std::string levels;
@@ -81,6 +93,8 @@ int RunRegister(int argc, char** argv) {
     // The options that are not a plain number or flag, into the settings ...
     in.mesh_units = lengthUnitOption("--mesh-units", mesh_units);
     if (app.count("--fle-mm") > 0) in.fle_mm = fle;
+    if (app.count("--duplicate-distance-mm") > 0) in.duplicate_distance_mm = duplicate;
+    if (const auto m = cal::valueIn(pipeline::kLandmarkMatchModeNames, match)) in.match = *m;
     if (app.count("--tip-radius-mm") > 0) in.tip_radius_mm = tip_radius;
     if (app.count("--landmarks-init-only") > 0) in.joint = false;
     if (!mesh_index.empty()) in.mesh_index = pipeline::parseMeshIndexBackend(mesh_index);

@@ -53,7 +53,7 @@ pivotal_add_test(test_run SOURCES test_run_config.cpp test_batch_run.cpp test_re
 add_dependencies(test_run pivotal)
 # The registration stage: landmark registration, its files, ITK transforms, `pivotal register`.
 pivotal_add_test(test_register SOURCES test_register_landmarks.cpp test_register_files.cpp test_register_cli.cpp
-  test_landmark_matching.cpp
+  test_landmark_matching.cpp test_register_match_cli.cpp
   LIBS pivotal::register Boost::headers nlohmann_json::nlohmann_json)
 add_dependencies(test_register pivotal)
 # The bad-input catalogue (every reader and the CLI on bad input) and write faults (issue 7).

@@ -111,6 +111,8 @@ TEST_F(DigitizeCli, WritesEveryOutputAndExitCodes) {
     EXPECT_TRUE(j["landmarks"][0].contains(key)) << key;
   EXPECT_EQ(j["landmarks"][1]["frame_first"], 400);
   EXPECT_EQ(j["landmarks"][1]["frame_count"], 100);
+  const auto report = readJson(dir.file("r.json"));
+  EXPECT_TRUE(report["duplicates"].is_array()) << "the report names landmarks that may be one divot twice";
   // Slicer files hold the same numbers, declared RAS (DESIGN.md's policy).
   for (const char* f : {"l.mrk.json", "l.fcsv", "l.json"}) {
     const io::MarkupSet m = io::readMarkups(dir.file(f));

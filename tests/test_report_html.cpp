@@ -131,6 +131,22 @@ DemoResults runDemoStages(const pipeline::SubjectConfig& s, const std::string& t
     d.digitized.emplace(sc.name, pipeline::runDigitize(in));
     d.registered.emplace(sc.name, registrationFixture(truth));
   }
+  // The landmarks paired by geometry, one excluded as an outlier, a divot touched twice.
+  pipeline::RegisterRun& lmk = d.registered.at("landmarks");
+  lmk.assignment = "geometry";
+  pipeline::LandmarkMatch match;
+  for (std::size_t i = 0; i < 6; ++i) match.best.pairs.emplace_back(i, i);
+  match.best.rms_mm = 0.2;
+  match.second = match.best;
+  std::swap(match.second->pairs[0].second, match.second->pairs[1].second);
+  match.second->rms_mm = 0.9;
+  match.gap_mm = 0.7;
+  lmk.match = match;
+  lmk.landmarks_all = lmk.landmarks;
+  lmk.landmarks_all->fre_rms_mm = 0.84;
+  lmk.excluded.push_back({"P4", 3.2, 1e-4});
+  lmk.duplicates.push_back({"P2", "P2b", 0.6});
+  lmk.duplicate_distance_mm = 9.0;
   // Registered points with signed distances (the truth contacts, in the model frame).
   pipeline::RegisterRun& sweep = d.registered.at("sweep");
   const auto& m = truth["model_from_reference"];
@@ -226,6 +242,13 @@ TEST(ReportHtml, SelfContainedWithEverySection) {
   EXPECT_NE(text.find("touch the other side too"), std::string::npos);
   EXPECT_NE(text.find("true error"), std::string::npos);
   EXPECT_NE(text.find("sliding along the long axis"), std::string::npos);
+  // How the landmarks were paired, what was excluded, what looks touched twice.
+  EXPECT_NE(text.find("Landmarks paired by geometry (<code>match: auto</code>): 6 pairs, RMS 0.200 mm; the next best "
+                      "fits 0.700 mm RMS worse"),
+            std::string::npos);
+  EXPECT_NE(text.find("P4 (leave-one-out 3.200 mm). FRE RMS with every landmark 0.840 mm, without 0.210 mm"),
+            std::string::npos);
+  EXPECT_NE(text.find("P2 and P2b (0.600 mm)"), std::string::npos);
   const std::string index = readText(html.parent_path().parent_path() / "index.html");
   EXPECT_NE(index.find("phantom/report.html"), std::string::npos);
 }

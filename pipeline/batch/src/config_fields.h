@@ -262,6 +262,9 @@ void visit(V& v, RegisterSettings& r) {
   v.flag("global_init", r.global_init);
   v.flag("joint", r.joint);
   v.optionalChoice("mesh_index", r.mesh_index, kMeshIndexBackendNames);
+  v.choice("match", r.match, kLandmarkMatchModeNames);
+  v.flag("exclude_outliers", r.exclude_outliers);
+  v.optionalNum("duplicate_distance_mm", r.duplicate_distance_mm, "mm");
   v.section("surface", r.surface);
 }
 

@@ -1,5 +1,5 @@
 // Writers of the calibration stage's outputs. The JSON key names are part of
-// the user-facing contract (README, "tool.json").
+// the user-facing contract (docs/outputs.md, "tool.json").
 
 #include <cmath>
 #include <cstdio>

@@ -1,5 +1,5 @@
 // Writers of the digitizing stage's outputs. Key names are part of the
-// user-facing contract (README, "Landmark JSON").
+// user-facing contract (docs/outputs.md, "Landmark JSON").
 
 #include <cmath>
 #include <nlohmann/json.hpp>
@@ -117,6 +117,12 @@ std::string digitizeReportJson(const DigitizeRun& run) {
                                     {"position_mm", io::vectorJson(d.position_mm)},
                                     {"pivot_deg", d.pivot_deg},
                                     {"reason", d.reason}});
+    // Landmarks closer than the duplicate distance: probably one divot twice.
+    j["duplicates"] = json::array();
+    for (const LandmarkDuplicate& d : r.duplicates)
+      j["duplicates"].push_back({{"first", r.landmarks.at(d.first).label},
+                                 {"second", r.landmarks.at(d.second).label},
+                                 {"distance_mm", d.distance_mm}});
   } else {
     const SweepResult& w = run.sweep;
     j["counts"] = countsObject(w.counts);

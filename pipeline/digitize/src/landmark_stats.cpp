@@ -1,4 +1,4 @@
-// Robust mean, spread and uncertainty of one landmark (README, "Landmarks").
+// Robust mean, spread and uncertainty of one landmark (docs/methods.md, "Digitized landmarks").
 
 #include "landmark_stats.h"
 

@@ -104,6 +104,8 @@ std::string nameOf(const std::vector<std::string>& names, std::size_t i, const c
 
 }  // namespace
 
+const char* toString(LandmarkMatchMode mode) { return cal::nameIn(kLandmarkMatchModeNames, mode); }
+
 std::string LandmarkMatchSettings::check() const {
   if (!(fle_mm > 0.0 && std::isfinite(fle_mm))) return "fle_mm must be finite and > 0";
   if (!(ambiguity_confidence > 0.5 && ambiguity_confidence < 1.0)) return "ambiguity_confidence must lie in (0.5, 1)";

@@ -1,5 +1,5 @@
 // Writers of the registration stage. Key names are part of the user-facing
-// contract (README, "registration.json").
+// contract (docs/outputs.md, "registration.json").
 
 #include <cmath>
 #include <nlohmann/json.hpp>
@@ -22,8 +22,7 @@ using json = nlohmann::ordered_json;
 
 constexpr double kRadToDeg = 180.0 / kPi;
 
-json landmarksObject(const RegisterRun& run) {
-  const LandmarkRegistrationResult& l = *run.landmarks;
+json landmarksObject(const RegisterRun& run, const LandmarkRegistrationResult& l) {
   json j;
   j["count"] = l.count;
   j["scale"] = l.scale;
@@ -71,6 +70,35 @@ json landmarksObject(const RegisterRun& run) {
   return j;
 }
 
+json assignmentJson(const LandmarkAssignment& a, const RegisterRun& run) {
+  json j;
+  json pairs = json::array();
+  for (const auto& [d, m] : a.pairs)
+    pairs.push_back({{"digitized", d < run.digitized.size() ? run.digitized[d].label : std::to_string(d + 1)},
+                     {"model", m < run.model_labels.size() ? run.model_labels[m] : std::to_string(m + 1)}});
+  j["pairs"] = pairs;
+  j["rms_mm"] = io::finiteOrNull(a.rms_mm);
+  return j;
+}
+
+// The geometric match: the best assignment, the runner-up and the gap.
+json matchingObject(const RegisterRun& run) {
+  const LandmarkMatch& m = *run.match;
+  json j;
+  j["best"] = assignmentJson(m.best, run);
+  j["second"] = m.second ? assignmentJson(*m.second, run) : json(nullptr);
+  j["gap_mm"] = io::finiteOrNull(m.gap_mm);
+  j["ambiguous"] = m.ambiguous;
+  j["ambiguity"] = m.ambiguity;
+  j["labels_agree"] = run.labels_agree ? json(*run.labels_agree) : json(nullptr);
+  json ud = json::array(), um = json::array();
+  for (const std::size_t d : m.unmatched_digitized) ud.push_back(run.digitized.at(d).label);
+  for (const std::size_t i : m.unmatched_model) um.push_back(run.model_labels.at(i));
+  j["unpaired_digitized"] = ud;
+  j["unpaired_model"] = um;
+  return j;
+}
+
 json surfaceObject(const RegisterRun& run) {
   const SurfaceRegistrationResult& r = *run.surface;
   json j;
@@ -108,17 +136,20 @@ io::MarkupSet registeredMarkups(const RegisterRun& run) {
   io::MarkupSet set;
   set.space = run.model_space;
   const Eigen::Matrix4d& t = run.model_from_reference;
-  for (const LabeledPoint& p : run.digitized) {
+  for (std::size_t i = 0; i < run.digitized.size(); ++i) {
+    const LabeledPoint& p = run.digitized[i];
+    // With --match auto, the label the geometry paired it with.
+    const std::string& label = i < run.paired_as.size() ? run.paired_as[i] : p.label;
     std::string note = "pivotal: registered into the model";
     if (run.landmarks)
       for (const LandmarkResidual& r : run.landmarks->per_landmark)
-        if (normalizedLabel(r.label) == normalizedLabel(p.label)) {
+        if (normalizedLabel(r.label) == normalizedLabel(label)) {
           std::ostringstream s;
           s.precision(3);
           s << "pivotal: residual " << r.residual_mm << " mm" << (r.flagged ? ", flagged by leave-one-out" : "");
           note = s.str();
         }
-    set.points.push_back({p.label, t.topLeftCorner<3, 3>() * p.position_mm + t.block<3, 1>(0, 3), note});
+    set.points.push_back({label, t.topLeftCorner<3, 3>() * p.position_mm + t.block<3, 1>(0, 3), note});
   }
   return set;
 }
@@ -140,7 +171,21 @@ std::string registrationJson(const RegisterRun& run) {
   j["model_from_reference"] = run.solved ? io::rowsJson(run.model_from_reference) : json(nullptr);
   j["model_space"] = run.model_space;
   j["reference_frame"] = run.reference_frame;
-  j["landmarks"] = run.landmarks ? landmarksObject(run) : json(nullptr);
+  j["landmarks"] = run.landmarks ? landmarksObject(run, *run.landmarks) : json(nullptr);
+  j["landmarks_all"] = run.landmarks_all ? landmarksObject(run, *run.landmarks_all) : json(nullptr);
+  json excluded = json::array();
+  for (const LandmarkExclusion& e : run.excluded)
+    excluded.push_back({{"label", e.label},
+                        {"loo_error_mm", io::finiteOrNull(e.loo_error_mm)},
+                        {"loo_p_value", io::finiteOrNull(e.loo_p_value)}});
+  j["excluded"] = excluded;
+  j["assignment"] = run.assignment;
+  j["matching"] = run.match ? matchingObject(run) : json(nullptr);
+  json dup = json::array();
+  for (const RegisterRun::Duplicate& d : run.duplicates)
+    dup.push_back({{"first", d.first}, {"second", d.second}, {"distance_mm", d.distance_mm}});
+  j["duplicates"] = dup;
+  j["duplicate_distance_mm"] = io::finiteOrNull(run.duplicate_distance_mm);
   j["surface"] = run.surface ? surfaceObject(run) : json(nullptr);
   if (run.solved) {
     json sd;
@@ -175,6 +220,8 @@ std::string registrationJson(const RegisterRun& run) {
   inputs["init"] = run.input.init;
   inputs["scale"] = run.input.scale;
   inputs["fle_mm"] = io::finiteOrNull(run.input.fle_mm);
+  inputs["match"] = toString(run.input.match);
+  inputs["exclude_outliers"] = run.input.exclude_outliers;
   j["inputs"] = inputs;
   j["pivotal_version"] = version();
   j["git_revision"] = gitRevision();
@@ -210,6 +257,21 @@ std::string registrationSummary(const RegisterRun& run) {
       s << "\n";
     }
     if (l.scale != 1.0) s << "  scale " << l.scale << "\n";
+    if (run.match && run.assignment == "geometry") {
+      s << "  paired by geometry: " << run.match->best.pairs.size() << " pairs, RMS " << run.match->best.rms_mm
+        << " mm";
+      if (run.match->second && run.match->second->pairs.size() < run.match->best.pairs.size())
+        s << "; the next best assignment pairs only " << run.match->second->pairs.size();
+      else if (run.match->second)
+        s << "; the next best assignment fits " << run.match->gap_mm << " mm RMS worse";
+      s << "\n";
+    }
+    if (run.landmarks_all) {
+      s << "  without";
+      for (const LandmarkExclusion& e : run.excluded)
+        s << " " << e.label << " (leave-one-out " << e.loo_error_mm << " mm)";
+      s << "; with every landmark: FRE " << run.landmarks_all->fre_rms_mm << " mm RMS\n";
+    }
   }
   if (run.surface) {
     const SurfaceRegistrationResult& r = *run.surface;

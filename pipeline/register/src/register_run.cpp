@@ -3,11 +3,14 @@
 
 #include "pivotal/register/register_run.h"
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <sstream>
 #include <stdexcept>
 
 #include "pivotal/cal/names.h"
+#include "pivotal/cal/numbers.h"
 #include "pivotal/io/error.h"
 #include "pivotal/io/landmark_files.h"
 #include "pivotal/io/matrix_reader.h"
@@ -138,6 +141,9 @@ cal::SettingProblems RegisterSettings::check() const {
   if (mesh_index && !meshIndexBackendAvailable(*mesh_index))
     p.push_back(
         {"mesh_index", std::string("is ") + meshIndexBackendName(*mesh_index) + ", which this build does not have"});
+  if (!std::isnan(duplicate_distance_mm) && !(duplicate_distance_mm >= 0.0 && std::isfinite(duplicate_distance_mm)))
+    p.push_back({"duplicate_distance_mm", "must be finite and >= 0, or null for half the model's smallest spacing"});
+  if (cal::nameIn(kLandmarkMatchModeNames, match)[0] == '\0') p.push_back({"match", "must be labels or auto"});
   if (io::millimetresPer(mesh_units) == 0.0)
     p.push_back({"mesh_units", "must be one of " + cal::joinNames(io::lengthUnitNames(), ", ", ", ")});
   cal::addNested(p, "surface", surface.check());
@@ -156,6 +162,130 @@ Eigen::Matrix4d readTransformMatrix(const std::string& path) {
     io::throwInputError(path, more.line, "more than one matrix (expected one model_from_reference)");
   return s.tracker_from_tool.matrix();
 }
+
+namespace {
+
+// Digitized landmarks closer than the duplicate distance: by default half the
+// model landmarks' smallest spacing (two touches of one divot lie far closer
+// than two divots), else 3 mm.
+void findDuplicates(const std::vector<LabeledPoint>& digitized, const std::vector<LabeledPoint>& model, double setting,
+                    RegisterRun& run) {
+  double limit = setting;
+  std::string why;
+  if (std::isnan(limit)) {
+    double spacing = std::numeric_limits<double>::infinity();
+    for (std::size_t i = 0; i < model.size(); ++i)
+      for (std::size_t j = i + 1; j < model.size(); ++j)
+        spacing = std::min(spacing, (model[i].position_mm - model[j].position_mm).norm());
+    limit = std::isfinite(spacing) ? 0.5 * spacing : 3.0;
+    why = std::isfinite(spacing) ? " (half the model landmarks' smallest spacing, " + fixed(spacing, 1) + " mm)" : "";
+  }
+  run.duplicate_distance_mm = limit;
+  for (std::size_t i = 0; i < digitized.size(); ++i)
+    for (std::size_t j = i + 1; j < digitized.size(); ++j) {
+      const double d = (digitized[i].position_mm - digitized[j].position_mm).norm();
+      if (!(d < limit)) continue;
+      run.duplicates.push_back({digitized[i].label, digitized[j].label, d});
+      run.warnings.push_back("digitized landmarks '" + digitized[i].label + "' and '" + digitized[j].label + "' lie " +
+                             fixed(d, 2) + " mm apart, closer than " + fixed(limit, 2) + " mm" + why +
+                             ": probably the same divot touched twice");
+    }
+}
+
+std::vector<Eigen::Vector3d> positionsOf(const std::vector<LabeledPoint>& points) {
+  std::vector<Eigen::Vector3d> out;
+  for (const LabeledPoint& p : points) out.push_back(p.position_mm);
+  return out;
+}
+
+std::vector<std::string> labelsOf(const std::vector<LabeledPoint>& points) {
+  std::vector<std::string> out;
+  for (const LabeledPoint& p : points) out.push_back(p.label);
+  return out;
+}
+
+// The geometric pairs that disagree with the labels: "'P3' is model 'P5'".
+std::vector<std::string> disagreements(const LandmarkMatch& m, const std::vector<LabeledPoint>& digitized,
+                                       const std::vector<LabeledPoint>& model) {
+  std::vector<std::string> out;
+  for (const auto& [d, mi] : m.best.pairs)
+    if (normalizedLabel(digitized[d].label) != normalizedLabel(model[mi].label))
+      out.push_back("'" + digitized[d].label + "' is model '" + model[mi].label + "'");
+  return out;
+}
+
+// How many digitized labels name a model landmark.
+std::size_t labelsInModel(const std::vector<LabeledPoint>& digitized, const std::vector<LabeledPoint>& model) {
+  std::size_t n = 0;
+  for (const LabeledPoint& d : digitized)
+    for (const LabeledPoint& m : model)
+      if (normalizedLabel(d.label) == normalizedLabel(m.label)) {
+        ++n;
+        break;
+      }
+  return n;
+}
+
+// The digitized landmarks as the registration pairs them. --match auto: by
+// geometry (refused when ambiguous), relabelled with their model labels, the
+// unpaired ones marked so that no label pairs them. --match labels: as they
+// are, with the geometry as a cross-check of the labels where it can be made.
+std::vector<LabeledPoint> pairLandmarks(const RegisterInput& input, const std::vector<LabeledPoint>& digitized,
+                                        const std::vector<LabeledPoint>& model, RegisterRun& run) {
+  LandmarkMatchSettings ms;
+  if (input.fle_mm > 0.0 && std::isfinite(input.fle_mm)) ms.fle_mm = input.fle_mm;
+  const std::size_t labelled = labelsInModel(digitized, model);
+  if (input.match == LandmarkMatchMode::kLabels) {
+    run.assignment = "labels";
+    // The cross-check's cost grows steeply with the count (bench_match):
+    // beyond kCrossCheckMax landmarks the labels are taken as they are.
+    constexpr std::size_t kCrossCheckMax = 20;
+    if (labelled < 3 || digitized.size() < 3 || digitized.size() > kCrossCheckMax || model.size() > kCrossCheckMax)
+      return digitized;
+    try {
+      LandmarkMatch m =
+          matchLandmarks(positionsOf(digitized), positionsOf(model), ms, labelsOf(digitized), labelsOf(model));
+      if (m.ambiguous) return digitized;  // the geometry cannot tell: nothing to say of the labels
+      const std::vector<std::string> differ = disagreements(m, digitized, model);
+      run.labels_agree = differ.empty();
+      if (!differ.empty()) {
+        std::string w = "the labels disagree with the geometry: ";
+        for (std::size_t i = 0; i < differ.size(); ++i) w += (i ? ", " : "") + differ[i];
+        run.warnings.push_back(w + " (RMS " + fixed(m.best.rms_mm, 2) +
+                               " mm by geometry); check the labels, or pair by geometry with --match auto");
+      }
+      run.match = std::move(m);
+    } catch (const RegistrationRefused&) {
+      // Collinear or too few to match by geometry: the labels alone decide.
+    }
+    return digitized;
+  }
+  run.assignment = "geometry";
+  LandmarkMatch m =
+      matchLandmarks(positionsOf(digitized), positionsOf(model), ms, labelsOf(digitized), labelsOf(model));
+  if (m.ambiguous) throw RegistrationRefused(m.ambiguity);
+  std::vector<LabeledPoint> out = digitized;
+  if (labelled > 0) {
+    const std::vector<std::string> differ = disagreements(m, digitized, model);
+    run.labels_agree = differ.empty();
+    if (!differ.empty()) {
+      std::string w = "the geometry pairs the landmarks differently from their labels: ";
+      for (std::size_t i = 0; i < differ.size(); ++i) w += (i ? ", " : "") + differ[i];
+      run.warnings.push_back(w + "; the geometry's pairing is used (--match auto)");
+    }
+  }
+  std::vector<char> paired(out.size(), 0);
+  for (const auto& [d, mi] : m.best.pairs) {
+    out[d].label = model[mi].label;
+    paired[d] = 1;
+  }
+  for (std::size_t i = 0; i < out.size(); ++i)
+    if (paired[i] == 0) out[i].label = "(unpaired) " + digitized[i].label;
+  run.match = std::move(m);
+  return out;
+}
+
+}  // namespace
 
 RegisterRun runRegistration(const RegisterInput& input) {
   RegisterRun run;
@@ -229,8 +359,22 @@ RegisterRun runRegistration(const RegisterInput& input) {
           " mm: digitized landmarks are ball centres; model landmarks on the surface (not in divots) "
           "sit one radius away along the normal, which adds to FRE");
     }
+    findDuplicates(dig.points, model.points, input.duplicate_distance_mm, run);
+    run.model_labels.clear();
+    for (const LabeledPoint& p : model.points) run.model_labels.push_back(p.label);
     try {
-      run.landmarks = registerLandmarks(dig.points, model.points, opt);
+      const std::vector<LabeledPoint> digitized = pairLandmarks(input, dig.points, model.points, run);
+      run.paired_as = labelsOf(digitized);
+      if (input.exclude_outliers) {
+        const OutlierExclusion x = registerLandmarksExcludingOutliers(digitized, model.points, opt);
+        run.landmarks = x.kept;
+        if (!x.excluded.empty()) {
+          run.landmarks_all = x.all;
+          run.excluded = x.excluded;
+        }
+      } else {
+        run.landmarks = registerLandmarks(digitized, model.points, opt);
+      }
     } catch (const RegistrationRefused& e) {
       run.refusal = e.what();
       run.method = input.scale ? "landmarks-similarity" : "landmarks";

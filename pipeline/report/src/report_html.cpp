@@ -190,8 +190,19 @@ std::string landmarkSection(Context& c, const SessionResults& s) {
        "<th>1σ [mm]</th><th class=\"truth\">true error of the point [mm]</th><th>residual [mm]</th>"
        "<th>leave-one-out [mm]</th><th>predicted TRE [mm]</th><th class=\"truth\">true TRE "
        "[mm]</th></tr></thead><tbody>";
-  for (const Landmark& l : run.landmarks.landmarks) {
-    const std::string& label = l.label;
+  const std::vector<Landmark>& found = run.landmarks.landmarks;
+  // The label each landmark was registered under (its model partner's when
+  // paired by geometry) and whether --exclude-outliers dropped it.
+  const bool paired = reg != nullptr && reg->paired_as.size() == found.size();
+  for (std::size_t i = 0; i < found.size(); ++i) {
+    const Landmark& l = found[i];
+    const std::string& label = paired ? reg->paired_as[i] : l.label;
+    bool excluded = false;
+    if (reg != nullptr)
+      for (const LandmarkExclusion& e : reg->excluded) excluded = excluded || e.label == label;
+    std::string shown = escape(l.label);
+    if (label != l.label) shown += " → " + escape(label);
+    if (excluded) shown += " <b>(excluded)</b>";
     const LandmarkResidual* p = firstWith(per, &LandmarkResidual::label, label);
     const TargetTre* t = firstWith(tre, &TargetTre::target, label);
     const LandmarkTruth* te = firstWith(true_points, &LandmarkTruth::label, label);
@@ -203,9 +214,9 @@ std::string landmarkSection(Context& c, const SessionResults& s) {
     ptre.push_back(t != nullptr ? t->tre_mm : kNone);
     terr.push_back(te != nullptr ? te->error_mm : kNone);
     ttre.push_back(tt != nullptr ? tt->true_error_mm : kNone);
-    o << "<tr><td>" << escape(label) << "</td><td>" << triple(l.position_mm, 2) << "</td><td class=\"n\">"
-      << f(l.spread_rms_mm) << "</td><td class=\"n\">" << f(unc.back()) << "</td><td class=\"n truth\">"
-      << f(terr.back()) << "</td><td class=\"n\">" << f(resid.back()) << "</td><td class=\"n\">" << f(loo.back())
+    o << "<tr><td>" << shown << "</td><td>" << triple(l.position_mm, 2) << "</td><td class=\"n\">" << f(l.spread_rms_mm)
+      << "</td><td class=\"n\">" << f(unc.back()) << "</td><td class=\"n truth\">" << f(terr.back())
+      << "</td><td class=\"n\">" << f(resid.back()) << "</td><td class=\"n\">" << f(loo.back())
       << "</td><td class=\"n\">" << f(ptre.back()) << "</td><td class=\"n truth\">" << f(ttre.back()) << "</td></tr>";
   }
   o << "</tbody></table>";
@@ -246,6 +257,44 @@ std::string sweepSection(Context& c, const SessionResults& s) {
   return o.str();
 }
 
+// How the landmarks were paired (by label, checked against the geometry, or
+// by geometry with the runner-up and the gap), what --exclude-outliers
+// dropped, and the digitized landmarks that look like one divot touched twice.
+std::string landmarkPairingParagraphs(const RegisterRun& reg) {
+  std::ostringstream o;
+  if (reg.match && reg.assignment == "geometry") {
+    const LandmarkMatch& m = *reg.match;
+    o << "<p class=\"pairing\">Landmarks paired by geometry (<code>match: auto</code>): " << m.best.pairs.size()
+      << " pairs, RMS " << f(m.best.rms_mm) << " mm";
+    if (!m.second)
+      o << "; no other assignment fits";
+    else if (m.second->pairs.size() < m.best.pairs.size())
+      o << "; the next best assignment pairs only " << m.second->pairs.size();
+    else
+      o << "; the next best fits " << f(m.gap_mm) << " mm RMS worse";
+    o << ". Unpaired: " << m.unmatched_digitized.size() << " digitized, " << m.unmatched_model.size() << " model.</p>";
+  } else if (reg.labels_agree) {
+    o << "<p class=\"pairing\">Landmarks paired by label; the geometry "
+      << (*reg.labels_agree ? "agrees with every label" : "<b>disagrees with some labels</b> (see the warnings)")
+      << ".</p>";
+  }
+  if (reg.landmarks_all && reg.landmarks) {
+    o << "<p class=\"excluded\">Excluded as outliers (<code>exclude_outliers</code>):";
+    for (const LandmarkExclusion& e : reg.excluded)
+      o << " " << escape(e.label) << " (leave-one-out " << f(e.loo_error_mm) << " mm)";
+    o << ". FRE RMS with every landmark " << f(reg.landmarks_all->fre_rms_mm) << " mm, without "
+      << f(reg.landmarks->fre_rms_mm) << " mm; the transform above is the one without.</p>";
+  }
+  if (!reg.duplicates.empty()) {
+    o << "<p class=\"duplicates\">Probably one divot touched twice (closer than " << f(reg.duplicate_distance_mm)
+      << " mm):";
+    for (const RegisterRun::Duplicate& d : reg.duplicates)
+      o << " " << escape(d.first) << " and " << escape(d.second) << " (" << f(d.distance_mm) << " mm)";
+    o << ".</p>";
+  }
+  return o.str();
+}
+
 std::string registrationSection(Context& c, const SessionResults& s) {
   if (s.registration == nullptr) return {};
   const RegisterRun& reg = *s.registration;
@@ -282,6 +331,7 @@ std::string registrationSection(Context& c, const SessionResults& s) {
   if (reg.landmarks)
     o << "<p>Landmark fit: FRE RMS " << f(reg.landmarks->fre_rms_mm) << " mm, FLE used " << f(reg.landmarks->fle_mm)
       << " mm.</p>";
+  o << landmarkPairingParagraphs(reg);
   if (reg.surface) {
     const SurfaceRegistrationResult& surf = *reg.surface;
     o << "<table><thead><tr><th>surface fit</th><th>value</th></tr></thead><tbody>";

@@ -1,4 +1,4 @@
-// tool.json as `pivotal calibrate` writes it (README, "tool.json"), and the
+// tool.json as `pivotal calibrate` writes it (docs/outputs.md, "tool.json"), and the
 // dispatch between it and a PLUS XML calibration.
 
 #include "pivotal/io/tool_file.h"

@@ -40,7 +40,7 @@ struct CalibrationRun {
 /// io::InputError on unreadable input.
 CalibrationRun runCalibration(const CalibrationInput& input, const cal::PivotOptions& options);
 
-/// tool.json: the keys documented in the README (tool, method, tip_offset_mm, ...).
+/// tool.json: the keys documented in docs/outputs.md (tool, method, tip_offset_mm, ...).
 std::string toolJson(const CalibrationRun& run);
 /// report.json: tool.json's keys plus per-sample rows.
 std::string reportJson(const CalibrationRun& run);

@@ -63,7 +63,7 @@ struct Landmark {
   double systematic_uncertainty_mm = 0.0;                               ///< sqrt(trace(systematic))
   double random_uncertainty_mm = 0.0;                                   ///< sqrt(trace(random)): spread / √n_eff
   double effective_samples = 0.0;  ///< n corrected for the autocorrelation of the spread
-  double confidence = 0.0;         ///< heuristic rank in [0, 1], see README
+  double confidence = 0.0;         ///< heuristic rank in [0, 1], see docs/methods.md, "Digitized landmarks"
   double pivot_deg = 0.0;          ///< rotation range during the dwell
   std::int64_t frame_first = 0, frame_last = 0, frame_count = 0, frames_rejected = 0;
   double t_start_s = 0.0, t_end_s = 0.0;

@@ -64,7 +64,7 @@ DigitizeRun runDigitize(const DigitizeInput& input);
 /// Landmark mode succeeded: landmarks found, and as many as labels (if given).
 bool digitizeSucceeded(const DigitizeRun& run);
 
-/// The landmark JSON (README, "Landmark JSON").
+/// The landmark JSON (docs/outputs.md, "Landmark JSON").
 std::string landmarkJson(const DigitizeRun& run);
 /// report.json: settings, counts, landmarks with covariances, rejected dwells, warnings.
 std::string digitizeReportJson(const DigitizeRun& run);

@@ -19,7 +19,17 @@
 #include <utility>
 #include <vector>
 
+#include "pivotal/cal/names.h"
+
 namespace pivotal::pipeline {
+
+/// How digitized landmarks find their model landmarks in a registration:
+/// by label (the default), or by geometry alone (`auto`: labels missing,
+/// generic, in the wrong order, or extra and missing points).
+enum class LandmarkMatchMode { kLabels, kAuto };
+inline constexpr cal::EnumName<LandmarkMatchMode> kLandmarkMatchModeNames[] = {{LandmarkMatchMode::kLabels, "labels"},
+                                                                               {LandmarkMatchMode::kAuto, "auto"}};
+const char* toString(LandmarkMatchMode mode);
 
 struct LandmarkMatchSettings {
   /// The localisation error expected of each landmark (RMS 3D) [mm]: sets the

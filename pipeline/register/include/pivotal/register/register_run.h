@@ -12,6 +12,7 @@
 
 #include "pivotal/io/cloud_io.h"
 #include "pivotal/io/units.h"
+#include "pivotal/register/landmark_matching.h"
 #include "pivotal/register/landmark_registration.h"
 #include "pivotal/register/surface_registration.h"
 
@@ -44,6 +45,15 @@ struct RegisterSettings {
   /// --mesh-index: the closest-point backend (nullopt: Embree when built in, else VTK).
   std::optional<MeshIndexBackend> mesh_index;
   io::LengthUnit mesh_units = io::LengthUnit::kMillimetre;  ///< --mesh-units
+  /// --match: landmarks paired by label, or by geometry alone (auto).
+  LandmarkMatchMode match = LandmarkMatchMode::kLabels;
+  /// --exclude-outliers: drop the landmarks leave-one-out flags, one at a
+  /// time, and register again; both results are reported.
+  bool exclude_outliers = false;
+  /// --duplicate-distance-mm: digitized landmarks closer than this are named
+  /// as probably the same divot touched twice (NaN: half the model
+  /// landmarks' smallest spacing, else 3 mm).
+  double duplicate_distance_mm = std::numeric_limits<double>::quiet_NaN();
   /// Surface registration settings (--max-iterations, --kernel, --trim, ...);
   /// its tip_radius_mm is replaced by the tool file's, else the cloud's, and
   /// its landmark_sigma_mm by the landmarks' FLE.
@@ -66,8 +76,30 @@ struct RegisterRun {
   /// Of the final transform: [ω; δt] [rad, mm], R_est = exp([ω]×) R, t_est = t + δt.
   Eigen::Matrix<double, 6, 6> covariance = Eigen::Matrix<double, 6, 6>::Zero();
   std::optional<LandmarkRegistrationResult> landmarks;
-  std::vector<LabeledPoint> digitized;  ///< every digitized landmark, reference frame
-  std::string reference_frame;          ///< the digitized file's frame ("Reference", "tracker", or "")
+  /// With --exclude-outliers and an exclusion: the registration with every
+  /// landmark, reported beside `landmarks` (the one without the excluded).
+  std::optional<LandmarkRegistrationResult> landmarks_all;
+  std::vector<LandmarkExclusion> excluded;  ///< in the order they were dropped
+  /// How the landmarks were paired: "labels" or "geometry".
+  std::string assignment = "labels";
+  /// The geometric match: with --match auto, and the cross-check of labels
+  /// (whether they agree with the geometry) when it could be made.
+  std::optional<LandmarkMatch> match;
+  /// Whether the labels agree with the geometry (nullopt: not checked).
+  std::optional<bool> labels_agree;
+  /// Digitized landmarks closer than the duplicate distance (indices into `digitized`).
+  struct Duplicate {
+    std::string first, second;  ///< their labels
+    double distance_mm = 0.0;
+  };
+  std::vector<Duplicate> duplicates;
+  double duplicate_distance_mm = 0.0;     ///< the threshold used
+  std::vector<LabeledPoint> digitized;    ///< every digitized landmark, reference frame, with its own label
+  std::vector<std::string> model_labels;  ///< the model landmarks' labels, in the file's order
+  /// Per digitized landmark, the label it was registered under: its own with
+  /// --match labels, its model partner's (or "(unpaired) ...") with auto.
+  std::vector<std::string> paired_as;
+  std::string reference_frame;  ///< the digitized file's frame ("Reference", "tracker", or "")
   std::string model_space = "LPS";
   double tip_radius_mm = 0.0;
   /// With a mesh and a ball tip: the radius the model landmarks were moved
@@ -88,7 +120,7 @@ struct RegisterRun {
 /// its refusal.
 RegisterRun runRegistration(const RegisterInput& input);
 
-/// registration.json (README, "registration.json").
+/// registration.json (docs/outputs.md, "registration.json").
 std::string registrationJson(const RegisterRun& run);
 /// The human summary printed to stderr.
 std::string registrationSummary(const RegisterRun& run);
