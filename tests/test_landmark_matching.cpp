@@ -87,6 +87,7 @@ TEST(LandmarkMatching, RandomLayoutsGiveTheTrueAssignment) {
   int total = 0, right = 0;
   std::map<int, std::pair<int, int>> by_n;  // N → (right, total)
   std::map<double, std::pair<int, int>> by_fle;
+  std::map<std::pair<int, int>, std::pair<int, int>> by_extra_missing;
   for (int n = 3; n <= 20; ++n)
     for (int extra = 0; extra <= 2; ++extra)
       for (int missing = 0; missing <= 2; ++missing) {
@@ -108,6 +109,8 @@ TEST(LandmarkMatching, RandomLayoutsGiveTheTrueAssignment) {
             ++by_n[n].second;
             by_fle[fle].first += ok ? 1 : 0;
             ++by_fle[fle].second;
+            by_extra_missing[{extra, missing}].first += ok ? 1 : 0;
+            ++by_extra_missing[{extra, missing}].second;
           }
       }
   std::string rows;
@@ -115,6 +118,8 @@ TEST(LandmarkMatching, RandomLayoutsGiveTheTrueAssignment) {
     rows += " N=" + std::to_string(n) + ":" + std::to_string(c.first) + "/" + std::to_string(c.second);
   std::printf("[ matching ] true assignment %d/%d;%s\n", right, total, rows.c_str());
   for (const auto& [fle, c] : by_fle) std::printf("[ matching ] FLE %.2f mm: %d/%d\n", fle, c.first, c.second);
+  for (const auto& [em, c] : by_extra_missing)
+    std::printf("[ matching ] %d extra, %d missing: %d/%d\n", em.first, em.second, c.first, c.second);
   EXPECT_GE(static_cast<double>(right), 0.99 * total);
 }
 

@@ -72,6 +72,8 @@ struct RegisterRun {
   std::string refusal;  ///< why not, when !solved
   /// "landmarks" (rigid) or "landmarks-similarity".
   std::string method;
+  /// A 4×4 matrix, not a Pose (Isometry3d): with --scale the landmark fit is
+  /// a similarity (s R, t), which an isometry cannot hold.
   Eigen::Matrix4d model_from_reference = Eigen::Matrix4d::Identity();
   /// Of the final transform: [ω; δt] [rad, mm], R_est = exp([ω]×) R, t_est = t + δt.
   Eigen::Matrix<double, 6, 6> covariance = Eigen::Matrix<double, 6, 6>::Zero();
