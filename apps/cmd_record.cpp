@@ -32,6 +32,7 @@ int RunRecord(int argc, char** argv) {
   app.add_option("--format", format, cal::joinNames(io::sourceFormatNames(), "|", "|"))->capture_default_str();
   app.add_option("--columns", spec.columns, "table layout, e.g. x,y,z,qx,qy,qz,qw or station,x,y,z,az,el,roll");
   addUnitsOption(app, spec);
+  addTableOptions(app, spec);
   app.add_option("--tool", opt.tool, "record only this tool's pose (Stylus reads StylusToTracker), or an exact name");
   app.add_option("--reference", opt.reference, "with --tool: express the pose in this tool's frame");
   app.add_option("--max-frames", opt.max_frames, "stop after N frames (0: no limit)")->check(nonNegativeNumber());

@@ -14,6 +14,21 @@ void addSourceOptions(CLI::App& app, io::SourceSpec& spec, const std::string& po
       ->default_str(io::toString(spec.format));
   app.add_option("--columns", spec.columns, "table layout, e.g. x,y,z,qx,qy,qz,qw or time,x,y,z,qw,qx,qy,qz,trigger");
   addUnitsOption(app, spec);
+  addTableOptions(app, spec);
+}
+
+void addTableOptions(CLI::App& app, io::SourceSpec& spec) {
+  app.add_option("--tools", spec.tools,
+                 "table: tool groups of a row, KEY=NAME,... (a=Stylus,d=Reference): the prefix of --columns "
+                 "(a:x), or without --columns the suffix of the header row's names (Xa, qoa)");
+  app.add_option("--skip-lines", spec.skip_lines, "table: skip this many lines before looking for the data")
+      ->check(CLI::NonNegativeNumber);
+  app.add_option("--rate", spec.rate_hz,
+                 "table without a time column: frames per second (time = frame column or index / rate)")
+      ->check(CLI::PositiveNumber);
+  app.add_option("--missing", spec.missing,
+                 "table: the value a not-seen tool's x,y,z all hold (e.g. 0, -9999, nan); all-zero and empty "
+                 "groups are not seen in any case");
 }
 
 CLI::Option* addUnitsOption(CLI::App& app, io::SourceSpec& spec) {

@@ -9,11 +9,14 @@
 namespace pivotal::app {
 
 /// Adds SOURCE (positional, required), --format (the names of the format
-/// table, io::sourceFormats()), --columns and --units.
+/// table, io::sourceFormats()), --columns, --units and the table options.
 void addSourceOptions(CLI::App& app, io::SourceSpec& spec, const std::string& positional_help);
 
 /// Adds --units: the unit of a table's positions, any of the unit table's
 /// names (io::kLengthUnits) in any case.
 CLI::Option* addUnitsOption(CLI::App& app, io::SourceSpec& spec);
+
+/// Adds the table options: --tools, --skip-lines, --rate and --missing.
+void addTableOptions(CLI::App& app, io::SourceSpec& spec);
 
 }  // namespace pivotal::app

@@ -36,7 +36,10 @@ pivotal_add_test(test_digitize SOURCES test_digitize.cpp test_tool_file.cpp test
   LIBS pivotal::digitize pivotal::simulate nlohmann_json::nlohmann_json)
 add_dependencies(test_digitize pivotal)
 # Recorded tracker formats (NDI Track CSV, Polhemus tables) and `pivotal record`.
-pivotal_add_test(test_recorded SOURCES test_ndi_csv.cpp test_polhemus.cpp test_nrrd.cpp LIBS pivotal::digitize)
+# ... and labs' own pose tables (preambles, clock columns, several tools per row).
+pivotal_add_test(test_recorded SOURCES test_ndi_csv.cpp test_polhemus.cpp test_nrrd.cpp test_lab_tables.cpp
+  LIBS pivotal::digitize)
+add_dependencies(test_recorded pivotal)
 pivotal_add_test(test_record SOURCES test_record.cpp igtl_test_server.cpp
   LIBS pivotal::io pivotal::openigtlink)
 add_dependencies(test_record pivotal)

@@ -111,8 +111,9 @@ TEST(Polhemus, CrlfBomAndACutLastLine) {
   ASSERT_EQ(frames.size(), 4u);
   expectNear(frames[0].tools[0].tracker_from_tool.translation(), {25.4, 50.8, -76.2});
   const auto warnings = source->warnings();
-  ASSERT_EQ(warnings.size(), 1u);
-  EXPECT_EQ(warnings[0], dir.file("cut.txt") + ":9: the last line was cut off and is ignored");
+  ASSERT_EQ(warnings.size(), 2u);
+  EXPECT_NE(warnings[0].find("no time column and no --rate"), std::string::npos) << warnings[0];
+  EXPECT_EQ(warnings[1], dir.file("cut.txt") + ":9: the last line was cut off and is ignored");
 }
 
 TEST(Polhemus, BadLinesNameFileAndLine) {

@@ -153,7 +153,7 @@ TEST(TableReader, TimeFrameAndSkippedColumns) {
 TEST(TableReader, BadQuaternionsAndRotationsAreFlaggedNotThrown) {
   TempDir dir;
   writeFile(dir.file("q.txt"),
-            "0 0 0 0 0 0 0\n"      // zero quaternion
+            "1 0 0 0 0 0 0\n"      // zero quaternion
             "0 0 0 2 0 0 0\n"      // far from unit length
             "0 0 0 nan 0 0 0\n"    // NaN
             "inf 0 0 1 0 0 0\n"    // Inf position
@@ -186,7 +186,7 @@ TEST(TableReader, LayoutProblemsAreExplained) {
   layoutError("x,y,z,qx,qy,qz,qw,banana", "unknown column 'banana'");
   layoutError("x,y,z,x,qx,qy,qz,qw", "'x' given twice");
   layoutError("x,y,z,,qx,qy,qz,qw", "empty column name");
-  layoutError("", "empty column name");
+  PIVOTAL_EXPECT_INPUT_ERROR(readTable(path, ""), path + ": ", "a table needs its column layout");
 }
 
 TEST(TableReader, WrongFieldCountNamesTheLine) {
@@ -201,10 +201,10 @@ TEST(TableReader, WrongFieldCountNamesTheLine) {
 TEST(TableReader, GarbageNamesTheLine) {
   TempDir dir;
   const std::string path = dir.file("g.csv");
-  writeFile(path, "x,y,z,qx,qy,qz,qw\n1,2,3,0,0,0,1\n");
-  PIVOTAL_EXPECT_INPUT_ERROR(readTable(path, "x,y,z,qx,qy,qz,qw"), path + ":1: ", "start it with #");
-  writeFile(path, "1,2,3,0,0,0,1\n1,2,,0,0,0,1\n");
-  PIVOTAL_EXPECT_INPUT_ERROR(readTable(path, "x,y,z,qx,qy,qz,qw"), path + ":2: ", "is not a number");
+  writeFile(path, "x,y,z,qx,qy,qz,qw,w\n1,2,3,0,0,0,1\n");
+  PIVOTAL_EXPECT_INPUT_ERROR(readTable(path, "x,y,z,qx,qy,qz,qw"), path + ":1: ", "give --skip-lines 1");
+  writeFile(path, "1,2,3,0,0,0,1\n1,2,x,0,0,0,1\n");
+  PIVOTAL_EXPECT_INPUT_ERROR(readTable(path, "x,y,z,qx,qy,qz,qw"), path + ":2: ", "'x' is not a number");
 }
 
 TEST(TableReader, CrlfBomTrailingTabsAndCommas) {
@@ -239,8 +239,9 @@ TEST(TableReader, StationsBecomeTools) {
   EXPECT_EQ(frames[3].tools[0].tracker_from_tool.translation().x(), 6.0);
   EXPECT_EQ(frames[3].tools[1].tracker_from_tool.translation().x(), 7.0);
   EXPECT_EQ(frames[2].line, 5);
-  ASSERT_EQ(reader.warnings().size(), 1u);
-  EXPECT_EQ(reader.warnings()[0], path + ":7: station 3 was not in the first frame; its lines are ignored");
+  ASSERT_EQ(reader.warnings().size(), 2u);
+  EXPECT_NE(reader.warnings()[0].find("no time column and no --rate"), std::string::npos);
+  EXPECT_EQ(reader.warnings()[1], path + ":7: station 3 was not in the first frame; its lines are ignored");
 }
 
 TEST(TableReader, EmptyFileIsAnError) {

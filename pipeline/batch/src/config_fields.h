@@ -226,6 +226,10 @@ void visit(V& v, io::SourceSpec& s) {
   v.text("columns", s.columns);
   v.lengthUnit("units", s.units);
   v.text("tool_name", s.tool_name);
+  v.text("tools", s.tools);
+  v.integer("skip_lines", s.skip_lines);
+  v.num("rate_hz", s.rate_hz, "Hz");
+  v.text("missing", s.missing);
 }
 
 /// `registration.surface`: SurfaceRegistrationSettings field for field, but

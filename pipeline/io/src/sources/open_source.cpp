@@ -98,11 +98,18 @@ const std::vector<FormatRow>& formatTable() {
        "a table file",
        nullptr,
        [](const Opening& o) -> std::unique_ptr<FrameSource> {
-         if (o.spec.columns.empty())
-           throwInputError(o.spec.path, 0, "a table needs its column layout: give --columns, e.g. x,y,z,qx,qy,qz,qw");
-         o.note("pose table with columns " + o.spec.columns);
-         return std::make_unique<TableReader>(o.spec.path,
-                                              TableOptions{o.spec.columns, o.spec.units, o.spec.tool_name});
+         if (o.spec.columns.empty() && o.spec.tools.empty())
+           throwInputError(o.spec.path, 0,
+                           "a table needs its column layout: give --columns, e.g. x,y,z,qx,qy,qz,qw (or --tools "
+                           "with a header row)");
+         o.note(o.spec.columns.empty() ? "pose table with columns from its header row (--tools " + o.spec.tools + ")"
+                                       : "pose table with columns " + o.spec.columns);
+         TableOptions t{o.spec.columns, o.spec.units, o.spec.tool_name};
+         t.tools = o.spec.tools;
+         t.skip_lines = o.spec.skip_lines;
+         if (o.spec.rate_hz != 0.0) t.rate_hz = o.spec.rate_hz;
+         t.missing = o.spec.missing;
+         return std::make_unique<TableReader>(o.spec.path, t);
        },
        {{}, nullptr, nullptr, nullptr, 0, true}},
       {SourceFormat::kMatrix,
@@ -123,6 +130,17 @@ const std::vector<FormatRow>& formatTable() {
 std::unique_ptr<FrameSource> openAs(const FormatRow& row, const Opening& o) {
   if (row.file_kind != nullptr && o.folder)
     throwInputError(o.spec.path, 0, std::string("is a folder, expected ") + row.file_kind);
+  if (row.value != SourceFormat::kTable) {
+    const SourceSpec& t = o.spec;
+    const char* option = !t.tools.empty()     ? "--tools"
+                         : t.skip_lines != 0  ? "--skip-lines"
+                         : t.rate_hz != 0.0   ? "--rate"
+                         : !t.missing.empty() ? "--missing"
+                                              : nullptr;
+    if (option != nullptr)
+      throwInputError(o.spec.path, 0,
+                      std::string(option) + " applies to pose tables only; this is read as " + row.description);
+  }
   if (row.mm_kind != nullptr && o.spec.units && *o.spec.units != LengthUnit::kMillimetre)
     throwInputError(
         o.spec.path, 0,
@@ -199,11 +217,12 @@ std::unique_ptr<FrameSource> detect(const SourceSpec& spec, bool folder, std::st
       if (ext == e) return open(row, "extension " + ext);
   std::error_code ec;
   if (fs::file_size(path, ec) == 0 && !ec) throwInputError(path, 0, "empty file");
-  const Sniff s = sniff(path, !spec.columns.empty());
-  if (s.marked != nullptr) return open(*s.marked, s.marked->detect.first_line_reason);
-  if (!spec.columns.empty())
+  const bool table_options = !spec.columns.empty() || !spec.tools.empty();
+  const Sniff s = sniff(path, table_options || spec.skip_lines > 0);
+  if (s.marked != nullptr && spec.skip_lines == 0) return open(*s.marked, s.marked->detect.first_line_reason);
+  if (table_options)
     for (const FormatRow& row : formatTable())
-      if (row.detect.by_columns) return open(row, "--columns given");
+      if (row.detect.by_columns) return open(row, spec.columns.empty() ? "--tools given" : "--columns given");
   for (const FormatRow& row : formatTable())
     if (row.detect.numbers_per_line > 0 && row.detect.numbers_per_line == s.numbers)
       return open(row, "lines of " + std::to_string(s.numbers) + " numbers");

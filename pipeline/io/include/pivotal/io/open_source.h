@@ -23,6 +23,11 @@ struct SourceSpec {
   /// The unit of a table's positions; nullopt: the layout's default (mm, in for Polhemus layouts).
   std::optional<LengthUnit> units;
   std::string tool_name = "Tool";  ///< name given to the single tool of a table or matrix source
+  // Tables only; the meaning of each field is that of io::TableOptions (table_reader.h).
+  std::string tools;     ///< tool groups of a row, e.g. "a=Stylus,d=Reference"
+  int skip_lines = 0;    ///< lines skipped before the table is looked at
+  double rate_hz = 0.0;  ///< [Hz] frame rate of a table without a time column; 0: none
+  std::string missing;   ///< the value a not-seen tool's position fields hold, e.g. "0" or "nan"
 
   // Live sources only (path igtl://HOST[:PORT], default port 18944); the
   // meaning of each field is that of io::IgtlOptions (igtl_source.h).
