@@ -38,7 +38,7 @@ add_dependencies(test_digitize pivotal)
 # Recorded tracker formats (NDI Track CSV, Polhemus tables) and `pivotal record`.
 # ... and labs' own pose tables (preambles, clock columns, several tools per row).
 pivotal_add_test(test_recorded SOURCES test_ndi_csv.cpp test_polhemus.cpp test_nrrd.cpp test_lab_tables.cpp
-  LIBS pivotal::digitize)
+  LIBS pivotal::digitize nlohmann_json::nlohmann_json)
 add_dependencies(test_recorded pivotal)
 pivotal_add_test(test_record SOURCES test_record.cpp igtl_test_server.cpp
   LIBS pivotal::io pivotal::openigtlink)

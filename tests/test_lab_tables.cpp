@@ -8,6 +8,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <nlohmann/json.hpp>
 #include <random>
 
 #include "cli_test_util.h"
@@ -215,6 +216,8 @@ TEST(LabTables, HeaderNamesMapToTokens) {
   EXPECT_EQ(tokenOfHeaderName("az", ad), "");  // an azimuth, not tool a's z
   EXPECT_EQ(tokenOfHeaderName("Q0", none), "qw");
   EXPECT_EQ(tokenOfHeaderName("Tx", none), "x");
+  EXPECT_EQ(tokenOfHeaderName("X [mm]", none), "x");
+  EXPECT_EQ(tokenOfHeaderName(" Seconds ", none), "second");
   EXPECT_EQ(tokenOfHeaderName("banana", none), "");
 }
 
@@ -387,6 +390,80 @@ TEST(LabTables, RecordReadsTheLabLog) {
       test::runPivotal("record " + dir.file("out.igs.mha") + " --rate 20 -o " + dir.file("p.igs.mha"));
   EXPECT_EQ(plus_rate.code, 2) << plus_rate.output;
   EXPECT_NE(plus_rate.output.find("--rate applies to pose tables only"), std::string::npos) << plus_rate.output;
+}
+
+// The demo pivot recording written as a lab's logger would (preamble, clock
+// columns from 23:59:50 so that midnight falls inside, the pointer as sensor
+// a, an absent sensor b, a still reference d): calibrating it gives the tip the
+// PLUS recording gives, within the rounding of the log's 4 decimals, and
+// `pivotal validate` accepts the same source in a run config.
+std::string labLogOfDemoPivot(const std::string& plus_path) {
+  PlusSequenceReader plus(plus_path);
+  const std::vector<Frame> frames = readAll(plus);
+  std::string text = "Test Date: 22/12/2026\r\n\r\nSample:,Hour,Minutes,Seconds,ms,";
+  for (const char s : {'a', 'b', 'd'})
+    for (const char* f : {"X", "Y", "Z", "qo", "qx", "qy", "qz"}) text += std::string(f) + s + ",";
+  text += "\r\n";
+  const double t0 = frames.front().timestamp_s;
+  for (const Frame& f : frames) {
+    const long ms = std::lround((23 * 3600 + 59 * 60 + 50 + f.timestamp_s - t0) * 1000.0) % (24L * 3600 * 1000);
+    char head[80];
+    std::snprintf(head, sizeof(head), "%ld, %ld, %ld, %ld, %ld,", f.index + 1, ms / 3600000, ms / 60000 % 60,
+                  ms / 1000 % 60, ms % 1000);
+    text += head;
+    const Pose& pose = f.tools[0].tracker_from_tool;
+    Eigen::Quaterniond q(pose.linear());
+    char a[200];
+    std::snprintf(a, sizeof(a), " %.4f, %.4f, %.4f, %.6f, %.6f, %.6f, %.6f,", pose.translation().x(),
+                  pose.translation().y(), pose.translation().z(), q.w(), q.x(), q.y(), q.z());
+    text += a;
+    text += " 0, 0, 0, 0, 0, 0, 0, 100.0, 200.0, 300.0, 1, 0, 0, 0,\r\n";
+  }
+  return text;
+}
+
+TEST(LabTables, CalibratingTheLabLogGivesThePlusAnswer) {
+  TempDir dir;
+  const std::string demo = std::string(PIVOTAL_SOURCE_DIR) + "/testdata/pivot_demo.igs.mha";
+  writeFile(dir.file("lab.csv"), labLogOfDemoPivot(demo));
+  const test::CliRun ref = test::runPivotal("calibrate " + demo + " --tool Stylus -q -o " + dir.file("plus.json"));
+  ASSERT_EQ(ref.code, 0) << ref.output;
+  const test::CliRun lab = test::runPivotal("calibrate " + dir.file("lab.csv") +
+                                            " --format table --tools a=Stylus,d=Reference --tool Stylus "
+                                            "--reference Reference -o " +
+                                            dir.file("lab.json"));
+  ASSERT_EQ(lab.code, 0) << lab.output;
+  EXPECT_NE(lab.output.find("columns from the header row (line 3), lines 1-3 skipped"), std::string::npos)
+      << lab.output;
+  const auto tip = [](const std::string& path) {
+    const nlohmann::json j = nlohmann::json::parse(test::readFile(path));
+    return Eigen::Vector3d(j["tip_offset_mm"][0], j["tip_offset_mm"][1], j["tip_offset_mm"][2]);
+  };
+  EXPECT_LT((tip(dir.file("lab.json")) - tip(dir.file("plus.json"))).norm(), 0.01);
+
+  // The same source in a run config: validated, and a wrong header named at its pointer.
+  nlohmann::json config = {
+      {"study", "lab"},
+      {"tool",
+       {{"name", "Stylus"},
+        {"calibration",
+         {{"source", {{"path", dir.file("lab.csv")}, {"format", "table"}, {"tools", "a=Stylus,d=Reference"}}}}}}},
+      {"reference", "Reference"},
+      {"sessions",
+       {{{"name", "s"},
+         {"mode", "landmarks"},
+         {"source", {{"path", dir.file("lab.csv")}, {"format", "table"}, {"tools", "a=Stylus,d=Reference"}}},
+         {"landmarks", {{"labels", {"A"}}}}}}}};
+  writeFile(dir.file("run.json"), config.dump());
+  const test::CliRun ok = test::runPivotal("validate " + dir.file("run.json"));
+  EXPECT_EQ(ok.code, 0) << ok.output;
+  config["tool"]["calibration"]["source"] = {
+      {"path", dir.file("lab.csv")}, {"format", "table"}, {"columns", "x,y,z,qw,qx,qy,qz"}, {"skip_lines", 1}};
+  writeFile(dir.file("bad.json"), config.dump());
+  const test::CliRun bad = test::runPivotal("validate " + dir.file("bad.json"));
+  EXPECT_EQ(bad.code, 2) << bad.output;
+  EXPECT_NE(bad.output.find("/tool/calibration/source"), std::string::npos) << bad.output;
+  EXPECT_NE(bad.output.find("expected 7 numbers"), std::string::npos) << bad.output;
 }
 
 }  // namespace

@@ -119,9 +119,9 @@ const std::vector<std::pair<std::string, std::vector<std::string>>>& sharedNames
 const std::vector<std::pair<std::string, std::vector<std::string>>>& poseNames() {
   static const std::vector<std::pair<std::string, std::vector<std::string>>> names = [] {
     std::vector<std::pair<std::string, std::vector<std::string>>> n = {
-        {"x", {"x", "posx", "positionx", "tx", "px"}},
-        {"y", {"y", "posy", "positiony", "ty", "py"}},
-        {"z", {"z", "posz", "positionz", "tz", "pz"}},
+        {"x", {"x", "posx", "positionx", "tx", "px", "xmm", "xcm", "xin"}},
+        {"y", {"y", "posy", "positiony", "ty", "py", "ymm", "ycm", "yin"}},
+        {"z", {"z", "posz", "positionz", "tz", "pz", "zmm", "zcm", "zin"}},
         {"qw", {"qw", "q0", "qo", "quatw", "w"}},
         {"qx", {"qx", "quatx"}},
         {"qy", {"qy", "quaty"}},

@@ -190,7 +190,8 @@ struct TableReader::Impl {
   std::string path;
   std::string columns;  // the layout, as given or as read from the header row
   TableLayout layout;
-  std::vector<char> pose_column;  // per column: belongs to a tool's pose
+  std::vector<char> pose_column;               // per column: belongs to a tool's pose
+  std::vector<std::vector<int>> group_fields;  // per tool group: TablePoseColumns::fields()
   double mm_per_unit = 1.0;
   LengthUnit units = LengthUnit::kMillimetre;
   std::optional<double> rate_hz;
@@ -275,8 +276,9 @@ struct TableReader::Impl {
 
   // A tool's fields say "not seen": all zero, all empty, or every position
   // field the --missing value.
-  bool notSeen(const TablePoseColumns& p, const double* v) const {
-    const std::vector<int> f = p.fields();
+  bool notSeen(std::size_t group, const double* v) const {
+    const TablePoseColumns& p = layout.poses[group];
+    const std::vector<int>& f = group_fields[group];
     const auto isEmpty = [&](int c) { return ((empty >> c) & 1U) != 0; };
     if (std::any_of(f.begin(), f.end(), isEmpty)) return true;
     if (std::all_of(f.begin(), f.end(), [&](int c) { return v[c] == 0.0; })) return true;
@@ -375,7 +377,7 @@ struct TableReader::Impl {
     }
     for (std::size_t g = 0; g < layout.poses.size(); ++g) {
       ToolSample s;
-      if (notSeen(layout.poses[g], v)) {
+      if (notSeen(g, v)) {
         ++not_seen[g];
         s.status = PoseStatus::kMissing;
       } else {
@@ -475,8 +477,11 @@ struct TableReader::Impl {
     columns = layout_text;
     layout = parseTableLayout(columns, path, header_line);
     pose_column.assign(static_cast<std::size_t>(layout.columns), 0);
-    for (const TablePoseColumns& p : layout.poses)
+    group_fields.clear();
+    for (const TablePoseColumns& p : layout.poses) {
+      group_fields.push_back(p.fields());
       for (const int c : p.fields()) pose_column[static_cast<std::size_t>(c)] = 1;
+    }
     group_samples.assign(layout.poses.size(), ToolSample{});
     not_seen.assign(layout.poses.size(), 0);
   }
