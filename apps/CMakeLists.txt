@@ -4,6 +4,7 @@ add_executable(pivotal
   cli_common.cpp
   cmd_calibrate.cpp
   cmd_calibrate_live.cpp
+  cmd_check.cpp
   cmd_digitize.cpp
   live_signals.cpp
   source_options.cpp

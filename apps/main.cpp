@@ -11,6 +11,7 @@
 
 namespace pivotal::app {
 int RunCalibrate(int argc, char** argv);
+int RunCheck(int argc, char** argv);
 int RunDigitize(int argc, char** argv);
 int RunRecord(int argc, char** argv);
 int RunRegister(int argc, char** argv);
@@ -29,6 +30,7 @@ struct Command {
 
 constexpr Command kCommands[] = {
     {"calibrate", pivotal::app::RunCalibrate, "pivot calibration of a tracked pointer from a recording"},
+    {"check", pivotal::app::RunCheck, "check a calibrated pointer before use against a short pivot recording"},
     {"digitize", pivotal::app::RunDigitize, "tip points: labelled landmarks or surface sweeps"},
     {"record", pivotal::app::RunRecord, "record any source into a PLUS sequence metafile"},
     {"run", pivotal::app::RunRun, "the whole pipeline from a config, for every subject of a study"},

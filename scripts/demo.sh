@@ -4,8 +4,9 @@
 # recordings in testdata/ (pivot calibration with outliers, a landmark session
 # registered to the phantom's model landmarks, a sweep with a moving
 # reference), then prints where the report is and the estimated errors next to
-# the true ones. Fails when a stage or a quality gate fails, or when an
-# estimate disagrees with the truth.
+# the true ones; then checks the calibrated tool before use against a second
+# pivot recording and a bent tool's. Fails when a stage or a quality gate
+# fails, when an estimate disagrees with the truth, or when a check is wrong.
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 PIVOTAL_NO_TEST_PACKAGES=1 bash "$root/scripts/install-deps.sh"
@@ -34,4 +35,22 @@ if ! grep -q '"all_within_tolerance": true' "$truth"; then
   echo "demo: an estimate disagrees with the truth (see $truth)" >&2
   exit 1
 fi
+# Checking the tool before use (pivotal check): a second short recording of
+# the same tool (15 s at 20 Hz) passes; one of the tool with its tip bent
+# 1.5 mm sideways fails. The checks go to a copy of the run's tool file.
+checks="$out/check"
+mkdir -p "$checks"
+cp "$out/phantom/calibration/tool.json" "$checks/tool.json"
+noise=(--samples 300 --rate-hz 20 --position-noise-mm 0.15 --orientation-noise-deg 0.1)
+"$bin" simulate pivot -o "$checks/same.igs.mha" "${noise[@]}" --seed 2027 >/dev/null
+"$bin" simulate pivot -o "$checks/bent.igs.mha" "${noise[@]}" --tip-offset-mm -12.5 4.5 -158.0 --seed 2028 >/dev/null
+if ! "$bin" check "$checks/tool.json" "$checks/same.igs.mha" -q; then
+  echo "demo: the check of the unchanged tool failed" >&2
+  exit 1
+fi
+if "$bin" check "$checks/tool.json" "$checks/bent.igs.mha" -q; then
+  echo "demo: the check passed a tool whose tip was bent by 1.5 mm" >&2
+  exit 1
+fi
+echo "tool check:  the unchanged tool passed, the bent one failed (history: $checks/tool.json)"
 echo "demo: every stage passed and every estimate agrees with the truth"

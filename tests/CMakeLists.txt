@@ -24,6 +24,9 @@ pivotal_add_test(test_cal SOURCES
   test_pivot_uncertainty.cpp test_settings_check.cpp
   LIBS pivotal::cal)
 pivotal_add_test(test_real SOURCES test_pivot_real.cpp LIBS pivotal::calibrate)
+# Checking a tool before use: pipeline::checkTool and `pivotal check`.
+pivotal_add_test(test_tool_check SOURCES test_tool_check.cpp LIBS pivotal::calibrate nlohmann_json::nlohmann_json)
+add_dependencies(test_tool_check pivotal)
 pivotal_add_test(test_io SOURCES
   test_plus_reader.cpp test_plus_writer.cpp test_table_reader.cpp test_matrix_reader.cpp
   test_open_source.cpp

@@ -62,6 +62,12 @@ TEST_F(Cli, SimulateThenCalibrateRecoversTheTruth) {
   const std::string text((std::istreambuf_iterator<char>(xml)), std::istreambuf_iterator<char>());
   EXPECT_NE(text.find("From=\"StylusTip\" To=\"Stylus\""), std::string::npos) << text;
   EXPECT_NE(text.find("Matrix=\"1 0 0 "), std::string::npos) << text;
+  // Error holds the mean residual, as PLUS writes it (the RMS is larger).
+  const std::size_t at = text.find("Error=\"");
+  ASSERT_NE(at, std::string::npos) << text;
+  const double error = std::stod(text.substr(at + 7));
+  EXPECT_NEAR(error, tool["mean_error_mm"].get<double>(), 1e-6);
+  EXPECT_LT(error, tool["rms_error_mm"].get<double>());
 }
 
 TEST_F(Cli, FailedGateExitsOneAndStillWritesTheReport) {

@@ -5,6 +5,7 @@ pivotal_add_stage(calibrate
     src/calibration.cpp
     src/calibration_output.cpp
     src/live_calibration.cpp
+    src/tool_check.cpp
   PUBLIC pivotal::io
-  PRIVATE pugixml::pugixml
+  PRIVATE pugixml::pugixml Boost::headers
 )

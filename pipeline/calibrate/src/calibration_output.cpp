@@ -125,7 +125,9 @@ std::string plusXml(const CalibrationRun& run) {
   t.append_attribute("From") = (run.tool_name + "Tip").c_str();
   t.append_attribute("To") = run.tool_name.c_str();
   t.append_attribute("Matrix") = matrix.str().c_str();
-  t.append_attribute("Error") = fixed(run.result.rms_error_mm, 6).c_str();
+  // PLUS's pivot calibration writes the mean distance of the inliers from the
+  // pivot point here, not an RMS: the mean, so that PLUS users compare alike.
+  t.append_attribute("Error") = fixed(run.result.mean_error_mm, 6).c_str();
   t.append_attribute("Date") = date;
   std::ostringstream out;
   doc.save(out, "  ");

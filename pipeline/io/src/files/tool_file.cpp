@@ -4,6 +4,7 @@
 #include "pivotal/io/tool_file.h"
 
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <sstream>
@@ -50,15 +51,22 @@ Eigen::Matrix3d matrix3(const json& j, const std::string& path, const std::strin
   return m;
 }
 
-std::string readAll(const std::string& path) {
+}  // namespace
+
+std::string readToolFileText(const std::string& path) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) throwInputError(path, 0, "is a folder, expected a tool file");
   std::ifstream in(path, std::ios::binary);
   if (!in) throwInputError(path, 0, "cannot open the tool file");
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
+  // A tool file is a few kB (with a long check history, some hundred kB):
+  // read at most the cap, and refuse a file that is larger.
+  std::string text(kMaxToolFileBytes + 1, '\0');
+  in.read(text.data(), static_cast<std::streamsize>(text.size()));
+  text.resize(static_cast<std::size_t>(in.gcount()));
+  if (text.size() > kMaxToolFileBytes)
+    throwInputError(path, 0, "larger than " + std::to_string(kMaxToolFileBytes >> 20) + " MiB: not a tool file");
+  return text;
 }
-
-}  // namespace
 
 ToolCalibration parseToolJson(const std::string& text, const std::string& path) {
   json root;
@@ -108,7 +116,7 @@ ToolCalibration parseToolJson(const std::string& text, const std::string& path) 
 }
 
 ToolCalibration readToolFile(const std::string& path, const std::string& tool) {
-  const std::string text = readAll(path);
+  const std::string text = readToolFileText(path);
   // By content, not extension: tool files are often renamed.
   const std::size_t first = text.find_first_not_of(" \t\r\n\xEF\xBB\xBF");
   if (first == std::string::npos) throwInputError(path, 0, "empty tool file");

@@ -13,16 +13,38 @@ namespace pivotal::io {
 namespace {
 
 constexpr const char* kTokens =
-    "x y z, qw qx qy qz (q0 = qw), r11..r33, azimuth|az elevation|el roll|ro, time|t, hour minute second ms us, "
+    "x y z, qw qx qy qz (q0 = qw), r11..r33, azimuth|az elevation|el roll|ro, time|t|clock (seconds or clock text), "
+    "hour minute second ms us, "
     "frame, station, trigger, _|skip; a pose token may name its tool, Stylus:x";
 
 // The canonical name of a layout token (q0 is qw, az is azimuth), "" for an
 // unused column, or nullopt when it is no token.
 std::optional<std::string> canonicalToken(const std::string& token) {
-  static const std::vector<std::pair<const char*, const char*>> aliases = {
-      {"_", ""},         {"skip", ""},          {"q0", "qw"},         {"az", "azimuth"}, {"el", "elevation"},
-      {"ro", "roll"},    {"t", "time"},         {"clock", "time"},    {"min", "minute"}, {"sec", "second"},
-      {"hours", "hour"}, {"minutes", "minute"}, {"seconds", "second"}};
+  static const std::vector<std::pair<const char*, const char*>> aliases = {{"_", ""},
+                                                                           {"skip", ""},
+                                                                           {"q0", "qw"},
+                                                                           {"az", "azimuth"},
+                                                                           {"el", "elevation"},
+                                                                           {"ro", "roll"},
+                                                                           {"t", "time"},
+                                                                           {"clock", "time"},
+                                                                           {"min", "minute"},
+                                                                           {"sec", "second"},
+                                                                           {"hours", "hour"},
+                                                                           {"minutes", "minute"},
+                                                                           {"seconds", "second"},
+                                                                           {"timestamp", "time"},
+                                                                           {"datetime", "time"},
+                                                                           {"iso", "time"},
+                                                                           {"iso8601", "time"},
+                                                                           {"hh", "hour"},
+                                                                           {"ss", "second"},
+                                                                           {"msec", "ms"},
+                                                                           {"millisecond", "ms"},
+                                                                           {"milliseconds", "ms"},
+                                                                           {"usec", "us"},
+                                                                           {"microsecond", "us"},
+                                                                           {"microseconds", "us"}};
   for (const auto& [alias, name] : aliases)
     if (token == alias) return std::string(name);
   static const std::vector<std::string> names = {

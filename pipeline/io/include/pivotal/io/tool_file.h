@@ -4,6 +4,7 @@
 // anywhere in a PLUS config or results XML).
 
 #include <Eigen/Core>
+#include <cstddef>
 #include <string>
 #include <vector>
 
@@ -28,6 +29,11 @@ struct ToolCalibration {
 /// `"solved": false` is refused; `"passed": false` is accepted with a warning.
 /// Throws InputError naming the file and the JSON pointer or XML element.
 ToolCalibration readToolFile(const std::string& path, const std::string& tool = {});
+
+/// The bytes of a tool file, at most kMaxToolFileBytes (InputError beyond,
+/// and for a folder or an unreadable path).
+inline constexpr std::size_t kMaxToolFileBytes = std::size_t{16} << 20;
+std::string readToolFileText(const std::string& path);
 
 /// The same, from text already in memory (`path` is only used in messages).
 ToolCalibration parseToolJson(const std::string& text, const std::string& path);
