@@ -20,24 +20,18 @@ int RunCalibrate(int argc, char** argv) {
   cal::PivotOptions opt;
   std::vector<std::string> outputs;
   std::string report;
-  std::string method = cal::toString(opt.method);
+  std::string method;
   addSourceOptions(app, in.source,
                    "PLUS .igs.mha/.seq.mha/.mhd/.seq.nrrd, NDI CSV, a pose table, 4x4 matrix text/folder, or "
                    "igtl://HOST:PORT (live)");
   app.add_option("--tool", in.tool, "tool name (Stylus reads StylusToTracker) or exact pose name");
   app.add_option("--reference", in.reference, "express poses relative to this tool (e.g. Reference)");
-  app.add_option("--method", method, cal::joinNames(cal::namesIn(cal::kPivotMethodNames), "|", "|"))
-      ->check(CLI::IsMember(cal::namesIn(cal::kPivotMethodNames)))
-      ->capture_default_str();
+  addPivotOptions(app, opt, method, "quality gate");
   app.add_option("--threshold-mm", opt.threshold_mm, "inlier threshold of the robust method (0: from the data)")
       ->capture_default_str();
   app.add_option("--tip-radius-mm", in.tip_radius_mm, "radius of the ball tip, carried into the tool file")
       ->capture_default_str();
-  app.add_option("--max-rms-mm", opt.max_rms_mm, "quality gate: largest RMS residual")->capture_default_str();
-  app.add_option("--min-coverage-deg", opt.min_coverage_deg, "quality gate: smallest rotation coverage")
-      ->capture_default_str();
   app.add_flag("--slip-gate", opt.slip_gate, "fail the calibration when the slip check finds a slip");
-  app.add_option("--seed", opt.seed, "seed of the robust method")->capture_default_str();
   app.add_option("-o,--output", outputs, "tool.json and/or PLUS stylus.xml (by extension)")->required();
   app.add_option("--report", report, "report.json with per-sample residuals");
   app.add_flag("-q,--quiet", "no summary on stderr");

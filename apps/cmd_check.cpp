@@ -27,20 +27,13 @@ int RunCheck(int argc, char** argv) {
   cal::PivotOptions opt;
   pipeline::ToolCheckSettings settings;
   std::string report;
-  std::string method = cal::toString(opt.method);
+  std::string method;
   app.add_option("tool_file", tool_file, "the stored calibration: tool.json (or a PLUS XML, without history)")
       ->required();
   addSourceOptions(app, in.source, "the check recording: any recording pivotal reads");
   app.add_option("--tool", in.tool, "tool name (default: the tool file's)");
   app.add_option("--reference", in.reference, "express poses relative to this tool, as the calibration did");
-  app.add_option("--method", method, cal::joinNames(cal::namesIn(cal::kPivotMethodNames), "|", "|"))
-      ->check(CLI::IsMember(cal::namesIn(cal::kPivotMethodNames)))
-      ->capture_default_str();
-  app.add_option("--max-rms-mm", opt.max_rms_mm, "the check recording's own gate: largest RMS residual")
-      ->capture_default_str();
-  app.add_option("--min-coverage-deg", opt.min_coverage_deg, "the check recording's own gate: rotation coverage")
-      ->capture_default_str();
-  app.add_option("--seed", opt.seed, "seed of the robust method")->capture_default_str();
+  addPivotOptions(app, opt, method, "the check recording's own gate");
   app.add_option("--gate-mm", settings.gate_mm, "a tip change larger than this (and significant) fails")
       ->capture_default_str();
   app.add_option("--confidence", settings.confidence, "level of the significance test (chi-square, 3 dof)")

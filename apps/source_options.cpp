@@ -31,6 +31,17 @@ void addTableOptions(CLI::App& app, io::SourceSpec& spec) {
                  "groups are not seen in any case");
 }
 
+void addPivotOptions(CLI::App& app, cal::PivotOptions& options, std::string& method, const std::string& gates) {
+  method = cal::toString(options.method);
+  app.add_option("--method", method, cal::joinNames(cal::namesIn(cal::kPivotMethodNames), "|", "|"))
+      ->check(CLI::IsMember(cal::namesIn(cal::kPivotMethodNames)))
+      ->capture_default_str();
+  app.add_option("--max-rms-mm", options.max_rms_mm, gates + ": largest RMS residual")->capture_default_str();
+  app.add_option("--min-coverage-deg", options.min_coverage_deg, gates + ": smallest rotation coverage")
+      ->capture_default_str();
+  app.add_option("--seed", options.seed, "seed of the robust method")->capture_default_str();
+}
+
 CLI::Option* addUnitsOption(CLI::App& app, io::SourceSpec& spec) {
   const std::string names = cal::joinNames(io::lengthUnitNames(), "|", "|");
   // Tables read their unit in any case ("CM" too), as they always have.

@@ -4,6 +4,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "pivotal/cal/pivot.h"
 #include "pivotal/io/open_source.h"
 
 namespace pivotal::app {
@@ -18,5 +19,10 @@ CLI::Option* addUnitsOption(CLI::App& app, io::SourceSpec& spec);
 
 /// Adds the table options: --tools, --skip-lines, --rate and --missing.
 void addTableOptions(CLI::App& app, io::SourceSpec& spec);
+
+/// Adds the pivot solver's options of every command that calibrates:
+/// --method (its name into `method`, parsed after the command line),
+/// --max-rms-mm, --min-coverage-deg (`gates` says whose gates) and --seed.
+void addPivotOptions(CLI::App& app, cal::PivotOptions& options, std::string& method, const std::string& gates);
 
 }  // namespace pivotal::app
