@@ -265,3 +265,43 @@ TEST(PivotQuality, HardlyPivotedGivesOneMessage) {
 }
 
 }  // namespace
+
+namespace pivotal::cal {
+namespace {
+
+// A recorder that re-sends each pose ten times does not make the calibration
+// ten times surer: repeats are left out, counted and warned about, and the
+// answer and its 1σ are those of the poses once each. A pose that merely
+// comes back later (not the one just before) still counts.
+TEST(PivotRepeats, PosesSentAgainAreCountedOnce) {
+  PivotSimOptions o;
+  o.samples = 300;
+  o.outlier_fraction = 0.1;
+  const PivotSimulation sim = simulatePivot(o);
+  const PivotResult once = calibratePivot(sim.samples);
+  std::vector<PivotSample> tenfold;
+  for (const PivotSample& s : sim.samples)
+    for (int k = 0; k < 10; ++k) tenfold.push_back(s);
+  const PivotResult again = calibratePivot(tenfold);
+  ASSERT_TRUE(once.solved && again.solved);
+  EXPECT_EQ(again.samples_repeated, 2700u);
+  EXPECT_EQ(again.samples_invalid, once.samples_invalid);
+  EXPECT_EQ(again.samples_used, once.samples_used);
+  EXPECT_EQ(again.tip_offset_mm, once.tip_offset_mm);
+  EXPECT_EQ(again.tip_offset_sd_mm, once.tip_offset_sd_mm);
+  EXPECT_EQ(again.status[1], PoseStatus::kRepeated);
+  bool warned = false;
+  for (const std::string& w : again.warnings) warned = warned || w.find("2700 of 3000 poses repeat") == 0;
+  EXPECT_TRUE(warned);
+  // The recording played twice over: the second pass is new data in order.
+  std::vector<PivotSample> twice = sim.samples;
+  twice.insert(twice.end(), sim.samples.begin(), sim.samples.end());
+  EXPECT_EQ(calibratePivot(twice).samples_repeated, 0u);
+  // An invalid frame between two equal poses does not hide the repeat.
+  std::vector<PivotSample> gap = {sim.samples[0], sim.samples[1], sim.samples[0]};
+  gap[1].status = PoseStatus::kInvalid;
+  EXPECT_EQ(calibratePivot(gap).status[2], PoseStatus::kRepeated);
+}
+
+}  // namespace
+}  // namespace pivotal::cal

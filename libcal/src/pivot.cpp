@@ -84,13 +84,23 @@ UsablePoses usablePoses(const std::vector<PivotSample>& samples, const PivotOpti
   u.rotations.reserve(total);
   u.positions.reserve(total);
   u.origin.reserve(total);
+  // A pose equal bit for bit to the usable one before it is the same
+  // measurement sent again (trackers and recorders re-send their last pose
+  // when they have no new one): counting it again would shrink the
+  // uncertainty as if it were new data, so it is left out.
+  const PivotSample* last = nullptr;
   for (std::size_t i = 0; i < total; ++i) {
     PoseStatus st = samples[i].status;
     Eigen::Matrix3d r = samples[i].rotation;
     if (st == PoseStatus::kOk && !samples[i].position.allFinite()) st = PoseStatus::kNonFinite;
     if (st == PoseStatus::kOk) st = sanitizeRotation(r, options.orthonormal_tolerance);
+    if (st == PoseStatus::kOk && last != nullptr && samples[i].rotation == last->rotation &&
+        samples[i].position == last->position)
+      st = PoseStatus::kRepeated;
     result.status[i] = st;
+    if (st == PoseStatus::kRepeated) ++result.samples_repeated;
     if (st != PoseStatus::kOk) continue;
+    last = &samples[i];
     u.rotations.push_back(r);
     u.positions.push_back(samples[i].position);
     u.origin.push_back(i);
@@ -219,6 +229,10 @@ void addWarnings(const PivotOptions& options, PivotResult& result) {
   if (result.samples_invalid > 0)
     result.warnings.push_back(std::to_string(result.samples_invalid) + " of " + std::to_string(result.samples_total) +
                               " frames had no usable pose and were skipped");
+  if (result.samples_repeated > 0)
+    result.warnings.push_back(std::to_string(result.samples_repeated) + " of " + std::to_string(result.samples_total) +
+                              " poses repeat the pose before them bit for bit (a tracker or recorder re-sending its "
+                              "last pose): each is counted once, so that the uncertainty is not understated");
   if (result.samples_used < static_cast<std::size_t>(options.recommended_samples))
     result.warnings.push_back("only " + std::to_string(result.samples_used) +
                               " poses were used; the protocol asks for at least " +
@@ -274,7 +288,7 @@ PivotResult calibratePivot(const std::vector<PivotSample>& samples, const PivotO
 
   const UsablePoses poses = usablePoses(samples, options, result);
   result.samples_usable = poses.size();
-  result.samples_invalid = total - poses.size();
+  result.samples_invalid = total - poses.size() - result.samples_repeated;
   result.refusal = tooFewPoses(total, poses.size());
   if (!result.refusal.empty() || !observable(poses.arrays(), options, result)) return result;
 

@@ -22,6 +22,8 @@ const char* toString(PoseStatus status) {
       return "quaternion not of unit length";
     case PoseStatus::kStale:
       return "stale (too old to pair)";
+    case PoseStatus::kRepeated:
+      return "repeated (the same pose as the frame before)";
   }
   return "unknown";
 }

@@ -43,6 +43,7 @@ json toolObject(const CalibrationRun& run) {
   j["samples_used"] = r.samples_used;
   j["samples_rejected"] = r.samples_rejected;
   j["samples_invalid"] = r.samples_invalid;
+  j["samples_repeated"] = r.samples_repeated;
   j["inlier_threshold_mm"] = r.threshold_mm;
   j["rotation_span_deg"] = r.rotation_span_deg;
   j["coverage_deg"] = io::vectorJson(r.coverage_deg);
@@ -141,7 +142,9 @@ std::string humanSummary(const CalibrationRun& run, const cal::PivotOptions& opt
     << "  source: " << run.source_description << "\n";
   if (!run.format_note.empty()) s << "  format: " << run.format_note << "\n";
   s << "  poses: " << r.samples_total << " in the recording, " << r.samples_usable << " usable, " << r.samples_invalid
-    << " invalid\n";
+    << " invalid";
+  if (r.samples_repeated > 0) s << ", " << r.samples_repeated << " repeating the one before (left out)";
+  s << "\n";
   if (!r.solved) {
     s << "  REFUSED: " << r.refusal << "\n";
     return s.str();

@@ -118,6 +118,7 @@ struct PivotResult {
   std::size_t samples_used = 0;      ///< inliers of the final fit
   std::size_t samples_rejected = 0;  ///< usable but rejected as outliers
   std::size_t samples_invalid = 0;   ///< not usable (source status, NaN, bad rotation)
+  std::size_t samples_repeated = 0;  ///< usable but bit for bit the usable pose before (kRepeated): left out
 
   // Residual distances over the used samples [mm].
   double rms_error_mm = 0.0;

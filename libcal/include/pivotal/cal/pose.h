@@ -28,6 +28,9 @@ enum class PoseStatus : std::uint8_t {
   kNotOrthonormal,  ///< |RᵀR − I| beyond tolerance, or a reflection
   kZeroQuaternion,  ///< quaternion of (near) zero length, or far from unit
   kStale,           ///< too old to be paired with the frame (live sources)
+  /// Bit for bit the pose of the sample before: a tracker or recorder that
+  /// re-sends its last pose when it has no new one; not a new measurement.
+  kRepeated,
 };
 
 const char* toString(PoseStatus status);
