@@ -9,6 +9,7 @@
 
 #include "pivotal/batch/run_config.h"
 #include "pivotal/cal/names.h"
+#include "pivotal/io/atomic_file.h"
 #include "pivotal/io/error.h"
 
 namespace pivotal::app {
@@ -71,6 +72,32 @@ void requireValidOptions(const CLI::App& app, const cal::SettingProblems& proble
     all += (all.empty() ? "" : "; ") + said;
   }
   if (!all.empty()) throw UsageError(all);
+}
+
+namespace {
+std::string named(const FileArgument& f) { return f.option + " " + f.path; }
+}  // namespace
+
+void refuseOutputsOverInputs(const std::vector<FileArgument>& inputs, const std::vector<FileArgument>& outputs) {
+  for (std::size_t i = 0; i < outputs.size(); ++i) {
+    const FileArgument& out = outputs[i];
+    if (out.path.empty()) continue;
+    (void)io::checkOutputPath(out.path);  // a FIFO, a device, a folder, a folder under a file
+    for (const FileArgument& in : inputs)
+      if (io::sameFile(out.path, in.path))
+        throw UsageError(named(out) + " is the same file as " + named(in) +
+                         ": writing it would destroy the input; give another output name");
+    for (std::size_t j = 0; j < i; ++j)
+      if (io::sameOutput(out.path, outputs[j].path))
+        throw UsageError(named(out) + " is the same file as " + named(outputs[j]) +
+                         ": one output would overwrite the other; give each its own name");
+  }
+}
+
+std::vector<FileArgument> eachFile(const std::string& option, const std::vector<std::string>& paths) {
+  std::vector<FileArgument> out;
+  for (const std::string& p : paths) out.push_back({option, p});
+  return out;
 }
 
 io::LengthUnit lengthUnitOption(const std::string& option, const std::string& name) {

@@ -7,6 +7,7 @@
 #include <optional>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 #include "pivotal/cal/settings_check.h"
 #include "pivotal/io/units.h"
@@ -42,6 +43,25 @@ void requireValidOptions(const CLI::App& app, const cal::SettingProblems& proble
 /// The unit of length named exactly `name` (the unit table's names) for
 /// `option`, else a usage error: "--mesh-units: units 'x' is not one of mm, cm, m, in".
 io::LengthUnit lengthUnitOption(const std::string& option, const std::string& name);
+
+/// A file a command reads or writes, as its command line names it.
+struct FileArgument {
+  std::string option;  ///< how the user named it: "-o", "--tool-file", "SOURCE"
+  std::string path;    ///< empty: not given
+};
+
+/// Refuses, before any work, a command whose output is one of its inputs
+/// (the same device and inode: through symbolic and hard links too) or whose
+/// two outputs are one file: a UsageError (exit 2) naming both options, e.g.
+/// "-o a.json is the same file as --tool-file a.json: writing it would
+/// destroy the input". Also refuses (InputError, exit 2) an output that
+/// io::checkOutputPath refuses: a FIFO, a device, a folder, a folder under a
+/// file, links that loop. Every subcommand calls it with all its files;
+/// paths not given, and inputs that are live addresses, are left out.
+void refuseOutputsOverInputs(const std::vector<FileArgument>& inputs, const std::vector<FileArgument>& outputs);
+
+/// `option` once per path: the outputs of an option given several times.
+std::vector<FileArgument> eachFile(const std::string& option, const std::vector<std::string>& paths);
 
 /// Runs `body`, mapping io::InputError / std::invalid_argument / CLI errors to
 /// "pivotal CMD: error: ..." on stderr and exit 2.

@@ -45,6 +45,10 @@ int RunCalibrate(int argc, char** argv) {
   addLiveCalibrateOptions(app, live);
   if (const auto code = parseCommandLine(app, "calibrate", argc, argv)) return *code;
   return guarded("calibrate", [&]() -> int {
+    std::vector<FileArgument> files = eachFile("-o", outputs);
+    files.push_back({"--report", report});
+    files.push_back({"--record", live.settings.record_path});
+    refuseOutputsOverInputs({{"source", in.source.path}}, files);
     opt.method = *cal::parsePivotMethod(method);
     if (in.tip_radius_mm < 0) throw UsageError("--tip-radius-mm must be >= 0");
     requireValidOptions(app, opt.check());

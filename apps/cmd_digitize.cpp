@@ -132,6 +132,9 @@ int RunDigitize(int argc, char** argv) {
                           "live: after losing the server, give up after S seconds"));
   if (const auto code = parseCommandLine(app, "digitize", argc, argv)) return *code;
   return guarded("digitize", [&]() -> int {
+    std::vector<FileArgument> files = eachFile("-o", outputs);
+    files.push_back({"--report", report});
+    refuseOutputsOverInputs({{"source", in.source.path}, {"--tool-file", in.tool_file}}, files);
     in.mode = mode == "sweep" ? pipeline::DigitizeMode::kSweep : pipeline::DigitizeMode::kLandmarks;
     const bool is_live = io::isIgtlAddress(in.source.path);
     if (!is_live)

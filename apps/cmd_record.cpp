@@ -47,9 +47,14 @@ int RunRecord(int argc, char** argv) {
   app.add_flag("-q,--quiet", "no summary on stderr");
   if (const auto code = parseCommandLine(app, "record", argc, argv)) return *code;
   return guarded("record", [&]() -> int {
+    refuseOutputsOverInputs({{"source", spec.path}},
+                            {{"-o", opt.output}, {"-o's unfinished recording", io::recordPartialPath(opt.output)}});
     const std::string ext = io::outputExtension(opt.output);
     if (ext != ".igs.mha" && ext != ".seq.mha" && ext != ".mha")
       throw UsageError("-o " + opt.output + ": a PLUS sequence metafile must end in .igs.mha, .seq.mha or .mha");
+    // Before the source is opened (a live one connects): what an unfinished
+    // capture left under this output's .partial name is never replaced.
+    io::checkNoPartialRecording(opt.output);
     spec.format = io::parseSourceFormat(format, spec.path);
     const bool quiet = app.count("--quiet") > 0;
     // The same limits go to the source: a live one then stops by itself.

@@ -90,6 +90,14 @@ int RunRegister(int argc, char** argv) {
   app.add_flag("-q,--quiet", "no summary on stderr");
   if (const auto code = parseCommandLine(app, "register", argc, argv)) return *code;
   return guarded("register", [&] {
+    refuseOutputsOverInputs({{"--landmarks", in.landmarks},
+                             {"--model-landmarks", in.model_landmarks},
+                             {"--sweep", in.sweep},
+                             {"--mesh", in.mesh},
+                             {"--init", in.init},
+                             {"--tool-file", in.tool_file},
+                             {"--targets", in.targets}},
+                            eachFile("-o", outputs));
     // The options that are not a plain number or flag, into the settings ...
     in.mesh_units = lengthUnitOption("--mesh-units", mesh_units);
     if (app.count("--fle-mm") > 0) in.fle_mm = fle;

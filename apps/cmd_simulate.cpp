@@ -17,10 +17,7 @@ namespace {
 int simulatePivotCommand(const cal::PivotSimOptions& o, const std::string& motion, const std::string& out,
                          const std::string& truth_path, const std::string& tool) {
   const cal::PivotSimulation sim = cal::simulatePivot(o);
-  // Written beside the target and renamed when complete.
-  const std::string tmp = out + ".partial";
-  {
-    io::PlusSequenceWriter writer(tmp, {tool + "ToTracker"});
+  io::writeRecordingAtomic(out, {tool + "ToTracker"}, [&](io::PlusSequenceWriter& writer) {
     io::Frame frame;
     frame.tools.resize(1);
     for (const auto& s : sim.samples) {
@@ -31,9 +28,7 @@ int simulatePivotCommand(const cal::PivotSimOptions& o, const std::string& motio
       frame.tools[0].tracker_from_tool.translation() = s.position;
       writer.write(frame);
     }
-    writer.close();
-  }
-  if (std::rename(tmp.c_str(), out.c_str()) != 0) throw std::runtime_error("cannot rename " + tmp + " to " + out);
+  });
 
   if (!truth_path.empty()) {
     nlohmann::json t;
@@ -113,6 +108,7 @@ int RunSimulate(int argc, char** argv) {
   if (const auto code = parseCommandLine(app, "simulate", argc, argv)) return *code;
   return guarded("simulate", [&] {
     if (const int rc = runSessionCommands(*session); rc >= 0) return rc;
+    refuseOutputsOverInputs({}, {{"-o", out}, {"--truth", truth}});
     if (tip.size() == 3) o.tip_offset_mm = Eigen::Vector3d(tip[0], tip[1], tip[2]);
     if (pivot_point.size() == 3) o.pivot_point_mm = Eigen::Vector3d(pivot_point[0], pivot_point[1], pivot_point[2]);
     o.motion = motion == "one-axis" ? cal::PivotMotion::kOneAxis

@@ -137,6 +137,10 @@ std::shared_ptr<SessionCommands> addSessionCommands(CLI::App& app) {
 }
 
 int runSessionCommands(const SessionCommands& s) {
+  if (s.landmarks->parsed() || s.sweep->parsed())
+    refuseOutputsOverInputs({{"--mesh", s.mesh}},
+                            {{"-o", s.out}, {"--truth", s.truth}, {"--model-landmarks", s.model_landmarks}});
+  if (s.phantom->parsed()) refuseOutputsOverInputs({}, {{"-o", s.out}});
   if (s.landmarks->parsed()) return runSession(s, true);
   if (s.sweep->parsed()) return runSession(s, false);
   if (s.phantom->parsed()) {

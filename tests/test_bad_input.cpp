@@ -489,10 +489,70 @@ std::vector<BadInput> usageRows() {
   };
 }
 
+// Outputs that would destroy an input or what a crash left, and outputs that
+// cannot be written (a FIFO, a device, a folder, a folder under a file): each
+// refused before any work (tests/test_output_safety.cpp checks the files are
+// untouched, through links too).
+std::vector<BadInput> outputSafetyRows() {
+  const std::string rec = plusHeader("1") + plusFrame(0, kIdentity) + "ElementDataFile = LOCAL\n";
+  const std::string tool = R"({"tip_offset_mm": [1, 2, 3]})";
+  const std::pair<std::string, std::string> recording{"r.igs.mha", rec};
+  return {
+      {"OutputCalibrateReportIsTheRecording", "r.igs.mha", rec,
+       "calibrate {f} --tool Stylus -o {d}/t.json --report {f}", 2,
+       "--report {f} is the same file as source {f}: writing it would destroy the input"},
+      {"OutputCalibrateIsTheRecording", "r.xml", rec, "calibrate {f} --tool Stylus -o {f}", 2,
+       "-o {f} is the same file as source {f}"},
+      {"OutputDigitizeIsTheToolFile", "tool.json", tool,
+       "digitize {d}/x.igs.mha --tool-file {f} --mode landmarks -o {f}", 2,
+       "-o {f} is the same file as --tool-file {f}"},
+      {"OutputDigitizeReportIsTheRecording", "r.igs.mha", rec,
+       "digitize {f} --tool-file {d}/t.json --mode sweep -o {d}/s.pcd --report {f}", 2,
+       "--report {f} is the same file as source {f}"},
+      {"OutputRegisterIsTheModelLandmarks", "m.mrk.json", "{}",
+       "register --landmarks {d}/a.csv --model-landmarks {f} -o {f}", 2,
+       "-o {f} is the same file as --model-landmarks {f}"},
+      {"OutputRegisterIsTheSweep", "sw.pcd", "x", "register --sweep {f} --mesh {d}/m.stl -o {f}", 2,
+       "-o {f} is the same file as --sweep {f}"},
+      {"OutputRegisterIsTheInitialTransform", "init.txt", kIdentity,
+       "register --sweep {d}/sw.pcd --mesh {d}/m.stl --init {f} -o {f}", 2, "-o {f} is the same file as --init {f}"},
+      {"OutputRecordIsTheSource", "r.igs.mha", rec, "record {f} -o {f}", 2, "-o {f} is the same file as source {f}"},
+      {"OutputSimulateTruthIsTheRecording", "", "", "simulate pivot -o {d}/sim.igs.mha --truth {d}/sim.igs.mha", 2,
+       "--truth {d}/sim.igs.mha is the same file as -o {d}/sim.igs.mha: one output would overwrite the other"},
+      {"OutputSimulateModelLandmarksIsTheMesh", "m.stl", "solid x\nendsolid x\n",
+       "simulate landmarks --mesh {f} -o {d}/sim.igs.mha --model-landmarks {f}", 2,
+       "--model-landmarks {f} is the same file as --mesh {f}"},
+      {"OutputCalibrateTwiceTheSameFile", "r.igs.mha", rec, "calibrate {f} --tool Stylus -o {d}/t.json -o {d}/./t.json",
+       2, "one output would overwrite the other"},
+      {"OutputIsAFolder", "r.igs.mha", rec, "record {f} -o {d}", 2, "{d}: is a directory, expected a file to write"},
+      {"OutputIsACharacterDevice", "r.igs.mha", rec, "calibrate {f} --tool Stylus -o {d}/t.json --report /dev/zero", 2,
+       "/dev/zero: is a character device, not a regular file: not written"},
+      {"OutputUnderARegularFile",
+       "plain",
+       "a file",
+       "record {d}/r.igs.mha -o {f}/sub/o.igs.mha",
+       2,
+       "cannot create folder {f}/sub: {f} is a file, not a folder",
+       {},
+       {recording}},
+      {"OutputRecordPartialLeftByACrash",
+       "o.igs.mha.partial",
+       rec,
+       "record {d}/r.igs.mha -o {d}/o.igs.mha",
+       2,
+       "{f} is there, left by a capture that did not finish",
+       {},
+       {recording}},
+      {"OutputRecordFromItsOwnPartial", "o.igs.mha.partial", rec, "record {f} -o {d}/o.igs.mha", 2,
+       "-o's unfinished recording {f} is the same file as source {f}"},
+  };
+}
+
 std::vector<BadInput> allRows() {
   std::vector<BadInput> all;
-  for (const auto& section : {plusRows(), nrrdRows(), ndiRows(), tableRows(), matrixRows(), toolFileRows(), meshRows(),
-                              libraryRows(), cliRows(), igtlRows(), registrationRows(), configRows(), usageRows()})
+  for (const auto& section :
+       {plusRows(), nrrdRows(), ndiRows(), tableRows(), matrixRows(), toolFileRows(), meshRows(), libraryRows(),
+        cliRows(), igtlRows(), registrationRows(), configRows(), usageRows(), outputSafetyRows()})
     all.insert(all.end(), section.begin(), section.end());
   return all;
 }

@@ -199,8 +199,14 @@ TEST(PlusWriter, DestructorCloses) {
 
 TEST(PlusWriter, WriteErrorsNameThePath) {
   TempDir dir;
-  const std::string path = (dir.path() / "no_such_folder" / "x.igs.mha").string();
-  PIVOTAL_EXPECT_INPUT_ERROR(PlusSequenceWriter(path, {"Stylus"}), path + ": ", "cannot open for writing");
+  // A missing folder is made, as for every output; one under a regular file cannot be.
+  PlusSequenceWriter(dir.file("new_folder/x.igs.mha"), {"Stylus"}).close();
+  EXPECT_TRUE(std::filesystem::exists(dir.file("new_folder/x.igs.mha")));
+  test::writeFile(dir.file("plain"), "a file");
+  const std::string path = (dir.path() / "plain" / "x.igs.mha").string();
+  PIVOTAL_EXPECT_INPUT_ERROR(
+      PlusSequenceWriter(path, {"Stylus"}), path + ": ",
+      "cannot create folder " + dir.file("plain") + ": " + dir.file("plain") + " is a file, not a folder");
 }
 
 TEST(PlusWriter, MisuseIsAProgrammingError) {

@@ -14,26 +14,19 @@ namespace pivotal::pipeline {
 namespace {}  // namespace
 
 void writeSessionRecording(const std::string& path, const SessionSimulation& sim, const SessionNames& names) {
-  // Written beside the target and renamed when complete.
-  const std::string tmp = path + ".partial";
-  {
-    io::PlusSequenceWriter writer(tmp, {names.tool + "ToTracker", names.reference + "ToTracker"});
-    io::Frame frame;
-    frame.tools.resize(2);
-    for (std::size_t i = 0; i < sim.frames.size(); ++i) {
-      const SessionFrame& f = sim.frames[i];
-      frame.index = static_cast<std::int64_t>(i);
-      frame.timestamp_s = f.timestamp_s;
-      frame.tools[0] = {f.tracker_from_stylus, f.stylus_status};
-      frame.tools[1] = {f.tracker_from_reference, f.reference_status};
-      writer.write(frame);
-    }
-    writer.close();
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    std::remove(tmp.c_str());
-    io::throwInputError(path, 0, "cannot rename the finished recording into place");
-  }
+  io::writeRecordingAtomic(path, {names.tool + "ToTracker", names.reference + "ToTracker"},
+                           [&](io::PlusSequenceWriter& writer) {
+                             io::Frame frame;
+                             frame.tools.resize(2);
+                             for (std::size_t i = 0; i < sim.frames.size(); ++i) {
+                               const SessionFrame& f = sim.frames[i];
+                               frame.index = static_cast<std::int64_t>(i);
+                               frame.timestamp_s = f.timestamp_s;
+                               frame.tools[0] = {f.tracker_from_stylus, f.stylus_status};
+                               frame.tools[1] = {f.tracker_from_reference, f.reference_status};
+                               writer.write(frame);
+                             }
+                           });
 }
 
 std::string sessionTruthJson(const SessionSimulation& sim, const SessionSimOptions& o, const SessionNames& names) {

@@ -20,7 +20,6 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <ostream>
-#include <random>
 #include <streambuf>
 
 #include "cloud_check.h"
@@ -315,11 +314,11 @@ void writeCloud(const std::string& path, const std::vector<CloudPoint>& points, 
     out.commit();
     return;
   }
-  std::error_code ec;
-  const std::filesystem::path target(path);
-  if (target.has_parent_path()) std::filesystem::create_directories(target.parent_path(), ec);
-  const std::string tmp =
-      path + ".pcl." + std::to_string(::getpid()) + "." + std::to_string(std::random_device{}() & 0xffffu);
+  // PCL writes a file of its own by name: beside the real target, under a
+  // temporary name that a later write removes if this process dies.
+  const std::string target = outputTarget(path);
+  removeStaleTemporaries(target);
+  const std::string tmp = temporaryPathFor(target);
   int rc = 0;
   if (pcd) {
     pcl::PCDWriter w;

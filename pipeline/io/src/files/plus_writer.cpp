@@ -52,7 +52,9 @@ std::string plusTransformField(const std::string& pose_name) {
 PlusSequenceWriter::PlusSequenceWriter(std::string path, std::vector<std::string> pose_names)
     : path_(std::move(path)), fail_after_(writeFaultForTesting()) {
   for (const std::string& name : pose_names) fields_.push_back(plusTransformField(name));
-  out_.open(path_, std::ios::binary | std::ios::trunc);
+  // Through a symbolic link to its target; never a FIFO or a device (an
+  // open of a FIFO without a reader would block for ever).
+  out_.open(outputTarget(path_), std::ios::binary | std::ios::trunc);
   if (!out_) throwInputError(path_, 0, std::string("cannot open for writing: ") + std::strerror(errno));
   open_ = true;
   dimsize_offset_ = static_cast<std::streamoff>(std::strlen(kHeaderStart));
@@ -155,6 +157,26 @@ void PlusSequenceWriter::close() {
   append("ElementDataFile = LOCAL\n");
   out_.close();
   check("close");
+}
+
+void writeRecordingAtomic(const std::string& path, const std::vector<std::string>& pose_names,
+                          const std::function<void(PlusSequenceWriter&)>& write) {
+  const std::string target = outputTarget(path);
+  removeStaleTemporaries(target);
+  const std::string tmp = temporaryPathFor(target);
+  try {
+    PlusSequenceWriter writer(tmp, pose_names);
+    write(writer);
+    writer.close();
+  } catch (...) {
+    std::remove(tmp.c_str());
+    throw;
+  }
+  if (std::rename(tmp.c_str(), target.c_str()) != 0) {
+    const int err = errno;
+    std::remove(tmp.c_str());
+    throwInputError(path, 0, std::string("cannot write: ") + std::strerror(err));
+  }
 }
 
 }  // namespace pivotal::io

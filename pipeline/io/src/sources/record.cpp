@@ -1,5 +1,7 @@
 #include "pivotal/io/record.h"
 
+#include <sys/stat.h>
+
 #include <chrono>
 #include <condition_variable>
 #include <cstdio>
@@ -8,6 +10,7 @@
 #include <mutex>
 #include <thread>
 
+#include "pivotal/io/atomic_file.h"
 #include "pivotal/io/error.h"
 #include "pivotal/io/plus_writer.h"
 #include "pivotal/io/tool_stream.h"
@@ -151,16 +154,33 @@ RecordResult record(Feed& feed, FlushedWriter& writer, const RecordOptions& o, c
 
 }  // namespace
 
+std::string recordPartialPath(const std::string& output) { return linkTarget(output) + ".partial"; }
+
+void checkNoPartialRecording(const std::string& output) {
+  const std::string partial = recordPartialPath(output);
+  struct stat st {};
+  if (::lstat(partial.c_str(), &st) != 0) return;
+  io::throwInputError(output, 0,
+                      "not recorded: " + partial +
+                          " is there, left by a capture that did not finish (pivotal reads it back, recovering its "
+                          "complete frames: pivotal record " +
+                          partial +
+                          " -o NEW.igs.mha), and recording again would replace it; move it aside (or delete it), "
+                          "then record again");
+}
+
 RecordResult recordSource(std::unique_ptr<io::FrameSource> source, const RecordOptions& o, const StopPoll& poll) {
   if (!source) throw std::invalid_argument("recordSource: no source");
   if (o.output.empty()) throw std::invalid_argument("recordSource: no output path");
   Feed feed(std::move(source), o);
   // The final name appears only once the file is closed; until then a crash
-  // leaves `<output>.partial`, readable as a PLUS file cut short.
-  const std::string partial = o.output + ".partial";
+  // leaves `<output>.partial` (beside the target of a symbolic link), readable
+  // as a PLUS file cut short. One that is already there is what an earlier
+  // capture left: never replaced.
+  checkNoPartialRecording(o.output);
+  const std::string target = outputTarget(o.output);
+  const std::string partial = target + ".partial";
   std::error_code ec;
-  const std::filesystem::path parent = std::filesystem::path(o.output).parent_path();
-  if (!parent.empty()) std::filesystem::create_directories(parent, ec);
   RecordResult r;
   std::unique_ptr<FlushedWriter> writer;
   try {
@@ -189,7 +209,7 @@ RecordResult recordSource(std::unique_ptr<io::FrameSource> source, const RecordO
     std::filesystem::remove(partial, ec);
     throw;
   }
-  std::filesystem::rename(partial, o.output, ec);
+  std::filesystem::rename(partial, target, ec);
   if (ec) io::throwInputError(o.output, 0, "cannot rename " + partial + " to it: " + ec.message());
   return r;
 }

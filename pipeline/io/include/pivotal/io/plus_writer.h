@@ -3,6 +3,7 @@
 
 #include <cstdint>
 #include <fstream>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -62,5 +63,12 @@ class PlusSequenceWriter {
   void rewriteDimSize();
   void check(const char* what);
 };
+
+/// A whole recording written atomically: `write` fills a writer on a
+/// temporary file beside outputTarget(path) (atomic_file.h), renamed over
+/// the target once closed; on any failure the temporary file is removed and
+/// the target is untouched. Throws InputError naming `path`.
+void writeRecordingAtomic(const std::string& path, const std::vector<std::string>& pose_names,
+                          const std::function<void(PlusSequenceWriter&)>& write);
 
 }  // namespace pivotal::io

@@ -36,13 +36,24 @@ struct RecordResult {
   std::vector<std::string> warnings;  ///< the source's warnings
 };
 
+/// Where a recording of `output` is kept until it is closed: `<target>.partial`,
+/// beside the target of `output` (a symbolic link is followed).
+std::string recordPartialPath(const std::string& output);
+
+/// Throws InputError when recordPartialPath(output) exists: what a capture
+/// that did not finish left (its frames, recoverable), which a new recording
+/// of the same output would replace. The message says how to recover it.
+void checkNoPartialRecording(const std::string& output);
+
 /// Streams `source` into options.output. Frames are written as they arrive;
 /// a background thread flushes the file (DimSize rewritten to the frames so
 /// far) every flush_interval_s, so a crash keeps all but the last interval in
 /// `<output>.partial`, which the PLUS reader recovers. On any stop (end,
 /// limits, interrupt, abort) the file is closed with its true frame count and
-/// renamed to options.output. Throws io::InputError for bad input (the
-/// partial file is then removed).
+/// renamed to options.output (to its target, when it is a symbolic link).
+/// Throws io::InputError for bad input (the partial file this call made is
+/// then removed) and, before reading a frame, when a `.partial` of an earlier
+/// capture is there (checkNoPartialRecording: it is never replaced).
 RecordResult recordSource(std::unique_ptr<FrameSource> source, const RecordOptions& options, const StopPoll& poll);
 
 }  // namespace pivotal::io
