@@ -8,6 +8,7 @@
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
 #include <functional>
 #include <iostream>
 #include <map>
@@ -189,6 +190,9 @@ int RunRun(int argc, char** argv) {
   }
   return guarded("run", [&] {
     if (configs.empty()) throw UsageError("give a CONFIG.json (or --print-default-config)");
+    if (std::error_code ec;
+        !opt.out.empty() && std::filesystem::exists(opt.out, ec) && !std::filesystem::is_directory(opt.out, ec))
+      throw UsageError("--out " + opt.out + ": is a file, not a folder; name a folder for the outputs");
     if (!shard.empty()) {
       const auto slash = shard.find('/');
       try {

@@ -545,6 +545,7 @@ std::vector<BadInput> outputSafetyRows() {
        {recording}},
       {"OutputRecordFromItsOwnPartial", "o.igs.mha.partial", rec, "record {f} -o {d}/o.igs.mha", 2,
        "-o's unfinished recording {f} is the same file as source {f}"},
+      {"OutputRunOutIsAFile", "afile", "mine", "run {d}/c.json --out {f}", 2, "--out {f}: is a file, not a folder"},
   };
 }
 

@@ -166,6 +166,42 @@ TEST(OutputOverInput, AnOutputGivenTwiceIsRefused) {
   EXPECT_FALSE(fs::exists(dir.file("t.json")));
 }
 
+TEST(OutputOverInput, RunRefusesToWriteOverAnInput) {
+  TempDir dir;
+  // The model landmarks sit where the run writes the digitized landmarks.
+  fs::create_directories(dir.path() / "out/s1/landmarks");
+  const std::string model = dir.file("out/s1/landmarks/landmarks.mrk.json");
+  fs::copy_file(testdata("phantom_landmarks.mrk.json"), model);
+  json j;
+  j["study"] = "s";
+  j["output"] = "out";
+  j["tool"] = {{"name", "Stylus"}, {"calibration", {{"source", testdata("pivot_demo.igs.mha")}}}};
+  j["reference"] = "Reference";
+  j["subjects"] = json::array({{{"name", "s1"},
+                                {"sessions", json::array({{{"name", "landmarks"},
+                                                           {"mode", "landmarks"},
+                                                           {"source", testdata("landmarks_demo.igs.mha")},
+                                                           {"model_landmarks", model}}})}}});
+  const std::string cfg = dir.file("c.json");
+  std::ofstream(cfg) << j.dump(2);
+  const std::string before = readFile(model);
+  const CliRun r = runPivotal("run " + cfg);
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("is the same file as subject s1's input (landmarks model landmarks) " + model),
+            std::string::npos)
+      << r.output;
+  EXPECT_EQ(readFile(model), before);
+  EXPECT_FALSE(fs::exists(dir.path() / "out/s1/calibration")) << "a stage ran before the refusal";
+  // The config itself as --out's study run.json.
+  fs::create_directories(dir.path() / "o2");
+  fs::copy_file(cfg, dir.file("o2/run.json"));
+  const std::string cfg_text = readFile(dir.file("o2/run.json"));
+  const CliRun r2 = runPivotal("run " + dir.file("o2/run.json") + " --out " + dir.file("o2"));
+  EXPECT_EQ(r2.code, 2) << r2.output;
+  EXPECT_NE(r2.output.find("is the same file as the config"), std::string::npos) << r2.output;
+  EXPECT_EQ(readFile(dir.file("o2/run.json")), cfg_text);
+}
+
 // ---------------------------------------------------------------- links, FIFOs, devices, folders
 
 TEST(OutputTargets, ASymlinkStaysALinkAndItsTargetGetsTheContent) {
@@ -369,6 +405,121 @@ TEST(CrashLeftovers, AKilledWriterLeavesATemporaryFileTheNextRunRemoves) {
   EXPECT_EQ(r.code, 0) << r.output;
   EXPECT_TRUE(namesWith(dir, ".tmp.").empty()) << "the dead run's temporary file stayed";
   EXPECT_TRUE(fs::exists(out));
+}
+
+// ---------------------------------------------------------------- pivotal run when a stage leaves nothing
+
+std::string writeStudy(const TempDir& dir, const json& calibration) {
+  json j;
+  j["study"] = "s";
+  j["output"] = "out";
+  j["tool"] = {{"name", "Stylus"}, {"calibration", calibration}};
+  j["reference"] = "Reference";
+  j["subjects"] =
+      json::array({{{"name", "s1"},
+                    {"sessions", json::array({{{"name", "landmarks"},
+                                               {"mode", "landmarks"},
+                                               {"source", testdata("landmarks_demo.igs.mha")},
+                                               {"landmarks", {{"labels", {"P1", "P2", "P3", "P4", "P5", "P6"}}}},
+                                               {"model_landmarks", testdata("phantom_landmarks.mrk.json")},
+                                               {"truth", testdata("landmarks_demo.truth.json")}},
+                                              {{"name", "sweep"},
+                                               {"mode", "sweep"},
+                                               {"source", testdata("sweep_demo.igs.mha")},
+                                               {"mesh", testdata("phantom.stl")},
+                                               {"initialise_from", "landmarks"},
+                                               {"truth", testdata("sweep_demo.truth.json")}}})}}});
+  const std::string cfg = dir.file("c.json");
+  std::ofstream(cfg) << j.dump(2);
+  return cfg;
+}
+
+TEST(RunWithoutUpstream, ARefusedCalibrationIsReportedAndExitsOne) {
+  TempDir dir;
+  // A pointer that never rotates: the calibration is refused, no tool.json.
+  const std::string still = dir.file("still.igs.mha");
+  ASSERT_EQ(
+      runPivotal("simulate pivot --motion still --samples 100 -o " + still + " --truth " + dir.file("still.truth.json"))
+          .code,
+      0);
+  const std::string cfg = writeStudy(dir, {{"source", still}, {"truth", dir.file("still.truth.json")}});
+  const CliRun r = runPivotal("run " + cfg);
+  EXPECT_EQ(r.code, 1) << r.output;
+  EXPECT_EQ(r.output.find("json.exception"), std::string::npos) << r.output;
+  const fs::path out = dir.path() / "out/s1";
+  EXPECT_FALSE(fs::exists(out / "calibration/tool.json"));
+  ASSERT_TRUE(fs::exists(out / "report.html")) << r.output;
+  const std::string html = readFile((out / "report.html").string());
+  EXPECT_NE(html.find("calibration refused"), std::string::npos);
+  EXPECT_NE(html.find("no tool calibration (the calibration was refused)"), std::string::npos);
+  EXPECT_NE(html.find("— (refused)"), std::string::npos) << "a refused calibration's zeros shown as estimates";
+  // Nothing was digitized: no "true error 0 mm" for the sessions.
+  const json truth = readJsonFile((out / "truth.json").string());
+  EXPECT_EQ(truth["sessions"]["landmarks"]["available"], false) << truth.dump();
+  EXPECT_EQ(truth["sessions"]["landmarks"].count("rms_error_mm"), 0u) << truth.dump();
+  EXPECT_EQ(truth["calibration"]["available"], false) << truth.dump();
+  const json run = readJsonFile((out / "run.json").string());
+  EXPECT_EQ(run["status"], "failed");
+  for (const auto& st : run["stages"]) {
+    if (st["name"] == "report") {
+      EXPECT_EQ(st["status"], "ok") << st.dump();
+    }
+    if (st["name"] == "landmarks" || st["name"] == "sweep" || st["name"] == "landmarks:registration") {
+      EXPECT_EQ(st["status"], "not_run") << st.dump();
+      EXPECT_FALSE(st["message"].get<std::string>().empty()) << st.dump();
+    }
+  }
+}
+
+// A truth file is an input like any other: of any shape, it never throws out
+// of the comparison, and the report is written.
+TEST(RunWithoutUpstream, ATruthFileOfAnyShapeLeavesTheReport) {
+  TempDir dir;
+  const std::string odd = dir.file("odd.truth.json");
+  writeFile(odd, R"({"landmarks": [null, 3, {"label": 7}], "sweep_contacts": null, "model_from_reference": "x",
+                     "tip_offset_mm": [1, "a", null], "outlier_frames": [null, "x"]})");
+  const std::string cfg = writeStudy(dir, {{"source", testdata("pivot_demo.igs.mha")}, {"truth", odd}});
+  json j = json::parse(readFile(cfg));
+  for (auto& session : j["subjects"][0]["sessions"]) session["truth"] = odd;
+  std::ofstream(cfg) << j.dump(2);
+  const CliRun r = runPivotal("run " + cfg);
+  EXPECT_EQ(r.output.find("json.exception"), std::string::npos) << r.output;
+  EXPECT_NE(r.code, 2) << r.output;
+  EXPECT_TRUE(fs::exists(dir.path() / "out/s1/report.html")) << r.output;
+  EXPECT_TRUE(fs::exists(dir.path() / "out/s1/truth.json")) << r.output;
+}
+
+// --out naming a file is bad usage; a folder that cannot be made (under a
+// regular file: that fails for root too), from --out or the config, is
+// refused with its cause. Each before any work.
+TEST(RunWithoutUpstream, AnOutputFolderThatCannotBeIsRefusedBeforeAnyWork) {
+  TempDir dir;
+  const std::string cfg = writeStudy(dir, {{"source", testdata("pivot_demo.igs.mha")}});
+  writeFile(dir.file("afile"), "mine");
+  const CliRun r0 = runPivotal("run " + cfg + " --out " + dir.file("afile"));
+  EXPECT_EQ(r0.code, 2) << r0.output;
+  EXPECT_NE(r0.output.find("--out " + dir.file("afile") + ": is a file, not a folder"), std::string::npos) << r0.output;
+  EXPECT_NE(r0.output.find("see 'pivotal run --help'"), std::string::npos) << r0.output;
+  EXPECT_FALSE(fs::exists(dir.path() / "out"));
+  const CliRun r = runPivotal("run " + cfg + " --out " + dir.file("afile/out"));
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find(dir.file("afile") + " is a file, not a folder"), std::string::npos) << r.output;
+  EXPECT_EQ(r.output.find("No such file or directory"), std::string::npos) << r.output;
+  json j = json::parse(readFile(cfg));
+  j["output"] = dir.file("afile");
+  std::ofstream(cfg) << j.dump(2);
+  const CliRun r2 = runPivotal("run " + cfg);
+  EXPECT_EQ(r2.code, 2) << r2.output;
+  EXPECT_NE(r2.output.find("output folder " + dir.file("afile") + ": is a file, not a folder"), std::string::npos)
+      << r2.output;
+  EXPECT_EQ(readFile(dir.file("afile")), "mine");
+  if (geteuid() == 0) return;  // permission bits do not stop root
+  fs::create_directories(dir.path() / "locked");
+  fs::permissions(dir.path() / "locked", fs::perms::owner_read | fs::perms::owner_exec);
+  const CliRun r3 = runPivotal("run " + cfg + " --out " + dir.file("locked/out"));
+  EXPECT_EQ(r3.code, 2) << r3.output;
+  EXPECT_NE(r3.output.find("Permission denied"), std::string::npos) << r3.output;
+  fs::permissions(dir.path() / "locked", fs::perms::owner_all);
 }
 
 }  // namespace

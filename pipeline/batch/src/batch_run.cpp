@@ -5,9 +5,12 @@
 
 #include <oneapi/tbb/parallel_for.h>
 #include <oneapi/tbb/task_arena.h>
+#include <unistd.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <csignal>
+#include <cstring>
 #include <filesystem>
 #include <map>
 #include <mutex>
@@ -214,6 +217,75 @@ std::vector<InputFile> subjectInputs(const SubjectConfig& s) {
   return in;
 }
 
+/// The files a subject's run may write into its folder `dir`.
+std::vector<fs::path> plannedOutputs(const StudyConfig& study, const SubjectConfig& s, const fs::path& dir) {
+  std::vector<fs::path> out = {dir / "run.json", dir / "report.html", dir / "truth.json"};
+  if (s.tool.calibrates())
+    for (const char* n : {"report.json", "tool.json", "stylus.xml"}) out.push_back(dir / "calibration" / n);
+  for (const SessionConfig& sc : s.sessions) {
+    const fs::path d = dir / sc.name;
+    const bool landmarks = sc.mode == DigitizeMode::kLandmarks;
+    for (const std::string& ext : landmarks ? study.outputs.landmark_formats : study.outputs.sweep_formats)
+      out.push_back(d / ((landmarks ? "landmarks" : "sweep") + ext));
+    out.push_back(d / "report.json");
+    if (!sc.registers()) continue;
+    if (landmarks) out.push_back(d / "landmarks.json");
+    for (const char* n : {"registration.json", "model.tfm", landmarks ? "landmarks_model.mrk.json" : "registered.pcd"})
+      out.push_back(d / n);
+  }
+  return out;
+}
+
+/// A study's output folder, made before any subject runs: one that is a file,
+/// sits under a file or cannot be made or written to is bad usage, said with
+/// its cause, never left to each output to fail on.
+void prepareOutputFolder(const fs::path& out) {
+  std::error_code ec;
+  if (fs::exists(out, ec) && !fs::is_directory(out, ec))
+    throw std::invalid_argument("output folder " + out.string() + ": is a file, not a folder");
+  fs::create_directories(out, ec);
+  if (ec) {
+    std::string cause = ec.message();
+    for (fs::path up = out.parent_path(); !up.empty() && up != up.parent_path(); up = up.parent_path())
+      if (std::error_code e; fs::exists(up, e) && !fs::is_directory(up, e))
+        cause = up.string() + " is a file, not a folder";
+    throw std::invalid_argument("cannot create the output folder " + out.string() + ": " + cause);
+  }
+  if (::access(out.c_str(), W_OK | X_OK) != 0)
+    throw std::invalid_argument("cannot write in the output folder " + out.string() + ": " + std::strerror(errno));
+}
+
+/// Refuses a run that would write over one of its own inputs (a config, a
+/// recording, a mesh, ... of any subject, by device and inode): before any
+/// subject runs, naming the output, the input and the subject.
+template <typename Jobs>
+void refuseOutputsOverInputs(const std::vector<StudyConfig>& studies, const Jobs& jobs) {
+  std::map<io::FileId, std::string> inputs;  // identity → what it is
+  for (const StudyConfig& st : studies) {
+    if (const auto id = io::fileIdentity(st.path)) inputs.emplace(*id, "the config " + st.path);
+    for (const SubjectConfig& s : st.subjects) {
+      if (const auto id = io::fileIdentity(s.config_file)) inputs.emplace(*id, "the config " + s.config_file);
+      for (const InputFile& f : subjectInputs(s))
+        if (const auto id = io::fileIdentity(f.path))
+          inputs.emplace(*id, "subject " + s.name + "'s input (" + f.role + ") " + f.path);
+    }
+  }
+  const auto check = [&](const fs::path& output, const std::string& whose) {
+    const auto id = io::fileIdentity(output.string());
+    if (!id) return;
+    const auto it = inputs.find(*id);
+    if (it != inputs.end())
+      throw std::invalid_argument(output.string() + " (" + whose + ") is the same file as " + it->second +
+                                  ": running would overwrite an input; choose another output folder (--out)");
+  };
+  for (const auto& job : jobs) {
+    for (const fs::path& o : plannedOutputs(*job.study, *job.subject, job.out / job.subject->name))
+      check(o, "an output of subject " + job.subject->name);
+    check(job.out / "run.json", "the study's run.json");
+    check(job.out / "index.html", "the study's index.html");
+  }
+}
+
 /// Serializes callbacks from the worker threads.
 class Reporter {
  public:
@@ -293,6 +365,8 @@ class SubjectRunner {
   void stageSession(const SessionConfig& sc, StageOutcome& st);
   void stageRegistration(const SessionConfig& sc, StageOutcome& st);
   void stageReport(SubjectStatus status, StageOutcome& st);
+  /// Why the calibration left no tool file, as " (the calibration was refused)".
+  [[nodiscard]] std::string calibrationProblem() const;
   /// The session (and the one it is initialised from) was digitized and is ok.
   [[nodiscard]] bool digitizedOk(const SessionConfig& sc) const;
   /// The file a session wrote its points to, for registration.
@@ -313,7 +387,8 @@ class SubjectRunner {
   Provenance provenance_;
   std::string config_, config_sha_;  ///< resolvedSubjectJson and its SHA-256
   std::string tool_file_;            ///< the tool file, given or calibrated ("": none)
-  // Each stage's result, once its JSON is written (what the report shows).
+  // Each stage's result as soon as it is computed (what the report shows,
+  // also when writing its files failed afterwards).
   std::optional<CalibrationRun> calibration_;
   std::map<std::string, DigitizeRun> digitized_;   ///< by session name
   std::map<std::string, RegisterRun> registered_;  ///< by session name
@@ -350,11 +425,10 @@ void SubjectRunner::stageCalibration(StageOutcome& st) {
   in.tool = s_.tool.name;
   in.reference = s_.tool.calibration_reference;
   in.tip_radius_mm = s_.tool.tip_radius_mm;
-  CalibrationRun result = runCalibration(in, s_.tool.calibration);
+  const CalibrationRun& run = calibration_.emplace(runCalibration(in, s_.tool.calibration));
   const fs::path d = dir_ / "calibration";
-  io::writeFileAtomic((d / "report.json").string(), reportJson(result));
+  io::writeFileAtomic((d / "report.json").string(), reportJson(run));
   st.outputs.push_back("calibration/report.json");
-  const CalibrationRun& run = calibration_.emplace(std::move(result));
   if (!run.result.solved) {
     st.fail(StageStatus::kFailed, "calibration refused: " + run.result.refusal);
     return;
@@ -386,7 +460,7 @@ void SubjectRunner::stageSession(const SessionConfig& sc, StageOutcome& st) {
   in.pairing = sc.pairing;
   in.landmarks = sc.landmarks;
   in.sweep = sc.sweep;
-  DigitizeRun result = runDigitize(in);
+  const DigitizeRun& run = digitized_.emplace(sc.name, runDigitize(in)).first->second;
   const fs::path d = dir_ / sc.name;
   const bool landmarks = sc.mode == DigitizeMode::kLandmarks;
   const io::CloudEncoding enc = study_.outputs.ascii ? io::CloudEncoding::kAscii : io::CloudEncoding::kBinaryCompressed;
@@ -396,12 +470,11 @@ void SubjectRunner::stageSession(const SessionConfig& sc, StageOutcome& st) {
     formats.push_back(".json");
   for (const std::string& ext : formats) {
     const std::string name = (landmarks ? "landmarks" : "sweep") + ext;
-    writeDigitizeOutput(result, (d / name).string(), enc);
+    writeDigitizeOutput(run, (d / name).string(), enc);
     st.outputs.push_back(sc.name + "/" + name);
   }
-  io::writeFileAtomic((d / "report.json").string(), digitizeReportJson(result));
+  io::writeFileAtomic((d / "report.json").string(), digitizeReportJson(run));
   st.outputs.push_back(sc.name + "/report.json");
-  const DigitizeRun& run = digitized_.emplace(sc.name, std::move(result)).first->second;
   if (landmarks) {
     const auto& lm = run.landmarks.landmarks;
     st.figures = std::to_string(lm.size()) + " landmarks";
@@ -447,11 +520,10 @@ void SubjectRunner::stageRegistration(const SessionConfig& sc, StageOutcome& st)
         in.model_landmarks = o.model_landmarks;
       }
   }
-  RegisterRun result = runRegistration(in);
+  const RegisterRun& run = registered_.emplace(sc.name, runRegistration(in)).first->second;
   const fs::path d = dir_ / sc.name;
-  writeRegisterOutput(result, (d / "registration.json").string());
+  writeRegisterOutput(run, (d / "registration.json").string());
   st.outputs.push_back(sc.name + "/registration.json");
-  const RegisterRun& run = registered_.emplace(sc.name, std::move(result)).first->second;
   if (!run.solved) {
     st.fail(StageStatus::kFailed, "registration refused: " + run.refusal);
     return;
@@ -466,26 +538,42 @@ void SubjectRunner::stageRegistration(const SessionConfig& sc, StageOutcome& st)
   st.figures = registrationFigures(run);
 }
 
+// Each part on its own: a truth file that cannot be compared, or a truth.json
+// that cannot be written, still leaves report.html (and says why in the
+// stage's message); the report shows whatever the stages before left.
 void SubjectRunner::stageReport(SubjectStatus status, StageOutcome& st) {
   const SubjectResults res = results();
-  const std::optional<TruthComparison> truth = compareWithTruth(res);
+  std::string problems;
+  const auto attempt = [&problems](const std::string& what, const auto& work) {
+    try {
+      work();
+    } catch (const std::exception& e) {
+      problems += (problems.empty() ? "" : "; ") + what + ": " + e.what();
+    }
+  };
+  std::optional<TruthComparison> truth;
+  attempt("the comparison with the truth", [&] { truth = compareWithTruth(res); });
   if (truth) {
-    io::writeFileAtomic((dir_ / "truth.json").string(), truthJson(*truth));
-    st.outputs.push_back("truth.json");
     st.figures = truthSummary(*truth);
+    attempt("truth.json", [&] {
+      io::writeFileAtomic((dir_ / "truth.json").string(), truthJson(*truth));
+      st.outputs.push_back("truth.json");
+    });
   }
-  if (study_.outputs.html_report) {
-    SubjectReport r;
-    r.subject = s_.name;
-    r.study = study_.study;
-    r.status = status;
-    r.stages = out_.stages;
-    r.provenance = provenance_;
-    r.results = res;
-    r.truth = truth ? &*truth : nullptr;
-    io::writeFileAtomic((dir_ / "report.html").string(), subjectReportHtml(r));
-    st.outputs.push_back("report.html");
-  }
+  if (study_.outputs.html_report)
+    attempt("report.html", [&] {
+      SubjectReport r;
+      r.subject = s_.name;
+      r.study = study_.study;
+      r.status = status;
+      r.stages = out_.stages;
+      r.provenance = provenance_;
+      r.results = res;
+      r.truth = truth ? &*truth : nullptr;
+      io::writeFileAtomic((dir_ / "report.html").string(), subjectReportHtml(r));
+      st.outputs.push_back("report.html");
+    });
+  if (!problems.empty()) st.fail(StageStatus::kError, problems);
 }
 
 SubjectResults SubjectRunner::results() const {
@@ -570,12 +658,22 @@ void SubjectRunner::digitizeSessions() {
     if (interrupted_) break;
     StageOutcome st(sc.name, sc.mode == DigitizeMode::kLandmarks ? StageKind::kLandmarks : StageKind::kSweep);
     if (tool_file_.empty()) {
-      st.fail(StageStatus::kNotRun, "no tool calibration");
+      st.fail(StageStatus::kNotRun, "no tool calibration" + calibrationProblem());
       out_.stages.push_back(st);
       continue;
     }
     runStage(st, [&](StageOutcome& o) { stageSession(sc, o); });
   }
+}
+
+std::string SubjectRunner::calibrationProblem() const {
+  for (const StageOutcome& o : out_.stages) {
+    if (o.kind != StageKind::kCalibration) continue;
+    if (calibration_ && !calibration_->result.solved) return " (the calibration was refused)";
+    if (o.status == StageStatus::kError) return " (the calibration stage ended in error)";
+    return " (the calibration stage is " + toString(o.status) + ")";
+  }
+  return {};
 }
 
 bool SubjectRunner::digitizedOk(const SessionConfig& sc) const {
@@ -751,6 +849,10 @@ BatchResult runBatch(const std::vector<StudyConfig>& studies, const BatchOptions
   for (std::size_t i = 0; i < all.size(); ++i)
     if (static_cast<int>(i % static_cast<std::size_t>(options.shard_count)) == options.shard_index - 1)
       jobs.push_back(all[i]);
+  // Before any subject runs: outputs that can be written, none over an input.
+  for (const StudyConfig& st : studies)
+    prepareOutputFolder(options.out.empty() ? fs::path(st.output) : fs::absolute(options.out));
+  refuseOutputsOverInputs(studies, jobs);
   BatchResult result;
   result.subjects.resize(jobs.size());
   Reporter rep(options);

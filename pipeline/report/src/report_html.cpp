@@ -111,13 +111,17 @@ std::string calibrationSection(Context& c) {
   const bool has_truth = truth != nullptr && truth->available;
   o << "<table id=\"cal-tip-offset\"><thead><tr><th>figure</th><th>estimate</th><th>1σ (per axis)</th>"
     << (has_truth ? "<th class=\"truth\">true error</th>" : "") << "</tr></thead><tbody>";
-  o << "<tr><td>tip offset p (sensor frame) [mm]</td><td>" << triple(r.tip_offset_mm) << "</td><td>"
-    << triple(r.tip_offset_sd_mm) << "</td>"
+  // A refused calibration has no estimate: its zeros are never shown as one.
+  const auto solved = [&r](const std::string& figure) { return r.solved ? figure : std::string("— (refused)"); };
+  o << "<tr><td>tip offset p (sensor frame) [mm]</td><td>" << solved(triple(r.tip_offset_mm)) << "</td><td>"
+    << solved(triple(r.tip_offset_sd_mm)) << "</td>"
     << (has_truth ? "<td class=\"n truth\">" + f(truth->tip_offset_error_mm) + " mm</td>" : "") << "</tr>";
-  o << "<tr><td>pivot point q [mm]</td><td>" << triple(r.pivot_point_mm) << "</td><td>" << triple(r.pivot_point_sd_mm)
-    << "</td>" << (has_truth ? "<td class=\"n truth\">" + f(truth->pivot_point_error_mm) + " mm</td>" : "") << "</tr>";
-  o << "<tr><td>residual RMS / mean / max [mm]</td><td>" << f(r.rms_error_mm) << " / " << f(r.mean_error_mm) << " / "
-    << f(r.max_error_mm) << "</td><td></td>" << (has_truth ? "<td></td>" : "") << "</tr>";
+  o << "<tr><td>pivot point q [mm]</td><td>" << solved(triple(r.pivot_point_mm)) << "</td><td>"
+    << solved(triple(r.pivot_point_sd_mm)) << "</td>"
+    << (has_truth ? "<td class=\"n truth\">" + f(truth->pivot_point_error_mm) + " mm</td>" : "") << "</tr>";
+  o << "<tr><td>residual RMS / mean / max [mm]</td><td>"
+    << solved(f(r.rms_error_mm) + " / " + f(r.mean_error_mm) + " / " + f(r.max_error_mm)) << "</td><td></td>"
+    << (has_truth ? "<td></td>" : "") << "</tr>";
   o << "<tr><td>coverage per direction [deg]</td><td>" << triple(r.coverage_deg, 1) << "</td><td></td>"
     << (has_truth ? "<td></td>" : "") << "</tr>";
   if (has_truth)

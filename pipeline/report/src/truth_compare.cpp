@@ -8,6 +8,8 @@
 #include <cstdio>
 #include <map>
 #include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
 
 #include "pivotal/cal/numbers.h"
 #include "pivotal/io/json_util.h"
@@ -17,10 +19,37 @@ namespace {
 
 using json = nlohmann::ordered_json;
 
-// Readers of the truth files' values (the simulator's keys).
+// Readers of the truth files' values (the simulator's keys). A truth file is
+// an input: whatever its shape (a key missing, null, of another type), they
+// give NaN or nothing, never an exception.
+json field(const json& j, const char* key) {
+  if (!j.is_object()) return nullptr;
+  const auto it = j.find(key);
+  return it == j.end() ? json() : *it;
+}
+
+json arrayField(const json& j, const char* key) {
+  json a = field(j, key);
+  return a.is_array() ? a : json::array();
+}
+
+std::string textField(const json& j, const char* key) {
+  const json t = field(j, key);
+  return t.is_string() ? t.get<std::string>() : std::string();
+}
+
+double number(const json& n) { return n.is_number() ? n.get<double>() : std::nan(""); }
+
+std::vector<long long> frames(const json& j, const char* key) {
+  std::vector<long long> out;
+  for (const json& f : arrayField(j, key))
+    if (f.is_number_integer()) out.push_back(f.get<long long>());
+  return out;
+}
+
 Eigen::Vector3d vec(const json& a) {
-  if (!a.is_array() || a.size() != 3 || !a[0].is_number()) return Eigen::Vector3d::Constant(std::nan(""));
-  return {a[0].get<double>(), a[1].get<double>(), a[2].get<double>()};
+  if (!a.is_array() || a.size() != 3) return Eigen::Vector3d::Constant(std::nan(""));
+  return {number(a[0]), number(a[1]), number(a[2])};
 }
 
 Eigen::Matrix4d matrix4(const json& m) {
@@ -28,7 +57,7 @@ Eigen::Matrix4d matrix4(const json& m) {
   if (!m.is_array() || m.size() != 4) return out;
   for (int r = 0; r < 4; ++r)
     for (int c = 0; c < 4; ++c)
-      if (m[r].is_array() && m[r].size() == 4 && m[r][c].is_number()) out(r, c) = m[r][c].get<double>();
+      if (m[r].is_array() && m[r].size() == 4) out(r, c) = number(m[r][c]);
   return out;
 }
 
@@ -54,7 +83,7 @@ CalibrationTruth calibrationTruth(const std::string& truth_file, const Calibrati
   }
   c.available = true;
   const cal::PivotResult& r = run->result;
-  const Eigen::Vector3d pt = vec(truth.value("tip_offset_mm", json())), qt = vec(truth.value("pivot_point_mm", json()));
+  const Eigen::Vector3d pt = vec(field(truth, "tip_offset_mm")), qt = vec(field(truth, "pivot_point_mm"));
   c.tip_offset_error_mm = (r.tip_offset_mm - pt).norm();
   c.tip_offset_estimated_sd_mm = r.tip_offset_sd_mm.norm();
   c.pivot_point_error_mm = (r.pivot_point_mm - qt).norm();
@@ -62,8 +91,8 @@ CalibrationTruth calibrationTruth(const std::string& truth_file, const Calibrati
   std::map<long long, bool> inlier;  // by frame index
   for (std::size_t i = 0; i < run->samples.size(); ++i)
     inlier[run->samples[i].index] = i < r.inlier.size() && r.inlier[i] != 0;
-  const std::vector<long long> out_frames = truth.value("outlier_frames", std::vector<long long>{});
-  const std::vector<long long> bad_frames = truth.value("invalid_frames", std::vector<long long>{});
+  const std::vector<long long> out_frames = frames(truth, "outlier_frames");
+  const std::vector<long long> bad_frames = frames(truth, "invalid_frames");
   for (long long f : out_frames) {
     ++c.outliers_true;
     if (inlier.count(f) != 0 && !inlier[f]) ++c.outliers_rejected;
@@ -82,14 +111,14 @@ CalibrationTruth calibrationTruth(const std::string& truth_file, const Calibrati
 // Each digitized landmark against the true ball centre of its label.
 LandmarksTruth landmarkTruth(const json& truth, const DigitizeRun* run, bool& ok) {
   LandmarksTruth t;
-  const json true_landmarks = truth.value("landmarks", json::array());
+  const json true_landmarks = arrayField(truth, "landmarks");
   std::vector<double> errors, sds;
   bool within = run != nullptr;
   if (run != nullptr) {
     for (const Landmark& l : run->landmarks.landmarks) {
       for (const auto& tl : true_landmarks) {
-        if (tl.value("label", "") != l.label) continue;
-        const double e = (l.position_mm - vec(tl.value("tip_center_reference_mm", json()))).norm();
+        if (textField(tl, "label") != l.label) continue;
+        const double e = (l.position_mm - vec(field(tl, "tip_center_reference_mm"))).norm();
         const double sd = l.uncertainty_mm;
         const bool w = e <= kSigmas * sd + kFloorMm;
         within = within && w;
@@ -112,10 +141,9 @@ LandmarksTruth landmarkTruth(const json& truth, const DigitizeRun* run, bool& ok
 // Each sweep point against the simulated ball centre of its frame.
 SweepTruth sweepTruth(const json& truth, const DigitizeRun* run) {
   std::map<long long, Eigen::Vector3d> centre;
-  const json contacts = truth.value("sweep_contacts", json::object());
-  for (const auto& r : contacts.value("rows", json::array()))
-    if (r.is_array() && r.size() >= 7)
-      centre[r[0].get<long long>()] = {r[4].get<double>(), r[5].get<double>(), r[6].get<double>()};
+  for (const auto& r : arrayField(field(truth, "sweep_contacts"), "rows"))
+    if (r.is_array() && r.size() >= 7 && r[0].is_number_integer())
+      centre[r[0].get<long long>()] = {number(r[4]), number(r[5]), number(r[6])};
   std::vector<double> errors;
   if (run != nullptr) {
     for (const io::CloudPoint& p : run->sweep.points) {
@@ -137,18 +165,18 @@ SweepTruth sweepTruth(const json& truth, const DigitizeRun* run) {
 // refused registration has no transform: its errors are NaN.
 RegistrationTruth registrationTruth(const json& truth, const RegisterRun& run) {
   const Eigen::Matrix4d est = run.solved ? run.model_from_reference : Eigen::Matrix4d::Constant(std::nan(""));
-  const Eigen::Matrix4d tru = matrix4(truth.value("model_from_reference", json()));
+  const Eigen::Matrix4d tru = matrix4(field(truth, "model_from_reference"));
   const Eigen::Matrix3d dr = est.topLeftCorner<3, 3>() * tru.topLeftCorner<3, 3>().transpose();
   const double cos_angle = std::clamp((dr.trace() - 1.0) / 2.0, -1.0, 1.0);
   RegistrationTruth g;
   g.rotation_error_deg = std::acos(cos_angle) * 180.0 / kPi;
   g.translation_error_mm = (est.topRightCorner<3, 1>() - tru.topRightCorner<3, 1>()).norm();
   std::vector<double> errs;
-  for (const auto& t : truth.value("landmarks", json::array())) {
-    const Eigen::Vector3d x = vec(t.value("reference_mm", json()));
+  for (const auto& t : arrayField(truth, "landmarks")) {
+    const Eigen::Vector3d x = vec(field(t, "reference_mm"));
     const Eigen::Vector3d e = est.topLeftCorner<3, 3>() * x + est.topRightCorner<3, 1>();
     const Eigen::Vector3d y = tru.topLeftCorner<3, 3>() * x + tru.topRightCorner<3, 1>();
-    g.true_tre.push_back({t.value("label", ""), (e - y).norm()});
+    g.true_tre.push_back({textField(t, "label"), (e - y).norm()});
     errs.push_back((e - y).norm());
   }
   if (!errs.empty()) g.true_tre_rms_mm = rms(errs);
@@ -237,7 +265,9 @@ std::optional<TruthComparison> compareWithTruth(const SubjectResults& results) {
     SessionTruth st;
     st.name = s.name;
     st.truth_file = s.truth;
-    st.available = truth.is_object();
+    // A session that did not run (its calibration was refused, ...) has
+    // nothing to compare: not "0 mm from the truth".
+    st.available = truth.is_object() && s.digitized != nullptr;
     if (!st.available) {
       ok = false;
     } else {
@@ -266,34 +296,41 @@ std::string truthJson(const TruthComparison& cmp) {
 }
 
 std::string truthSummary(const TruthComparison& cmp) {
-  std::string s;
+  std::vector<std::string> parts;
+  std::string missing;  // truth files with nothing to compare against
   char buf[160];
   if (cmp.calibration && cmp.calibration->available) {
     std::snprintf(buf, sizeof buf, "true tip error %.3f mm (est. 1-sigma %.3f)", cmp.calibration->tip_offset_error_mm,
                   cmp.calibration->tip_offset_estimated_sd_mm);
-    s += buf;
+    parts.emplace_back(buf);
+  } else if (cmp.calibration) {
+    missing = "calibration";
   }
   for (const SessionTruth& v : cmp.sessions) {
     const char* name = v.name.c_str();
+    if (!v.available) missing += (missing.empty() ? "" : ", ") + v.name;
     if (v.registration) {
       const RegistrationTruth& reg = *v.registration;
       if (reg.true_tre_rms_mm)
-        std::snprintf(buf, sizeof buf, "; %s registration true TRE rms %.3f mm", name, *reg.true_tre_rms_mm);
+        std::snprintf(buf, sizeof buf, "%s registration true TRE rms %.3f mm", name, *reg.true_tre_rms_mm);
       else
-        std::snprintf(buf, sizeof buf, "; %s registration true error %.3f deg, %.3f mm", name, reg.rotation_error_deg,
+        std::snprintf(buf, sizeof buf, "%s registration true error %.3f deg, %.3f mm", name, reg.rotation_error_deg,
                       reg.translation_error_mm);
-      s += buf;
+      parts.emplace_back(buf);
     }
     if (v.landmarks) {
-      std::snprintf(buf, sizeof buf, "; %s true rms %.3f mm (est. %.3f)", name, v.landmarks->rms_error_mm,
+      std::snprintf(buf, sizeof buf, "%s true rms %.3f mm (est. %.3f)", name, v.landmarks->rms_error_mm,
                     v.landmarks->rms_estimated_sd_mm);
-      s += buf;
+      parts.emplace_back(buf);
     } else if (v.sweep) {
-      std::snprintf(buf, sizeof buf, "; %s points true rms %.3f mm", name, v.sweep->rms_error_mm);
-      s += buf;
+      std::snprintf(buf, sizeof buf, "%s points true rms %.3f mm", name, v.sweep->rms_error_mm);
+      parts.emplace_back(buf);
     }
   }
-  s += cmp.all_within_tolerance ? "; within tolerance" : "; OUTSIDE tolerance";
+  if (!missing.empty()) parts.push_back("no result to compare with the truth: " + missing);
+  parts.emplace_back(cmp.all_within_tolerance ? "within tolerance" : "OUTSIDE tolerance");
+  std::string s;
+  for (const std::string& p : parts) s += (s.empty() ? "" : "; ") + p;
   return s;
 }
 
