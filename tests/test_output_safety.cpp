@@ -208,10 +208,14 @@ TEST(OutputTargets, ASymlinkStaysALinkAndItsTargetGetsTheContent) {
   TempDir dir;
   fs::create_directories(dir.path() / "real");
   writeFile(dir.file("real/t.json"), "old");
+  fs::permissions(dir.file("real/t.json"), fs::perms::owner_read | fs::perms::owner_write);
   fs::create_symlink("real/t.json", dir.file("t.json"));  // relative, as `ln -s` makes them
   io::writeFileAtomic(dir.file("t.json"), "new");
   EXPECT_TRUE(isLink(dir.file("t.json")));
   EXPECT_EQ(readFile(dir.file("real/t.json")), "new");
+  EXPECT_EQ(fs::status(dir.file("real/t.json")).permissions() & fs::perms::all,
+            fs::perms::owner_read | fs::perms::owner_write)
+      << "the rewritten file lost its permissions";
   // A chain of links, and a dangling one (its target is made).
   fs::create_symlink("t.json", dir.file("chain.json"));
   io::writeFileAtomic(dir.file("chain.json"), "newer");
@@ -510,8 +514,9 @@ TEST(RunWithoutUpstream, AnOutputFolderThatCannotBeIsRefusedBeforeAnyWork) {
   std::ofstream(cfg) << j.dump(2);
   const CliRun r2 = runPivotal("run " + cfg);
   EXPECT_EQ(r2.code, 2) << r2.output;
-  EXPECT_NE(r2.output.find("output folder " + dir.file("afile") + ": is a file, not a folder"), std::string::npos)
+  EXPECT_NE(r2.output.find(cfg + ": /output: is a file, not a folder: " + dir.file("afile")), std::string::npos)
       << r2.output;
+  EXPECT_EQ(runPivotal("validate " + cfg).code, 2);
   EXPECT_EQ(readFile(dir.file("afile")), "mine");
   if (geteuid() == 0) return;  // permission bits do not stop root
   fs::create_directories(dir.path() / "locked");

@@ -155,6 +155,8 @@ AtomicFileWriter::AtomicFileWriter(const std::string& path) : path_(path), fail_
   tmp_ = temporaryPathFor(target_);
   fd_ = ::open(tmp_.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
   if (fd_ < 0) throwInputError(path, 0, std::string("cannot write: ") + std::strerror(errno));
+  // A file rewritten keeps its permissions (a link's target too).
+  if (struct stat st{}; ::stat(target_.c_str(), &st) == 0) (void)::fchmod(fd_, st.st_mode & 07777);
 }
 
 AtomicFileWriter::~AtomicFileWriter() {

@@ -17,8 +17,8 @@ namespace pivotal::io {
 /// without commit() (an exception on the way), it removes its temporary
 /// file, `<target>.tmp.<pid>.<n>`; temporary files of the same target that a
 /// process now dead left (a run killed with SIGKILL) are removed when it
-/// opens. Creates missing parent folders. Throws InputError naming the path
-/// on any failure.
+/// opens. A file rewritten keeps its permission bits. Creates missing parent
+/// folders. Throws InputError naming the path on any failure.
 class AtomicFileWriter {
  public:
   explicit AtomicFileWriter(const std::string& path);
