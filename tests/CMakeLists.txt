@@ -67,7 +67,8 @@ pivotal_add_test(test_bad_input SOURCES test_bad_input.cpp test_faults.cpp igtl_
   LIBS pivotal::io pivotal::openigtlink nlohmann_json::nlohmann_json)
 add_dependencies(test_bad_input pivotal)
 # Outputs that never destroy inputs, links, FIFOs, crash leftovers, runs whose stages left nothing.
-pivotal_add_test(test_output_safety SOURCES test_output_safety.cpp LIBS pivotal::io nlohmann_json::nlohmann_json)
+pivotal_add_test(test_output_safety SOURCES test_output_safety.cpp igtl_test_server.cpp
+  LIBS pivotal::io pivotal::openigtlink nlohmann_json::nlohmann_json)
 add_dependencies(test_output_safety pivotal)
 # Registration to meshes: closest points on triangles, surface ICP.
 pivotal_add_test(test_register_surface SOURCES test_mesh_index.cpp test_surface_registration.cpp test_register_sweep_cli.cpp

@@ -22,9 +22,11 @@
 #include <vector>
 
 #include "cli_test_util.h"
+#include "igtl_test_server.h"
 #include "io_test_util.h"
 #include "pivotal/io/atomic_file.h"
 #include "pivotal/io/error.h"
+#include "pivotal/io/plus_reader.h"
 #include "test_util.h"
 
 namespace pivotal::test {
@@ -365,6 +367,54 @@ TEST(CrashLeftovers, RecordNeverReplacesAnUnfinishedCapture) {
   fs::rename(partial, dir.file("aside.igs.mha"));
   EXPECT_EQ(runPivotal("record " + rec + " -q -o " + out).code, 0);
   EXPECT_TRUE(fs::exists(out));
+}
+
+// The real thing: a live capture killed with SIGKILL while the server is
+// silent. Its .partial holds the frames flushed so far; recording again into
+// the same output refuses and leaves it byte for byte; it is recovered as
+// the message says.
+TEST(CrashLeftovers, AKilledLiveCaptureKeepsItsPartialFile) {
+  TempDir dir;
+  std::vector<IgtlStep> script;
+  for (int i = 0; i < 10; ++i) {
+    IgtlStep step;
+    step.pose = testPose(i);
+    step.timestamp_s = 1000.0 + 0.01 * i;
+    script.push_back(step);
+  }
+  IgtlStep pause;
+  pause.kind = IgtlStep::kPause;
+  pause.pause_ms = 4000;  // killed long before: the first flush comes within 1 s
+  script.push_back(pause);
+  IgtlTestServer server(script, 0, 100);
+  const std::string out = dir.file("live.igs.mha");
+  const std::string partial = out + ".partial";
+  const pid_t pid = spawnPivotal({"record", server.address(), "--tool", "Stylus", "--connect-timeout", "5", "-o", out},
+                                 dir.file("log.txt"));
+  ASSERT_GT(pid, 0);
+  std::size_t flushed = 0;
+  const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+  while (flushed < 10 && std::chrono::steady_clock::now() < end) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    if (!fs::exists(partial)) continue;
+    io::PlusSequenceReader reader(partial);
+    flushed = readAll(reader).size();
+  }
+  kill(pid, SIGKILL);
+  int status = 0;
+  waitpid(pid, &status, 0);
+  ASSERT_EQ(flushed, 10u) << readFile(dir.file("log.txt"));
+  const std::string kept = readFile(partial);
+  const std::string rec = copyOf(dir, "pivot_demo.igs.mha");
+  const CliRun again = runPivotal("record " + rec + " -o " + out);
+  EXPECT_EQ(again.code, 2) << again.output;
+  EXPECT_NE(again.output.find("left by a capture that did not finish"), std::string::npos) << again.output;
+  EXPECT_EQ(readFile(partial), kept);
+  EXPECT_FALSE(fs::exists(out));
+  const CliRun recover = runPivotal("record " + partial + " -o " + dir.file("recovered.igs.mha"));
+  EXPECT_EQ(recover.code, 0) << recover.output;
+  io::PlusSequenceReader recovered(dir.file("recovered.igs.mha"));
+  EXPECT_EQ(readAll(recovered).size(), 10u);
 }
 
 TEST(CrashLeftovers, TemporaryFilesOfDeadProcessesAreCleanedNotThoseOfLiveOnes) {
