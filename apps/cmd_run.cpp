@@ -115,11 +115,9 @@ class Progress {
   int drawn_ = 0;
 };
 
-std::vector<pipeline::StudyConfig> readConfigs(const std::vector<std::string>& paths, bool check_inputs, bool& ok,
-                                               bool print_all) {
+std::vector<pipeline::StudyConfig> readConfigs(const std::vector<std::string>& paths,
+                                               const pipeline::ConfigCheck& check, bool& ok, bool print_all) {
   std::vector<pipeline::StudyConfig> studies;
-  pipeline::ConfigCheck check;
-  check.inputs = check_inputs;
   ok = true;
   for (const std::string& p : paths) {
     try {
@@ -150,7 +148,9 @@ int RunValidate(int argc, char** argv) {
   if (const auto code = parseCommandLine(app, "validate", argc, argv)) return *code;
   return guarded("validate", [&] {
     bool ok = true;
-    const auto studies = readConfigs(configs, !no_inputs, ok, true);
+    pipeline::ConfigCheck check;
+    check.inputs = !no_inputs;
+    const auto studies = readConfigs(configs, check, ok, true);
     if (!ok) return static_cast<int>(kExitBadInput);
     for (const auto& s : studies) {
       std::size_t sessions = 0;
@@ -209,7 +209,9 @@ int RunRun(int argc, char** argv) {
     }
     const bool quiet = app.count("--quiet") > 0;
     bool ok = true;
-    const auto studies = readConfigs(configs, true, ok, false);
+    pipeline::ConfigCheck check;
+    check.output = opt.out.empty();  // --out overrides each config's output
+    const auto studies = readConfigs(configs, check, ok, false);
     if (!ok) return static_cast<int>(kExitBadInput);
     const pipeline::LogLevel lv = level == "error"   ? pipeline::LogLevel::kError
                                   : level == "warn"  ? pipeline::LogLevel::kWarn

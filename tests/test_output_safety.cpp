@@ -14,9 +14,11 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
 #include <thread>
 #include <vector>
@@ -325,19 +327,41 @@ TEST(OutputTargets, AFolderThatCannotBeMadeNamesItsCause) {
   EXPECT_EQ(r.output.find("No such file or directory"), std::string::npos) << r.output;
 }
 
+// Permission bits do not stop root's writes: as root the command runs as
+// nobody (setpriv) when it can. Empty: run as is; nullopt: not possible.
+std::optional<std::string> unprivileged() {
+  if (geteuid() != 0) return std::string();
+  const std::string as = "setpriv --reuid=65534 --regid=65534 --clear-groups";
+  if (std::system((as + " true >/dev/null 2>&1").c_str()) == 0) return as;
+  return std::nullopt;
+}
+
+// A folder anyone may read but nobody but root may write.
+fs::path lockedFolder(const TempDir& dir) {
+  const fs::path locked = dir.path() / "locked";
+  fs::create_directories(locked);
+  using p = fs::perms;
+  fs::permissions(locked,
+                  p::owner_read | p::owner_exec | p::group_read | p::group_exec | p::others_read | p::others_exec);
+  return locked;
+}
+
 TEST(OutputTargets, AnUnwritableFolderSaysPermissionDenied) {
-  if (geteuid() == 0) GTEST_SKIP() << "running as root: permission bits do not stop root's writes";
+  const std::optional<std::string> as = unprivileged();
+  if (!as) GTEST_SKIP() << "running as root without setpriv: permission bits do not stop root's writes";
   TempDir dir;
   const std::string rec = copyOf(dir, "pivot_demo.igs.mha");
-  fs::create_directories(dir.path() / "locked");
-  fs::permissions(dir.path() / "locked", fs::perms::owner_read | fs::perms::owner_exec);
-  CliRun r = runPivotal("calibrate " + rec + " --tool Stylus -o " + dir.file("locked/sub/t.json"));
+  const fs::path locked = lockedFolder(dir);
+  CliRun r = runPivotal("calibrate " + rec + " --tool Stylus -o " + (locked / "sub/t.json").string(), *as);
   EXPECT_EQ(r.code, 2) << r.output;
-  EXPECT_NE(r.output.find("Permission denied"), std::string::npos) << r.output;
-  r = runPivotal("calibrate " + rec + " --tool Stylus -o " + dir.file("locked/t.json"));
+  EXPECT_NE(r.output.find("cannot create folder " + (locked / "sub").string() + ": Permission denied"),
+            std::string::npos)
+      << r.output;
+  r = runPivotal("calibrate " + rec + " --tool Stylus -o " + (locked / "t.json").string(), *as);
   EXPECT_EQ(r.code, 2) << r.output;
-  EXPECT_NE(r.output.find("Permission denied"), std::string::npos) << r.output;
-  fs::permissions(dir.path() / "locked", fs::perms::owner_all);
+  EXPECT_NE(r.output.find("cannot write: Permission denied"), std::string::npos) << r.output;
+  EXPECT_EQ(r.output.find("No such file or directory"), std::string::npos) << r.output;
+  fs::permissions(locked, fs::perms::owner_all);
 }
 
 // ---------------------------------------------------------------- what a crash left
@@ -567,14 +591,24 @@ TEST(RunWithoutUpstream, AnOutputFolderThatCannotBeIsRefusedBeforeAnyWork) {
   EXPECT_NE(r2.output.find(cfg + ": /output: is a file, not a folder: " + dir.file("afile")), std::string::npos)
       << r2.output;
   EXPECT_EQ(runPivotal("validate " + cfg).code, 2);
+  // --out overrides the config's output: only its own folder counts.
+  const CliRun overridden = runPivotal("run " + cfg + " --out " + dir.file("afile/x"));
+  EXPECT_EQ(overridden.output.find("/output: is a file"), std::string::npos) << overridden.output;
   EXPECT_EQ(readFile(dir.file("afile")), "mine");
-  if (geteuid() == 0) return;  // permission bits do not stop root
-  fs::create_directories(dir.path() / "locked");
-  fs::permissions(dir.path() / "locked", fs::perms::owner_read | fs::perms::owner_exec);
-  const CliRun r3 = runPivotal("run " + cfg + " --out " + dir.file("locked/out"));
+  const std::optional<std::string> as = unprivileged();
+  if (!as) return;  // root without setpriv: permission bits do not stop root
+  const fs::path locked = lockedFolder(dir);
+  const CliRun r3 = runPivotal("run " + cfg + " --out " + (locked / "out").string(), *as);
   EXPECT_EQ(r3.code, 2) << r3.output;
-  EXPECT_NE(r3.output.find("Permission denied"), std::string::npos) << r3.output;
-  fs::permissions(dir.path() / "locked", fs::perms::owner_all);
+  EXPECT_NE(r3.output.find("cannot create the output folder " + (locked / "out").string() + ": Permission denied"),
+            std::string::npos)
+      << r3.output;
+  const CliRun r4 = runPivotal("run " + cfg + " --out " + locked.string(), *as);
+  EXPECT_EQ(r4.code, 2) << r4.output;
+  EXPECT_NE(r4.output.find("cannot write in the output folder " + locked.string() + ": Permission denied"),
+            std::string::npos)
+      << r4.output;
+  fs::permissions(locked, fs::perms::owner_all);
 }
 
 }  // namespace

@@ -600,7 +600,8 @@ StudyConfig parseStudyConfig(const std::string& text, const std::string& path, c
   std::vector<ParsedSubject> parsed = readAllSubjects(r, top, path, base, study.study, ctx, issues);
   r.finish();
   checkOutputFormats(study.outputs, issues);
-  if (std::error_code ec; check.inputs && fs::exists(study.output, ec) && !fs::is_directory(study.output, ec))
+  if (std::error_code ec;
+      check.inputs && check.output && fs::exists(study.output, ec) && !fs::is_directory(study.output, ec))
     issues.add("/output", "is a file, not a folder: " + study.output);
   checkSubjects(parsed, check, issues);
   if (!issues.list.empty()) throwIssues(issues.list);

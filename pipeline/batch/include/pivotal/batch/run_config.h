@@ -104,6 +104,9 @@ struct ConfigCheck {
   /// where a file is meant), and open each recording to check that it holds
   /// the tool and reference named.
   bool inputs = true;
+  /// With `inputs`: also check that `output` is not an existing file (off
+  /// when `pivotal run --out` overrides it).
+  bool output = true;
 };
 
 /// Parses and checks a config. Paths resolve relative to the file they are
