@@ -50,13 +50,18 @@ int RunCheck(int argc, char** argv) {
   app.add_flag("-q,--quiet", "no summary on stderr");
   if (const auto code = parseCommandLine(app, "check", argc, argv)) return *code;
   return guarded("check", [&]() -> int {
+    // The tool file is rewritten in place (its history) unless --no-history.
+    const bool no_history = app.count("--no-history") > 0;
+    std::vector<FileArgument> inputs{{"source", in.source.path}};
+    if (no_history) inputs.push_back({"tool_file", tool_file});
+    refuseOutputsOverInputs(inputs, {{"tool_file", no_history ? std::string() : tool_file}, {"--report", report}});
     opt.method = *cal::parsePivotMethod(method);
     requireValidOptions(app, opt.check());
     requireValidOptions(app, settings.check());
     if (io::isIgtlAddress(in.source.path))
       throw UsageError("check a recording: record the check first (pivotal record igtl://... -o check.igs.mha)");
     const io::ToolCalibration stored = io::readToolFile(tool_file, in.tool);
-    const bool history = app.count("--no-history") == 0 && stored.kind == "tool.json";
+    const bool history = !no_history && stored.kind == "tool.json";
     if (in.tool.empty()) in.tool = stored.tool;
     const pipeline::CalibrationRun run = pipeline::runCalibration(in, opt);
     const pipeline::ToolCheck check = pipeline::checkTool(stored, run, settings);

@@ -545,6 +545,15 @@ std::vector<BadInput> outputSafetyRows() {
        {recording}},
       {"OutputRecordFromItsOwnPartial", "o.igs.mha.partial", rec, "record {f} -o {d}/o.igs.mha", 2,
        "-o's unfinished recording {f} is the same file as source {f}"},
+      {"OutputCheckReportIsTheRecording", "r.igs.mha", rec, "check {d}/t.json {f} --report {f}", 2,
+       "--report {f} is the same file as source {f}"},
+      {"OutputCheckReportIsTheToolFile", "t.json", tool, "check {f} {d}/r.igs.mha --report {f}", 2,
+       "--report {f} is the same file as tool_file {f}: one output would overwrite the other"},
+      {"OutputCheckReportIsTheToolFileWithoutHistory", "t.json", tool,
+       "check {f} {d}/r.igs.mha --no-history --report {f}", 2,
+       "--report {f} is the same file as tool_file {f}: writing it would destroy the input"},
+      {"OutputCheckToolFileIsTheRecording", "t.json", tool, "check {f} {f}", 2,
+       "tool_file {f} is the same file as source {f}"},
       {"OutputRunOutIsAFile", "afile", "mine", "run {d}/c.json --out {f}", 2, "--out {f}: is a file, not a folder"},
   };
 }

@@ -160,6 +160,25 @@ TEST(OutputOverInput, SimulateOutputsOverTheMeshOrEachOther) {
   EXPECT_FALSE(fs::exists(dir.file("p.igs.mha")));
 }
 
+// pivotal check rewrites its tool file in place (the history): through a
+// link, the link's target; its --report never over the tool file or the recording.
+TEST(OutputOverInput, CheckKeepsItsToolFileAndRecording) {
+  TempDir dir;
+  const std::string rec = copyOf(dir, "pivot_demo.igs.mha");
+  fs::create_directories(dir.path() / "real");
+  const std::string tool = dir.file("real/tool.json");
+  ASSERT_EQ(runPivotal("calibrate " + rec + " --tool Stylus -q -o " + tool).code, 0);
+  fs::create_symlink(tool, dir.file("tool.json"));
+  expectRefusedKeeping("check " + dir.file("tool.json") + " " + rec + " --report " + rec, rec,
+                       "--report " + rec + " is the same file as source " + rec);
+  expectRefusedKeeping("check " + dir.file("tool.json") + " " + rec + " --no-history --report " + tool, tool,
+                       "--report " + tool + " is the same file as tool_file " + dir.file("tool.json"));
+  const CliRun r = runPivotal("check " + dir.file("tool.json") + " " + rec + " -q");
+  EXPECT_EQ(r.code, 0) << r.output;
+  EXPECT_TRUE(isLink(dir.file("tool.json")));
+  EXPECT_EQ(json::parse(readFile(tool))["checks"].size(), 1u) << "the history did not reach the link's target";
+}
+
 TEST(OutputOverInput, AnOutputGivenTwiceIsRefused) {
   TempDir dir;
   const std::string rec = copyOf(dir, "pivot_demo.igs.mha");
