@@ -5,6 +5,7 @@
 #include "cli_common.h"
 #include "live_signals.h"
 #include "pivotal/io/atomic_file.h"
+#include "pivotal/io/record.h"
 
 namespace pivotal::app {
 
@@ -38,6 +39,7 @@ int runLiveCalibrate(const CLI::App& app, pipeline::CalibrationInput in, const c
                      bool quiet) {
   if (in.tool.empty()) throw UsageError("a live source needs --tool (e.g. --tool Stylus)");
   requireValidOptions(app, args.settings.check(), {{"time_limit_s", "--time-limit"}});
+  if (!args.settings.record_path.empty()) io::checkNoPartialRecording(args.settings.record_path);  // before connecting
   in.source.max_skew_ms = args.max_skew_ms;
   in.source.idle_timeout_s = args.idle_timeout_s;
   in.source.connect_timeout_s = args.connect_timeout_s;

@@ -460,6 +460,23 @@ TEST(CrashLeftovers, AKilledLiveCaptureKeepsItsPartialFile) {
   EXPECT_EQ(readAll(recovered).size(), 10u);
 }
 
+// Live calibration's --record keeps the same promise, before it connects.
+TEST(CrashLeftovers, LiveCalibrationNeverReplacesAnUnfinishedRecording) {
+  TempDir dir;
+  const std::string rec = dir.file("rec.igs.mha");
+  writeFile(rec + ".partial", "frames of a capture cut short");
+  const std::string address = "igtl://127.0.0.1:" + std::to_string(unusedPort());
+  const auto start = std::chrono::steady_clock::now();
+  const CliRun r = runPivotal("calibrate " + address + " --tool Stylus --connect-timeout 20 -o " + dir.file("t.json") +
+                              " --record " + rec);
+  EXPECT_LT(std::chrono::steady_clock::now() - start, std::chrono::seconds(10)) << "it tried to connect first";
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find(rec + ".partial is there, left by a capture that did not finish"), std::string::npos)
+      << r.output;
+  EXPECT_EQ(readFile(rec + ".partial"), "frames of a capture cut short");
+  EXPECT_FALSE(fs::exists(rec));
+}
+
 TEST(CrashLeftovers, TemporaryFilesOfDeadProcessesAreCleanedNotThoseOfLiveOnes) {
   TempDir dir;
   const std::string out = dir.file("t.json");

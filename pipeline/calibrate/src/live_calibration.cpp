@@ -1,14 +1,19 @@
 #include "pivotal/calibrate/live_calibration.h"
 
+#include <cerrno>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <ostream>
 #include <stdexcept>
 
 #include "pivotal/cal/numbers.h"
+#include "pivotal/io/atomic_file.h"
+#include "pivotal/io/error.h"
 #include "pivotal/io/igtl_source.h"
 #include "pivotal/io/plus_writer.h"
+#include "pivotal/io/record.h"
 #include "pivotal/io/tool_stream.h"
 
 namespace pivotal::pipeline {
@@ -19,11 +24,17 @@ using Clock = std::chrono::steady_clock;
 
 // Passes frames through and writes every one of them to a PLUS sequence
 // metafile, flushed at least once a second while frames come in (a crash
-// keeps all but the last second).
+// keeps all but the last second), as `pivotal record` does: into
+// `<target>.partial`, renamed to the target once closed; a `.partial` an
+// earlier capture left is never replaced.
 class RecordingTee : public io::FrameSource {
  public:
   RecordingTee(std::unique_ptr<io::FrameSource> inner, const std::string& path) : inner_(std::move(inner)) {
-    if (!path.empty()) writer_ = std::make_unique<io::PlusSequenceWriter>(path, inner_->tools());
+    if (path.empty()) return;
+    io::checkNoPartialRecording(path);
+    path_ = path;
+    target_ = io::outputTarget(path);
+    writer_ = std::make_unique<io::PlusSequenceWriter>(target_ + ".partial", inner_->tools());
   }
   const std::vector<std::string>& tools() const override { return inner_->tools(); }
   bool next(io::Frame& frame) override {
@@ -40,12 +51,18 @@ class RecordingTee : public io::FrameSource {
   std::vector<std::string> warnings() const override { return inner_->warnings(); }
   std::string describe() const override { return inner_->describe(); }
   void close() {
-    if (writer_) writer_->close();
+    if (!writer_) return;
+    writer_->close();
+    writer_.reset();
+    const std::string partial = target_ + ".partial";
+    if (std::rename(partial.c_str(), target_.c_str()) != 0)
+      io::throwInputError(path_, 0, "cannot rename " + partial + " to it: " + std::strerror(errno));
   }
   const io::FrameSource& inner() const { return *inner_; }
 
  private:
   std::unique_ptr<io::FrameSource> inner_;
+  std::string path_, target_;  ///< the --record path as given, and where it is written
   std::unique_ptr<io::PlusSequenceWriter> writer_;
   Clock::time_point last_flush_ = Clock::now();
 };
