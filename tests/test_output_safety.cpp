@@ -627,6 +627,14 @@ TEST(RunWithoutUpstream, AnOutputFolderThatCannotBeIsRefusedBeforeAnyWork) {
   EXPECT_NE(r2.output.find(cfg + ": /output: is a file, not a folder: " + dir.file("afile")), std::string::npos)
       << r2.output;
   EXPECT_EQ(runPivotal("validate " + cfg).code, 2);
+  // A file the run would write that is a FIFO: refused before any work.
+  fs::create_directories(dir.path() / "o3/s1");
+  ASSERT_EQ(mkfifo(dir.file("o3/s1/report.html").c_str(), 0644), 0);
+  const CliRun fifo = runPivotal("run " + cfg + " --out " + dir.file("o3"));
+  EXPECT_EQ(fifo.code, 2) << fifo.output;
+  EXPECT_NE(fifo.output.find(dir.file("o3/s1/report.html") + ": is a FIFO (named pipe)"), std::string::npos)
+      << fifo.output;
+  EXPECT_FALSE(fs::exists(dir.path() / "o3/s1/calibration")) << "a stage ran before the refusal";
   // --out overrides the config's output: only its own folder counts.
   const CliRun overridden = runPivotal("run " + cfg + " --out " + dir.file("afile/x"));
   EXPECT_EQ(overridden.output.find("/output: is a file"), std::string::npos) << overridden.output;

@@ -256,7 +256,8 @@ void prepareOutputFolder(const fs::path& out) {
 }
 
 /// Refuses a run that would write over one of its own inputs (a config, a
-/// recording, a mesh, ... of any subject, by device and inode): before any
+/// recording, a mesh, ... of any subject, by device and inode), or whose
+/// output is a FIFO, a device or a folder (io::checkOutputPath): before any
 /// subject runs, naming the output, the input and the subject.
 template <typename Jobs>
 void refuseOutputsOverInputs(const std::vector<StudyConfig>& studies, const Jobs& jobs) {
@@ -271,6 +272,7 @@ void refuseOutputsOverInputs(const std::vector<StudyConfig>& studies, const Jobs
     }
   }
   const auto check = [&](const fs::path& output, const std::string& whose) {
+    (void)io::checkOutputPath(output.string());  // a FIFO, a device, a folder, a folder under a file
     const auto id = io::fileIdentity(output.string());
     if (!id) return;
     const auto it = inputs.find(*id);
