@@ -558,11 +558,37 @@ std::vector<BadInput> outputSafetyRows() {
   };
 }
 
+// Samples no statistic may trust, whatever the format: a time that is no
+// number, a coordinate no tracker measures, time that runs back or stands.
+std::string plusTimed(int i, const std::string& matrix, const std::string& time) {
+  const std::string n = "Seq_Frame000" + std::to_string(i) + "_";
+  return n + "StylusToTrackerTransform = " + matrix + "\n" + n + "StylusToTrackerTransformStatus = OK\n" + n +
+         "Timestamp = " + time + "\n";
+}
+
+std::vector<BadInput> badSampleRows() {
+  const std::string kTimeTable = "record {f} --format table --columns time,x,y,z,qw,qx,qy,qz -o {d}/r.igs.mha";
+  return {
+      {"SamplePlusTimeNaN", "tn.igs.mha",
+       plusHeader("2") + plusTimed(0, kIdentity, "1.0") + plusTimed(1, kIdentity, "nan") + "ElementDataFile = LOCAL\n",
+       kRecord, 2, "{f}:9: frame 1: time NaN is not a number of seconds"},
+      {"SampleTableTimeInf", "ti.txt", "0.5 1 2 3 1 0 0 0\ninf 1 2 3 1 0 0 0\n", kTimeTable, 2,
+       "{f}:2: frame 1: time Inf is not a number of seconds"},
+      {"SampleTableTimeNaNInTheFirstFrame", "nn.txt", "nan 1 2 3 1 0 0 0\n", kTimeTable, 2, "{f}:1: frame 0: time NaN"},
+      {"SampleCoordinateBeyondAKilometre", "far.txt", "0.5 1e300 2 3 1 0 0 0\n0.6 1 2 3 1 0 0 0\n", kTimeTable, 0,
+       "{f}:1: 1 poses with a coordinate beyond 1 km (not a measurement): not used"},
+      {"SampleTimeRunsBackwards", "back.txt", "0.5 1 2 3 1 0 0 0\n0.7 1 2 3 1 0 0 0\n0.6 1 2 3 1 0 0 0\n",
+       kTimeTable, 0, "{f}:3: time runs backwards 1 time (first 0.600000 s after 0.700000 s)"},
+      {"SampleTimeNeverMoves", "same.txt", "0.5 1 2 3 1 0 0 0\n0.5 1 2 4 1 0 0 0\n", kTimeTable, 0,
+       "every frame has the same time (0.500000 s)"},
+  };
+}
+
 std::vector<BadInput> allRows() {
   std::vector<BadInput> all;
   for (const auto& section :
        {plusRows(), nrrdRows(), ndiRows(), tableRows(), matrixRows(), toolFileRows(), meshRows(), libraryRows(),
-        cliRows(), igtlRows(), registrationRows(), configRows(), usageRows(), outputSafetyRows()})
+        cliRows(), igtlRows(), registrationRows(), configRows(), usageRows(), outputSafetyRows(), badSampleRows()})
     all.insert(all.end(), section.begin(), section.end());
   return all;
 }

@@ -15,7 +15,7 @@ const char* toString(PoseStatus status) {
     case PoseStatus::kMissing:
       return "missing";
     case PoseStatus::kNonFinite:
-      return "NaN or Inf";
+      return "NaN, Inf or beyond 1 km";
     case PoseStatus::kNotOrthonormal:
       return "rotation not orthonormal";
     case PoseStatus::kZeroQuaternion:

@@ -24,7 +24,7 @@ enum class PoseStatus : std::uint8_t {
   kOk = 0,
   kInvalid,         ///< the source marked it not OK (missing, out of volume, ...)
   kMissing,         ///< the source has no value for this tool in this frame
-  kNonFinite,       ///< NaN or Inf in the rotation or translation
+  kNonFinite,       ///< NaN or Inf in the rotation or translation (or, from a file, a coordinate beyond 1 km)
   kNotOrthonormal,  ///< |RᵀR − I| beyond tolerance, or a reflection
   kZeroQuaternion,  ///< quaternion of (near) zero length, or far from unit
   kStale,           ///< too old to be paired with the frame (live sources)

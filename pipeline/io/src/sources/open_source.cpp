@@ -1,6 +1,8 @@
 #include "pivotal/io/open_source.h"
 
+#include <cmath>
 #include <filesystem>
+#include <utility>
 
 #include "pivotal/cal/names.h"
 #include "pivotal/io/error.h"
@@ -126,6 +128,82 @@ const std::vector<FormatRow>& formatTable() {
   return rows;
 }
 
+// What no reader hands on, whatever the format: a time that is not a finite
+// number is bad input (file and line); a coordinate beyond 1 km is no
+// tracker's measurement (a pose of 1e300 mm would reach every figure as
+// inf or null), so that pose is NaN-like, counted and warned about; time
+// that runs backwards, or never moves, is warned about, since speeds, dwell
+// times and pairing gaps are computed from it.
+class CheckedSource final : public FrameSource {
+ public:
+  static constexpr double kMaxCoordinateMm = 1e6;
+
+  CheckedSource(std::unique_ptr<FrameSource> inner, std::string path)
+      : inner_(std::move(inner)), path_(std::move(path)) {}
+
+  [[nodiscard]] const std::vector<std::string>& tools() const override { return inner_->tools(); }
+  [[nodiscard]] std::string describe() const override { return inner_->describe(); }
+  [[nodiscard]] std::vector<std::string> toolAliases(std::size_t index) const override {
+    return inner_->toolAliases(index);
+  }
+  [[nodiscard]] std::optional<std::int64_t> declaredFrames() const override { return inner_->declaredFrames(); }
+
+  bool next(Frame& frame) override {
+    if (!inner_->next(frame)) return false;
+    const double t = frame.timestamp_s;
+    if (!std::isfinite(t))
+      throwInputError(path_, frame.line,
+                      "frame " + std::to_string(frame.index) + ": time " + (std::isnan(t) ? "NaN" : "Inf") +
+                          " is not a number of seconds");
+    for (ToolSample& s : frame.tools)
+      if (s.status == PoseStatus::kOk &&
+          !(s.tracker_from_tool.translation().cwiseAbs().maxCoeff() <= kMaxCoordinateMm)) {
+        s.status = PoseStatus::kNonFinite;
+        if (non_physical_++ == 0) first_non_physical_line_ = frame.line;
+      }
+    if (frames_ > 0 && t < last_) {
+      if (backwards_++ == 0) {
+        first_back_line_ = frame.line;
+        first_back_ = {last_, t};
+      }
+    }
+    if (frames_ == 0) first_ = t;
+    moved_ = moved_ || t != first_;
+    last_ = t;
+    ++frames_;
+    return true;
+  }
+
+  [[nodiscard]] std::vector<std::string> warnings() const override {
+    std::vector<std::string> w = inner_->warnings();
+    const auto at = [&](std::int64_t line) { return path_ + (line > 0 ? ":" + std::to_string(line) : "") + ": "; };
+    if (non_physical_ > 0)
+      w.push_back(at(first_non_physical_line_) + std::to_string(non_physical_) +
+                  " poses with a coordinate beyond 1 km (not a measurement): not used");
+    if (backwards_ > 0)
+      w.push_back(at(first_back_line_) + "time runs backwards " + std::to_string(backwards_) + " time" +
+                  (backwards_ == 1 ? "" : "s") + " (first " + std::to_string(first_back_.second) + " s after " +
+                  std::to_string(first_back_.first) + " s): speeds, dwell times and pairing use these times");
+    if (frames_ > 1 && !moved_)
+      w.push_back(path_ + ": every frame has the same time (" + std::to_string(first_) +
+                  " s): speeds and dwell times cannot be measured");
+    return w;
+  }
+
+ private:
+  std::unique_ptr<FrameSource> inner_;
+  std::string path_;
+  std::int64_t frames_ = 0;
+  double first_ = 0.0;
+  double last_ = 0.0;
+  bool moved_ = false;
+  std::int64_t backwards_ = 0;
+  std::int64_t first_back_line_ = 0;
+  std::pair<double, double> first_back_{0.0, 0.0};
+  std::int64_t non_physical_ = 0;
+  std::int64_t first_non_physical_line_ = 0;
+};
+
 // Opens `row`'s format: its refusals first (a folder, --units), then its opener.
 std::unique_ptr<FrameSource> openAs(const FormatRow& row, const Opening& o) {
   if (row.file_kind != nullptr && o.folder)
@@ -145,7 +223,7 @@ std::unique_ptr<FrameSource> openAs(const FormatRow& row, const Opening& o) {
     throwInputError(
         o.spec.path, 0,
         std::string("units '") + toString(*o.spec.units) + "' apply to tables only; " + row.mm_kind + " are in mm");
-  return row.open(o);
+  return std::make_unique<CheckedSource>(row.open(o), o.spec.path);
 }
 
 constexpr int kSniffLines = 8;
