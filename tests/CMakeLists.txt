@@ -24,6 +24,9 @@ pivotal_add_test(test_cal SOURCES
   test_pivot_uncertainty.cpp test_settings_check.cpp
   LIBS pivotal::cal)
 pivotal_add_test(test_real SOURCES test_pivot_real.cpp LIBS pivotal::calibrate)
+# Every input file checked before it is opened (pipes, devices, links), and the caps of small formats.
+pivotal_add_test(test_input_files SOURCES test_input_files.cpp LIBS pivotal::io)
+add_dependencies(test_input_files pivotal)
 # Checking a tool before use: pipeline::checkTool and `pivotal check`.
 pivotal_add_test(test_tool_check SOURCES test_tool_check.cpp LIBS pivotal::calibrate nlohmann_json::nlohmann_json)
 add_dependencies(test_tool_check pivotal)

@@ -116,6 +116,7 @@ TEST(Markups, LandmarkJsonErrorsNameThePointer) {
   EXPECT_EQ(s.frame, "Reference");
   EXPECT_EQ(s.space, "");
   EXPECT_EQ(s.points.at(0).position_mm, Eigen::Vector3d(1, 2, 3));
+  test::writeFile(dir.file("k.txt"), "1,2,3\n");
   PIVOTAL_EXPECT_INPUT_ERROR(io::readMarkups(dir.file("k.txt")), dir.file("k.txt"), "unknown landmark file type");
 }
 

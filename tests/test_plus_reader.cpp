@@ -223,7 +223,7 @@ TEST(PlusReader, EmptyFileIsAnError) {
 TEST(PlusReader, MissingFileIsAnError) {
   TempDir dir;
   const std::string path = dir.file("nothere.mha");
-  PIVOTAL_EXPECT_INPUT_ERROR(PlusSequenceReader{path}, path + ": ", "cannot open");
+  PIVOTAL_EXPECT_INPUT_ERROR(PlusSequenceReader{path}, path + ": ", "no such file");
 }
 
 TEST(PlusReader, HeaderOnly) {

@@ -222,7 +222,7 @@ TEST_F(RegisterCli, BadUsageAndInput) {
   EXPECT_NE(runPivotal("--help").output.find("register"), std::string::npos);
   CliRun r = runPivotal("register --landmarks " + d + " --model-landmarks " + dir.file("missing.csv") + out);
   EXPECT_EQ(r.code, 2);
-  EXPECT_NE(r.output.find(dir.file("missing.csv") + ": cannot open"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find(dir.file("missing.csv") + ": no such file"), std::string::npos) << r.output;
   r = runPivotal("register --landmarks " + d + out);
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.output.find("go together"), std::string::npos) << r.output;

@@ -125,7 +125,7 @@ TEST(LandmarkFiles, BadFilesNameFileAndLine) {
   PIVOTAL_EXPECT_INPUT_ERROR(readLandmarkFile(dir.file("g.mrk.json")), dir.file("g.mrk.json") + ": /markups/0", "XYZ");
   writeFile(dir.file("h.txt"), "A,1,2,3\n");
   PIVOTAL_EXPECT_INPUT_ERROR(readLandmarkFile(dir.file("h.txt")), dir.file("h.txt"), "unknown landmark file type");
-  PIVOTAL_EXPECT_INPUT_ERROR(readLandmarkFile(dir.file("none.csv")), dir.file("none.csv"), "cannot open");
+  PIVOTAL_EXPECT_INPUT_ERROR(readLandmarkFile(dir.file("none.csv")), dir.file("none.csv"), "no such file");
   writeFile(dir.file("q.csv"), "\"A,1,2,3\n");
   PIVOTAL_EXPECT_INPUT_ERROR(readLandmarkFile(dir.file("q.csv")), dir.file("q.csv") + ":1:", "quote");
 }

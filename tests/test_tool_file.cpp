@@ -132,7 +132,8 @@ TEST(ToolFile, ReadsByContent) {
   EXPECT_EQ(io::readToolFile(x).tip_offset_mm, Eigen::Vector3d(4, 5, 6));
   EXPECT_EQ(io::readToolFile(j).tip_offset_mm, Eigen::Vector3d(7, 8, 9));
   PIVOTAL_EXPECT_INPUT_ERROR(io::readToolFile(e), e, "empty");
-  PIVOTAL_EXPECT_INPUT_ERROR(io::readToolFile(dir.file("none.json")), dir.file("none.json"), "cannot open");
+  PIVOTAL_EXPECT_INPUT_ERROR(io::readToolFile(dir.file("none.json")), dir.file("none.json"),
+                             "no such file, expected a tool file");
 }
 
 }  // namespace

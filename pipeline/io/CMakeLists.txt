@@ -9,6 +9,7 @@ pivotal_add_stage(io
     src/common/text_scan.cpp
     src/common/atomic_file.cpp
     src/common/file_hash.cpp
+    src/common/input_file.cpp
     src/common/huge_pages.cpp
     src/common/version.cpp
     src/common/units.cpp

@@ -14,6 +14,7 @@
 
 #include "config_fields.h"
 #include "pivotal/io/atomic_file.h"
+#include "pivotal/io/input_file.h"
 #include "pivotal/io/markups_io.h"
 #include "pivotal/io/mesh_io.h"
 #include "pivotal/io/tool_file.h"
@@ -93,8 +94,8 @@ constexpr int kMaxConfigDepth = 64;
 std::string readText(const std::string& path) {
   std::error_code ec;
   if (fs::is_directory(path, ec)) io::throwInputError(path, 0, "is a folder, expected a config file");
-  if (fs::exists(path, ec) && !fs::is_regular_file(path, ec))
-    io::throwInputError(path, 0, "is not a regular file, expected a config file");
+  if (fs::exists(path, ec) || fs::is_symlink(fs::symlink_status(path, ec)))
+    io::requireRegularFile(path, "a config file");
   const std::uintmax_t bytes = fs::file_size(path, ec);
   if (!ec && bytes > kMaxConfigBytes)
     io::throwInputError(path, 0, "is " + std::to_string(bytes) + " bytes, more than a config file can be (16 MiB)");

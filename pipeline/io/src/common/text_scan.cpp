@@ -13,6 +13,7 @@
 #include <thread>
 
 #include "pivotal/io/error.h"
+#include "pivotal/io/input_file.h"
 
 namespace pivotal::io::detail {
 
@@ -119,7 +120,7 @@ void LineReader::open(const std::string& path) {
   at_start_ = true;
   terminated_ = true;
   std::error_code ec;
-  if (std::filesystem::is_directory(path, ec)) throwInputError(path, 0, "is a folder, expected a file");
+  requireRegularFile(path, "a file");
   file_ = std::fopen(path.c_str(), "rb");
   if (file_ == nullptr) throwInputError(path, 0, std::string("cannot open: ") + std::strerror(errno));
   // Reads are large and go straight into our buffers; stdio's own buffer

@@ -27,6 +27,7 @@
 #include "pivotal/io/atomic_file.h"
 #include "pivotal/io/error.h"
 #include "pivotal/io/huge_pages.h"
+#include "pivotal/io/input_file.h"
 
 namespace pivotal::io {
 
@@ -366,6 +367,7 @@ std::vector<CloudPoint> readCloud(const std::string& path, CloudMetadata* meta) 
   const std::string ext = outputExtension(path);
   if (ext != ".pcd" && ext != ".ply")
     throwInputError(path, 0, "unknown cloud extension '" + ext + "' (use .pcd or .ply)");
+  requireRegularFile(path, "a point cloud file");
   const PinnedFile file(path);
   const detail::CloudHeader header =
       ext == ".pcd" ? detail::checkPcdFile(path, file.name()) : detail::checkPlyFile(path, file.name());

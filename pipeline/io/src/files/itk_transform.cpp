@@ -11,6 +11,7 @@
 
 #include "pivotal/io/atomic_file.h"
 #include "pivotal/io/error.h"
+#include "pivotal/io/input_file.h"
 #include "text_scan.h"
 
 namespace pivotal::io {
@@ -39,6 +40,7 @@ void writeItkTransform(const std::string& path, const Eigen::Matrix4d& to_parent
 }
 
 Eigen::Matrix4d readItkTransform(const std::string& path) {
+  requireRegularFile(path, "an ITK transform file");
   std::error_code ec;
   const auto size = std::filesystem::file_size(path, ec);
   if (ec) throwInputError(path, 0, "cannot open");

@@ -10,6 +10,7 @@
 
 #include "pivotal/io/atomic_file.h"
 #include "pivotal/io/error.h"
+#include "pivotal/io/input_file.h"
 #include "pivotal/io/markups_io.h"
 #include "text_scan.h"
 
@@ -18,12 +19,13 @@ namespace {
 
 using json = nlohmann::json;
 
+// Landmark files hold tens of points, a few kB; 64 MiB is some hundred
+// thousand points, far more than any landmark set (and a sparse 1 GiB file
+// is refused before it is read).
+constexpr std::size_t kMaxLandmarkFileBytes = std::size_t{64} << 20;
+
 std::string slurp(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throwInputError(path, 0, "cannot open");
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
+  return readSmallFile(path, "a markups or landmark file", kMaxLandmarkFileBytes);
 }
 
 json parseJson(const std::string& path) {
@@ -259,6 +261,7 @@ MarkupSet readLandmarkCsv(const std::string& path) {
 }  // namespace
 
 MarkupSet readMarkups(const std::string& path) {
+  requireRegularFile(path, "a markups or landmark file");
   const std::string ext = outputExtension(path);
   if (ext == ".mrk.json") return readMrkJson(path);
   if (ext == ".fcsv") return readFcsv(path);

@@ -11,6 +11,7 @@
 #include "mesh_formats.h"
 #include "pivotal/cal/names.h"
 #include "pivotal/io/error.h"
+#include "pivotal/io/input_file.h"
 
 namespace pivotal::io {
 
@@ -84,8 +85,7 @@ cal::SettingProblems MeshReadOptions::check() const {
 Mesh readMesh(const std::string& path, const MeshReadOptions& options) {
   if (const cal::SettingProblems problems = options.check(); !problems.empty())
     throwInputError(path, 0, cal::describe(problems));
-  std::error_code ec;
-  if (!std::filesystem::is_regular_file(path, ec)) throwInputError(path, 0, "no such mesh file");
+  requireRegularFile(path, "a mesh file");
   Mesh mesh;
   mesh.path = path;
   const std::string ext = lowerExtension(path);

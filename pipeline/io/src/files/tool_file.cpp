@@ -10,6 +10,7 @@
 #include <sstream>
 
 #include "pivotal/io/error.h"
+#include "pivotal/io/input_file.h"
 
 namespace pivotal::io {
 namespace {
@@ -54,18 +55,8 @@ Eigen::Matrix3d matrix3(const json& j, const std::string& path, const std::strin
 }  // namespace
 
 std::string readToolFileText(const std::string& path) {
-  std::error_code ec;
-  if (std::filesystem::is_directory(path, ec)) throwInputError(path, 0, "is a folder, expected a tool file");
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throwInputError(path, 0, "cannot open the tool file");
-  // A tool file is a few kB (with a long check history, some hundred kB):
-  // read at most the cap, and refuse a file that is larger.
-  std::string text(kMaxToolFileBytes + 1, '\0');
-  in.read(text.data(), static_cast<std::streamsize>(text.size()));
-  text.resize(static_cast<std::size_t>(in.gcount()));
-  if (text.size() > kMaxToolFileBytes)
-    throwInputError(path, 0, "larger than " + std::to_string(kMaxToolFileBytes >> 20) + " MiB: not a tool file");
-  return text;
+  // A tool file is a few kB (with a long check history, some hundred kB).
+  return readSmallFile(path, "a tool file", kMaxToolFileBytes);
 }
 
 ToolCalibration parseToolJson(const std::string& text, const std::string& path) {

@@ -7,6 +7,7 @@
 #include "pivotal/cal/names.h"
 #include "pivotal/io/error.h"
 #include "pivotal/io/igtl_source.h"
+#include "pivotal/io/input_file.h"
 #include "pivotal/io/matrix_reader.h"
 #include "pivotal/io/ndi_csv_reader.h"
 #include "pivotal/io/nrrd_reader.h"
@@ -365,7 +366,11 @@ std::unique_ptr<FrameSource> openSource(const SourceSpec& spec, std::string* pic
   if (isIgtlAddress(path)) return openIgtl(spec, picked);
   std::error_code ec;
   const fs::file_status st = fs::status(path, ec);
-  if (!fs::exists(st)) throwInputError(path, 0, "no such file or folder");
+  if (!fs::exists(st)) {
+    // A link that loops, or leads nowhere, is said as such.
+    if (fs::is_symlink(fs::symlink_status(path, ec))) requireRegularFile(path, "a recording");
+    throwInputError(path, 0, "no such file or folder");
+  }
   const bool folder = fs::is_directory(st);
   if (spec.format == SourceFormat::kAuto) return detect(spec, folder, picked);
   return openAs(rowOf(spec.format), Opening{spec, folder, std::string("--format ") + toString(spec.format), picked});
