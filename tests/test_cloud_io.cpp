@@ -5,7 +5,9 @@
 
 #include <atomic>
 #include <cmath>
+#include <cstdlib>
 #include <cstring>
+#include <filesystem>
 #include <random>
 #include <thread>
 
@@ -104,6 +106,35 @@ TEST(CloudIo, DefaultPcdIsBinaryCompressedAndPlyBinaryWithFieldsAsVertexProperti
   EXPECT_NE(ply.find("property double frame"), std::string::npos);
   EXPECT_NE(ply.find("property float distance"), std::string::npos);
   EXPECT_NE(ply.find("comment pivotal {"), std::string::npos);
+}
+
+// A full disk on every write path (PCL's file writers included, which do not
+// report it themselves) is said as "No space left on device", and leaves
+// neither the target nor a temporary file. Needs a small tmpfs (root, and
+// a kernel that lets this process mount); skipped where it cannot be made.
+TEST(CloudIo, AFullDiskIsSaidAsOne) {
+  TempDir dir;
+  const std::string disk = dir.file("small_disk");
+  std::filesystem::create_directories(disk);
+  if (std::system(("mount -t tmpfs -o size=64k tmpfs " + disk + " 2>/dev/null").c_str()) != 0)
+    GTEST_SKIP() << "cannot mount a small tmpfs here (needs root and mount rights)";
+  std::vector<CloudPoint> points(20000);
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    points[i].position_mm = Eigen::Vector3d(0.1 * static_cast<double>(i), 2.5, -3.25);
+    points[i].timestamp_s = 1.7e9 + 0.01 * static_cast<double>(i);
+  }
+  const std::vector<std::pair<std::string, CloudEncoding>> paths = {{"a.pcd", CloudEncoding::kAscii},
+                                                                    {"b.pcd", CloudEncoding::kBinary},
+                                                                    {"c.pcd", CloudEncoding::kBinaryCompressed},
+                                                                    {"d.ply", CloudEncoding::kBinary},
+                                                                    {"e.ply", CloudEncoding::kAscii}};
+  for (const auto& [name, encoding] : paths) {
+    const std::string path = disk + "/" + name;
+    PIVOTAL_EXPECT_INPUT_ERROR(writeCloud(path, points, CloudMetadata{}, encoding), path + ": ",
+                               "No space left on device");
+    EXPECT_TRUE(std::filesystem::is_empty(disk)) << name << ": a file was left on the full disk";
+  }
+  EXPECT_EQ(std::system(("umount " + disk).c_str()), 0);
 }
 
 TEST(CloudIo, EmptyCloudRoundTrips) {

@@ -10,8 +10,10 @@
 #include <pcl/PCLPointCloud2.h>
 #include <pcl/io/pcd_io.h>
 #include <pcl/io/ply_io.h>
+#include <sys/statvfs.h>
 #include <unistd.h>
 
+#include <cerrno>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -140,6 +142,24 @@ class MetadataInserter final : public std::streambuf {
   std::vector<char> buffer_;
   std::exception_ptr error_;
 };
+
+// PCL's file writers do not report a full disk: their stream just stops,
+// and what reaches us is a file cut short (a header cut short reads as an
+// unexpected header). The free space of the file's disk tells it, so that a
+// full disk is said as one.
+bool diskIsFull(const std::string& file) {
+  struct statvfs st {};
+  const std::string folder = std::filesystem::path(file).parent_path().string();
+  return ::statvfs(folder.empty() ? "." : folder.c_str(), &st) == 0 && st.f_bavail == 0;
+}
+
+[[noreturn]] void failPclWrite(const std::string& path, const std::string& tmp) {
+  const bool full = diskIsFull(tmp);
+  std::remove(tmp.c_str());
+  throwInputError(path, 0,
+                  full ? std::string(std::strerror(ENOSPC)) + " (PCL's temporary file " + tmp + " was cut short)"
+                       : "PCL could not write the cloud");
+}
 
 std::string metadataLine(bool pcd, const CloudMetadata& meta) {
   return (pcd ? "# pivotal " : "comment pivotal ") + detail::metadataJson(meta) + "\n";
@@ -303,6 +323,24 @@ void writeCloud(const std::string& path, const std::vector<CloudPoint>& points, 
     writeFileAtomic(path, header);
     return;
   }
+  if (pcd && encoding == CloudEncoding::kBinary) {
+    // PCL's binary PCD writer maps the file into memory: on a full disk the
+    // copy into the mapping dies of SIGBUS. Its header, then the points as
+    // they lie in the blob (which is what that writer copies), go through the
+    // atomic writer instead, which says "No space left on device".
+    AtomicFileWriter out(path);
+    MetadataInserter buf(out, metadataLine(true, meta), 1);
+    std::ostream os(&buf);
+    std::string header =
+        pcl::PCDWriter().generateHeaderBinary(blob, Eigen::Vector4f::Zero(), Eigen::Quaternionf::Identity());
+    if (header.find("DATA ") == std::string::npos) header += "DATA binary\n";
+    os << header;
+    os.write(reinterpret_cast<const char*>(blob.data.data()), static_cast<std::streamsize>(blob.data.size()));
+    buf.finish(path);
+    if (!os) throwInputError(path, 0, "PCL could not write the cloud");
+    out.commit();
+    return;
+  }
   if (pcd && encoding == CloudEncoding::kBinaryCompressed) {
     // The default: PCL compresses into a stream, straight into the target.
     AtomicFileWriter out(path);
@@ -324,18 +362,12 @@ void writeCloud(const std::string& path, const std::vector<CloudPoint>& points, 
   if (pcd) {
     pcl::PCDWriter w;
     // 17 significant digits: doubles (epoch timestamps) survive ASCII exactly.
-    if (encoding == CloudEncoding::kAscii)
-      rc = w.writeASCII(tmp, blob, Eigen::Vector4f::Zero(), Eigen::Quaternionf::Identity(), 17);
-    else
-      rc = w.writeBinary(tmp, blob);
+    rc = w.writeASCII(tmp, blob, Eigen::Vector4f::Zero(), Eigen::Quaternionf::Identity(), 17);
   } else {
     pcl::PLYWriter w;  // binary: PCL writes double properties exactly
     rc = w.writeBinary(tmp, blob, Eigen::Vector4f::Zero(), Eigen::Quaternionf::Identity(), false);
   }
-  if (rc != 0) {
-    std::remove(tmp.c_str());
-    throwInputError(path, 0, "PCL could not write the cloud");
-  }
+  if (rc != 0 || diskIsFull(tmp)) failPclWrite(path, tmp);
   copyWithMetadata(path, tmp, pcd, meta);
 }
 
