@@ -59,7 +59,7 @@ int RunCalibrate(int argc, char** argv) {
     // hand the digitizer a zero offset. The report is written either way.
     if (run.result.solved)
       for (const auto& o : outputs) pipeline::writeCalibrationOutput(run, o);
-    if (!report.empty()) io::writeFileAtomic(report, pipeline::reportJson(run));
+    if (!report.empty()) pipeline::writeReportJson(run, report);
     if (app.count("--quiet") == 0) std::cerr << pipeline::humanSummary(run, opt);
     if (!run.result.solved) std::cerr << "pivotal calibrate: no tool file written (calibration refused)\n";
     return run.result.passed() ? kExitOk : kExitFailed;

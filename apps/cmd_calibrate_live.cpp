@@ -53,7 +53,7 @@ int runLiveCalibrate(const CLI::App& app, pipeline::CalibrationInput in, const c
   const pipeline::CalibrationRun& run = out.run;
   if (run.result.solved)
     for (const auto& o : outputs) pipeline::writeCalibrationOutput(run, o);
-  if (!report.empty()) io::writeFileAtomic(report, pipeline::reportJson(run));
+  if (!report.empty()) pipeline::writeReportJson(run, report);
   if (!quiet) std::cerr << pipeline::humanSummary(run, options);
   std::cerr << "pivotal calibrate: stopped (" << out.stop_reason << "), targets "
             << (out.targets_met ? "met" : "not met") << "\n";

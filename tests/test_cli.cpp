@@ -1,5 +1,6 @@
 // The `pivotal` binary as a user runs it: exit codes, outputs, messages.
 #include <gtest/gtest.h>
+#include <sys/resource.h>
 #include <sys/wait.h>
 
 #include <cstdio>
@@ -8,6 +9,7 @@
 #include <sstream>
 
 #include "cli_test_util.h"
+#include "io_test_util.h"
 #include "test_util.h"
 
 namespace {
@@ -138,3 +140,39 @@ TEST_F(Cli, SevenColumnTableWithoutLayoutAsksForColumns) {
 }
 
 }  // namespace
+
+namespace pivotal::test {
+namespace {
+
+// Peak memory [kB] of `pivotal ARGS`, or -1 when it did not exit 0.
+long peakRssOf(const std::vector<std::string>& args, const std::string& log) {
+  const pid_t pid = spawnPivotal(args, log);
+  int status = 0;
+  rusage usage{};
+  if (pid <= 0 || wait4(pid, &status, 0, &usage) != pid) return -1;
+  return WIFEXITED(status) && WEXITSTATUS(status) == 0 ? usage.ru_maxrss : -1;
+}
+
+// The calibration report's per-sample rows are streamed into the file: with
+// --report the peak memory stays that of the calibration alone (it was three
+// times as much with the rows built as a JSON tree first).
+TEST(CalibrateReport, RowsAreStreamedNotHeldInMemory) {
+  TempDir dir;
+  const int samples = scaled(200000, 20000);
+  const std::string rec = dir.file("big.igs.mha");
+  ASSERT_EQ(runPivotal("simulate pivot -o " + rec + " --samples " + std::to_string(samples)).code, 0);
+  const long without = peakRssOf({"calibrate", rec, "-q", "-o", dir.file("t.json")}, dir.file("a.log"));
+  const long with =
+      peakRssOf({"calibrate", rec, "-q", "-o", dir.file("t.json"), "--report", dir.file("r.json")}, dir.file("b.log"));
+  ASSERT_GT(without, 0) << readFile(dir.file("a.log"));
+  ASSERT_GT(with, 0) << readFile(dir.file("b.log"));
+  std::printf("calibrate of %d poses: peak %ld kB, with --report %ld kB\n", samples, without, with);
+  EXPECT_LT(with, without + 24 * 1024) << "the report's rows grow memory";
+  const nlohmann::json report = nlohmann::json::parse(readFile(dir.file("r.json")));
+  ASSERT_EQ(report["samples"].size(), static_cast<std::size_t>(samples));
+  EXPECT_TRUE(report["samples"][0].contains("residual_mm"));
+  EXPECT_TRUE(report.contains("robust_scale_mm"));
+}
+
+}  // namespace
+}  // namespace pivotal::test

@@ -429,7 +429,7 @@ void SubjectRunner::stageCalibration(StageOutcome& st) {
   in.tip_radius_mm = s_.tool.tip_radius_mm;
   const CalibrationRun& run = calibration_.emplace(runCalibration(in, s_.tool.calibration));
   const fs::path d = dir_ / "calibration";
-  io::writeFileAtomic((d / "report.json").string(), reportJson(run));
+  writeReportJson(run, (d / "report.json").string());
   st.outputs.push_back("calibration/report.json");
   if (!run.result.solved) {
     st.fail(StageStatus::kFailed, "calibration refused: " + run.result.refusal);

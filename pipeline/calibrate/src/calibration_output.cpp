@@ -1,12 +1,15 @@
 // Writers of the calibration stage's outputs. The JSON key names are part of
 // the user-facing contract (docs/outputs.md, "tool.json").
 
+#include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <ctime>
+#include <limits>
 #include <nlohmann/json.hpp>
 #include <pugixml.hpp>
 #include <sstream>
+#include <string_view>
 
 #include "pivotal/cal/numbers.h"
 #include "pivotal/calibrate/calibration.h"
@@ -72,20 +75,9 @@ json toolObject(const CalibrationRun& run) {
 
 std::string toolJson(const CalibrationRun& run) { return toolObject(run).dump(2) + "\n"; }
 
-std::string reportJson(const CalibrationRun& run) {
+void writeReportJson(const CalibrationRun& run, const std::string& path) {
   json j = toolObject(run);
-  json samples = json::array();
   const cal::PivotResult& r = run.result;
-  for (std::size_t i = 0; i < run.samples.size(); ++i) {
-    json row;
-    row["index"] = run.samples[i].index;
-    row["timestamp_s"] = run.samples[i].timestamp_s;
-    row["residual_mm"] = i < r.residual_mm.size() ? io::finiteOrNull(r.residual_mm[i]) : json(nullptr);
-    row["inlier"] = i < r.inlier.size() && r.inlier[i] != 0;
-    row["status"] = i < r.status.size() ? toString(r.status[i]) : "unknown";
-    samples.push_back(row);
-  }
-  j["samples"] = samples;
   json slip = j["slip_check"];
   json chunks = json::array();
   for (std::size_t k = 0; k < r.slip.pivot_points.size(); ++k)
@@ -97,7 +89,38 @@ std::string reportJson(const CalibrationRun& run) {
   j["residual_covariance_sensor_mm2"] = io::rowsJson(r.residual_covariance_sensor);
   j["covariance_isotropic_qp_mm2"] = io::rowsJson(r.covariance_isotropic);
   j["robust_scale_mm"] = r.scale_mm;
-  return j.dump(2) + "\n";
+  // The per-sample rows last, written row by row into the file as text: a
+  // JSON tree of 10^6 rows took about 800 bytes a row in memory.
+  std::string text = j.dump(2);
+  text.resize(text.size() - 2);  // the closing "\n}"
+  text += ",\n  \"samples\": [";
+  io::AtomicFileWriter out(path);
+  const auto number = [&text](double v) {
+    char digits[32];
+    text += std::isfinite(v)
+                ? std::string_view(
+                      digits, static_cast<std::size_t>(std::to_chars(digits, digits + sizeof digits, v).ptr - digits))
+                : std::string_view("null");
+  };
+  for (std::size_t i = 0; i < run.samples.size(); ++i) {
+    text += i == 0 ? "\n    {\"index\":" : ",\n    {\"index\":";
+    text += std::to_string(run.samples[i].index);
+    text += ",\"timestamp_s\":";
+    number(run.samples[i].timestamp_s);
+    text += ",\"residual_mm\":";
+    number(i < r.residual_mm.size() ? r.residual_mm[i] : std::numeric_limits<double>::quiet_NaN());
+    text += i < r.inlier.size() && r.inlier[i] != 0 ? ",\"inlier\":true" : ",\"inlier\":false";
+    text += ",\"status\":\"";
+    text += i < r.status.size() ? toString(r.status[i]) : "unknown";  // plain ASCII words
+    text += "\"}";
+    if (text.size() > (std::size_t{1} << 20)) {
+      out.append(text.data(), text.size());
+      text.clear();
+    }
+  }
+  text += run.samples.empty() ? "]\n}\n" : "\n  ]\n}\n";
+  out.append(text.data(), text.size());
+  out.commit();
 }
 
 std::string plusXml(const CalibrationRun& run) {

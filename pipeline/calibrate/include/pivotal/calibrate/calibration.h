@@ -42,8 +42,10 @@ CalibrationRun runCalibration(const CalibrationInput& input, const cal::PivotOpt
 
 /// tool.json: the keys documented in docs/outputs.md (tool, method, tip_offset_mm, ...).
 std::string toolJson(const CalibrationRun& run);
-/// report.json: tool.json's keys plus per-sample rows.
-std::string reportJson(const CalibrationRun& run);
+/// Writes report.json atomically: tool.json's keys, the slip check's chunks,
+/// the covariances, then the per-sample rows (streamed: memory does not grow
+/// with the recording). Throws io::InputError on a write failure.
+void writeReportJson(const CalibrationRun& run, const std::string& path);
 /// A PLUS CoordinateDefinitions element StylusTip → tool, as PLUS writes it.
 std::string plusXml(const CalibrationRun& run);
 /// The human summary printed to stderr.
