@@ -12,6 +12,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
@@ -584,11 +585,46 @@ std::vector<BadInput> badSampleRows() {
   };
 }
 
+// An ASCII PCD of `points` (x y z per line).
+std::string asciiPcd(const std::vector<std::array<double, 3>>& points) {
+  std::string s = "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH " +
+                  std::to_string(points.size()) + "\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS " +
+                  std::to_string(points.size()) + "\nDATA ascii\n";
+  for (const auto& p : points)
+    s += std::to_string(p[0]) + " " + std::to_string(p[1]) + " " + std::to_string(p[2]) + "\n";
+  return s;
+}
+
+// Sweeps no surface registration can use: refused (exit 1) with the reason
+// before any work, never "registered".
+std::vector<BadInput> hopelessSweepRows() {
+  const std::string phantom = std::string(PIVOTAL_SOURCE_DIR) + "/testdata/phantom.stl";
+  std::vector<std::array<double, 3>> one(500, {10.0, 20.0, 30.0});
+  std::vector<std::array<double, 3>> wide;
+  for (int i = 0; i < 200; ++i) wide.push_back({1.5 * i, 0.5 * (i % 17), 0.25 * (i % 5)});  // 300 mm across
+  const std::string small_mesh =
+      "solid s\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 10 0 0\nvertex 0 10 0\nendloop\nendfacet\n"
+      "facet normal 0 0 1\nouter loop\nvertex 10 0 0\nvertex 10 10 0\nvertex 0 10 0\nendloop\nendfacet\nendsolid s\n";
+  return {
+      {"SweepFiveHundredCopiesOfOnePoint", "one.pcd", asciiPcd(one),
+       "register --sweep {f} --mesh " + phantom + " -o {d}/r.json", 1,
+       "500 points at only 1 distinct positions; a surface registration needs at least 6"},
+      {"SweepMuchWiderThanTheMesh",
+       "wide.pcd",
+       asciiPcd(wide),
+       "register --sweep {f} --mesh {d}/small.stl -o {d}/r.json",
+       1,
+       "the whole mesh only 14.1 mm: it cannot lie on it; is the mesh in cm or m",
+       {},
+       {{"small.stl", small_mesh}}},
+  };
+}
+
 std::vector<BadInput> allRows() {
   std::vector<BadInput> all;
-  for (const auto& section :
-       {plusRows(), nrrdRows(), ndiRows(), tableRows(), matrixRows(), toolFileRows(), meshRows(), libraryRows(),
-        cliRows(), igtlRows(), registrationRows(), configRows(), usageRows(), outputSafetyRows(), badSampleRows()})
+  for (const auto& section : {plusRows(), nrrdRows(), ndiRows(), tableRows(), matrixRows(), toolFileRows(), meshRows(),
+                              libraryRows(), cliRows(), igtlRows(), registrationRows(), configRows(), usageRows(),
+                              outputSafetyRows(), badSampleRows(), hopelessSweepRows()})
     all.insert(all.end(), section.begin(), section.end());
   return all;
 }

@@ -49,6 +49,38 @@ std::vector<std::pair<std::string, Eigen::Vector3d>> meshTargets(const io::Mesh&
   return out;
 }
 
+double extentOf(const std::vector<Eigen::Vector3d>& points) {
+  if (points.empty()) return 0.0;
+  Eigen::Vector3d lo = points.front(), hi = points.front();
+  for (const Eigen::Vector3d& p : points) {
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
+  }
+  return (hi - lo).norm();
+}
+
+// Sweeps no registration can use, said before any work is spent on them:
+// fewer than six distinct positions (500 copies of one point constrain no
+// rotation: the ICP reported a 1σ of 10^19 degrees), or a sweep far wider
+// than the whole mesh, which cannot lie on it (a mesh in cm or m read as mm).
+std::string hopelessSweep(const std::vector<Eigen::Vector3d>& points, const io::Mesh& mesh, const std::string& path) {
+  std::vector<Eigen::Vector3d> sorted = points;
+  const auto less = [](const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+    return std::lexicographical_compare(a.data(), a.data() + 3, b.data(), b.data() + 3);
+  };
+  std::sort(sorted.begin(), sorted.end(), less);
+  const auto distinct = static_cast<std::size_t>(std::unique(sorted.begin(), sorted.end()) - sorted.begin());
+  if (distinct < 6)
+    return path + ": " + std::to_string(points.size()) + " points at only " + std::to_string(distinct) +
+           " distinct positions; a surface registration needs at least 6 (did the tip move?)";
+  const double sweep = extentOf(points);
+  const double model = extentOf(mesh.vertices);
+  if (sweep > 3.0 * model)
+    return path + ": the sweep spans " + fixed(sweep, 1) + " mm and the whole mesh only " + fixed(model, 1) +
+           " mm: it cannot lie on it; is the mesh in cm or m (--mesh-units cm or m)?";
+  return {};
+}
+
 // Surface registration of the sweep onto the mesh: started from the landmark
 // registration when there is one (and joint with those landmarks), else from
 // --init, else from a global start; replaces the transform and covariance.
@@ -68,6 +100,11 @@ void registerSweep(const RegisterInput& input, const io::Mesh& mesh, bool have_t
     run.warnings.push_back("the landmarks are in frame '" + run.reference_frame + "' but the sweep in '" +
                            run.sweep_meta.frame + "'");
   if (run.reference_frame.empty()) run.reference_frame = run.sweep_meta.frame;
+  if (const std::string why = hopelessSweep(points, mesh, input.sweep); !why.empty()) {
+    run.solved = false;
+    run.refusal = why;
+    return;
+  }
 
   SurfaceRegistrationSettings settings = input.surface;
   if (!std::isnan(input.tip_radius_mm)) {
