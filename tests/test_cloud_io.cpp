@@ -128,7 +128,9 @@ TEST(CloudIo, AFullDiskIsSaidAsOne) {
                                                                     {"c.pcd", CloudEncoding::kBinaryCompressed},
                                                                     {"d.ply", CloudEncoding::kBinary},
                                                                     {"e.ply", CloudEncoding::kAscii}};
-  for (const auto& [name, encoding] : paths) {
+  for (const auto& item : paths) {
+    const std::string name = item.first;  // not a structured binding: the macro's lambda captures it
+    const CloudEncoding encoding = item.second;
     const std::string path = disk + "/" + name;
     PIVOTAL_EXPECT_INPUT_ERROR(writeCloud(path, points, CloudMetadata{}, encoding), path + ": ",
                                "No space left on device");
