@@ -61,7 +61,7 @@ int simulatePivotCommand(const cal::PivotSimOptions& o, const std::string& motio
                      {"seed", o.seed}};
     t["recording"] = out;
     t["pivotal_version"] = version();
-    io::writeFileAtomic(truth_path, t.dump(2) + "\n");
+    io::writeFileAtomic(truth_path, io::dumpJson(t, 2) + "\n");
   }
   std::cerr << "pivotal simulate pivot: wrote " << sim.samples.size() << " frames to " << out
             << (truth_path.empty() ? "" : " and the truth to " + truth_path) << "\n";

@@ -176,3 +176,29 @@ TEST(CalibrateReport, RowsAreStreamedNotHeldInMemory) {
 
 }  // namespace
 }  // namespace pivotal::test
+
+namespace pivotal::test {
+namespace {
+
+// Text that is not UTF-8 (a tool named in Latin-1 in a PLUS file) never fails
+// an output: every JSON file is written with each invalid byte as U+FFFD, and
+// it parses as JSON again.
+TEST(NonUtf8Text, ALatinOneToolNameIsWrittenAsReplacementCharacters) {
+  TempDir dir;
+  std::string plus = readFile(std::string(PIVOTAL_SOURCE_DIR) + "/testdata/pivot_demo.igs.mha");
+  for (std::size_t at = plus.find("StylusToTracker"); at != std::string::npos;
+       at = plus.find("StylusToTracker", at + 1))
+    plus.replace(at, 6, "Stylus\xE9");
+  writeFile(dir.file("latin1.igs.mha"), plus);
+  const CliRun r = runPivotal("calibrate " + dir.file("latin1.igs.mha") + " -q -o " + dir.file("t.json") +
+                              " --report " + dir.file("r.json"));
+  ASSERT_EQ(r.code, 0) << r.output;
+  for (const char* file : {"t.json", "r.json"}) {
+    nlohmann::json j;
+    ASSERT_NO_THROW(j = nlohmann::json::parse(readFile(dir.file(file)))) << file;
+    EXPECT_EQ(j["tool"], "Stylus\xEF\xBF\xBD") << file;
+  }
+}
+
+}  // namespace
+}  // namespace pivotal::test

@@ -116,7 +116,7 @@ std::string studyJson(const StudySummary& s) {
   j["started_utc"] = s.started_utc;
   j["finished_utc"] = s.finished_utc;
   j["subjects"] = subjects;
-  return j.dump(2) + "\n";
+  return io::dumpJson(j, 2) + "\n";
 }
 
 // ---- reading a subject's run.json back ----
@@ -612,7 +612,7 @@ std::string SubjectRunner::manifestJson(SubjectStatus status, const std::string&
   m["started_utc"] = provenance_.started_utc;
   m["finished_utc"] = finished_utc;
   m["stages"] = stagesJson(out_.stages);
-  return m.dump(2) + "\n";
+  return io::dumpJson(m, 2) + "\n";
 }
 
 // Provenance first: the inputs' hashes decide whether this subject may be

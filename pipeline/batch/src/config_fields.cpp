@@ -4,6 +4,8 @@
 #include <cmath>
 #include <limits>
 
+#include "pivotal/io/json_util.h"
+
 namespace pivotal::pipeline {
 
 std::size_t editDistance(const std::string& a, const std::string& b) {
@@ -75,9 +77,9 @@ std::string childPointer(const std::string& pointer, std::size_t index) {
 }
 
 std::string describeValue(const json& v) {
-  if (v.is_string()) return "string " + v.dump();
+  if (v.is_string()) return "string " + io::dumpJson(v);
   if (v.is_boolean()) return std::string("boolean ") + (v.get<bool>() ? "true" : "false");
-  if (v.is_number()) return "number " + v.dump();
+  if (v.is_number()) return "number " + io::dumpJson(v);
   if (v.is_null()) return "null";
   if (v.is_array()) return "an array";
   return "an object";
@@ -245,7 +247,7 @@ void Reader::ranges(const char* key, std::vector<std::pair<double, double>>& out
     const json& e = (*v)[i];
     if (!e.is_array() || e.size() != 2 || !e[0].is_number() || !e[1].is_number()) {
       issues_.add(childPointer(at(key), i), std::string("expected [from, to], two numbers (") + unit + "), got " +
-                                                (e.is_array() ? e.dump() : describeValue(e)));
+                                                (e.is_array() ? io::dumpJson(e) : describeValue(e)));
       return;
     }
     r.emplace_back(e[0].get<double>(), e[1].get<double>());

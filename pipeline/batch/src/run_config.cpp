@@ -15,6 +15,7 @@
 #include "config_fields.h"
 #include "pivotal/io/atomic_file.h"
 #include "pivotal/io/input_file.h"
+#include "pivotal/io/json_util.h"
 #include "pivotal/io/markups_io.h"
 #include "pivotal/io/mesh_io.h"
 #include "pivotal/io/tool_file.h"
@@ -675,7 +676,7 @@ std::string resolvedSubjectJson(const SubjectConfig& subject, const OutputConfig
   for (const auto& s : subject.sessions) sessions.push_back(sessionJson(s, true));
   j["sessions"] = sessions;
   j["outputs"] = sectionJson(outputs);
-  return j.dump(2);
+  return io::dumpJson(j, 2);
 }
 
 std::string defaultConfigJson() {
@@ -699,7 +700,7 @@ std::string defaultConfigJson() {
   subject["name"] = "subject01";
   subject["sessions"] = json::array({sessionJson(lm, false), sessionJson(sw, false)});
   j["subjects"] = json::array({subject});
-  return j.dump(2) + "\n";
+  return io::dumpJson(j, 2) + "\n";
 }
 
 }  // namespace pivotal::pipeline

@@ -73,7 +73,7 @@ json toolObject(const CalibrationRun& run) {
 
 }  // namespace
 
-std::string toolJson(const CalibrationRun& run) { return toolObject(run).dump(2) + "\n"; }
+std::string toolJson(const CalibrationRun& run) { return io::dumpJson(toolObject(run), 2) + "\n"; }
 
 void writeReportJson(const CalibrationRun& run, const std::string& path) {
   json j = toolObject(run);
@@ -91,7 +91,7 @@ void writeReportJson(const CalibrationRun& run, const std::string& path) {
   j["robust_scale_mm"] = r.scale_mm;
   // The per-sample rows last, written row by row into the file as text: a
   // JSON tree of 10^6 rows took about 800 bytes a row in memory.
-  std::string text = j.dump(2);
+  std::string text = io::dumpJson(j, 2);
   text.resize(text.size() - 2);  // the closing "\n}"
   text += ",\n  \"samples\": [";
   io::AtomicFileWriter out(path);

@@ -122,7 +122,7 @@ std::string checkJson(const ToolCheck& c, const ToolCheckSettings& settings, con
   j["samples_used"] = c.check_samples_used;
   j["suggestion"] = c.suggestion;
   j["pivotal_version"] = version();
-  return j.dump();
+  return io::dumpJson(j);
 }
 
 void appendCheckHistory(const std::string& path, const std::string& entry) {
@@ -133,7 +133,7 @@ void appendCheckHistory(const std::string& path, const std::string& entry) {
   if (root.contains("checks") && !root["checks"].is_array())
     io::throwInputError(path, 0, "/checks: expected a list of earlier checks");
   root["checks"].push_back(json::parse(entry));
-  io::writeFileAtomic(path, root.dump(2) + "\n");
+  io::writeFileAtomic(path, io::dumpJson(root, 2) + "\n");
 }
 
 std::string checkSummary(const ToolCheck& c, const ToolCheckSettings& settings) {

@@ -90,7 +90,7 @@ std::string landmarkJson(const DigitizeRun& run) {
   j["landmarks"] = json::array();
   for (const Landmark& l : run.landmarks.landmarks) j["landmarks"].push_back(landmarkObject(l, false));
   j["pivotal_version"] = version();
-  return j.dump(2) + "\n";
+  return io::dumpJson(j, 2) + "\n";
 }
 
 std::string digitizeReportJson(const DigitizeRun& run) {
@@ -136,7 +136,7 @@ std::string digitizeReportJson(const DigitizeRun& run) {
   j["warnings"] = run.warnings;
   j["pivotal_version"] = version();
   j["git_revision"] = gitRevision();
-  return j.dump(2) + "\n";
+  return io::dumpJson(j, 2) + "\n";
 }
 
 void checkDigitizeOutput(DigitizeMode mode, const std::string& path) {

@@ -226,7 +226,7 @@ std::string registrationJson(const RegisterRun& run) {
   j["pivotal_version"] = version();
   j["git_revision"] = gitRevision();
   j["created_utc"] = utcTimestamp();
-  return j.dump(2) + "\n";
+  return io::dumpJson(j, 2) + "\n";
 }
 
 std::string registrationSummary(const RegisterRun& run) {

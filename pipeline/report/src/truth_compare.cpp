@@ -292,7 +292,7 @@ std::string truthJson(const TruthComparison& cmp) {
   j["sessions"] = sessions;
   j["tolerance"] = kTruthTolerance;
   j["all_within_tolerance"] = cmp.all_within_tolerance;
-  return j.dump(2) + "\n";
+  return io::dumpJson(j, 2) + "\n";
 }
 
 std::string truthSummary(const TruthComparison& cmp) {

@@ -94,7 +94,7 @@ std::string sessionTruthJson(const SessionSimulation& sim, const SessionSimOptio
                    {"reference_turn_deg_per_s", o.reference_turn_deg_per_s},
                    {"seed", o.seed}};
   t["pivotal_version"] = version();
-  return t.dump(1) + "\n";
+  return io::dumpJson(t, 1) + "\n";
 }
 
 }  // namespace pivotal::pipeline

@@ -3,12 +3,14 @@
 #include <cstdio>
 #include <nlohmann/json.hpp>
 
+#include "pivotal/io/json_util.h"
+
 namespace pivotal::io::detail {
 
 std::string metadataJson(const CloudMetadata& m) {
   const nlohmann::json j = {
       {"frame", m.frame}, {"tip_radius_mm", m.tip_radius_mm}, {"tool", m.tool}, {"source", m.source}};
-  return j.dump();
+  return dumpJson(j);
 }
 
 // PCL's PLY writer prints double properties in ASCII with 6 significant

@@ -7,6 +7,7 @@
 #include <stdexcept>
 
 #include "pivotal/io/atomic_file.h"
+#include "pivotal/io/json_util.h"
 #include "pivotal/io/markups_io.h"
 
 namespace pivotal::io {
@@ -73,7 +74,7 @@ void writeMarkupsJson(const std::string& path, const MarkupSet& set) {
       "https://raw.githubusercontent.com/slicer/slicer/master/Modules/Loadable/Markups/Resources/Schema/"
       "markups-schema-v1.0.3.json#";
   root["markups"] = json::array({node});
-  writeFileAtomic(path, root.dump(4) + "\n");
+  writeFileAtomic(path, dumpJson(root, 4) + "\n");
 }
 
 void writeFcsv(const std::string& path, const MarkupSet& set) {

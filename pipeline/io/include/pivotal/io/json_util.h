@@ -9,8 +9,19 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <string>
 
 namespace pivotal::io {
+
+/// The text of `j`, with pivotal's one rule for text that is not UTF-8 (a
+/// tool name written in Latin-1, a label from a Windows-1252 CSV, a device
+/// name from a live server): each invalid byte is written as U+FFFD, and the
+/// rest of the output stands, instead of the whole file failing. Every JSON
+/// output goes through here.
+template <typename Json>
+std::string dumpJson(const Json& j, int indent = -1) {
+  return j.dump(indent, ' ', false, Json::error_handler_t::replace);
+}
 
 /// A JSON number must be finite: NaN and infinities are written as null.
 template <typename Json = nlohmann::ordered_json>
