@@ -440,8 +440,12 @@ TEST(CrashLeftovers, AKilledLiveCaptureKeepsItsPartialFile) {
   while (flushed < 10 && std::chrono::steady_clock::now() < end) {
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
     if (!fs::exists(partial)) continue;
-    io::PlusSequenceReader reader(partial);
-    flushed = readAll(reader).size();
+    try {  // the capture may have created the file and not yet written its header
+      io::PlusSequenceReader reader(partial);
+      flushed = readAll(reader).size();
+    } catch (const io::InputError&) {
+      continue;
+    }
   }
   kill(pid, SIGKILL);
   int status = 0;
