@@ -37,6 +37,8 @@ int simulatePivotCommand(const cal::PivotSimOptions& o, const std::string& motio
     t["frame"] = "tracker";
     t["tip_offset_mm"] = io::vectorJson<nlohmann::json>(sim.tip_offset_mm);
     t["pivot_point_mm"] = io::vectorJson<nlohmann::json>(sim.pivot_point_mm);
+    t["shaft_direction"] = io::vectorJson<nlohmann::json>(sim.shaft_direction);
+    if (sim.spin_first < sim.samples.size()) t["spin_first_frame"] = sim.spin_first;
     nlohmann::json outliers = nlohmann::json::array();
     nlohmann::json invalid = nlohmann::json::array();
     for (std::size_t i = 0; i < sim.samples.size(); ++i) {
@@ -50,6 +52,10 @@ int simulatePivotCommand(const cal::PivotSimOptions& o, const std::string& motio
                      {"motion", motion},
                      {"cone_deg", o.cone_deg},
                      {"spin_deg", o.spin_deg},
+                     {"spin_samples", o.spin_samples},
+                     {"spin_range_deg", o.spin_range_deg},
+                     {"spin_lean_deg", o.spin_lean_deg},
+                     {"spin_wobble_deg", o.spin_wobble_deg},
                      {"position_noise_mm", o.position_noise_mm},
                      {"orientation_noise_deg", o.orientation_noise_deg},
                      {"outlier_fraction", o.outlier_fraction},
@@ -86,8 +92,8 @@ int RunSimulate(int argc, char** argv) {
   pivot->add_option("--tool", tool, "tool name; the pose is written as <tool>ToTracker")->capture_default_str();
   pivot->add_option("--samples", o.samples, "number of frames")->capture_default_str();
   pivot->add_option("--rate-hz", o.rate_hz, "frame rate")->capture_default_str();
-  pivot->add_option("--motion", motion, "cone|one-axis|still")
-      ->check(CLI::IsMember({"cone", "one-axis", "still"}))
+  pivot->add_option("--motion", motion, "cone|one-axis|still|spin")
+      ->check(CLI::IsMember({"cone", "one-axis", "still", "spin"}))
       ->capture_default_str();
   pivot->add_option("--cone-deg", o.cone_deg, "largest tilt from upright")->capture_default_str();
   pivot->add_option("--spin-deg", o.spin_deg, "turning about the shaft, ±")->capture_default_str();
@@ -103,6 +109,15 @@ int RunSimulate(int argc, char** argv) {
   pivot->add_option("--slip-mm", o.slip_mm, "the divot point jumps by this much")->capture_default_str();
   pivot->add_option("--slip-at", o.slip_at, "where the slip happens, as a fraction of the recording")
       ->capture_default_str();
+  pivot->add_option("--spin-samples", o.spin_samples, "frames of spinning about the shaft after the pivoting")
+      ->capture_default_str();
+  pivot->add_option("--spin-range-deg", o.spin_range_deg, "full range the spin sweeps, there and back")
+      ->capture_default_str();
+  pivot->add_option("--spin-wobble-deg", o.spin_wobble_deg, "the shaft circles this far while spinning")
+      ->capture_default_str();
+  std::vector<double> shaft;
+  pivot->add_option("--shaft-direction", shaft, "true shaft direction, sensor frame, toward the tip (default: along p)")
+      ->expected(3);
   pivot->add_option("--seed", o.seed, "RNG seed")->capture_default_str();
   const auto session = addSessionCommands(app);  // landmarks, sweep, phantom
   if (const auto code = parseCommandLine(app, "simulate", argc, argv)) return *code;
@@ -111,8 +126,10 @@ int RunSimulate(int argc, char** argv) {
     refuseOutputsOverInputs({}, {{"-o", out}, {"--truth", truth}});
     if (tip.size() == 3) o.tip_offset_mm = Eigen::Vector3d(tip[0], tip[1], tip[2]);
     if (pivot_point.size() == 3) o.pivot_point_mm = Eigen::Vector3d(pivot_point[0], pivot_point[1], pivot_point[2]);
+    if (shaft.size() == 3) o.shaft_direction = Eigen::Vector3d(shaft[0], shaft[1], shaft[2]);
     o.motion = motion == "one-axis" ? cal::PivotMotion::kOneAxis
                : motion == "still"  ? cal::PivotMotion::kStill
+               : motion == "spin"   ? cal::PivotMotion::kSpin
                                     : cal::PivotMotion::kCone;
     requireValidOptions(*pivot, o.check());
     return simulatePivotCommand(o, motion, out, truth, tool);

@@ -31,10 +31,13 @@ void addTableOptions(CLI::App& app, io::SourceSpec& spec) {
                  "groups are not seen in any case");
 }
 
-void addPivotOptions(CLI::App& app, cal::PivotOptions& options, std::string& method, const std::string& gates) {
+void addPivotOptions(CLI::App& app, cal::PivotOptions& options, std::string& method, const std::string& gates,
+                     const std::vector<std::string>& extra_methods) {
   method = cal::toString(options.method);
-  app.add_option("--method", method, cal::joinNames(cal::namesIn(cal::kPivotMethodNames), "|", "|"))
-      ->check(CLI::IsMember(cal::namesIn(cal::kPivotMethodNames)))
+  std::vector<std::string> names = cal::namesIn(cal::kPivotMethodNames);
+  names.insert(names.end(), extra_methods.begin(), extra_methods.end());
+  app.add_option("--method", method, cal::joinNames(names, "|", "|"))
+      ->check(CLI::IsMember(names))
       ->capture_default_str();
   app.add_option("--max-rms-mm", options.max_rms_mm, gates + ": largest RMS residual")->capture_default_str();
   app.add_option("--min-coverage-deg", options.min_coverage_deg, gates + ": smallest rotation coverage")

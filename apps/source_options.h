@@ -23,6 +23,8 @@ void addTableOptions(CLI::App& app, io::SourceSpec& spec);
 /// Adds the pivot solver's options of every command that calibrates:
 /// --method (its name into `method`, parsed after the command line),
 /// --max-rms-mm, --min-coverage-deg (`gates` says whose gates) and --seed.
-void addPivotOptions(CLI::App& app, cal::PivotOptions& options, std::string& method, const std::string& gates);
+/// `extra_methods` are further --method names the command accepts (spin).
+void addPivotOptions(CLI::App& app, cal::PivotOptions& options, std::string& method, const std::string& gates,
+                     const std::vector<std::string>& extra_methods = {});
 
 }  // namespace pivotal::app

@@ -8,6 +8,7 @@ add_library(pivotal_cal
   src/pivot_robust.cpp
   src/pivot_quality.cpp
   src/pivot.cpp
+  src/spin.cpp
   src/simulate.cpp
   src/names.cpp
   src/settings_check.cpp

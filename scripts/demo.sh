@@ -5,8 +5,9 @@
 # registered to the phantom's model landmarks, a sweep with a moving
 # reference), then prints where the report is and the estimated errors next to
 # the true ones; then checks the calibrated tool before use against a second
-# pivot recording and a bent tool's. Fails when a stage or a quality gate
-# fails, when an estimate disagrees with the truth, or when a check is wrong.
+# pivot recording and a bent tool's, and spin-calibrates its shaft. Fails when
+# a stage or a quality gate fails, when an estimate disagrees with the truth,
+# or when a check is wrong.
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 PIVOTAL_NO_TEST_PACKAGES=1 bash "$root/scripts/install-deps.sh"
@@ -53,4 +54,28 @@ if "$bin" check "$checks/tool.json" "$checks/bent.igs.mha" -q; then
   exit 1
 fi
 echo "tool check:  the unchanged tool passed, the bent one failed (history: $checks/tool.json)"
+# Spin calibration: five seconds of turning the same tool about its shaft (its
+# sensor 15 degrees off the shaft's line) give the tip frame; the shaft found
+# must be within 4 sigma of the true one.
+"$bin" simulate pivot -o "$checks/spin.igs.mha" --truth "$checks/spin-truth.json" --motion spin --samples 100 \
+  --rate-hz 20 --position-noise-mm 0.15 --orientation-noise-deg 0.1 --shaft-direction -0.335 0.081 -0.939 \
+  --seed 2029 >/dev/null
+"$bin" calibrate "$checks/spin.igs.mha" --method spin --tool-file "$checks/tool.json" -q \
+  -o "$checks/tool-with-shaft.json" -o "$checks/stylus-with-shaft.xml"
+flat() { tr -d ' \n' <"$1"; }
+axis=$(flat "$checks/tool-with-shaft.json" | grep -o '"axis_sensor":\[[^]]*\]' | sed 's/.*\[//; s/\]//')
+sd=$(flat "$checks/tool-with-shaft.json" | grep -o '"axis_sd_deg":[^,}]*' | cut -d: -f2)
+true_axis=$(flat "$checks/spin-truth.json" | grep -o '"shaft_direction":\[[^]]*\]' | sed 's/.*\[//; s/\]//')
+if ! angle=$(awk -v a="$axis" -v t="$true_axis" -v sd="$sd" 'BEGIN {
+  split(a, x, ","); split(t, y, ",")
+  d = x[1] * y[1] + x[2] * y[2] + x[3] * y[3]
+  c1 = x[2] * y[3] - x[3] * y[2]; c2 = x[3] * y[1] - x[1] * y[3]; c3 = x[1] * y[2] - x[2] * y[1]
+  deg = atan2(sqrt(c1 * c1 + c2 * c2 + c3 * c3), d) * 45 / atan2(1, 1)
+  printf "%.4f deg from the true shaft (1 sigma %.4f deg)", deg, sd
+  exit !(deg < 4 * sd)
+}'); then
+  echo "demo: the spin calibration's shaft is off: $angle" >&2
+  exit 1
+fi
+echo "spin:        the shaft found is $angle (tip frame: $checks/tool-with-shaft.json)"
 echo "demo: every stage passed and every estimate agrees with the truth"

@@ -21,7 +21,7 @@ endfunction()
 
 pivotal_add_test(test_cal SOURCES
   test_pose.cpp test_pivot_lsq.cpp test_pivot_methods.cpp test_pivot_quality.cpp
-  test_pivot_uncertainty.cpp test_settings_check.cpp
+  test_pivot_uncertainty.cpp test_settings_check.cpp test_spin.cpp
   LIBS pivotal::cal)
 pivotal_add_test(test_real SOURCES test_pivot_real.cpp LIBS pivotal::calibrate)
 # Every input file checked before it is opened (pipes, devices, links), and the caps of small formats.

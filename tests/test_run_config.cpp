@@ -515,6 +515,11 @@ TEST(RunConfig, EveryCliSettingHasAConfigKey) {
         {"--min-coverage-deg", "/tool/calibration/min_coverage_deg"},
         {"--slip-gate", "/tool/calibration/slip_gate"},
         {"--seed", "/tool/calibration/seed"},
+        {"--spin", "/tool/calibration/spin"},
+        {"--min-spin-deg", "/tool/calibration/spin_gates/min_spin_deg"},
+        {"--max-wobble-deg", "/tool/calibration/spin_gates/max_tilt_rms_deg"},
+        // --method spin completes an existing tool file: not a stage of a run.
+        {"--tool-file", ""},
         {"--output", "/outputs/plus_xml"},
         {"--report", ""},
         {"--quiet", ""},

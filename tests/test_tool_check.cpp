@@ -7,6 +7,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <nlohmann/json.hpp>
 
 #include "cli_test_util.h"
@@ -191,6 +192,109 @@ TEST(CheckCli, AppendsHistoryAndKeepsTheCalibration) {
   EXPECT_EQ(b.code, 2) << b.output;
   EXPECT_NE(b.output.find("/checks: expected a list"), std::string::npos) << b.output;
   EXPECT_EQ(json::parse(test::readFile(dir.file("broken.json")))["checks"], "yesterday");
+}
+
+// Spin calibration from the command line: pivot then spin in one recording
+// (--spin), then a spin alone completing that tool file (--method spin), and
+// the refusals, each with the exit code the docs give.
+TEST(SpinCli, TheTipFrameFromAPivotAndASpin) {
+  test::TempDir dir;
+  const auto sim = [&](const std::string& name, const std::string& extra) {
+    const test::CliRun r =
+        test::runPivotal("simulate pivot -o " + dir.file(name) + " --truth " + dir.file(name + ".json") +
+                         " --shaft-direction 0.2 0 -1 --position-noise-mm 0.25 "
+                         "--orientation-noise-deg 0.1 " +
+                         extra);
+    ASSERT_EQ(r.code, 0) << r.output;
+  };
+  sim("both.igs.mha", "--samples 400 --spin-samples 200 --seed 3");
+  sim("spin.igs.mha", "--motion spin --samples 150 --seed 4");
+  sim("pivot.igs.mha", "--samples 400 --seed 5");
+  const json truth = json::parse(test::readFile(dir.file("both.igs.mha.json")));
+  const Eigen::Vector3d shaft(truth["shaft_direction"][0].get<double>(), truth["shaft_direction"][1].get<double>(),
+                              truth["shaft_direction"][2].get<double>());
+  const auto axisOf = [](const json& j) {
+    return Eigen::Vector3d(j["shaft"]["axis_sensor"][0].get<double>(), j["shaft"]["axis_sensor"][1].get<double>(),
+                           j["shaft"]["axis_sensor"][2].get<double>());
+  };
+  const auto angleDeg = [](const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+    return std::atan2(a.cross(b).norm(), a.dot(b)) * 180.0 / 3.14159265358979323846;
+  };
+
+  // Pivot and spin in one recording.
+  const std::string tool = dir.file("tool.json");
+  const test::CliRun both = test::runPivotal("calibrate " + dir.file("both.igs.mha") + " --spin -o " + tool + " -o " +
+                                             dir.file("stylus.xml"));
+  ASSERT_EQ(both.code, 0) << both.output;
+  EXPECT_NE(both.output.find("spin PASSED"), std::string::npos) << both.output;
+  const json t = json::parse(test::readFile(tool));
+  ASSERT_TRUE(t["shaft"]["solved"].get<bool>());
+  EXPECT_EQ(t["shaft"]["segment"]["first_index"], truth["spin_first_frame"]);
+  EXPECT_LT(angleDeg(axisOf(t), shaft), 4.0 * t["shaft"]["axis_sd_deg"].get<double>());
+  // tip_to_tool: rotation columns X, Y, Z with Z the shaft; translation p; and the PLUS XML holds the same.
+  Eigen::Matrix4d m;
+  for (int r = 0; r < 4; ++r)
+    for (int c = 0; c < 4; ++c) m(r, c) = t["tip_to_tool"][r][c].get<double>();
+  EXPECT_LT((m.block<3, 1>(0, 2) - axisOf(t)).norm(), 1e-12);
+  EXPECT_LT(
+      (m.block<3, 1>(0, 3) - Eigen::Vector3d(t["tip_offset_mm"][0].get<double>(), t["tip_offset_mm"][1].get<double>(),
+                                             t["tip_offset_mm"][2].get<double>()))
+          .norm(),
+      1e-12);
+  const io::ToolCalibration xml = io::readToolFile(dir.file("stylus.xml"));
+  EXPECT_LT((xml.tip_offset_mm - m.block<3, 1>(0, 3)).norm(), 1e-9);
+  const std::string xml_text = test::readFile(dir.file("stylus.xml"));
+  EXPECT_EQ(xml_text.find("Matrix=\"1 0 0 "), std::string::npos) << "the rotation is the tip frame's: " << xml_text;
+  // The digitizer reads the tool file with its shaft.
+  EXPECT_NO_THROW(io::readToolFile(tool));
+
+  // A spin alone completes a pivot-only tool file, keeping its keys.
+  const std::string pivot_tool = dir.file("pivot.json");
+  ASSERT_EQ(test::runPivotal("calibrate " + dir.file("pivot.igs.mha") + " -q -o " + pivot_tool).code, 0);
+  const std::string spun = dir.file("spun.json");
+  const test::CliRun spin = test::runPivotal("calibrate " + dir.file("spin.igs.mha") + " --method spin --tool-file " +
+                                             pivot_tool + " -o " + spun + " --report " + dir.file("spin-report.json"));
+  ASSERT_EQ(spin.code, 0) << spin.output;
+  const json before = json::parse(test::readFile(pivot_tool));
+  json after = json::parse(test::readFile(spun));
+  EXPECT_LT(angleDeg(axisOf(after), shaft), 4.0 * after["shaft"]["axis_sd_deg"].get<double>());
+  EXPECT_EQ(after["shaft"]["tip_offset_from"], pivot_tool);
+  after.erase("shaft");
+  after.erase("tip_to_tool");
+  EXPECT_EQ(after, before);
+  const json report = json::parse(test::readFile(dir.file("spin-report.json")));
+  EXPECT_EQ(report["samples"].size(), 150u);
+  EXPECT_TRUE(report["samples"][0]["tilt_deg"].is_number());
+
+  // Refusals: a pivot recording has no spin (exit 1, the tip offset still
+  // written with the shaft refused); pivoting is not a spin (exit 1, no file);
+  // usage errors exit 2.
+  const test::CliRun none =
+      test::runPivotal("calibrate " + dir.file("pivot.igs.mha") + " --spin -o " + dir.file("n.json"));
+  EXPECT_EQ(none.code, 1) << none.output;
+  EXPECT_NE(none.output.find("no spin about the shaft found"), std::string::npos) << none.output;
+  EXPECT_FALSE(json::parse(test::readFile(dir.file("n.json")))["shaft"]["solved"].get<bool>());
+  const test::CliRun pivoting =
+      test::runPivotal("calibrate " + dir.file("pivot.igs.mha") + " --method spin --tool-file " + pivot_tool + " -o " +
+                       dir.file("p.json"));
+  EXPECT_EQ(pivoting.code, 1) << pivoting.output;
+  EXPECT_NE(pivoting.output.find("pivot, not spin"), std::string::npos) << pivoting.output;
+  EXPECT_FALSE(std::filesystem::exists(dir.file("p.json")));
+  EXPECT_EQ(test::runPivotal("calibrate " + dir.file("spin.igs.mha") + " --method spin -o " + dir.file("q.json")).code,
+            2);
+  EXPECT_EQ(test::runPivotal("calibrate " + dir.file("spin.igs.mha") + " --tool-file " + pivot_tool + " -o " +
+                             dir.file("q.json"))
+                .code,
+            2);
+  const test::CliRun from_xml =
+      test::runPivotal("calibrate " + dir.file("spin.igs.mha") + " --method spin --tool-file " +
+                       dir.file("stylus.xml") + " -o " + dir.file("q.json"));
+  EXPECT_EQ(from_xml.code, 2) << from_xml.output;
+  EXPECT_NE(from_xml.output.find("write the shaft as .xml"), std::string::npos) << from_xml.output;
+  EXPECT_EQ(test::runPivotal("calibrate " + dir.file("spin.igs.mha") + " --method spin --tool-file " +
+                             dir.file("stylus.xml") + " -q -o " + dir.file("q.xml"))
+                .code,
+            0);
 }
 
 }  // namespace

@@ -66,19 +66,10 @@ SettingProblems PivotOptions::check() const {
   return p;
 }
 
-namespace {
+namespace detail {
 
-// The poses the fit may use: status OK, finite, and a rotation within the
-// orthonormality tolerance (re-orthonormalized); result.status says why not.
-struct UsablePoses {
-  std::vector<Eigen::Matrix3d> rotations;
-  std::vector<Eigen::Vector3d> positions;
-  std::vector<std::size_t> origin;  // index in the samples
-  [[nodiscard]] std::size_t size() const { return rotations.size(); }
-  [[nodiscard]] SampleArrays arrays() const { return {rotations.data(), positions.data(), rotations.size()}; }
-};
-
-UsablePoses usablePoses(const std::vector<PivotSample>& samples, const PivotOptions& options, PivotResult& result) {
+UsablePoses usablePoses(const std::vector<PivotSample>& samples, double orthonormal_tolerance,
+                        std::vector<PoseStatus>& status, std::size_t& repeated) {
   const std::size_t total = samples.size();
   UsablePoses u;
   u.rotations.reserve(total);
@@ -93,12 +84,12 @@ UsablePoses usablePoses(const std::vector<PivotSample>& samples, const PivotOpti
     PoseStatus st = samples[i].status;
     Eigen::Matrix3d r = samples[i].rotation;
     if (st == PoseStatus::kOk && !samples[i].position.allFinite()) st = PoseStatus::kNonFinite;
-    if (st == PoseStatus::kOk) st = sanitizeRotation(r, options.orthonormal_tolerance);
+    if (st == PoseStatus::kOk) st = sanitizeRotation(r, orthonormal_tolerance);
     if (st == PoseStatus::kOk && last != nullptr && samples[i].rotation == last->rotation &&
         samples[i].position == last->position)
       st = PoseStatus::kRepeated;
-    result.status[i] = st;
-    if (st == PoseStatus::kRepeated) ++result.samples_repeated;
+    status[i] = st;
+    if (st == PoseStatus::kRepeated) ++repeated;
     if (st != PoseStatus::kOk) continue;
     last = &samples[i];
     u.rotations.push_back(r);
@@ -107,6 +98,10 @@ UsablePoses usablePoses(const std::vector<PivotSample>& samples, const PivotOpti
   }
   return u;
 }
+
+}  // namespace detail
+
+namespace {
 
 // Too few usable poses: the refusal, else "".
 std::string tooFewPoses(std::size_t total, std::size_t usable) {
@@ -181,8 +176,8 @@ std::optional<PivotFit> fitByMethod(const SampleArrays& arrays, const PivotOptio
 
 // Quality over the samples used: coverage, conditioning, covariance,
 // residuals (per sample, by its index in the recording), span, slip check.
-void quality(const UsablePoses& poses, const std::vector<char>& used, const PivotFit& fit, const PivotOptions& options,
-             PivotResult& result) {
+void quality(const detail::UsablePoses& poses, const std::vector<char>& used, const PivotFit& fit,
+             const PivotOptions& options, PivotResult& result) {
   const SampleArrays arrays = poses.arrays();
   const std::size_t usable = poses.size();
   const PivotAccumulator sums = accumulate(arrays.rotations, arrays.positions, usable, used.data());
@@ -286,7 +281,8 @@ PivotResult calibratePivot(const std::vector<PivotSample>& samples, const PivotO
   result.residual_mm.assign(total, std::numeric_limits<double>::quiet_NaN());
   result.inlier.assign(total, 0);
 
-  const UsablePoses poses = usablePoses(samples, options, result);
+  const detail::UsablePoses poses =
+      detail::usablePoses(samples, options.orthonormal_tolerance, result.status, result.samples_repeated);
   result.samples_usable = poses.size();
   result.samples_invalid = total - poses.size() - result.samples_repeated;
   result.refusal = tooFewPoses(total, poses.size());

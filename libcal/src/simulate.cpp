@@ -25,12 +25,11 @@ Eigen::Vector3d draw3(Dist& dist, Rng& rng) {
 
 constexpr double kDeg = kPi / 180.0;
 
-// Sensor orientation with the shaft (the direction from the tip to the sensor,
-// −p in the sensor frame) pointing up the tracker's −z axis, so the pointer
-// stands in the divot with the sensor above it.
-Eigen::Matrix3d uprightRotation(const Eigen::Vector3d& tip_offset) {
-  const Eigen::Vector3d shaft_sensor = (-tip_offset).normalized();
-  return Eigen::Quaterniond::FromTwoVectors(shaft_sensor, Eigen::Vector3d(0, 0, -1)).toRotationMatrix();
+// Sensor orientation with the shaft (the direction from the tip up to the
+// sensor, −shaft_direction in the sensor frame) pointing up the tracker's −z
+// axis, so the pointer stands in the divot with the sensor above it.
+Eigen::Matrix3d uprightRotation(const Eigen::Vector3d& shaft_direction) {
+  return Eigen::Quaterniond::FromTwoVectors(-shaft_direction, Eigen::Vector3d(0, 0, -1)).toRotationMatrix();
 }
 
 }  // namespace
@@ -42,6 +41,11 @@ SettingProblems PivotSimOptions::check() const {
   if (!(tip_offset_mm.norm() > 0.0)) p.push_back({"tip_offset_mm", "must not be zero"});
   if (!(cone_deg >= 0.0 && cone_deg < 90.0)) p.push_back({"cone_deg", "must be in [0, 90)"});
   if (!(spin_deg >= 0.0 && spin_deg <= 180.0)) p.push_back({"spin_deg", "must be in [0, 180]"});
+  if (!(spin_range_deg >= 0.0 && spin_range_deg <= 720.0)) p.push_back({"spin_range_deg", "must be in [0, 720]"});
+  if (spin_samples < 0) p.push_back({"spin_samples", "must be >= 0"});
+  if (!(spin_lean_deg >= 0.0 && spin_lean_deg < 90.0)) p.push_back({"spin_lean_deg", "must be in [0, 90)"});
+  if (!(spin_wobble_deg >= 0.0 && spin_wobble_deg < 45.0)) p.push_back({"spin_wobble_deg", "must be in [0, 45)"});
+  if (!shaft_direction.allFinite()) p.push_back({"shaft_direction", "must be finite"});
   if (!(position_noise_mm >= 0.0)) p.push_back({"position_noise_mm", "must be >= 0"});
   if (!(orientation_noise_deg >= 0.0)) p.push_back({"orientation_noise_deg", "must be >= 0"});
   if (!(outlier_fraction >= 0.0 && outlier_fraction < 1.0)) p.push_back({"outlier_fraction", "must be in [0, 1)"});
@@ -61,7 +65,11 @@ PivotSimulation simulatePivot(const PivotSimOptions& o) {
   PivotSimulation sim;
   sim.tip_offset_mm = o.tip_offset_mm;
   sim.pivot_point_mm = o.pivot_point_mm;
-  const auto n = static_cast<std::size_t>(o.samples);
+  const auto n_pivot = static_cast<std::size_t>(o.samples);
+  const std::size_t n = n_pivot + static_cast<std::size_t>(o.spin_samples);
+  sim.shaft_direction = o.shaft_direction.squaredNorm() > 0.0 ? o.shaft_direction.normalized()
+                                                              : Eigen::Vector3d(o.tip_offset_mm.normalized());
+  sim.spin_first = o.motion == PivotMotion::kSpin ? 0 : o.spin_samples > 0 ? n_pivot : n;
   sim.samples.resize(n);
   sim.is_outlier.assign(n, 0);
 
@@ -74,13 +82,15 @@ PivotSimulation simulatePivot(const PivotSimOptions& o) {
       std::min(n - n_out, static_cast<std::size_t>(std::llround(o.invalid_fraction * static_cast<double>(n))));
   for (std::size_t k = 0; k < n_out; ++k) sim.is_outlier[order[k]] = 1;
 
-  const Eigen::Matrix3d upright = uprightRotation(o.tip_offset_mm);
-  const Eigen::Vector3d shaft_sensor = (-o.tip_offset_mm).normalized();
+  const Eigen::Matrix3d upright = uprightRotation(sim.shaft_direction);
+  const Eigen::Vector3d shaft_sensor = -sim.shaft_direction;
   const double phase = 2.0 * kPi * unit(rng);
   const Eigen::Vector3d fixed_axis(std::cos(phase), std::sin(phase), 0.0);
-  const auto slip_index = static_cast<std::size_t>(o.slip_at * static_cast<double>(n));
+  // A slip happens while pivoting, or anywhere in a spin-only recording.
+  const std::size_t slip_span = o.motion == PivotMotion::kSpin ? n : n_pivot;
+  const auto slip_index = static_cast<std::size_t>(o.slip_at * static_cast<double>(slip_span));
   for (std::size_t i = 0; i < n; ++i) {
-    const double u = n > 1 ? static_cast<double>(i) / static_cast<double>(n - 1) : 0.0;
+    const double u = n_pivot > 1 ? static_cast<double>(i) / static_cast<double>(n_pivot - 1) : 0.0;
     // A smooth pivoting motion as a person makes it: circling the divot three
     // times while the tilt breathes between a quarter and all of the cone.
     Eigen::Matrix3d tilt = Eigen::Matrix3d::Identity();
@@ -92,10 +102,24 @@ PivotSimulation simulatePivot(const PivotSimOptions& o) {
       const double angle = o.cone_deg * kDeg * std::sin(2.0 * kPi * 3.0 * u);
       tilt = Eigen::AngleAxisd(angle, fixed_axis).toRotationMatrix();
     }
-    const double spin = o.motion == PivotMotion::kCone ? o.spin_deg * kDeg * std::sin(2.0 * kPi * 2.0 * u + 1.0) : 0.0;
+    double spin = o.motion == PivotMotion::kCone ? o.spin_deg * kDeg * std::sin(2.0 * kPi * 2.0 * u + 1.0) : 0.0;
+    if (i >= sim.spin_first) {
+      // Spinning: the shaft leans a little (and may circle about its lean)
+      // while the spin angle sweeps its range there and back, once.
+      const std::size_t k = i - sim.spin_first;
+      const std::size_t m = n - sim.spin_first;
+      const double v = m > 1 ? static_cast<double>(k) / static_cast<double>(m - 1) : 0.0;
+      const Eigen::Vector3d lean_axis(std::cos(phase), std::sin(phase), 0.0);
+      tilt = Eigen::AngleAxisd(o.spin_lean_deg * kDeg, lean_axis).toRotationMatrix();
+      if (o.spin_wobble_deg > 0.0) {
+        const double az = 2.0 * kPi * 4.0 * v;
+        tilt = Eigen::AngleAxisd(o.spin_wobble_deg * kDeg, Eigen::Vector3d(std::cos(az), std::sin(az), 0.0)) * tilt;
+      }
+      spin = 0.5 * o.spin_range_deg * kDeg * std::sin(2.0 * kPi * v);
+    }
     const Eigen::Matrix3d r_true = tilt * upright * Eigen::AngleAxisd(spin, shaft_sensor).toRotationMatrix();
     Eigen::Vector3d q = o.pivot_point_mm;
-    if (o.slip_mm > 0.0 && i >= slip_index) q += Eigen::Vector3d(o.slip_mm, 0.0, 0.0);
+    if (o.slip_mm > 0.0 && i >= slip_index && i < slip_span) q += Eigen::Vector3d(o.slip_mm, 0.0, 0.0);
     Eigen::Vector3d x = q - r_true * o.tip_offset_mm;
 
     // Tracker noise: orientation as a small rotation in the sensor frame, then

@@ -427,6 +427,8 @@ void SubjectRunner::stageCalibration(StageOutcome& st) {
   in.tool = s_.tool.name;
   in.reference = s_.tool.calibration_reference;
   in.tip_radius_mm = s_.tool.tip_radius_mm;
+  in.spin = s_.tool.spin;
+  in.spin_options = s_.tool.spin_options;
   const CalibrationRun& run = calibration_.emplace(runCalibration(in, s_.tool.calibration));
   const fs::path d = dir_ / "calibration";
   writeReportJson(run, (d / "report.json").string());
@@ -445,10 +447,17 @@ void SubjectRunner::stageCalibration(StageOutcome& st) {
   const cal::PivotResult& r = run.result;
   st.figures = "rms " + fixed(r.rms_error_mm, 3) + " mm, " + std::to_string(r.samples_used) + "/" +
                std::to_string(r.samples_total) + " used, min coverage " + fixed(r.coverage_deg.minCoeff(), 0) + " deg";
+  if (run.spin.requested && run.spin.result.solved)
+    st.figures += ", shaft 1σ " + fixed(run.spin.result.axis_sd_deg, 3) + " deg";
   if (!r.passed()) {
     std::string g;
     for (const auto& f : r.gate_failures) g += (g.empty() ? "" : "; ") + f;
     st.fail(StageStatus::kFailed, "quality gate failed: " + g);
+  } else if (run.spin.requested && !run.spin.result.passed()) {
+    // The tip offset stands (digitizing goes on); the shaft did not.
+    std::string g = run.spin.result.refusal;
+    for (const auto& f : run.spin.result.gate_failures) g += (g.empty() ? "" : "; ") + f;
+    st.fail(StageStatus::kFailed, "spin calibration: " + g);
   }
 }
 

@@ -184,6 +184,18 @@ void visit(V& v, cal::PivotOptions& o) {
   v.flag("slip_gate", o.slip_gate);
 }
 
+/// `calibration.spin_gates`: cal::SpinOptions (the orthonormality tolerance
+/// is the calibration's own).
+template <typename V>
+void visit(V& v, cal::SpinOptions& o) {
+  v.num("min_observable_deg", o.min_observable_deg, "deg");
+  v.num("min_spin_deg", o.min_spin_deg, "deg");
+  v.num("warn_spin_deg", o.warn_spin_deg, "deg");
+  v.num("max_tilt_rms_deg", o.max_tilt_rms_deg, "deg");
+  v.num("refuse_tilt_rms_deg", o.refuse_tilt_rms_deg, "deg");
+  v.num("max_tip_rms_mm", o.max_tip_rms_mm, "mm");
+}
+
 /// `pairing` section: PairingSettings.
 template <typename V>
 void visit(V& v, PairingSettings& p) {

@@ -159,6 +159,13 @@ ToolConfig readTool(const json& j, const std::string& pointer, Issues& issues) {
     rc.text("reference", t.calibration_reference);
     rc.num("tip_radius_mm", t.tip_radius_mm, "mm");
     rc.text("truth", t.calibration_truth);
+    rc.flag("spin", t.spin);
+    if (const json* g = rc.child("spin_gates")) {
+      Reader rg(*g, rc.at("spin_gates"), issues);
+      config::visit(rg, t.spin_options);
+      rg.finish();
+      if (rg.ok()) addProblems(t.spin_options.check(), rg.pointer(), issues);
+    }
     config::visit(rc, t.calibration);
     rc.finish();
     if (rc.ok()) {
@@ -629,6 +636,10 @@ json toolJson(const ToolConfig& tool) {
   cal.out["reference"] = t.calibration_reference;
   cal.out["tip_radius_mm"] = t.tip_radius_mm;
   cal.out["truth"] = t.calibration_truth;
+  cal.out["spin"] = t.spin;
+  config::Writer gates;
+  config::visit(gates, t.spin_options);
+  cal.out["spin_gates"] = gates.out;
   config::visit(cal, t.calibration);
   j["calibration"] = cal.out;
   return j;

@@ -23,6 +23,41 @@ namespace {
 
 using json = nlohmann::ordered_json;  // keys in the documented order
 
+// The `shaft` object: the spin calibration's result (docs/outputs.md).
+json shaftObject(const SpinCalibration& spin, const std::vector<cal::PivotSample>& samples, const std::string& source) {
+  const cal::SpinResult& r = spin.result;
+  json j;
+  j["solved"] = r.solved;
+  j["passed"] = r.passed();
+  if (!r.solved) j["refusal"] = r.refusal;
+  j["axis_sensor"] = io::vectorJson(r.axis_sensor);
+  j["axis_sd_deg"] = r.axis_sd_deg;
+  j["axis_covariance_rad2"] = io::rowsJson(r.axis_covariance_rad2);
+  j["axis_to_tip_offset_deg"] = r.axis_to_tip_offset_deg;
+  j["spin_range_deg"] = r.spin_range_deg;
+  j["tilt_rms_deg"] = r.tilt_rms_deg;
+  j["tilt_max_deg"] = r.tilt_max_deg;
+  j["tip_rms_mm"] = r.tip_rms_mm;
+  j["orientation_noise_deg"] = r.orientation_noise_deg;
+  j["samples_used"] = r.samples_used;
+  j["samples_invalid"] = r.samples_invalid;
+  j["samples_repeated"] = r.samples_repeated;
+  if (spin.segment.found && spin.segment.last < samples.size()) {
+    const cal::PivotSample& a = samples[spin.segment.first];
+    const cal::PivotSample& b = samples[spin.segment.last];
+    j["segment"] = {{"first_index", a.index},
+                    {"last_index", b.index},
+                    {"first_time_s", io::finiteOrNull(a.timestamp_s)},
+                    {"last_time_s", io::finiteOrNull(b.timestamp_s)}};
+  }
+  j["tip_offset_from"] = spin.tip_offset_from;
+  j["warnings"] = r.warnings;
+  j["gate_failures"] = r.gate_failures;
+  j["source"] = source;
+  j["created_utc"] = utcTimestamp();
+  return j;
+}
+
 json toolObject(const CalibrationRun& run) {
   const cal::PivotResult& r = run.result;
   json j;
@@ -61,6 +96,10 @@ json toolObject(const CalibrationRun& run) {
   slip["max_shift_mm"] = r.slip.max_shift_mm;
   slip["slipped"] = r.slip.slipped;
   j["slip_check"] = slip;
+  if (run.spin.requested) {
+    j["shaft"] = shaftObject(run.spin, run.samples, run.source_description);
+    if (run.spin.result.solved) j["tip_to_tool"] = io::rowsJson(run.spin.tipToTool());
+  }
   j["warnings"] = r.warnings;
   for (const auto& w : run.source_warnings) j["warnings"].push_back(w);
   j["gate_failures"] = r.gate_failures;
@@ -123,13 +162,15 @@ void writeReportJson(const CalibrationRun& run, const std::string& path) {
   out.commit();
 }
 
-std::string plusXml(const CalibrationRun& run) {
-  // PLUS keeps the tip as a fixed transform StylusTip → Stylus whose
-  // translation is p and whose rotation is the identity.
-  const Eigen::Vector3d& p = run.result.tip_offset_mm;
+namespace {
+
+// A PLUS CoordinateDefinitions element <tool>Tip → <tool> with the 4×4
+// `tip_to_tool` and, when known (>= 0), the pivot's mean residual as Error.
+std::string plusTransformXml(const std::string& tool, const Eigen::Matrix4d& tip_to_tool, double error_mm) {
   std::ostringstream matrix;
   matrix.precision(17);
-  matrix << "1 0 0 " << p.x() << " 0 1 0 " << p.y() << " 0 0 1 " << p.z() << " 0 0 0 1";
+  for (int r = 0; r < 4; ++r)
+    for (int c = 0; c < 4; ++c) matrix << (r + c > 0 ? " " : "") << tip_to_tool(r, c);
   const std::time_t now = std::time(nullptr);
   std::tm tm{};
   localtime_r(&now, &tm);
@@ -146,17 +187,63 @@ std::string plusXml(const CalibrationRun& run) {
   root.append_attribute("version") = "2.0";
   auto defs = root.append_child("CoordinateDefinitions");
   auto t = defs.append_child("Transform");
-  t.append_attribute("From") = (run.tool_name + "Tip").c_str();
-  t.append_attribute("To") = run.tool_name.c_str();
+  t.append_attribute("From") = (tool + "Tip").c_str();
+  t.append_attribute("To") = tool.c_str();
   t.append_attribute("Matrix") = matrix.str().c_str();
   // PLUS's pivot calibration writes the mean distance of the inliers from the
   // pivot point here, not an RMS: the mean, so that PLUS users compare alike.
-  t.append_attribute("Error") = fixed(run.result.mean_error_mm, 6).c_str();
+  if (error_mm >= 0.0) t.append_attribute("Error") = fixed(error_mm, 6).c_str();
   t.append_attribute("Date") = date;
   std::ostringstream out;
   doc.save(out, "  ");
   return out.str();
 }
+
+}  // namespace
+
+std::string plusXml(const CalibrationRun& run) {
+  // PLUS keeps the tip as a fixed transform StylusTip → Stylus: translation
+  // p; rotation the tip frame of the spin calibration, else the identity.
+  SpinCalibration spin = run.spin;
+  spin.tip_offset_mm = run.result.tip_offset_mm;
+  if (!run.spin.requested) spin.result.solved = false;
+  return plusTransformXml(run.tool_name, spin.tipToTool(), run.result.mean_error_mm);
+}
+
+namespace {
+
+// The spin's part of a human summary.
+std::string spinLines(const SpinCalibration& spin, const std::vector<cal::PivotSample>& samples) {
+  const cal::SpinResult& r = spin.result;
+  std::ostringstream s;
+  s << "  spin calibration (tip offset from " << spin.tip_offset_from << ")";
+  if (spin.segment.found && spin.segment.last < samples.size())
+    s << ": frames " << samples[spin.segment.first].index << "-" << samples[spin.segment.last].index << " ("
+      << fixed(samples[spin.segment.last].timestamp_s - samples[spin.segment.first].timestamp_s, 1) << " s)";
+  s << "\n";
+  if (!r.solved) {
+    s << "  spin REFUSED: " << r.refusal << "\n";
+    return s.str();
+  }
+  s << "  " << r.samples_used << " poses: turned " << fixed(r.spin_range_deg, 0) << "° about the shaft, shaft tilt "
+    << fixed(r.tilt_rms_deg, 2) << "° RMS (max " << fixed(r.tilt_max_deg, 2) << "°), tip " << fixed(r.tip_rms_mm, 3)
+    << " mm RMS from its mean\n"
+    << "  shaft direction (sensor frame, toward the tip): " << fixed(r.axis_sensor, 4, " ") << "   1σ "
+    << fixed(r.axis_sd_deg, 3) << "°   (" << fixed(r.axis_to_tip_offset_deg, 1) << "° from the tip offset)\n";
+  const Eigen::Matrix4d m = spin.tipToTool();
+  s << "  tip frame → sensor frame (StylusTip → Stylus), rows:\n";
+  for (int i = 0; i < 3; ++i)
+    s << "    " << fixed(Eigen::Vector3d(m.block<1, 3>(i, 0).transpose()), 5, " ") << "  " << fixed(m(i, 3), 3) << "\n";
+  for (const auto& w : r.warnings) s << "  spin warning: " << w << "\n";
+  if (r.passed()) {
+    s << "  spin PASSED its gates\n";
+  } else {
+    for (const auto& g : r.gate_failures) s << "  spin FAILED: " << g << "\n";
+  }
+  return s.str();
+}
+
+}  // namespace
 
 std::string humanSummary(const CalibrationRun& run, const cal::PivotOptions& options) {
   const cal::PivotResult& r = run.result;
@@ -199,6 +286,7 @@ std::string humanSummary(const CalibrationRun& run, const cal::PivotOptions& opt
   } else {
     for (const auto& g : r.gate_failures) s << "  FAILED: " << g << "\n";
   }
+  if (run.spin.requested) s << spinLines(run.spin, run.samples);
   return s.str();
 }
 
@@ -211,6 +299,74 @@ void writeCalibrationOutput(const CalibrationRun& run, const std::string& path) 
   } else {
     io::throwInputError(path, 0, "unknown output type '" + ext + "': use .json (tool file) or .xml (PLUS)");
   }
+}
+
+namespace {
+
+json spinOnlyShaft(const SpinRun& run) { return shaftObject(run.spin, run.samples, run.source_description); }
+
+}  // namespace
+
+void writeSpinOutput(const SpinRun& run, const std::string& path) {
+  const std::string ext = io::outputExtension(path);
+  if (ext == ".xml") {
+    io::writeFileAtomic(path, plusTransformXml(run.tool_name, run.spin.tipToTool(), run.tool_mean_error_mm));
+  } else if (ext == ".json") {
+    if (!run.tool_file_is_json)
+      io::throwInputError(path, 0,
+                          "a tool.json output needs a tool.json --tool-file (" + run.tool_file +
+                              " is a PLUS XML): write the shaft as .xml");
+    // The tool file's own keys, in its order, with the shaft's set.
+    json j = json::parse(run.tool_file_text);
+    j["shaft"] = spinOnlyShaft(run);
+    j["tip_to_tool"] = io::rowsJson(run.spin.tipToTool());
+    io::writeFileAtomic(path, io::dumpJson(j, 2) + "\n");
+  } else {
+    io::throwInputError(path, 0, "unknown output type '" + ext + "': use .json (tool file) or .xml (PLUS)");
+  }
+}
+
+void writeSpinReportJson(const SpinRun& run, const std::string& path) {
+  json j;
+  j["tool"] = run.tool_name;
+  j["tool_pose"] = run.tool_pose_name;
+  j["frame"] = run.frame;
+  j["method"] = "spin";
+  j["tool_file"] = run.tool_file;
+  j["tip_offset_mm"] = io::vectorJson(run.spin.tip_offset_mm);
+  j["shaft"] = spinOnlyShaft(run);
+  if (run.spin.result.solved) j["tip_to_tool"] = io::rowsJson(run.spin.tipToTool());
+  j["warnings"] = run.source_warnings;
+  j["source"] = run.source_description;
+  j["pivotal_version"] = version();
+  j["git_revision"] = gitRevision();
+  json rows = json::array();
+  const cal::SpinResult& r = run.spin.result;
+  for (std::size_t i = 0; i < run.samples.size(); ++i) {
+    const auto at = [](const std::vector<double>& v, std::size_t k) {
+      return k < v.size() ? io::finiteOrNull(v[k]) : json(nullptr);
+    };
+    rows.push_back({{"index", run.samples[i].index},
+                    {"timestamp_s", io::finiteOrNull(run.samples[i].timestamp_s)},
+                    {"tilt_deg", at(r.tilt_deg, i)},
+                    {"spin_deg", at(r.spin_deg, i)},
+                    {"status", i < r.status.size() ? toString(r.status[i]) : "unknown"}});
+  }
+  j["samples"] = rows;
+  io::writeFileAtomic(path, io::dumpJson(j, 2) + "\n");
+}
+
+std::string spinSummary(const SpinRun& run) {
+  std::ostringstream s;
+  s << "pivotal calibrate --method spin: " << run.tool_name << " (" << run.tool_pose_name << ", frame " << run.frame
+    << ")\n"
+    << "  source: " << run.source_description << "\n";
+  if (!run.format_note.empty()) s << "  format: " << run.format_note << "\n";
+  s << "  poses: " << run.spin.result.samples_total << " in the recording\n"
+    << "  tip offset p (from " << run.tool_file << "): " << fixed(run.spin.tip_offset_mm, 3, " ") << " mm\n";
+  for (const auto& w : run.source_warnings) s << "  warning: " << w << "\n";
+  s << spinLines(run.spin, run.samples);
+  return s.str();
 }
 
 }  // namespace pivotal::pipeline

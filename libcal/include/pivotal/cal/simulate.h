@@ -3,6 +3,7 @@
 // benchmarks and `pivotal simulate pivot`.
 
 #include <Eigen/Core>
+#include <cstddef>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -16,6 +17,7 @@ enum class PivotMotion {
   kCone,     ///< tilts in all directions up to the cone angle (full rank)
   kOneAxis,  ///< tilts about one fixed axis only (tip offset unobservable along it)
   kStill,    ///< does not rotate at all
+  kSpin,     ///< turns about its own shaft only (spin calibration), leaning `spin_lean_deg`
 };
 
 struct PivotSimOptions {
@@ -25,8 +27,18 @@ struct PivotSimOptions {
   Eigen::Vector3d tip_offset_mm{-12.5, 3.0, -158.0};      ///< true p, sensor frame
   Eigen::Vector3d pivot_point_mm{140.0, -60.0, -1040.0};  ///< true q, tracker frame
   PivotMotion motion = PivotMotion::kCone;
-  double cone_deg = 45.0;               ///< largest tilt from the upright pose [deg]
-  double spin_deg = 20.0;               ///< turning about the shaft, ± [deg]
+  double cone_deg = 45.0;  ///< largest tilt from the upright pose [deg]
+  double spin_deg = 20.0;  ///< turning about the shaft while pivoting, ± [deg]
+  /// Spin segments (motion kSpin, or the `spin_samples` after the pivoting):
+  /// the spin angle sweeps this full range there and back [deg].
+  double spin_range_deg = 180.0;
+  int spin_samples = 0;          ///< after the pivoting, this many frames of spinning (pivot, then spin)
+  double spin_lean_deg = 5.0;    ///< the shaft's fixed lean from upright while spinning [deg]
+  double spin_wobble_deg = 0.0;  ///< the shaft circles this far about its lean while spinning [deg]
+  /// The true shaft direction in the sensor frame, from the sensor's end
+  /// toward the tip (the tip frame's +Z); zero: along p (the sensor on the
+  /// shaft's line). Spinning turns about it.
+  Eigen::Vector3d shaft_direction{0.0, 0.0, 0.0};
   double position_noise_mm = 0.1;       ///< per-axis σ of position noise [mm]
   double orientation_noise_deg = 0.05;  ///< per-axis σ of orientation noise [deg]
   double outlier_fraction = 0.0;        ///< poses with the tip out of the divot
@@ -44,7 +56,9 @@ struct PivotSimulation {
   std::vector<PivotSample> samples;  ///< what the tracker reports (noisy)
   std::vector<char> is_outlier;      ///< per sample
   Eigen::Vector3d tip_offset_mm = Eigen::Vector3d::Zero();
-  Eigen::Vector3d pivot_point_mm = Eigen::Vector3d::Zero();  ///< before any slip
+  Eigen::Vector3d pivot_point_mm = Eigen::Vector3d::Zero();   ///< before any slip
+  Eigen::Vector3d shaft_direction = Eigen::Vector3d::Zero();  ///< true shaft direction (unit, toward the tip)
+  std::size_t spin_first = 0;  ///< index of the first spinning frame (samples.size() when none)
 };
 
 /// Deterministic for a given seed. Throws std::invalid_argument on bad options.

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "pivotal/cal/pivot.h"
+#include "pivotal/cal/spin.h"
 #include "pivotal/digitize/digitize_run.h"
 #include "pivotal/io/error.h"
 #include "pivotal/io/open_source.h"
@@ -27,6 +28,8 @@ struct ToolConfig {
   double tip_radius_mm = 0.0;         ///< `calibration.tip_radius_mm` [mm]
   cal::PivotOptions calibration;      ///< `calibration.*` settings
   std::string calibration_truth;      ///< `calibration.truth`: simulator truth JSON, for the report
+  bool spin = false;                  ///< `calibration.spin`: find a spin about the shaft and calibrate it
+  cal::SpinOptions spin_options;      ///< `calibration.spin_gates.*`
   [[nodiscard]] bool calibrates() const { return tool_file.empty(); }
 };
 
