@@ -209,11 +209,16 @@ fs::path demoReportWithRegistration(const test::TempDir& dir) {
   const std::optional<pipeline::TruthComparison> cmp = pipeline::compareWithTruth(report.results);
   EXPECT_TRUE(cmp.has_value());
   report.truth = cmp ? &*cmp : nullptr;
+  report.goals = study.goals;
   std::ofstream(out / "phantom/report.html") << pipeline::subjectReportHtml(report);
   return out / "phantom/report.html";
 }
 
-const char* const kIds[] = {"warnings",
+const char* const kIds[] = {"headline",
+                            "headline-verdict",
+                            "headline-figures",
+                            "headline-tre",
+                            "warnings",
                             "stages",
                             "calibration",
                             "fig-cal-residuals",
@@ -251,6 +256,70 @@ TEST(ReportHtml, SelfContainedWithEverySection) {
   EXPECT_NE(text.find("P2 and P2b (0.600 mm)"), std::string::npos);
   const std::string index = readText(html.parent_path().parent_path() / "index.html");
   EXPECT_NE(index.find("phantom/report.html"), std::string::npos);
+}
+
+// The axis range a figure was drawn with (its data-x0/x1/y0/y1).
+std::map<std::string, double> axisRange(const std::string& html, const std::string& id) {
+  std::map<std::string, double> r;
+  const std::size_t at = html.find("<svg id=\"" + id + "\"");
+  if (at == std::string::npos) return r;
+  const std::string tag = html.substr(at, html.find('>', at) - at);
+  for (const char* key : {"x0", "x1", "y0", "y1"}) {
+    const std::size_t k = tag.find(std::string("data-") + key + "=\"");
+    if (k != std::string::npos) r[key] = std::stod(tag.substr(k + 9));
+  }
+  return r;
+}
+
+// The answer first, and every plot scaled to its inliers: the demo's 90
+// outliers of up to 50 mm must not stretch the residual axis over 1.6 mm of
+// inliers, and the distance histogram spans the used points, not the 100×
+// larger range of the approach points.
+TEST(ReportHtml, OpensWithTheAnswerAndScalesPlotsToTheirInliers) {
+  test::TempDir dir;
+  const fs::path out = dir.path() / "demo";
+  const test::CliRun r =
+      test::runPivotal("run " + std::string(PIVOTAL_SOURCE_DIR) + "/configs/demo.json -q --out " + out.string());
+  ASSERT_EQ(r.code, 0) << r.output;
+  const std::string html = readText(out / "phantom/report.html");
+  ASSERT_NE(html.find("id=\"headline\""), std::string::npos);
+  EXPECT_LT(html.find("id=\"headline\""), html.find("id=\"warnings\"")) << "the answer comes before the warnings";
+  EXPECT_NE(html.find("<span class=\"verdict-pass\">pass</span>"), std::string::npos) << "the demo meets its goals";
+  // The residual plot: covers every inlier, not 10× more.
+  const json report = test::readJsonFile((out / "phantom/calibration/report.json").string());
+  double max_in = 0.0;
+  double max_all = 0.0;
+  for (const json& row : report["samples"]) {
+    if (!row["residual_mm"].is_number()) continue;
+    const double e = row["residual_mm"].get<double>();
+    max_all = std::max(max_all, e);
+    if (row["inlier"].get<bool>()) max_in = std::max(max_in, e);
+  }
+  ASSERT_GT(max_all, 10.0 * max_in) << "the demo recording has far outliers";
+  const auto res = axisRange(html, "fig-cal-residuals");
+  ASSERT_EQ(res.size(), 4u);
+  EXPECT_GE(res.at("y1"), max_in);
+  EXPECT_LT(res.at("y1"), 3.0 * max_in);
+  EXPECT_NE(html.find("above"), std::string::npos) << "the clipped outliers are counted";
+  const auto hist = axisRange(html, "fig-cal-histogram");
+  EXPECT_GE(hist.at("x1"), max_in);
+  EXPECT_LT(hist.at("x1"), 3.0 * max_in);
+  // The distance histogram: spans the used points' distances.
+  const json reg = test::readJsonFile((out / "phantom/sweep/registration.json").string());
+  const double p95 = reg["surface"]["p95_mm"].get<double>();
+  const auto dist = axisRange(html, "fig-distance-histogram-sweep");
+  ASSERT_EQ(dist.size(), 4u);
+  EXPECT_GE(dist.at("x1"), p95);
+  EXPECT_LT(dist.at("x1"), 20.0 * p95);
+  EXPECT_NE(html.find("class=\"out\""), std::string::npos) << "points not used are drawn red";
+  // The study index: the table of headline figures and its plot.
+  const std::string index = readText(out / "index.html");
+  EXPECT_NE(index.find("id=\"study-figures\""), std::string::npos);
+  EXPECT_NE(index.find("id=\"fig-study-figures\""), std::string::npos);
+  EXPECT_NE(index.find("verdict-pass"), std::string::npos);
+  const json run = test::readJsonFile((out / "phantom/run.json").string());
+  EXPECT_EQ(run["headline"]["verdict"], "pass");
+  EXPECT_GT(run["headline"]["tre_mm"].get<double>(), 0.0);
 }
 
 TEST(ReportHtml, RendersInHeadlessChromiumWithoutScriptErrors) {

@@ -6,6 +6,7 @@ pivotal_add_stage(report
     src/outcome.cpp
     src/truth_compare.cpp
     src/report_html.cpp
+    src/headline.cpp
     src/report_svg.cpp
   PUBLIC pivotal::calibrate pivotal::digitize pivotal::register
 )

@@ -98,6 +98,8 @@ json inputsJson(const std::vector<InputFile>& inputs) {
   return out;
 }
 
+json headlineJson(const Headline& h);  // below, with the reading of run.json
+
 std::string studyJson(const StudySummary& s) {
   json subjects = json::array();
   for (const StudySubject& row : s.subjects) {
@@ -106,6 +108,7 @@ std::string studyJson(const StudySummary& s) {
     r["status"] = row.statusText();
     r["finished_utc"] = row.finished_utc;
     r["stages"] = stagesJson(row.stages);
+    if (row.headline) r["headline"] = headlineJson(*row.headline);
     subjects.push_back(r);
   }
   json j;
@@ -129,7 +132,43 @@ struct PreviousRun {
   std::optional<SubjectStatus> status;
   std::optional<std::vector<InputFile>> inputs;  ///< nullopt: missing, or not as run.json writes them
   std::vector<StageOutcome> stages;              ///< those it holds as run.json writes them
+  std::optional<Headline> headline;
 };
+
+json headlineJson(const Headline& h) {
+  return {{"tre_mm", io::finiteOrNull<json>(h.tre_mm)},
+          {"tre95_mm", io::finiteOrNull<json>(h.tre95_mm)},
+          {"tre_where", h.tre_where},
+          {"true_tre_mm", io::finiteOrNull<json>(h.true_tre_mm)},
+          {"tip_sd_mm", io::finiteOrNull<json>(h.tip_sd_mm)},
+          {"calibration_rms_mm", io::finiteOrNull<json>(h.calibration_rms_mm)},
+          {"verdict", h.verdict},
+          {"reason", h.reason}};
+}
+
+// A run.json's `headline`, as headlineJson writes it (nullopt otherwise).
+std::optional<Headline> headlineOf(const json& j) {
+  if (!j.is_object()) return std::nullopt;
+  Headline h;
+  const auto num = [&j](const char* key, double& out) {
+    const auto it = j.find(key);
+    if (it != j.end() && it->is_number()) out = it->get<double>();
+  };
+  num("tre_mm", h.tre_mm);
+  num("tre95_mm", h.tre95_mm);
+  num("true_tre_mm", h.true_tre_mm);
+  num("tip_sd_mm", h.tip_sd_mm);
+  num("calibration_rms_mm", h.calibration_rms_mm);
+  for (const char* key : {"tre_where", "verdict", "reason"}) {
+    const auto it = j.find(key);
+    if (it == j.end()) continue;
+    if (!it->is_string()) return std::nullopt;
+    (std::string(key) == "tre_where" ? h.tre_where
+     : std::string(key) == "verdict" ? h.verdict
+                                     : h.reason) = it->get<std::string>();
+  }
+  return h;
+}
 
 std::string textOf(const json& j, const char* key) {
   const auto it = j.find(key);
@@ -188,6 +227,7 @@ std::optional<PreviousRun> readRunJson(const fs::path& path) {
   if (stages != m.end() && stages->is_array())
     for (const auto& st : *stages)
       if (auto o = stageOf(st)) p.stages.push_back(*o);
+  if (const auto h = m.find("headline"); h != m.end()) p.headline = headlineOf(*h);
   return p;
 }
 
@@ -571,6 +611,8 @@ void SubjectRunner::stageReport(SubjectStatus status, StageOutcome& st) {
       st.outputs.push_back("truth.json");
     });
   }
+  attempt("the headline figures",
+          [&] { out_.headline = pipeline::headlineOf(res, truth ? &*truth : nullptr, study_.goals); });
   if (study_.outputs.html_report)
     attempt("report.html", [&] {
       SubjectReport r;
@@ -581,6 +623,7 @@ void SubjectRunner::stageReport(SubjectStatus status, StageOutcome& st) {
       r.provenance = provenance_;
       r.results = res;
       r.truth = truth ? &*truth : nullptr;
+      r.goals = study_.goals;
       io::writeFileAtomic((dir_ / "report.html").string(), subjectReportHtml(r));
       st.outputs.push_back("report.html");
     });
@@ -621,6 +664,7 @@ std::string SubjectRunner::manifestJson(SubjectStatus status, const std::string&
   m["started_utc"] = provenance_.started_utc;
   m["finished_utc"] = finished_utc;
   m["stages"] = stagesJson(out_.stages);
+  if (out_.headline) m["headline"] = headlineJson(*out_.headline);
   return io::dumpJson(m, 2) + "\n";
 }
 
@@ -792,11 +836,13 @@ void writeStudyFiles(const StudyConfig& study, const fs::path& out, const std::s
       row.status = it->second->status;
       row.finished_utc = it->second->finished_utc;
       row.stages = it->second->stages;
+      row.headline = it->second->headline;
     } else if (const std::optional<PreviousRun> m = readRunJson(out / s.name / "run.json")) {
       row.ran = true;
       row.status = m->status;
       row.finished_utc = m->finished_utc;
       row.stages = m->stages;
+      row.headline = m->headline;
     }
     sum.subjects.push_back(row);
   }

@@ -303,4 +303,12 @@ void visit(V& v, OutputConfig& o) {
   v.flag("html_report", o.html_report);
 }
 
+/// `goals` section: the study's accuracy goals (0: none).
+template <typename V>
+void visit(V& v, StudyGoals& g) {
+  v.num("tre_mm", g.tre_mm, "mm");
+  v.num("tip_sd_mm", g.tip_sd_mm, "mm");
+  v.num("calibration_rms_mm", g.calibration_rms_mm, "mm");
+}
+
 }  // namespace pivotal::pipeline::config

@@ -445,6 +445,9 @@ StudyContext readStudyKeys(Reader& r, const fs::path& base, StudyConfig& study, 
   r.text("output", output);
   study.output = absolutePath(output, base);
   r.section("outputs", study.outputs);
+  r.section("goals", study.goals);
+  for (const double g : {study.goals.tre_mm, study.goals.tip_sd_mm, study.goals.calibration_rms_mm})
+    if (!(g >= 0.0)) issues.add(r.at("goals"), "every goal must be >= 0 mm (0: none)");
   StudyContext ctx;
   r.text("reference", ctx.reference);
   if (const json* t = r.child("tool")) {
@@ -702,6 +705,7 @@ std::string defaultConfigJson() {
   defaults["sweep"] = sectionJson(SweepSettings{});
   j["defaults"] = defaults;
   j["outputs"] = sectionJson(OutputConfig{});
+  j["goals"] = sectionJson(StudyGoals{});
   SessionConfig lm;
   lm.name = "landmarks";
   SessionConfig sw;

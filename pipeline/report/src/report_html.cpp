@@ -11,6 +11,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <iterator>
 #include <sstream>
 
 #include "pivotal/cal/numbers.h"
@@ -47,6 +48,11 @@ svg .axes line{stroke:#57606a} svg line.grid{stroke:#eaeef2} svg text{fill:#1b1f
 svg circle.in,svg rect.in{fill:#0969da} svg circle.out,svg rect.out{fill:#cf222e}
 svg rect.ttre{fill:#ff8182} svg rect.unc{fill:#8250df} svg rect.res{fill:#0969da} svg rect.loo{fill:#bf8700} svg rect.tre{fill:#1a7f37} svg rect.true{fill:#cf222e}
 svg line.limit{stroke:#cf222e;stroke-dasharray:4 3} svg text.limit-label{fill:#cf222e}
+svg path.in{fill:#0969da} svg path.out{fill:#cf222e}
+#headline{border:1px solid #d0d7de;border-radius:6px;padding:4px 16px 10px} #headline td.n{font-size:15px}
+.verdict-pass{color:#1a7f37;font-weight:700} .verdict-fail{color:#cf222e;font-weight:700}
+.verdict-incomplete{color:#bf8700;font-weight:700} .verdict-no.goals{color:#57606a}
+td.worst{background:#ffebe9;font-weight:600}
 svg .mesh rect{fill:#d0d7de} svg rect.frame{fill:none;stroke:#d0d7de}
 .figs{display:flex;flex-wrap:wrap} .truth{color:#cf222e} code{font-size:12px}
 )CSS";
@@ -359,9 +365,14 @@ std::string registrationSection(Context& c, const SessionResults& s) {
     }
     bool any = false;
     for (double d : dist) any = any || std::isfinite(d);
-    o << "<div class=\"figs\">";
+    // Used by the fit (blue) or not (red), per point, where the fit says.
+    std::vector<std::string> used;
+    if (surf.inlier.size() == dist.size())
+      for (const char in : surf.inlier) used.emplace_back(in != 0 ? "in" : "out");
+    o << "<h3>Signed distance of each point to the mesh (blue: used by the fit; red: not used)</h3><div "
+         "class=\"figs\">";
     if (any)
-      o << svg::histogram("fig-distance-histogram-" + name, dist, {}, 40, "signed distance to the mesh [mm]", true);
+      o << svg::histogram("fig-distance-histogram-" + name, dist, used, 40, "signed distance to the mesh [mm]", true);
     else
       o << "<p class=\"meta\">Per-point distances were not written; the histogram needs them.</p>";
     o << "</div>";
@@ -376,6 +387,48 @@ std::string registrationSection(Context& c, const SessionResults& s) {
       << svg::views("fig-views-" + name, mesh.vertices, mesh.triangles, pts, dist, range);
   }
   o << "</section>";
+  return o.str();
+}
+
+std::string verdictSpan(const Headline& h) {
+  std::string cls = h.verdict;
+  for (char& ch : cls)
+    if (ch == ' ') ch = '.';
+  return "<span class=\"verdict-" + escape(cls) + "\">" + escape(h.verdict) + "</span>";
+}
+
+// The headline: the accuracy at the targets, the calibration's tip 1σ and
+// RMS, and the verdict against the study's goals, before anything else.
+std::string headlineSection(const Headline& h, const StudyGoals& goals) {
+  std::ostringstream o;
+  const auto goal = [](double g) { return g > 0.0 ? "≤ " + f(g) + " mm" : std::string("—"); };
+  const auto meets = [](double g, double v) {
+    if (g <= 0.0) return std::string("<td>no goal</td>");
+    if (!std::isfinite(v)) return std::string("<td class=\"verdict-incomplete\">not known</td>");
+    return std::string(v <= g ? "<td class=\"verdict-pass\">meets</td>" : "<td class=\"verdict-fail\">misses</td>");
+  };
+  o << "<section id=\"headline\"><h2>The answer</h2><p id=\"headline-verdict\">Verdict against the study's goals: "
+    << verdictSpan(h);
+  if (!h.reason.empty()) o << " — " << escape(h.reason);
+  if (!goals.any()) o << " (set them under <code>goals</code> in the config)";
+  o << "</p><table id=\"headline-figures\"><thead><tr><th>figure</th><th>value</th><th>goal</th><th>verdict</th></tr>"
+       "</thead><tbody>";
+  o << "<tr id=\"headline-tre\"><td>predicted TRE at the targets, worst (RMS; 95 % radius)"
+    << (h.tre_where.empty() ? "" : "<br><span class=\"meta\">" + escape(h.tre_where) + "</span>")
+    << "</td><td class=\"n\">" << f(h.tre_mm) << " mm; 95 % ≤ " << f(h.tre95_mm) << " mm</td><td>" << goal(goals.tre_mm)
+    << "</td>" << meets(goals.tre_mm, h.tre_mm) << "</tr>";
+  if (std::isfinite(h.true_tre_mm))
+    o << "<tr id=\"headline-true-tre\" class=\"truth\"><td>true target error RMS (simulation)</td><td class=\"n\">"
+      << f(h.true_tre_mm) << " mm</td><td>—</td><td>—</td></tr>";
+  o << "<tr id=\"headline-tip\"><td>calibration: tip offset 1σ (length of the per-axis 1σ)</td><td class=\"n\">"
+    << f(h.tip_sd_mm) << " mm</td><td>" << goal(goals.tip_sd_mm) << "</td>" << meets(goals.tip_sd_mm, h.tip_sd_mm)
+    << "</tr>";
+  o << "<tr id=\"headline-rms\"><td>calibration: residual RMS</td><td class=\"n\">" << f(h.calibration_rms_mm)
+    << " mm</td><td>" << goal(goals.calibration_rms_mm) << "</td>"
+    << meets(goals.calibration_rms_mm, h.calibration_rms_mm)
+    << "</tr></tbody></table><p class=\"meta\">Targets: the model landmarks of a landmark registration; the centroid "
+       "and bounding-box corners of a registered sweep. The 95 % radius is 1.614 × RMS (a 3D error with equal spread "
+       "along each axis).</p></section>\n";
   return o.str();
 }
 
@@ -401,6 +454,7 @@ std::string subjectReportHtml(const SubjectReport& report) {
        << escape(report.study) << " — " << statusSpan(toString(report.status)) << " — pivotal "
        << escape(prov.build.pivotal_version) << " (" << escape(prov.build.git_revision) << "), started "
        << escape(prov.started_utc) << "</p></header>\n";
+  body << headlineSection(headlineOf(report.results, report.truth, report.goals), report.goals);
   body << "<section id=\"warnings\"" << (c.warnings.empty() ? " class=\"none\"" : "") << "><h2>Warnings</h2>";
   if (c.warnings.empty())
     body << "<p>No warnings: every stage ran and passed its checks.</p>";
@@ -439,12 +493,70 @@ std::string subjectReportHtml(const SubjectReport& report) {
   return page("pivotal report: " + report.subject, body.str());
 }
 
+namespace {
+
+// The study's table of headline figures, each column's worst highlighted,
+// and one plot of them across subjects.
+std::string studyHeadlines(const StudySummary& s) {
+  struct Column {
+    const char* name;
+    double Headline::*value;
+  };
+  const Column columns[] = {{"predicted TRE, worst [mm]", &Headline::tre_mm},
+                            {"95 % radius [mm]", &Headline::tre95_mm},
+                            {"true TRE [mm]", &Headline::true_tre_mm},
+                            {"tip 1σ [mm]", &Headline::tip_sd_mm},
+                            {"calibration RMS [mm]", &Headline::calibration_rms_mm}};
+  std::vector<double> worst(std::size(columns), -1.0);
+  for (const StudySubject& sub : s.subjects)
+    if (sub.headline)
+      for (std::size_t k = 0; k < std::size(columns); ++k) {
+        const double v = (*sub.headline).*columns[k].value;
+        if (std::isfinite(v)) worst[k] = std::max(worst[k], v);
+      }
+  std::ostringstream o;
+  o << "<section id=\"study-headline\"><h2>Accuracy across subjects</h2><table id=\"study-figures\" "
+       "class=\"sortable\"><thead><tr><th>subject</th><th>verdict</th>";
+  for (const Column& c : columns) o << "<th>" << c.name << "</th>";
+  o << "</tr></thead><tbody>";
+  std::vector<std::string> labels;
+  std::vector<double> tre, tip;
+  for (const StudySubject& sub : s.subjects) {
+    o << "<tr><td><a href=\"" << escape(sub.subject) << "/report.html\">" << escape(sub.subject) << "</a></td>";
+    if (!sub.headline) {
+      o << "<td>—</td>";
+      for (std::size_t k = 0; k < std::size(columns); ++k) o << "<td class=\"n\">–</td>";
+      o << "</tr>";
+      continue;
+    }
+    const Headline& h = *sub.headline;
+    o << "<td>" << verdictSpan(h) << "</td>";
+    for (std::size_t k = 0; k < std::size(columns); ++k) {
+      const double v = h.*columns[k].value;
+      const bool is_worst = std::isfinite(v) && v == worst[k] && s.subjects.size() > 1;
+      o << "<td class=\"n" << (is_worst ? " worst" : "") << "\">" << f(v) << "</td>";
+    }
+    o << "</tr>";
+    labels.push_back(sub.subject);
+    tre.push_back(h.tre_mm);
+    tip.push_back(h.tip_sd_mm);
+  }
+  o << "</tbody></table><p class=\"meta\">Highlighted: the worst subject in each column.</p>";
+  if (!labels.empty())
+    o << svg::bars("fig-study-figures", labels, {{"predicted TRE", "tre", tre}, {"tip 1σ", "unc", tip}}, "mm");
+  o << "</section>\n";
+  return o.str();
+}
+
+}  // namespace
+
 std::string studyIndexHtml(const StudySummary& s) {
   std::ostringstream body;
   body << "<header><h1>pivotal study: " << escape(s.study) << "</h1><p class=\"meta\">" << escape(s.config_file)
        << " — pivotal " << escape(s.build.pivotal_version) << " (" << escape(s.build.git_revision) << "), finished "
-       << escape(s.finished_utc)
-       << "</p></header><section id=\"subjects\"><h2>Subjects</h2><table class=\"sortable\"><thead><tr><th>subject</th>"
+       << escape(s.finished_utc) << "</p></header>";
+  body << studyHeadlines(s);
+  body << "<section id=\"subjects\"><h2>Subjects</h2><table class=\"sortable\"><thead><tr><th>subject</th>"
           "<th>status</th><th>stages</th><th>report</th></tr></thead><tbody>";
   for (const StudySubject& sub : s.subjects) {
     std::string stages;

@@ -18,6 +18,15 @@ std::string label(double v) {
   return buf;
 }
 
+// A tick's label with as many decimals as the step needs, so that one axis
+// reads 0.0, 0.5, 1.0 (not 0.00, 5.00, 10.0).
+std::string tickLabel(double v, double step) {
+  const int decimals = std::clamp(static_cast<int>(-std::floor(std::log10(step) + 1e-9)), 0, 6);
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.*f", decimals, std::abs(v) < step * 1e-6 ? 0.0 : v);
+  return buf;
+}
+
 // A "nice" step for about n ticks over [lo, hi].
 double tickStep(double lo, double hi, int n) {
   const double span = std::max(hi - lo, 1e-12);
@@ -45,10 +54,10 @@ std::string axes(const Frame& f, const std::string& x_label, const std::string& 
   const double sx = tickStep(f.x0, f.x1, 6), sy = tickStep(f.y0, f.y1, 5);
   for (double t = std::ceil(f.x0 / sx) * sx; t <= f.x1 + 1e-9; t += sx)
     o << "<text x=\"" << fixed(f.px(t), 1) << "\" y=\"" << fixed(f.h - f.bottom + 14, 1) << "\" text-anchor=\"middle\">"
-      << label(t) << "</text>";
+      << tickLabel(t, sx) << "</text>";
   for (double t = std::ceil(f.y0 / sy) * sy; t <= f.y1 + 1e-9; t += sy)
     o << "<text x=\"" << fixed(f.left - 4, 1) << "\" y=\"" << fixed(f.py(t) + 4, 1) << "\" text-anchor=\"end\">"
-      << label(t) << "</text><line class=\"grid\" x1=\"" << fixed(f.left, 1) << "\" y1=\"" << fixed(f.py(t), 1)
+      << tickLabel(t, sy) << "</text><line class=\"grid\" x1=\"" << fixed(f.left, 1) << "\" y1=\"" << fixed(f.py(t), 1)
       << "\" x2=\"" << fixed(f.w - f.right, 1) << "\" y2=\"" << fixed(f.py(t), 1) << "\"/>";
   o << "<text x=\"" << fixed((f.left + f.w - f.right) / 2, 1) << "\" y=\"" << fixed(f.h - 6, 1)
     << "\" text-anchor=\"middle\">" << escape(x_label) << "</text>";
@@ -57,9 +66,21 @@ std::string axes(const Frame& f, const std::string& x_label, const std::string& 
   return o.str();
 }
 
+// The axis ranges travel as data-x0/x1/y0/y1, for the tests that check a
+// plot is scaled to its data.
 std::string open(const std::string& id, const Frame& f) {
+  char range[160];
+  std::snprintf(range, sizeof range, " data-x0=\"%.6g\" data-x1=\"%.6g\" data-y0=\"%.6g\" data-y1=\"%.6g\"", f.x0, f.x1,
+                f.y0, f.y1);
   return "<svg id=\"" + escape(id) + "\" class=\"figure\" xmlns=\"http://www.w3.org/2000/svg\" viewBox=\"0 0 " +
-         fixed(f.w, 1) + " " + fixed(f.h, 1) + "\" width=\"" + fixed(f.w, 1) + "\" height=\"" + fixed(f.h, 1) + "\">";
+         fixed(f.w, 1) + " " + fixed(f.h, 1) + "\" width=\"" + fixed(f.w, 1) + "\" height=\"" + fixed(f.h, 1) + "\"" +
+         range + ">";
+}
+
+// A note in red at the top right of a plot: what lies beyond its range.
+std::string clippedNote(const Frame& f, const std::string& text) {
+  return "<text class=\"limit-label clipped\" x=\"" + fixed(f.w - f.right - 4, 1) + "\" y=\"" + fixed(f.top + 10, 1) +
+         "\" text-anchor=\"end\">" + escape(text) + "</text>";
 }
 
 // Diverging colour for a signed distance: blue (inside) - white - red (outside).
@@ -107,28 +128,46 @@ std::string escape(const std::string& text) {
 std::string scatter(const std::string& id, const std::vector<Dot>& dots, const std::string& x_label,
                     const std::string& y_label, double line_y, const std::string& line_label) {
   Frame f;
+  // The y range is the inliers' (and the line's), so that a few wild
+  // outliers do not flatten the rest; those beyond sit clipped at the top.
+  bool any_in = false;
+  for (const Dot& d : dots) any_in = any_in || d.cls == "in";
+  double y_top = 0.0;
+  double y_all = 0.0;
   if (!dots.empty()) {
     f.x0 = f.x1 = dots.front().x;
-    f.y1 = 0;
     for (const Dot& d : dots) {
       f.x0 = std::min(f.x0, d.x);
       f.x1 = std::max(f.x1, d.x);
-      f.y1 = std::max(f.y1, d.y);
+      y_all = std::max(y_all, d.y);
+      if (!any_in || d.cls == "in") y_top = std::max(y_top, d.y);
     }
   }
-  if (std::isfinite(line_y)) f.y1 = std::max(f.y1, line_y);
-  f.y1 = f.y1 > 0 ? f.y1 * 1.05 : 1.0;
+  if (std::isfinite(line_y)) y_top = std::max(y_top, line_y);
+  y_top = y_top > 0 ? y_top * 1.25 : 1.0;
+  // Without a clipped few, the plot keeps the whole range.
+  f.y1 = y_all <= y_top * 1.5 ? std::max(y_top, y_all * 1.05) : y_top;
   if (f.x1 <= f.x0) f.x1 = f.x0 + 1;
   std::ostringstream o;
   o << open(id, f) << axes(f, x_label, y_label);
-  for (const Dot& d : dots)
+  std::size_t clipped = 0;
+  for (const Dot& d : dots) {
+    if (d.y > f.y1) {
+      ++clipped;
+      o << "<path class=\"" << d.cls << " clipped\" d=\"M" << fixed(f.px(d.x) - 3, 1) << " " << fixed(f.py(f.y1) + 5, 1)
+        << "h6l-3 -6z\"><title>" << escape(d.tip) << " (above the plot)</title></path>";
+      continue;
+    }
     o << "<circle class=\"" << d.cls << "\" cx=\"" << fixed(f.px(d.x), 1) << "\" cy=\"" << fixed(f.py(d.y), 1)
       << "\" r=\"2.2\"><title>" << escape(d.tip) << "</title></circle>";
+  }
   if (std::isfinite(line_y))
     o << "<line class=\"limit\" x1=\"" << fixed(f.left, 1) << "\" y1=\"" << fixed(f.py(line_y), 1) << "\" x2=\""
       << fixed(f.w - f.right, 1) << "\" y2=\"" << fixed(f.py(line_y), 1) << "\"/><text class=\"limit-label\" x=\""
       << fixed(f.w - f.right - 4, 1) << "\" y=\"" << fixed(f.py(line_y) - 4, 1) << "\" text-anchor=\"end\">"
       << escape(line_label) << "</text>";
+  if (clipped > 0)
+    o << clippedNote(f, "▲ " + std::to_string(clipped) + " above " + label(f.y1) + ", up to " + label(y_all));
   o << "</svg>";
   return o.str();
 }
@@ -141,9 +180,19 @@ std::string histogram(const std::string& id, const std::vector<double>& values, 
     if (std::isfinite(x)) v.push_back(x);
   std::vector<double> sorted = v;
   std::sort(sorted.begin(), sorted.end());
+  // The range: the inliers' when the values are classed (with 10 % to
+  // spare), else the 1st to 99th percentile, so that outliers far away do
+  // not squash the rest into one bar; what lies beyond is counted at the edge.
+  std::vector<double> core;
+  for (std::size_t i = 0; i < values.size(); ++i)
+    if (std::isfinite(values[i]) && i < classes.size() && classes[i] == "in") core.push_back(values[i]);
   double lo = 0, hi = 1;
-  if (!sorted.empty()) {
-    // The 99th percentile bounds the axis so one wild value does not squash the rest.
+  if (!core.empty()) {
+    const auto [mn, mx] = std::minmax_element(core.begin(), core.end());
+    const double a = std::max(std::abs(*mn), std::abs(*mx));
+    lo = symmetric ? -a * 1.1 : std::min(0.0, *mn);
+    hi = symmetric ? a * 1.1 : *mx * 1.1;
+  } else if (!sorted.empty()) {
     lo = symmetric ? sorted.front() : 0.0;
     hi = sorted[std::min(sorted.size() - 1, sorted.size() * 99 / 100)];
     if (symmetric) {
@@ -153,13 +202,19 @@ std::string histogram(const std::string& id, const std::vector<double>& values, 
     }
   }
   if (hi <= lo) hi = lo + 1;
+  std::size_t below = 0;
+  std::size_t above = 0;
+  for (double x : v) {
+    below += x < lo ? 1 : 0;
+    above += x > hi ? 1 : 0;
+  }
   std::vector<std::string> kinds;
   for (const auto& c : classes)
     if (std::find(kinds.begin(), kinds.end(), c) == kinds.end()) kinds.push_back(c);
   if (kinds.empty()) kinds.push_back("in");
   std::vector<std::vector<int>> count(kinds.size(), std::vector<int>(static_cast<std::size_t>(bins), 0));
   for (std::size_t i = 0; i < values.size(); ++i) {
-    if (!std::isfinite(values[i])) continue;
+    if (!std::isfinite(values[i]) || values[i] < lo || values[i] > hi) continue;
     const double t = (values[i] - lo) / (hi - lo);
     const int b = std::clamp(static_cast<int>(t * bins), 0, bins - 1);
     const std::string& c = i < classes.size() ? classes[i] : kinds.front();
@@ -191,6 +246,12 @@ std::string histogram(const std::string& id, const std::vector<double>& values, 
         << " " << escape(kinds[k]) << "</title></rect>";
       base += n;
     }
+  }
+  if (below + above > 0) {
+    std::string note;
+    if (below > 0) note += "◀ " + std::to_string(below) + " below " + label(lo);
+    if (above > 0) note += (note.empty() ? "" : ", ") + std::to_string(above) + " above " + label(hi) + " ▶";
+    o << clippedNote(f, note);
   }
   o << "</svg>";
   return o.str();
@@ -254,18 +315,23 @@ std::string views(const std::string& id, const std::vector<Eigen::Vector3d>& ver
                   const std::vector<Eigen::Vector3i>& triangles, const std::vector<Eigen::Vector3d>& points,
                   const std::vector<double>& distance_mm, double range) {
   Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::max()), hi = -lo;
+  // Framed by the mesh (the points where there is none): approach points far
+  // from the surface would otherwise shrink the model to a corner.
   for (const auto& v : vertices) {
     lo = lo.cwiseMin(v);
     hi = hi.cwiseMax(v);
   }
-  for (const auto& p : points) {
-    lo = lo.cwiseMin(p);
-    hi = hi.cwiseMax(p);
-  }
+  if (vertices.empty())
+    for (const auto& p : points) {
+      lo = lo.cwiseMin(p);
+      hi = hi.cwiseMax(p);
+    }
   if (vertices.empty() && points.empty()) lo = hi = Eigen::Vector3d::Zero();
-  const Eigen::Vector3d pad = (hi - lo) * 0.04 + Eigen::Vector3d::Constant(1.0);
+  const Eigen::Vector3d pad = (hi - lo) * 0.08 + Eigen::Vector3d::Constant(1.0);
   lo -= pad;
   hi += pad;
+  std::size_t outside = 0;
+  for (const auto& p : points) outside += (p.array() < lo.array()).any() || (p.array() > hi.array()).any() ? 1 : 0;
   const int axes_of[3][2] = {{0, 1}, {0, 2}, {1, 2}};  // top (x, y), front (x, z), side (y, z)
   const char* names[3] = {"top (x right, y up)", "front (x right, z up)", "side (y right, z up)"};
   const double cell = 3.0;  // px per silhouette cell
@@ -324,6 +390,7 @@ std::string views(const std::string& id, const std::vector<Eigen::Vector3d>& ver
     o << "</g><g class=\"points\">";
     const std::size_t stride = std::max<std::size_t>(1, points.size() / 2500);
     for (std::size_t i = 0; i < points.size(); i += stride) {
+      if ((points[i].array() < lo.array()).any() || (points[i].array() > hi.array()).any()) continue;
       const double d = i < distance_mm.size() ? distance_mm[i] : std::nan("");
       o << "<circle cx=\"" << fixed(X(points[i]), 1) << "\" cy=\"" << fixed(Y(points[i]), 1) << "\" r=\"1.6\" fill=\""
         << colour(d, range) << "\"/>";
@@ -340,7 +407,20 @@ std::string views(const std::string& id, const std::vector<Eigen::Vector3d>& ver
   o << "<text x=\"" << fixed(bx, 1) << "\" y=\"" << fixed(by + 22, 1) << "\">" << label(-range)
     << " mm (inside)</text><text x=\"" << fixed(bx + bw, 1) << "\" y=\"" << fixed(by + 22, 1)
     << "\" text-anchor=\"end\">+" << label(range) << " mm (outside)</text><text x=\"" << fixed(bx + bw + 16, 1)
-    << "\" y=\"" << fixed(by + 9, 1) << "\">signed distance of each point to the mesh; grey: not computed</text></svg>";
+    << "\" y=\"" << fixed(by + 9, 1)
+    << "\">signed distance of each point to the mesh (light grey: the mesh; dark grey: a "
+       "point without a distance)</text>";
+  // A scale bar of a round length, about a quarter of a view.
+  const double bar_mm = tickStep(0.0, extent / 4.0, 1);
+  const double sx0 = bx + bw + 16;
+  o << "<g class=\"scale-bar\"><line x1=\"" << fixed(sx0, 1) << "\" y1=\"" << fixed(by + 20, 1) << "\" x2=\""
+    << fixed(sx0 + bar_mm * scale, 1) << "\" y2=\"" << fixed(by + 20, 1)
+    << "\" stroke=\"#1b1f24\" stroke-width=\"2\"/><text x=\"" << fixed(sx0 + bar_mm * scale + 6, 1) << "\" y=\""
+    << fixed(by + 24, 1) << "\">" << tickLabel(bar_mm, bar_mm) << " mm</text></g>";
+  if (outside > 0)
+    o << "<text class=\"limit-label clipped\" x=\"" << fixed(3 * size + 30, 1) << "\" y=\"" << fixed(by + 24, 1)
+      << "\" text-anchor=\"end\">" << outside << " points beyond the mesh's frame not drawn</text>";
+  o << "</svg>";
   return o.str();
 }
 

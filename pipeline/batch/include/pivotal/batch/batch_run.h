@@ -7,6 +7,7 @@
 
 #include <atomic>
 #include <functional>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -56,6 +57,7 @@ struct SubjectOutcome {
   std::string study, subject, folder;
   SubjectStatus status = SubjectStatus::kComplete;
   std::vector<StageOutcome> stages;
+  std::optional<Headline> headline;  ///< the report stage's headline figures (run.json `headline`)
   /// When this run wrote the subject's run.json; empty when it wrote none
   /// (skipped, not started, bad input, or the write failed).
   std::string finished_utc;

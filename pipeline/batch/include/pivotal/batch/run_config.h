@@ -16,6 +16,7 @@
 #include "pivotal/io/error.h"
 #include "pivotal/io/open_source.h"
 #include "pivotal/register/register_run.h"
+#include "pivotal/report/headline.h"
 
 namespace pivotal::pipeline {
 
@@ -81,6 +82,7 @@ struct StudyConfig {
   std::string study;   ///< study name (default: the file's stem)
   std::string output;  ///< output folder, resolved against the config's folder
   OutputConfig outputs;
+  StudyGoals goals;  ///< `goals`: the accuracy the study asks for (the report's verdict)
   std::vector<SubjectConfig> subjects;
 };
 

@@ -11,6 +11,7 @@
 #include <utility>
 #include <vector>
 
+#include "pivotal/report/headline.h"
 #include "pivotal/report/outcome.h"
 #include "pivotal/report/subject_results.h"
 #include "pivotal/report/truth_compare.h"
@@ -48,6 +49,7 @@ struct SubjectReport {
   Provenance provenance;
   SubjectResults results;
   const TruthComparison* truth = nullptr;  ///< simulated data with truth files; null otherwise
+  StudyGoals goals;                        ///< the study's goals, for the headline's verdict
 };
 
 /// A subject in the study index.
@@ -57,6 +59,7 @@ struct StudySubject {
   std::optional<SubjectStatus> status;  ///< its status; nullopt when ran but it names none known
   std::string finished_utc;
   std::vector<StageOutcome> stages;
+  std::optional<Headline> headline;  ///< from its run.json (nullopt: none there)
   /// "not run", "unknown" or the status, as the study's run.json and index.html write it.
   [[nodiscard]] std::string statusText() const;
 };
