@@ -130,6 +130,19 @@ std::string calibrationSection(Context& c) {
     << (has_truth ? "<td></td>" : "") << "</tr>";
   o << "<tr><td>coverage per direction [deg]</td><td>" << triple(r.coverage_deg, 1) << "</td><td></td>"
     << (has_truth ? "<td></td>" : "") << "</tr>";
+  if (run->spin.requested) {
+    // The spin calibration's shaft (the tip frame's +Z), or why there is none.
+    const cal::SpinResult& sp = run->spin.result;
+    addWarnings(c, "spin calibration", sp.gate_failures);
+    addWarnings(c, "spin calibration", sp.warnings);
+    if (!sp.solved) c.warnings.emplace_back("spin calibration", "refused: " + sp.refusal);
+    o << "<tr id=\"cal-shaft\"><td>shaft direction (sensor frame, toward the tip)</td><td>"
+      << (sp.solved ? triple(sp.axis_sensor, 4) + " (turned " + f(sp.spin_range_deg, 0) + "°, wobble " +
+                          f(sp.tilt_rms_deg, 2) + "° RMS)"
+                    : std::string("— (refused)"))
+      << "</td><td>" << (sp.solved ? f(sp.axis_sd_deg, 3) + "°" : std::string()) << "</td>"
+      << (has_truth ? "<td></td>" : "") << "</tr>";
+  }
   if (has_truth)
     o << "<tr><td>outliers in the recording (simulated)</td><td>" << truth->outliers_rejected << " of "
       << truth->outliers_true << " rejected; " << truth->inliers_rejected
