@@ -11,9 +11,10 @@ packages=(
   libopenigtlink-dev
   libembree-dev libtbb-dev libssl-dev
 )
-# The HTML report's browser test (headless Chromium); the demo does not need it.
+# The HTML report's browser test (headless Chromium) and the CloudCompare check of the PLY
+# fields (under xvfb-run); the demo needs neither.
 if [ "${PIVOTAL_NO_TEST_PACKAGES:-}" != "1" ]; then
-  packages+=(chromium)
+  packages+=(chromium cloudcompare xvfb xauth)
 fi
 if [ "${PIVOTAL_EXTRA_PACKAGES:-}" != "" ]; then
   # shellcheck disable=SC2206

@@ -9,6 +9,7 @@
 #include <cstring>
 #include <filesystem>
 #include <random>
+#include <sstream>
 #include <thread>
 
 #include "io_test_util.h"
@@ -26,10 +27,15 @@ std::vector<CloudPoint> randomCloud(std::size_t n, std::uint64_t seed) {
   std::uniform_real_distribution<double> u(-500.0, 500.0);
   std::vector<CloudPoint> pts(n);
   for (std::size_t i = 0; i < n; ++i) {
-    // float-representable coordinates, so equality after the float round trip is exact
-    pts[i].position_mm =
-        Eigen::Vector3f(static_cast<float>(u(rng)), static_cast<float>(u(rng)), static_cast<float>(u(rng) - 1000.0))
-            .cast<double>();
+    // float-representable coordinates, so equality after the float round trip
+    // is exact; through a volatile, which GCC 12's vectorizer cannot drop.
+    const auto as_float = [](double v) {
+      volatile float f = static_cast<float>(v);
+      return static_cast<double>(f);
+    };
+    const double x = as_float(u(rng));
+    const double y = as_float(u(rng));
+    pts[i].position_mm = Eigen::Vector3d(x, y, as_float(u(rng) - 1000.0));
     pts[i].timestamp_s = 1778067471.318767388 + 0.0123456789 * static_cast<double>(i);  // epoch seconds
     pts[i].frame = static_cast<std::int64_t>(650512279 + 3 * i);
     pts[i].distance_mm = i % 5 == 0 ? std::numeric_limits<float>::quiet_NaN() : static_cast<float>(u(rng) / 100.0);
@@ -106,6 +112,51 @@ TEST(CloudIo, DefaultPcdIsBinaryCompressedAndPlyBinaryWithFieldsAsVertexProperti
   EXPECT_NE(ply.find("property double frame"), std::string::npos);
   EXPECT_NE(ply.find("property float distance"), std::string::npos);
   EXPECT_NE(ply.find("comment pivotal {"), std::string::npos);
+}
+
+// CloudCompare (Debian's 2.11) loads a PLY's per-point fields as scalar
+// fields without a dialog: under the `scalar_` names the PLY carries beside
+// the plain ones, time and frame counted from the first point (CloudCompare
+// keeps scalar fields as float32). Checked through its command line under
+// xvfb-run, which exports the cloud as text with a header of its fields.
+TEST(CloudIo, CloudCompareLoadsThePlyFieldsAsScalarFields) {
+  if (std::system("command -v CloudCompare >/dev/null 2>&1 && command -v xvfb-run >/dev/null 2>&1") != 0)
+    GTEST_SKIP() << "CloudCompare or xvfb-run not installed (Debian packages 'cloudcompare', 'xvfb'; "
+                    "scripts/install-deps.sh installs them)";
+  TempDir dir;
+  const std::vector<CloudPoint> pts = randomCloud(50, 7);
+  for (const auto& [name, encoding] : {std::pair<const char*, CloudEncoding>{"binary.ply", CloudEncoding::kBinary},
+                                       std::pair<const char*, CloudEncoding>{"ascii.ply", CloudEncoding::kAscii}}) {
+    SCOPED_TRACE(name);
+    writeCloud(dir.file(name), pts, {}, encoding);
+    const std::string asc = dir.file(std::string(name) + ".asc");
+    const std::string cmd = "cd " + dir.path().string() +
+                            " && timeout 300 xvfb-run -a CloudCompare -SILENT -AUTO_SAVE OFF -O " + dir.file(name) +
+                            " -C_EXPORT_FMT ASC -ADD_HEADER -SAVE_CLOUDS FILE " + asc + " >/dev/null 2>&1";
+    ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
+    std::istringstream in(test::readFile(asc));
+    std::string header;
+    std::getline(in, header);
+    EXPECT_EQ(header, "//X Y Z time_from_first_s frames_from_first distance");
+    std::size_t rows = 0;
+    for (std::string line; std::getline(in, line) && rows < pts.size(); ++rows) {
+      std::istringstream v(line);
+      double x, y, z, t, f;
+      std::string d;
+      v >> x >> y >> z >> t >> f >> d;
+      const CloudPoint& p = pts[rows];
+      EXPECT_NEAR(x, p.position_mm.x(), 1e-3);
+      EXPECT_NEAR(t, p.timestamp_s - pts[0].timestamp_s, 1e-4) << "time since the first point, in float32";
+      EXPECT_EQ(f, static_cast<double>(p.frame - pts[0].frame));
+      if (std::isnan(p.distance_mm))
+        EXPECT_EQ(d, "nan");
+      else
+        EXPECT_NEAR(std::stod(d), p.distance_mm, 1e-5);
+    }
+    EXPECT_EQ(rows, pts.size());
+  }
+  // pivotal reads its PLY back, the extra fields ignored.
+  expectSame(readCloud(dir.file("binary.ply")), pts);
 }
 
 // A full disk on every write path (PCL's file writers included, which do not

@@ -50,26 +50,43 @@ constexpr FieldSpec kFields[] = {
     {"z", 8, pcl::PCLPointField::FLOAT32},      {"timestamp", 12, pcl::PCLPointField::FLOAT64},
     {"frame", 20, pcl::PCLPointField::FLOAT64}, {"distance", 28, pcl::PCLPointField::FLOAT32}};
 constexpr std::uint32_t kPointStep = 32;
+// A PLY also carries the per-point fields under the names CloudCompare loads
+// as scalar fields by itself (its PLY reader takes a property as one without
+// asking only when the name holds "scalar" or "intensity"; it shows them
+// without the prefix). CloudCompare keeps scalar fields as float32, which
+// cannot hold an epoch timestamp (steps of 2 minutes at 1.7e9 s) or a large
+// frame counter (steps of 64 at 6.5e8): time and frame count from the
+// cloud's first point.
+constexpr FieldSpec kScalarFields[] = {{"scalar_time_from_first_s", 32, pcl::PCLPointField::FLOAT32},
+                                       {"scalar_frames_from_first", 36, pcl::PCLPointField::FLOAT32},
+                                       {"scalar_distance", 40, pcl::PCLPointField::FLOAT32}};
+constexpr std::uint32_t kPlyPointStep = 44;
 
-pcl::PCLPointCloud2 blobOf(const std::vector<CloudPoint>& points) {
+pcl::PCLPointCloud2 blobOf(const std::vector<CloudPoint>& points, bool scalar_fields) {
   pcl::PCLPointCloud2 blob;
-  for (const FieldSpec& f : kFields) {
+  const auto add = [&blob](const FieldSpec& f) {
     pcl::PCLPointField field;
     field.name = f.name;
     field.offset = f.offset;
     field.datatype = f.type;
     field.count = 1;
     blob.fields.push_back(field);
-  }
+  };
+  for (const FieldSpec& f : kFields) add(f);
+  if (scalar_fields)
+    for (const FieldSpec& f : kScalarFields) add(f);
+  const std::uint32_t step = scalar_fields ? kPlyPointStep : kPointStep;
   blob.width = static_cast<std::uint32_t>(points.size());
   blob.height = 1;
-  blob.point_step = kPointStep;
-  blob.row_step = kPointStep * blob.width;
+  blob.point_step = step;
+  blob.row_step = step * blob.width;
   blob.is_dense = false;  // distance may be NaN
-  blob.data.reserve(std::size_t{kPointStep} * points.size());
+  blob.data.reserve(std::size_t{step} * points.size());
   detail::adviseHugePages(blob.data.data(), blob.data.capacity());
-  blob.data.resize(std::size_t{kPointStep} * points.size());
+  blob.data.resize(std::size_t{step} * points.size());
   std::uint8_t* at = blob.data.data();
+  const double t0 = detail::firstTime(points);
+  const double f0 = points.empty() ? 0.0 : static_cast<double>(points.front().frame);
   for (const CloudPoint& p : points) {
     const float xyz[3] = {static_cast<float>(p.position_mm.x()), static_cast<float>(p.position_mm.y()),
                           static_cast<float>(p.position_mm.z())};
@@ -78,7 +95,11 @@ pcl::PCLPointCloud2 blobOf(const std::vector<CloudPoint>& points) {
     std::memcpy(at + 12, &p.timestamp_s, 8);
     std::memcpy(at + 20, &frame, 8);
     std::memcpy(at + 28, &p.distance_mm, 4);
-    at += kPointStep;
+    if (scalar_fields) {
+      const float scalars[3] = {static_cast<float>(p.timestamp_s - t0), static_cast<float>(frame - f0), p.distance_mm};
+      std::memcpy(at + 32, scalars, sizeof scalars);
+    }
+    at += step;
   }
   return blob;
 }
@@ -310,8 +331,8 @@ void writeCloud(const std::string& path, const std::vector<CloudPoint>& points, 
     writeFileAtomic(path, detail::plyOfOurOwn(points, meta, encoding == CloudEncoding::kAscii));
     return;
   }
-  const pcl::PCLPointCloud2 blob = blobOf(points);
   const bool pcd = ext == ".pcd";
+  const pcl::PCLPointCloud2 blob = blobOf(points, !pcd);
   if (pcd && points.empty()) {
     // PCL's writers refuse a cloud without points, yet "nothing digitized" is
     // a valid answer: PCL's own header, and no data.

@@ -1,5 +1,6 @@
 #include "cloud_text.h"
 
+#include <cmath>
 #include <cstdio>
 #include <nlohmann/json.hpp>
 
@@ -13,6 +14,12 @@ std::string metadataJson(const CloudMetadata& m) {
   return dumpJson(j);
 }
 
+double firstTime(const std::vector<CloudPoint>& points) {
+  for (const CloudPoint& p : points)
+    if (std::isfinite(p.timestamp_s)) return p.timestamp_s;
+  return 0.0;
+}
+
 // PCL's PLY writer prints double properties in ASCII with 6 significant
 // digits whatever precision it is given (an epoch timestamp loses its
 // seconds), and refuses a cloud without points; ASCII PLY and empty clouds
@@ -21,14 +28,17 @@ std::string plyOfOurOwn(const std::vector<CloudPoint>& points, const CloudMetada
   std::string out = std::string("ply\nformat ") + (ascii ? "ascii" : "binary_little_endian") + " 1.0\n" +
                     "comment pivotal " + metadataJson(meta) + "\nelement vertex " + std::to_string(points.size()) +
                     "\nproperty float x\nproperty float y\nproperty float z\nproperty double timestamp\n"
-                    "property double frame\nproperty float distance\nend_header\n";
-  char line[256];
+                    "property double frame\nproperty float distance\nproperty float scalar_time_from_first_s\n"
+                    "property float scalar_frames_from_first\nproperty float scalar_distance\nend_header\n";
+  char line[320];
+  const double t0 = firstTime(points);
+  const double f0 = points.empty() ? 0.0 : static_cast<double>(points.front().frame);
   for (const CloudPoint& p : points) {
-    std::snprintf(line, sizeof line, "%.9g %.9g %.9g %.17g %.17g %.9g\n",
-                  static_cast<double>(static_cast<float>(p.position_mm.x())),
-                  static_cast<double>(static_cast<float>(p.position_mm.y())),
-                  static_cast<double>(static_cast<float>(p.position_mm.z())), p.timestamp_s,
-                  static_cast<double>(p.frame), static_cast<double>(p.distance_mm));
+    const auto as_float = [](double v) { return static_cast<double>(static_cast<float>(v)); };
+    std::snprintf(line, sizeof line, "%.9g %.9g %.9g %.17g %.17g %.9g %.9g %.9g %.9g\n", as_float(p.position_mm.x()),
+                  as_float(p.position_mm.y()), as_float(p.position_mm.z()), p.timestamp_s, static_cast<double>(p.frame),
+                  static_cast<double>(p.distance_mm), as_float(p.timestamp_s - t0),
+                  as_float(static_cast<double>(p.frame) - f0), static_cast<double>(p.distance_mm));
     out += line;
   }
   return out;
