@@ -25,7 +25,7 @@ void addLiveCalibrateOptions(CLI::App& app, LiveCalibrateArgs& a) {
   add(app.add_option("--max-skew-ms", a.max_skew_ms,
                      "live: a reference pose further than this from the tool's is stale (0: no limit)"));
   add(app.add_option("--idle-timeout", a.idle_timeout_s,
-                     "live: stop after this many seconds without a message (0: wait)"));
+                     "live: stop after this many seconds without a complete message for the tool (0: wait)"));
   add(app.add_option("--connect-timeout", a.connect_timeout_s, "live: keep retrying the server for this many seconds"));
 }
 
@@ -59,6 +59,10 @@ int runLiveCalibrate(const CLI::App& app, pipeline::CalibrationInput in, const c
             << (out.targets_met ? "met" : "not met") << "\n";
   if (!run.result.solved) std::cerr << "pivotal calibrate: no tool file written (calibration refused)\n";
   if (const int code = liveAbortCode(); code != 0) return code;
+  if (!out.live_failure.empty()) {
+    std::cerr << "pivotal calibrate: error: " << out.live_failure << "\n";
+    return kExitFailed;
+  }
   return run.result.passed() ? kExitOk : kExitFailed;
 }
 

@@ -125,7 +125,7 @@ int RunDigitize(int argc, char** argv) {
   add_live(app.add_option("--max-skew-ms", in.source.max_skew_ms,
                           "live: a reference pose further than this from the pointer's is stale (0: no limit)"));
   add_live(app.add_option("--idle-timeout", in.source.idle_timeout_s,
-                          "live: stop after S seconds without a message (0: wait)"));
+                          "live: stop after S seconds without a complete message for the tool (0: wait)"));
   add_live(
       app.add_option("--connect-timeout", in.source.connect_timeout_s, "live: keep retrying the server for S seconds"));
   add_live(app.add_option("--reconnect-timeout", in.source.reconnect_timeout_s,
@@ -178,6 +178,11 @@ int RunDigitize(int argc, char** argv) {
       if (const int code = liveAbortCode(); code != 0) return code;
       // A capture the server cut short keeps its points but is not a success.
       if (run.end_reason == "server lost") return kExitFailed;
+      // So is one whose server failed (too slow, a corrupt stream).
+      if (!run.live_failure.empty()) {
+        std::cerr << "pivotal digitize: error: " << run.live_failure << "\n";
+        return kExitFailed;
+      }
     }
     return pipeline::digitizeSucceeded(run) ? kExitOk : kExitFailed;
   });

@@ -40,7 +40,7 @@ int RunRecord(int argc, char** argv) {
       ->check(nonNegativeNumber());
   app.add_option("--max-skew-ms", spec.max_skew_ms, "live sources: pair poses within this time")->capture_default_str();
   app.add_option("--idle-timeout", spec.idle_timeout_s,
-                 "live sources: stop after S seconds without a message (0: wait)");
+                 "live sources: stop after S seconds without a complete message for the tool (0: wait)");
   app.add_option("--connect-timeout", spec.connect_timeout_s, "live sources: keep retrying a server for S seconds")
       ->capture_default_str();
   app.add_option("-o,--output", opt.output, "recording to write (.igs.mha or .seq.mha)")->required();
@@ -82,8 +82,15 @@ int RunRecord(int argc, char** argv) {
       std::cerr << "pivotal record: wrote " << r.frames << " frames (" << r.frames_invalid << " with a pose not OK) of "
                 << poses << " to " << opt.output << "; stopped by " << r.stopped_by << "\n";
     }
-    if (!r.aborted) return kExitOk;
-    return liveAbortCode();
+    // A SIGTERM or a second Ctrl-C while a live source waited ends its stream
+    // like the end of a file: the signal decides the exit code all the same.
+    if (const int code = liveAbortCode(); code != 0) return code;
+    if (!r.failure.empty()) {
+      std::cerr << "pivotal record: error: " << r.failure << "; the " << r.frames << " frames before it are in "
+                << opt.output << "\n";
+      return kExitFailed;
+    }
+    return kExitOk;
   });
 }
 

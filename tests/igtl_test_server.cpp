@@ -153,9 +153,23 @@ void serve(IgtlTestServer::State& state, igtl::ServerSocket::Pointer server, con
     }
     pack(step, bytes);
     if (step.at_us > 0) std::this_thread::sleep_until(start + std::chrono::microseconds(step.at_us));
-    const std::int64_t now =
-        std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now().time_since_epoch()).count();
-    if (client->Send(bytes.data(), static_cast<int>(bytes.size())) == 0) break;
+    const auto nowNs = [] {
+      return std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now().time_since_epoch()).count();
+    };
+    const std::int64_t now = nowNs();
+    bool gone = false;
+    if (step.kind == IgtlStep::kTrickle) {
+      for (std::size_t i = 0; i < bytes.size() && !gone; ++i) {
+        gone = client->Send(&bytes[i], 1) == 0;
+        if (!gone) std::this_thread::sleep_for(std::chrono::milliseconds(step.pause_ms));
+      }
+    } else {
+      gone = client->Send(bytes.data(), static_cast<int>(bytes.size())) == 0;
+    }
+    if (gone) {
+      state.client_gone_ns = nowNs();
+      break;
+    }
     std::lock_guard<std::mutex> lock(state.mutex);
     state.sent_ns.push_back(now);
   }
@@ -214,6 +228,11 @@ void IgtlTestServer::join() {
 std::vector<std::string> IgtlTestServer::received() const {
   std::lock_guard<std::mutex> lock(state_->mutex);
   return state_->received;
+}
+
+std::size_t IgtlTestServer::sent() const {
+  std::lock_guard<std::mutex> lock(state_->mutex);
+  return state_->sent_ns.size();
 }
 
 std::vector<std::int64_t> IgtlTestServer::sentTimes() const {

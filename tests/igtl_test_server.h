@@ -26,14 +26,15 @@ struct IgtlStep {
     kUnknownType,  ///< a STATUS message
     kReaccept,     ///< close the connection and wait for the client again
     kPause,        ///< send nothing for `pause_ms`
+    kTrickle,      ///< a TRANSFORM sent one byte at a time, `pause_ms` between bytes
   };
   Kind kind = kTransform;
   std::string device = "StylusToTracker";
   Pose pose = Pose::Identity();
   double timestamp_s = 1000.0;
   std::vector<std::pair<std::string, Pose>> elements;  ///< TDATA/QTDATA
-  int pause_ms = 0;
-  std::int64_t at_us = 0;  ///< > 0: sent at this time after the script started (pacing)
+  int pause_ms = 0;                                    ///< kPause: how long; kTrickle: between bytes
+  std::int64_t at_us = 0;                              ///< > 0: sent at this time after the script started (pacing)
 };
 
 class IgtlTestServer {
@@ -54,6 +55,12 @@ class IgtlTestServer {
   [[nodiscard]] int connections() const { return state_->connections.load(); }
   /// Steady-clock time [ns] at which each pose message was handed to the socket.
   [[nodiscard]] std::vector<std::int64_t> sentTimes() const;
+  /// Messages handed to the socket so far (whole ones; a trickled one counts
+  /// once it is all sent).
+  [[nodiscard]] std::size_t sent() const;
+  /// Steady-clock time [ns] at which the server found the client gone while
+  /// sending (0: not yet).
+  [[nodiscard]] std::int64_t clientGoneAt() const { return state_->client_gone_ns.load(); }
   /// Waits for the script to end (bounded).
   void join();
 
@@ -63,6 +70,7 @@ class IgtlTestServer {
     mutable std::mutex mutex;
     std::vector<std::string> received;
     std::vector<std::int64_t> sent_ns;
+    std::atomic<std::int64_t> client_gone_ns{0};
   };
 
  private:

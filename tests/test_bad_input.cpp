@@ -364,8 +364,25 @@ std::vector<BadInput> igtlRows() {
   std::vector<IgtlStep> with_huge = {igtlTransform(0), huge};
   for (int i = 1; i < 5; ++i) with_huge.push_back(igtlTransform(i));
   std::vector<IgtlStep> with_crc = {igtlTransform(0), bad_crc, igtlTransform(1)};
+  IgtlStep trickle;
+  trickle.kind = IgtlStep::kTrickle;
+  trickle.pause_ms = 150;
   const std::string rec = "record {igtl} --tool Stylus --idle-timeout 0.5 --connect-timeout 5 -o {d}/r.igs.mha";
+  const std::string exact =
+      "record {igtl} --tool StylusToTracker --idle-timeout 0.5 --connect-timeout 5 -o {d}/r.igs.mha";
   return {
+      // Issue 18, class 6: a stream of nothing but bad CRCs is no empty
+      // recording, and a server that sends one byte every 150 ms is dropped.
+      {"IgtlEveryMessageFailsItsCrc", "", "", exact, 2,
+       "{igtl}: every message that could carry a pose failed its CRC check (20 of 20 messages",
+       std::vector<IgtlStep>(20, bad_crc)},
+      {"IgtlServerTricklesOneByteEvery150ms",
+       "",
+       "",
+       exact,
+       2,
+       "{igtl}: a message was not complete 2.0 s after its first byte",
+       {trickle}},
       {"IgtlBodySizeNearTwoToTheSixtyThree", "", "", rec, 0, "bad body size 1", with_huge},
       {"IgtlBadCrc", "", "", rec, 0, "bad CRC 1", with_crc},
       {"IgtlNoServer", "", "", "record igtl://127.0.0.1:1 --tool Stylus --connect-timeout 0.2 -o {d}/r.igs.mha", 2,

@@ -4,6 +4,8 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <chrono>
+#include <cstdio>
 #include <thread>
 
 #include "igtl_test_server.h"
@@ -160,19 +162,106 @@ TEST(IgtlSource, SkipsMalformedMessagesAndCountsThem) {
   EXPECT_EQ(c.messages, 20 + 4);
 }
 
+// The source over `script` ends at an idle timeout of `idle_s` after the
+// frames 0..frames-1; returns its counts.
+io::IgtlCounts expectIdleEnd(const std::vector<IgtlStep>& script, double idle_s, int frames) {
+  IgtlTestServer server(script, 0, 0);
+  IgtlOptions o = options(server);
+  o.idle_timeout_s = idle_s;
+  IgtlSource source(o);
+  expectSequence(readAll(source), range(0, frames));
+  EXPECT_EQ(source.endReason(), "idle timeout");
+  return source.counts();
+}
+
 TEST(IgtlSource, ServerThatStopsAnsweringEndsAtTheIdleTimeout) {
   std::vector<IgtlStep> script;
   for (int i = 0; i < 10; ++i) script.push_back(transform(i));
   IgtlStep pause = step(IgtlStep::kPause);
   pause.pause_ms = 3000;  // connection open, nothing sent
   script.push_back(pause);
+  EXPECT_EQ(expectIdleEnd(script, 0.4, 10).reconnects, 0);
+}
+
+// Issue 18, class 6: a server that sends one byte every 150 ms never
+// completes a message; each message is timed from its first byte, so the
+// server is dropped with an error naming the address and what came.
+TEST(IgtlSource, ServerThatTricklesBytesIsDroppedNamingWhatItSent) {
+  IgtlStep trickle = step(IgtlStep::kTrickle);
+  trickle.pause_ms = 150;
+  IgtlTestServer server({trickle}, 0, 0);
+  IgtlOptions o = options(server, {"StylusToTracker"});
+  o.idle_timeout_s = 0.5;  // shorter than the deadline: the trickle must not reset it either
+  IgtlSource source(o);
+  const auto start = std::chrono::steady_clock::now();
+  io::Frame frame;
+  PIVOTAL_EXPECT_INPUT_ERROR(source.next(frame), server.address(), "bytes of a message header received");
+  std::printf("trickling server dropped after %.2f s\n",
+              std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+  server.join();  // the server saw the connection go (its next byte failed)
+  EXPECT_EQ(server.sent(), 0u);
+}
+
+TEST(IgtlSource, ServerThatTricklesAfterFramesEndsTheStreamWithAFailure) {
+  std::vector<IgtlStep> script;
+  for (int i = 0; i < 10; ++i) script.push_back(transform(i));
+  IgtlStep trickle = step(IgtlStep::kTrickle);
+  trickle.pause_ms = 150;
+  script.push_back(trickle);
   IgtlTestServer server(script, 0, 0);
   IgtlOptions o = options(server);
-  o.idle_timeout_s = 0.4;
+  o.idle_timeout_s = 0.0;  // no idle timeout at all: the deadline alone ends it
   IgtlSource source(o);
   expectSequence(readAll(source), range(0, 10));
-  EXPECT_EQ(source.endReason(), "idle timeout");
+  EXPECT_EQ(source.endReason(), "server too slow");
+  EXPECT_EQ(source.failure().rfind(server.address(), 0), 0u) << source.failure();
+  EXPECT_NE(source.failure().find("not complete"), std::string::npos) << source.failure();
   EXPECT_EQ(source.counts().reconnects, 0);
+}
+
+// A stream whose every message fails its CRC is an error, not an empty
+// capture: when it goes quiet, and after a run of them while it goes on.
+TEST(IgtlSource, StreamWhoseEveryMessageFailsItsCrcIsAnError) {
+  {
+    IgtlTestServer server(std::vector<IgtlStep>(20, step(IgtlStep::kBadCrc)));
+    IgtlSource source(options(server, {"StylusToTracker"}));
+    io::Frame frame;
+    PIVOTAL_EXPECT_INPUT_ERROR(source.next(frame), server.address(), "failed its CRC check (20 of 20 messages");
+  }
+  {
+    IgtlTestServer server(std::vector<IgtlStep>(200, step(IgtlStep::kBadCrc)), 0, 3000);
+    IgtlOptions o = options(server);  // bare name: the constructor waits for the first message
+    o.idle_timeout_s = 0.0;           // never idle: the run of bad messages ends it
+    PIVOTAL_EXPECT_INPUT_ERROR(IgtlSource source(o), server.address(), "failed its CRC check (50 of 50 messages");
+  }
+}
+
+TEST(IgtlSource, SomeBadCrcsKeepTheGoodMessagesAndCountTheBad) {
+  std::vector<IgtlStep> script;
+  for (int i = 0; i < 30; ++i) {
+    script.push_back(transform(i));
+    if (i % 3 == 0) script.push_back(step(IgtlStep::kBadCrc));
+  }
+  IgtlTestServer server(script);
+  IgtlSource source(options(server));
+  expectSequence(readAll(source), range(0, 30));
+  EXPECT_EQ(source.counts().bad_crc, 10);
+  EXPECT_TRUE(source.failure().empty()) << source.failure();
+  bool counted = false;
+  for (const auto& w : source.warnings()) counted = counted || w.find("bad CRC 10") != std::string::npos;
+  EXPECT_TRUE(counted);
+}
+
+// Idle means no complete message for a carried tool: a server that only
+// sends other message types keeps no capture alive.
+TEST(IgtlSource, MessagesOfOtherTypesDoNotHoldOffTheIdleTimeout) {
+  std::vector<IgtlStep> script = {transform(0)};
+  for (int i = 0; i < 100; ++i) {
+    IgtlStep s = step(IgtlStep::kUnknownType);
+    s.at_us = 30000 * (i + 1);  // every 30 ms for 3 s
+    script.push_back(s);
+  }
+  EXPECT_LT(expectIdleEnd(script, 0.5, 1).unknown_type, 100);  // ended before the server did
 }
 
 TEST(IgtlSource, RetriesAServerThatIsNotUpYet) {

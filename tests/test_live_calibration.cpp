@@ -187,6 +187,22 @@ TEST(LiveCalibration, SecondCtrlCAbortsWith130AfterWritingWhatItHas) {
   EXPECT_NE(r.log.find("stopped (stopped)"), std::string::npos) << r.log;
 }
 
+// Issue 18, class 6: a stream whose every message fails its CRC ends the
+// live calibration with an error (exit 2), leaving no recording behind.
+TEST(LiveCalibration, StreamOfBadCrcsIsAnError) {
+  IgtlStep bad;
+  bad.kind = IgtlStep::kBadCrc;
+  IgtlTestServer server(std::vector<IgtlStep>(30, bad), 0, 3000);
+  TempDir dir;
+  const test::CliRun r =
+      test::runPivotal("calibrate " + server.address() + " --tool Stylus --connect-timeout 5 --idle-timeout 1 -o " +
+                       dir.file("tool.json") + " --record " + dir.file("rec.igs.mha"));
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("failed its CRC check (30 of 30 messages"), std::string::npos) << r.output;
+  EXPECT_FALSE(std::filesystem::exists(dir.file("tool.json")));
+  EXPECT_FALSE(std::filesystem::exists(dir.file("rec.igs.mha.partial")));
+}
+
 TEST(LiveCalibration, LiveOptionsAreRefusedForFiles) {
   const test::CliRun run = test::runPivotal("calibrate " + std::string(PIVOTAL_SOURCE_DIR) +
                                             "/testdata/pivot_demo.igs.mha --tool Stylus --target-samples 5"

@@ -201,6 +201,33 @@ TEST(LiveDigitize, SigtermAbortsWith143AfterWriting) {
   expectStroke(r.points, 100);
 }
 
+// Issue 18, class 6: a stream of nothing but bad CRCs is an error (exit 2,
+// no outputs); a server that trickles after points keeps them (exit 1).
+TEST(LiveDigitize, CorruptOrTricklingServerIsAnError) {
+  TempDir dir;
+  {
+    IgtlStep bad;
+    bad.kind = IgtlStep::kBadCrc;
+    IgtlTestServer server(std::vector<IgtlStep>(30, bad), 0, 3000);
+    const CliRun r = runPivotal(live(server, toolJson(dir), "sweep") + "-o " + dir.file("crc.pcd"));
+    EXPECT_EQ(r.code, 2) << r.output;
+    EXPECT_NE(r.output.find(server.address() + ": every message"), std::string::npos) << r.output;
+    EXPECT_FALSE(std::filesystem::exists(dir.file("crc.pcd")));
+  }
+  std::vector<IgtlStep> script = stroke(40);
+  IgtlStep trickle;
+  trickle.kind = IgtlStep::kTrickle;
+  trickle.pause_ms = 150;
+  script.push_back(trickle);
+  IgtlTestServer server(script, 0, 0);
+  const CliRun r = runPivotal(live(server, toolJson(dir), "sweep") + "-o " + dir.file("s.pcd"));
+  EXPECT_EQ(r.code, 1) << r.output;
+  EXPECT_NE(r.output.find("stopped (server too slow)"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("error: " + server.address() + ": a message was not complete"), std::string::npos)
+      << r.output;
+  expectStroke(io::readCloud(dir.file("s.pcd")), 40);
+}
+
 TEST(LiveDigitize, LiveOptionsAreRefusedForFiles) {
   TempDir dir;
   const CliRun r = runPivotal("digitize " + std::string(PIVOTAL_SOURCE_DIR) +

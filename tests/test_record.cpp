@@ -1,6 +1,7 @@
 // `pivotal record`: any source into a PLUS sequence metafile that reads back
 // as the same frames, its stopping rules, its signals and its crash safety.
 #include <gtest/gtest.h>
+#include <signal.h>
 #include <sys/wait.h>
 
 #include <chrono>
@@ -293,6 +294,140 @@ TEST(RecordCrash, FramesBeforeASilenceReachTheDiskOnTheWallClock) {
   recorder.join();
   EXPECT_EQ(seen, 5u);
   EXPECT_EQ(readSource(o.output).size(), 6u);
+}
+
+// Issue 18, class 6: signals and time in a live capture.
+std::vector<test::IgtlStep> liveFrames(int n, std::int64_t period_us) {
+  std::vector<test::IgtlStep> script;
+  for (int i = 0; i < n; ++i) {
+    test::IgtlStep step;
+    step.pose = test::testPose(i);
+    step.timestamp_s = 1000.0 + 0.01 * i;
+    step.at_us = period_us * i;
+    script.push_back(step);
+  }
+  return script;
+}
+
+// Frames in `path` once they are there (the .partial of a running capture,
+// flushed every second), polling; false after `limit_s`.
+bool waitForFrames(const std::string& path, std::size_t frames, double limit_s) {
+  const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(limit_s);
+  while (std::chrono::steady_clock::now() < end) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    if (!std::filesystem::exists(path)) continue;
+    try {
+      PlusSequenceReader partial(path);
+      if (readAll(partial).size() >= frames) return true;
+    } catch (const InputError&) {
+      // created but its header not yet written: look again
+    }
+  }
+  return false;
+}
+
+// A SIGTERM while a live source waits for its next message ends the stream
+// the way the end of a file does; the signal still decides: exit 143, the
+// file complete with every frame received.
+TEST_F(Record, LiveSigtermWhileWaitingExits143KeepingEveryFrame) {
+  test::IgtlTestServer server(liveFrames(20, 0), 0, 60000);
+  const std::string out = dir.file("term.igs.mha");
+  const pid_t pid = test::spawnPivotal(
+      {"record", server.address(), "--tool", "Stylus", "--connect-timeout", "5", "-o", out}, dir.file("term.log"));
+  ASSERT_GT(pid, 0);
+  ASSERT_TRUE(waitForFrames(out + ".partial", 20, 60.0));
+  kill(pid, SIGTERM);
+  EXPECT_EQ(test::waitExit(pid, 60.0), 143) << test::readFile(dir.file("term.log"));
+  EXPECT_EQ(readSource(out).size(), 20u);
+  EXPECT_NE(test::readFile(dir.file("term.log")).find("stopped by abort"), std::string::npos)
+      << test::readFile(dir.file("term.log"));
+}
+
+// A capture stopped (SIGSTOP) for longer than its idle timeout and then
+// continued reads what the server sent meanwhile before it looks at the
+// clock: every frame sent is kept.
+TEST_F(Record, LiveCaptureStoppedAndContinuedKeepsEveryFrame) {
+  const int n = 1500;
+  test::IgtlTestServer server(liveFrames(n, 2000), 0, 120000);  // 2 ms apart; open until the client leaves
+  const std::string out = dir.file("stopped.igs.mha");
+  const std::string log = dir.file("stopped.log");
+  const double idle_s = 1.0;
+  const pid_t pid = test::spawnPivotal(
+      {"record", server.address(), "--tool", "Stylus", "--connect-timeout", "10", "--idle-timeout", "1", "-o", out},
+      log);
+  ASSERT_GT(pid, 0);
+  const auto until = [](double s) { return std::chrono::steady_clock::now() + std::chrono::duration<double>(s); };
+  for (auto end = until(60.0); server.sent() < 200 && std::chrono::steady_clock::now() < end;)
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  kill(pid, SIGSTOP);
+  // Stopped until the server sent everything (or can send no more into the
+  // full socket), and for at least three idle timeouts.
+  const auto stopped = std::chrono::steady_clock::now();
+  std::size_t last = 0;
+  auto moved = std::chrono::steady_clock::now();
+  while (std::chrono::steady_clock::now() < stopped + std::chrono::duration<double>(3 * idle_s) ||
+         (server.sent() < static_cast<std::size_t>(n) &&
+          std::chrono::steady_clock::now() < moved + std::chrono::seconds(2))) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    if (server.sent() != last) {
+      last = server.sent();
+      moved = std::chrono::steady_clock::now();
+    }
+  }
+  const std::size_t sent_while_stopped = server.sent();
+  kill(pid, SIGCONT);
+  const int code = test::waitExit(pid, 120.0);
+  const std::string text = test::readFile(log);
+  ASSERT_EQ(code, 0) << text;
+  EXPECT_EQ(server.sent(), static_cast<std::size_t>(n));
+  const std::size_t kept = readSource(out).size();
+  std::printf("SIGSTOP/SIGCONT: %zu of %d frames kept (%zu sent when continued)\n", kept, n, sent_while_stopped);
+  EXPECT_EQ(kept, static_cast<std::size_t>(n)) << text;
+  EXPECT_NE(text.find("stopped by idle timeout"), std::string::npos) << text;
+}
+
+// A server that trickles one byte every 150 ms: dropped, with an error
+// naming the address; before any frame there is nothing to keep (exit 2, no
+// file), after frames the file keeps them (exit 1).
+TEST_F(Record, LiveServerThatTricklesIsDropped) {
+  test::IgtlStep trickle;
+  trickle.kind = test::IgtlStep::kTrickle;
+  trickle.pause_ms = 150;
+  {
+    test::IgtlTestServer server({trickle}, 0, 0);
+    const std::string out = dir.file("trickle.igs.mha");
+    const CliRun r = pivotal("record " + server.address() +
+                             " --tool StylusToTracker --connect-timeout 5 "
+                             "--idle-timeout 0.5 -o " +
+                             out);
+    EXPECT_EQ(r.code, 2) << r.output;
+    EXPECT_NE(r.output.find(server.address() + ": a message was not complete"), std::string::npos) << r.output;
+    EXPECT_FALSE(std::filesystem::exists(out));
+    EXPECT_FALSE(std::filesystem::exists(out + ".partial"));
+  }
+  std::vector<test::IgtlStep> script = liveFrames(10, 0);
+  script.push_back(trickle);
+  test::IgtlTestServer server(script, 0, 0);
+  const std::string out = dir.file("trickle10.igs.mha");
+  const CliRun r = pivotal("record " + server.address() + " --tool Stylus --connect-timeout 5 -o " + out);
+  EXPECT_EQ(r.code, 1) << r.output;
+  EXPECT_NE(r.output.find("error: " + server.address() + ": a message was not complete"), std::string::npos)
+      << r.output;
+  EXPECT_NE(r.output.find("stopped by server too slow"), std::string::npos) << r.output;
+  EXPECT_EQ(readSource(out).size(), 10u);
+}
+
+TEST_F(Record, LiveStreamWhoseEveryMessageFailsItsCrcIsAnError) {
+  test::IgtlStep bad;
+  bad.kind = test::IgtlStep::kBadCrc;
+  test::IgtlTestServer server(std::vector<test::IgtlStep>(30, bad));
+  const std::string out = dir.file("crc.igs.mha");
+  const CliRun r =
+      pivotal("record " + server.address() + " --tool StylusToTracker --connect-timeout 5 --idle-timeout 1 -o " + out);
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("failed its CRC check (30 of 30 messages"), std::string::npos) << r.output;
+  EXPECT_FALSE(std::filesystem::exists(out));
+  EXPECT_FALSE(std::filesystem::exists(out + ".partial"));
 }
 
 TEST_F(Record, BadInputExitsTwoNamingFileAndLineAndLeavesNoFile) {

@@ -38,7 +38,17 @@ class RecordingTee : public io::FrameSource {
   }
   const std::vector<std::string>& tools() const override { return inner_->tools(); }
   bool next(io::Frame& frame) override {
-    if (!inner_->next(frame)) return false;
+    try {
+      if (!inner_->next(frame)) return false;
+    } catch (const io::InputError&) {
+      // A live source fails this way only before its first frame: the
+      // recording holds nothing, and its .partial must not block the next run.
+      if (writer_ && writer_->framesWritten() == 0) {
+        writer_.reset();
+        std::remove((target_ + ".partial").c_str());
+      }
+      throw;
+    }
     if (writer_) {
       writer_->write(frame);
       if (Clock::now() - last_flush_ >= std::chrono::seconds(1)) {
@@ -163,6 +173,7 @@ LiveCalibrationOutcome runLiveCalibration(const CalibrationInput& input, const c
   if (out.stop_reason.empty()) {
     const auto* live = dynamic_cast<const io::IgtlSource*>(&tee->inner());
     out.stop_reason = live != nullptr && !live->endReason().empty() ? live->endReason() : "source ended";
+    if (live != nullptr) out.live_failure = live->failure();
     if (out.stop_reason == "duration") out.stop_reason = "time limit";
   }
   tee->close();

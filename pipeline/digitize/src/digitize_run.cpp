@@ -109,7 +109,10 @@ DigitizeRun runDigitize(const DigitizeInput& in) {
   }
   flush_if_due = nullptr;
   complete(run, true);
-  if (const auto* live = dynamic_cast<const io::IgtlSource*>(&stream.source())) run.end_reason = live->endReason();
+  if (const auto* live = dynamic_cast<const io::IgtlSource*>(&stream.source())) {
+    run.end_reason = live->endReason();
+    run.live_failure = live->failure();
+  }
   return run;
 }
 

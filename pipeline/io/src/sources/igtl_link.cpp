@@ -10,8 +10,14 @@
 #include <igtl_qtdata.h>
 #include <igtl_tdata.h>
 #include <igtl_transform.h>
+#include <poll.h>
+#include <sys/ioctl.h>
+#include <sys/socket.h>
 
 #include <algorithm>
+#include <cerrno>
+#include <chrono>
+#include <cstdio>
 #include <cstring>
 #include <iostream>
 #include <sstream>
@@ -21,9 +27,27 @@ namespace pivotal::io::detail {
 
 namespace {
 
-// Once a message has started, the rest of it must follow within this time;
-// a server that stalls mid-message has lost sync and is reconnected.
-constexpr int kMessageTimeoutMs = 2000;
+using Clock = std::chrono::steady_clock;
+constexpr int kSliceMs = 50;  // longest wait inside a message between looks at the stop flag
+
+// The library's client socket, with its descriptor in reach: messages are
+// read with poll() and non-blocking recv() so that what is already in the
+// socket is read before any wait is declared over (its Receive blocks on a
+// receive timeout, which a SIGSTOP/SIGCONT ends with EINTR).
+class PivotalSocket : public igtl::ClientSocket {
+ public:
+  using Self = PivotalSocket;
+  using Superclass = igtl::ClientSocket;
+  using Pointer = igtl::SmartPointer<Self>;
+  using ConstPointer = igtl::SmartPointer<const Self>;
+  igtlTypeMacro(PivotalSocket, igtl::ClientSocket);
+  igtlNewMacro(PivotalSocket);
+  [[nodiscard]] int descriptor() const { return m_SocketDescriptor; }
+
+ protected:
+  PivotalSocket() = default;
+  ~PivotalSocket() override = default;
+};
 
 std::string fixedString(const char* text, std::size_t size) { return std::string(text, strnlen(text, size)); }
 
@@ -180,44 +204,84 @@ ReadResult IgtlDecoder::decode(const unsigned char* raw, const unsigned char* by
 }
 
 struct IgtlLink::Impl {
-  igtl::ClientSocket::Pointer socket;
+  PivotalSocket::Pointer socket;
   IgtlDecoder decoder;
   unsigned char header[IGTL_HEADER_SIZE] = {};
   std::vector<unsigned char> body;  // reused; at most kMaxBodyBytes (checked before it grows)
-  int timeout_ms = -1;              // the socket's receive timeout now (setsockopt only on change)
+  std::uint64_t bytes_read = 0;     // over every connection
 
-  void setTimeout(int ms) {
-    if (ms == timeout_ms) return;
-    socket->SetReceiveTimeout(ms);
-    timeout_ms = ms;
+  enum class Got { kDone, kClosed, kError, kStalled, kStopped };
+
+  // Waits up to `ms` for bytes (or a close) on the socket. An interrupted
+  // wait (a signal; SIGCONT after SIGSTOP) looks once more without waiting,
+  // so that it never reads as "nothing there" while bytes are.
+  [[nodiscard]] bool readable(int ms) const {
+    pollfd p{socket->descriptor(), POLLIN, 0};
+    int r = ::poll(&p, 1, ms);
+    if (r < 0) r = ::poll(&p, 1, 0);
+    return r > 0;
   }
 
-  // Reads exactly `size` bytes; false on close, timeout or error.
-  bool receive(void* data, std::uint64_t size) {
-    if (size == 0) return true;
-    return socket->Receive(data, static_cast<int>(size), 1) == static_cast<int>(size);
+  // Reads exactly `size` bytes by `deadline`. Whatever the socket holds is
+  // read before the deadline or the stop flag is looked at.
+  Got receive(unsigned char* data, std::uint64_t size, Clock::time_point deadline, const std::atomic<bool>* stop,
+              std::uint64_t& received) {
+    std::uint64_t have = 0;
+    while (have < size) {
+      const ssize_t n = ::recv(socket->descriptor(), data + have, static_cast<std::size_t>(size - have), MSG_DONTWAIT);
+      if (n > 0) {
+        have += static_cast<std::uint64_t>(n);
+        received += static_cast<std::uint64_t>(n);
+        bytes_read += static_cast<std::uint64_t>(n);
+        continue;
+      }
+      if (n == 0) return Got::kClosed;
+      if (errno == EINTR) continue;
+      if (errno != EAGAIN && errno != EWOULDBLOCK) return Got::kError;
+      if (stop != nullptr && stop->load()) return Got::kStopped;
+      const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now()).count();
+      if (left <= 0) return Got::kStalled;
+      (void)readable(static_cast<int>(std::min<long long>(left, kSliceMs)));
+    }
+    return Got::kDone;
   }
 
-  // Discards a body. Not the library's Skip(): it loops forever on a closed
-  // connection (its Receive returns 0 and the remaining count never shrinks).
-  bool skip(std::uint64_t size) {
-    char buffer[4096];
+  // Discards a body (not the library's Skip(): it loops forever on a closed
+  // connection).
+  Got skip(std::uint64_t size, Clock::time_point deadline, const std::atomic<bool>* stop, std::uint64_t& received) {
+    unsigned char buffer[4096];
     while (size > 0) {
       const std::uint64_t chunk = std::min<std::uint64_t>(size, sizeof buffer);
-      if (!receive(buffer, chunk)) return false;
+      const Got got = receive(buffer, chunk, deadline, stop, received);
+      if (got != Got::kDone) return got;
       size -= chunk;
     }
-    return true;
+    return Got::kDone;
   }
 };
+
+namespace {
+
+// What the user reads when a message did not complete: how long, and how much of it came.
+std::string stallText(Clock::duration allowed, std::uint64_t received, std::uint64_t expected,
+                      const std::string& what) {
+  char text[256];
+  std::snprintf(text, sizeof text,
+                "a message was not complete %.1f s after its first byte: %llu of the %llu bytes of %s received (the "
+                "server sends too slowly or stalled)",
+                std::chrono::duration<double>(allowed).count(), static_cast<unsigned long long>(received),
+                static_cast<unsigned long long>(expected), what.c_str());
+  return text;
+}
+
+}  // namespace
 
 IgtlLink::IgtlLink() : impl_(std::make_unique<Impl>()) {}
 IgtlLink::~IgtlLink() { close(); }
 
 bool IgtlLink::connect(const std::string& host, int port) {
   close();
-  impl_->socket = igtl::ClientSocket::New();
-  impl_->timeout_ms = -1;
+  impl_->socket = PivotalSocket::New();
   int failed = 0;
   {
     const QuietCerr quiet;
@@ -227,7 +291,7 @@ bool IgtlLink::connect(const std::string& host, int port) {
     impl_->socket = nullptr;
     return false;
   }
-  impl_->socket->SetSendTimeout(kMessageTimeoutMs);
+  impl_->socket->SetSendTimeout(kMessageDeadlineMs);
   return true;
 }
 
@@ -253,35 +317,64 @@ void IgtlLink::requestTrackingData() {
   impl_->socket->Send(sttq->GetPackPointer(), sttq->GetPackSize());
 }
 
-ReadResult IgtlLink::read(IgtlMessage& message, int wait_ms, IgtlCounts& counts, std::string& why) {
+std::uint64_t IgtlLink::pendingBytes() const {
+  int n = 0;
+  if (!connected() || ::ioctl(impl_->socket->descriptor(), FIONREAD, &n) != 0 || n < 0) return 0;
+  return static_cast<std::uint64_t>(n);
+}
+
+std::uint64_t IgtlLink::bytesRead() const { return impl_->bytes_read; }
+
+ReadResult IgtlLink::read(IgtlMessage& message, int wait_ms, IgtlCounts& counts, std::string& why,
+                          const std::atomic<bool>* stop) {
   if (!connected()) {
     why = "not connected";
     return ReadResult::kLost;
   }
   Impl& d = *impl_;
-  // Wait for the first bytes with a short timeout (readFully = 0 returns
-  // what one recv gives), so that a timeout never discards part of a header.
-  d.setTimeout(std::max(1, wait_ms));
-  const int got = d.socket->Receive(d.header, IGTL_HEADER_SIZE, 0);
-  if (got < 0) return ReadResult::kTimeout;
+  if (!d.readable(std::max(0, wait_ms))) return ReadResult::kTimeout;
+  const ssize_t got = ::recv(d.socket->descriptor(), d.header, IGTL_HEADER_SIZE, MSG_DONTWAIT);
+  if (got < 0 && (errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR)) return ReadResult::kTimeout;
+  if (got < 0) {
+    why = std::string("receive failed: ") + std::strerror(errno);
+    return ReadResult::kLost;
+  }
   if (got == 0) {
     why = "server closed the connection";
     return ReadResult::kLost;
   }
-  d.setTimeout(kMessageTimeoutMs);
-  if (got < IGTL_HEADER_SIZE && !d.receive(d.header + got, static_cast<std::uint64_t>(IGTL_HEADER_SIZE - got))) {
-    why = "connection lost in the middle of a header";
+  // The message is timed from its first byte: a server that trickles bytes
+  // never completes one in time, however often a byte comes.
+  const Clock::time_point first_byte = Clock::now();
+  Clock::time_point deadline = first_byte + std::chrono::milliseconds(kMessageDeadlineMs);
+  std::uint64_t received = static_cast<std::uint64_t>(got);
+  d.bytes_read += received;
+  const auto failed = [&](Impl::Got g, std::uint64_t expected, const std::string& what) {
+    if (g == Impl::Got::kStopped) return ReadResult::kInterrupted;
+    if (g == Impl::Got::kStalled) {
+      why = stallText(deadline - first_byte, received, expected, what);
+      return ReadResult::kStalled;
+    }
+    why = "connection lost in the middle of " + what;
     return ReadResult::kLost;
-  }
+  };
+  if (const Impl::Got g =
+          d.receive(d.header + got, static_cast<std::uint64_t>(IGTL_HEADER_SIZE - got), deadline, stop, received);
+      g != Impl::Got::kDone)
+    return failed(g, IGTL_HEADER_SIZE, "a message header");
   const HeaderCheck check = checkHeader(d.header, counts);
   why = check.why;
-  if (check.action == HeaderCheck::kResync) return ReadResult::kLost;  // reconnect
-  if (check.action == HeaderCheck::kSkip) return d.skip(check.body_size) ? ReadResult::kSkipped : ReadResult::kLost;
-  d.body.resize(static_cast<std::size_t>(check.body_size));
-  if (!d.receive(d.body.data(), check.body_size)) {
-    why = "connection lost in the middle of a message";
-    return ReadResult::kLost;
+  if (check.action == HeaderCheck::kResync) return ReadResult::kLost;                       // reconnect
+  deadline += std::chrono::milliseconds(static_cast<std::int64_t>(check.body_size >> 10));  // 1 s per MiB
+  const std::uint64_t total = IGTL_HEADER_SIZE + check.body_size;
+  const std::string what = "a message (header and " + std::to_string(check.body_size) + "-byte body)";
+  if (check.action == HeaderCheck::kSkip) {
+    const Impl::Got g = d.skip(check.body_size, deadline, stop, received);
+    return g == Impl::Got::kDone ? ReadResult::kSkipped : failed(g, total, what);
   }
+  d.body.resize(static_cast<std::size_t>(check.body_size));
+  if (const Impl::Got g = d.receive(d.body.data(), check.body_size, deadline, stop, received); g != Impl::Got::kDone)
+    return failed(g, total, what);
   return d.decoder.decode(d.header, d.body.data(), check.body_size, message, counts, why);
 }
 

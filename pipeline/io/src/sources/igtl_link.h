@@ -3,6 +3,7 @@
 // libopenigtlink, checks what the library trusts blindly (body sizes,
 // versions), and decodes TRANSFORM, TDATA and QTDATA into poses.
 
+#include <atomic>
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -28,11 +29,18 @@ struct IgtlMessage {
 };
 
 enum class ReadResult {
-  kMessage,  ///< `message` holds poses
-  kTimeout,  ///< nothing arrived within the wait (or a signal interrupted it)
-  kSkipped,  ///< a message was read and counted as unusable
-  kLost,     ///< the connection closed, stalled mid-message, or lost sync
+  kMessage,      ///< `message` holds poses
+  kTimeout,      ///< no byte of a message is pending: nothing arrived within the wait
+  kSkipped,      ///< a message was read and counted as unusable
+  kLost,         ///< the connection closed or lost sync
+  kStalled,      ///< a message was not complete within its deadline, timed from its first byte
+  kInterrupted,  ///< the stop flag was set while a message was coming in
 };
+
+/// How long a message may take from its first byte to its last: a fixed
+/// allowance plus one second per MiB of body. A server that trickles bytes
+/// (one every 150 ms) never completes a message in time and is dropped.
+inline constexpr int kMessageDeadlineMs = 2000;
 
 /// A body larger than this is refused: no tracking message comes near it,
 /// and the header's BODY_SIZE must never size an allocation by itself.
@@ -91,9 +99,19 @@ class IgtlLink {
   /// Asks for TDATA and QTDATA streams (STT_TDATA, STT_QTDATA).
   void requestTrackingData();
 
-  /// Waits up to `wait_ms` for a message to start, then reads it whole.
-  /// `why` receives the reason on kSkipped and kLost.
-  ReadResult read(IgtlMessage& message, int wait_ms, IgtlCounts& counts, std::string& why);
+  /// Waits up to `wait_ms` for a message to start, then reads it whole
+  /// within kMessageDeadlineMs of its first byte. Bytes already in the socket
+  /// are always read before a wait or a deadline is declared over (a process
+  /// stopped with SIGSTOP and continued reads what arrived meanwhile).
+  /// `why` receives the reason on kSkipped, kLost and kStalled; `stop`, when
+  /// set while a message is coming in, gives kInterrupted.
+  ReadResult read(IgtlMessage& message, int wait_ms, IgtlCounts& counts, std::string& why,
+                  const std::atomic<bool>* stop = nullptr);
+
+  /// Bytes waiting in the socket now (0 when not connected).
+  [[nodiscard]] std::uint64_t pendingBytes() const;
+  /// Bytes read over every connection so far.
+  [[nodiscard]] std::uint64_t bytesRead() const;
 
  private:
   struct Impl;

@@ -6,6 +6,7 @@
 #include <csignal>
 #include <cstdio>
 #include <map>
+#include <optional>
 #include <thread>
 
 #include "igtl_link.h"
@@ -19,6 +20,10 @@ namespace {
 using Clock = std::chrono::steady_clock;
 constexpr int kPollMs = 50;            // longest wait between checks of the stop conditions
 constexpr std::size_t kMaxNotes = 20;  // warnings kept per kind (a flapping server must not grow memory)
+// This many messages in a row failing their CRC, none usable between them:
+// the stream is corrupt (a sender whose CRC is wrong, a link that garbles),
+// and waiting longer only hides it.
+constexpr std::int64_t kMaxBadCrcRun = 50;
 
 double secondsSince(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 
@@ -52,6 +57,11 @@ struct IgtlSource::Impl {
   std::int64_t frames = 0;
   Clock::time_point opened = Clock::now();
   Clock::time_point last_message = Clock::now();
+  std::int64_t bad_crc_run = 0;  // messages in a row that failed their CRC
+  // Once the idle time has passed: the link's byte count by which everything
+  // that was then in the socket has been read; idle is declared only then.
+  std::optional<std::uint64_t> idle_mark;
+  std::string failure;  // why the stream ended through a fault of the server
   bool zero_time_noted = false;
   bool primed = false;  // the primary's first message is applied but its frame not yet delivered
 
@@ -73,13 +83,48 @@ struct IgtlSource::Impl {
     return found;
   }
 
-  // Why the stream should end now, or "".
-  std::string stopReason() const {
+  // Idle: no complete message for a carried tool within idle_timeout_s.
+  [[nodiscard]] bool idleExpired() const {
+    return options.idle_timeout_s > 0 && secondsSince(last_message) >= options.idle_timeout_s;
+  }
+
+  // Why the stream should end now, or "". The idle timeout only with
+  // `with_idle`: while connected it is declared only once nothing is pending.
+  std::string stopReason(bool with_idle = true) const {
     if (options.stop != nullptr && options.stop->load()) return "stopped";
     if (options.max_frames > 0 && frames >= options.max_frames) return "max frames";
     if (options.duration_s > 0 && secondsSince(opened) >= options.duration_s) return "duration";
-    if (options.idle_timeout_s > 0 && secondsSince(last_message) >= options.idle_timeout_s) return "idle timeout";
+    if (with_idle && idleExpired()) return "idle timeout";
     return {};
+  }
+
+  // The stream ends through a fault of the server (`reason` is the end
+  // reason, `what` says why). Before the first frame there is nothing to keep:
+  // an input error naming the address; after it, the frames so far stand and
+  // failure() tells the caller.
+  bool fail(const std::string& reason, const std::string& what) {
+    link.close();
+    if (frames == 0) throwInputError(address, 0, what);
+    end_reason = reason;
+    failure = address + ": " + what;
+    note(what);
+    return false;
+  }
+
+  // A stream that ends having sent nothing but messages with a bad CRC is an
+  // error, not an empty capture.
+  bool end(const std::string& reason) {
+    end_reason = reason;
+    link.close();
+    if (frames == 0 && counts.used == 0 && counts.bad_crc > 0 && reason != "stopped")
+      return fail("corrupt stream", allBadCrcText());
+    return false;
+  }
+
+  [[nodiscard]] std::string allBadCrcText() const {
+    return "every message that could carry a pose failed its CRC check (" + std::to_string(counts.bad_crc) + " of " +
+           std::to_string(counts.messages) +
+           " messages received, none usable): the sender's CRC is wrong or the link corrupts data";
   }
 
   // Connects, retrying with backoff (50 ms doubling to 1 s) until `limit_s`
@@ -98,7 +143,8 @@ struct IgtlSource::Impl {
     }
   }
 
-  // Updates the carried tools from a message; true when it fed the primary tool.
+  // Updates the carried tools from a message; true when it fed the primary
+  // tool. A message that fed a carried tool restarts the idle timeout.
   bool apply(const detail::IgtlMessage& m) {
     double t = m.timestamp_s;
     if (t == 0.0) {
@@ -132,46 +178,62 @@ struct IgtlSource::Impl {
           tools[i].status = PoseStatus::kInvalid;
           tools[i].time_s = t;
         }
-    if (used) ++counts.used;
+    if (used) {
+      ++counts.used;
+      last_message = Clock::now();
+      idle_mark.reset();
+    }
     return primary;
   }
 
   // Reads until a message feeds the primary tool (true) or the stream ends
-  // (false, end_reason set).
+  // (false, end_reason set). Bytes already in the socket are read before the
+  // idle timeout is declared.
   bool advance() {
     if (!end_reason.empty()) return false;
     std::string why;
     while (true) {
-      const std::string stop = stopReason();
-      if (!stop.empty()) {
-        end_reason = stop;
-        link.close();
-        return false;
-      }
+      const std::string stop = stopReason(false);
+      if (!stop.empty()) return end(stop);
       if (!link.connected()) {
         const Clock::time_point lost = Clock::now();
         if (!connect(options.reconnect_timeout_s)) {
           const std::string reason = stopReason();
-          end_reason = reason.empty() ? "server lost" : reason;
           note("connection lost and not restored within " + std::to_string(secondsSince(lost)) + " s");
-          return false;
+          return end(reason.empty() ? "server lost" : reason);
         }
         ++counts.reconnects;
         note("reconnected after a gap of " + std::to_string(secondsSince(lost)) + " s");
       }
-      switch (link.read(message, kPollMs, counts, why)) {
+      if (idleExpired()) {
+        // Whatever was in the socket when the time ran out (a process
+        // continued after SIGSTOP finds it full) is read first.
+        if (!idle_mark) idle_mark = link.bytesRead() + link.pendingBytes();
+        if (link.bytesRead() >= *idle_mark) return end("idle timeout");
+      }
+      switch (link.read(message, kPollMs, counts, why, options.stop)) {
         case detail::ReadResult::kTimeout:
           if (options.on_wait) options.on_wait();
           continue;
+        case detail::ReadResult::kInterrupted:
+          continue;
         case detail::ReadResult::kSkipped:
-          last_message = Clock::now();
+          if (why == "CRC mismatch" && ++bad_crc_run >= kMaxBadCrcRun) {
+            if (counts.used == 0) return fail("corrupt stream", allBadCrcText());
+            return fail("corrupt stream", "the last " + std::to_string(bad_crc_run) +
+                                              " messages in a row failed their CRC check (" +
+                                              std::to_string(counts.bad_crc) + " of " +
+                                              std::to_string(counts.messages) + " so far): the stream is corrupt");
+          }
           continue;
         case detail::ReadResult::kLost:
           note("connection lost: " + why);
           link.close();
           continue;
+        case detail::ReadResult::kStalled:
+          return fail("server too slow", why + "; dropped the connection");
         case detail::ReadResult::kMessage:
-          last_message = Clock::now();
+          bad_crc_run = 0;
           if (apply(message)) return true;
           continue;
       }
@@ -274,6 +336,7 @@ std::vector<std::string> IgtlSource::warnings() const {
 }
 
 const IgtlCounts& IgtlSource::counts() const { return impl_->counts; }
+const std::string& IgtlSource::failure() const { return impl_->failure; }
 const std::string& IgtlSource::endReason() const { return impl_->end_reason; }
 
 }  // namespace pivotal::io

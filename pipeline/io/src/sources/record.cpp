@@ -12,6 +12,7 @@
 
 #include "pivotal/io/atomic_file.h"
 #include "pivotal/io/error.h"
+#include "pivotal/io/igtl_source.h"
 #include "pivotal/io/plus_writer.h"
 #include "pivotal/io/tool_stream.h"
 
@@ -134,7 +135,20 @@ RecordResult record(Feed& feed, FlushedWriter& writer, const RecordOptions& o, c
       r.stopped_by = "--duration";
       break;
     }
-    if (!feed.next(frame)) break;
+    if (!feed.next(frame)) {
+      // A live source ends its stream when a signal sets its stop flag: the
+      // request says which it was (a SIGTERM aborts, exit 143).
+      const StopRequest last = poll ? poll(writer.frames()) : StopRequest::kNone;
+      if (last != StopRequest::kNone) {
+        r.aborted = last == StopRequest::kAbort;
+        r.stopped_by = r.aborted ? "abort" : "interrupt";
+      }
+      if (const auto* live = dynamic_cast<const IgtlSource*>(&feed.source())) {
+        r.failure = live->failure();
+        if (r.stopped_by == "end of source" && !live->endReason().empty()) r.stopped_by = live->endReason();
+      }
+      break;
+    }
     if (writer.frames() == 0) first_time = frame.timestamp_s;
     if (o.duration_s > 0.0 && frame.timestamp_s - first_time >= o.duration_s) {
       r.stopped_by = "--duration";

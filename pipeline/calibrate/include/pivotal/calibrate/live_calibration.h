@@ -60,6 +60,9 @@ struct LiveCalibrationOutcome {
   bool targets_met = false;
   std::int64_t frames_received = 0;  ///< frames of the primary tool (all recorded)
   std::int64_t frames_unusable = 0;  ///< frames whose pose was not OK (stale, invalid, ...)
+  /// The server failed before the targets were met (io::IgtlSource::failure):
+  /// the outputs hold what was collected, the run is not a success.
+  std::string live_failure;
 };
 
 /// Runs a live calibration on `input.source` (an igtl:// address with its

@@ -52,6 +52,8 @@ struct DigitizeRun {
   /// Live sources: why the stream ended ("stopped", "max frames", "duration",
   /// "idle timeout", "server lost"); empty for recordings.
   std::string end_reason;
+  /// A live source whose server failed (io::IgtlSource::failure); empty otherwise.
+  std::string live_failure;
 };
 
 /// Every problem of the settings the run uses: the pairing's, then the mode's.

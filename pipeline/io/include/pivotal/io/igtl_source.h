@@ -26,11 +26,14 @@ struct IgtlOptions {
   /// the primary's first message and names the pose after the device that
   /// sent it.
   std::vector<std::string> tools;
-  double max_skew_ms = 50.0;        ///< [ms] older partner poses are kStale; 0: no limit (Slicer sends only on change)
-  std::int64_t max_frames = 0;      ///< stop after this many frames; 0: no limit
-  double duration_s = 0.0;          ///< [s] stop after this long; 0: no limit
-  double idle_timeout_s = 0.0;      ///< [s] stop after this long without a message; 0: wait forever
-  double connect_timeout_s = 10.0;  ///< [s] retry a server that is not up for this long
+  double max_skew_ms = 50.0;    ///< [ms] older partner poses are kStale; 0: no limit (Slicer sends only on change)
+  std::int64_t max_frames = 0;  ///< stop after this many frames; 0: no limit
+  double duration_s = 0.0;      ///< [s] stop after this long; 0: no limit
+  /// [s] stop after this long without a complete message for a carried tool
+  /// (bytes that trickle in, or messages of other devices or types, are not
+  /// activity); declared only once nothing is pending in the socket. 0: wait forever.
+  double idle_timeout_s = 0.0;
+  double connect_timeout_s = 10.0;          ///< [s] retry a server that is not up for this long
   double reconnect_timeout_s = 30.0;        ///< [s] after losing the server, give up after this long
   bool request_tdata = true;                ///< send STT_TDATA and STT_QTDATA after connecting
   const std::atomic<bool>* stop = nullptr;  ///< set by a signal handler: end cleanly
@@ -68,15 +71,23 @@ class IgtlSource : public FrameSource {
   [[nodiscard]] const std::vector<std::string>& tools() const override { return names_; }
   /// Blocks until the next primary-tool message, or returns false once a
   /// stopping condition holds (max frames, duration, idle timeout, stop flag,
-  /// server lost beyond reconnect_timeout_s).
+  /// server lost beyond reconnect_timeout_s, a server fault: failure()).
   bool next(Frame& frame) override;
   [[nodiscard]] std::vector<std::string> warnings() const override;
   [[nodiscard]] std::string describe() const override { return address_; }
 
   [[nodiscard]] const IgtlCounts& counts() const;
   /// Why the stream ended ("", "max frames", "duration", "idle timeout",
-  /// "stopped", "server lost").
+  /// "stopped", "server lost", "server too slow", "corrupt stream").
   [[nodiscard]] const std::string& endReason() const;
+  /// Non-empty when the stream ended through a fault of the server after
+  /// frames were delivered: a message not complete within its deadline (timed
+  /// from its first byte), or a run of messages that all failed their CRC.
+  /// Names the address and what was received. The frames before it stand;
+  /// the commands keep them and exit 1. The same fault before the first frame
+  /// (or a stream that ends having sent only messages with a bad CRC) throws
+  /// InputError from next() or the constructor instead.
+  [[nodiscard]] const std::string& failure() const;
 
  private:
   struct Impl;

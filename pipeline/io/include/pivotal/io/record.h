@@ -29,11 +29,16 @@ using StopPoll = std::function<StopRequest(std::int64_t frames_written)>;
 
 struct RecordResult {
   std::int64_t frames = 0;
-  std::int64_t frames_invalid = 0;    ///< frames where some written pose is not OK
-  std::vector<std::string> poses;     ///< pose names written (`StylusToTracker`, ...)
-  std::string stopped_by;             ///< "end of source", "--max-frames", "--duration", "interrupt", "abort"
+  std::int64_t frames_invalid = 0;  ///< frames where some written pose is not OK
+  std::vector<std::string> poses;   ///< pose names written (`StylusToTracker`, ...)
+  /// "end of source", "--max-frames", "--duration", "interrupt", "abort", or a
+  /// live source's end reason ("idle timeout", "server lost", "server too slow", ...)
+  std::string stopped_by;
   bool aborted = false;               ///< stopped by StopRequest::kAbort
   std::vector<std::string> warnings;  ///< the source's warnings
+  /// A live source that ended through a fault of its server (IgtlSource::failure):
+  /// the frames before it are in the file; not a success.
+  std::string failure;
 };
 
 /// Where a recording of `output` is kept until it is closed: `<target>.partial`,
