@@ -622,7 +622,38 @@ std::vector<BadInput> hopelessSweepRows() {
   const std::string small_mesh =
       "solid s\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 10 0 0\nvertex 0 10 0\nendloop\nendfacet\n"
       "facet normal 0 0 1\nouter loop\nvertex 10 0 0\nvertex 10 10 0\nvertex 0 10 0\nendloop\nendfacet\nendsolid s\n";
+  // 20 000 points of uniform noise in the phantom's bounding box: no sweep of it.
+  const io::Mesh mesh = io::readMesh(phantom);
+  Eigen::Vector3d lo = mesh.vertices.front(), hi = lo;
+  for (const Eigen::Vector3d& v : mesh.vertices) {
+    lo = lo.cwiseMin(v);
+    hi = hi.cwiseMax(v);
+  }
+  std::vector<std::array<double, 3>> noise;
+  std::uint64_t state = 12345;
+  const auto uniform = [&state] {
+    state = state * 6364136223846793005ull + 1442695040888963407ull;
+    return static_cast<double>(state >> 11) / 9007199254740992.0;
+  };
+  for (int i = 0; i < 20000; ++i) {
+    const double x = lo.x() + (hi.x() - lo.x()) * uniform();
+    const double y = lo.y() + (hi.y() - lo.y()) * uniform();
+    const double z = lo.z() + (hi.z() - lo.z()) * uniform();
+    noise.push_back({x, y, z});
+  }
+  // One vertex at 10^20 mm: refused at read, whichever closest-point backend.
+  const std::string far_obj = "v 0 0 0\nv 10 0 0\nv 0 10 0\nv 1e20 0 0\nf 1 2 3\nf 2 4 3\n";
+  const std::string far =
+      "mesh vertex 3 (of triangle 1) at (1e+20, 0, 0) mm lies more than 10^6 mm (1 km) from the origin";
   return {
+      {"SweepOfPureNoiseAroundTheMesh", "noise.pcd", asciiPcd(noise),
+       "register --sweep {f} --mesh " + phantom + " -o {d}/r.json", 1,
+       "surface registration refused: the residuals' robust scale is"},
+      {"MeshVertexAtTenToTheTwenty", "far.obj", far_obj, "@mesh", 2, "{f}: " + far},
+      {"MeshVertexAtTenToTheTwentyEmbree", "far.obj", far_obj,
+       "register --sweep {d}/none.pcd --mesh {f} --mesh-index embree -o {d}/r.json", 2, "{f}: " + far},
+      {"MeshVertexAtTenToTheTwentyVtk", "far.obj", far_obj,
+       "register --sweep {d}/none.pcd --mesh {f} --mesh-index vtk -o {d}/r.json", 2, "{f}: " + far},
       {"SweepFiveHundredCopiesOfOnePoint", "one.pcd", asciiPcd(one),
        "register --sweep {f} --mesh " + phantom + " -o {d}/r.json", 1,
        "500 points at only 1 distinct positions; a surface registration needs at least 6"},

@@ -201,7 +201,12 @@ TEST_F(RegisterSweepCli, MeshInMetresIsRefusedWithAHint) {
   const std::string reg = dir.file("registration.json");
   const CliRun r = runPivotal("register --sweep " + sweep + " --mesh " + phantomStl() + " --mesh-units in --init " +
                               perturbedInit() + " -o " + reg);
-  EXPECT_EQ(r.code, 0) << "inches make a larger mesh, which is not refused: " << r.output;
+  // Inches make a mesh 25x too large: the sweep cannot lie on it (a robust
+  // residual scale near 100 mm), refused with the units hint.
+  EXPECT_EQ(r.code, 1) << r.output;
+  EXPECT_NE(r.output.find("far above the 9.00 mm a sweep that touched the surface gives"), std::string::npos)
+      << r.output;
+  EXPECT_NE(r.output.find("is the mesh in the unit --mesh-units says (in)?"), std::string::npos) << r.output;
   // Simulate a model saved in metres: the mm mesh read as metres-to-mm of 1/1000.
   io::Mesh small = io::readMesh(phantomStl());
   for (auto& v : small.vertices) v /= 1000.0;
@@ -213,6 +218,47 @@ TEST_F(RegisterSweepCli, MeshInMetresIsRefusedWithAHint) {
   const CliRun good = runPivotal("register --sweep " + sweep + " --mesh " + metres + " --mesh-units m --init " +
                                  perturbedInit() + " -o " + reg + " -q");
   EXPECT_EQ(good.code, 0) << good.output;
+}
+
+// Issue 18, class 8: an ICP that did not converge is refused, exit 1; a mesh
+// 1000x too large (in mm, read as m) gets the units hint; a sweep of a small
+// region of the mesh is no units problem and registers.
+TEST_F(RegisterSweepCli, RefusesWhatDidNotConvergeAndHintsAtUnits) {
+  const std::string reg = dir.file("registration.json");
+  const CliRun once = runPivotal("register --sweep " + sweep + " --mesh " + phantomStl() + " --init " +
+                                 perturbedInit() + " --levels 0 --max-iterations 1 -o " + reg);
+  EXPECT_EQ(once.code, 1) << once.output;
+  EXPECT_NE(once.output.find("surface registration refused: the ICP did not converge in 1 iterations"),
+            std::string::npos)
+      << once.output;
+  const CliRun metres = runPivotal("register --sweep " + sweep + " --mesh " + phantomStl() + " --mesh-units m --init " +
+                                   perturbedInit() + " -o " + reg);
+  EXPECT_EQ(metres.code, 1) << metres.output;
+  EXPECT_NE(metres.output.find("is the mesh in the unit --mesh-units says (m)? A mesh in mm read as m is 1000x too "
+                               "large"),
+            std::string::npos)
+      << metres.output;
+  // A patch: the sweep's points within 25 mm of its first one.
+  const auto all = io::readCloud(sweep);
+  std::vector<io::CloudPoint> patch;
+  for (const auto& p : all)
+    if ((p.position_mm - all.front().position_mm).norm() < 25.0) patch.push_back(p);
+  ASSERT_GT(patch.size(), 30u);
+  io::CloudMetadata meta;
+  meta.tip_radius_mm = 1.5;
+  const std::string patch_path = dir.file("patch.pcd");
+  io::writeCloud(patch_path, patch, meta);
+  const std::string truth_init = dir.file("truth_init.txt");
+  {
+    const Eigen::Matrix4d m = matrixOf(truth["model_from_reference"]);
+    std::ofstream out(truth_init);
+    out.precision(17);
+    for (int r = 0; r < 4; ++r) out << m(r, 0) << " " << m(r, 1) << " " << m(r, 2) << " " << m(r, 3) << "\n";
+  }
+  const CliRun small = runPivotal("register --sweep " + patch_path + " --mesh " + phantomStl() + " --tool-file " +
+                                  tool + " --init " + truth_init + " -o " + reg);
+  EXPECT_EQ(small.code, 0) << small.output;
+  EXPECT_EQ(small.output.find("--mesh-units says"), std::string::npos) << small.output;
 }
 
 TEST_F(RegisterSweepCli, BadSurfaceOptions) {

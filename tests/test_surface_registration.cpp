@@ -121,6 +121,44 @@ TEST(SurfaceRegistration, NoisySweepOverPhantomIsAccurate) {
   }
 }
 
+// Issue 18, class 8: noise around the mesh is no sweep of it. It is refused
+// from the coarse levels, so the work is bounded by their sizes, not the
+// sweep's (10^6 points of noise took 217 s through every level before).
+TEST(SurfaceRegistration, NoiseAroundTheMeshIsRefusedAfterTheCoarseLevels) {
+  Eigen::Vector3d lo = phantom().vertices.front(), hi = lo;
+  for (const Eigen::Vector3d& v : phantom().vertices) {
+    lo = lo.cwiseMin(v);
+    hi = hi.cwiseMax(v);
+  }
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  std::vector<Eigen::Vector3d> noise(static_cast<std::size_t>(test::scaled(200000, 20000)));
+  for (Eigen::Vector3d& p : noise) p = lo + (hi - lo).cwiseProduct(Eigen::Vector3d(u(rng), u(rng), u(rng)));
+  const SurfaceRegistrationSettings s = defaults();
+  const auto r = registerSurface(phantomIndex(), noise, Eigen::Matrix4d::Identity(), s);
+  EXPECT_GT(r.robust_scale_mm, maxResidualScaleMm(s));
+  EXPECT_NE(r.failure.find("far above the 6.00 mm a sweep that touched the surface gives"), std::string::npos)
+      << r.failure;
+  EXPECT_NE(r.failure.find("stopped after 1000-point level"), std::string::npos) << r.failure;
+  EXPECT_LE(r.iterations, s.max_iterations);  // the first level only
+  std::printf("noise: robust scale %.1f mm, RMS %.1f mm, %d iterations\n", r.robust_scale_mm, r.rms_mm, r.iterations);
+}
+
+TEST(SurfaceRegistration, NotConvergingIsAFailure) {
+  const auto sweep = sessionSweep(phantom(), 0.1, 0.0, 4);
+  std::mt19937_64 rng(4);
+  SurfaceRegistrationSettings s = defaults();
+  s.max_iterations = 2;
+  s.levels = {0};
+  const auto r = registerSurface(phantomIndex(), sweep.points, perturbed(sweep.model_from_reference, 5.0, 5.0, rng), s);
+  EXPECT_FALSE(r.converged);
+  EXPECT_NE(r.failure.find("did not converge in 2 iterations"), std::string::npos) << r.failure;
+  std::printf("2 iterations: last step %.3f mm, robust scale %.3f mm\n", r.last_step_mm, r.robust_scale_mm);
+  // Converged with the defaults: no failure.
+  EXPECT_TRUE(
+      registerSurface(phantomIndex(), sweep.points, sweep.model_from_reference.matrix(), defaults()).failure.empty());
+}
+
 TEST(SurfaceRegistration, InputOrderDoesNotMatter) {
   // The same sweep in stroke order and shuffled: the same transform (the
   // coarse levels take other points, so within the convergence steps), and

@@ -81,6 +81,20 @@ std::string hopelessSweep(const std::vector<Eigen::Vector3d>& points, const io::
   return {};
 }
 
+// A sweep dwarfed by the mesh (a mesh in mm read as inches is 25x too large,
+// read as m 1000x): "; " and the hint when the mesh is more than `ratio`
+// times wider. A legitimate sweep of a small region of a big mesh can be
+// 10-50x smaller, so this only adds to a refusal, or warns at 1000x.
+std::string unitsHint(const std::vector<Eigen::Vector3d>& points, const io::Mesh& mesh, const RegisterInput& input,
+                      double ratio = 10.0) {
+  const double sweep = extentOf(points);
+  const double model = extentOf(mesh.vertices);
+  if (!(model > ratio * sweep)) return {};
+  return "; the mesh spans " + fixed(model, 1) + " mm and the sweep only " + fixed(sweep, 1) +
+         " mm: is the mesh in the unit --mesh-units says (" + io::toString(input.mesh_units) +
+         ")? A mesh in mm read as m is 1000x too large";
+}
+
 // Surface registration of the sweep onto the mesh: started from the landmark
 // registration when there is one (and joint with those landmarks), else from
 // --init, else from a global start; replaces the transform and covariance.
@@ -149,6 +163,15 @@ void registerSweep(const RegisterInput& input, const io::Mesh& mesh, bool have_t
     run.surface = res;
     return;
   }
+  if (!res.failure.empty()) {
+    // Confident nonsense is worse than no answer: refused (exit 1) with the reason.
+    run.solved = false;
+    run.refusal = "surface registration refused: " + res.failure + unitsHint(points, mesh, input);
+    run.surface = res;
+    return;
+  }
+  if (const std::string hint = unitsHint(points, mesh, input, 1000.0); !hint.empty())
+    run.warnings.push_back(hint.substr(2));
   run.model_from_reference = res.model_from_reference;
   run.covariance = res.covariance;
   run.method = run.landmarks ? (pairs.empty() ? run.method + "+surface" : run.method + "+surface-joint") : "surface";

@@ -34,6 +34,9 @@ struct LevelOutcome {
   int iterations = 0;
   bool converged = false;
   bool failed = false;  ///< fewer than 6 usable correspondences
+  /// How far the last step moved the points along their surface normals
+  /// (RMS over the weighted points, linearised) [mm].
+  double last_step_mm = 0.0;
 };
 
 class IcpState {

@@ -10,6 +10,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <limits>
 #include <numeric>
 #include <stdexcept>
@@ -238,6 +239,9 @@ LevelOutcome IcpState::runLevel(Eigen::Isometry3d& T, const std::vector<std::siz
     step.translation() = n.centroid - R * n.centroid + t;
     T = step * T;
     ++out.iterations;
+    // How far the step moved the points along their normals (RMS, linearised:
+    // δᵀ Σ w J Jᵀ δ / Σ w): sliding along a weak direction does not count.
+    out.last_step_mm = std::sqrt(std::max(0.0, delta.dot(n.H * delta)) / std::max(n.weight_sum, 1e-300));
     // Hints for the next search: a point that moved by m is at most its
     // previous distance + m from the surface (plus float slack), so the
     // search rarely needs to look farther (when it does, it does).
@@ -321,11 +325,26 @@ using detail::Mat6;
 using detail::Vec6;
 
 // Where the coarse-to-fine levels left off: the size of the last level's
-// subset and the subset itself (in Morton order).
+// subset and the subset itself (in Morton order); `hopeless` when a coarse
+// level ended with residuals no finer level can rescue.
 struct LevelsDone {
   std::size_t last_count = 0;
   std::vector<std::size_t> last_subset;
+  bool hopeless = false;
 };
+
+std::string millimetres(double v) {
+  char text[64];
+  std::snprintf(text, sizeof text, v < 0.01 ? "%.2g mm" : v < 100.0 ? "%.2f mm" : "%.0f mm", v);
+  return text;
+}
+
+std::string scaleFailure(double scale, double limit, const SurfaceRegistrationSettings& settings) {
+  return "the residuals' robust scale is " + millimetres(scale) + ", far above the " + millimetres(limit) +
+         " a sweep that touched the surface gives (2 x (anneal_start_mm " + millimetres(settings.anneal_start_mm) +
+         " + tip radius " + millimetres(settings.tip_radius_mm) +
+         ")): the sweep does not lie on this mesh (wrong mesh, wrong units, or not a sweep of it)";
+}
 
 // Runs the levels from T (updated in place); r holds the last level's residuals.
 LevelsDone runLevels(const detail::IcpState& icp, const std::vector<Eigen::Vector3d>& points,
@@ -333,9 +352,20 @@ LevelsDone runLevels(const detail::IcpState& icp, const std::vector<Eigen::Vecto
                      SurfaceRegistrationResult& res) {
   LevelsDone done;
   bool converged = false, first_level = true;
+  const double limit = maxResidualScaleMm(settings);
   for (const int level : settings.levels) {
     auto subset = detail::spreadSubset(points.size(), level);
     if (subset.size() == done.last_count) continue;  // the same level again
+    // Work bound: a finer level costs more, and from residuals far above
+    // what a sweep on the surface gives it cannot recover; stop here (10^6
+    // points of noise then cost two coarse levels, not 40 full searches).
+    if (!first_level && r.scale > limit) {
+      done.hopeless = true;
+      res.failure = scaleFailure(r.scale, limit, settings) + "; stopped after " + std::to_string(done.last_count) +
+                    "-point level";
+      converged = false;
+      break;
+    }
     done.last_count = subset.size();
     detail::mortonOrder(points, subset);
     // The first level anneals from anneal_start_mm, the finer ones from 4x
@@ -345,6 +375,7 @@ LevelsDone runLevels(const detail::IcpState& icp, const std::vector<Eigen::Vecto
                      first_level ? settings.anneal_start_mm : std::min(settings.anneal_start_mm, 4.0 * r.scale));
     first_level = false;
     res.iterations += outcome.iterations;
+    res.last_step_mm = outcome.last_step_mm;
     converged = outcome.converged;
     done.last_subset = std::move(subset);
     if (outcome.failed) {
@@ -500,6 +531,10 @@ void surfaceWarnings(const SurfaceRegistrationSettings& settings, std::size_t la
 
 }  // namespace
 
+double maxResidualScaleMm(const SurfaceRegistrationSettings& settings) {
+  return 2.0 * (settings.anneal_start_mm + settings.tip_radius_mm);
+}
+
 SurfaceRegistrationResult registerSurface(const MeshIndex& mesh, const std::vector<Eigen::Vector3d>& points_reference,
                                           const Eigen::Matrix4d& initial, const SurfaceRegistrationSettings& settings,
                                           const std::vector<LandmarkPair>& landmarks) {
@@ -511,6 +546,19 @@ SurfaceRegistrationResult registerSurface(const MeshIndex& mesh, const std::vect
   detail::Residuals r;
   const LevelsDone levels = runLevels(icp, points_reference, settings, T, r, res);
   res.model_from_reference = T.matrix();
+  if (levels.hopeless) {
+    // The whole sweep is not searched: the statistics are the coarse level's.
+    res.robust_scale_mm = r.scale;
+    double sum2 = 0.0;
+    for (std::size_t j = 0; j < r.w.size(); ++j)
+      if (r.w[j] > 0.0) {
+        ++res.points_used;
+        sum2 += r.e[j] * r.e[j];
+      }
+    if (res.points_used > 0) res.rms_mm = std::sqrt(sum2 / static_cast<double>(res.points_used));
+    res.inlier_fraction = r.w.empty() ? 0.0 : static_cast<double>(res.points_used) / static_cast<double>(r.w.size());
+    return res;
+  }
   // The whole sweep at the final transform: statistics, covariance, weak directions.
   const std::size_t count = points_reference.size();
   wholeSweepResiduals(icp, mesh, count, settings, T, levels, r);
@@ -518,6 +566,18 @@ SurfaceRegistrationResult registerSurface(const MeshIndex& mesh, const std::vect
   covarianceAndWeakDirections(icp, r, count, T, landmarks, settings, res);
   landmarkResiduals(T, landmarks, res);
   surfaceWarnings(settings, landmarks.size(), res);
+  if (res.robust_scale_mm > maxResidualScaleMm(settings))
+    res.failure = scaleFailure(res.robust_scale_mm, maxResidualScaleMm(settings), settings);
+  else if (!res.converged && res.last_step_mm > std::max(0.01, res.robust_scale_mm))
+    // Still moving the points across the surface by more than the residual
+    // scale: not settled, not an answer. Steps below it are jitter at the
+    // noise (robust weights switching at the edge of a patch, a patch
+    // sliding along its weak directions, which are reported): a result,
+    // with the warning that it did not converge.
+    res.failure = "the ICP did not converge in " + std::to_string(settings.max_iterations) +
+                  " iterations on the finest level: its last step still moved the points " +
+                  millimetres(res.last_step_mm) + ", more than the residual scale " + millimetres(res.robust_scale_mm) +
+                  " (raise --max-iterations, or start closer: landmarks or --init)";
   return res;
 }
 

@@ -6,6 +6,7 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cctype>
+#include <cstdio>
 #include <filesystem>
 
 #include "mesh_formats.h"
@@ -38,11 +39,34 @@ std::string lowerExtension(const std::string& path) {
 // of its longest edge squared has (near-)collinear vertices.
 constexpr double kDegenerateRatio = 1e-12;
 
+// No anatomy or phantom pivotal registers lies a kilometre from its origin:
+// a vertex beyond this is a corrupt file (or units far off), refused here so
+// that every closest-point backend sees the same mesh.
+constexpr double kMaxVertexMm = 1e6;
+
+std::string vertexText(const Mesh& mesh, std::size_t i, const Eigen::Vector3d& v) {
+  std::string where = "vertex " + std::to_string(i);
+  for (std::size_t t = 0; t < mesh.triangles.size(); ++t)
+    if ((mesh.triangles[t].array() == static_cast<int>(i)).any()) {
+      where += " (of triangle " + std::to_string(t) + ")";
+      break;
+    }
+  char text[160];
+  std::snprintf(text, sizeof text, " at (%.6g, %.6g, %.6g)", v.x(), v.y(), v.z());
+  return where + text;
+}
+
 void finish(const std::string& path, Mesh& mesh, double scale) {
   const auto nv = static_cast<long long>(mesh.vertices.size());
-  for (auto& v : mesh.vertices) {
-    if (!v.allFinite()) throwInputError(path, 0, "mesh has a non-finite vertex");
+  for (std::size_t i = 0; i < mesh.vertices.size(); ++i) {
+    Eigen::Vector3d& v = mesh.vertices[i];
+    if (!v.allFinite()) throwInputError(path, 0, "mesh " + vertexText(mesh, i, v) + " is not finite");
     v *= scale;
+    if (!(v.cwiseAbs().maxCoeff() <= kMaxVertexMm))
+      throwInputError(path, 0,
+                      "mesh " + vertexText(mesh, i, v) +
+                          " mm lies more than 10^6 mm (1 km) from the origin: not a model (a corrupt file, or the "
+                          "wrong --mesh-units)");
   }
   std::vector<Eigen::Vector3i> kept;
   kept.reserve(mesh.triangles.size());

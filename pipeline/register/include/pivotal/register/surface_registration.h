@@ -75,8 +75,12 @@ struct LandmarkPair {
 
 struct SurfaceRegistrationResult {
   Eigen::Matrix4d model_from_reference = Eigen::Matrix4d::Identity();
-  bool converged = false;        ///< the finest level met the convergence criteria
-  int iterations = 0;            ///< Gauss-Newton steps over all levels
+  bool converged = false;  ///< the finest level met the convergence criteria
+  int iterations = 0;      ///< Gauss-Newton steps over all levels
+  /// How far the finest level's last step moved the points along their
+  /// surface normals (RMS, linearised) [mm]: small when the ICP did not
+  /// converge only because the sweep slides along a weak direction.
+  double last_step_mm = 0.0;
   std::size_t points_used = 0;   ///< inliers (non-zero weight) at the final transform, full sweep
   double inlier_fraction = 0.0;  ///< points_used / sweep points
   // Distance statistics over the inliers at the final transform, of the
@@ -109,6 +113,10 @@ struct SurfaceRegistrationResult {
   Eigen::Matrix<double, 6, 1> information_eigenvalues = Eigen::Matrix<double, 6, 1>::Zero();
   std::vector<std::string> weak_directions;  ///< in words, model frame; empty: all six constrained
   std::vector<std::string> warnings;
+  /// Why the result must not be used (empty: usable): the ICP did not
+  /// converge, or its residuals lie far above what touching the surface
+  /// gives (maxResidualScaleMm). `pivotal register` refuses such a result.
+  std::string failure;
   std::string init;  ///< how it started: "given", "global"
   // Joint registration with landmarks (empty / 0 without).
   std::vector<double> landmark_residual_mm;  ///< |T p - m| per pair, at the final transform
@@ -120,6 +128,15 @@ struct SurfaceRegistrationResult {
   Eigen::Vector3d landmark_share_rotation = Eigen::Vector3d::Zero();
   Eigen::Vector3d landmark_share_translation = Eigen::Vector3d::Zero();
 };
+
+/// The largest robust residual scale (1.4826·median|e_i|) a sweep that
+/// touched the surface can have: 2·(anneal_start_mm + tip_radius_mm).
+/// anneal_start_mm is the widest scale the ICP is set to expect of a sweep's
+/// residuals (tracker noise and mesh error, 3 mm by default) and a wrong tip
+/// radius shifts every residual by up to the radius; twice their sum is far
+/// above both. 6 mm with the defaults and a point tip; 20 000 points of noise
+/// around a mesh give metres.
+double maxResidualScaleMm(const SurfaceRegistrationSettings& settings);
 
 /// ICP from `initial` (model_from_reference). `points_reference`: ball centres
 /// in the reference frame [mm]. Throws std::invalid_argument for bad settings
