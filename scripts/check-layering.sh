@@ -20,7 +20,7 @@ if [ "${1:-}" = "--self-test" ]; then
   bash "$here/check-layering.sh" "$copy" >/dev/null || { echo "self-test: the tree itself is not clean" >&2; exit 1; }
   sed -i '1a #include "pivotal/batch/run_config.h"' "$copy/pipeline/register/src/morton.h"
   sed -i '1a #include "pivotal/report/report_html.h"' "$copy/pipeline/calibrate/include/pivotal/calibrate/calibration.h"
-  sed -i '1a #include "pivotal/digitize/tip_stream.h"' "$copy/pipeline/simulate/src/simulate_mesh.cpp"
+  sed -i '1a #include "pivotal/digitize/digitize.h"' "$copy/pipeline/simulate/src/simulate_mesh.cpp"
   sed -i '1a #include "cli_common.h"' "$copy/pipeline/io/src/common/error.cpp"
   sed -i '1a #include "config_fields.h"' "$copy/pipeline/report/src/report_svg.cpp"
   sed -i '1a #include "pivotal/io/error.h"' "$copy/libcal/src/pose.cpp"
@@ -31,7 +31,7 @@ if [ "${1:-}" = "--self-test" ]; then
   status=0
   for want in "pipeline/register/src/morton.h:2: includes pivotal/batch/run_config.h" \
               "pipeline/calibrate/include/pivotal/calibrate/calibration.h:2: includes pivotal/report/report_html.h" \
-              "pipeline/simulate/src/simulate_mesh.cpp:2: includes pivotal/digitize/tip_stream.h" \
+              "pipeline/simulate/src/simulate_mesh.cpp:2: includes pivotal/digitize/digitize.h" \
               "pipeline/io/src/common/error.cpp:2: includes cli_common.h" \
               "pipeline/report/src/report_svg.cpp:2: includes \"config_fields.h\"" \
               "libcal/src/pose.cpp:2: includes pivotal/io/error.h" \

@@ -8,7 +8,7 @@
 #include <random>
 
 #include "io_test_util.h"
-#include "pivotal/digitize/tip_stream.h"
+#include "pivotal/calibrate/tip_stream.h"
 #include "pivotal/io/ndi_csv_reader.h"
 #include "pivotal/io/open_source.h"
 #include "pivotal/io/tool_stream.h"

@@ -16,8 +16,8 @@
 #include "pivotal/batch/run_config.h"
 #include "pivotal/cal/names.h"
 #include "pivotal/cal/pivot.h"
+#include "pivotal/calibrate/tip_stream.h"
 #include "pivotal/digitize/digitize.h"
-#include "pivotal/digitize/tip_stream.h"
 
 namespace pivotal::pipeline::config {
 

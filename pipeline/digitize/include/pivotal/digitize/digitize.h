@@ -11,7 +11,7 @@
 #include <utility>
 #include <vector>
 
-#include "pivotal/digitize/tip_stream.h"
+#include "pivotal/calibrate/tip_stream.h"
 #include "pivotal/io/cloud_io.h"
 #include "pivotal/io/tool_file.h"
 

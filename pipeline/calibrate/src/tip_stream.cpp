@@ -1,4 +1,4 @@
-#include "pivotal/digitize/tip_stream.h"
+#include "pivotal/calibrate/tip_stream.h"
 
 #include <cmath>
 #include <stdexcept>

@@ -1,6 +1,7 @@
 #pragma once
 // The pointer's poses, paired with the reference's and shifted by each tool's
-// time offset, one frame at a time: the input of both digitizing modes.
+// time offset, one frame at a time: the input of both digitizing modes, and
+// of calibration with an estimated time offset.
 
 #include <cstdint>
 #include <deque>
