@@ -32,6 +32,11 @@ int RunCalibrate(int argc, char** argv) {
   app.add_option("--tip-radius-mm", in.tip_radius_mm, "radius of the ball tip, carried into the tool file")
       ->capture_default_str();
   app.add_flag("--slip-gate", opt.slip_gate, "fail the calibration when the slip check finds a slip");
+  app.add_flag("--estimate-time-offset", in.estimate_time_offset,
+               "estimate the offset to add to the reference's timestamps (the reference must move), then "
+               "calibrate with it applied");
+  app.add_option("--time-offset-range-s", in.time_offset.range_s, "search the offset in +-this range [s]")
+      ->capture_default_str();
   app.add_option("-o,--output", outputs, "tool.json and/or PLUS stylus.xml (by extension)")->required();
   app.add_option("--report", report, "report.json with per-sample residuals");
   app.add_flag("-q,--quiet", "no summary on stderr");
@@ -46,6 +51,16 @@ int RunCalibrate(int argc, char** argv) {
     opt.method = *cal::parsePivotMethod(method);
     if (in.tip_radius_mm < 0) throw UsageError("--tip-radius-mm must be >= 0");
     requireValidOptions(app, opt.check());
+    if (app.count("--time-offset-range-s") > 0 && !in.estimate_time_offset)
+      throw UsageError("--time-offset-range-s needs --estimate-time-offset");
+    if (in.estimate_time_offset) {
+      if (in.reference.empty())
+        throw UsageError("--estimate-time-offset needs --reference: the offset is the reference's against the tool's");
+      if (io::isIgtlAddress(in.source.path))
+        throw UsageError("--estimate-time-offset works on a recording, not a live igtl:// source (record it first)");
+      if (!(in.time_offset.range_s > 0.0 && in.time_offset.range_s <= 60.0))
+        throw UsageError("--time-offset-range-s must be in (0, 60] s");
+    }
     for (const auto& o : outputs) {
       const std::string ext = io::outputExtension(o);
       if (ext != ".json" && ext != ".xml")
@@ -62,6 +77,8 @@ int RunCalibrate(int argc, char** argv) {
     if (!report.empty()) pipeline::writeReportJson(run, report);
     if (app.count("--quiet") == 0) std::cerr << pipeline::humanSummary(run, opt);
     if (!run.result.solved) std::cerr << "pivotal calibrate: no tool file written (calibration refused)\n";
+    if (run.time_offset && !run.time_offset->estimated && app.count("--quiet") > 0)
+      std::cerr << "pivotal calibrate: " << run.result.refusal << "\n";
     return run.result.passed() ? kExitOk : kExitFailed;
   });
 }

@@ -9,6 +9,8 @@ add_library(pivotal_cal
   src/pivot_quality.cpp
   src/pivot.cpp
   src/simulate.cpp
+  src/time_offset.cpp
+  src/simulate_reference.cpp
   src/names.cpp
   src/settings_check.cpp
 )

@@ -82,3 +82,6 @@ pivotal_add_test(test_numeric SOURCES test_numeric.cpp LIBS pivotal::digitize pi
 # The layering check itself: planted upward includes are each named.
 add_test(NAME LayeringCheck.NamesPlantedUpwardIncludes
   COMMAND bash ${CMAKE_SOURCE_DIR}/scripts/check-layering.sh --self-test)
+# Estimating the time offset between the pointer's and the reference's streams.
+pivotal_add_test(test_time_offset SOURCES test_time_offset.cpp LIBS pivotal::calibrate nlohmann_json::nlohmann_json)
+add_dependencies(test_time_offset pivotal)

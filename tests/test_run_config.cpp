@@ -514,6 +514,8 @@ TEST(RunConfig, EveryCliSettingHasAConfigKey) {
         {"--max-rms-mm", "/tool/calibration/max_rms_mm"},
         {"--min-coverage-deg", "/tool/calibration/min_coverage_deg"},
         {"--slip-gate", "/tool/calibration/slip_gate"},
+        {"--estimate-time-offset", "/tool/calibration/estimate_time_offset"},
+        {"--time-offset-range-s", "/tool/calibration/time_offset_range_s"},
         {"--seed", "/tool/calibration/seed"},
         {"--output", "/outputs/plus_xml"},
         {"--report", ""},

@@ -427,6 +427,8 @@ void SubjectRunner::stageCalibration(StageOutcome& st) {
   in.tool = s_.tool.name;
   in.reference = s_.tool.calibration_reference;
   in.tip_radius_mm = s_.tool.tip_radius_mm;
+  in.estimate_time_offset = s_.tool.estimate_time_offset;
+  in.time_offset.range_s = s_.tool.time_offset_range_s;
   const CalibrationRun& run = calibration_.emplace(runCalibration(in, s_.tool.calibration));
   const fs::path d = dir_ / "calibration";
   writeReportJson(run, (d / "report.json").string());

@@ -159,11 +159,17 @@ ToolConfig readTool(const json& j, const std::string& pointer, Issues& issues) {
     rc.text("reference", t.calibration_reference);
     rc.num("tip_radius_mm", t.tip_radius_mm, "mm");
     rc.text("truth", t.calibration_truth);
+    rc.flag("estimate_time_offset", t.estimate_time_offset);
+    rc.num("time_offset_range_s", t.time_offset_range_s, "s");
     config::visit(rc, t.calibration);
     rc.finish();
     if (rc.ok()) {
       addProblems(t.calibration.check(), rc.pointer(), issues);
       if (!(t.tip_radius_mm >= 0.0)) issues.add(rc.at("tip_radius_mm"), "must be >= 0 mm");
+      if (!(t.time_offset_range_s > 0.0 && t.time_offset_range_s <= 60.0))
+        issues.add(rc.at("time_offset_range_s"), "must be in (0, 60] s");
+      if (t.estimate_time_offset && t.calibration_reference.empty())
+        issues.add(rc.at("estimate_time_offset"), "needs calibration.reference (the offset is the reference's)");
     }
   }
   r.finish();
@@ -629,6 +635,8 @@ json toolJson(const ToolConfig& tool) {
   cal.out["reference"] = t.calibration_reference;
   cal.out["tip_radius_mm"] = t.tip_radius_mm;
   cal.out["truth"] = t.calibration_truth;
+  cal.out["estimate_time_offset"] = t.estimate_time_offset;
+  cal.out["time_offset_range_s"] = t.time_offset_range_s;
   config::visit(cal, t.calibration);
   j["calibration"] = cal.out;
   return j;

@@ -23,7 +23,48 @@ namespace {
 
 using json = nlohmann::ordered_json;  // keys in the documented order
 
-json toolObject(const CalibrationRun& run) {
+// The time offset estimate: the figures, and the cost curve with `curve`.
+json timeOffsetObject(const cal::TimeOffsetResult& t, bool curve) {
+  json j;
+  j["estimated"] = t.estimated;
+  if (!t.estimated) j["refusal"] = t.refusal;
+  j["reference_time_offset_s"] = t.estimated ? json(t.reference_time_offset_s) : json(nullptr);
+  j["sd_s"] = t.estimated ? json(t.sd_s) : json(nullptr);
+  j["sign"] =
+      "added to the reference's timestamps (corrected time = source time + offset), as --reference-time-offset-s";
+  j["method"] =
+      "pivot residual of the pointer in the reference's frame vs the offset; reference resampled by a "
+      "Gaussian kernel; coarse grid, then golden-section search";
+  j["uncertainty"] = "Gauss-Newton sandwich over (p, q, offset), summed over time blocks";
+  j["range_s"] = t.range_s;
+  j["grid_step_s"] = t.grid_step_s;
+  j["reference_period_s"] = t.reference_period_s;
+  j["samples_used"] = t.samples_used;
+  j["blocks"] = t.blocks;
+  j["rms_at_estimate_mm"] = io::finiteOrNull(t.rms_at_estimate_mm);
+  j["rms_at_zero_mm"] = io::finiteOrNull(t.rms_at_zero_mm);
+  j["tip_speed_mm_s"] = io::finiteOrNull(t.tip_speed_mm_s);
+  j["second_minimum_s"] = io::finiteOrNull(t.second_minimum_s);
+  j["second_minimum_chi2"] = io::finiteOrNull(t.second_minimum_chi2);
+  if (!t.curve.empty()) {
+    double lo = t.curve.front().rms_mm, hi = lo;
+    for (const auto& c : t.curve) {
+      lo = std::min(lo, c.rms_mm);
+      hi = std::max(hi, c.rms_mm);
+    }
+    j["curve_points"] = t.curve.size();
+    j["curve_min_rms_mm"] = io::finiteOrNull(lo);
+    j["curve_max_rms_mm"] = io::finiteOrNull(hi);
+  }
+  if (curve) {
+    json rows = json::array();
+    for (const auto& c : t.curve) rows.push_back(json::array({c.offset_s, io::finiteOrNull(c.rms_mm)}));
+    j["cost_curve"] = rows;
+  }
+  return j;
+}
+
+json toolObject(const CalibrationRun& run, bool curve = false) {
   const cal::PivotResult& r = run.result;
   json j;
   j["tool"] = run.tool_name;
@@ -61,6 +102,7 @@ json toolObject(const CalibrationRun& run) {
   slip["max_shift_mm"] = r.slip.max_shift_mm;
   slip["slipped"] = r.slip.slipped;
   j["slip_check"] = slip;
+  if (run.time_offset) j["time_offset"] = timeOffsetObject(*run.time_offset, curve);
   j["warnings"] = r.warnings;
   for (const auto& w : run.source_warnings) j["warnings"].push_back(w);
   j["gate_failures"] = r.gate_failures;
@@ -76,7 +118,7 @@ json toolObject(const CalibrationRun& run) {
 std::string toolJson(const CalibrationRun& run) { return io::dumpJson(toolObject(run), 2) + "\n"; }
 
 void writeReportJson(const CalibrationRun& run, const std::string& path) {
-  json j = toolObject(run);
+  json j = toolObject(run, true);
   const cal::PivotResult& r = run.result;
   json slip = j["slip_check"];
   json chunks = json::array();
@@ -164,6 +206,16 @@ std::string humanSummary(const CalibrationRun& run, const cal::PivotOptions& opt
   s << "pivotal calibrate: " << run.tool_name << " (" << run.tool_pose_name << ", frame " << run.frame << ")\n"
     << "  source: " << run.source_description << "\n";
   if (!run.format_note.empty()) s << "  format: " << run.format_note << "\n";
+  if (run.time_offset) {
+    const cal::TimeOffsetResult& t = *run.time_offset;
+    if (t.estimated)
+      s << "  time offset of the reference: " << fixed(t.reference_time_offset_s * 1e3, 2) << " ms   1σ "
+        << fixed(t.sd_s * 1e3, 2) << " ms   (added to its timestamps; pivot RMS " << fixed(t.rms_at_estimate_mm, 3)
+        << " mm, " << fixed(t.rms_at_zero_mm, 3) << " mm without it; searched ±" << fixed(t.range_s * 1e3, 0)
+        << " ms)\n";
+    else
+      s << "  time offset: not estimated\n";
+  }
   s << "  poses: " << r.samples_total << " in the recording, " << r.samples_usable << " usable, " << r.samples_invalid
     << " invalid";
   if (r.samples_repeated > 0) s << ", " << r.samples_repeated << " repeating the one before (left out)";

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "pivotal/cal/pivot.h"
+#include "pivotal/cal/time_offset.h"
 
 namespace pivotal::cal {
 
@@ -49,5 +50,45 @@ struct PivotSimulation {
 
 /// Deterministic for a given seed. Throws std::invalid_argument on bad options.
 PivotSimulation simulatePivot(const PivotSimOptions& options);
+
+/// A pivot recording made against a moving reference: two tools, the pointer
+/// pivoting in a divot fixed to the reference while the reference sways and
+/// turns, each stream with tracker noise, and the reference's timestamps off
+/// by a known offset.
+struct ReferencedPivotSimOptions {
+  double duration_s = 30.0;
+  double rate_hz = 30.0;  ///< both tools, one frame each per period [Hz]
+  double start_time_s = 100.0;
+  Eigen::Vector3d tip_offset_mm{-12.5, 3.0, -158.0};             ///< true p, pointer's sensor frame
+  Eigen::Vector3d divot_mm{80.0, 40.0, 120.0};                   ///< the divot, reference frame
+  Eigen::Vector3d reference_position_mm{100.0, -50.0, -1000.0};  ///< the reference's mean position, tracker frame
+  double cone_deg = 35.0;                                        ///< the pointer's tilt about the divot, up to [deg]
+  double circle_s = 8.0;                                         ///< one circle of the divot takes this long [s]
+  double sway_deg = 8.0;  ///< the reference's rotation about each axis, amplitude [deg]
+  double sway_mm = 15.0;  ///< ... and its translation along each axis [mm]
+  /// 0: the reference sways as a sum of incommensurate sines (periods 2.3–9.7 s);
+  /// > 0: one sine of this period on every axis (periodic motion).
+  double sway_period_s = 0.0;
+  /// The divot is fixed to the reference (true), or to the tracker (false: the
+  /// two tools share no motion).
+  bool divot_on_reference = true;
+  /// The truth δ: the reference pose the source stamps t was measured at t + δ,
+  /// so adding δ to the reference's timestamps corrects them [s].
+  double reference_time_offset_s = 0.0;
+  double position_noise_mm = 0.1;       ///< per-axis σ, both tools [mm]
+  double orientation_noise_deg = 0.05;  ///< per-axis σ, both tools [deg]
+  double invalid_fraction = 0.0;        ///< frames of each tool reported invalid
+  std::uint64_t seed = 1;
+
+  [[nodiscard]] SettingProblems check() const;
+};
+
+struct ReferencedPivotSimulation {
+  std::vector<TimedPose> tool;       ///< tracker_from_tool, stamped by the source
+  std::vector<TimedPose> reference;  ///< tracker_from_reference, same stamps
+};
+
+/// Deterministic for a given seed. Throws std::invalid_argument on bad options.
+ReferencedPivotSimulation simulateReferencedPivot(const ReferencedPivotSimOptions& options);
 
 }  // namespace pivotal::cal

@@ -27,6 +27,10 @@ struct ToolConfig {
   double tip_radius_mm = 0.0;         ///< `calibration.tip_radius_mm` [mm]
   cal::PivotOptions calibration;      ///< `calibration.*` settings
   std::string calibration_truth;      ///< `calibration.truth`: simulator truth JSON, for the report
+  /// `calibration.estimate_time_offset`: estimate the reference's time offset
+  /// first (`--estimate-time-offset`; needs `calibration.reference`).
+  bool estimate_time_offset = false;
+  double time_offset_range_s = 0.5;  ///< `calibration.time_offset_range_s` [s]
   [[nodiscard]] bool calibrates() const { return tool_file.empty(); }
 };
 

@@ -2,10 +2,13 @@
 // The calibration stage end to end: read a recording, calibrate, write the
 // tool file, the PLUS XML and the report.
 
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "pivotal/cal/pivot.h"
+#include "pivotal/cal/time_offset.h"
+#include "pivotal/calibrate/tip_stream.h"
 #include "pivotal/io/open_source.h"
 
 namespace pivotal::io {
@@ -22,6 +25,11 @@ struct CalibrationInput {
   std::string tool;       ///< --tool (may be empty for one-tool sources)
   std::string reference;  ///< --reference (empty: tracker frame)
   double tip_radius_mm = 0.0;
+  /// Estimate the offset to add to the reference's timestamps from the data
+  /// (cal::estimateTimeOffset; needs a reference with poses of its own), then
+  /// calibrate with it applied through TipStream's interpolated pairing.
+  bool estimate_time_offset = false;
+  cal::TimeOffsetOptions time_offset;
 };
 
 struct CalibrationRun {
@@ -34,6 +42,9 @@ struct CalibrationRun {
   std::string format_note;  ///< what `auto` picked
   std::vector<std::string> source_warnings;
   double tip_radius_mm = 0.0;
+  /// The estimate, when CalibrationInput::estimate_time_offset asked for one;
+  /// a refused estimate refuses the calibration (result.refusal says why).
+  std::optional<cal::TimeOffsetResult> time_offset;
 };
 
 /// Reads the whole recording's poses of the tool and calibrates. Throws
