@@ -9,8 +9,11 @@
 #include <vector>
 
 #include "cli_test_util.h"
+#include "digitize_test_util.h"
+#include "pivotal/cal/pivot_lsq.h"
 #include "pivotal/cal/simulate.h"
 #include "pivotal/cal/time_offset.h"
+#include "pivotal/calibrate/tip_stream.h"
 #include "pivotal/io/plus_writer.h"
 #include "test_util.h"
 
@@ -158,16 +161,23 @@ TEST(TimeOffset, BadOptionsThrow) {
   EXPECT_THROW(cal::estimateTimeOffset({}, {}, t), std::invalid_argument);
 }
 
+// The simulation's frames (tools StylusToTracker, ReferenceToTracker).
+std::vector<io::Frame> framesOf(const cal::ReferencedPivotSimulation& sim) {
+  std::vector<io::Frame> frames;
+  for (std::size_t i = 0; i < sim.tool.size(); ++i) {
+    io::Frame f;
+    f.index = static_cast<std::int64_t>(i);
+    f.timestamp_s = sim.tool[i].timestamp_s;
+    f.tools = {{sim.tool[i].pose, sim.tool[i].status}, {sim.reference[i].pose, sim.reference[i].status}};
+    frames.push_back(f);
+  }
+  return frames;
+}
+
 // A two-tool PLUS recording of the simulation, as `pivotal record` writes one.
 void writeRecording(const cal::ReferencedPivotSimulation& sim, const std::string& path) {
   io::writeRecordingAtomic(path, {"StylusToTracker", "ReferenceToTracker"}, [&](io::PlusSequenceWriter& w) {
-    for (std::size_t i = 0; i < sim.tool.size(); ++i) {
-      io::Frame f;
-      f.index = static_cast<std::int64_t>(i);
-      f.timestamp_s = sim.tool[i].timestamp_s;
-      f.tools = {{sim.tool[i].pose, sim.tool[i].status}, {sim.reference[i].pose, sim.reference[i].status}};
-      w.write(f);
-    }
+    for (const io::Frame& f : framesOf(sim)) w.write(f);
   });
 }
 
@@ -241,6 +251,53 @@ TEST(TimeOffsetCli, UsageErrors) {
                                                   dir.file("t.json"));
   EXPECT_EQ(bad_range.code, 2) << bad_range.output;
   EXPECT_NE(bad_range.output.find("--time-offset-range-s"), std::string::npos) << bad_range.output;
+}
+
+// The sign matches TipStream's (digitize's --reference-time-offset-s): paired
+// with +δ the tip stands still in the reference's frame; with −δ it does not.
+TEST(TimeOffset, EstimateIsWhatTipStreamPairsWith) {
+  const cal::ReferencedPivotSimulation sim = cal::simulateReferencedPivot(simOptions(30.0, 0.11, kOptical, 9));
+  const TimeOffsetResult r = cal::estimateTimeOffset(sim.tool, sim.reference);
+  ASSERT_TRUE(r.estimated) << r.refusal;
+  const std::vector<io::Frame> frames = framesOf(sim);
+  const auto pivotRms = [&frames](double offset_s) {
+    pipeline::PairingSettings pairing;
+    pairing.reference_time_offset_s = offset_s;
+    pipeline::TipStream stream(std::make_unique<test::VectorSource>(frames), "Stylus", "Reference", pairing);
+    std::vector<Pose> poses;
+    pipeline::PairedPose p;
+    while (stream.next(p))
+      if (p.status == PoseStatus::kOk) poses.push_back(p.frame_from_tool);
+    cal::PivotAccumulator acc;
+    for (const Pose& m : poses) acc.add(m.linear(), m.translation());
+    const auto fit = cal::solve(acc);
+    double ssr = 0.0;
+    for (const Pose& m : poses) ssr += (m * fit->tip_offset - fit->pivot_point).squaredNorm();
+    return std::sqrt(ssr / static_cast<double>(poses.size()));
+  };
+  const double with = pivotRms(r.reference_time_offset_s);
+  EXPECT_NEAR(with, r.rms_at_estimate_mm, 0.1);
+  EXPECT_LT(with, 0.8);  // the noise of both tools (0.2 mm / 0.08° each) gives about 0.6 mm
+  EXPECT_GT(pivotRms(-r.reference_time_offset_s), 4.0 * with);
+}
+
+// Real PLUS recordings with a reference, neither a pivot against a moving
+// reference: each is refused with its reason, exit 1, no tool file.
+TEST(TimeOffsetCli, RealRecordingsThatCannotTellAreRefused) {
+  PIVOTAL_REQUIRE_SHARED("plus/ReferenceToRASCalibration.igs.mha");
+  PIVOTAL_REQUIRE_SHARED("plus/WaterTankBottomTranslationTrackerBuffer-trimmed.igs.mha");
+  test::TempDir dir;
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"plus/ReferenceToRASCalibration.igs.mha", "did not pivot in a divot fixed to the reference"},
+      {"plus/WaterTankBottomTranslationTrackerBuffer-trimmed.igs.mha", "the reference hardly moves"}};
+  for (const auto& c : cases) {
+    const test::CliRun run =
+        test::runPivotal("calibrate " + (test::sharedData() / c.first).string() +
+                         " --tool Stylus --reference Reference --estimate-time-offset -o " + dir.file("tool.json"));
+    EXPECT_EQ(run.code, 1) << run.output;
+    EXPECT_NE(run.output.find(c.second), std::string::npos) << run.output;
+    EXPECT_FALSE(std::filesystem::exists(dir.file("tool.json")));
+  }
 }
 
 // The table of BENCHMARK.md ("Time offset"): figures measured, not asserted.

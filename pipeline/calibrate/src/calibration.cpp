@@ -70,6 +70,10 @@ CalibrationRun runCalibration(const CalibrationInput& input, const cal::PivotOpt
   if (!run.time_offset->estimated) {
     run.result.refusal = "time offset not estimated: " + run.time_offset->refusal;
     run.result.samples_total = tool.size();
+    for (std::size_t i = 0; i < tool.size(); ++i) {
+      const bool ok = tool[i].status == PoseStatus::kOk && reference[i].status == PoseStatus::kOk;
+      (ok ? run.result.samples_usable : run.result.samples_invalid) += 1;
+    }
     run.source_warnings = source->warnings();
     return run;
   }
