@@ -176,6 +176,10 @@ const std::vector<BadCase>& badCases() {
        "expected a non-negative integer"},
       {"FlagAsString", [](json& j) { j["tool"]["calibration"]["slip_gate"] = "yes"; }, "/tool/calibration/slip_gate",
        "expected true or false"},
+      {"TimeOffsetWithoutReference", [](json& j) { j["tool"]["calibration"]["estimate_time_offset"] = true; },
+       "/tool/calibration/estimate_time_offset", "needs calibration.reference"},
+      {"ZeroTimeOffsetRange", [](json& j) { j["tool"]["calibration"]["time_offset_range_s"] = 0; },
+       "/tool/calibration/time_offset_range_s", "must be in (0, 60] s"},
       // The registration's settings (RegisterSettings, and its surface ICP's).
       {"ZeroFle", [](json& j) { j["sessions"][1]["registration"]["fle_mm"] = 0; }, "/sessions/1/registration",
        "fle_mm must be positive"},

@@ -53,7 +53,8 @@ TimeOffsetResult estimate(const ReferencedPivotSimOptions& o, const cal::TimeOff
 // the σ measured at 60 Hz (0.45 ms optical, 2 ms EM: σ shrinks with the rate
 // more slowly than the frame period, so 60 Hz is the hardest case in frames).
 TEST(TimeOffset, RecoversKnownOffsetsAtTrackerRatesAndNoise) {
-  const double offsets[] = {-0.2, -0.0731, 0.0, 0.0417, 0.1234, 0.2};
+  const std::vector<double> all = {-0.2, -0.0731, 0.0, 0.0417, 0.1234, 0.2};
+  const std::vector<double> offsets = test::testScale() < 1.0 ? std::vector<double>{-0.2, 0.0417, 0.2} : all;
   for (const Noise& noise : {kOptical, kEm})
     for (const double rate : {15.0, 30.0, 60.0})
       for (const double offset : offsets) {
