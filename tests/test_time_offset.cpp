@@ -324,7 +324,7 @@ TEST(TimeOffset, DISABLED_Table) {
       for (int s = 0; s < seeds; ++s) {
         const double offset = draw(rng);
         cal::TimeOffsetOptions t;
-        if (const char* b = std::getenv("PIVOTAL_TABLE_BLOCK_S")) t.block_s = std::atof(b);
+        t.linear_resampling = std::getenv("PIVOTAL_TABLE_LINEAR") != nullptr;
         const TimeOffsetResult r = estimate(simOptions(rate, offset, noise, seed0 + static_cast<std::uint64_t>(s)), t);
         if (!r.estimated) continue;
         ++ok;

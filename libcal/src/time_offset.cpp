@@ -39,7 +39,7 @@ constexpr double kMinKernelS = 0.04;
 // The reference's usable poses, resampled at any time with a Gaussian kernel.
 class Resampler {
  public:
-  Resampler(const std::vector<TimedPose>& poses, double max_gap_s) : max_gap_(max_gap_s) {
+  Resampler(const std::vector<TimedPose>& poses, double max_gap_s, bool linear) : max_gap_(max_gap_s), linear_(linear) {
     for (const TimedPose& p : poses) {
       if (p.status != PoseStatus::kOk || !std::isfinite(p.timestamp_s)) continue;
       if (!t_.empty() && p.timestamp_s <= t_.back()) continue;  // time order; a repeated stamp adds nothing
@@ -53,7 +53,7 @@ class Resampler {
       std::nth_element(dt.begin(), dt.begin() + static_cast<std::ptrdiff_t>(dt.size() / 2), dt.end());
       period_ = dt[dt.size() / 2];
     }
-    sigma_ = std::max(0.8 * period_, kMinKernelS);
+    sigma_ = linear_ ? 0.8 * period_ : std::max(0.8 * period_, kMinKernelS);
   }
   [[nodiscard]] double period() const { return period_; }
   [[nodiscard]] double sigma() const { return sigma_; }
@@ -68,6 +68,13 @@ class Resampler {
   bool at(double tau, Eigen::Matrix3d& rotation, Eigen::Vector3d& position) const {
     std::size_t a = 0, lo = 0, hi = 0;
     if (!window(tau, a, lo, hi)) return false;
+    if (linear_) {
+      const std::size_t b = std::min(a + 1, t_.size() - 1);
+      const double u = b > a ? (tau - t_[a]) / (t_[b] - t_[a]) : 0.0;
+      rotation = q_[a].slerp(u, q_[b]).toRotationMatrix();
+      position = (1.0 - u) * x_[a] + u * x_[b];
+      return true;
+    }
     const Eigen::Quaterniond& q0 = q_[a];
     Eigen::Vector4d qs = Eigen::Vector4d::Zero();
     Eigen::Vector3d xs = Eigen::Vector3d::Zero();
@@ -109,6 +116,7 @@ class Resampler {
   }
 
   double max_gap_;
+  bool linear_;
   double period_ = 0.0;
   double sigma_ = 0.0;
   std::vector<double> t_;
@@ -193,7 +201,7 @@ TimeOffsetResult estimateTimeOffset(const std::vector<TimedPose>& tool_poses,
   res.range_s = o.range_s;
   res.second_minimum_s = kNaN;
   res.second_minimum_chi2 = kNaN;
-  const Resampler ref(reference_poses, o.max_gap_s);
+  const Resampler ref(reference_poses, o.max_gap_s, o.linear_resampling);
   res.reference_period_s = ref.period();
   if (ref.size() < 3 || !(ref.period() > 0.0)) {
     res.refusal = "the reference has fewer than 3 usable poses in time order";

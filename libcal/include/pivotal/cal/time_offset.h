@@ -18,7 +18,8 @@
 // normalized weighted quaternion mean) rather than linearly: linear
 // interpolation averages two noisy samples halfway between frames and none at
 // a frame, so its noise, and the cost, ripple with the fraction of a frame in
-// δ and pull the minimum towards half frames; the kernel's ripple is 0.4 %.
+// δ and pull the minimum towards half frames (2–10 times the kernel's error,
+// BENCHMARK.md); the kernel's ripple is 0.4 %, and its σ is at least 40 ms.
 
 #include <string>
 #include <vector>
@@ -52,6 +53,10 @@ struct TimeOffsetOptions {
   double ambiguity_fraction = 0.1;
   /// The estimate's 1σ above this fraction of the range: the cost is too flat.
   double max_sd_fraction = 0.1;
+  /// Resample the reference linearly (slerp for the rotation) between the two
+  /// samples that bracket a time, as digitize pairs, instead of the kernel:
+  /// only to measure what the kernel buys (BENCHMARK.md).
+  bool linear_resampling = false;
 
   [[nodiscard]] SettingProblems check() const;
 };
