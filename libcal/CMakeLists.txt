@@ -10,6 +10,8 @@ add_library(pivotal_cal
   src/pivot.cpp
   src/spin.cpp
   src/simulate.cpp
+  src/time_offset.cpp
+  src/simulate_reference.cpp
   src/names.cpp
   src/settings_check.cpp
 )

@@ -469,6 +469,8 @@ void SubjectRunner::stageCalibration(StageOutcome& st) {
   in.tip_radius_mm = s_.tool.tip_radius_mm;
   in.spin = s_.tool.spin;
   in.spin_options = s_.tool.spin_options;
+  in.estimate_time_offset = s_.tool.estimate_time_offset;
+  in.time_offset.range_s = s_.tool.time_offset_range_s;
   const CalibrationRun& run = calibration_.emplace(runCalibration(in, s_.tool.calibration));
   const fs::path d = dir_ / "calibration";
   writeReportJson(run, (d / "report.json").string());

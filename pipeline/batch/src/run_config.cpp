@@ -166,11 +166,17 @@ ToolConfig readTool(const json& j, const std::string& pointer, Issues& issues) {
       rg.finish();
       if (rg.ok()) addProblems(t.spin_options.check(), rg.pointer(), issues);
     }
+    rc.flag("estimate_time_offset", t.estimate_time_offset);
+    rc.num("time_offset_range_s", t.time_offset_range_s, "s");
     config::visit(rc, t.calibration);
     rc.finish();
     if (rc.ok()) {
       addProblems(t.calibration.check(), rc.pointer(), issues);
       if (!(t.tip_radius_mm >= 0.0)) issues.add(rc.at("tip_radius_mm"), "must be >= 0 mm");
+      if (!(t.time_offset_range_s > 0.0 && t.time_offset_range_s <= 60.0))
+        issues.add(rc.at("time_offset_range_s"), "must be in (0, 60] s");
+      if (t.estimate_time_offset && t.calibration_reference.empty())
+        issues.add(rc.at("estimate_time_offset"), "needs calibration.reference (the offset is the reference's)");
     }
   }
   r.finish();
@@ -643,6 +649,8 @@ json toolJson(const ToolConfig& tool) {
   config::Writer gates;
   config::visit(gates, t.spin_options);
   cal.out["spin_gates"] = gates.out;
+  cal.out["estimate_time_offset"] = t.estimate_time_offset;
+  cal.out["time_offset_range_s"] = t.time_offset_range_s;
   config::visit(cal, t.calibration);
   j["calibration"] = cal.out;
   return j;

@@ -31,6 +31,10 @@ struct ToolConfig {
   std::string calibration_truth;      ///< `calibration.truth`: simulator truth JSON, for the report
   bool spin = false;                  ///< `calibration.spin`: find a spin about the shaft and calibrate it
   cal::SpinOptions spin_options;      ///< `calibration.spin_gates.*`
+  /// `calibration.estimate_time_offset`: estimate the reference's time offset
+  /// first (`--estimate-time-offset`; needs `calibration.reference`).
+  bool estimate_time_offset = false;
+  double time_offset_range_s = 0.5;  ///< `calibration.time_offset_range_s` [s]
   [[nodiscard]] bool calibrates() const { return tool_file.empty(); }
 };
 

@@ -3,11 +3,14 @@
 // tool file, the PLUS XML and the report.
 
 #include <Eigen/Core>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "pivotal/cal/pivot.h"
 #include "pivotal/cal/spin.h"
+#include "pivotal/cal/time_offset.h"
+#include "pivotal/calibrate/tip_stream.h"
 #include "pivotal/io/open_source.h"
 
 namespace pivotal::io {
@@ -28,6 +31,11 @@ struct CalibrationInput {
   /// calibrate the shaft's direction with the pivot's tip offset.
   bool spin = false;
   cal::SpinOptions spin_options;
+  /// Estimate the offset to add to the reference's timestamps from the data
+  /// (cal::estimateTimeOffset; needs a reference with poses of its own), then
+  /// calibrate with it applied through TipStream's interpolated pairing.
+  bool estimate_time_offset = false;
+  cal::TimeOffsetOptions time_offset;
 };
 
 /// The shaft's direction from a spin, and the tip frame it gives.
@@ -56,6 +64,9 @@ struct CalibrationRun {
   SpinCalibration spin;  ///< with --spin
   /// Every requested part solved and passed its gates (exit 0).
   [[nodiscard]] bool passed() const { return result.passed() && (!spin.requested || spin.result.passed()); }
+  /// The estimate, when CalibrationInput::estimate_time_offset asked for one;
+  /// a refused estimate refuses the calibration (result.refusal says why).
+  std::optional<cal::TimeOffsetResult> time_offset;
 };
 
 /// Reads the whole recording's poses of the tool and calibrates. Throws
