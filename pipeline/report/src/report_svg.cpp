@@ -408,8 +408,8 @@ std::string views(const std::string& id, const std::vector<Eigen::Vector3d>& ver
     << " mm (inside)</text><text x=\"" << fixed(bx + bw, 1) << "\" y=\"" << fixed(by + 22, 1)
     << "\" text-anchor=\"end\">+" << label(range) << " mm (outside)</text><text x=\"" << fixed(bx + bw + 16, 1)
     << "\" y=\"" << fixed(by + 9, 1)
-    << "\">signed distance of each point to the mesh (light grey: the mesh; dark grey: a "
-       "point without a distance)</text>";
+    << "\">signed distance to the mesh (grey: the mesh; dark "
+       "grey: no distance)</text>";
   // A scale bar of a round length, about a quarter of a view.
   const double bar_mm = tickStep(0.0, extent / 4.0, 1);
   const double sx0 = bx + bw + 16;
