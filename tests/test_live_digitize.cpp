@@ -13,6 +13,7 @@
 #include "io_test_util.h"
 #include "pivotal/io/cloud_io.h"
 #include "pivotal/io/markups_io.h"
+#include "pivotal/io/tool_file.h"
 #include "test_util.h"
 
 namespace pivotal::test {
@@ -111,6 +112,51 @@ TEST(LiveDigitize, LandmarksFromFrameRanges) {
   const nlohmann::json j = readJsonFile(dir.file("l.json"));
   ASSERT_EQ(j.at("landmarks").size(), 2u);
   EXPECT_EQ(j.at("landmarks").at(1).at("frame_count"), 20);
+}
+
+// A device nobody asked for whose name is not UTF-8 (a Latin-1 byte from an
+// old tracker's configuration) never stops a capture: every pose of the
+// pointer is kept, and the files and the report are still written.
+TEST(LiveDigitize, ADeviceNamedInLatin1NobodyAskedForIsIgnored) {
+  TempDir dir;
+  std::vector<IgtlStep> script;
+  for (const IgtlStep& s : stroke(30)) {
+    script.push_back(s);
+    IgtlStep other = s;
+    other.device = "Cam\xe9ra\xffToTracker";
+    script.push_back(other);
+  }
+  IgtlTestServer server(script, 0, 3000);
+  const CliRun r = runPivotal(live(server, toolJson(dir), "sweep") + "-o " + dir.file("s.pcd") + " --report " +
+                              dir.file("report.json"));
+  ASSERT_EQ(r.code, 0) << r.output;
+  expectStroke(io::readCloud(dir.file("s.pcd")), 30);
+  EXPECT_NO_THROW(readJsonFile(dir.file("report.json")));
+  // Recorded: the pointer's frames, every one.
+  IgtlTestServer again(script, 0, 3000);
+  const CliRun rec = runPivotal("record " + again.address() +
+                                " --tool Stylus --connect-timeout 5 --idle-timeout 1 -o " + dir.file("r.igs.mha"));
+  ASSERT_EQ(rec.code, 0) << rec.output;
+  const CliRun back = runPivotal("digitize " + dir.file("r.igs.mha") + " --tool Stylus --tool-file " + toolJson(dir) +
+                                 " --mode sweep -q -o " + dir.file("r.pcd"));
+  ASSERT_EQ(back.code, 0) << back.output;
+  expectStroke(io::readCloud(dir.file("r.pcd")), 30);
+  // Calibrated live: the pivoting pointer's calibration is not lost.
+  std::vector<IgtlStep> pivot;
+  for (int i = 0; i < 80; ++i) {
+    IgtlStep st;
+    st.pose = pivotPose(i, Eigen::Vector3d(990.0, 40.0, -30.0));
+    st.timestamp_s = 1000.0 + 0.05 * i;
+    pivot.push_back(st);
+    st.device = "Cam\xe9ra\xffToTracker";
+    pivot.push_back(st);
+  }
+  IgtlTestServer calib(pivot, 0, 3000);
+  const CliRun c = runPivotal("calibrate " + calib.address() + " --tool Stylus --connect-timeout 5 --idle-timeout 1 " +
+                              "--target-samples 20 -o " + dir.file("t.json") + " --record " + dir.file("c.igs.mha"));
+  EXPECT_EQ(c.signal, 0) << c.output;
+  ASSERT_NE(c.code, 2) << c.output;
+  EXPECT_LT((io::readToolFile(dir.file("t.json")).tip_offset_mm - kTip).norm(), 0.1) << c.output;
 }
 
 TEST(LiveDigitize, LostServerKeepsThePointsAndExitsOne) {
