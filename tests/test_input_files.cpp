@@ -11,6 +11,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 
@@ -19,6 +20,7 @@
 #include "pivotal/io/error.h"
 #include "pivotal/io/input_file.h"
 #include "pivotal/io/markups_io.h"
+#include "pivotal/io/mesh_io.h"
 #include "test_util.h"
 
 namespace pivotal::test {
@@ -131,6 +133,46 @@ TEST(InputFiles, SmallFormatsAreCappedBeforeTheyAreRead) {
   const CliRun config = runPivotal("validate " + tool);
   EXPECT_EQ(config.code, 2) << config.output;
   EXPECT_NE(config.output.find("more than a config file can be"), std::string::npos) << config.output;
+}
+
+// Meshes are large by nature and have no cap, but a text mesh is streamed
+// before it is parsed: a 1 GiB sparse .obj or ASCII .vtk is refused at its
+// first NUL byte without holding the file, and a .vtk of another format at
+// its first line.
+TEST(InputFiles, SparseTextMeshesAreRefusedWithoutReadingThemWhole) {
+  TempDir dir;
+  const std::string obj = dir.file("big.obj");
+  writeFile(obj, "# a mesh\nv 0 0 0\n");
+  fs::resize_file(obj, std::uintmax_t{1} << 30);
+  const std::string vtk = dir.file("big.vtk");
+  writeFile(vtk, "# vtk DataFile Version 3.0\nmesh\nASCII\nDATASET POLYDATA\n");
+  fs::resize_file(vtk, std::uintmax_t{1} << 30);
+  const std::string other = dir.file("other.vtk");
+  fs::copy_file(obj, other);
+  const std::string small = dir.file("small.obj");
+  writeFile(small, "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n");
+  const long base = peakKb([&] { io::readMesh(small); });
+  ASSERT_GT(base, 0);
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {obj, ":3: binary bytes (a NUL at byte 17) in an OBJ (text) file"},
+      {vtk, ":5: binary bytes (a NUL at byte 55) in an ASCII VTK file"},
+      {other, ":1: not a VTK legacy file"}};
+  for (const auto& c : cases) {
+    SCOPED_TRACE(c.first);
+    const std::string path = c.first;
+    const std::string said = c.second;
+    const long kb = peakKb([&] {
+      try {
+        io::readMesh(path);
+      } catch (const io::InputError& e) {
+        if (std::string(e.what()).find(path + said) != std::string::npos) return;
+        std::fprintf(stderr, "%s\n", e.what());
+      }
+      _exit(4);
+    });
+    ASSERT_GT(kb, 0) << "not refused with: " << said;
+    EXPECT_LT(kb, base + 16 * 1024) << "peak " << kb << " kB against " << base << " kB";
+  }
 }
 
 }  // namespace

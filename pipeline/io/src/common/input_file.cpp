@@ -70,4 +70,43 @@ std::string readSmallFile(const std::string& path, const std::string& what, std:
   return text;
 }
 
+void requireTextLines(const std::string& path, const std::string& what, std::size_t max_line_bytes) {
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) throwInputError(path, 0, std::string("cannot open: ") + std::strerror(errno));
+  std::string chunk(std::size_t{1} << 20, '\0');
+  std::int64_t line = 1;
+  std::size_t line_bytes = 0;
+  std::uint64_t offset = 0;
+  for (;;) {
+    const ssize_t n = ::read(fd, chunk.data(), chunk.size());
+    if (n < 0 && errno == EINTR) continue;
+    if (n < 0) {
+      const int err = errno;
+      ::close(fd);
+      throwInputError(path, line, std::string("cannot read: ") + std::strerror(err));
+    }
+    if (n == 0) break;
+    for (std::size_t i = 0; i < static_cast<std::size_t>(n); ++i) {
+      const char c = chunk[i];
+      if (c == '\n') {
+        ++line;
+        line_bytes = 0;
+        continue;
+      }
+      if (c == '\0') {
+        ::close(fd);
+        throwInputError(path, line,
+                        "binary bytes (a NUL at byte " + std::to_string(offset + i) + ") in " + what +
+                            ": a text format; is the file complete, or of another format?");
+      }
+      if (++line_bytes > max_line_bytes) {
+        ::close(fd);
+        throwInputError(path, line, "a line longer than " + std::to_string(max_line_bytes >> 10) + " KiB: not " + what);
+      }
+    }
+    offset += static_cast<std::uint64_t>(n);
+  }
+  ::close(fd);
+}
+
 }  // namespace pivotal::io

@@ -18,6 +18,7 @@
 #include "cloud_check.h"
 #include "mesh_formats.h"
 #include "pivotal/io/error.h"
+#include "pivotal/io/input_file.h"
 
 namespace pivotal::io::detail {
 
@@ -66,10 +67,12 @@ void readPlyMesh(const std::string& path, Mesh& mesh) {
 }
 
 void readObjMesh(const std::string& path, Mesh& mesh) {
-  std::uintmax_t size = 0;
-  const std::string text = readWholeFile(path, size);
-  if (text.find('\0') != std::string::npos) throwInputError(path, 0, "binary bytes in an OBJ (text) file");
-  std::istringstream in(text);
+  // Streamed twice rather than held whole: a sparse or binary file is refused
+  // at its first NUL, and a real OBJ costs no copy of its text beside the
+  // mesh the reader builds.
+  requireTextLines(path, "an OBJ (text) file", std::size_t{1} << 20);
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throwInputError(path, 0, "cannot open");
   std::size_t v = 0, f = 0;
   std::int64_t line_no = 0;
   for (std::string line; std::getline(in, line);) {

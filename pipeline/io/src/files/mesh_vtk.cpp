@@ -7,11 +7,13 @@
 #include <cstdint>
 #include <cstdlib>
 #include <cstring>
+#include <fstream>
 #include <sstream>
 #include <vector>
 
 #include "mesh_formats.h"
 #include "pivotal/io/error.h"
+#include "pivotal/io/input_file.h"
 
 namespace pivotal::io::detail {
 namespace {
@@ -181,6 +183,19 @@ std::vector<std::vector<int>> readCells(VtkCursor& c, const std::vector<std::str
 }  // namespace
 
 void readVtkMesh(const std::string& path, Mesh& mesh) {
+  {
+    // The header before the whole file is read: a sparse file, or one of
+    // another format, costs nothing; an ASCII file is text throughout.
+    std::ifstream in(path, std::ios::binary);
+    std::string head(4096, '\0');
+    in.read(head.data(), static_cast<std::streamsize>(head.size()));
+    head.resize(static_cast<std::size_t>(in.gcount()));
+    if (head.rfind("# vtk DataFile Version ", 0) != 0) throwInputError(path, 1, "not a VTK legacy file");
+    const std::size_t end1 = head.find('\n');
+    const std::size_t end2 = end1 == std::string::npos ? end1 : head.find('\n', end1 + 1);
+    if (end2 != std::string::npos && head.compare(end2 + 1, 5, "ASCII") == 0)
+      requireTextLines(path, "an ASCII VTK file", std::size_t{64} << 20);
+  }
   std::uintmax_t size = 0;
   const std::string bytes = readWholeFile(path, size);
   VtkCursor c(bytes, path);

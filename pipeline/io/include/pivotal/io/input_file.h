@@ -21,4 +21,10 @@ std::uint64_t requireRegularFile(const std::string& path, const std::string& wha
 /// `max_bytes` is refused before it is read ("larger than N MiB: not <what>").
 std::string readSmallFile(const std::string& path, const std::string& what, std::size_t max_bytes);
 
+/// One streamed pass over a text file in 1 MiB chunks, before any parser
+/// holds it: an InputError naming the line at the first NUL byte ("binary
+/// bytes in <what>": a sparse or binary file) or at a line longer than
+/// `max_line_bytes`. Memory stays at the chunk whatever the file's size.
+void requireTextLines(const std::string& path, const std::string& what, std::size_t max_line_bytes);
+
 }  // namespace pivotal::io
