@@ -200,5 +200,32 @@ TEST(NonUtf8Text, ALatinOneToolNameIsWrittenAsReplacementCharacters) {
   }
 }
 
+// Labels that are not UTF-8, given on the command line in Latin-1 (as a
+// Windows-1252 CSV would carry them): the landmark files are written, the
+// JSON ones with U+FFFD, and registration reads them back and pairs them.
+TEST(NonUtf8Text, LatinOneLabelsAreWrittenAndReadBack) {
+  TempDir dir;
+  const std::string demo = std::string(PIVOTAL_SOURCE_DIR) + "/testdata/";
+  const std::string tool = dir.file("tool.json");
+  ASSERT_EQ(runPivotal("calibrate " + demo + "pivot_demo.igs.mha -q -o " + tool).code, 0);
+  const CliRun r =
+      runPivotal("digitize " + demo + "landmarks_demo.igs.mha --tool Stylus --reference Reference --tool-file " + tool +
+                 " --mode landmarks --labels \"$(printf 'P1\\377,P2,P3,P4,P5,P\\3516')\" -q -o " +
+                 dir.file("l.mrk.json") + " -o " + dir.file("l.json") + " -o " + dir.file("l.fcsv"));
+  ASSERT_EQ(r.code, 0) << r.output;
+  for (const char* file : {"l.mrk.json", "l.json"}) {
+    nlohmann::json j;
+    ASSERT_NO_THROW(j = nlohmann::json::parse(readFile(dir.file(file)))) << file;
+    EXPECT_NE(j.dump().find("P1\xEF\xBF\xBD"), std::string::npos) << file;
+  }
+  const CliRun reg = runPivotal("register --landmarks " + dir.file("l.mrk.json") + " --model-landmarks " + demo +
+                                "phantom_landmarks.mrk.json -q -o " + dir.file("reg.json"));
+  EXPECT_EQ(reg.code, 0) << reg.output;
+  const CliRun fcsv = runPivotal("register --landmarks " + dir.file("l.fcsv") + " --model-landmarks " + demo +
+                                 "phantom_landmarks.mrk.json -q -o " + dir.file("reg2.json"));
+  EXPECT_EQ(fcsv.code, 0) << fcsv.output;
+  EXPECT_NO_THROW((void)nlohmann::json::parse(readFile(dir.file("reg2.json"))));
+}
+
 }  // namespace
 }  // namespace pivotal::test
