@@ -439,9 +439,9 @@ std::string headlineSection(const Headline& h, const StudyGoals& goals) {
   o << "<tr id=\"headline-rms\"><td>calibration: residual RMS</td><td class=\"n\">" << f(h.calibration_rms_mm)
     << " mm</td><td>" << goal(goals.calibration_rms_mm) << "</td>"
     << meets(goals.calibration_rms_mm, h.calibration_rms_mm)
-    << "</tr></tbody></table><p class=\"meta\">Targets: the model landmarks of a landmark registration; the centroid "
-       "and bounding-box corners of a registered sweep. The 95 % radius is 1.614 × RMS (a 3D error with equal spread "
-       "along each axis).</p></section>\n";
+    << "</tr></tbody></table><p class=\"meta\">Targets: each registration's own (its <code>targets</code>; "
+       "else the model landmarks of a landmark registration, the mesh's centroid and bounding-box corners of a surface "
+       "one). The 95 % radius is 1.614 × RMS (a 3D error with equal spread along each axis).</p></section>\n";
   return o.str();
 }
 

@@ -38,9 +38,11 @@ struct Headline {
   std::string reason;  ///< for "fail" and "incomplete": the first figure that missed or is missing
 };
 
-/// Targets of a surface registration: the registered sweep's centroid and
-/// the corners of its bounding box (the region digitized), model space; for
-/// landmarks, the model landmarks (the registration's predicted TRE).
+/// The targets are each registration's own predicted-TRE targets (its
+/// --targets; else the model landmarks, or the mesh's centroid and
+/// bounding-box corners); a surface registration that has none is evaluated
+/// at the registered sweep's centroid and bounding-box corners, from its
+/// transform covariance.
 Headline headlineOf(const SubjectResults& results, const TruthComparison* truth, const StudyGoals& goals);
 
 /// The 95 % radius of a 3D error with this RMS, isotropic approximation.
