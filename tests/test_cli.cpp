@@ -224,7 +224,9 @@ TEST(NonUtf8Text, LatinOneLabelsAreWrittenAndReadBack) {
   const CliRun fcsv = runPivotal("register --landmarks " + dir.file("l.fcsv") + " --model-landmarks " + demo +
                                  "phantom_landmarks.mrk.json -q -o " + dir.file("reg2.json"));
   EXPECT_EQ(fcsv.code, 0) << fcsv.output;
-  EXPECT_NO_THROW((void)nlohmann::json::parse(readFile(dir.file("reg2.json"))));
+  nlohmann::json reg2;
+  EXPECT_NO_THROW(reg2 = nlohmann::json::parse(readFile(dir.file("reg2.json"))));
+  EXPECT_TRUE(reg2.is_object());
 }
 
 }  // namespace
