@@ -51,7 +51,7 @@ svg line.limit{stroke:#cf222e;stroke-dasharray:4 3} svg text.limit-label{fill:#c
 svg path.in{fill:#0969da} svg path.out{fill:#cf222e}
 #headline{border:1px solid #d0d7de;border-radius:6px;padding:4px 16px 10px} #headline td.n{font-size:15px}
 .verdict-pass{color:#1a7f37;font-weight:700} .verdict-fail{color:#cf222e;font-weight:700}
-.verdict-incomplete{color:#bf8700;font-weight:700} .verdict-no.goals{color:#57606a}
+.verdict-incomplete{color:#bf8700;font-weight:700} .verdict-no-goals{color:#57606a}
 td.worst{background:#ffebe9;font-weight:600}
 svg .mesh rect{fill:#d0d7de} svg rect.frame{fill:none;stroke:#d0d7de}
 .figs{display:flex;flex-wrap:wrap} .truth{color:#cf222e} code{font-size:12px}
@@ -406,7 +406,7 @@ std::string registrationSection(Context& c, const SessionResults& s) {
 std::string verdictSpan(const Headline& h) {
   std::string cls = h.verdict;
   for (char& ch : cls)
-    if (ch == ' ') ch = '.';
+    if (ch == ' ') ch = '-';
   return "<span class=\"verdict-" + escape(cls) + "\">" + escape(h.verdict) + "</span>";
 }
 
