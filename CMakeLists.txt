@@ -13,10 +13,26 @@ option(PIVOTAL_WERROR "Treat warnings as errors" OFF)
 option(PIVOTAL_ASAN "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(PIVOTAL_TSAN "Build with ThreadSanitizer" OFF)
 option(PIVOTAL_BUILD_FUZZERS "Build the libFuzzer targets in fuzz/ (clang only)" OFF)
+option(PIVOTAL_BUILD_PYTHON "Build the Python module (pybind11, NumPy) when pybind11 is found" ON)
+# pivotal is a library others link (the installed CMake package, the Debian
+# package, the Python module), so libcal and the stages are shared libraries
+# with a soname; the program and the tests link the same ones.
+option(BUILD_SHARED_LIBS "Build libcal and the pipeline stages as shared libraries" ON)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+# Calls inside one library need not go through the PLT (nothing interposes
+# pivotal's own functions), so GCC inlines across them as in a static build.
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  add_compile_options(-fno-semantic-interposition)
+endif()
+include(GNUInstallDirs)
+# The installed program and Python module find the installed libraries
+# relative to themselves, so a tree installed under any prefix runs as is.
+set(CMAKE_INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(PivotalWarnings)
 include(PivotalSanitizers)
+include(PivotalLibrary)
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3.10 REQUIRED)
@@ -56,3 +72,7 @@ endif()
 if(PIVOTAL_BUILD_FUZZERS)
   add_subdirectory(fuzz)
 endif()
+if(PIVOTAL_BUILD_PYTHON)
+  add_subdirectory(python)
+endif()
+include(PivotalInstall)

@@ -16,7 +16,9 @@ add_library(pivotal_cal
   src/settings_check.cpp
 )
 add_library(pivotal::cal ALIAS pivotal_cal)
-target_include_directories(pivotal_cal PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_include_directories(pivotal_cal PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+pivotal_library_properties(pivotal_cal cal)
 find_package(Threads REQUIRED)
 target_link_libraries(pivotal_cal PUBLIC Eigen3::Eigen PRIVATE Threads::Threads)
 pivotal_set_warnings(pivotal_cal)

@@ -28,8 +28,9 @@ function(pivotal_add_stage name)
   cmake_parse_arguments(ARG "" "" "SOURCES;PUBLIC;PRIVATE" ${ARGN})
   add_library(pivotal_${name} ${ARG_SOURCES})
   add_library(pivotal::${name} ALIAS pivotal_${name})
-  target_include_directories(pivotal_${name} PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
-    PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+  target_include_directories(pivotal_${name} PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+    $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}> PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+  pivotal_library_properties(pivotal_${name} ${name})
   target_link_libraries(pivotal_${name} PUBLIC ${ARG_PUBLIC} PRIVATE nlohmann_json::nlohmann_json ${ARG_PRIVATE})
   pivotal_set_warnings(pivotal_${name})
 endfunction()
@@ -46,4 +47,5 @@ add_subdirectory(simulate)
 # cross stages.
 add_library(pivotal_pipeline INTERFACE)
 add_library(pivotal::pipeline ALIAS pivotal_pipeline)
+set_target_properties(pivotal_pipeline PROPERTIES EXPORT_NAME pipeline)
 target_link_libraries(pivotal_pipeline INTERFACE pivotal::batch pivotal::simulate)

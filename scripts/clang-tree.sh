@@ -11,4 +11,4 @@ launcher=()
 if command -v ccache >/dev/null 2>&1; then launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache); fi
 CC=clang-14 CXX=clang++-14 cmake -S "$root" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
   -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -gline-tables-only" -DCMAKE_C_FLAGS_RELWITHDEBINFO="-O1 -gline-tables-only" \
-  -DPIVOTAL_BUILD_TESTS=ON -DPIVOTAL_BUILD_BENCH=OFF "${launcher[@]}" "$@" >/dev/null
+  -DPIVOTAL_BUILD_TESTS=ON -DPIVOTAL_BUILD_BENCH=OFF -DPIVOTAL_BUILD_PYTHON=OFF "${launcher[@]}" "$@" >/dev/null

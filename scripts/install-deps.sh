@@ -12,9 +12,11 @@ packages=(
   libembree-dev libtbb-dev libssl-dev
 )
 # The HTML report's browser test (headless Chromium) and the CloudCompare check of the PLY
-# fields (under xvfb-run); the demo needs neither.
+# fields (under xvfb-run); the Python module (pybind11, NumPy) and its pytest suite; CPack's
+# Debian package (dpkg-shlibdeps from dpkg-dev, file). The demo needs none of them.
 if [ "${PIVOTAL_NO_TEST_PACKAGES:-}" != "1" ]; then
   packages+=(chromium cloudcompare xvfb xauth)
+  packages+=(pybind11-dev python3-dev python3-numpy python3-pytest dpkg-dev file)
 fi
 if [ "${PIVOTAL_EXTRA_PACKAGES:-}" != "" ]; then
   # shellcheck disable=SC2206
