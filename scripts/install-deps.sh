@@ -11,10 +11,11 @@ packages=(
   libopenigtlink-dev
   libembree-dev libtbb-dev libssl-dev
 )
-# The HTML report's browser test (headless Chromium) and the CloudCompare check of the PLY
-# fields (under xvfb-run); the demo needs neither.
+# The HTML report's browser test (headless Chromium), the CloudCompare check of the PLY
+# fields (under xvfb-run) and the study run on a single-node Slurm (scripts/slurm-test.sh);
+# the demo needs none of them.
 if [ "${PIVOTAL_NO_TEST_PACKAGES:-}" != "1" ]; then
-  packages+=(chromium cloudcompare xvfb xauth)
+  packages+=(chromium cloudcompare xvfb xauth slurm-wlm munge)
 fi
 if [ "${PIVOTAL_EXTRA_PACKAGES:-}" != "" ]; then
   # shellcheck disable=SC2206

@@ -85,3 +85,8 @@ add_test(NAME LayeringCheck.NamesPlantedUpwardIncludes
 # Estimating the time offset between the pointer's and the reference's streams.
 pivotal_add_test(test_time_offset SOURCES test_time_offset.cpp LIBS pivotal::calibrate nlohmann_json::nlohmann_json)
 add_dependencies(test_time_offset pivotal)
+# A study as a Slurm job array on a single-node Slurm this test starts (scripts/slurm-test.sh):
+# the shards' outputs and the merged index equal one run's. Exit 77: Slurm cannot start here.
+add_test(NAME Slurm.JobArrayEqualsOneRun
+  COMMAND bash ${CMAKE_SOURCE_DIR}/scripts/slurm-test.sh $<TARGET_FILE:pivotal>)
+set_tests_properties(Slurm.JobArrayEqualsOneRun PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 240)
