@@ -11,6 +11,8 @@
 #include <sstream>
 
 #include "cli_test_util.h"
+#include "pivotal/batch/batch_run.h"
+#include "pivotal/batch/run_config.h"
 #include "test_util.h"
 
 namespace pivotal {
@@ -202,6 +204,41 @@ TEST(BatchRun, ShardRunsEveryNthSubject) {
   EXPECT_EQ(test::runPivotal("run " + cfg + " --shard 0/3").code, 2);
   EXPECT_EQ(test::runPivotal("run " + cfg + " --shard 4/3").code, 2);
   EXPECT_EQ(test::runPivotal("run " + cfg + " --shard x").code, 2);
+}
+
+// Two shards that end together: shard 1 reads the folder before shard 2 has
+// written s2's run.json, which lands while shard 1 writes the study's files
+// (the hook); shard 1 looks again, finds it changed and writes them again,
+// with s2, so the index renamed last is complete.
+TEST(BatchRun, ShardWritesTheStudyFilesAgainWhenAnotherShardEndsMeanwhile) {
+  test::TempDir dir;
+  const std::string cfg = writeStudy(dir, 2);
+  const fs::path out = dir.path() / "out";
+  const fs::path other = dir.path() / "other";
+  ASSERT_EQ(test::runPivotal("run " + cfg + " --shard 2/2 --out " + other.string()).code, 0);
+  pipeline::BatchOptions opt;
+  opt.shard_index = 1;
+  opt.shard_count = 2;
+  std::vector<int> passes;
+  bool landed = false;
+  opt.after_study_files = [&](const std::string& folder, int pass) {
+    EXPECT_EQ(fs::path(folder), out);
+    passes.push_back(pass);
+    if (!landed) fs::copy(other / "s2", out / "s2", fs::copy_options::recursive);
+    landed = true;
+  };
+  const pipeline::BatchResult r = pipeline::runBatch({pipeline::readStudyConfig(cfg)}, opt);
+  EXPECT_EQ(r.exitCode(), 0);
+  EXPECT_EQ(passes, (std::vector<int>{0, 1}));
+  const json study = test::readJsonFile((out / "run.json").string());
+  ASSERT_EQ(study["subjects"].size(), 2u);
+  EXPECT_EQ(study["subjects"][0]["status"], "complete");
+  EXPECT_EQ(study["subjects"][1]["status"], "complete") << "the second pass lists the other shard's subject";
+  // Without another shard ending meanwhile, one pass.
+  passes.clear();
+  opt.force = true;
+  ASSERT_EQ(pipeline::runBatch({pipeline::readStudyConfig(cfg)}, opt).exitCode(), 0);
+  EXPECT_EQ(passes, (std::vector<int>{0}));
 }
 
 TEST(BatchRun, AFailingSubjectDoesNotStopTheOthers) {

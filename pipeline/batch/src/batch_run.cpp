@@ -824,10 +824,9 @@ SubjectOutcome SubjectRunner::run() {
 /// The study's run.json and index.html, over every subject of the study: of
 /// those whose run.json this run wrote, from `written` (by folder); of the
 /// others (another shard's, skipped or not started), from their run.json in
-/// the output folder, the only trace of them there is. So the last shard to
-/// finish writes the complete index.
-void writeStudyFiles(const StudyConfig& study, const fs::path& out, const std::string& started,
-                     const std::map<std::string, const SubjectOutcome*>& written, Reporter& rep) {
+/// the output folder, the only trace of them there is.
+void writeStudyFilesOnce(const StudyConfig& study, const fs::path& out, const std::string& started,
+                         const std::map<std::string, const SubjectOutcome*>& written, Reporter& rep) {
   StudySummary sum;
   for (const SubjectConfig& s : study.subjects) {
     StudySubject row;
@@ -863,6 +862,35 @@ void writeStudyFiles(const StudyConfig& study, const fs::path& out, const std::s
     if (study.outputs.html_report) io::writeFileAtomic((out / "index.html").string(), studyIndexHtml(sum));
   } catch (const std::exception& e) {
     rep.log(LogLevel::kError, study.study + ": " + e.what());
+  }
+}
+
+/// The run.json of each subject this run did not write, as it is now ("null"
+/// when there is none).
+std::vector<std::string> othersRunJson(const StudyConfig& study, const fs::path& out,
+                                       const std::map<std::string, const SubjectOutcome*>& written) {
+  std::vector<std::string> now;
+  for (const SubjectConfig& s : study.subjects)
+    if (written.count((out / s.name).string()) == 0)
+      now.push_back(io::loadJsonOrNull(out / s.name / "run.json").dump());
+  return now;
+}
+
+/// writeStudyFilesOnce, again while another shard's subject's run.json
+/// changed in the meantime. Two shards that end together could otherwise
+/// leave the index of the one that read the folder first but renamed its
+/// files last. With the second look, the files renamed last list every
+/// subject whose run.json was there at that look, and a run.json written
+/// after it is followed by its own shard's study files: so once every shard
+/// has ended, the study files list every subject a shard finished.
+void writeStudyFiles(const StudyConfig& study, const fs::path& out, const std::string& started,
+                     const std::map<std::string, const SubjectOutcome*>& written, const BatchOptions& options,
+                     Reporter& rep) {
+  for (int pass = 0; pass < 100; ++pass) {
+    const std::vector<std::string> before = othersRunJson(study, out, written);
+    writeStudyFilesOnce(study, out, started, written, rep);
+    if (options.after_study_files) options.after_study_files(out.string(), pass);
+    if (othersRunJson(study, out, written) == before) return;
   }
 }
 
@@ -959,7 +987,8 @@ BatchResult runBatch(const std::vector<StudyConfig>& studies, const BatchOptions
   std::set<std::string> written;
   for (const StudyConfig& st : studies) {
     const fs::path out = options.out.empty() ? fs::path(st.output) : fs::absolute(options.out);
-    if (written.insert(out.string()).second || studies.size() == 1) writeStudyFiles(st, out, started, manifests, rep);
+    if (written.insert(out.string()).second || studies.size() == 1)
+      writeStudyFiles(st, out, started, manifests, options, rep);
   }
   return result;
 }

@@ -51,6 +51,11 @@ struct BatchOptions {
   /// subject's and the stage's names (the CLI's test hook raises a signal
   /// from here).
   std::function<void(const std::string& subject, const std::string& stage)> after_step;
+  /// Called after each writing of a study's run.json and index.html, with the
+  /// study's output folder and the pass (0, then 1, ... while another shard's
+  /// subjects changed meanwhile, when they are written again). A test hook:
+  /// another shard ending just then.
+  std::function<void(const std::string& out, int pass)> after_study_files;
 };
 
 struct SubjectOutcome {
