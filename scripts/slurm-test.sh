@@ -4,8 +4,9 @@
 # ports, every file in one temporary folder), submits the demo study as a job
 # array of N shards with scripts/slurm-study.sbatch (the script docs/run.md
 # shows labs), then its merge job, waits (bounded), and checks that every
-# subject's outputs and the study's index.html and run.json equal a run of the
-# same study on this machine without Slurm. Stops every daemon it started and
+# subject's outputs and the study's index.html and run.json (as the tasks left
+# them, and as the merge job wrote them) equal a run of the same study on this
+# machine without Slurm. Stops every daemon it started and
 # removes its folder, on failure too.
 #
 # Usage: scripts/slurm-test.sh [PIVOTAL_BINARY]   (default: build/apps/pivotal)
@@ -236,9 +237,9 @@ set -e
 [ "$code" -eq 0 ] || fail "the run without Slurm exited $code"
 
 # The job array, and the merge job once every task has ended (afterany), as
-# docs/run.md shows; the merge job is held until the index the last shard
-# wrote has been kept for the note below. --time: within the partition's
-# MaxTime (the script asks for an hour).
+# docs/run.md shows; the merge job is held until the study's files the tasks
+# left have been kept. --time: within the partition's MaxTime (the script
+# asks for an hour).
 export PIVOTAL="$bin"
 # Everything ends within 150 s of the start (CTest's timeout is 240 s).
 deadline=$((start + 150))
@@ -287,14 +288,8 @@ fi
 # same binary on the same host, so versions, revisions and host match as they are.
 python3 "$root/scripts/compare-outputs.py" "$tmp/single" "$tmp/slurm" --root "$tmp/single=$tmp/slurm" ||
   fail "the Slurm run's outputs differ from the run without Slurm"
-# The index of the shard that ended last lists every subject unless two shards
-# ended within the same few milliseconds (each lists the others from their
-# run.json as it finds them); the merge job's is complete. A note, not a failure.
-if python3 "$root/scripts/compare-outputs.py" "$tmp/single-index" "$tmp/shards-index" \
-  --root "$tmp/single=$tmp/slurm" >"$tmp/shards-index.diff"; then
-  echo "slurm-test: the index the last shard wrote was already complete"
-else
-  echo "slurm-test: note: the index the last shard wrote was not complete (the merge job's is):"
-  cat "$tmp/shards-index.diff"
-fi
-echo "slurm-test: $shards shards and the merge job wrote the same $subjects subjects and index as one run, in $(($(date +%s) - start)) s"
+# The study's files as the tasks left them (the last to rename its files
+# wrote them again while another task's subjects changed) are complete too.
+python3 "$root/scripts/compare-outputs.py" "$tmp/single-index" "$tmp/shards-index" --root "$tmp/single=$tmp/slurm" ||
+  fail "the index the shards left differs from the run without Slurm"
+echo "slurm-test: $shards shards (and the merge job) wrote the same $subjects subjects and index as one run, in $(($(date +%s) - start)) s"
