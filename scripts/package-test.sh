@@ -63,7 +63,7 @@ if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
   installed_deb=1
   DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends "$deb" >/dev/null
   bin=/usr/bin/pivotal
-  pyenv=()
+  pyenv=()  # Debian's python3 finds /usr/lib/python3/dist-packages itself
 else
   apt-get install --simulate "$deb" >/dev/null
   dpkg -x "$deb" "$work/root"
@@ -78,6 +78,16 @@ cd "$work"
 "$bin" calibrate "$demo" --tool Stylus -o "$work/deb-tool.json" -q
 cmp <("$py" -c 'import json,sys; print(json.load(open(sys.argv[1]))["tip_offset_mm"])' "$work/tool.json") \
     <("$py" -c 'import json,sys; print(json.load(open(sys.argv[1]))["tip_offset_mm"])' "$work/deb-tool.json")
+if [ "${#pyenv[@]}" = 0 ]; then
+  # The CMake package as the .deb installs it, found under /usr with no hint.
+  cmake -S "$root/tests/consumer" -B "$work/consumer-deb" -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
+  ninja -C "$work/consumer-deb" >/dev/null
+  grep -q 'pivotal_DIR:PATH=/usr/lib/cmake/pivotal' "$work/consumer-deb/CMakeCache.txt"
+  got=$("$work/consumer-deb/calibrate_demo" "$demo" Stylus | sed -n 's/^p = //p')
+  got=$("$py" -c 'import sys; print(" ".join(repr(float(v)) for v in sys.argv[1:]))' $got)
+  [ "$got" = "$expected" ] || { echo "package-test: the consumer on the .deb gives p = $got, not $expected" >&2; exit 1; }
+  echo "package-test: consumer built on the .deb's CMake package: the same p"
+fi
 "${pyenv[@]}" "$py" -c 'import pivotal,sys; assert pivotal.__file__.startswith(sys.argv[1]), pivotal.__file__; print("package-test: import pivotal", pivotal.__version__, "from", pivotal.__file__)' \
   "$(dirname "$(dirname "$bin")")"
 echo "package-test: passed in $(( $(date +%s) - start )) s"
