@@ -61,17 +61,18 @@ void finish(const std::string& path, Mesh& mesh, double scale) {
   for (std::size_t i = 0; i < mesh.vertices.size(); ++i) {
     Eigen::Vector3d& v = mesh.vertices[i];
     if (!v.allFinite()) throwInputError(path, 0, "mesh " + vertexText(mesh, i, v) + " is not finite");
-    v *= scale;
+    if (scale != 1.0) v *= scale;
     if (!(v.cwiseAbs().maxCoeff() <= kMaxVertexMm))
       throwInputError(path, 0,
                       "mesh " + vertexText(mesh, i, v) +
                           " mm lies more than 10^6 mm (1 km) from the origin: not a model (a corrupt file, or the "
                           "wrong --mesh-units)");
   }
-  std::vector<Eigen::Vector3i> kept;
-  kept.reserve(mesh.triangles.size());
+  // Degenerate triangles are squeezed out in place (a second array of 1M
+  // triangles was 12 MB of fresh pages).
+  std::size_t kept = 0;
   for (std::size_t t = 0; t < mesh.triangles.size(); ++t) {
-    const Eigen::Vector3i& tri = mesh.triangles[t];
+    const Eigen::Vector3i tri = mesh.triangles[t];
     for (int k = 0; k < 3; ++k)
       if (tri[k] < 0 || tri[k] >= nv)
         throwInputError(path, 0,
@@ -86,9 +87,9 @@ void finish(const std::string& path, Mesh& mesh, double scale) {
       ++mesh.degenerate_triangles;
       continue;
     }
-    kept.push_back(tri);
+    mesh.triangles[kept++] = tri;
   }
-  mesh.triangles.swap(kept);
+  mesh.triangles.resize(kept);
   if (mesh.triangles.empty())
     throwInputError(
         path, 0,
