@@ -51,6 +51,7 @@ target_include_directories(pivotal_io PRIVATE src/common src/sources src/files)
 # library_versions.cpp include them. oneTBB's headers for its version only.
 target_include_directories(pivotal_io SYSTEM PRIVATE ${PCL_INCLUDE_DIRS}
   $<TARGET_PROPERTY:TBB::tbb,INTERFACE_INCLUDE_DIRECTORIES>)
-target_compile_definitions(pivotal_io PRIVATE
-  PIVOTAL_VERSION="${PROJECT_VERSION}" PIVOTAL_GIT_REVISION="${PIVOTAL_GIT_REVISION}"
-  PIVOTAL_OPENIGTLINK_VERSION="${OpenIGTLink_VERSION_MAJOR}.${OpenIGTLink_VERSION_MINOR}.${OpenIGTLink_VERSION_PATCH}")
+# The version and git revision on the two files that print them only, so a
+# new commit recompiles those two and not the whole stage.
+set_source_files_properties(src/common/version.cpp src/common/library_versions.cpp PROPERTIES COMPILE_DEFINITIONS
+  "PIVOTAL_VERSION=\"${PROJECT_VERSION}\";PIVOTAL_GIT_REVISION=\"${PIVOTAL_GIT_REVISION}\";PIVOTAL_OPENIGTLINK_VERSION=\"${OpenIGTLink_VERSION_MAJOR}.${OpenIGTLink_VERSION_MINOR}.${OpenIGTLink_VERSION_PATCH}\"")
