@@ -6,6 +6,7 @@ add_executable(pivotal
   cmd_calibrate_live.cpp
   cmd_check.cpp
   cmd_digitize.cpp
+  live_publish.cpp
   live_signals.cpp
   source_options.cpp
   cmd_record.cpp

@@ -2,8 +2,10 @@
 // OUT [-o OUT2 ...]
 #include <CLI/CLI.hpp>
 #include <iostream>
+#include <memory>
 
 #include "cli_common.h"
+#include "live_publish.h"
 #include "live_signals.h"
 #include "pivotal/digitize/digitize_run.h"
 #include "pivotal/io/atomic_file.h"
@@ -130,11 +132,19 @@ int RunDigitize(int argc, char** argv) {
       app.add_option("--connect-timeout", in.source.connect_timeout_s, "live: keep retrying the server for S seconds"));
   add_live(app.add_option("--reconnect-timeout", in.source.reconnect_timeout_s,
                           "live: after losing the server, give up after S seconds"));
+  std::string publish, publish_registration;
+  add_live(app.add_option("--publish", publish,
+                          "live: serve OpenIGTLink on [ADDR:]PORT (127.0.0.1 unless an address is given) for 3D "
+                          "Slicer: the tip calibration, the pointer, the landmarks or the sweep"));
+  add_live(app.add_option("--publish-registration", publish_registration,
+                          "live, with --publish: also send this registration.json as ReferenceToModel"));
   if (const auto code = parseCommandLine(app, "digitize", argc, argv)) return *code;
   return guarded("digitize", [&]() -> int {
     std::vector<FileArgument> files = eachFile("-o", outputs);
     files.push_back({"--report", report});
-    refuseOutputsOverInputs({{"source", in.source.path}, {"--tool-file", in.tool_file}}, files);
+    refuseOutputsOverInputs(
+        {{"source", in.source.path}, {"--tool-file", in.tool_file}, {"--publish-registration", publish_registration}},
+        files);
     in.mode = mode == "sweep" ? pipeline::DigitizeMode::kSweep : pipeline::DigitizeMode::kLandmarks;
     const bool is_live = io::isIgtlAddress(in.source.path);
     if (!is_live)
@@ -160,18 +170,34 @@ int RunDigitize(int argc, char** argv) {
       for (const auto& o : outputs) pipeline::writeDigitizeOutput(run, o, enc);
       if (!report.empty()) io::writeFileAtomic(report, pipeline::digitizeReportJson(run));
     };
+    if (!publish_registration.empty() && publish.empty()) throw UsageError("--publish-registration needs --publish");
     SignalTestHook hook;
+    std::unique_ptr<DigitizePublisher> publisher;
+    if (is_live && !publish.empty()) {
+      // Listening before the capture starts, so that 3D Slicer can connect
+      // first; every call below returns without waiting for a client.
+      publisher = std::make_unique<DigitizePublisher>(publish, publish_registration);
+      in.on_start = [&publisher](const pipeline::DigitizeRun& r) { publisher->start(r); };
+      in.on_pose = [&publisher](const pipeline::PairedPose& p) { publisher->pose(p); };
+    }
     if (is_live) {
       // Live: write as it goes (DESIGN.md interrupts: the first Ctrl-C
       // finishes, a second one or SIGTERM aborts after writing).
       in.source.stop = liveStopFlag();
       installLiveSignalHandlers();
-      in.checkpoint = write_all;
+      in.checkpoint = [&](const pipeline::DigitizeRun& so_far) {
+        write_all(so_far);
+        if (publisher) publisher->update(so_far);
+      };
       in.on_frame = [&hook](std::int64_t frames) { hook.check(frames); };
       std::cerr << "pivotal digitize: capturing from " << in.source.path << " (Ctrl-C finishes)\n";
     }
     const pipeline::DigitizeRun run = pipeline::runDigitize(in);
     write_all(run);
+    if (publisher) {
+      publisher->update(run);
+      publisher->finish();
+    }
     if (app.count("--quiet") == 0) std::cerr << pipeline::digitizeSummary(run);
     if (is_live) {
       std::cerr << "pivotal digitize: stopped (" << run.end_reason << ")\n";

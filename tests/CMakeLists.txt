@@ -54,6 +54,7 @@ pivotal_add_test(test_simulate_session SOURCES test_simulate_session.cpp LIBS pi
 add_dependencies(test_simulate_session pivotal)
 # The live OpenIGTLink source against a test server on 127.0.0.1.
 pivotal_add_test(test_igtl SOURCES test_igtl.cpp test_live_calibration.cpp test_live_digitize.cpp igtl_test_server.cpp
+  test_publish.cpp igtl_test_client.cpp
   LIBS pivotal::calibrate pivotal::openigtlink nlohmann_json::nlohmann_json)
 add_dependencies(test_igtl pivotal)
 # Config-driven batch runs: configs, the runner, run.json, the HTML report (and its browser test).

@@ -11,6 +11,7 @@
 #include "cli_test_util.h"
 #include "igtl_test_server.h"
 #include "io_test_util.h"
+#include "live_test_util.h"
 #include "pivotal/io/cloud_io.h"
 #include "pivotal/io/markups_io.h"
 #include "pivotal/io/tool_file.h"
@@ -19,35 +20,10 @@
 namespace pivotal::test {
 namespace {
 
-const Eigen::Vector3d kTip(1.0, 2.0, -150.0);
+const Eigen::Vector3d& kTip = kLiveTip;
 constexpr double kPointTol = 2e-3;  // float32 on the wire and in the PCD, coordinates ~1000 mm
 
-std::string toolJson(const TempDir& dir) {
-  const std::string path = dir.file("tool.json");
-  writeFile(path, R"({"tool": "Stylus", "tip_offset_mm": [1, 2, -150],
-    "tip_offset_covariance_mm2": [[0.01, 0, 0], [0, 0.01, 0], [0, 0, 0.01]]})");
-  return path;
-}
-
-// A stroke: the tip moves 1.5 mm per frame (150 mm/s at 100 Hz) while the
-// pointer turns slowly, so every pose passes the sweep filters.
-Pose strokePose(int i) {
-  Pose p = Pose::Identity();
-  p.linear() = Eigen::AngleAxisd(0.2 + 0.004 * i, Eigen::Vector3d(0.3, 0.4, 0.866).normalized()).toRotationMatrix();
-  const Eigen::Vector3d tip(1000.0 + 1.5 * i, 50.0, -20.0);
-  p.translation() = tip - p.linear() * kTip;
-  return p;
-}
-
-// Pivoting about `tip`: the tip stays put while the pointer tilts.
-Pose pivotPose(int i, const Eigen::Vector3d& tip) {
-  Pose p = Pose::Identity();
-  p.linear() = (Eigen::AngleAxisd(0.3 * std::sin(0.7 * i), Eigen::Vector3d::UnitX()) *
-                Eigen::AngleAxisd(0.3 * std::cos(0.5 * i), Eigen::Vector3d::UnitY()))
-                   .toRotationMatrix();
-  p.translation() = tip - p.linear() * kTip;
-  return p;
-}
+std::string toolJson(const TempDir& dir) { return liveToolJson(dir); }
 
 std::vector<IgtlStep> stroke(int n, std::int64_t period_us = 0) {
   std::vector<IgtlStep> script;

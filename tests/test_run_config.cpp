@@ -580,7 +580,9 @@ TEST(RunConfig, EveryCliSettingHasAConfigKey) {
         {"--max-skew-ms", ""},
         {"--idle-timeout", ""},
         {"--connect-timeout", ""},
-        {"--reconnect-timeout", ""}}},
+        {"--reconnect-timeout", ""},
+        {"--publish", ""},
+        {"--publish-registration", ""}}},
       {"register",
        {{"--help", ""},
         {"--landmarks", ""},  // the landmarks session's digitized landmarks

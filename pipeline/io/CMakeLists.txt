@@ -25,6 +25,7 @@ pivotal_add_stage(io
     src/sources/igtl_link.cpp
     src/sources/igtl_address.cpp
     src/sources/igtl_source.cpp
+    src/sources/igtl_publisher.cpp
     src/sources/open_source.cpp
     src/sources/tool_stream.cpp
     src/sources/record.cpp

@@ -65,6 +65,8 @@ DigitizeRun runDigitize(const DigitizeInput& in) {
   if (!in.reference.empty() && !run.interpolated && in.pairing.tool_time_offset_s != in.pairing.reference_time_offset_s)
     run.warnings.push_back("the source pairs " + run.tool_pose_name + " itself: time offsets only shift timestamps");
 
+  if (in.on_start) in.on_start(run);
+
   std::unique_ptr<LandmarkDigitizer> landmarks;
   std::unique_ptr<SweepDigitizer> sweep;
   if (in.mode == DigitizeMode::kLandmarks)
@@ -101,6 +103,7 @@ DigitizeRun runDigitize(const DigitizeInput& in) {
     else
       sweep->add(p);
     ++frames;
+    if (in.on_pose) in.on_pose(p);
     if (in.on_frame) in.on_frame(frames);
     if (in.checkpoint) {
       dirty = true;

@@ -35,6 +35,13 @@ struct DigitizeInput {
   /// Called after every frame with the number of frames so far (progress; the
   /// CLI's test hook raises a signal from here).
   std::function<void(std::int64_t)> on_frame;
+  /// Called once the source is open and the tool file read, with the run's
+  /// names and tool filled in (no points yet): a live publisher sends the
+  /// tip calibration from here.
+  std::function<void(const DigitizeRun&)> on_start;
+  /// Called with every paired pose of the pointer (usable or not), after the
+  /// digitizer took it: a live publisher sends the pointer from here.
+  std::function<void(const PairedPose&)> on_pose;
 };
 
 struct DigitizeRun {
