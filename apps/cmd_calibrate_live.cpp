@@ -1,8 +1,10 @@
 #include "cmd_calibrate_live.h"
 
 #include <iostream>
+#include <memory>
 
 #include "cli_common.h"
+#include "live_publish.h"
 #include "live_signals.h"
 #include "pivotal/io/atomic_file.h"
 #include "pivotal/io/record.h"
@@ -27,6 +29,9 @@ void addLiveCalibrateOptions(CLI::App& app, LiveCalibrateArgs& a) {
   add(app.add_option("--idle-timeout", a.idle_timeout_s,
                      "live: stop after this many seconds without a complete message for the tool (0: wait)"));
   add(app.add_option("--connect-timeout", a.connect_timeout_s, "live: keep retrying the server for this many seconds"));
+  add(app.add_option("--publish", a.publish,
+                     "live: serve OpenIGTLink on [ADDR:]PORT (127.0.0.1 unless an address is given) for 3D Slicer: "
+                     "the pointer and the tip offset of every fit"));
 }
 
 void rejectLiveOptions(const LiveCalibrateArgs& args) {
@@ -48,12 +53,24 @@ int runLiveCalibrate(const CLI::App& app, pipeline::CalibrationInput in, const c
   SignalTestHook hook;
   pipeline::LiveCalibrationSettings settings = args.settings;
   settings.on_frame = [&hook](std::int64_t frames) { hook.check(frames); };
+  std::unique_ptr<LivePublisher> publisher;
+  if (!args.publish.empty()) {
+    // Listening before connecting to the tracker; no call waits for a client.
+    publisher = std::make_unique<LivePublisher>("calibrate", args.publish, "");
+    settings.on_pose = [&publisher](const std::string& name, const io::TrackedPose& p) {
+      publisher->pointer(name, p.pose, p.status, p.timestamp_s);
+    };
+    settings.on_fit = [&publisher](const std::string& name, const cal::PivotResult& fit) {
+      publisher->tip(name, fit.tip_offset_mm);
+    };
+  }
   std::cerr << "pivotal calibrate: collecting from " << in.source.path << " (Ctrl-C finishes)\n";
   const pipeline::LiveCalibrationOutcome out = pipeline::runLiveCalibration(in, options, settings, std::cerr);
   const pipeline::CalibrationRun& run = out.run;
   if (run.result.solved)
     for (const auto& o : outputs) pipeline::writeCalibrationOutput(run, o);
   if (!report.empty()) pipeline::writeReportJson(run, report);
+  if (publisher) publisher->finish();
   if (!quiet) std::cerr << pipeline::humanSummary(run, options);
   std::cerr << "pivotal calibrate: stopped (" << out.stop_reason << "), targets "
             << (out.targets_met ? "met" : "not met") << "\n";

@@ -15,11 +15,12 @@ struct LiveCalibrateArgs {
   double max_skew_ms = 50.0;
   double idle_timeout_s = 0.0;
   double connect_timeout_s = 10.0;
+  std::string publish;                ///< --publish [ADDR:]PORT (empty: none)
   std::vector<CLI::Option*> options;  ///< the live-only options, to refuse them for files
 };
 
 /// Adds --record, --target-*, --time-limit, --min-pose-change-*, --max-skew-ms,
-/// --idle-timeout and --connect-timeout.
+/// --idle-timeout, --connect-timeout and --publish.
 void addLiveCalibrateOptions(CLI::App& app, LiveCalibrateArgs& args);
 
 /// Throws std::invalid_argument when a live-only option was given for a file.

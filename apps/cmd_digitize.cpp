@@ -172,11 +172,11 @@ int RunDigitize(int argc, char** argv) {
     };
     if (!publish_registration.empty() && publish.empty()) throw UsageError("--publish-registration needs --publish");
     SignalTestHook hook;
-    std::unique_ptr<DigitizePublisher> publisher;
+    std::unique_ptr<LivePublisher> publisher;
     if (is_live && !publish.empty()) {
       // Listening before the capture starts, so that 3D Slicer can connect
       // first; every call below returns without waiting for a client.
-      publisher = std::make_unique<DigitizePublisher>(publish, publish_registration);
+      publisher = std::make_unique<LivePublisher>("digitize", publish, publish_registration);
       in.on_start = [&publisher](const pipeline::DigitizeRun& r) { publisher->start(r); };
       in.on_pose = [&publisher](const pipeline::PairedPose& p) { publisher->pose(p); };
     }

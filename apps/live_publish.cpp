@@ -65,7 +65,7 @@ Eigen::Matrix4d readRegistrationMatrix(const std::string& path) {
   return m;
 }
 
-DigitizePublisher::DigitizePublisher(const std::string& address, const std::string& registration)
+LivePublisher::LivePublisher(const std::string& command, const std::string& address, const std::string& registration)
     : registration_path_(registration) {
   io::PublisherOptions o;
   try {
@@ -74,39 +74,49 @@ DigitizePublisher::DigitizePublisher(const std::string& address, const std::stri
     throw UsageError(std::string("--publish: ") + e.what());
   }
   if (!registration.empty()) registration_ = readRegistrationMatrix(registration);
-  o.log = [](const std::string& line) { std::cerr << "pivotal digitize: publish: " + line + "\n"; };
+  const std::string prefix = "pivotal " + command + ": publish: ";
+  o.log = [prefix](const std::string& line) { std::cerr << prefix + line + "\n"; };
   try {
     publisher_ = std::make_unique<io::IgtlPublisher>(o);
   } catch (const std::runtime_error& e) {
     throw UsageError(std::string("--publish: ") + e.what());
   }
-  std::cerr << "pivotal digitize: publishing OpenIGTLink on " << publisher_->address() << ":" << publisher_->port()
-            << "\n";
+  std::cerr << "pivotal " << command << ": publishing OpenIGTLink on " << publisher_->address() << ":"
+            << publisher_->port() << "\n";
 }
 
-DigitizePublisher::~DigitizePublisher() = default;
+LivePublisher::~LivePublisher() = default;
 
-void DigitizePublisher::start(const pipeline::DigitizeRun& run) {
-  names_ = publishNames(run.tool_pose_name);
+void LivePublisher::name(const std::string& tool_pose_name) {
+  if (names_.pointer != tool_pose_name) names_ = publishNames(tool_pose_name);
+}
+
+void LivePublisher::tip(const std::string& tool_pose_name, const Eigen::Vector3d& tip_offset_mm) {
+  name(tool_pose_name);
   Eigen::Isometry3d tip = Eigen::Isometry3d::Identity();
-  tip.translation() = run.tool.tip_offset_mm;
-  const double now = wallClockS();
-  publisher_->publishTransform(names_.tip, tip, now);
+  tip.translation() = tip_offset_mm;
+  publisher_->publishTransform(names_.tip, tip, wallClockS());
+}
+
+void LivePublisher::pointer(const std::string& tool_pose_name, const Pose& pose, PoseStatus status,
+                            double timestamp_s) {
+  name(tool_pose_name);
+  if (status == PoseStatus::kOk) publisher_->publishTransform(names_.pointer, pose, timestamp_s);
+}
+
+void LivePublisher::start(const pipeline::DigitizeRun& run) {
+  tip(run.tool_pose_name, run.tool.tip_offset_mm);
   if (!registration_path_.empty()) {
     // The frame the points are in (the pointer's parent: `Reference` of
     // StylusToReference) to the model, as the ITK transform of pivotal
-    // register holds it: the model's numbers
-    // are LPS, 3D Slicer's scene is RAS (io::slicerNodeFromModelFromReference).
+    // register holds it: the model's numbers are LPS, 3D Slicer's scene is
+    // RAS (io::slicerNodeFromModelFromReference).
     Eigen::Isometry3d node(io::slicerNodeFromModelFromReference(registration_));
-    publisher_->publishTransform(checkedName(io::parentPart(run.tool_pose_name) + "ToModel"), node, now);
+    publisher_->publishTransform(checkedName(io::parentPart(run.tool_pose_name) + "ToModel"), node, wallClockS());
   }
 }
 
-void DigitizePublisher::pose(const pipeline::PairedPose& p) {
-  if (p.status == PoseStatus::kOk) publisher_->publishTransform(names_.pointer, p.frame_from_tool, p.timestamp_s);
-}
-
-void DigitizePublisher::update(const pipeline::DigitizeRun& run) {
+void LivePublisher::update(const pipeline::DigitizeRun& run) {
   if (names_.pointer.empty()) return;
   const double now = wallClockS();
   if (run.mode == pipeline::DigitizeMode::kLandmarks) {
@@ -132,6 +142,6 @@ void DigitizePublisher::update(const pipeline::DigitizeRun& run) {
   }
 }
 
-void DigitizePublisher::finish() { publisher_->close(1000); }
+void LivePublisher::finish() { publisher_->close(1000); }
 
 }  // namespace pivotal::app

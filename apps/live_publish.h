@@ -26,20 +26,27 @@ PublishNames publishNames(const std::string& tool_pose_name);
 /// Throws io::InputError naming the file.
 Eigen::Matrix4d readRegistrationMatrix(const std::string& path);
 
-/// Feeds a publisher from a live digitize: the tip calibration at the start,
-/// the pointer every frame, the landmarks or the sweep at every checkpoint
-/// and at the end. Every call returns without waiting for a client.
-class DigitizePublisher {
+/// Feeds a publisher from a live capture. Digitize: the tip calibration at
+/// the start, the pointer every frame, the landmarks or the sweep at every
+/// checkpoint and at the end. Calibrate: the pointer every frame, the tip
+/// offset of every solved fit. Every call returns without waiting for a client.
+class LivePublisher {
  public:
   /// Listens now on `address` ([ADDR:]PORT); `registration` (a
-  /// registration.json, may be empty) is sent as ReferenceToModel.
-  DigitizePublisher(const std::string& address, const std::string& registration);
-  ~DigitizePublisher();
-  DigitizePublisher(const DigitizePublisher&) = delete;
-  DigitizePublisher& operator=(const DigitizePublisher&) = delete;
+  /// registration.json, may be empty) is sent as ReferenceToModel. `command`
+  /// names the subcommand in the lines on stderr.
+  LivePublisher(const std::string& command, const std::string& address, const std::string& registration);
+  ~LivePublisher();
+  LivePublisher(const LivePublisher&) = delete;
+  LivePublisher& operator=(const LivePublisher&) = delete;
+
+  /// The tip offset p as StylusTipToStylus, for the pointer `tool_pose_name`.
+  void tip(const std::string& tool_pose_name, const Eigen::Vector3d& tip_offset_mm);
+  /// The pointer's pose (sent when usable).
+  void pointer(const std::string& tool_pose_name, const Pose& pose, PoseStatus status, double timestamp_s);
 
   void start(const pipeline::DigitizeRun& run);
-  void pose(const pipeline::PairedPose& p);
+  void pose(const pipeline::PairedPose& p) { pointer(names_.pointer, p.frame_from_tool, p.status, p.timestamp_s); }
   /// The landmarks or the sweep so far (sent only when they changed).
   void update(const pipeline::DigitizeRun& run);
   /// Lets clients take what waits (at most 1 s), then closes.
@@ -47,6 +54,7 @@ class DigitizePublisher {
   [[nodiscard]] int port() const { return publisher_->port(); }
 
  private:
+  void name(const std::string& tool_pose_name);
   std::unique_ptr<io::IgtlPublisher> publisher_;
   PublishNames names_;
   std::string registration_path_;

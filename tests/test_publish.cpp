@@ -17,6 +17,7 @@
 #include "pivotal/io/cloud_io.h"
 #include "pivotal/io/igtl_publisher.h"
 #include "pivotal/io/markups_io.h"
+#include "pivotal/io/tool_file.h"
 #include "test_util.h"
 
 namespace pivotal::test {
@@ -195,23 +196,29 @@ std::string liveArgs(const IgtlTestServer& server, const std::string& tool_file,
          " --connect-timeout 5 --idle-timeout 1 --publish 127.0.0.1:" + std::to_string(port) + " ";
 }
 
+// Runs pivotal with `args` (publishing on `port`) while a test client reads;
+// returns what the client got once pivotal closed the connection.
+Received runPublishing(const std::string& args, int port, CliRun& r) {
+  auto run = std::async(std::launch::async, [&args] { return runPivotal(args); });
+  IgtlTestClient client(port);
+  r = run.get();
+  EXPECT_TRUE(client.connected());
+  EXPECT_TRUE(client.waitClosed(3000));  // pivotal closes after its last messages
+  return client.received();
+}
+
 TEST(LivePublish, SweepTipAndPointerReachTheClientAsTheFilesGetThem) {
   TempDir dir;
   std::vector<Pose> poses;
   for (int i = 0; i < 100; ++i) poses.push_back(strokePose(i));
   IgtlTestServer server(paced(poses, "StylusToTracker", 10000), 1000, 3000);
   const int port = unusedPort();
-  auto run = std::async(std::launch::async, [&] {
-    return runPivotal(liveArgs(server, toolJson(dir), "sweep", port) + "-o " + dir.file("s.pcd"));
-  });
-  IgtlTestClient client(port);
-  ASSERT_TRUE(client.connected());
-  const CliRun r = run.get();
+  CliRun r;
+  const Received got =
+      runPublishing(liveArgs(server, toolJson(dir), "sweep", port) + "-o " + dir.file("s.pcd"), port, r);
   ASSERT_EQ(r.code, 0) << r.output;
   EXPECT_NE(r.output.find("publishing OpenIGTLink on 127.0.0.1:" + std::to_string(port)), std::string::npos)
       << r.output;
-  EXPECT_TRUE(client.waitClosed(3000));  // pivotal closes after its last messages
-  const Received got = client.received();
   EXPECT_EQ(got.bad_crc, 0);
   ASSERT_FALSE(got.order.empty());
   EXPECT_EQ(got.order.front(), (std::pair<std::string, std::string>("TRANSFORM", "StylusTipToStylus")));
@@ -250,17 +257,13 @@ TEST(LivePublish, LandmarksArePointsAndTheRegistrationIsReferenceToModel) {
                                            model_from_reference.row(r)(2), model_from_reference.row(r)(3)});
   writeFile(dir.file("registration.json"), reg.dump());
   const int port = unusedPort();
-  auto run = std::async(std::launch::async, [&] {
-    return runPivotal(liveArgs(server, toolJson(dir), "landmarks", port) +
-                      "--frame-ranges 0:19,30:49 --labels A,B --publish-registration " + dir.file("registration.json") +
-                      " -o " + dir.file("l.json") + " -o " + dir.file("l.fcsv"));
-  });
-  IgtlTestClient client(port);
-  ASSERT_TRUE(client.connected());
-  const CliRun r = run.get();
+  CliRun r;
+  const Received got =
+      runPublishing(liveArgs(server, toolJson(dir), "landmarks", port) +
+                        "--frame-ranges 0:19,30:49 --labels A,B --publish-registration " +
+                        dir.file("registration.json") + " -o " + dir.file("l.json") + " -o " + dir.file("l.fcsv"),
+                    port, r);
   ASSERT_EQ(r.code, 0) << r.output;
-  EXPECT_TRUE(client.waitClosed(3000));
-  const Received got = client.received();
   std::string names;
   for (const auto& [type, device] : got.order) names += type + " " + device + "; ";
   for (const char* device : {"StylusTipToStylus", "StylusToReference", "ReferenceToModel"})
@@ -311,6 +314,34 @@ TEST(LivePublish, AStuckClientNeverDelaysTheCapture) {
   const Received got = good.received();
   ASSERT_EQ(got.polydata.at("Sweep").points.size(), 300u);
   EXPECT_LT((got.polydata.at("Sweep").points.back() - file.back().position_mm).norm(), kWireTol);
+}
+
+// Live calibration: the pointer while it pivots, and the tip offset of every
+// fit; the last one is the tool file's.
+TEST(LivePublish, CalibrateSendsThePointerAndTheTipOfEveryFit) {
+  TempDir dir;
+  std::vector<Pose> poses;
+  for (int i = 0; i < 80; ++i) poses.push_back(pivotPose(i, Eigen::Vector3d(990.0, 40.0, -30.0)));
+  IgtlTestServer server(paced(poses, "StylusToTracker", 10000), 1000, 3000);
+  const int port = unusedPort();
+  CliRun r;
+  const Received got = runPublishing("calibrate " + server.address() +
+                                         " --tool Stylus --connect-timeout 5 --idle-timeout 1 --target-samples 20 "
+                                         "--publish " +
+                                         std::to_string(port) + " -o " + dir.file("t.json"),
+                                     port, r);
+  ASSERT_NE(r.code, 2) << r.output;
+  ASSERT_EQ(got.transforms.count("StylusTipToStylus"), 1u) << r.output;
+  ASSERT_EQ(got.transforms.count("StylusToTracker"), 1u) << r.output;
+  const Eigen::Vector3d tip = io::readToolFile(dir.file("t.json")).tip_offset_mm;
+  EXPECT_LT((got.transforms.at("StylusTipToStylus").topRightCorner<3, 1>() - tip).norm(), kWireTol);
+  EXPECT_LT((got.transforms.at("StylusTipToStylus").topLeftCorner<3, 3>() - Eigen::Matrix3d::Identity()).norm(), 1e-9);
+  EXPECT_GE(got.transform_counts.at("StylusTipToStylus"), 2);  // a progress fit, then the final one
+  // The capture may stop once the targets are met: the newest pointer is one of the poses sent.
+  double nearest = 1e9;
+  for (const Pose& p : poses)
+    nearest = std::min(nearest, (got.transforms.at("StylusToTracker") - p.matrix()).cwiseAbs().maxCoeff());
+  EXPECT_LT(nearest, kWireTol);
 }
 
 TEST(LivePublish, BadUse) {

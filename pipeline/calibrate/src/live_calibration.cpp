@@ -157,6 +157,7 @@ LiveCalibrationOutcome runLiveCalibration(const CalibrationInput& input, const c
   while (stream.next(pose)) {
     ++out.frames_received;
     if (settings.on_frame) settings.on_frame(out.frames_received);
+    if (settings.on_pose) settings.on_pose(run.tool_pose_name, pose);
     const cal::PivotSample s = pivotSample(pose);
     if (s.status != PoseStatus::kOk) ++out.frames_unusable;
     if (!collector.offer(s)) continue;
@@ -164,6 +165,7 @@ LiveCalibrationOutcome runLiveCalibration(const CalibrationInput& input, const c
     if (n % static_cast<std::size_t>(settings.progress_every) != 0) continue;
     const cal::PivotResult fit = cal::calibratePivot(collector.samples(), options);
     progress << progressLine(fit, n, out.frames_received, settings, options) << "\n" << std::flush;
+    if (settings.on_fit && fit.solved) settings.on_fit(run.tool_pose_name, fit);
     if (targetsMet(fit, n, settings)) {
       out.targets_met = true;
       out.stop_reason = "targets met";
@@ -184,6 +186,7 @@ LiveCalibrationOutcome runLiveCalibration(const CalibrationInput& input, const c
                                 std::to_string(out.frames_unusable) +
                                 " without a usable pose; stopped: " + out.stop_reason);
   run.result = cal::calibratePivot(run.samples, options);
+  if (settings.on_fit && run.result.solved) settings.on_fit(run.tool_pose_name, run.result);
   if (!out.targets_met) out.targets_met = targetsMet(run.result, run.samples.size(), settings);
   return out;
 }

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "pivotal/calibrate/calibration.h"
+#include "pivotal/io/tool_stream.h"
 
 namespace pivotal::pipeline {
 
@@ -29,6 +30,12 @@ struct LiveCalibrationSettings {
   /// Called after every received frame with the count so far (the CLI's
   /// test hook raises a signal from here).
   std::function<void(std::int64_t)> on_frame;
+  /// Called with every pose of the tool (usable or not) and its pose name
+  /// (e.g. StylusToTracker): a live publisher sends the pointer from here.
+  std::function<void(const std::string&, const io::TrackedPose&)> on_pose;
+  /// Called with every solved fit the progress lines report, and the final
+  /// one when it is solved: a live publisher sends the tip offset from here.
+  std::function<void(const std::string&, const cal::PivotResult&)> on_fit;
 };
 
 /// Accepts a pose only when it differs enough from the last accepted one, so
