@@ -2,7 +2,13 @@
 // connects to. The test client decodes what arrives with libopenigtlink and
 // checks names, types, matrices and coordinates against what the output files
 // get; a client that stops reading is dropped without the capture waiting.
+#include <arpa/inet.h>
 #include <gtest/gtest.h>
+#include <ifaddrs.h>
+#include <net/if.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <unistd.h>
 
 #include <chrono>
 #include <future>
@@ -62,6 +68,35 @@ TEST(Publish, AddressIsLoopbackUnlessOneIsGiven) {
   EXPECT_GT(pub.port(), 0);
   EXPECT_THROW(io::checkIgtlDeviceName("StylusTipToReference1"), std::invalid_argument);  // 21 bytes
   EXPECT_NO_THROW(io::checkIgtlDeviceName("StylusTipToReference"));
+}
+
+// Loopback by default: the port is not reachable through another interface.
+TEST(Publish, ListensOnLoopbackOnlyByDefault) {
+  std::string other;
+  ifaddrs* list = nullptr;
+  if (::getifaddrs(&list) == 0) {
+    for (const ifaddrs* i = list; i != nullptr && other.empty(); i = i->ifa_next) {
+      if (i->ifa_addr == nullptr || i->ifa_addr->sa_family != AF_INET || (i->ifa_flags & IFF_LOOPBACK) != 0) continue;
+      char text[INET_ADDRSTRLEN] = {0};
+      ::inet_ntop(AF_INET, &reinterpret_cast<const sockaddr_in*>(i->ifa_addr)->sin_addr, text, sizeof text);
+      other = text;
+    }
+    ::freeifaddrs(list);
+  }
+  if (other.empty()) GTEST_SKIP() << "no IPv4 interface but loopback";
+  io::IgtlPublisher pub(anyPort());
+  const auto reachable = [&](const std::string& host) {
+    const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    a.sin_port = htons(static_cast<std::uint16_t>(pub.port()));
+    ::inet_pton(AF_INET, host.c_str(), &a.sin_addr);
+    const bool ok = ::connect(fd, reinterpret_cast<const sockaddr*>(&a), sizeof a) == 0;
+    ::close(fd);
+    return ok;
+  };
+  EXPECT_TRUE(reachable("127.0.0.1"));
+  EXPECT_FALSE(reachable(other)) << other;
 }
 
 TEST(Publish, TransformPointsAndPolyDataArriveAsSent) {
