@@ -233,6 +233,15 @@ std::string liveArgs(const IgtlTestServer& server, const std::string& tool_file,
 
 // Runs pivotal with `args` (publishing on `port`) while a test client reads;
 // returns what the client got once pivotal closed the connection.
+// A free port for --publish, never the tracker server's: a server started
+// with a delay releases its port until it listens, and the kernel may hand
+// the same free port out again.
+int publishPort(const IgtlTestServer& server) {
+  int port = unusedPort();
+  while (port == server.port()) port = unusedPort();
+  return port;
+}
+
 Received runPublishing(const std::string& args, int port, CliRun& r) {
   auto run = std::async(std::launch::async, [&args] { return runPivotal(args); });
   IgtlTestClient client(port);
@@ -247,7 +256,7 @@ TEST(LivePublish, SweepTipAndPointerReachTheClientAsTheFilesGetThem) {
   std::vector<Pose> poses;
   for (int i = 0; i < 100; ++i) poses.push_back(strokePose(i));
   IgtlTestServer server(paced(poses, "StylusToTracker", 10000), 1000, 3000);
-  const int port = unusedPort();
+  const int port = publishPort(server);
   CliRun r;
   const Received got =
       runPublishing(liveArgs(server, toolJson(dir), "sweep", port) + "-o " + dir.file("s.pcd"), port, r);
@@ -291,7 +300,7 @@ TEST(LivePublish, LandmarksArePointsAndTheRegistrationIsReferenceToModel) {
     reg["model_from_reference"].push_back({model_from_reference.row(r)(0), model_from_reference.row(r)(1),
                                            model_from_reference.row(r)(2), model_from_reference.row(r)(3)});
   writeFile(dir.file("registration.json"), reg.dump());
-  const int port = unusedPort();
+  const int port = publishPort(server);
   CliRun r;
   const Received got =
       runPublishing(liveArgs(server, toolJson(dir), "landmarks", port) +
@@ -334,7 +343,7 @@ TEST(LivePublish, AStuckClientNeverDelaysTheCapture) {
   std::vector<Pose> poses;
   for (int i = 0; i < 300; ++i) poses.push_back(strokePose(i));
   IgtlTestServer server(paced(poses, "StylusToTracker", 5000), 1000, 3000);
-  const int port = unusedPort();
+  const int port = publishPort(server);
   auto run = std::async(std::launch::async, [&] {
     return runPivotal(liveArgs(server, toolJson(dir), "sweep", port) + "-o " + dir.file("s.pcd"));
   });
@@ -358,7 +367,7 @@ TEST(LivePublish, CalibrateSendsThePointerAndTheTipOfEveryFit) {
   std::vector<Pose> poses;
   for (int i = 0; i < 80; ++i) poses.push_back(pivotPose(i, Eigen::Vector3d(990.0, 40.0, -30.0)));
   IgtlTestServer server(paced(poses, "StylusToTracker", 10000), 1000, 3000);
-  const int port = unusedPort();
+  const int port = publishPort(server);
   CliRun r;
   const Received got = runPublishing("calibrate " + server.address() +
                                          " --tool Stylus --connect-timeout 5 --idle-timeout 1 --target-samples 20 "
