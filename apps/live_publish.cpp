@@ -2,6 +2,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <iostream>
 #include <nlohmann/json.hpp>
@@ -75,7 +76,12 @@ LivePublisher::LivePublisher(const std::string& command, const std::string& addr
   }
   if (!registration.empty()) registration_ = readRegistrationMatrix(registration);
   const std::string prefix = "pivotal " + command + ": publish: ";
-  o.log = [prefix](const std::string& line) { std::cerr << prefix + line + "\n"; };
+  // The publisher logs from its own threads, so each line goes to stderr in
+  // one locked stdio call, not through std::cerr: while the live source
+  // connects, std::cerr's buffer is swapped for a sink that swallows
+  // OpenIGTLink's retry messages (igtl_link.cpp), and a line written there
+  // from another thread would race with them and be lost.
+  o.log = [prefix](const std::string& line) { std::fputs((prefix + line + "\n").c_str(), stderr); };
   try {
     publisher_ = std::make_unique<io::IgtlPublisher>(o);
   } catch (const std::runtime_error& e) {
