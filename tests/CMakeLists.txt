@@ -78,6 +78,8 @@ add_dependencies(test_output_safety pivotal)
 pivotal_add_test(test_register_surface SOURCES test_mesh_index.cpp test_surface_registration.cpp test_register_sweep_cli.cpp
   LIBS pivotal::register pivotal::simulate nlohmann_json::nlohmann_json)
 add_dependencies(test_register_surface pivotal)
+# Guidance while digitizing: patches, next-best patch, stop rule, landmark prompts (issue 15).
+pivotal_add_test(test_guidance SOURCES test_guidance.cpp LIBS pivotal::register pivotal::simulate)
 # Numerical robustness: far from the origin, small rotation spans, nearly collinear landmarks (issue 7).
 pivotal_add_test(test_numeric SOURCES test_numeric.cpp LIBS pivotal::digitize pivotal::register pivotal::simulate)
 # The layering check itself: planted upward includes are each named.

@@ -10,6 +10,7 @@ pivotal_add_stage(register
     src/surface_registration.cpp
     src/surface_init.cpp
     src/weak_directions.cpp
+    src/guidance.cpp
     src/register_run.cpp
     src/register_output.cpp
   PUBLIC pivotal::io

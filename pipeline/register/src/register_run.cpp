@@ -16,38 +16,11 @@
 #include "pivotal/io/matrix_reader.h"
 #include "pivotal/io/mesh_io.h"
 #include "pivotal/io/tool_file.h"
+#include "pivotal/register/guidance.h"
 #include "pivotal/register/mesh_index.h"
 
 namespace pivotal::pipeline {
 namespace {
-
-// TRE targets of a mesh: its surface (area-weighted) centroid and the 8
-// corners of its bounding box, in the model space.
-std::vector<std::pair<std::string, Eigen::Vector3d>> meshTargets(const io::Mesh& mesh) {
-  Eigen::Vector3d c = Eigen::Vector3d::Zero();
-  double area = 0.0;
-  for (const Eigen::Vector3i& t : mesh.triangles) {
-    const Eigen::Vector3d& a = mesh.vertices[static_cast<std::size_t>(t[0])];
-    const Eigen::Vector3d& b = mesh.vertices[static_cast<std::size_t>(t[1])];
-    const Eigen::Vector3d& d = mesh.vertices[static_cast<std::size_t>(t[2])];
-    const double w = 0.5 * (b - a).cross(d - a).norm();
-    c += w * (a + b + d) / 3.0;
-    area += w;
-  }
-  Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
-  for (const Eigen::Vector3d& v : mesh.vertices) {
-    lo = lo.cwiseMin(v);
-    hi = hi.cwiseMax(v);
-  }
-  std::vector<std::pair<std::string, Eigen::Vector3d>> out;
-  out.emplace_back("mesh centroid", c / area);
-  for (int k = 0; k < 8; ++k) {
-    const Eigen::Vector3d p((k & 1) ? hi.x() : lo.x(), (k & 2) ? hi.y() : lo.y(), (k & 4) ? hi.z() : lo.z());
-    out.emplace_back(
-        std::string("bbox corner ") + ((k & 1) ? "x+" : "x-") + ((k & 2) ? "y+" : "y-") + ((k & 4) ? "z+" : "z-"), p);
-  }
-  return out;
-}
 
 double extentOf(const std::vector<Eigen::Vector3d>& points) {
   if (points.empty()) return 0.0;
