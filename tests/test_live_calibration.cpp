@@ -11,6 +11,7 @@
 #include <cstdio>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <random>
 #include <sstream>
 #include <thread>
 
@@ -62,6 +63,55 @@ TEST(LiveCalibration, CollectorAcceptsOnlyPosesThatChangedEnough) {
   s.position.x() = 100.0;
   EXPECT_FALSE(c.offer(s));
   EXPECT_EQ(c.samples().size(), 3u);
+}
+
+// Pivoting only in one plane (about the sensor's x, ±40°; ±4° about y): the
+// advice is to tilt the other way, the top moving along ±x.
+TEST(LiveCalibration, TiltAdviceNamesTheDirectionOfLeastCoverage) {
+  const Eigen::Vector3d p(0.0, 0.0, -150.0), q(10.0, 20.0, 30.0);
+  std::mt19937_64 rng(3);
+  std::uniform_real_distribution<double> wide(-40.0, 40.0), narrow(-4.0, 4.0);
+  std::normal_distribution<double> noise(0.0, 0.05);
+  std::vector<cal::PivotSample> samples;
+  const double deg = 3.14159265358979323846 / 180.0;
+  for (int i = 0; i < 60; ++i) {
+    cal::PivotSample s;
+    s.rotation = (Eigen::AngleAxisd(wide(rng) * deg, Eigen::Vector3d::UnitX()) *
+                  Eigen::AngleAxisd(narrow(rng) * deg, Eigen::Vector3d::UnitY()))
+                     .toRotationMatrix();
+    s.position = q - s.rotation * p + Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
+    s.index = i;
+    samples.push_back(s);
+  }
+  cal::PivotOptions options;
+  options.min_coverage_deg = 0.0;
+  const cal::PivotResult fit = cal::calibratePivot(samples, options);
+  ASSERT_TRUE(fit.solved) << fit.refusal;
+  pipeline::LiveCalibrationSettings settings;
+  const pipeline::TiltAdvice a = pipeline::tiltAdvice(fit, Eigen::Matrix3d::Identity(), "tracker", settings);
+  ASSERT_TRUE(a.solved);
+  EXPECT_TRUE(a.needed);
+  EXPECT_LT(a.least_coverage_deg, settings.target_coverage_deg);
+  EXPECT_GT(std::abs(a.least_covered_sensor.x()), 0.95);
+  EXPECT_GT(std::abs(a.tilt_axis_sensor.y()), 0.95);
+  EXPECT_GT(std::abs(a.top_direction.x()), 0.95);
+  EXPECT_NE(a.text.find("in the tracker frame"), std::string::npos) << a.text;
+  // The pointer turned by 90° about z: the same sensor direction now lies along y.
+  const Eigen::Matrix3d turned = Eigen::AngleAxisd(90.0 * deg, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  EXPECT_GT(std::abs(pipeline::tiltAdvice(fit, turned, "tracker", settings).top_direction.y()), 0.95);
+  // Covered every way: no advice.
+  for (int i = 0; i < 60; ++i) {
+    cal::PivotSample s = samples[static_cast<std::size_t>(i)];
+    s.rotation = Eigen::AngleAxisd(wide(rng) * deg, Eigen::Vector3d::UnitY()).toRotationMatrix() * s.rotation;
+    s.position = q - s.rotation * p;
+    samples[static_cast<std::size_t>(i)] = s;
+  }
+  const cal::PivotResult wide_fit = cal::calibratePivot(samples, options);
+  ASSERT_TRUE(wide_fit.solved);
+  settings.target_coverage_deg = 40.0;
+  const pipeline::TiltAdvice none = pipeline::tiltAdvice(wide_fit, Eigen::Matrix3d::Identity(), "tracker", settings);
+  EXPECT_FALSE(none.needed) << wide_fit.coverage_deg.transpose();
+  EXPECT_TRUE(none.text.empty());
 }
 
 TEST(LiveCalibration, StopsOnItsTargetsAndRecoversTheTruth) {

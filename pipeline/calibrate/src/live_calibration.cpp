@@ -77,12 +77,6 @@ class RecordingTee : public io::FrameSource {
   Clock::time_point last_flush_ = Clock::now();
 };
 
-std::string fixed(double v, int digits) {
-  char text[64];
-  std::snprintf(text, sizeof text, "%.*f", digits, v);
-  return text;
-}
-
 }  // namespace
 
 cal::SettingProblems LiveCalibrationSettings::check() const {
@@ -132,6 +126,34 @@ std::string progressLine(const cal::PivotResult& result, std::size_t samples, st
   return line;
 }
 
+TiltAdvice tiltAdvice(const cal::PivotResult& fit, const Eigen::Matrix3d& rotation, const std::string& frame,
+                      const LiveCalibrationSettings& settings) {
+  TiltAdvice a;
+  if (!fit.solved) return a;
+  a.solved = true;
+  Eigen::Index k = 0;
+  a.least_coverage_deg = fit.coverage_deg.minCoeff(&k);
+  a.needed = a.least_coverage_deg < settings.target_coverage_deg;
+  a.least_covered_sensor = fit.coverage_directions.col(k).normalized();
+  const double length = fit.tip_offset_mm.norm();
+  const Eigen::Vector3d shaft = length > 0.0 ? Eigen::Vector3d(fit.tip_offset_mm / length) : Eigen::Vector3d::UnitZ();
+  Eigen::Vector3d axis = shaft.cross(a.least_covered_sensor);
+  if (axis.norm() < 0.2) {
+    // The least covered direction is the shaft: the pointer was hardly
+    // tilted; tilt about the next least covered direction across the shaft.
+    const Eigen::Index next = k == 0 ? 1 : 0;
+    axis = shaft.cross(fit.coverage_directions.col(next));
+    if (axis.norm() < 1e-6) axis = shaft.unitOrthogonal();
+  }
+  a.tilt_axis_sensor = axis.normalized();
+  a.top_direction = (rotation * a.tilt_axis_sensor.cross(shaft)).normalized();
+  if (a.needed)
+    a.text = "tilt next: move the pointer's top along ±(" + fixed(a.top_direction, 2, ", ") + ") in the " + frame +
+             " frame and back, keeping the tip in the divot (least coverage " + fixed(a.least_coverage_deg, 0) +
+             " deg of " + fixed(settings.target_coverage_deg, 0) + ")";
+  return a;
+}
+
 LiveCalibrationOutcome runLiveCalibration(const CalibrationInput& input, const cal::PivotOptions& options,
                                           const LiveCalibrationSettings& settings, std::ostream& progress) {
   cal::requireValid(settings.check(), "live calibration settings");
@@ -164,7 +186,10 @@ LiveCalibrationOutcome runLiveCalibration(const CalibrationInput& input, const c
     const std::size_t n = collector.samples().size();
     if (n % static_cast<std::size_t>(settings.progress_every) != 0) continue;
     const cal::PivotResult fit = cal::calibratePivot(collector.samples(), options);
-    progress << progressLine(fit, n, out.frames_received, settings, options) << "\n" << std::flush;
+    const TiltAdvice tilt = tiltAdvice(fit, s.rotation, run.frame, settings);
+    progress << progressLine(fit, n, out.frames_received, settings, options)
+             << (tilt.text.empty() ? "" : " | " + tilt.text) << "\n"
+             << std::flush;
     if (settings.on_fit && fit.solved) settings.on_fit(run.tool_pose_name, fit);
     if (targetsMet(fit, n, settings)) {
       out.targets_met = true;

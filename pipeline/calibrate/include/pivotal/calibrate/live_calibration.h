@@ -56,6 +56,28 @@ class PivotCollector {
 /// True when `result` meets every target of `settings` with `samples` accepted.
 bool targetsMet(const cal::PivotResult& result, std::size_t samples, const LiveCalibrationSettings& settings);
 
+/// Which way to tilt next: the direction of the tip offset that has seen the
+/// least rotation (coverage_deg's smallest entry) grows only by rotations
+/// about axes across it, so the advice is the tilt about the axis across both
+/// it and the shaft (turning about the shaft adds nothing to the long
+/// component of p). The pointer's top then moves along `top_direction`.
+struct TiltAdvice {
+  bool solved = false;  ///< a fit exists to advise from
+  bool needed = false;  ///< its least coverage is below the target
+  double least_coverage_deg = 0.0;
+  Eigen::Vector3d least_covered_sensor = Eigen::Vector3d::Zero();  ///< unit, sensor frame
+  Eigen::Vector3d tilt_axis_sensor = Eigen::Vector3d::Zero();      ///< unit, sensor frame
+  /// Unit, in the frame of `rotation` (the tracker's or the reference's):
+  /// move the top this way and back (the sign does not matter).
+  Eigen::Vector3d top_direction = Eigen::Vector3d::Zero();
+  std::string text;  ///< for a person; empty when not needed
+};
+
+/// The advice for `fit` with the pointer now at `rotation` (frame_from_sensor;
+/// `frame` names that frame in the text).
+TiltAdvice tiltAdvice(const cal::PivotResult& fit, const Eigen::Matrix3d& rotation, const std::string& frame,
+                      const LiveCalibrationSettings& settings);
+
 /// One progress line: samples, coverage per direction against the ±45°
 /// advice, the current RMS, and what is still missing.
 std::string progressLine(const cal::PivotResult& result, std::size_t samples, std::int64_t frames,
