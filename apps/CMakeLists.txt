@@ -7,6 +7,7 @@ add_executable(pivotal
   cmd_check.cpp
   cmd_digitize.cpp
   live_publish.cpp
+  live_guide.cpp
   live_signals.cpp
   source_options.cpp
   cmd_record.cpp

@@ -5,6 +5,7 @@
 #include <memory>
 
 #include "cli_common.h"
+#include "live_guide.h"
 #include "live_publish.h"
 #include "live_signals.h"
 #include "pivotal/digitize/digitize_run.h"
@@ -138,13 +139,40 @@ int RunDigitize(int argc, char** argv) {
                           "Slicer: the tip calibration, the pointer, the landmarks or the sweep"));
   add_live(app.add_option("--publish-registration", publish_registration,
                           "live, with --publish: also send this registration.json as ReferenceToModel"));
+  GuideOptions guide_options;
+  const auto* gd = "Live guidance (igtl://) options";
+  const auto add_guide = [&](CLI::Option* o) { live_options.push_back(o->group(gd)); };
+  add_guide(app.add_option("--mesh", guide_options.mesh, "live: the model surface to guide a sweep on (mm)"));
+  add_guide(app.add_option("--model-landmarks", guide_options.model_landmarks,
+                           "live landmarks: the model's landmarks, prompted in this order (labels default to theirs)"));
+  add_guide(app.add_option("--targets", guide_options.targets,
+                           "live: TRE targets, a landmark file in model space (default: the mesh's centroid and "
+                           "bounding-box corners, or the model landmarks' centroid)"));
+  add_guide(app.add_option("--init", guide_options.init,
+                           "live sweep: registration.json the sweep starts from (e.g. from the landmarks)"));
+  add_guide(app.add_option("--guidance", guide_options.output, "live: guidance JSON, rewritten at every checkpoint"));
+  add_guide(app.add_option("--stop-tre-mm", guide_options.stop_tre_mm,
+                           "live: stop once the predicted TRE at every target is below this and no direction is "
+                           "weak (landmarks: and every label is captured, none to touch again); 0: never")
+                ->capture_default_str());
+  add_guide(app.add_option("--patches", guide_options.patches, "live sweep: surface patches the mesh is split into")
+                ->capture_default_str());
+  add_guide(app.add_option("--point-noise-mm", guide_options.point_noise_mm,
+                           "live sweep: a point's distance noise until the first registration measures it")
+                ->capture_default_str());
   if (const auto code = parseCommandLine(app, "digitize", argc, argv)) return *code;
   return guarded("digitize", [&]() -> int {
     std::vector<FileArgument> files = eachFile("-o", outputs);
     files.push_back({"--report", report});
-    refuseOutputsOverInputs(
-        {{"source", in.source.path}, {"--tool-file", in.tool_file}, {"--publish-registration", publish_registration}},
-        files);
+    files.push_back({"--guidance", guide_options.output});
+    refuseOutputsOverInputs({{"source", in.source.path},
+                             {"--tool-file", in.tool_file},
+                             {"--publish-registration", publish_registration},
+                             {"--mesh", guide_options.mesh},
+                             {"--model-landmarks", guide_options.model_landmarks},
+                             {"--targets", guide_options.targets},
+                             {"--init", guide_options.init}},
+                            files);
     in.mode = mode == "sweep" ? pipeline::DigitizeMode::kSweep : pipeline::DigitizeMode::kLandmarks;
     const bool is_live = io::isIgtlAddress(in.source.path);
     if (!is_live)
@@ -157,6 +185,11 @@ int RunDigitize(int argc, char** argv) {
       lm.ranges = ranges.empty() ? parseRanges(frame_ranges, "--frame-ranges") : parseRanges(ranges, "--ranges");
     } else if (trigger == "column") {
       lm.trigger = pipeline::LandmarkTrigger::kTriggerColumn;
+    }
+    std::unique_ptr<LiveGuide> guide;
+    if (is_live && guide_options.any()) {
+      guide = std::make_unique<LiveGuide>(guide_options, in.mode);
+      if (in.mode == pipeline::DigitizeMode::kLandmarks && lm.labels.empty()) lm.labels = guide->modelLabels();
     }
     requireValidOptions(app, pipeline::checkSettings(in),
                         {{"ranges", frame_ranges.empty() ? "--ranges" : "--frame-ranges"}});
@@ -189,11 +222,20 @@ int RunDigitize(int argc, char** argv) {
         write_all(so_far);
         if (publisher) publisher->update(so_far);
       };
+      if (guide) {
+        in.stop_check = [&guide](const pipeline::DigitizeRun& so_far) { return guide->update(so_far); };
+        // The first prompt (the first label, where to sweep) before any point.
+        in.on_start = [&publisher, &guide](const pipeline::DigitizeRun& r) {
+          if (publisher) publisher->start(r);
+          guide->update(r);
+        };
+      }
       in.on_frame = [&hook](std::int64_t frames) { hook.check(frames); };
       std::cerr << "pivotal digitize: capturing from " << in.source.path << " (Ctrl-C finishes)\n";
     }
     const pipeline::DigitizeRun run = pipeline::runDigitize(in);
     write_all(run);
+    if (guide) guide->finish(run);
     if (publisher) {
       publisher->update(run);
       publisher->finish();

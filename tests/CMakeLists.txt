@@ -54,8 +54,8 @@ pivotal_add_test(test_simulate_session SOURCES test_simulate_session.cpp LIBS pi
 add_dependencies(test_simulate_session pivotal)
 # The live OpenIGTLink source against a test server on 127.0.0.1.
 pivotal_add_test(test_igtl SOURCES test_igtl.cpp test_live_calibration.cpp test_live_digitize.cpp igtl_test_server.cpp
-  test_publish.cpp igtl_test_client.cpp
-  LIBS pivotal::calibrate pivotal::openigtlink nlohmann_json::nlohmann_json)
+  test_publish.cpp igtl_test_client.cpp test_live_guidance.cpp
+  LIBS pivotal::calibrate pivotal::simulate pivotal::openigtlink nlohmann_json::nlohmann_json)
 add_dependencies(test_igtl pivotal)
 # Config-driven batch runs: configs, the runner, run.json, the HTML report (and its browser test).
 pivotal_add_test(test_run SOURCES test_run_config.cpp test_batch_run.cpp test_report_html.cpp

@@ -583,7 +583,16 @@ TEST(RunConfig, EveryCliSettingHasAConfigKey) {
         {"--connect-timeout", ""},
         {"--reconnect-timeout", ""},
         {"--publish", ""},
-        {"--publish-registration", ""}}},
+        {"--publish-registration", ""},
+        // Live guidance: a run config's sessions are recordings, registered afterwards.
+        {"--mesh", ""},
+        {"--model-landmarks", ""},
+        {"--targets", ""},
+        {"--init", ""},
+        {"--guidance", ""},
+        {"--stop-tre-mm", ""},
+        {"--patches", ""},
+        {"--point-noise-mm", ""}}},
       {"register",
        {{"--help", ""},
         {"--landmarks", ""},  // the landmarks session's digitized landmarks

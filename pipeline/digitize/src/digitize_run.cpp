@@ -86,12 +86,14 @@ DigitizeRun runDigitize(const DigitizeInput& in) {
   using Clock = std::chrono::steady_clock;
   Clock::time_point last_checkpoint = Clock::now();
   bool dirty = false;
+  std::string stop_reason;
   flush_if_due = [&] {
     if (!dirty || std::chrono::duration<double>(Clock::now() - last_checkpoint).count() < in.checkpoint_interval_s)
       return;
     DigitizeRun so_far = run;
     complete(so_far, false);
     in.checkpoint(so_far);
+    if (in.stop_check) stop_reason = in.stop_check(so_far);
     dirty = false;
     last_checkpoint = Clock::now();
   };
@@ -108,6 +110,7 @@ DigitizeRun runDigitize(const DigitizeInput& in) {
     if (in.checkpoint) {
       dirty = true;
       flush_if_due();
+      if (!stop_reason.empty()) break;
     }
   }
   flush_if_due = nullptr;
@@ -116,6 +119,7 @@ DigitizeRun runDigitize(const DigitizeInput& in) {
     run.end_reason = live->endReason();
     run.live_failure = live->failure();
   }
+  if (!stop_reason.empty()) run.end_reason = stop_reason;
   return run;
 }
 

@@ -32,6 +32,9 @@ struct DigitizeInput {
   /// write its outputs as it goes. Empty: no checkpoints.
   std::function<void(const DigitizeRun&)> checkpoint;
   double checkpoint_interval_s = 0.5;  ///< [s]
+  /// Asked after every checkpoint: a non-empty answer ends the capture with
+  /// that end_reason (the guidance's stop rule: "goal met"). Empty: never.
+  std::function<std::string(const DigitizeRun&)> stop_check;
   /// Called after every frame with the number of frames so far (progress; the
   /// CLI's test hook raises a signal from here).
   std::function<void(std::int64_t)> on_frame;
