@@ -1,6 +1,7 @@
 // pivotal digitize SOURCE|igtl://HOST:PORT --tool-file FILE --tool NAME [--reference NAME] --mode landmarks|sweep -o
 // OUT [-o OUT2 ...]
 #include <CLI/CLI.hpp>
+#include <algorithm>
 #include <iostream>
 #include <memory>
 
@@ -11,6 +12,8 @@
 #include "pivotal/digitize/digitize_run.h"
 #include "pivotal/io/atomic_file.h"
 #include "pivotal/io/igtl_source.h"
+#include "pivotal/io/landmark_files.h"
+#include "pivotal/register/landmark_registration.h"
 #include "source_options.h"
 
 namespace pivotal::app {
@@ -33,6 +36,23 @@ std::vector<std::pair<double, double>> parseRanges(const std::vector<std::string
     }
   }
   return out;
+}
+
+// The labels (from the model file unless --labels gives them) and their model
+// positions, by label as registration matches them; throws UsageError for a
+// label the model does not have.
+void modelPositions(const std::vector<io::LabeledPoint>& model, const std::string& path,
+                    pipeline::LandmarkSettings& lm) {
+  if (model.empty()) throw UsageError("--model-landmarks " + path + ": no landmarks in the file");
+  if (lm.labels.empty())
+    for (const io::LabeledPoint& m : model) lm.labels.push_back(m.label);
+  for (const std::string& label : lm.labels) {
+    const auto at = std::find_if(model.begin(), model.end(), [&](const io::LabeledPoint& m) {
+      return pipeline::normalizedLabel(m.label) == pipeline::normalizedLabel(label);
+    });
+    if (at == model.end()) throw UsageError("--labels: '" + label + "' is not a label of --model-landmarks " + path);
+    lm.model_positions.push_back(at->position_mm);
+  }
 }
 
 }  // namespace
@@ -143,8 +163,10 @@ int RunDigitize(int argc, char** argv) {
   const auto* gd = "Live guidance (igtl://) options";
   const auto add_guide = [&](CLI::Option* o) { live_options.push_back(o->group(gd)); };
   add_guide(app.add_option("--mesh", guide_options.mesh, "live: the model surface to guide a sweep on (mm)"));
-  add_guide(app.add_option("--model-landmarks", guide_options.model_landmarks,
-                           "live landmarks: the model's landmarks, prompted in this order (labels default to theirs)"));
+  app.add_option("--model-landmarks", guide_options.model_landmarks,
+                 "the model's landmarks: labels in touch order (unless --labels), and a label touched again is "
+                 "recognised; live, each is prompted")
+      ->group(g);
   add_guide(app.add_option("--targets", guide_options.targets,
                            "live: TRE targets, a landmark file in model space (default: the mesh's centroid and "
                            "bounding-box corners, or the model landmarks' centroid)"));
@@ -186,11 +208,13 @@ int RunDigitize(int argc, char** argv) {
     } else if (trigger == "column") {
       lm.trigger = pipeline::LandmarkTrigger::kTriggerColumn;
     }
-    std::unique_ptr<LiveGuide> guide;
-    if (is_live && guide_options.any()) {
-      guide = std::make_unique<LiveGuide>(guide_options, in.mode);
-      if (in.mode == pipeline::DigitizeMode::kLandmarks && lm.labels.empty()) lm.labels = guide->modelLabels();
+    if (!guide_options.model_landmarks.empty()) {
+      if (in.mode != pipeline::DigitizeMode::kLandmarks)
+        throw UsageError("--model-landmarks applies to --mode landmarks");
+      modelPositions(io::readLandmarkFile(guide_options.model_landmarks).points, guide_options.model_landmarks, lm);
     }
+    std::unique_ptr<LiveGuide> guide;
+    if (is_live && guide_options.any()) guide = std::make_unique<LiveGuide>(guide_options, in.mode);
     requireValidOptions(app, pipeline::checkSettings(in),
                         {{"ranges", frame_ranges.empty() ? "--ranges" : "--frame-ranges"}});
     for (const auto& o : outputs) pipeline::checkDigitizeOutput(in.mode, o);

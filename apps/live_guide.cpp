@@ -40,7 +40,6 @@ LiveGuide::LiveGuide(const GuideOptions& options, pipeline::DigitizeMode mode) :
   if (!(options_.point_noise_mm > 0.0)) throw UsageError("--point-noise-mm must be > 0");
   if (sweep && (options_.mesh.empty() || options_.init.empty()))
     throw UsageError("sweep guidance needs --mesh and --init (the registration.json the sweep starts from)");
-  if (sweep && !options_.model_landmarks.empty()) throw UsageError("--model-landmarks applies to --mode landmarks");
   if (!sweep && !options_.init.empty()) throw UsageError("--init applies to --mode sweep");
   if (!sweep && options_.model_landmarks.empty())
     throw UsageError("landmark guidance needs --model-landmarks (the model's landmarks, in touch order)");

@@ -185,6 +185,40 @@ TEST(LandmarkVisits, ADivotTouchedTwiceIsNamedAsADuplicate) {
   EXPECT_TRUE(counted);
 }
 
+// With the model's positions, a label touched again (the first touch 4 mm
+// off) is recognised: the later touch replaces the earlier one.
+TEST(LandmarkVisits, ALabelTouchedAgainReplacesTheFirstTouch) {
+  const std::vector<Eigen::Vector3d> spread = pickSpreadVertices(phantom(), 5);
+  std::mt19937_64 rng(78);
+  SessionSimOptions o = realLike(78, rng);
+  o.travel_lift_mm = 20.0;
+  const Eigen::Vector3d off = spread[3] + Eigen::Vector3d(0.0, 4.0, 0.0);
+  const SessionSimulation sim =
+      simulateLandmarkSession(phantom(), {spread[0], spread[1], spread[2], off, spread[4], spread[3]}, {}, o);
+  LandmarkSettings s;
+  s.labels = {"A", "B", "C", "D", "E"};
+  s.model_positions = {spread[0], spread[1], spread[2], spread[3], spread[4]};
+  // (Model space: the digitized landmarks are in the reference frame, another.)
+  const LandmarkResult r = digitize(sim, o, 0.0, rng, s);
+  ASSERT_EQ(r.landmarks.size(), 5u);
+  EXPECT_FALSE(r.label_mismatch);
+  const std::vector<std::string> want = {"A", "B", "C", "E", "D"};
+  for (std::size_t i = 0; i < 5; ++i) EXPECT_EQ(r.landmarks[i].label, want[i]);
+  // D is the second touch, at its divot (the simulated ball centre; the
+  // real-like session slides in the divot), not the first, 4 mm off.
+  EXPECT_LT((r.landmarks[4].position_mm - sim.landmarks[5].tip_center_reference_mm).norm(), 1.5);
+  EXPECT_GT((r.landmarks[4].position_mm - sim.landmarks[3].tip_center_reference_mm).norm(), 2.5);
+  bool replaced = false;
+  for (const RejectedDwell& d : r.rejected)
+    replaced = replaced || d.reason.find("D touched again: the later touch") != std::string::npos;
+  EXPECT_TRUE(replaced);
+  // Without the positions, the same session is six touches for five labels.
+  s.model_positions.clear();
+  EXPECT_EQ(digitize(sim, o, 0.0, rng, s).landmarks.size(), 6u);
+  s.model_positions = {spread[0]};
+  EXPECT_FALSE(s.check().empty());
+}
+
 TEST(LandmarkVisits, SettingsAreChecked) {
   LandmarkSettings s;
   s.merge_distance_mm = -1.0;

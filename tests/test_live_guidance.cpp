@@ -63,27 +63,34 @@ std::string base(const IgtlTestServer& server, const std::string& tool, const st
          mode + " --connect-timeout 5 --idle-timeout 1 ";
 }
 
-TEST(LiveGuidance, LandmarksArePromptedInOrderAndTheCaptureStopsWhenDone) {
-  TempDir dir;
-  const io::Mesh mesh = pipeline::makePhantomMesh(40, 48);
-  pipeline::SessionSimOptions o;
+// A landmark session on the phantom touching `touched` (model positions, in
+// order), streamed at 100 Hz (the 40 Hz session 2.5x faster), then the
+// pointer carried away for 1.5 s (the stream goes on after the last landmark,
+// as it does live); the model file lists `model`, labelled L1, L2, ...
+struct LandmarkSession {
+  pipeline::SessionSimOptions options;
+  pipeline::SessionSimulation sim;
+  CliRun run;
+};
+
+LandmarkSession landmarkSession(const TempDir& dir, const std::vector<Eigen::Vector3d>& model,
+                                const std::vector<Eigen::Vector3d>& touched) {
+  LandmarkSession out;
+  pipeline::SessionSimOptions& o = out.options;
   o.position_noise_mm = 0.05;
   o.orientation_noise_deg = 0.02;
   o.dwell_s = 1.2;
   o.travel_s = 0.6;
   o.rest_s = 0.5;
-  const pipeline::SessionSimulation sim = pipeline::simulateLandmarkSession(mesh, {}, {}, o, 5);
+  out.sim = pipeline::simulateLandmarkSession(pipeline::makePhantomMesh(40, 48), touched, {}, o);
   std::string csv = "label,x,y,z\n";
-  for (const auto& l : sim.landmarks) {
+  for (std::size_t i = 0; i < model.size(); ++i) {
     char row[160];
-    std::snprintf(row, sizeof row, "%s,%.6f,%.6f,%.6f\n", l.label.c_str(), l.model_mm.x(), l.model_mm.y(),
-                  l.model_mm.z());
+    std::snprintf(row, sizeof row, "L%zu,%.6f,%.6f,%.6f\n", i + 1, model[i].x(), model[i].y(), model[i].z());
     csv += row;
   }
   writeFile(dir.file("model.csv"), csv);
-  // 100 Hz: the 40 Hz session 2.5x faster; then the pointer is carried away
-  // for 1.5 s (the stream goes on after the last landmark, as it does live).
-  std::vector<IgtlStep> steps = script(sim, 10000);
+  std::vector<IgtlStep> steps = script(out.sim, 10000);
   const std::vector<IgtlStep> last(steps.end() - 2, steps.end());
   for (int i = 1; i <= 150; ++i) {
     for (IgtlStep s : last) {
@@ -94,9 +101,17 @@ TEST(LiveGuidance, LandmarksArePromptedInOrderAndTheCaptureStopsWhenDone) {
     }
   }
   IgtlTestServer server(steps, 0, 3000);
-  const CliRun r =
-      runPivotal(base(server, toolJson(dir, o), "landmarks") + "--model-landmarks " + dir.file("model.csv") +
-                 " --stop-tre-mm 5 --guidance " + dir.file("g.json") + " -o " + dir.file("lm.json"));
+  out.run = runPivotal(base(server, toolJson(dir, o), "landmarks") + "--model-landmarks " + dir.file("model.csv") +
+                       " --stop-tre-mm 5 --guidance " + dir.file("g.json") + " -o " + dir.file("lm.json"));
+  return out;
+}
+
+TEST(LiveGuidance, LandmarksArePromptedInOrderAndTheCaptureStopsWhenDone) {
+  TempDir dir;
+  const std::vector<Eigen::Vector3d> model = pipeline::pickSpreadVertices(pipeline::makePhantomMesh(40, 48), 5);
+  const LandmarkSession s = landmarkSession(dir, model, model);
+  const CliRun& r = s.run;
+  const pipeline::SessionSimOptions& o = s.options;
   ASSERT_EQ(r.code, 0) << r.output;
   EXPECT_NE(r.output.find("guide: touch L1 next"), std::string::npos) << r.output;
   int prompts = 0;  // checkpoints come every 0.5 s: most labels are prompted on their own
@@ -114,6 +129,34 @@ TEST(LiveGuidance, LandmarksArePromptedInOrderAndTheCaptureStopsWhenDone) {
   const Eigen::Matrix4d est = rowMajor(g["model_from_reference"]);
   EXPECT_LT((est.topRightCorner<3, 1>() - o.model_from_reference.translation()).norm(), 1.0);
   EXPECT_LT((est.topLeftCorner<3, 3>() - o.model_from_reference.linear()).norm(), 0.02);
+}
+
+// L3 touched 4 mm off: named while the pointer is in hand; touched again at
+// the end, the later touch replaces it and the capture stops at its goal.
+TEST(LiveGuidance, ABadTouchIsNamedAndTouchedAgain) {
+  TempDir dir;
+  const std::vector<Eigen::Vector3d> model = pipeline::pickSpreadVertices(pipeline::makePhantomMesh(40, 48), 5);
+  const Eigen::Vector3d off = model[2] + Eigen::Vector3d(4.0, 0.0, 0.0);
+  const LandmarkSession s = landmarkSession(dir, model, {model[0], model[1], off, model[3], model[4], model[2]});
+  const CliRun& r = s.run;
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("guide: touch L3 again: it is"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("stopped (goal met)"), std::string::npos) << r.output;
+  const nlohmann::json g = readJson(dir.file("g.json"));
+  EXPECT_EQ(g["captured"], 5);
+  EXPECT_TRUE(g["landmark_fit"]["retouch"].empty()) << g.dump(2);
+  EXPECT_LT(g["landmark_fit"]["fre_mm"].get<double>(), 0.5);
+  // The landmark file has L3 from the second touch.
+  const nlohmann::json lm = readJson(dir.file("lm.json"));
+  bool found = false;
+  for (const auto& l : lm["landmarks"]) {
+    if (l["label"] != "L3") continue;
+    found = true;
+    const Eigen::Vector3d p(l["position_mm"][0].get<double>(), l["position_mm"][1].get<double>(),
+                            l["position_mm"][2].get<double>());
+    EXPECT_LT((p - s.sim.landmarks[5].tip_center_reference_mm).norm(), 0.5);
+  }
+  EXPECT_TRUE(found) << lm.dump(2);
 }
 
 TEST(LiveGuidance, SweepFollowsTheMeshAndStopsAtItsTreGoal) {

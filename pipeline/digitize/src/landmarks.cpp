@@ -1,8 +1,11 @@
 // Landmark mode: finding the dwells (or trigger presses, or given ranges) in
 // a stream of tip points and turning each into a labelled landmark.
 
+#include <Eigen/Geometry>
+#include <Eigen/SVD>
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <sstream>
 #include <stdexcept>
 
@@ -174,6 +177,70 @@ double confidenceOf(const Landmark& l, const LandmarkSettings& set) {
 
 }  // namespace
 
+namespace {
+
+// Labels in touch order, recognising a label touched again (see
+// LandmarkSettings::model_positions): each landmark from the fourth on is
+// mapped onto the model by the rigid fit (Eigen::umeyama) of the landmarks
+// labelled so far, which needs three not on one line.
+void labelTouches(const LandmarkSettings& set, LandmarkResult& r) {
+  const std::size_t labels = set.labels.size();
+  std::vector<int> label_of(r.landmarks.size(), -1);
+  std::vector<int> touch_of(labels, -1);  // the landmark holding each label
+  std::vector<char> superseded(r.landmarks.size(), 0);
+  for (std::size_t i = 0; i < r.landmarks.size(); ++i) {
+    std::size_t next = 0;
+    while (next < labels && touch_of[next] >= 0) ++next;
+    int chosen = -1;
+    std::vector<std::size_t> held;
+    for (std::size_t k = 0; k < labels; ++k)
+      if (touch_of[k] >= 0) held.push_back(k);
+    if (held.size() >= 3) {
+      Eigen::Matrix3Xd from(3, static_cast<Eigen::Index>(held.size())), to(3, static_cast<Eigen::Index>(held.size()));
+      for (std::size_t j = 0; j < held.size(); ++j) {
+        from.col(static_cast<Eigen::Index>(j)) = r.landmarks[static_cast<std::size_t>(touch_of[held[j]])].position_mm;
+        to.col(static_cast<Eigen::Index>(j)) = set.model_positions[held[j]];
+      }
+      const Eigen::Matrix3Xd centred = to.colwise() - to.rowwise().mean();
+      const Eigen::Vector3d spread = Eigen::JacobiSVD<Eigen::Matrix3Xd>(centred).singularValues();
+      if (spread(1) > 0.05 * spread(0)) {  // not on one line
+        const Eigen::Matrix4d fit = Eigen::umeyama(from, to, false);
+        const Eigen::Vector3d at = fit.topLeftCorner<3, 3>() * r.landmarks[i].position_mm + fit.topRightCorner<3, 1>();
+        std::size_t nearest = 0;
+        for (std::size_t k = 1; k < labels; ++k)
+          if ((set.model_positions[k] - at).norm() < (set.model_positions[nearest] - at).norm()) nearest = k;
+        const double d = (set.model_positions[nearest] - at).norm();
+        const double d_next =
+            next < labels ? (set.model_positions[next] - at).norm() : std::numeric_limits<double>::infinity();
+        if (touch_of[nearest] >= 0 && d < set.retouch_distance_mm && d < 0.5 * d_next) {
+          superseded[static_cast<std::size_t>(touch_of[nearest])] = 1;
+          chosen = static_cast<int>(nearest);
+        }
+      }
+    }
+    if (chosen < 0 && next < labels) chosen = static_cast<int>(next);
+    label_of[i] = chosen;
+    if (chosen >= 0) touch_of[static_cast<std::size_t>(chosen)] = static_cast<int>(i);
+  }
+  std::vector<Landmark> kept;
+  for (std::size_t i = 0; i < r.landmarks.size(); ++i) {
+    Landmark& l = r.landmarks[i];
+    l.label = label_of[i] >= 0 ? set.labels[static_cast<std::size_t>(label_of[i])] : "L" + std::to_string(i + 1);
+    if (!superseded[i]) {
+      kept.push_back(l);
+      continue;
+    }
+    const Landmark& later = r.landmarks[static_cast<std::size_t>(touch_of[static_cast<std::size_t>(label_of[i])])];
+    RejectedDwell rej{l.frame_first, l.frame_last, l.t_start_s, l.t_end_s, l.position_mm, l.pivot_deg, {}};
+    rej.reason = l.label + " touched again: the later touch (frames " + std::to_string(later.frame_first) + "-" +
+                 std::to_string(later.frame_last) + ") replaces this one";
+    r.rejected.push_back(rej);
+  }
+  r.landmarks = std::move(kept);
+}
+
+}  // namespace
+
 cal::SettingProblems LandmarkSettings::check() const {
   cal::SettingProblems p;
   if (!(dwell_tolerance_mm > 0.0)) p.push_back({"dwell_tolerance_mm", "must be > 0 mm", "dwell tolerance"});
@@ -193,6 +260,11 @@ cal::SettingProblems LandmarkSettings::check() const {
   for (const auto& [lo, hi] : ranges)
     if (!(std::isfinite(lo) && std::isfinite(hi) && lo <= hi))
       p.push_back({"ranges", "is empty or not finite", "range " + fixed(lo, 3) + ":" + fixed(hi, 3)});
+  if (!model_positions.empty() && model_positions.size() != labels.size())
+    p.push_back({"model_positions", "must give one model position per label (" + std::to_string(labels.size()) +
+                                        " labels, " + std::to_string(model_positions.size()) + " positions)"});
+  if (!(retouch_distance_mm > 0.0 && std::isfinite(retouch_distance_mm)))
+    p.push_back({"retouch_distance_mm", "must be finite and > 0 mm", "retouch distance"});
   for (std::size_t i = 0; i < labels.size(); ++i) {
     if (labels[i].empty()) p.push_back({"labels", "is empty", "label " + std::to_string(i + 1)});
     for (std::size_t j = 0; j < i; ++j)
@@ -280,8 +352,12 @@ LandmarkResult LandmarkDigitizer::result() const {
     l.confidence = confidenceOf(l, set);
     r.landmarks.push_back(l);
   }
-  for (std::size_t i = 0; i < r.landmarks.size(); ++i)
-    r.landmarks[i].label = i < set.labels.size() ? set.labels[i] : "L" + std::to_string(i + 1);
+  if (set.model_positions.empty()) {
+    for (std::size_t i = 0; i < r.landmarks.size(); ++i)
+      r.landmarks[i].label = i < set.labels.size() ? set.labels[i] : "L" + std::to_string(i + 1);
+  } else {
+    labelTouches(set, r);
+  }
   r.duplicates = likelyDuplicates(r.landmarks, set.duplicate_distance_mm);
   for (const LandmarkDuplicate& dup : r.duplicates)
     r.warnings.push_back("landmarks " + r.landmarks[dup.first].label + " and " + r.landmarks[dup.second].label +

@@ -46,8 +46,17 @@ struct LandmarkSettings {
   /// Robust mean: points farther than this many times the median distance
   /// from the coordinate-wise median are left out of the mean.
   double outlier_factor = 3.0;
-  std::vector<std::pair<double, double>> ranges;     ///< [t0, t1] in s, or [a, b] frame indices (inclusive)
-  std::vector<std::string> labels;                   ///< in touch order
+  std::vector<std::pair<double, double>> ranges;  ///< [t0, t1] in s, or [a, b] frame indices (inclusive)
+  std::vector<std::string> labels;                ///< in touch order
+  /// The labels' model positions (model space, one per label; empty: labels
+  /// in touch order only). With them a landmark touched again is recognised:
+  /// from three landmarks on, each new one is mapped onto the model by the
+  /// rigid fit of those before it, and when it lands near a label already
+  /// captured (within retouch_distance_mm and half as far as the next label's
+  /// position) it is that label touched again: the later touch replaces the
+  /// earlier one, which is reported as a rejected dwell.
+  std::vector<Eigen::Vector3d> model_positions;
+  double retouch_distance_mm = 10.0;
   [[nodiscard]] cal::SettingProblems check() const;  ///< every setting out of range (empty when usable)
 };
 
