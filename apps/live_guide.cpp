@@ -181,6 +181,7 @@ void LiveGuide::compute(const Snapshot& snap) {
       s.stop_tre_mm = options_.stop_tre_mm;
       s.point_noise_mm = options_.point_noise_mm;
       s.registration.tip_radius_mm = snap.tip_radius_mm;
+      s.registration.threads = 1;  // the capture keeps the other core
       sweep_ = std::make_unique<pipeline::SweepGuide>(*index_, *patches_, targets_, init_, s);
     }
     if (snap.sweep.size() > points_seen_) {
