@@ -202,6 +202,8 @@ void LiveGuide::compute(const Snapshot& snap) {
          {"weak_directions", sg.weak_directions},
          {"messages", nlohmann::json::array({sg.advice})}};
     if (!sg.registration_failure.empty()) g["registration_failure"] = sg.registration_failure;
+    g["skipped_patches"] = sg.skipped_patches;
+    g["points_per_patch"] = sg.points_per_patch;
     if (sg.next_patch >= 0)
       g["next_patch"] = {{"id", sg.next_patch},
                          {"center_mm", vec(sg.next_center_mm)},

@@ -136,6 +136,20 @@ TEST(SweepGuide, OnePatchLeavesWeakDirectionsAndPointsElsewhere) {
   EXPECT_LT(g.next_normal.dot(f.patches.patches[flat].normal), 0.8);
   EXPECT_LT(g.next_max_tre_mm, g.max_tre_mm);
   EXPECT_NE(g.advice.find("sweep patch"), std::string::npos) << g.advice;
+  EXPECT_TRUE(g.skipped_patches.empty());
+  // The advice ignored for two visits' worth of points (the patch is out of
+  // reach): it is skipped, and another is advised.
+  for (int visit = 0; visit < 2; ++visit) {
+    std::vector<Eigen::Vector3d> more = f.sampler.sample(flat, 200, 0.1, rng);
+    for (Eigen::Vector3d& p : more) p = truth.inverse() * p;
+    guide.add(more);
+  }
+  const SweepGuidance later = guide.guidance();
+  ASSERT_EQ(later.skipped_patches.size(), 1u);
+  EXPECT_EQ(later.skipped_patches[0], g.next_patch);
+  EXPECT_NE(later.next_patch, g.next_patch);
+  EXPECT_NE(later.advice.find("1 patches skipped as out of reach"), std::string::npos) << later.advice;
+  EXPECT_GT(later.points_per_patch[flat], 600u);
 }
 
 struct GuidedRun {
@@ -147,8 +161,11 @@ struct GuidedRun {
 };
 
 // A sweep in visits of 100 points: guided visits the next-best patch, the
-// other a random one. Stops at the guide's word or at max_points.
-GuidedRun simulateSweep(bool guided, std::uint64_t seed, double goal_mm, std::size_t max_points) {
+// other a random one. With `upper_only` the patches facing down (normal z
+// below -0.2: the underside of a specimen on the table) cannot be reached:
+// an advised one is passed over for a random reachable patch. Stops at the
+// guide's word or at max_points.
+GuidedRun simulateSweep(bool guided, bool upper_only, std::uint64_t seed, double goal_mm, std::size_t max_points) {
   const Fixture& f = fixture();
   std::mt19937_64 rng(seed);
   const Eigen::Isometry3d truth = randomPose(rng, 180.0, 100.0);
@@ -159,17 +176,23 @@ GuidedRun simulateSweep(bool guided, std::uint64_t seed, double goal_mm, std::si
   s.visit_points = 100;
   s.stop_tre_mm = goal_mm;
   SweepGuide guide(f.index, f.patches, f.targets, start.matrix(), s);
-  std::uniform_int_distribution<std::size_t> any(0, f.patches.patches.size() - 1);
+  std::vector<std::size_t> reachable;
+  for (std::size_t k = 0; k < f.patches.patches.size(); ++k)
+    if (!upper_only || f.patches.patches[k].normal.z() >= -0.2) reachable.push_back(k);
+  std::uniform_int_distribution<std::size_t> any(0, reachable.size() - 1);
+  const auto canReach = [&](int k) {
+    return k >= 0 && std::find(reachable.begin(), reachable.end(), static_cast<std::size_t>(k)) != reachable.end();
+  };
   GuidedRun run;
   SweepGuidance g = guide.guidance();
-  std::size_t patch = any(rng);
+  std::size_t patch = reachable[any(rng)];
   while (guide.points().size() < max_points) {
     std::vector<Eigen::Vector3d> pts = f.sampler.sample(patch, 100, 0.3, rng);
     for (Eigen::Vector3d& p : pts) p = truth.inverse() * p;
     guide.add(pts);
     g = guide.guidance();
     if (g.stop) break;
-    patch = guided && g.next_patch >= 0 ? static_cast<std::size_t>(g.next_patch) : any(rng);
+    patch = guided && canReach(g.next_patch) ? static_cast<std::size_t>(g.next_patch) : reachable[any(rng)];
   }
   run.points = guide.points().size();
   run.stopped = g.stop;
@@ -202,46 +225,54 @@ GuidedRun simulateSweep(bool guided, std::uint64_t seed, double goal_mm, std::si
   return run;
 }
 
-// The guided-vs-random table: PIVOTAL_TEST_SCALE=2 gives 40 seeds each.
+// The guided-vs-random table: PIVOTAL_TEST_SCALE=3 gives 60 seeds each.
 TEST(SweepGuide, GuidedSweepReachesTheGoalWithFewerPointsAndHonestError) {
   const int seeds = test::scaled(20, 6);
   const double goal = 0.10;
   const std::size_t max_points = 6000;
-  std::vector<double> guided_points, random_points;
-  int guided_stopped = 0, random_stopped = 0, within = 0;
+  struct Row {
+    const char* name;
+    bool guided, upper_only;
+    std::vector<double> points;
+    int stopped = 0;
+  };
+  std::vector<Row> rows = {{"guided", true, false, {}},
+                           {"random", false, false, {}},
+                           {"guided, upper side only", true, true, {}},
+                           {"random, upper side only", false, true, {}}};
+  int within = 0, stopped = 0;
   double expected = 0.0, nees = 0.0;
-  for (int i = 0; i < seeds; ++i) {
-    const GuidedRun a = simulateSweep(true, 1000 + static_cast<std::uint64_t>(i), goal, max_points);
-    const GuidedRun b = simulateSweep(false, 1000 + static_cast<std::uint64_t>(i), goal, max_points);
-    guided_points.push_back(static_cast<double>(a.points));
-    random_points.push_back(static_cast<double>(b.points));
-    guided_stopped += a.stopped ? 1 : 0;
-    random_stopped += b.stopped ? 1 : 0;
-    for (const GuidedRun* r : {&a, &b}) {
-      if (!r->stopped) continue;
-      within += r->within_goal ? 1 : 0;
-      expected += r->expected_within;
-      nees += r->nees;
+  for (Row& row : rows) {
+    for (int i = 0; i < seeds; ++i) {
+      const GuidedRun r =
+          simulateSweep(row.guided, row.upper_only, 1000 + static_cast<std::uint64_t>(i), goal, max_points);
+      row.points.push_back(static_cast<double>(r.points));
+      if (!r.stopped) continue;
+      ++row.stopped;
+      ++stopped;
+      within += r.within_goal ? 1 : 0;
+      expected += r.expected_within;
+      nees += r.nees;
     }
   }
-  const int stopped = guided_stopped + random_stopped;
   const auto median = [](std::vector<double> v) {
     std::sort(v.begin(), v.end());
     return v[v.size() / 2];
   };
-  const double mg = median(guided_points), mr = median(random_points);
+  std::printf("sweeps to a predicted TRE of %.2f mm at 9 targets, %d seeds (visits of 100 points):\n", goal, seeds);
+  for (const Row& row : rows)
+    std::printf("  %-24s stopped %d/%d, median %.0f points (min %.0f, max %.0f)\n", row.name, row.stopped, seeds,
+                median(row.points), *std::min_element(row.points.begin(), row.points.end()),
+                *std::max_element(row.points.begin(), row.points.end()));
   std::printf(
-      "guided vs random sweep to a predicted TRE of %.2f mm at 9 targets, %d seeds (visits of 100 points):\n"
-      "  guided: stopped %d/%d, median %.0f points (min %.0f, max %.0f)\n"
-      "  random: stopped %d/%d, median %.0f points (min %.0f, max %.0f)\n"
-      "  at the stop: true error below the goal at every target in %d of %d runs (predicted %.1f); mean NEES "
-      "%.2f (6 expected)\n",
-      goal, seeds, guided_stopped, seeds, mg, *std::min_element(guided_points.begin(), guided_points.end()),
-      *std::max_element(guided_points.begin(), guided_points.end()), random_stopped, seeds, mr,
-      *std::min_element(random_points.begin(), random_points.end()),
-      *std::max_element(random_points.begin(), random_points.end()), within, stopped, expected, nees / stopped);
-  EXPECT_EQ(guided_stopped, seeds);
-  EXPECT_LT(mg, 0.8 * mr);
+      "  at the %d stops: true error below the goal at every target in %d (predicted %.1f); mean NEES %.2f (6 "
+      "expected)\n",
+      stopped, within, expected, nees / stopped);
+  EXPECT_EQ(rows[0].stopped, seeds);
+  EXPECT_LT(median(rows[0].points), 0.8 * median(rows[1].points));
+  // Out of reach: the guide learns which patches are skipped and still leads.
+  EXPECT_GE(rows[2].stopped, seeds - seeds / 10);
+  EXPECT_LT(median(rows[2].points), median(rows[3].points));
   ASSERT_GT(stopped, 0);
   // Binomial: the observed count within 3 SD (and 2 runs) of the predicted one.
   const double p = expected / stopped;

@@ -189,6 +189,7 @@ cal::SettingProblems SweepGuidanceSettings::check() const {
   if (min_new_points < 1) p.push_back({"min_new_points", "must be >= 1"});
   if (!(stop_tre_mm >= 0.0)) p.push_back({"stop_tre_mm", "must be >= 0 (0: never stop)"});
   if (!(gate_sigmas > 0.0)) p.push_back({"gate_sigmas", "must be > 0"});
+  if (!(skip_after_visits >= 0.0)) p.push_back({"skip_after_visits", "must be >= 0 (0: never)"});
   return p;
 }
 
@@ -199,7 +200,9 @@ SweepGuide::SweepGuide(const MeshIndex& mesh, const SurfacePatches& patches, Tar
       targets_(std::move(targets)),
       s_(std::move(settings)),
       T_(initial),
-      sigma_mm_(s_.point_noise_mm) {
+      sigma_mm_(s_.point_noise_mm),
+      on_patch_(patches.patches.size(), 0),
+      skipped_(patches.patches.size(), 0) {
   cal::requireValid(s_.check(), "sweep guidance settings");
   if (targets_.empty()) throw std::invalid_argument("sweep guidance: no targets");
   if (patches_.patch_of_triangle.size() != mesh_.triangleCount())
@@ -221,6 +224,8 @@ void SweepGuide::accumulate(std::size_t first) {
     sum_ += j * j.transpose();
     sum_new_ += j * j.transpose();
     ++informative_;
+    const int patch = patches_.patch_of_triangle[static_cast<std::size_t>(cp.triangle)];
+    if (patch >= 0) ++on_patch_[static_cast<std::size_t>(patch)];
   }
   // The registration's robust weights and trimming keep less than every
   // point's information: new points count with the same efficiency.
@@ -246,6 +251,7 @@ void SweepGuide::reregister() {
   sum_new_.setZero();
   info_registered_.setZero();
   informative_ = 0;
+  std::fill(on_patch_.begin(), on_patch_.end(), 0);
   efficiency_ = 1.0;
   if (r.failure.empty()) {
     T_ = Eigen::Isometry3d(r.model_from_reference);
@@ -328,11 +334,20 @@ SweepGuidance SweepGuide::guidance() {
   }
   g.stop = s_.stop_tre_mm > 0.0 && registered_ && registered_points_ == n && g.max_tre_mm < s_.stop_tre_mm &&
            g.weak_directions.empty();
+  // A patch advised while skip_after_visits visits' worth of points went
+  // elsewhere, none to it, is out of reach.
+  if (advised_ >= 0 && s_.skip_after_visits > 0.0 && on_patch_[static_cast<std::size_t>(advised_)] <= advised_on_ &&
+      static_cast<double>(n - advised_at_) >= s_.skip_after_visits * s_.visit_points)
+    skipped_[static_cast<std::size_t>(advised_)] = 1;
+  for (std::size_t k = 0; k < skipped_.size(); ++k)
+    if (skipped_[k]) g.skipped_patches.push_back(static_cast<int>(k));
+  g.points_per_patch = on_patch_;
   // The next-best patch: the visit that lowers the largest TRE most (the
   // mean breaks ties between patches that all leave one corner as it is).
   double best = std::numeric_limits<double>::infinity();
   const double per_point = independent_ / (sigma_mm_ * sigma_mm_) * s_.visit_points;
   for (std::size_t k = 0; k < patches_.patches.size(); ++k) {
+    if (skipped_[k]) continue;
     const std::vector<TargetPrediction> after = predict(info_ + per_point * patches_.patches[k].information);
     double worst = 0.0, mean = 0.0;
     for (const TargetPrediction& t : after) {
@@ -351,6 +366,11 @@ SweepGuidance SweepGuide::guidance() {
     g.next_center_mm = p.center_mm;
     g.next_normal = p.normal;
   }
+  if (g.next_patch != advised_) {
+    advised_ = g.stop ? -1 : g.next_patch;
+    advised_at_ = n;
+    advised_on_ = advised_ >= 0 ? on_patch_[static_cast<std::size_t>(advised_)] : 0;
+  }
   std::string worst_target;
   for (const TargetPrediction& t : g.predicted_tre)
     if (t.tre_mm >= g.max_tre_mm) worst_target = t.target;
@@ -362,6 +382,8 @@ SweepGuidance SweepGuide::guidance() {
                ") mm, facing (" + fixed(g.next_normal, 2, ", ") + "); predicted TRE " + fixed(g.max_tre_mm, 2) +
                " mm (" + worst_target + "), about " + fixed(g.next_max_tre_mm, 2) + " mm after " +
                std::to_string(s_.visit_points) + " points there";
+    if (!g.skipped_patches.empty())
+      g.advice += "; " + std::to_string(g.skipped_patches.size()) + " patches skipped as out of reach";
     if (!g.weak_directions.empty()) {
       g.advice += "; weak: ";
       for (std::size_t i = 0; i < g.weak_directions.size(); ++i) g.advice += (i > 0 ? "; " : "") + g.weak_directions[i];

@@ -73,6 +73,10 @@ struct SweepGuidanceSettings {
   double point_noise_mm = 0.25;
   /// Points a visit to a patch is planned to add (the next-best score).
   int visit_points = 200;
+  /// A patch advised while this many times visit_points arrived elsewhere,
+  /// none on it, is taken as out of reach (the underside of a bone on the
+  /// table) and not advised again; 0: never.
+  double skip_after_visits = 2.0;
   /// A full re-registration when the sweep has grown by this fraction
   /// since the last one (and by at least min_new_points).
   double reregister_growth = 0.3;
@@ -106,7 +110,9 @@ struct SweepGuidance {
   std::vector<TargetPrediction> predicted_tre;
   double max_tre_mm = std::numeric_limits<double>::infinity();
   std::vector<std::string> weak_directions;
-  int next_patch = -1;  ///< -1 when no patch helps (or none exist)
+  int next_patch = -1;                        ///< -1 when no patch helps (or none exist)
+  std::vector<int> skipped_patches;           ///< advised but never swept: out of reach, not advised again
+  std::vector<std::size_t> points_per_patch;  ///< informative points on each patch
   Eigen::Vector3d next_center_mm = Eigen::Vector3d::Zero();
   Eigen::Vector3d next_normal = Eigen::Vector3d::Zero();
   double next_max_tre_mm = std::numeric_limits<double>::infinity();  ///< the largest TRE after that visit
@@ -164,6 +170,11 @@ class SweepGuide {
   std::string failure_;
   double sigma_mm_;
   double independent_ = 1.0;
+  std::vector<std::size_t> on_patch_;  ///< informative points per patch
+  std::vector<char> skipped_;
+  int advised_ = -1;            ///< the patch the last guidance advised
+  std::size_t advised_at_ = 0;  ///< points when it was first advised
+  std::size_t advised_on_ = 0;  ///< its points then
 };
 
 struct LandmarkGuidance {
