@@ -262,12 +262,6 @@ double parseOutOfRange(const char* p, const char* end) {
   return std::strtod(token.c_str(), nullptr);
 }
 
-std::string_view trim(std::string_view text) {
-  while (!text.empty() && isBlank(text.front())) text.remove_prefix(1);
-  while (!text.empty() && (isBlank(text.back()) || text.back() == '\r')) text.remove_suffix(1);
-  return text;
-}
-
 std::string toLower(std::string_view text) {
   std::string out(text);
   for (char& c : out)

@@ -7,6 +7,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <cstdio>
+#include <cstring>
 #include <memory>
 #include <string>
 #include <string_view>
@@ -95,12 +96,96 @@ inline bool isBlank(char c) { return c == ' ' || c == '\t'; }
 /// strtod for what from_chars calls out of range (1e400 → inf, 1e-400 → 0).
 double parseOutOfRange(const char* p, const char* end);
 
+/// Appends the run of decimal digits at `q` (before `end`) to `digits`
+/// (digits·10ⁿ + run; wraps past 2⁶⁴, which callers refuse by the count) and
+/// returns the position after it. Eight bytes at a time where eight can be
+/// read: the first byte that is not a digit is found by a borrow-free test
+/// on all eight (digits are 0x30–0x39: neither b − 0x30 nor b + 0x46 sets the
+/// high bit), and the run is converted by three multiplications.
+inline const char* appendDigits(const char* q, const char* end, std::uint64_t& digits) {
+  static constexpr std::uint64_t kPow10[9] = {1, 10, 100, 1000, 10000, 100000, 1000000, 10000000, 100000000};
+  while (end - q >= 8) {
+    std::uint64_t w = 0;
+    std::memcpy(&w, q, 8);
+    std::uint64_t d = w - 0x3030303030303030ULL;
+    const std::uint64_t flags = (d | (w + 0x4646464646464646ULL)) & 0x8080808080808080ULL;
+    const int n = flags != 0 ? __builtin_ctzll(flags) >> 3 : 8;  // little-endian: the first byte is the lowest
+    if (n == 0) return q;
+    d <<= 8 * (8 - n);  // the run as the last n of eight digits, zeros before
+    d = d * 10 + (d >> 8);
+    d = (((d & 0x000000FF000000FFULL) * (100 + (1000000ULL << 32))) +
+         (((d >> 16) & 0x000000FF000000FFULL) * (1 + (10000ULL << 32)))) >>
+        32;
+    digits = digits * kPow10[n] + (d & 0xFFFFFFFFULL);
+    q += n;
+    if (n < 8) return q;
+  }
+  while (q < end && static_cast<unsigned>(*q - '0') < 10) {
+    digits = digits * 10 + static_cast<unsigned>(*q - '0');
+    ++q;
+  }
+  return q;
+}
+
+/// The common short decimal number (at most 15 significant digits, a decimal
+/// exponent of at most 22 either way after the point is taken into account,
+/// e.g. "-0.123456", "7415.680000", "1e-05"), parsed directly: both the digits
+/// and the power of ten are exact doubles, so one multiplication or division
+/// rounds correctly and the value is the one std::from_chars gives (Clinger's
+/// fast path). Returns nullptr when the text is anything else (more digits, a
+/// larger exponent, nan, inf, a lone '.', an exponent without digits...), for
+/// the caller to hand to from_chars.
+inline const char* parseShortDouble(const char* p, const char* end, double& value) {
+  static constexpr double kPow10[23] = {1e0,  1e1,  1e2,  1e3,  1e4,  1e5,  1e6,  1e7,  1e8,  1e9,  1e10, 1e11,
+                                        1e12, 1e13, 1e14, 1e15, 1e16, 1e17, 1e18, 1e19, 1e20, 1e21, 1e22};
+  const char* q = p;
+  const bool negative = q < end && *q == '-';
+  if (negative) ++q;
+  std::uint64_t digits = 0;
+  const char* const first = q;
+  q = appendDigits(q, end, digits);
+  int count = static_cast<int>(q - first);  // leading zeros included
+  int exponent = 0;
+  if (q < end && *q == '.') {
+    ++q;
+    const char* const frac = q;
+    q = appendDigits(q, end, digits);
+    exponent = -static_cast<int>(q - frac);
+    count += static_cast<int>(q - frac);
+  }
+  // 15 digits of any value stay below 2^53 (and cannot wrap).
+  if (count == 0 || count > 15) return nullptr;
+  if (q < end && (*q == 'e' || *q == 'E')) {
+    const char* r = q + 1;
+    const bool minus = r < end && *r == '-';
+    if (r < end && (*r == '-' || *r == '+')) ++r;
+    if (r == end || static_cast<unsigned>(*r - '0') >= 10) return nullptr;
+    int e = 0;
+    while (r < end && static_cast<unsigned>(*r - '0') < 10 && e < 1000) {
+      e = e * 10 + (*r - '0');
+      ++r;
+    }
+    if (r < end && static_cast<unsigned>(*r - '0') < 10) return nullptr;
+    exponent += minus ? -e : e;
+    q = r;
+  }
+  if (exponent < -22 || exponent > 22) return nullptr;
+  const double m = static_cast<double>(digits);
+  const double v = exponent < 0 ? m / kPow10[-exponent] : m * kPow10[exponent];
+  value = negative ? -v : v;
+  return q;
+}
+
 /// Parses one number starting exactly at `p` (std::from_chars: accepts -0,
 /// exponents such as 2.8e-005, nan and inf; also a leading '+'). Returns the
 /// position after it, or nullptr when `p` does not start a number.
 inline const char* parseDouble(const char* p, const char* end, double& value) {
   // from_chars refuses a leading '+', which some writers emit.
   if (p < end && *p == '+' && end - p > 1 && p[1] != '-' && p[1] != '+') ++p;
+  if (p < end && *p != '+') {
+    const char* const q = parseShortDouble(p, end, value);
+    if (q != nullptr) return q;
+  }
   const std::from_chars_result r = std::from_chars(p, end, value);
   if (r.ec == std::errc()) return r.ptr;
   if (r.ec == std::errc::result_out_of_range) {
@@ -159,8 +244,13 @@ inline NumberList parseNumbers(std::string_view text, double* out, int max, bool
   return result;
 }
 
-/// `text` without leading and trailing spaces/tabs.
-std::string_view trim(std::string_view text);
+/// `text` without leading and trailing spaces/tabs (and a trailing CR).
+inline std::string_view trim(std::string_view text) {
+  std::size_t b = 0, e = text.size();
+  while (b < e && isBlank(text[b])) ++b;
+  while (e > b && (isBlank(text[e - 1]) || text[e - 1] == '\r')) --e;
+  return text.substr(b, e - b);
+}
 
 /// Lower-case copy (ASCII), for extensions and keywords.
 std::string toLower(std::string_view text);

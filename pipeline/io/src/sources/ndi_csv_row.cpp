@@ -24,10 +24,11 @@ class Fields {
   explicit Fields(std::string_view line) : p_(line.data()), end_(line.data() + line.size()) {}
   bool next(std::string_view& field) {
     if (done_) return false;
-    const void* comma = std::memchr(p_, ',', static_cast<std::size_t>(end_ - p_));
-    const char* stop = comma != nullptr ? static_cast<const char*>(comma) : end_;
+    // Fields are a few bytes: a plain loop beats a call to memchr.
+    const char* stop = p_;
+    while (stop < end_ && *stop != ',') ++stop;
     field = trim(std::string_view(p_, static_cast<std::size_t>(stop - p_)));
-    done_ = comma == nullptr;
+    done_ = stop == end_;
     p_ = done_ ? end_ : stop + 1;
     ++column_;
     return true;
