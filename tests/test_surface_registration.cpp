@@ -300,12 +300,45 @@ struct Nees {
   double mean = 0.0;
   Eigen::Matrix<double, 6, 1> z2 = Eigen::Matrix<double, 6, 1>::Zero();
   double autocorrelation = 0.0;  // mean reported ρ
+  // Against the Cramér–Rao bound (independent noise only): the mean of
+  // ωᵀ C⁻¹ ω over the sweeps, ω the rotation error and C the rotation block
+  // of the bound σ² (Σ J Jᵀ)⁻¹ at the true pose (3 for an efficient
+  // estimator); the RMS rotation error over the RMS the bound allows; and the
+  // reported rotation variance (trace) over the bound's.
+  double crb_z = 0.0;
+  double crb_rms_ratio = 0.0;
+  double reported_over_crb = 0.0;
 };
+
+// The Cramér–Rao bound of the pose from the sweep's true (noise-free) points
+// in the reference frame, with noise of σ per axis: the information of each
+// point is J Jᵀ / σ² with J = [(q − c) × n; n] at its true position q on the
+// mesh (normal n), c the centroid, in the ICP's own parameters (a rotation ω
+// about c, then a translation). The rotation block of its inverse is the
+// bound on the rotation error ω whatever point the translation is taken at.
+Eigen::Matrix3d rotationBound(const std::vector<Eigen::Vector3d>& clean_reference, const Eigen::Isometry3d& truth,
+                              double sigma) {
+  std::vector<Eigen::Vector3d> q(clean_reference.size());
+  Eigen::Vector3d c = Eigen::Vector3d::Zero();
+  for (std::size_t i = 0; i < q.size(); ++i) c += q[i] = truth * clean_reference[i];
+  c /= static_cast<double>(q.size());
+  Eigen::Matrix<double, 6, 6> info = Eigen::Matrix<double, 6, 6>::Zero();
+  for (const Eigen::Vector3d& p : q) {
+    const Eigen::Vector3d n = phantomIndex().closest(p).normal;
+    Eigen::Matrix<double, 6, 1> J;
+    J << (p - c).cross(n), n;
+    info += J * J.transpose() / (sigma * sigma);
+  }
+  return info.inverse().topLeftCorner<3, 3>();
+}
 Nees neesOverSeeds(int trials, double rho) {
   Nees out;
+  double bound_trace = 0.0;
   for (int k = 0; k < trials; ++k) {
     const auto seed = static_cast<std::uint64_t>(500 + k);
     auto sweep = sessionSweep(phantom(), 0.0, 0.0, seed);
+    const Eigen::Matrix3d bound =
+        rho == 0.0 ? rotationBound(sweep.points, sweep.model_from_reference, 0.2) : Eigen::Matrix3d::Identity();
     std::mt19937_64 rng(seed);
     std::normal_distribution<double> g(0.0, 1.0);
     Eigen::Vector3d n = Eigen::Vector3d::Zero();
@@ -321,10 +354,24 @@ Nees neesOverSeeds(int trials, double rho) {
     out.mean += e.dot(r.covariance.ldlt().solve(e));
     out.z2 += e.cwiseAbs2().cwiseQuotient(r.covariance.diagonal());
     out.autocorrelation += r.residual_autocorrelation;
+    const Eigen::Vector3d w = e.head<3>();
+    out.crb_z += w.dot(bound.ldlt().solve(w));
+    out.crb_rms_ratio += w.squaredNorm();  // sums, made ratios below
+    bound_trace += bound.trace();
+    out.reported_over_crb += r.covariance.topLeftCorner<3, 3>().trace();
   }
   out.mean /= trials;
   out.z2 /= trials;
   out.autocorrelation /= trials;
+  out.crb_z /= trials;
+  out.crb_rms_ratio = std::sqrt(out.crb_rms_ratio / bound_trace);
+  out.reported_over_crb /= bound_trace;
+  if (rho == 0.0)
+    std::printf(
+        "%d sweeps against the Cramér–Rao bound: mean wᵀC⁻¹w %.2f (3 if efficient), RMS rotation error %.5f deg, "
+        "bound %.5f deg, ratio %.3f; reported rotation variance over the bound's %.3f\n",
+        trials, out.crb_z, std::sqrt(out.crb_rms_ratio * out.crb_rms_ratio * bound_trace / trials) / kDeg,
+        std::sqrt(bound_trace / trials) / kDeg, out.crb_rms_ratio, out.reported_over_crb);
   std::printf(
       "rho %.2f, %d sweeps: mean NEES %.2f (6 expected), per-axis mean z² %.2f %.2f %.2f %.2f %.2f %.2f, "
       "mean reported autocorrelation %.2f\n",
@@ -360,6 +407,18 @@ TEST(SurfaceRegistration, ReportedUncertaintyMatchesActualError) {
   const Nees n = neesOverSeeds(trials, 0.0);
   expectConsistent(n, trials);
   EXPECT_LT(n.autocorrelation, 0.05);
+  // The rotation error against its Cramér–Rao bound: trials·(mean ωᵀC⁻¹ω) is
+  // χ² with 3·trials degrees of freedom for an efficient estimator, so the
+  // mean is 3 with a standard deviation of √(6/trials) (200 trials: 0.17).
+  // Tukey's 4.685 is 95% efficient for Gaussian noise (variance 1/0.95 of
+  // the bound, mean 3.16); a band of 3.5 standard deviations around [3, 3.16]
+  // and 8% for the model (the bound is at the true normals, which is
+  // linearised, and the tangential noise of a curved sweep adds a little).
+  const double band = 3.5 * std::sqrt(6.0 / trials) + 0.08 * 3.0;
+  EXPECT_GT(n.crb_z, 3.0 - band) << "better than the Cramér–Rao bound: the bound or the error is wrong";
+  EXPECT_LT(n.crb_z, 3.0 / 0.95 + band) << "less efficient than the robust kernel should be";
+  // The reported rotation covariance is the bound, give or take the same.
+  EXPECT_NEAR(n.reported_over_crb, 1.0, 0.15);
 }
 
 TEST(SurfaceRegistration, CorrelatedNoiseWidensTheUncertainty) {

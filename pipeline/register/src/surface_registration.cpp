@@ -208,10 +208,18 @@ LevelOutcome IcpState::runLevel(Eigen::Isometry3d& T, const std::vector<std::siz
   bool bounded = std::isfinite(first_bound);
   bool hints = false;  // the first bound is a limit, the later ones hints
   const double min_rot = s_.min_rotation_change_deg * kPi / 180.0;
+  // A coarse level only starts the next one, whose estimate differs from its
+  // own by about its standard error: it stops once a step is below a tenth
+  // of that (δᵀ H δ < 0.1², H the information). The finest level keeps the
+  // settings' absolute limits.
+  const bool coarse = subset.size() < points_.size();
+  constexpr double kCoarseStep2 = 0.01;
+  bool settled = false;  // the pose stopped moving under the wide kernel: annealing is over
   for (int it = 0; it < max_iterations; ++it) {
     // Annealed kernel: wide at first so that a wrong early correspondence is
-    // not locked in, narrowing geometrically to the data's robust scale.
-    const double floor = anneal_start_mm * std::pow(s_.anneal_factor, it);
+    // not locked in, narrowing geometrically to the data's robust scale, or
+    // at once when the pose has settled under the wide kernel.
+    const double floor = settled ? 0.0 : anneal_start_mm * std::pow(s_.anneal_factor, it);
     evaluate(T, subset, bounded ? &bounds : nullptr, hints, r, floor);
     const bool annealed = r.kernel_scale <= r.scale;
     const Normal n = normalEquations(r);
@@ -232,6 +240,16 @@ LevelOutcome IcpState::runLevel(Eigen::Isometry3d& T, const std::vector<std::siz
     const Vec6 delta = solve(H, b, n.radius);
     const Eigen::Vector3d w = delta.head<3>(), t = delta.tail<3>();
     const double angle = w.norm();
+    // Converged: the step is below the limits, so it is not taken, and r
+    // already holds the residuals at T (no search again for a step smaller
+    // than the limits asked for).
+    const bool small =
+        (angle < min_rot && t.norm() < s_.min_translation_change_mm) || (coarse && delta.dot(H * delta) < kCoarseStep2);
+    if (annealed && small) {
+      out.converged = true;
+      out.last_step_mm = std::sqrt(std::max(0.0, delta.dot(n.H * delta)) / std::max(n.weight_sum, 1e-300));
+      return out;
+    }
     const Eigen::Matrix3d R =
         angle > 0.0 ? Eigen::AngleAxisd(angle, w / angle).toRotationMatrix() : Eigen::Matrix3d::Identity();
     Eigen::Isometry3d step = Eigen::Isometry3d::Identity();
@@ -246,17 +264,19 @@ LevelOutcome IcpState::runLevel(Eigen::Isometry3d& T, const std::vector<std::siz
     // previous distance + m from the surface (plus float slack), so the
     // search rarely needs to look farther (when it does, it does).
     bounds.resize(subset.size());
+    double extent_move = 0.0;  // how far the step moved the farthest weighted point [mm]
     for (std::size_t j = 0; j < subset.size(); ++j) {
       const double move = angle * (r.query[j] - n.centroid).norm() + t.norm();
+      if (r.w[j] > 0.0) extent_move = std::max(extent_move, move);
       bounds[j] =
           r.closest[j].found() ? r.closest[j].distance + 1.01 * move + 1e-6 : std::numeric_limits<double>::infinity();
     }
     bounded = hints = true;
-    if (annealed && angle < min_rot && t.norm() < s_.min_translation_change_mm) {
-      out.converged = true;
-      evaluate(T, subset, &bounds, hints, r);
-      return out;
-    }
+    // Settled under the wide kernel: the step moved no point of the sweep by
+    // 1% of the kernel's scale. Narrowing further step by step would only
+    // re-weight the same correspondences; the kernel goes to the data's
+    // scale at the next step (which then converges in a few).
+    if (!annealed && extent_move < 0.01 * r.kernel_scale) settled = true;
   }
   evaluate(T, subset, bounded ? &bounds : nullptr, hints, r);
   return out;
