@@ -97,12 +97,13 @@ inline bool isBlank(char c) { return c == ' ' || c == '\t'; }
 double parseOutOfRange(const char* p, const char* end);
 
 /// Appends the run of decimal digits at `q` (before `end`) to `digits`
-/// (digits·10ⁿ + run; wraps past 2⁶⁴, which callers refuse by the count) and
-/// returns the position after it. Eight bytes at a time where eight can be
-/// read: the first byte that is not a digit is found by a borrow-free test
-/// on all eight (digits are 0x30–0x39: neither b − 0x30 nor b + 0x46 sets the
-/// high bit), and the run is converted by three multiplications.
-inline const char* appendDigits(const char* q, const char* end, std::uint64_t& digits) {
+/// (digits·10ⁿ + run) and returns the position after it, or nullptr once the
+/// run is longer than `room` digits (`digits` is then meaningless). Eight
+/// bytes at a time where eight can be read: the first byte that is not a
+/// digit is found by a borrow-free test on all eight (digits are 0x30–0x39:
+/// neither b − 0x30 nor b + 0x46 sets the high bit), and the run is converted
+/// by three multiplications.
+inline const char* appendDigits(const char* q, const char* end, std::uint64_t& digits, int room) {
   static constexpr std::uint64_t kPow10[9] = {1, 10, 100, 1000, 10000, 100000, 1000000, 10000000, 100000000};
   while (end - q >= 8) {
     std::uint64_t w = 0;
@@ -111,6 +112,8 @@ inline const char* appendDigits(const char* q, const char* end, std::uint64_t& d
     const std::uint64_t flags = (d | (w + 0x4646464646464646ULL)) & 0x8080808080808080ULL;
     const int n = flags != 0 ? __builtin_ctzll(flags) >> 3 : 8;  // little-endian: the first byte is the lowest
     if (n == 0) return q;
+    if (n > room) return nullptr;
+    room -= n;
     d <<= 8 * (8 - n);  // the run as the last n of eight digits, zeros before
     d = d * 10 + (d >> 8);
     d = (((d & 0x000000FF000000FFULL) * (100 + (1000000ULL << 32))) +
@@ -120,9 +123,9 @@ inline const char* appendDigits(const char* q, const char* end, std::uint64_t& d
     q += n;
     if (n < 8) return q;
   }
-  while (q < end && static_cast<unsigned>(*q - '0') < 10) {
+  for (; q < end && static_cast<unsigned>(*q - '0') < 10; ++q) {
+    if (room-- == 0) return nullptr;
     digits = digits * 10 + static_cast<unsigned>(*q - '0');
-    ++q;
   }
   return q;
 }
@@ -141,20 +144,23 @@ inline const char* parseShortDouble(const char* p, const char* end, double& valu
   const char* q = p;
   const bool negative = q < end && *q == '-';
   if (negative) ++q;
+  // 15 digits of any value stay below 2^53 (leading zeros count too).
+  constexpr int kMaxDigits = 15;
   std::uint64_t digits = 0;
   const char* const first = q;
-  q = appendDigits(q, end, digits);
-  int count = static_cast<int>(q - first);  // leading zeros included
+  q = appendDigits(q, end, digits, kMaxDigits);
+  if (q == nullptr) return nullptr;
+  int count = static_cast<int>(q - first);
   int exponent = 0;
   if (q < end && *q == '.') {
     ++q;
     const char* const frac = q;
-    q = appendDigits(q, end, digits);
+    q = appendDigits(q, end, digits, kMaxDigits - count);
+    if (q == nullptr) return nullptr;
     exponent = -static_cast<int>(q - frac);
     count += static_cast<int>(q - frac);
   }
-  // 15 digits of any value stay below 2^53 (and cannot wrap).
-  if (count == 0 || count > 15) return nullptr;
+  if (count == 0) return nullptr;
   if (q < end && (*q == 'e' || *q == 'E')) {
     const char* r = q + 1;
     const bool minus = r < end && *r == '-';
@@ -179,12 +185,16 @@ inline const char* parseShortDouble(const char* p, const char* end, double& valu
 /// Parses one number starting exactly at `p` (std::from_chars: accepts -0,
 /// exponents such as 2.8e-005, nan and inf; also a leading '+'). Returns the
 /// position after it, or nullptr when `p` does not start a number.
-inline const char* parseDouble(const char* p, const char* end, double& value) {
+/// `try_short` says whether to try parseShortDouble first; it is cleared when
+/// that fails, so that the caller's next numbers, written alike (a 4x4 of
+/// round-trip doubles), go to from_chars at once.
+inline const char* parseDouble(const char* p, const char* end, double& value, bool& try_short) {
   // from_chars refuses a leading '+', which some writers emit.
   if (p < end && *p == '+' && end - p > 1 && p[1] != '-' && p[1] != '+') ++p;
-  if (p < end && *p != '+') {
+  if (try_short && p < end && *p != '+') {
     const char* const q = parseShortDouble(p, end, value);
     if (q != nullptr) return q;
+    try_short = false;
   }
   const std::from_chars_result r = std::from_chars(p, end, value);
   if (r.ec == std::errc()) return r.ptr;
@@ -193,6 +203,11 @@ inline const char* parseDouble(const char* p, const char* end, double& value) {
     return r.ptr;
   }
   return nullptr;
+}
+
+inline const char* parseDouble(const char* p, const char* end, double& value) {
+  bool try_short = true;
+  return parseDouble(p, end, value, try_short);
 }
 
 /// Result of reading a list of numbers from a text field.
@@ -210,6 +225,7 @@ inline NumberList parseNumbers(std::string_view text, double* out, int max, bool
   const char* p = text.data();
   const char* const end = p + text.size();
   const auto separator = [commas](char c) { return isBlank(c) || (commas && c == ','); };
+  bool try_short = true;  // the numbers of one field are written alike
   while (p < end && isBlank(*p)) ++p;
   while (p < end) {
     double v = 0.0;
@@ -223,7 +239,7 @@ inline NumberList parseNumbers(std::string_view text, double* out, int max, bool
       v = -0.0;
       q = p + 2;
     } else {
-      q = parseDouble(p, end, v);
+      q = parseDouble(p, end, v, try_short);
     }
     if (q == nullptr || (q < end && !separator(*q))) {
       const char* stop = p;
