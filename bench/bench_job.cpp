@@ -5,7 +5,10 @@
 //
 //     pivotal register --sweep DIR/sweep.pcd --mesh DIR/torus.stl --init DIR/init.txt -o DIR/out
 //
-// times the same job from the shell. Rows, each in this process, one after
+// times the same job from the shell. $PIVOTAL_BENCH_TRIANGLES (default
+// 1 000 000) and $PIVOTAL_BENCH_SWEEP (default 20 000) change the sizes, for
+// the growth curves of scripts/bench-growth.sh (use one folder per size: the
+// files are reused when present). Rows, each in this process, one after
 // the other:
 // - ReadBytes: the STL's bytes into memory (the floor of any reader);
 // - ReadMesh: io::readMesh (parse, weld, checks);
@@ -16,6 +19,7 @@
 
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -58,6 +62,12 @@ io::Mesh bumpyTorus(int nu, int nv) {
   return m;
 }
 
+long sizeFromEnv(const char* name, long fallback) {
+  const char* v = std::getenv(name);
+  const double n = v != nullptr ? std::atof(v) : 0.0;
+  return n >= 1.0 ? static_cast<long>(n) : fallback;
+}
+
 struct JobFiles {
   std::string stl, sweep, sweep10, init;
 };
@@ -75,9 +85,13 @@ const JobFiles& jobFiles() {
         std::filesystem::exists(j.init))
       return j;
     // Written as float by the STL, read back as the job reads it.
-    io::writeMeshStl(j.stl, bumpyTorus(1000, 500));
+    // nu × nv quads, nu = 2 nv (1000 × 500 for 10⁶ triangles).
+    const long triangles = sizeFromEnv("PIVOTAL_BENCH_TRIANGLES", 1000000);
+    const int nv = std::max(8, static_cast<int>(std::lround(std::sqrt(static_cast<double>(triangles) / 4.0))));
+    io::writeMeshStl(j.stl, bumpyTorus(2 * nv, nv));
     const io::Mesh mesh = io::readMesh(j.stl);
-    const bench::Scene s = bench::makeScene(mesh, bench::benchPose(), 20000, 0, 7);
+    const auto points = static_cast<std::size_t>(sizeFromEnv("PIVOTAL_BENCH_SWEEP", 20000));
+    const bench::Scene s = bench::makeScene(mesh, bench::benchPose(), points, 0, 7);
     std::vector<io::CloudPoint> cloud;
     for (const auto& p : s.sweep) cloud.push_back({p, 0.0, -1, std::nanf("")});
     io::CloudMetadata meta;

@@ -1,0 +1,73 @@
+#!/usr/bin/env bash
+# Growth curves of the registration job, each from this one command:
+# `pivotal register` (whole process: reading, checks, index, ICP, report) on
+# the bumpy torus of bench_job, its wall time and peak RSS (/usr/bin/time),
+# median of $RUNS runs, against sweep size at 10^6 triangles and against mesh
+# size at 20 000 sweep points. Beside each, in the same run, the floor of
+# reading the same files (`cat` into /dev/null: page cache to user space), so
+# that a slow spell of the shared machine shows in both columns.
+# Needs a build with -DPIVOTAL_BUILD_BENCH=ON (bench_job writes the files).
+# Usage: scripts/bench-growth.sh [sweep|mesh|all]
+#   PIVOTAL_GROWTH_DIR (default /tmp/pivotal-growth) keeps the files between runs;
+#   PIVOTAL_GROWTH_SWEEPS, PIVOTAL_GROWTH_TRIANGLES, RUNS (default 3) change the rows.
+set -euo pipefail
+root="$(cd "$(dirname "$0")/.." && pwd)"
+build="${PIVOTAL_BUILD_DIR:-$root/build}"
+pivotal="$build/apps/pivotal"
+job="$build/bench/bench_job"
+dir="${PIVOTAL_GROWTH_DIR:-/tmp/pivotal-growth}"
+runs="${RUNS:-3}"
+sweeps="${PIVOTAL_GROWTH_SWEEPS:-1000 10000 100000 1000000}"
+meshes="${PIVOTAL_GROWTH_TRIANGLES:-10000 100000 1000000 10000000}"
+what="${1:-all}"
+for tool in "$pivotal" "$job"; do
+  [ -x "$tool" ] || { echo "missing $tool: build with -DPIVOTAL_BUILD_BENCH=ON" >&2; exit 1; }
+done
+
+# median of the numbers on stdin
+median() { sort -g | awk '{v[NR] = $1} END {print (NR % 2) ? v[(NR + 1) / 2] : (v[NR / 2] + v[NR / 2 + 1]) / 2}'; }
+
+row() {  # triangles points
+  local d="$dir/t$1-s$2"
+  mkdir -p "$dir"
+  if [ ! -f "$d/init.txt" ]; then
+    PIVOTAL_BENCH_DIR="$d" PIVOTAL_BENCH_TRIANGLES="$1" PIVOTAL_BENCH_SWEEP="$2" \
+      "$job" --benchmark_filter=BM_ReadBytes > "$dir/bench_job.log" 2>&1 ||
+      { echo "bench_job could not write $d:" >&2; cat "$dir/bench_job.log" >&2; exit 1; }
+  fi
+  local walls="" rss="" floors="" r t0 t1
+  for r in $(seq "$runs"); do
+    /usr/bin/time -f "%e %M" -o "$d/time.txt" "$pivotal" register --sweep "$d/sweep.pcd" --mesh "$d/torus.stl" \
+      --init "$d/init.txt" -o "$d/registration.json" > /dev/null 2> "$d/stderr.txt" ||
+      { echo "pivotal register failed on $d:" >&2; cat "$d/stderr.txt" >&2; exit 1; }
+    walls+="$(cut -d' ' -f1 "$d/time.txt") "
+    rss+="$(cut -d' ' -f2 "$d/time.txt") "
+    t0=$(date +%s.%N)
+    cat "$d/torus.stl" "$d/sweep.pcd" > /dev/null
+    t1=$(date +%s.%N)
+    floors+="$(echo "$t1 - $t0" | bc -l) "
+  done
+  local wall mem floor iters
+  wall=$(echo $walls | tr ' ' '\n' | median)
+  mem=$(echo $rss | tr ' ' '\n' | median)
+  floor=$(echo $floors | tr ' ' '\n' | median)
+  iters=$(grep -o '"iterations": *[0-9]*' "$d/registration.json" | head -1 | grep -o '[0-9]*$' || echo "?")
+  printf "| %s | %s | %.2f s | %.0f MB | %.3f s | %s |\n" "$1" "$2" "$wall" "$(echo "$mem / 1024" | bc -l)" \
+    "$floor" "$iters"
+}
+
+header() {
+  echo "| triangles | sweep points | \`pivotal register\` (median of $runs) | peak RSS | reading the files (\`cat\`) | ICP steps |"
+  echo "|---:|---:|---:|---:|---:|---:|"
+}
+
+echo "load average: $(cut -d' ' -f1-3 /proc/loadavg)"
+if [ "$what" = sweep ] || [ "$what" = all ]; then
+  header
+  for n in $sweeps; do row 1000000 "$n"; done
+fi
+if [ "$what" = mesh ] || [ "$what" = all ]; then
+  header
+  for t in $meshes; do row "$t" 20000; done
+fi
+echo "load average: $(cut -d' ' -f1-3 /proc/loadavg)"
