@@ -6,8 +6,10 @@
 # size at 20 000 sweep points. Beside each, in the same run, the floor of
 # reading the same files (`cat` into /dev/null: page cache to user space), so
 # that a slow spell of the shared machine shows in both columns.
+# `digitize`: sweep digitizing (bench_digitize, in memory) against the
+# recording's length, beside reading the same poses, and the process's peak RSS.
 # Needs a build with -DPIVOTAL_BUILD_BENCH=ON (bench_job writes the files).
-# Usage: scripts/bench-growth.sh [sweep|mesh|all]
+# Usage: scripts/bench-growth.sh [sweep|mesh|digitize|all]
 #   PIVOTAL_GROWTH_DIR (default /tmp/pivotal-growth) keeps the files between runs;
 #   PIVOTAL_GROWTH_SWEEPS, PIVOTAL_GROWTH_TRIANGLES, RUNS (default 3) change the rows.
 set -euo pipefail
@@ -15,12 +17,13 @@ root="$(cd "$(dirname "$0")/.." && pwd)"
 build="${PIVOTAL_BUILD_DIR:-$root/build}"
 pivotal="$build/apps/pivotal"
 job="$build/bench/bench_job"
+digitize="$build/bench/bench_digitize"
 dir="${PIVOTAL_GROWTH_DIR:-/tmp/pivotal-growth}"
 runs="${RUNS:-3}"
 sweeps="${PIVOTAL_GROWTH_SWEEPS:-1000 10000 100000 1000000}"
 meshes="${PIVOTAL_GROWTH_TRIANGLES:-10000 100000 1000000 10000000}"
 what="${1:-all}"
-for tool in "$pivotal" "$job"; do
+for tool in "$pivotal" "$job" "$digitize"; do
   [ -x "$tool" ] || { echo "missing $tool: build with -DPIVOTAL_BUILD_BENCH=ON" >&2; exit 1; }
 done
 
@@ -61,7 +64,26 @@ header() {
   echo "|---:|---:|---:|---:|---:|---:|"
 }
 
+frames="${PIVOTAL_GROWTH_FRAMES:-100000 1000000 10000000}"
+digitizeRow() {  # frames: CPU time per run of reading and of the sweep stage (3 runs each, bench_digitize's mean)
+  mkdir -p "$dir"
+  local out="$dir/digitize-$1.txt"
+  PIVOTAL_BENCH_FRAMES="$1" /usr/bin/time -f "%M" -o "$dir/digitize-rss.txt" "$digitize" \
+    --benchmark_filter='BM_ReadPoses/|BM_DigitizeSweep/huge_pages:1/' > "$out" 2> /dev/null
+  local read sweep points
+  read=$(awk '/^BM_ReadPoses\//{print $4}' "$out")
+  sweep=$(awk '/^BM_DigitizeSweep/{print $4}' "$out")
+  points=$(grep -o 'points=[0-9.]*[kM]*' "$out" | head -1 | cut -d= -f2)
+  printf "| %s | %s ms | %s ms | %.2f | %s | %.0f MB |\n" "$1" "$read" "$sweep" "$(echo "$sweep / $read" | bc -l)" \
+    "${points:-?}" "$(echo "$(cat "$dir/digitize-rss.txt") / 1024" | bc -l)"
+}
+
 echo "load average: $(cut -d' ' -f1-3 /proc/loadavg)"
+if [ "$what" = digitize ] || [ "$what" = all ]; then
+  echo "| frames | reading the poses (CPU) | sweep digitizing (CPU) | ratio | points kept | peak RSS (the bench process) |"
+  echo "|---:|---:|---:|---:|---:|---:|"
+  for n in $frames; do digitizeRow "$n"; done
+fi
 if [ "$what" = sweep ] || [ "$what" = all ]; then
   header
   for n in $sweeps; do row 1000000 "$n"; done
