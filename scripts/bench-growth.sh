@@ -8,8 +8,11 @@
 # that a slow spell of the shared machine shows in both columns.
 # `digitize`: sweep digitizing (bench_digitize, in memory) against the
 # recording's length, beside reading the same poses, and the process's peak RSS.
+# `study`: `pivotal run` on a study of N copies of configs/demo.json's subject
+# (landmarks, sweep, registration; the tool calibrated once per study), with
+# --jobs 1 and 2, --force: wall time and peak RSS.
 # Needs a build with -DPIVOTAL_BUILD_BENCH=ON (bench_job writes the files).
-# Usage: scripts/bench-growth.sh [sweep|mesh|digitize|all]
+# Usage: scripts/bench-growth.sh [sweep|mesh|digitize|study|all]
 #   PIVOTAL_GROWTH_DIR (default /tmp/pivotal-growth) keeps the files between runs;
 #   PIVOTAL_GROWTH_SWEEPS, PIVOTAL_GROWTH_TRIANGLES, RUNS (default 3) change the rows.
 set -euo pipefail
@@ -78,7 +81,41 @@ digitizeRow() {  # frames: CPU time per run of reading and of the sweep stage (3
     "${points:-?}" "$(echo "$(cat "$dir/digitize-rss.txt") / 1024" | bc -l)"
 }
 
+subjects="${PIVOTAL_GROWTH_SUBJECTS:-1 4 16 64}"
+studyRow() {  # subjects
+  mkdir -p "$dir"
+  local config="$dir/study-$1.json"
+  python3 - "$root" "$1" "$config" "$dir/study-$1" << 'PY'
+import json, sys
+root, n, path, out = sys.argv[1], int(sys.argv[2]), sys.argv[3], sys.argv[4]
+text = open(root + "/configs/demo.json").read().replace('"../', '"' + root + '/')
+study = json.loads(text)
+subject = study["subjects"][0]
+study["subjects"] = [dict(subject, name="subject%03d" % i) for i in range(n)]
+study["output"] = out
+json.dump(study, open(path, "w"), indent=1)
+PY
+  local jobs line
+  line="| $1 |"
+  for jobs in 1 2; do
+    local walls="" rss="" r
+    for r in $(seq "$runs"); do
+      /usr/bin/time -f "%e %M" -o "$dir/study-time.txt" "$pivotal" run "$config" --jobs "$jobs" --force -q \
+        > /dev/null 2> "$dir/study-stderr.txt" || { cat "$dir/study-stderr.txt" >&2; exit 1; }
+      walls+="$(cut -d' ' -f1 "$dir/study-time.txt") "
+      rss+="$(cut -d' ' -f2 "$dir/study-time.txt") "
+    done
+    line+=" $(echo $walls | tr ' ' '\n' | median) s | $(echo "$(echo $rss | tr ' ' '\n' | median) / 1024" | bc) MB |"
+  done
+  echo "$line"
+}
+
 echo "load average: $(cut -d' ' -f1-3 /proc/loadavg)"
+if [ "$what" = study ] || [ "$what" = all ]; then
+  echo "| subjects | --jobs 1 (median of $runs) | peak RSS | --jobs 2 | peak RSS |"
+  echo "|---:|---:|---:|---:|---:|"
+  for n in $subjects; do studyRow "$n"; done
+fi
 if [ "$what" = digitize ] || [ "$what" = all ]; then
   echo "| frames | reading the poses (CPU) | sweep digitizing (CPU) | ratio | points kept | peak RSS (the bench process) |"
   echo "|---:|---:|---:|---:|---:|---:|"
