@@ -41,8 +41,8 @@ row() {  # triangles points
       "$job" --benchmark_filter=BM_ReadBytes > "$dir/bench_job.log" 2>&1 ||
       { echo "bench_job could not write $d:" >&2; cat "$dir/bench_job.log" >&2; exit 1; }
   fi
-  local walls="" rss="" floors="" r t0 t1
-  for r in $(seq "$runs"); do
+  local walls="" rss="" floors="" t0 t1
+  for _ in $(seq "$runs"); do
     /usr/bin/time -f "%e %M" -o "$d/time.txt" "$pivotal" register --sweep "$d/sweep.pcd" --mesh "$d/torus.stl" \
       --init "$d/init.txt" -o "$d/registration.json" > /dev/null 2> "$d/stderr.txt" ||
       { echo "pivotal register failed on $d:" >&2; cat "$d/stderr.txt" >&2; exit 1; }
@@ -54,9 +54,9 @@ row() {  # triangles points
     floors+="$(echo "$t1 - $t0" | bc -l) "
   done
   local wall mem floor iters
-  wall=$(echo $walls | tr ' ' '\n' | median)
-  mem=$(echo $rss | tr ' ' '\n' | median)
-  floor=$(echo $floors | tr ' ' '\n' | median)
+  wall=$(echo "$walls" | tr ' ' '\n' | median)
+  mem=$(echo "$rss" | tr ' ' '\n' | median)
+  floor=$(echo "$floors" | tr ' ' '\n' | median)
   iters=$(grep -o '"iterations": *[0-9]*' "$d/registration.json" | head -1 | grep -o '[0-9]*$' || echo "?")
   printf "| %s | %s | %.2f s | %.0f MB | %.3f s | %s |\n" "$1" "$2" "$wall" "$(echo "$mem / 1024" | bc -l)" \
     "$floor" "$iters"
@@ -98,14 +98,14 @@ PY
   local jobs line
   line="| $1 |"
   for jobs in 1 2; do
-    local walls="" rss="" r
-    for r in $(seq "$runs"); do
+    local walls="" rss=""
+    for _ in $(seq "$runs"); do
       /usr/bin/time -f "%e %M" -o "$dir/study-time.txt" "$pivotal" run "$config" --jobs "$jobs" --force -q \
         > /dev/null 2> "$dir/study-stderr.txt" || { cat "$dir/study-stderr.txt" >&2; exit 1; }
       walls+="$(cut -d' ' -f1 "$dir/study-time.txt") "
       rss+="$(cut -d' ' -f2 "$dir/study-time.txt") "
     done
-    line+=" $(echo $walls | tr ' ' '\n' | median) s | $(echo "$(echo $rss | tr ' ' '\n' | median) / 1024" | bc) MB |"
+    line+=" $(echo "$walls" | tr ' ' '\n' | median) s | $(echo "$(echo "$rss" | tr ' ' '\n' | median) / 1024" | bc) MB |"
   done
   echo "$line"
 }
