@@ -273,10 +273,10 @@ LevelOutcome IcpState::runLevel(Eigen::Isometry3d& T, const std::vector<std::siz
     }
     bounded = hints = true;
     // Settled under the wide kernel: the step moved no point of the sweep by
-    // 1% of the kernel's scale. Narrowing further step by step would only
+    // 5% of the kernel's scale. Narrowing further step by step would only
     // re-weight the same correspondences; the kernel goes to the data's
     // scale at the next step (which then converges in a few).
-    if (!annealed && extent_move < 0.01 * r.kernel_scale) settled = true;
+    if (!annealed && extent_move < 0.05 * r.kernel_scale) settled = true;
   }
   evaluate(T, subset, bounded ? &bounds : nullptr, hints, r);
   return out;
