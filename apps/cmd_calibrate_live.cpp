@@ -5,6 +5,7 @@
 
 #include "cli_common.h"
 #include "live_publish.h"
+#include "live_serve.h"
 #include "live_signals.h"
 #include "pivotal/io/atomic_file.h"
 #include "pivotal/io/record.h"
@@ -32,6 +33,9 @@ void addLiveCalibrateOptions(CLI::App& app, LiveCalibrateArgs& a) {
   add(app.add_option("--publish", a.publish,
                      "live: serve OpenIGTLink on [ADDR:]PORT (127.0.0.1 unless an address is given) for 3D Slicer: "
                      "the pointer and the tip offset of every fit"));
+  add(app.add_option("--serve", a.serve,
+                     "live: serve a page on [ADDR:]PORT (127.0.0.1 unless an address is given; another address "
+                     "needs the printed token) showing the pointer, the samples, the coverage and the fit"));
 }
 
 void rejectLiveOptions(const LiveCalibrateArgs& args) {
@@ -64,6 +68,17 @@ int runLiveCalibrate(const CLI::App& app, pipeline::CalibrationInput in, const c
       publisher->tip(name, fit.tip_offset_mm);
     };
   }
+  std::unique_ptr<LiveServer> server;
+  if (!args.serve.empty()) {
+    server = std::make_unique<LiveServer>("calibrate", args.serve, "");
+    settings.on_pose = chained(settings.on_pose, [&server](const std::string& name, const io::TrackedPose& p) {
+      server->calibrationPose(name, p);
+    });
+    settings.on_fit = chained(settings.on_fit, [&server, target = settings.target_coverage_deg](
+                                                   const std::string& name, const cal::PivotResult& fit) {
+      server->calibrationFit(name, fit, target);
+    });
+  }
   std::cerr << "pivotal calibrate: collecting from " << in.source.path << " (Ctrl-C finishes)\n";
   const pipeline::LiveCalibrationOutcome out = pipeline::runLiveCalibration(in, options, settings, std::cerr);
   const pipeline::CalibrationRun& run = out.run;
@@ -71,6 +86,7 @@ int runLiveCalibrate(const CLI::App& app, pipeline::CalibrationInput in, const c
     for (const auto& o : outputs) pipeline::writeCalibrationOutput(run, o);
   if (!report.empty()) pipeline::writeReportJson(run, report);
   if (publisher) publisher->finish();
+  if (server) server->finish();
   if (!quiet) std::cerr << pipeline::humanSummary(run, options);
   std::cerr << "pivotal calibrate: stopped (" << out.stop_reason << "), targets "
             << (out.targets_met ? "met" : "not met") << "\n";

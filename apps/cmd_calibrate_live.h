@@ -16,11 +16,12 @@ struct LiveCalibrateArgs {
   double idle_timeout_s = 0.0;
   double connect_timeout_s = 10.0;
   std::string publish;                ///< --publish [ADDR:]PORT (empty: none)
+  std::string serve;                  ///< --serve [ADDR:]PORT (empty: none)
   std::vector<CLI::Option*> options;  ///< the live-only options, to refuse them for files
 };
 
 /// Adds --record, --target-*, --time-limit, --min-pose-change-*, --max-skew-ms,
-/// --idle-timeout, --connect-timeout and --publish.
+/// --idle-timeout, --connect-timeout, --publish and --serve.
 void addLiveCalibrateOptions(CLI::App& app, LiveCalibrateArgs& args);
 
 /// Throws std::invalid_argument when a live-only option was given for a file.

@@ -6,6 +6,7 @@
 
 #include "cli_common.h"
 #include "live_publish.h"
+#include "live_serve.h"
 #include "live_signals.h"
 #include "pivotal/digitize/digitize_run.h"
 #include "pivotal/io/atomic_file.h"
@@ -138,13 +139,20 @@ int RunDigitize(int argc, char** argv) {
                           "Slicer: the tip calibration, the pointer, the landmarks or the sweep"));
   add_live(app.add_option("--publish-registration", publish_registration,
                           "live, with --publish: also send this registration.json as ReferenceToModel"));
+  std::string serve, serve_mesh;
+  add_live(app.add_option("--serve", serve,
+                          "live: serve a page on [ADDR:]PORT (127.0.0.1 unless an address is given; another address "
+                          "needs the printed token) showing the tools, the tip, the landmarks or the sweep"));
+  add_live(app.add_option("--serve-mesh", serve_mesh, "live, with --serve: show this mesh on the page"));
   if (const auto code = parseCommandLine(app, "digitize", argc, argv)) return *code;
   return guarded("digitize", [&]() -> int {
     std::vector<FileArgument> files = eachFile("-o", outputs);
     files.push_back({"--report", report});
-    refuseOutputsOverInputs(
-        {{"source", in.source.path}, {"--tool-file", in.tool_file}, {"--publish-registration", publish_registration}},
-        files);
+    refuseOutputsOverInputs({{"source", in.source.path},
+                             {"--tool-file", in.tool_file},
+                             {"--publish-registration", publish_registration},
+                             {"--serve-mesh", serve_mesh}},
+                            files);
     in.mode = mode == "sweep" ? pipeline::DigitizeMode::kSweep : pipeline::DigitizeMode::kLandmarks;
     const bool is_live = io::isIgtlAddress(in.source.path);
     if (!is_live)
@@ -180,6 +188,13 @@ int RunDigitize(int argc, char** argv) {
       in.on_start = [&publisher](const pipeline::DigitizeRun& r) { publisher->start(r); };
       in.on_pose = [&publisher](const pipeline::PairedPose& p) { publisher->pose(p); };
     }
+    if (!serve_mesh.empty() && serve.empty()) throw UsageError("--serve-mesh needs --serve");
+    std::unique_ptr<LiveServer> server;
+    if (is_live && !serve.empty()) {
+      server = std::make_unique<LiveServer>("digitize", serve, serve_mesh);
+      in.on_start = chained(in.on_start, [&server](const pipeline::DigitizeRun& r) { server->start(r); });
+      in.on_pose = chained(in.on_pose, [&server](const pipeline::PairedPose& p) { server->pose(p); });
+    }
     if (is_live) {
       // Live: write as it goes (DESIGN.md interrupts: the first Ctrl-C
       // finishes, a second one or SIGTERM aborts after writing).
@@ -188,6 +203,7 @@ int RunDigitize(int argc, char** argv) {
       in.checkpoint = [&](const pipeline::DigitizeRun& so_far) {
         write_all(so_far);
         if (publisher) publisher->update(so_far);
+        if (server) server->update(so_far);
       };
       in.on_frame = [&hook](std::int64_t frames) { hook.check(frames); };
       std::cerr << "pivotal digitize: capturing from " << in.source.path << " (Ctrl-C finishes)\n";
@@ -197,6 +213,10 @@ int RunDigitize(int argc, char** argv) {
     if (publisher) {
       publisher->update(run);
       publisher->finish();
+    }
+    if (server) {
+      server->update(run);
+      server->finish();
     }
     if (app.count("--quiet") == 0) std::cerr << pipeline::digitizeSummary(run);
     if (is_live) {

@@ -4,6 +4,7 @@
 # parallel pivot accumulation (test_cal, PivotLsq.*), the record flusher and
 # `pivotal record` (test_record), and the live OpenIGTLink client against the
 # threaded test server, live calibration and live digitizing (test_igtl), and
+# the page server of --serve with its Beast clients (test_serve), and
 # the batch runner's subjects in parallel on oneTBB (`pivotal run --jobs 2`,
 # run by test_run as a child process that inherits TSAN_OPTIONS: a race
 # there ends it with TSan's exit code and fails the test).
@@ -14,7 +15,7 @@ build="${PIVOTAL_TSAN_BUILD_DIR:-$root/build-tsan}"
 bash "$root/scripts/clang-tree.sh" "$build" -DPIVOTAL_TSAN=ON -DPIVOTAL_BUILD_FUZZERS=OFF
 # Set before building: gtest's test discovery runs the binaries at build time.
 export TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1 suppressions=$root/scripts/tsan.supp"
-ninja -C "$build" -j "${PIVOTAL_JOBS:-2}" test_cal test_record test_igtl test_run pivotal
+ninja -C "$build" -j "${PIVOTAL_JOBS:-2}" test_cal test_record test_igtl test_serve test_run pivotal
 export PIVOTAL_TEST_SCALE="${PIVOTAL_TEST_SCALE:-0.25}"
 status=0
 run() {  # binary [gtest filter]
@@ -28,5 +29,6 @@ run() {  # binary [gtest filter]
 run test_cal 'PivotLsq.*'
 run test_record
 run test_igtl
+run test_serve
 run test_run 'BatchRun.TwoJobsGiveTheSameNumbersAsOne:BatchRun.AFailingSubjectDoesNotStopTheOthers'
 exit $status

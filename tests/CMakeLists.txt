@@ -91,3 +91,20 @@ add_dependencies(test_time_offset pivotal)
 add_test(NAME Slurm.JobArrayEqualsOneRun
   COMMAND bash ${CMAKE_SOURCE_DIR}/scripts/slurm-test.sh $<TARGET_FILE:pivotal>)
 set_tests_properties(Slurm.JobArrayEqualsOneRun PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 240)
+# The page of `--serve`: the server (HTTP, WebSocket, safety, slow pages) with a
+# Boost.Beast client, and the page itself in headless Chromium against a
+# simulated tracker (tests/browser/, puppeteer-core; exit 77: no Chromium,
+# node or puppeteer-core here).
+pivotal_add_test(test_serve SOURCES test_web_server.cpp LIBS pivotal::io Boost::headers Threads::Threads
+  nlohmann_json::nlohmann_json)
+add_executable(serve_session_server browser/serve_session_server.cpp igtl_test_server.cpp)
+# live_test_util.h (the poses the live tests use) comes with the tests' helpers and GoogleTest.
+target_link_libraries(serve_session_server PRIVATE pivotal::io pivotal::openigtlink GTest::gtest)
+target_compile_definitions(serve_session_server PRIVATE PIVOTAL_SHARED_DATA="${PIVOTAL_SHARED_DATA}"
+  PIVOTAL_SOURCE_DIR="${CMAKE_SOURCE_DIR}" PIVOTAL_BINARY="$<TARGET_FILE:pivotal>")
+target_include_directories(serve_session_server PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+pivotal_set_warnings(serve_session_server)
+add_test(NAME Serve.PageInHeadlessChromium
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/browser/run.sh $<TARGET_FILE:pivotal>
+    $<TARGET_FILE:serve_session_server> ${CMAKE_CURRENT_BINARY_DIR}/browser-artifacts)
+set_tests_properties(Serve.PageInHeadlessChromium PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)

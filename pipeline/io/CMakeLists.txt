@@ -2,7 +2,8 @@
 # (recordings and the live OpenIGTLink client) and `pivotal record`;
 # src/files: tool files, clouds, meshes, markups and landmark files, ITK
 # transforms, the PLUS writer; src/common: errors, atomic writes, hashes,
-# text scanning, versions.
+# text scanning, versions. src/sources/web_server.cpp: the page of `--serve`
+# (Boost.Beast, kept out of the public headers).
 pivotal_add_stage(io
   SOURCES
     src/common/error.cpp
@@ -26,6 +27,7 @@ pivotal_add_stage(io
     src/sources/igtl_address.cpp
     src/sources/igtl_source.cpp
     src/sources/igtl_publisher.cpp
+    src/sources/web_server.cpp
     src/sources/open_source.cpp
     src/sources/tool_stream.cpp
     src/sources/record.cpp
@@ -44,7 +46,7 @@ pivotal_add_stage(io
     src/files/itk_transform.cpp
     src/files/plus_writer.cpp
   PUBLIC pivotal::cal
-  PRIVATE pugixml::pugixml Threads::Threads pivotal::openigtlink OpenSSL::Crypto ${PCL_LIBRARIES}
+  PRIVATE pugixml::pugixml Threads::Threads Boost::headers pivotal::openigtlink OpenSSL::Crypto ${PCL_LIBRARIES}
 )
 target_include_directories(pivotal_io PRIVATE src/common src/sources src/files)
 # PCL (and the VTK it brings) for clouds and meshes, headers as SYSTEM so
