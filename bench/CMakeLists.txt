@@ -21,6 +21,10 @@ target_include_directories(bench_job PRIVATE ${PROJECT_SOURCE_DIR}/pipeline/simu
 pivotal_add_bench(bench_igtl SOURCES bench_igtl.cpp ${PROJECT_SOURCE_DIR}/tests/igtl_test_server.cpp
   LIBS pivotal::pipeline pivotal::openigtlink)
 target_include_directories(bench_igtl PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+# The same with the page of --serve published at 30 Hz to 0 or 2 pages (Beast clients).
+pivotal_add_bench(bench_serve SOURCES bench_serve.cpp ${PROJECT_SOURCE_DIR}/tests/igtl_test_server.cpp
+  LIBS pivotal::pipeline pivotal::openigtlink Boost::headers nlohmann_json::nlohmann_json)
+target_include_directories(bench_serve PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 # Surface registration against PCL's ICP and the global start against PCL's
 # FPFH: the PCL registration and features modules are dependencies of these
 # benchmarks only, never of the program.

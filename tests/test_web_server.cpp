@@ -18,15 +18,10 @@
 #include <thread>
 
 #include "pivotal/io/web_server.h"
+#include "web_test_client.h"
 
 namespace pivotal::test {
 namespace {
-
-namespace net = boost::asio;
-namespace beast = boost::beast;
-namespace http = beast::http;
-namespace websocket = beast::websocket;
-using tcp = net::ip::tcp;
 
 io::WebServerOptions options(const std::string& listen = "127.0.0.1:0") {
   io::WebServerOptions o;
@@ -36,7 +31,7 @@ io::WebServerOptions options(const std::string& listen = "127.0.0.1:0") {
   return o;
 }
 
-std::string hostOf(int port) { return "127.0.0.1:" + std::to_string(port); }
+std::string originOf(int port) { return "http://" + hostOf(port); }
 
 struct Reply {
   int status = -1;
@@ -65,49 +60,6 @@ Reply get(int port, const std::string& target, const std::string& host = "", htt
   http::read(s, b, res, ec);
   if (ec) return {};
   return {static_cast<int>(res.result_int()), res.body()};
-}
-
-struct WsClient {
-  net::io_context ioc;
-  websocket::stream<tcp::socket> ws{ioc};
-  bool open = false;
-};
-
-std::unique_ptr<WsClient> openWs(int port, const std::string& target, const std::string& origin,
-                                 const std::string& host = "") {
-  auto c = std::make_unique<WsClient>();
-  c->ws.next_layer().connect(tcp::endpoint(net::ip::make_address("127.0.0.1"), static_cast<unsigned short>(port)));
-  c->ws.set_option(websocket::stream_base::decorator([origin](websocket::request_type& r) {
-    if (!origin.empty()) r.set(http::field::origin, origin);
-  }));
-  beast::error_code ec;
-  c->ws.handshake(host.empty() ? hostOf(port) : host, target, ec);
-  c->open = !ec;
-  return c;
-}
-
-std::string originOf(int port) { return "http://" + hostOf(port); }
-
-/// The next message, or nothing (closed, or none within `timeout`).
-std::optional<std::string> readMessage(WsClient& c, std::chrono::milliseconds timeout = std::chrono::seconds(10)) {
-  beast::flat_buffer b;
-  beast::error_code result;
-  bool done = false;
-  c.ws.async_read(b, [&](beast::error_code ec, std::size_t) {
-    result = ec;
-    done = true;
-  });
-  c.ioc.restart();
-  c.ioc.run_for(timeout);
-  if (!done) {
-    beast::error_code ignored;
-    c.ws.next_layer().close(ignored);
-    c.ioc.restart();
-    c.ioc.run();
-    return std::nullopt;
-  }
-  if (result) return std::nullopt;
-  return beast::buffers_to_string(b.data());
 }
 
 std::string state(int seq, std::size_t padding = 0) {

@@ -111,6 +111,7 @@
       mesh.vertices = m.vertices;
       mesh.triangles = m.triangles;
       mesh.patches = m.patch_of_triangle || null;
+      document.body.dataset.mesh = 'loaded';
       mesh.grid = new Map();
       const v = m.vertices;
       for (let i = 0; i < v.length; i += 3) {

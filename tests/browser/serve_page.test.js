@@ -49,6 +49,23 @@ function status(url) {
     http.get(url, (res) => { res.resume(); resolve(res.statusCode); }).on('error', () => resolve(-1));
   });
 }
+// A wavy surface under the sweep's stroke (x 1000..1900 mm, y 50, z -20), 2 mm
+// grid, so that the stroke's points are 0 to 3 mm off it.
+function writeSurface(file) {
+  const lines = [];
+  const nx = 471, ny = 11;
+  for (let j = 0; j < ny; ++j)
+    for (let i = 0; i < nx; ++i) {
+      const x = 980 + 2 * i, y = 40 + 2 * j;
+      lines.push(`v ${x} ${y} ${(-20 - 1.5 + 1.5 * Math.cos((x - 1000) / 120)).toFixed(3)}`);
+    }
+  for (let j = 0; j + 1 < ny; ++j)
+    for (let i = 0; i + 1 < nx; ++i) {
+      const a = 1 + j * nx + i, b = a + 1, c = a + nx, d = c + 1;
+      lines.push(`f ${a} ${b} ${d}`, `f ${a} ${d} ${c}`);
+    }
+  fs.writeFileSync(file, lines.join('\n') + '\n');
+}
 const numbers = (text) => text.split(',').map((s) => Number(s.trim()));
 
 async function phase(browser, name, args, verify) {
@@ -139,14 +156,16 @@ async function phase(browser, name, args, verify) {
     });
     // Beyond loopback (0.0.0.0 here, reached through 127.0.0.1): the printed
     // address carries the token, and the page without it is refused.
+    writeSurface(path.join(work, 'surface.obj'));
     await phase(browser, 'sweep', (igtl) => ['digitize', igtl, '--tool', 'Stylus', '--tool-file', 'tool.json',
-      '--mode', 'sweep', '--serve', '0.0.0.0:0', '--connect-timeout', '20', '--idle-timeout', '1',
+      '--mode', 'sweep', '--serve', '0.0.0.0:0', '--serve-mesh', 'surface.obj', '--connect-timeout', '20', '--idle-timeout', '1',
       '-o', 'sweep.ply', '--report', 'sweep-report.json', '--quiet'],
     async (page, text, url) => {
       check(/\?token=[0-9a-f]{32}$/.test(url), `sweep: the address beyond loopback carries a token (${url})`);
       const report = JSON.parse(fs.readFileSync(path.join(work, 'sweep-report.json')));
       const count = Number(await text('#sweep-count'));
       check(count === report.points && count > 0, `sweep: points on the page ${count} = sweep-report.json ${report.points}`);
+      check(await page.evaluate(() => document.body.dataset.mesh) === 'loaded', 'sweep: the mesh (--serve-mesh) is loaded');
     });
     // Without the token: refused (the server is gone by now, so ask a fresh one).
     const tracker = spawn(sessionServer, ['sweep'], { stdio: ['ignore', 'pipe', 'inherit'] });
