@@ -130,7 +130,7 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
     ws_.read_message_max(kMaxIncomingMessageBytes);
     ws_.text(true);
     ws_.async_accept(request, [self = shared_from_this()](beast::error_code ec) {
-      if (ec) {
+      if (ec || self->closed_) {
         self->closed_ = true;
         return;
       }
@@ -142,7 +142,7 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
     });
   }
 
-  [[nodiscard]] bool open() const { return open_ && !closed_; }
+  [[nodiscard]] bool open() const { return open_ && !closed_ && !closing_; }
   [[nodiscard]] bool closed() const { return closed_; }
   [[nodiscard]] bool writing() const { return writing_; }
   [[nodiscard]] std::uint64_t sentSeq() const { return sent_seq_; }
@@ -181,13 +181,16 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
     beast::get_lowest_layer(ws_).socket().close(ignored);
   }
 
-  /// A WebSocket close handshake, bounded by the stream's timeouts.
+  /// A WebSocket close handshake, bounded by the stream's timeouts; a page
+  /// still in its handshake or in a write is closed at once (the stream takes
+  /// one write at a time).
   void close() {
-    if (closed_) return;
-    if (writing_) {
-      end("closing");
+    if (closed_ || closing_) return;
+    if (!open_ || writing_) {
+      end("closing", false);
       return;
     }
+    closing_ = true;
     ws_.async_close(websocket::close_code::normal,
                     [self = shared_from_this()](beast::error_code) { self->end("", false); });
   }
@@ -212,6 +215,7 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
   std::shared_ptr<const std::string> message_;
   bool open_ = false;
   bool closed_ = false;
+  bool closing_ = false;
   bool writing_ = false;
   std::uint64_t sent_seq_ = 0;
   Clock::time_point write_started_;
