@@ -70,7 +70,7 @@ int runLiveCalibrate(const CLI::App& app, pipeline::CalibrationInput in, const c
   }
   std::unique_ptr<LiveServer> server;
   if (!args.serve.empty()) {
-    server = std::make_unique<LiveServer>("calibrate", args.serve, "");
+    server = std::make_unique<LiveServer>("calibrate", "calibration", args.serve);
     settings.on_pose = chained(settings.on_pose, [&server](const std::string& name, const io::TrackedPose& p) {
       server->calibrationPose(name, p);
     });

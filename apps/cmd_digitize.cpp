@@ -191,7 +191,7 @@ int RunDigitize(int argc, char** argv) {
     if (!serve_mesh.empty() && serve.empty()) throw UsageError("--serve-mesh needs --serve");
     std::unique_ptr<LiveServer> server;
     if (is_live && !serve.empty()) {
-      server = std::make_unique<LiveServer>("digitize", serve, serve_mesh);
+      server = std::make_unique<LiveServer>("digitize", mode == "sweep" ? "sweep" : "landmarks", serve, serve_mesh);
       in.on_start = chained(in.on_start, [&server](const pipeline::DigitizeRun& r) { server->start(r); });
       in.on_pose = chained(in.on_pose, [&server](const pipeline::PairedPose& p) { server->pose(p); });
     }

@@ -22,20 +22,43 @@ json vec(const Eigen::Vector3d& v, double unit = 1e-3) {
 
 }  // namespace
 
-std::string meshJson(const std::string& mesh_path) {
-  const io::Mesh mesh = io::readMesh(mesh_path);
+std::string meshJson(const ServedMesh& served) {
+  const io::Mesh& mesh = served.mesh;
   json vertices = json::array();
   for (const Eigen::Vector3d& v : mesh.vertices)
     for (int k = 0; k < 3; ++k) vertices.push_back(rounded(v[k]));
   json triangles = json::array();
   for (const Eigen::Vector3i& t : mesh.triangles)
     for (int k = 0; k < 3; ++k) triangles.push_back(t[k]);
-  return json{{"vertices", std::move(vertices)}, {"triangles", std::move(triangles)}, {"space", mesh.declared_space}}
-      .dump();
+  json out{{"vertices", std::move(vertices)}, {"triangles", std::move(triangles)}, {"space", mesh.declared_space}};
+  if (!served.patch_of_triangle.empty()) {
+    if (served.patch_of_triangle.size() != mesh.triangles.size())
+      throw std::invalid_argument("patch ids: " + std::to_string(served.patch_of_triangle.size()) + " for " +
+                                  std::to_string(mesh.triangles.size()) + " triangles");
+    out["patch_of_triangle"] = served.patch_of_triangle;
+  }
+  return out.dump();
 }
 
-LiveServer::LiveServer(const std::string& command, const std::string& address, const std::string& mesh_path)
-    : command_(command) {
+LiveServer::LiveServer(const std::string& command, const std::string& phase, const std::string& address,
+                       const std::string& mesh_path)
+    : command_(command), phase_(phase) {
+  if (mesh_path.empty()) {
+    listen(address, nullptr);
+  } else {
+    const ServedMesh mesh{io::readMesh(mesh_path), {}};
+    listen(address, &mesh);
+  }
+}
+
+LiveServer::LiveServer(const std::string& command, const std::string& phase, const std::string& address,
+                       const ServedMesh* mesh)
+    : command_(command), phase_(phase) {
+  listen(address, mesh);
+}
+
+void LiveServer::listen(const std::string& address, const ServedMesh* mesh) {
+  const std::string& command = command_;
   io::WebServerOptions o;
   try {
     o.listen = io::parsePublishAddress(address);
@@ -43,8 +66,8 @@ LiveServer::LiveServer(const std::string& command, const std::string& address, c
     throw UsageError(std::string("--serve: ") + e.what());
   }
   o.assets = webAssets();
-  has_mesh_ = !mesh_path.empty();
-  if (has_mesh_) o.assets.push_back({"/mesh.json", "application/json", meshJson(mesh_path)});
+  has_mesh_ = mesh != nullptr;
+  if (has_mesh_) o.assets.push_back({"/mesh.json", "application/json", meshJson(*mesh)});
   o.max_rate_hz = kStatesPerSecond;
   const std::string prefix = "pivotal " + command + ": serve: ";
   // One locked stdio call per line from the server's thread (see live_publish.cpp).

@@ -14,6 +14,7 @@
 
 #include "pivotal/cal/pivot.h"
 #include "pivotal/digitize/digitize_run.h"
+#include "pivotal/io/mesh_io.h"
 #include "pivotal/io/tool_stream.h"
 #include "pivotal/io/web_server.h"
 
@@ -23,9 +24,18 @@ namespace pivotal::app {
 /// sweep (k the smallest that fits), with the total count beside them.
 inline constexpr std::size_t kServedSweepPoints = 4000;
 
+/// A mesh for the page, with optional patch ids (one per triangle, e.g. the
+/// patches of a coverage plan) so that the page can highlight
+/// `guidance.next_patch.id`.
+struct ServedMesh {
+  io::Mesh mesh;
+  std::vector<int> patch_of_triangle;  ///< empty, or one id per triangle
+};
+
 /// The mesh as the page loads it (/mesh.json): `vertices` (x, y, z, ... in
-/// mm), `triangles` (i, j, k, ...) and the `space` the file declares.
-std::string meshJson(const std::string& mesh_path);
+/// mm), `triangles` (i, j, k, ...), the `space` the file declares and
+/// `patch_of_triangle` when there are patch ids.
+std::string meshJson(const ServedMesh& mesh);
 
 /// A std::function calling `first` (may be empty), then `second`.
 template <class Function, class Callback>
@@ -45,9 +55,14 @@ class LiveServer {
   static constexpr double kStatesPerSecond = 30.0;
 
   /// Listens now on `address` ([ADDR:]PORT) and prints the page's address on
-  /// stderr. `mesh_path` (may be empty) is read now and served as /mesh.json.
-  /// `command` ("calibrate", "digitize") names the subcommand in its lines.
-  LiveServer(const std::string& command, const std::string& address, const std::string& mesh_path);
+  /// stderr. `mesh` (may be null) is served as /mesh.json. `command`
+  /// ("calibrate", "digitize") names the subcommand in its lines; `phase`
+  /// ("calibration", "landmarks", "sweep") is the state's until start().
+  LiveServer(const std::string& command, const std::string& phase, const std::string& address,
+             const ServedMesh* mesh = nullptr);
+  /// The same with the mesh read from `mesh_path` (none when empty).
+  LiveServer(const std::string& command, const std::string& phase, const std::string& address,
+             const std::string& mesh_path);
   ~LiveServer();
   LiveServer(const LiveServer&) = delete;
   LiveServer& operator=(const LiveServer&) = delete;
@@ -75,13 +90,14 @@ class LiveServer {
 
  private:
   using Clock = std::chrono::steady_clock;
+  void listen(const std::string& address, const ServedMesh* mesh);
   void pointer(const std::string& tool_pose_name, const Pose& frame_from_tool, PoseStatus status);
   void publish(bool force);
 
   std::string command_;
   std::unique_ptr<io::WebServer> server_;
   std::function<nlohmann::json()> guidance_;
-  std::string phase_ = "calibration";
+  std::string phase_;
   Clock::time_point started_ = Clock::now();
   std::optional<Clock::time_point> last_state_;
   std::int64_t frames_ = 0;

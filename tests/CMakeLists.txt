@@ -95,8 +95,9 @@ set_tests_properties(Slurm.JobArrayEqualsOneRun PROPERTIES SKIP_RETURN_CODE 77 T
 # Boost.Beast client, and the page itself in headless Chromium against a
 # simulated tracker (tests/browser/, puppeteer-core; exit 77: no Chromium,
 # node or puppeteer-core here).
-pivotal_add_test(test_serve SOURCES test_web_server.cpp LIBS pivotal::io Boost::headers Threads::Threads
-  nlohmann_json::nlohmann_json)
+pivotal_add_test(test_serve SOURCES test_web_server.cpp test_live_serve.cpp igtl_test_server.cpp
+  LIBS pivotal::io pivotal::openigtlink Boost::headers Threads::Threads nlohmann_json::nlohmann_json)
+add_dependencies(test_serve pivotal)
 add_executable(serve_session_server browser/serve_session_server.cpp igtl_test_server.cpp)
 # live_test_util.h (the poses the live tests use) comes with the tests' helpers and GoogleTest.
 target_link_libraries(serve_session_server PRIVATE pivotal::io pivotal::openigtlink GTest::gtest)
