@@ -105,7 +105,17 @@ target_compile_definitions(serve_session_server PRIVATE PIVOTAL_SHARED_DATA="${P
   PIVOTAL_SOURCE_DIR="${CMAKE_SOURCE_DIR}" PIVOTAL_BINARY="$<TARGET_FILE:pivotal>")
 target_include_directories(serve_session_server PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 pivotal_set_warnings(serve_session_server)
+# The page with guidance: app::LiveServer itself (apps/live_serve.cpp and the
+# page built into apps/web_assets.cpp) fed a sweep and every guidance field.
+set_source_files_properties(${CMAKE_BINARY_DIR}/apps/web_assets.cpp PROPERTIES GENERATED TRUE)
+add_executable(serve_guidance_page browser/serve_guidance_page.cpp ${CMAKE_SOURCE_DIR}/apps/live_serve.cpp
+  ${CMAKE_BINARY_DIR}/apps/web_assets.cpp)
+target_link_libraries(serve_guidance_page PRIVATE pivotal::pipeline nlohmann_json::nlohmann_json)
+target_include_directories(serve_guidance_page PRIVATE ${CMAKE_SOURCE_DIR}/apps)
+pivotal_set_warnings(serve_guidance_page)
+add_dependencies(serve_guidance_page pivotal)  # generates web_assets.cpp
 add_test(NAME Serve.PageInHeadlessChromium
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/browser/run.sh $<TARGET_FILE:pivotal>
-    $<TARGET_FILE:serve_session_server> ${CMAKE_CURRENT_BINARY_DIR}/browser-artifacts)
+    $<TARGET_FILE:serve_session_server> ${CMAKE_CURRENT_BINARY_DIR}/browser-artifacts
+    $<TARGET_FILE:serve_guidance_page>)
 set_tests_properties(Serve.PageInHeadlessChromium PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)

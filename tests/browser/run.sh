@@ -4,10 +4,10 @@
 # `npm ci`, then drives Debian's chromium through serve_page.test.js.
 # Exit 77 (skipped) when chromium, node or npm is missing, or npm cannot
 # install the lock here.
-# Usage: run.sh PIVOTAL SERVE_SESSION_SERVER ARTIFACT_DIR
+# Usage: run.sh PIVOTAL SERVE_SESSION_SERVER ARTIFACT_DIR SERVE_GUIDANCE_PAGE
 set -euo pipefail
 here="$(cd "$(dirname "$0")" && pwd)"
-pivotal="$1" session="$2" artifacts="$3"
+pivotal="$1" session="$2" artifacts="$3" guidance="$4"
 chromium="${PIVOTAL_CHROMIUM:-$(command -v chromium || command -v chromium-browser || true)}"
 for need in node npm; do
   if ! command -v "$need" >/dev/null 2>&1; then
@@ -29,4 +29,4 @@ if ! cmp -s "$here/package-lock.json" "$modules/package-lock.json" || [ ! -d "$m
     exit 77
   fi
 fi
-NODE_PATH="$modules/node_modules" exec node "$here/serve_page.test.js" "$pivotal" "$session" "$artifacts" "$chromium"
+NODE_PATH="$modules/node_modules" exec node "$here/serve_page.test.js" "$pivotal" "$session" "$artifacts" "$chromium" "$guidance"

@@ -4,7 +4,8 @@
 // each phase: the page loads with no request leaving 127.0.0.1, shows the
 // phase, ends with the numbers that pivotal wrote into its files, and logs no
 // console error. Screenshots go to ARTIFACT_DIR.
-// Usage: node serve_page.test.js PIVOTAL SERVE_SESSION_SERVER ARTIFACT_DIR CHROMIUM
+// Last, the guidance panel and its 3D marks, from serve_guidance_page.
+// Usage: node serve_page.test.js PIVOTAL SERVE_SESSION_SERVER ARTIFACT_DIR CHROMIUM SERVE_GUIDANCE_PAGE
 'use strict';
 const { spawn } = require('child_process');
 const fs = require('fs');
@@ -13,7 +14,8 @@ const path = require('path');
 const http = require('http');
 const puppeteer = require('puppeteer-core');
 
-const [pivotal, sessionServer, artifacts, chromium] = process.argv.slice(2).map((a, i) => (i < 3 ? path.resolve(a) : a));
+const [pivotal, sessionServer, artifacts, chromium, guidancePage] =
+  process.argv.slice(2).map((a, i) => (i === 3 ? a : path.resolve(a)));
 const work = fs.mkdtempSync(path.join(os.tmpdir(), 'pivotal-serve-'));
 const failures = [];
 let checks = 0;
@@ -116,6 +118,39 @@ async function phase(browser, name, args, verify) {
   if (code !== 0) console.log(log.join(''));
 }
 
+// Every field of `guidance` on the page (serve_guidance_page serves a sweep
+// over a two-patch mesh with all of them).
+async function guidance(browser) {
+  console.log('== guidance');
+  const server = spawn(guidancePage, ['4'], { stdio: ['ignore', 'inherit', 'pipe'] });
+  const url = (await waitFor(server.stderr, /page at (http:\/\/\S+)/, 20000))[1];
+  const page = await browser.newPage();
+  await page.setViewport({ width: 1280, height: 800 });
+  const errors = [];
+  page.on('console', (m) => { if (m.type() === 'error') errors.push(m.text()); });
+  page.on('pageerror', (e) => errors.push(String(e)));
+  await page.goto(url, { waitUntil: 'load' });
+  await page.waitForFunction(() => document.body.dataset.mesh === 'loaded' && Number(document.body.dataset.frames) > 100,
+    { timeout: 30000 });
+  await new Promise((r) => setTimeout(r, 300));
+  await page.screenshot({ path: path.join(artifacts, 'guidance.png') });
+  const text = (sel) => page.$eval(sel, (e) => e.textContent);
+  check((await text('#next-landmark')).includes('touch ASIS-R') &&
+    await page.$eval('#next-landmark', (e) => e.offsetParent !== null), 'guidance: the next landmark to touch, shown');
+  const tre = await text('#tre');
+  check(tre.includes('predicted TRE at centroid: 1.23 mm'), 'guidance: the predicted TRE');
+  check(tre.includes('4 landmarks, FRE 0.80 mm') && tre.includes('leave out B: 0.70 mm'), 'guidance: the landmark fit');
+  check((await text('#weak')).includes('translation along z'), 'guidance: the weak directions');
+  check((await text('#stop')) === 'goal: 1.00 mm', 'guidance: the stop goal');
+  check((await text('#tilt')) === 'tilt towards +x', 'guidance: the tilt advice');
+  check((await text('#messages')).includes('touch 4 again'), 'guidance: the messages');
+  check(!(await page.$eval('#guidance-panel', (e) => e.classList.contains('hidden'))), 'guidance: the panel is shown');
+  await page.waitForFunction(() => document.body.dataset.finished === 'true', { timeout: 30000 });
+  check(errors.length === 0, `guidance: no console errors ${errors.length ? JSON.stringify(errors) : ''}`);
+  check(await exited(server) === 0, 'guidance: the server finishes');
+  await page.close();
+}
+
 (async () => {
   const browser = await puppeteer.launch({
     executablePath: chromium,
@@ -181,6 +216,7 @@ async function phase(browser, name, args, verify) {
     check(await status(bare + '..%2F..%2Fetc%2Fpasswd?token=' + url.split('token=')[1]) === 404, 'sweep: no path outside the assets');
     await exited(run);
     tracker.kill();
+    await guidance(browser);
   } catch (e) {
     check(false, 'ran to the end: ' + (e && e.stack ? e.stack : e));
   } finally {
