@@ -5,6 +5,7 @@
 
 #include "cli_common.h"
 #include "live_publish.h"
+#include "live_serve.h"
 #include "live_signals.h"
 #include "pivotal/io/atomic_file.h"
 #include "pivotal/io/record.h"
@@ -32,6 +33,9 @@ void addLiveCalibrateOptions(CLI::App& app, LiveCalibrateArgs& a) {
   add(app.add_option("--publish", a.publish,
                      "live: serve OpenIGTLink on [ADDR:]PORT (127.0.0.1 unless an address is given) for 3D Slicer: "
                      "the pointer and the tip offset of every fit"));
+  add(app.add_option("--serve", a.serve,
+                     "live: serve a page on [ADDR:]PORT (127.0.0.1 unless an address is given; another address "
+                     "needs the printed token) showing the pointer, the samples, the coverage and the fit"));
 }
 
 void rejectLiveOptions(const LiveCalibrateArgs& args) {
@@ -64,6 +68,36 @@ int runLiveCalibrate(const CLI::App& app, pipeline::CalibrationInput in, const c
       publisher->tip(name, fit.tip_offset_mm);
     };
   }
+  std::unique_ptr<LiveServer> server;
+  // The page's guidance: which way to tilt next, from the newest fit and the
+  // pointer's newest pose (both on the capture thread, as the states are).
+  cal::PivotResult last_fit;
+  Eigen::Matrix3d last_rotation = Eigen::Matrix3d::Identity();
+  if (!args.serve.empty()) {
+    server = std::make_unique<LiveServer>("calibrate", "calibration", args.serve);
+    const std::string frame = in.reference.empty() ? "tracker" : in.reference;
+    server->setGuidance([&last_fit, &last_rotation, &settings, frame]() -> nlohmann::json {
+      const pipeline::TiltAdvice a = pipeline::tiltAdvice(last_fit, last_rotation, frame, settings);
+      if (!a.solved) return nullptr;
+      nlohmann::json g = {{"kind", "calibration"}, {"messages", nlohmann::json::array()}};
+      if (a.needed) {
+        g["tilt"] = {{"direction", {a.top_direction.x(), a.top_direction.y(), a.top_direction.z()}}, {"text", a.text}};
+        g["messages"].push_back(a.text);
+      }
+      return g;
+    });
+    settings.on_pose =
+        chained(settings.on_pose, [&server, &last_rotation](const std::string& name, const io::TrackedPose& p) {
+          if (p.status == PoseStatus::kOk) last_rotation = p.pose.linear();
+          server->calibrationPose(name, p);
+        });
+    settings.on_fit =
+        chained(settings.on_fit, [&last_fit](const std::string&, const cal::PivotResult& fit) { last_fit = fit; });
+    settings.on_fit = chained(settings.on_fit, [&server, target = settings.target_coverage_deg](
+                                                   const std::string& name, const cal::PivotResult& fit) {
+      server->calibrationFit(name, fit, target);
+    });
+  }
   std::cerr << "pivotal calibrate: collecting from " << in.source.path << " (Ctrl-C finishes)\n";
   const pipeline::LiveCalibrationOutcome out = pipeline::runLiveCalibration(in, options, settings, std::cerr);
   const pipeline::CalibrationRun& run = out.run;
@@ -71,6 +105,7 @@ int runLiveCalibrate(const CLI::App& app, pipeline::CalibrationInput in, const c
     for (const auto& o : outputs) pipeline::writeCalibrationOutput(run, o);
   if (!report.empty()) pipeline::writeReportJson(run, report);
   if (publisher) publisher->finish();
+  if (server) server->finish();
   if (!quiet) std::cerr << pipeline::humanSummary(run, options);
   std::cerr << "pivotal calibrate: stopped (" << out.stop_reason << "), targets "
             << (out.targets_met ? "met" : "not met") << "\n";

@@ -8,6 +8,7 @@
 #include "cli_common.h"
 #include "live_guide.h"
 #include "live_publish.h"
+#include "live_serve.h"
 #include "live_signals.h"
 #include "pivotal/digitize/digitize_run.h"
 #include "pivotal/io/atomic_file.h"
@@ -162,7 +163,8 @@ int RunDigitize(int argc, char** argv) {
   GuideOptions guide_options;
   const auto* gd = "Live guidance (igtl://) options";
   const auto add_guide = [&](CLI::Option* o) { live_options.push_back(o->group(gd)); };
-  add_guide(app.add_option("--mesh", guide_options.mesh, "live: the model surface to guide a sweep on (mm)"));
+  add_guide(app.add_option("--mesh", guide_options.mesh,
+                           "live: the model surface (mm) the guidance works on and the page (--serve) shows"));
   app.add_option("--model-landmarks", guide_options.model_landmarks,
                  "the model's landmarks: labels in touch order (unless --labels), and a label touched again is "
                  "recognised; live, each is prompted")
@@ -182,6 +184,11 @@ int RunDigitize(int argc, char** argv) {
   add_guide(app.add_option("--point-noise-mm", guide_options.point_noise_mm,
                            "live sweep: a point's distance noise until the first registration measures it")
                 ->capture_default_str());
+  std::string serve;
+  add_live(app.add_option("--serve", serve,
+                          "live: serve a page on [ADDR:]PORT (127.0.0.1 unless an address is given; another address "
+                          "needs the printed token) showing the tools, the tip, the landmarks or the sweep, the mesh "
+                          "(--mesh) and the guidance"));
   if (const auto code = parseCommandLine(app, "digitize", argc, argv)) return *code;
   return guarded("digitize", [&]() -> int {
     std::vector<FileArgument> files = eachFile("-o", outputs);
@@ -214,7 +221,11 @@ int RunDigitize(int argc, char** argv) {
       modelPositions(io::readLandmarkFile(guide_options.model_landmarks).points, guide_options.model_landmarks, lm);
     }
     std::unique_ptr<LiveGuide> guide;
-    if (is_live && guide_options.any()) guide = std::make_unique<LiveGuide>(guide_options, in.mode);
+    if (is_live && guide_options.guides(in.mode)) guide = std::make_unique<LiveGuide>(guide_options, in.mode);
+    if (is_live && !guide && !guide_options.mesh.empty() && serve.empty())
+      throw UsageError(std::string("--mesh is the surface of the guidance (") +
+                       (in.mode == pipeline::DigitizeMode::kSweep ? "with --init" : "with --model-landmarks") +
+                       ") or of the page (with --serve)");
     requireValidOptions(app, pipeline::checkSettings(in),
                         {{"ranges", frame_ranges.empty() ? "--ranges" : "--frame-ranges"}});
     for (const auto& o : outputs) pipeline::checkDigitizeOutput(in.mode, o);
@@ -237,6 +248,20 @@ int RunDigitize(int argc, char** argv) {
       in.on_start = [&publisher](const pipeline::DigitizeRun& r) { publisher->start(r); };
       in.on_pose = [&publisher](const pipeline::PairedPose& p) { publisher->pose(p); };
     }
+    std::unique_ptr<LiveServer> server;
+    if (is_live && !serve.empty()) {
+      // The page's mesh: the guidance's, with its patches (the next-best one
+      // is highlighted), else --mesh as it is.
+      std::unique_ptr<ServedMesh> served;
+      if (guide && guide->mesh() != nullptr)
+        served = std::make_unique<ServedMesh>(ServedMesh{*guide->mesh(), guide->patches()->patch_of_triangle});
+      else if (!guide_options.mesh.empty())
+        served = std::make_unique<ServedMesh>(ServedMesh{io::readMesh(guide_options.mesh), {}});
+      server = std::make_unique<LiveServer>("digitize", mode == "sweep" ? "sweep" : "landmarks", serve, served.get());
+      if (guide) server->setGuidance([&guide] { return guide->json(); });
+      in.on_start = chained(in.on_start, [&server](const pipeline::DigitizeRun& r) { server->start(r); });
+      in.on_pose = chained(in.on_pose, [&server](const pipeline::PairedPose& p) { server->pose(p); });
+    }
     if (is_live) {
       // Live: write as it goes (DESIGN.md interrupts: the first Ctrl-C
       // finishes, a second one or SIGTERM aborts after writing).
@@ -245,14 +270,12 @@ int RunDigitize(int argc, char** argv) {
       in.checkpoint = [&](const pipeline::DigitizeRun& so_far) {
         write_all(so_far);
         if (publisher) publisher->update(so_far);
+        if (server) server->update(so_far);
       };
       if (guide) {
         in.stop_check = [&guide](const pipeline::DigitizeRun& so_far) { return guide->update(so_far); };
         // The first prompt (the first label, where to sweep) before any point.
-        in.on_start = [&publisher, &guide](const pipeline::DigitizeRun& r) {
-          if (publisher) publisher->start(r);
-          guide->update(r);
-        };
+        in.on_start = chained(in.on_start, [&guide](const pipeline::DigitizeRun& r) { guide->update(r); });
       }
       in.on_frame = [&hook](std::int64_t frames) { hook.check(frames); };
       std::cerr << "pivotal digitize: capturing from " << in.source.path << " (Ctrl-C finishes)\n";
@@ -263,6 +286,10 @@ int RunDigitize(int argc, char** argv) {
     if (publisher) {
       publisher->update(run);
       publisher->finish();
+    }
+    if (server) {
+      server->update(run);
+      server->finish();
     }
     if (app.count("--quiet") == 0) std::cerr << pipeline::digitizeSummary(run);
     if (is_live) {

@@ -27,9 +27,11 @@ struct GuideOptions {
   double stop_tre_mm = 0.0;      ///< --stop-tre-mm (0: never)
   int patches = 64;              ///< --patches
   double point_noise_mm = 0.25;  ///< --point-noise-mm: the sweep's σ until a registration measures it
-  [[nodiscard]] bool any() const {
-    return !mesh.empty() || !model_landmarks.empty() || !targets.empty() || !init.empty() || !output.empty() ||
-           stop_tre_mm > 0.0;
+  /// Whether these options ask for guidance in `mode` (a --mesh alone is
+  /// only shown by --serve).
+  [[nodiscard]] bool guides(pipeline::DigitizeMode mode) const {
+    const bool asked = !targets.empty() || !output.empty() || stop_tre_mm > 0.0;
+    return asked || (mode == pipeline::DigitizeMode::kSweep ? !init.empty() : !model_landmarks.empty());
   }
 };
 
