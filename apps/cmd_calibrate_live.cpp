@@ -7,6 +7,7 @@
 #include "live_publish.h"
 #include "live_serve.h"
 #include "live_signals.h"
+#include "pivotal/cal/numbers.h"
 #include "pivotal/io/atomic_file.h"
 #include "pivotal/io/record.h"
 
@@ -83,6 +84,9 @@ int runLiveCalibrate(const CLI::App& app, pipeline::CalibrationInput in, const c
       if (a.needed) {
         g["tilt"] = {{"direction", {a.top_direction.x(), a.top_direction.y(), a.top_direction.z()}}, {"text", a.text}};
         g["messages"].push_back(a.text);
+      } else {
+        g["messages"].push_back("coverage met in every direction (least " + fixed(a.least_coverage_deg, 0) +
+                                " deg of " + fixed(settings.target_coverage_deg, 0) + "): no more tilting needed");
       }
       return g;
     });

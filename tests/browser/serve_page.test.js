@@ -173,6 +173,9 @@ async function guidance(browser) {
       const cov = await page.$$eval('#coverage .cov', (es) => es.map((e) => Number(e.textContent)));
       check(cov.length === 3 && cov.every((v, i) => near(v, tool.coverage_deg[i], 0.11)),
         `calibration: coverage ${cov} = tool.json ${tool.coverage_deg.map((v) => v.toFixed(1))}`);
+      const least = Math.min(...tool.coverage_deg).toFixed(0);
+      check((await text('#messages')).includes(`coverage met in every direction (least ${least} deg of 60)`),
+        `calibration: the guide says the coverage is met (least ${least} deg)`);
     });
     // The model's landmarks: the session's divots moved by (-1000, -50, 30) mm,
     // so the guide's provisional registration is that translation.
