@@ -227,7 +227,7 @@ GuidedRun simulateSweep(bool guided, bool upper_only, std::uint64_t seed, double
 
 // The guided-vs-random table: PIVOTAL_TEST_SCALE=3 gives 60 seeds each.
 TEST(SweepGuide, GuidedSweepReachesTheGoalWithFewerPointsAndHonestError) {
-  const int seeds = test::scaled(20, 6);
+  const int seeds = test::scaled(20, 10);
   const double goal = 0.10;
   const std::size_t max_points = 6000;
   struct Row {
@@ -270,9 +270,15 @@ TEST(SweepGuide, GuidedSweepReachesTheGoalWithFewerPointsAndHonestError) {
       stopped, within, expected, nees / stopped);
   EXPECT_EQ(rows[0].stopped, seeds);
   EXPECT_LT(median(rows[0].points), 0.8 * median(rows[1].points));
-  // Out of reach: the guide learns which patches are skipped and still leads.
+  // Out of reach: the guide learns which patches are skipped and still leads
+  // (by the mean: with the fewest seeds, 10, the medians can tie).
+  const auto mean = [](const std::vector<double>& v) {
+    double sum = 0.0;
+    for (const double x : v) sum += x;
+    return sum / static_cast<double>(v.size());
+  };
   EXPECT_GE(rows[2].stopped, seeds - seeds / 10);
-  EXPECT_LT(median(rows[2].points), median(rows[3].points));
+  EXPECT_LT(mean(rows[2].points), mean(rows[3].points));
   ASSERT_GT(stopped, 0);
   // Binomial: the observed count within 3 SD (and 2 runs) of the predicted one.
   const double p = expected / stopped;
