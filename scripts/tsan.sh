@@ -28,7 +28,12 @@ run() {  # binary [gtest filter]
 }
 run test_cal 'PivotLsq.*'
 run test_record
-run test_igtl
+# Less the guided sweep: its pivotal builds a mesh index with oneTBB on the
+# main thread, and TSan sees the task bodies handed to TBB's workers without
+# the synchronisation inside libtbb (not instrumented), so it reports races
+# in parallel_for's own copies that cannot be suppressed without hiding the
+# bodies too. The guide's threads stay checked by the landmark guidance tests.
+run test_igtl '*-LiveGuidance.SweepFollowsTheMeshAndStopsAtItsTreGoal'
 run test_serve
 run test_run 'BatchRun.TwoJobsGiveTheSameNumbersAsOne:BatchRun.AFailingSubjectDoesNotStopTheOthers'
 exit $status
