@@ -11,38 +11,19 @@
 #include <cstdlib>
 #include <vector>
 
-#include "igtl_test_server.h"
-#include "pivotal/io/igtl_source.h"
+#include "igtl_bench_stream.h"
 
 namespace {
 
 using Clock = std::chrono::steady_clock;
 
-int messageCount() {
-  const char* env = std::getenv("PIVOTAL_BENCH_IGTL_N");
-  const int n = env != nullptr ? std::atoi(env) : 5000;
-  return n > 0 ? n : 5000;
-}
-
 void BM_IgtlLatency1kHz(benchmark::State& state) {
-  const int n = messageCount();
+  const int n = pivotal::bench::messageCount();
   std::vector<double> latency_us;
   for (auto _ : state) {
-    std::vector<pivotal::test::IgtlStep> script;
-    for (int i = 0; i < n; ++i) {
-      pivotal::test::IgtlStep s;
-      s.pose = pivotal::test::testPose(i);
-      s.timestamp_s = 1000.0 + 1e-3 * i;
-      s.at_us = 200000 + 1000 * static_cast<std::int64_t>(i);  // 1 kHz after a 0.2 s start
-      script.push_back(s);
-    }
-    pivotal::test::IgtlTestServer server(script, 0, 500);
-    pivotal::io::IgtlOptions o;
-    o.port = server.port();
-    o.tools = {"Stylus"};
-    o.max_frames = n;
-    o.idle_timeout_s = 2.0;
-    pivotal::io::IgtlSource source(o);
+    pivotal::test::IgtlTestServer server(pivotal::bench::stream1kHz(n), 0, 500);
+    const std::unique_ptr<pivotal::io::IgtlSource> live = pivotal::bench::sourceFor(server, n);
+    pivotal::io::IgtlSource& source = *live;
     std::vector<std::int64_t> got;
     got.reserve(static_cast<std::size_t>(n));
     pivotal::io::Frame frame;
