@@ -13,7 +13,7 @@ pivotal_add_bench(bench_digitize SOURCES bench_digitize.cpp LIBS pivotal::pipeli
 pivotal_add_bench(bench_match SOURCES bench_match.cpp LIBS pivotal::register)
 # Closest points on a 1M-triangle mesh, per mesh-index backend.
 pivotal_add_bench(bench_closest SOURCES bench_closest.cpp LIBS pivotal::pipeline)
-target_include_directories(bench_closest PRIVATE ${PROJECT_SOURCE_DIR}/pipeline/simulate/src)
+target_include_directories(bench_closest PRIVATE ${PROJECT_SOURCE_DIR}/pipeline/simulate/src ${PROJECT_SOURCE_DIR}/pipeline/register/src)
 # The whole registration job on a 1M-triangle STL: reading, index, ICP.
 pivotal_add_bench(bench_job SOURCES bench_job.cpp LIBS pivotal::pipeline)
 target_include_directories(bench_job PRIVATE ${PROJECT_SOURCE_DIR}/pipeline/simulate/src)

@@ -5,11 +5,14 @@
 //   (MeshIndex::closestWithHints): the distance at the previous iteration's
 //   pose plus how far the point moved since;
 // - sweep order, unbounded;
-// - random order, unbounded (the reference row: no coherence, no bound).
-// Plus the index build. The mesh is the procedural phantom at 1.0M triangles
-// (120 × 84 × 60 mm, edges about 0.3 mm); the queries are 2·10⁵ points of
-// 1 000 strokes of 200 points 0.3 mm apart over the surface, 0.1 mm noise
-// per axis, as a digitized sweep.
+// - random order, unbounded (the reference row: no coherence, no bound);
+// - Morton order, hinted: the sweep sorted by the Morton code of its points,
+//   the order the surface registration queries in.
+// Each row checks its answers against one unbounded query at a time
+// (max_diff_mm: the largest distance between the two closest points;
+// other_triangle: answers on another triangle). Plus the index build. The mesh is the procedural phantom at 1.0M
+// triangles (120 × 84 × 60 mm, edges about 0.3 mm); the queries are 2·10⁵ points of 1 000 strokes of 200 points 0.3 mm
+// apart over the surface, 0.1 mm noise per axis, as a digitized sweep.
 
 #include <benchmark/benchmark.h>
 
@@ -17,6 +20,7 @@
 #include <random>
 #include <vector>
 
+#include "morton.h"
 #include "pivotal/register/mesh_index.h"
 #include "pivotal/simulate/simulate_session.h"
 #include "simulate_mesh.h"
@@ -31,8 +35,8 @@ constexpr int kThreads = 2;
 
 struct QueryScene {
   io::Mesh mesh;
-  std::vector<Eigen::Vector3d> sweep, random;
-  std::vector<double> bounds;  // per sweep point
+  std::vector<Eigen::Vector3d> sweep, random, morton;
+  std::vector<double> bounds, morton_bounds;  // per sweep point; per point of `morton`
 };
 
 const QueryScene& queryScene() {
@@ -78,6 +82,23 @@ const QueryScene& queryScene() {
     index.closest(previous, {}, out, kThreads);
     for (std::size_t i = 0; i < previous.size(); ++i)
       s.bounds.push_back(out[i].distance + (previous[i] - s.sweep[i]).norm() + 1e-6);
+    // The order the surface registration queries in: the sweep's points
+    // sorted by the Morton code of their position (surface_registration.cpp).
+    std::vector<std::size_t> order(s.sweep.size());
+    for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
+    Eigen::Vector3d lo = s.sweep[0], hi = s.sweep[0];
+    for (const auto& p : s.sweep) {
+      lo = lo.cwiseMin(p);
+      hi = hi.cwiseMax(p);
+    }
+    const Eigen::Vector3d scale = pipeline::detail::mortonScale(lo, hi);
+    std::vector<std::uint64_t> code(s.sweep.size());
+    for (std::size_t i = 0; i < code.size(); ++i) code[i] = pipeline::detail::mortonCode(s.sweep[i], lo, scale);
+    std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return code[a] < code[b]; });
+    for (const std::size_t i : order) {
+      s.morton.push_back(s.sweep[i]);
+      s.morton_bounds.push_back(s.bounds[i]);
+    }
     return s;
   }();
   return q;
@@ -99,20 +120,34 @@ const MeshIndex& index(MeshIndexBackend backend) {
 void BM_Closest1M(benchmark::State& state) {
   const QueryScene& q = queryScene();
   const MeshIndexBackend backend = backendArg(state.range(0));
-  const bool random = state.range(1) == 1, bounded = state.range(2) == 1;
+  const bool random = state.range(1) == 1, morton = state.range(1) == 2, bounded = state.range(2) == 1;
   const int threads = static_cast<int>(state.range(3));
   const MeshIndex& idx = index(backend);
-  const auto& queries = random ? q.random : q.sweep;
+  const auto& queries = random ? q.random : morton ? q.morton : q.sweep;
+  const auto& bounds = morton ? q.morton_bounds : q.bounds;
   const std::vector<double> none;
   std::vector<pipeline::ClosestPoint> out;
   std::size_t retried = 0;
   for (auto _ : state) {
-    retried = idx.closestWithHints(queries, bounded ? q.bounds : none, out, threads);
+    retried = idx.closestWithHints(queries, bounded ? bounds : none, out, threads);
     benchmark::DoNotOptimize(out.data());
   }
+  // The same answers as one unbounded query at a time, to the last bit.
+  double max_diff = 0.0;
+  std::size_t other_triangle = 0;
+  for (std::size_t i = 0; i < queries.size(); ++i) {
+    const pipeline::ClosestPoint one = idx.closest(queries[i]);
+    max_diff = std::max(max_diff, (one.point - out[i].point).norm());
+    other_triangle += one.triangle != out[i].triangle;
+  }
+  state.counters["max_diff_mm"] = max_diff;
+  state.counters["other_triangle"] = static_cast<double>(other_triangle);
   state.counters["searched_again"] = static_cast<double>(retried);
   state.SetItemsProcessed(state.iterations() * static_cast<std::int64_t>(queries.size()));
-  state.SetLabel(std::string(pipeline::meshIndexBackendName(backend)) + (random ? ", random order" : ", sweep order") +
+  state.SetLabel(std::string(pipeline::meshIndexBackendName(backend)) +
+                 (random   ? ", random order"
+                  : morton ? ", Morton order"
+                           : ", sweep order") +
                  (bounded ? ", hint: previous distance + motion" : ", unbounded") + ", " + std::to_string(threads) +
                  (threads == 1 ? " thread" : " threads"));
 }
@@ -121,6 +156,8 @@ BENCHMARK(BM_Closest1M)
     ->Args({0, 0, 0, kThreads})
     ->Args({0, 1, 0, kThreads})
     ->Args({0, 0, 1, 1})
+    ->Args({0, 2, 1, kThreads})
+    ->Args({0, 2, 1, 1})
     ->Args({1, 0, 1, kThreads})
     ->Args({1, 0, 0, kThreads})
     ->Args({1, 1, 0, kThreads})

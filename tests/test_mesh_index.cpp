@@ -387,6 +387,67 @@ TEST_P(MeshIndexBackends, HintsNeverChangeTheAnswer) {
   EXPECT_THROW((void)index.closestWithHints(qs, {1.0}, hinted), std::invalid_argument);
 }
 
+// A batch of 4096 queries or more is answered in Morton order, and an
+// unbounded query starts from the previous answer's triangle: neither may
+// change an answer. Strokes over the surface (as a sweep is digitized), then
+// queries of every kind (ties on edges and vertices, far away, inside), in
+// that order and shuffled; each batch answer must be the single query's,
+// exactly: the same triangle, point and signed distance.
+TEST_P(MeshIndexBackends, LargeBatchesAnswerAsSingleQueriesDo) {
+  const io::Mesh m = makePhantomMesh(30, 36);
+  const MeshIndex index(m, options());
+  std::mt19937_64 rng(23);
+  std::normal_distribution<double> g(0.0, 1.0);
+  std::uniform_int_distribution<std::size_t> tri(0, m.triangles.size() - 1);
+  std::vector<Eigen::Vector3d> qs;
+  for (int stroke = 0; stroke < 20; ++stroke) {
+    Eigen::Vector3d p = index.vertex(tri(rng), 0);
+    Eigen::Vector3d dir = Eigen::Vector3d(g(rng), g(rng), g(rng)).normalized();
+    for (int i = 0; i < 160; ++i) {
+      const ClosestPoint c = index.closest(p + 0.4 * dir);
+      dir = (dir - dir.dot(c.normal) * c.normal).normalized();
+      p = c.point;
+      qs.push_back(p + 0.1 * Eigen::Vector3d(g(rng), g(rng), g(rng)));
+    }
+  }
+  const auto mixed = queries(m, rng, 1800);
+  qs.insert(qs.end(), mixed.begin(), mixed.end());
+  ASSERT_GE(qs.size(), 4096u);
+  std::vector<Eigen::Vector3d> shuffled = qs;
+  std::shuffle(shuffled.begin(), shuffled.end(), rng);
+  for (const auto* batch : {&qs, &shuffled}) {
+    std::vector<ClosestPoint> single;
+    for (const auto& q : *batch) single.push_back(index.closest(q));
+    std::vector<double> hints, bounds;
+    for (std::size_t i = 0; i < single.size(); ++i) {
+      hints.push_back(single[i].distance * (i % 3 == 0 ? 0.5 : i % 3 == 1 ? 1.0 : 3.0));
+      bounds.push_back(single[i].distance * (i % 2 == 0 ? 0.5 : 2.0));
+    }
+    for (const BatchOrder order : {BatchOrder::kSpatial, BatchOrder::kAsGiven}) {
+      std::vector<ClosestPoint> unbounded, hinted, bounded;
+      index.closest(*batch, {}, unbounded, 2, order);
+      (void)index.closestWithHints(*batch, hints, hinted, 2, order);
+      index.closest(*batch, bounds, bounded, 2, order);
+      for (std::size_t i = 0; i < batch->size(); ++i) {
+        SCOPED_TRACE(testing::Message() << "query " << i << (batch == &qs ? " in stroke order" : " shuffled")
+                                        << (order == BatchOrder::kSpatial ? ", sorted" : ", as given"));
+        for (const ClosestPoint* c : {&unbounded[i], &hinted[i]}) {
+          ASSERT_EQ(c->triangle, single[i].triangle);
+          ASSERT_EQ(c->point, single[i].point);
+          ASSERT_EQ(c->signed_distance, single[i].signed_distance);
+          ASSERT_EQ(c->gradient, single[i].gradient);
+        }
+        if (i % 2 == 1 || single[i].distance == 0.0) {
+          ASSERT_EQ(bounded[i].triangle, single[i].triangle);
+          ASSERT_EQ(bounded[i].point, single[i].point);
+        } else {
+          ASSERT_FALSE(bounded[i].found());
+        }
+      }
+    }
+  }
+}
+
 TEST_P(MeshIndexBackends, RejectsBadMeshes) {
   io::Mesh empty;
   EXPECT_THROW((MeshIndex{empty, options()}), std::invalid_argument);

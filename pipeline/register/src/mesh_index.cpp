@@ -166,38 +166,91 @@ enum class Radius { kLimit, kHint };
 
 // One query. kLimit: nothing beyond `radius` is found. kHint: `radius` is
 // where to look first; found nothing there, look everywhere. `retried`
-// counts the second searches.
+// counts the second searches. `seed` (in and out): the internal index of a
+// triangle near the query, the answer of the previous query of a batch,
+// which goes in as the search's start (in sweep order the answer, or a
+// neighbour of it, bounds the search to a sphere about as small as the
+// distance itself); the answer is the same with or without it.
 ClosestPoint queryOne(const MeshIndex::Impl& impl, const Eigen::Vector3d& query, double radius, Radius use,
-                      std::size_t* retried = nullptr) {
+                      std::size_t* retried = nullptr, std::uint32_t* seed = nullptr) {
   if (!query.allFinite()) return {};
   if (use == Radius::kHint && !(radius >= 0.0)) radius = std::numeric_limits<double>::infinity();
   if (std::isnan(radius) || radius < 0.0) return {};
   const Eigen::Vector3d q = query - impl.origin;
-  NearestTriangle n = impl.search->nearest(q, radius);
+  NearestTriangle start;
+  // Only an unbounded query gains by it: a hint or bound is tight already,
+  // and the start's exact test would cost more than it saves.
+  if (seed && *seed != NearestTriangle::kNone && !std::isfinite(radius)) {
+    start.triangle = *seed;
+    start.hit = detail::closestOn(impl.mesh, *seed, q);
+    start.d2 = (start.hit.point - q).squaredNorm();
+  }
+  const auto answer = [&](const NearestTriangle& n) {
+    if (seed) *seed = n.triangle;
+    return finish(impl, q, n);
+  };
+  NearestTriangle n = impl.search->nearest(q, radius, start);
   // The search guarantees its answer only within the radius (a triangle it
   // met beyond it need not be the nearest one).
-  if (n.found() && std::sqrt(n.d2) <= radius) return finish(impl, q, n);
+  if (n.found() && std::sqrt(n.d2) <= radius) return answer(n);
   if (use == Radius::kLimit || !std::isfinite(radius)) return {};
   if (retried) ++*retried;
-  n = impl.search->nearest(q, std::numeric_limits<double>::infinity());
-  return n.found() ? finish(impl, q, n) : ClosestPoint{};
+  n = impl.search->nearest(q, std::numeric_limits<double>::infinity(), start);
+  return n.found() ? answer(n) : ClosestPoint{};
+}
+
+// The order to answer a large batch in: its queries sorted by the Morton
+// code of their position, unless they already are (the surface registration
+// sorts its own). A sweep in the order it was digitized crosses the surface
+// in strokes, and each query's candidate triangles are mostly ones no
+// recent query touched, a cache miss each; in Morton order the strokes that
+// pass near each other are answered together. On the 1M-triangle phantom
+// (bench_closest) a 200 000-point sweep took about 1.5x longer in stroke
+// order than in Morton order. Empty: answer in the given order.
+std::vector<std::uint32_t> answerOrder(const std::vector<Eigen::Vector3d>& queries, BatchOrder how) {
+  constexpr std::size_t kMinBatch = 4096;  // below it the queries' triangles fit in cache anyway
+  if (how == BatchOrder::kAsGiven || queries.size() < kMinBatch || queries.size() > std::size_t{0xffffffffu}) return {};
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
+  for (const auto& p : queries)
+    if (p.allFinite()) {
+      lo = lo.cwiseMin(p);
+      hi = hi.cwiseMax(p);
+    }
+  if (!(lo.array() <= hi.array()).all()) return {};
+  const Eigen::Vector3d scale = detail::mortonScale(lo, hi);
+  // (code, index): unique, so the parallel sort is deterministic.
+  std::vector<std::pair<std::uint64_t, std::uint32_t>> keys(queries.size());
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, queries.size(), 4096), [&](const tbb::blocked_range<std::size_t>&
+                                                                                      r) {
+    for (std::size_t i = r.begin(); i != r.end(); ++i)
+      keys[i] = {queries[i].allFinite() ? detail::mortonCode(queries[i], lo, scale) : 0, static_cast<std::uint32_t>(i)};
+  });
+  if (std::is_sorted(keys.begin(), keys.end())) return {};
+  tbb::parallel_sort(keys.begin(), keys.end());
+  std::vector<std::uint32_t> order(keys.size());
+  for (std::size_t i = 0; i < keys.size(); ++i) order[i] = keys[i].second;
+  return order;
 }
 
 void runBatch(const MeshIndex::Impl& impl, const std::vector<Eigen::Vector3d>& queries,
               const std::vector<double>& radius, Radius use, std::vector<ClosestPoint>& out, int threads,
-              std::atomic<std::size_t>& retried) {
+              BatchOrder how, std::atomic<std::size_t>& retried) {
   if (!radius.empty() && radius.size() != queries.size())
     throw std::invalid_argument("mesh index: " + std::to_string(radius.size()) +
                                 (use == Radius::kHint ? " hints" : " bounds") + " for " +
                                 std::to_string(queries.size()) + " queries");
   out.resize(queries.size());
   const auto run = [&] {
+    const std::vector<std::uint32_t> order = answerOrder(queries, how);
     tbb::parallel_for(
         tbb::blocked_range<std::size_t>(0, queries.size(), 256), [&](const tbb::blocked_range<std::size_t>& r) {
           std::size_t again = 0;
-          for (std::size_t i = r.begin(); i != r.end(); ++i)
+          std::uint32_t seed = NearestTriangle::kNone;  // the previous answer: a triangle near this query
+          for (std::size_t k = r.begin(); k != r.end(); ++k) {
+            const std::size_t i = order.empty() ? k : order[k];
             out[i] = queryOne(impl, queries[i], radius.empty() ? std::numeric_limits<double>::infinity() : radius[i],
-                              use, &again);
+                              use, &again, &seed);
+          }
           if (again) retried += again;
         });
   };
@@ -394,15 +447,15 @@ ClosestPoint MeshIndex::closest(const Eigen::Vector3d& query, double max_distanc
 }
 
 void MeshIndex::closest(const std::vector<Eigen::Vector3d>& queries, const std::vector<double>& max_distance,
-                        std::vector<ClosestPoint>& out, int threads) const {
+                        std::vector<ClosestPoint>& out, int threads, BatchOrder order) const {
   std::atomic<std::size_t> retried{0};
-  runBatch(*impl_, queries, max_distance, Radius::kLimit, out, threads, retried);
+  runBatch(*impl_, queries, max_distance, Radius::kLimit, out, threads, order, retried);
 }
 
 std::size_t MeshIndex::closestWithHints(const std::vector<Eigen::Vector3d>& queries, const std::vector<double>& hints,
-                                        std::vector<ClosestPoint>& out, int threads) const {
+                                        std::vector<ClosestPoint>& out, int threads, BatchOrder order) const {
   std::atomic<std::size_t> retried{0};
-  runBatch(*impl_, queries, hints, Radius::kHint, out, threads, retried);
+  runBatch(*impl_, queries, hints, Radius::kHint, out, threads, order, retried);
   return retried.load();
 }
 

@@ -4,7 +4,9 @@
 // test and shrinks the sphere to the best distance so far.
 #include <embree3/rtcore.h>
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 
 #include "mesh_index_search.h"
@@ -22,13 +24,17 @@ class EmbreeSearch final : public TriangleSearch {
   EmbreeSearch(const EmbreeSearch&) = delete;
   EmbreeSearch& operator=(const EmbreeSearch&) = delete;
 
-  [[nodiscard]] NearestTriangle nearest(const Eigen::Vector3d& q, double radius) const override;
+  [[nodiscard]] NearestTriangle nearest(const Eigen::Vector3d& q, double radius,
+                                        const NearestTriangle& start) const override;
 
  private:
   const SearchMesh& mesh_;
   // Added to every search radius: Embree's node bounds come from float
   // vertices, which lie up to a few ulps away from the double ones.
   float slack_ = 0.0f;
+  // Kept by the cheap bounds of the callback: far more than double rounding
+  // moves a distance on a mesh of this extent, far less than any geometry.
+  double margin_ = 0.0;
   // Float copies of the vertices, padded as Embree reads them (16 bytes at
   // the last one); the index buffer is the mesh's own, shared.
   IndexVector<float> vertices_;
@@ -40,20 +46,37 @@ struct QueryState {
   const SearchMesh* mesh;
   Eigen::Vector3d query;
   float slack;
+  double margin;  // [mm]: what rounding may move a squared distance's root by
   NearestTriangle best;
+  double skip_above = std::numeric_limits<double>::infinity();  // (|best| + margin)^2
+  void take(const NearestTriangle& nearer) {
+    best = nearer;
+    const double d = std::sqrt(nearer.d2) + margin;
+    skip_above = d * d;
+  }
 };
 
-// Embree calls this for every triangle whose BVH node meets the query sphere;
-// it computes the exact distance and shrinks the sphere to it.
+// Embree calls this for every triangle of each BVH leaf that meets the query
+// sphere, and every triangle of a leaf is tested, near the sphere or not.
+// A cheap lower bound on the distance to the triangle, the distance to its
+// bounding box (exact: minima, maxima and one rounded difference per axis),
+// skips the exact test for those that cannot beat the best so far; the
+// margin keeps every triangle that rounding could make the nearest. (The
+// distance to the triangle's plane would bound it too, but not through the
+// rounded normal of a sliver.) The exact test then shrinks the sphere to the
+// best distance.
 bool pointQueryCallback(RTCPointQueryFunctionArguments* args) {
   auto* state = static_cast<QueryState*>(args->userPtr);
-  const TriangleClosest hit = closestOn(*state->mesh, args->primID, state->query);
-  const double d2 = (hit.point - state->query).squaredNorm();
-  NearestTriangle& best = state->best;
+  const SearchMesh::Corners& t = state->mesh->corners[args->primID];
+  const Eigen::Vector3d& q = state->query;
+  const Eigen::Vector3d lo = t.a.cwiseMin(t.b).cwiseMin(t.c), hi = t.a.cwiseMax(t.b).cwiseMax(t.c);
+  const Eigen::Vector3d outside = (lo - q).cwiseMax(q - hi).cwiseMax(0.0);
+  if (outside.squaredNorm() > state->skip_above) return false;
+  const TriangleClosest hit = closestOnTriangle(q, t.a, t.b, t.c, t.n);
+  const double d2 = (hit.point - q).squaredNorm();
+  const NearestTriangle& best = state->best;
   if (d2 < best.d2 || (d2 == best.d2 && args->primID < best.triangle)) {
-    best.d2 = d2;
-    best.triangle = args->primID;
-    best.hit = hit;
+    state->take({args->primID, d2, hit});
     const float r = static_cast<float>(std::sqrt(d2)) * (1.0f + 1e-6f) + state->slack;
     if (r < args->query->radius) {
       args->query->radius = r;
@@ -65,6 +88,7 @@ bool pointQueryCallback(RTCPointQueryFunctionArguments* args) {
 
 EmbreeSearch::EmbreeSearch(const SearchMesh& mesh) : mesh_(mesh) {
   slack_ = static_cast<float>(1e-5 * mesh.extent);
+  margin_ = 1e-12 * mesh.extent;
   vertices_.resize(3 * mesh.vertices.size() + 1);  // before any Embree object: may throw
   for (std::size_t i = 0; i < mesh.vertices.size(); ++i)
     for (int k = 0; k < 3; ++k)
@@ -96,13 +120,15 @@ EmbreeSearch::EmbreeSearch(const SearchMesh& mesh) : mesh_(mesh) {
   }
 }
 
-NearestTriangle EmbreeSearch::nearest(const Eigen::Vector3d& q, double radius) const {
-  QueryState state{&mesh_, q, slack_, {}};
+NearestTriangle EmbreeSearch::nearest(const Eigen::Vector3d& q, double radius, const NearestTriangle& start) const {
+  QueryState state{&mesh_, q, slack_, margin_, {}};
+  if (start.found()) state.take(start);
   RTCPointQuery query;
   query.x = static_cast<float>(q.x());
   query.y = static_cast<float>(q.y());
   query.z = static_cast<float>(q.z());
   query.time = 0.0f;
+  if (start.found()) radius = std::min(radius, std::sqrt(start.d2));
   query.radius = std::isfinite(radius) && radius < 1e30 ? static_cast<float>(radius) * (1.0f + 1e-6f) + slack_
                                                         : std::numeric_limits<float>::infinity();
   RTCPointQueryContext context;

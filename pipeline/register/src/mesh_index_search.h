@@ -53,8 +53,13 @@ class TriangleSearch {
   /// (infinity: all). When the nearest triangle lies within `radius`, it is
   /// the answer (ties: either); when none does, the answer is not found or
   /// a triangle beyond `radius`, which the caller discards.
+  /// `start` is a triangle the caller has already tested against `q` (its
+  /// squared distance and point; none: not found), usually the answer of the
+  /// previous query of a sweep: the answer is the nearer of it and what the
+  /// search finds; a search may use it to bound its radius, or ignore it.
   /// Safe to call from several threads at once.
-  [[nodiscard]] virtual NearestTriangle nearest(const Eigen::Vector3d& q, double radius) const = 0;
+  [[nodiscard]] virtual NearestTriangle nearest(const Eigen::Vector3d& q, double radius,
+                                                const NearestTriangle& start) const = 0;
 };
 
 /// Exact point-triangle test against one triangle of `mesh`.

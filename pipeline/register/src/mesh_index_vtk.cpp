@@ -28,7 +28,8 @@ namespace {
 class VtkSearch final : public TriangleSearch {
  public:
   explicit VtkSearch(const SearchMesh& mesh);
-  [[nodiscard]] NearestTriangle nearest(const Eigen::Vector3d& q, double radius) const override;
+  [[nodiscard]] NearestTriangle nearest(const Eigen::Vector3d& q, double radius,
+                                        const NearestTriangle& start) const override;
 
  private:
   NearestTriangle everyTriangle(const Eigen::Vector3d& q) const;
@@ -81,7 +82,12 @@ NearestTriangle VtkSearch::everyTriangle(const Eigen::Vector3d& q) const {
   return best;
 }
 
-NearestTriangle VtkSearch::nearest(const Eigen::Vector3d& q, double radius) const {
+NearestTriangle VtkSearch::nearest(const Eigen::Vector3d& q, double radius, const NearestTriangle& start) const {
+  // Not used: VTK picks one of several equally near cells by its bins, and
+  // a radius bounded by `start` made it pick another one than an unbounded
+  // query picks (the same distance, another triangle). The answer does not
+  // depend on the query's neighbours so.
+  (void)start;
   double x[3] = {q.x(), q.y(), q.z()}, closest[3];
   vtkIdType cell_id = -1;
   int sub_id = 0, inside = 0;

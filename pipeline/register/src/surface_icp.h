@@ -47,9 +47,11 @@ class IcpState {
   /// Correspondences, residuals and weights of `subset` under T. `bounds`
   /// (one per subset point; null: unbounded) are limits beyond which nothing
   /// is found, or with `hints` where each search starts (MeshIndex::
-  /// closestWithHints: the answer is the closest point either way).
+  /// closestWithHints: the answer is the closest point either way). `order`:
+  /// the levels' subsets are in Morton order already (mortonOrder); any other
+  /// subset lets the mesh index sort its queries.
   void evaluate(const Eigen::Isometry3d& T, const std::vector<std::size_t>& subset, const std::vector<double>* bounds,
-                bool hints, Residuals& r, double scale_floor = 0.0) const;
+                bool hints, Residuals& r, double scale_floor = 0.0, BatchOrder order = BatchOrder::kAsGiven) const;
   [[nodiscard]] Normal normalEquations(const Residuals& r) const;
   void landmarkTerms(const Eigen::Isometry3d& T, const Eigen::Vector3d& c, Eigen::Matrix<double, 6, 6>& H,
                      Eigen::Matrix<double, 6, 1>& b) const;

@@ -79,14 +79,15 @@ IcpState::IcpState(const MeshIndex& mesh, const std::vector<Eigen::Vector3d>& po
     : mesh_(mesh), points_(points), s_(settings), landmarks_(landmarks), open_(!mesh.closed()) {}
 
 void IcpState::evaluate(const Eigen::Isometry3d& T, const std::vector<std::size_t>& subset,
-                        const std::vector<double>* bounds, bool hints, Residuals& r, double scale_floor) const {
+                        const std::vector<double>* bounds, bool hints, Residuals& r, double scale_floor,
+                        BatchOrder order) const {
   r.query.resize(subset.size());
   for (std::size_t j = 0; j < subset.size(); ++j) r.query[j] = T * points_[subset[j]];
   static const std::vector<double> kNone;
   if (hints)
-    mesh_.closestWithHints(r.query, bounds ? *bounds : kNone, r.closest, s_.threads);
+    mesh_.closestWithHints(r.query, bounds ? *bounds : kNone, r.closest, s_.threads, order);
   else
-    mesh_.closest(r.query, bounds ? *bounds : kNone, r.closest, s_.threads);
+    mesh_.closest(r.query, bounds ? *bounds : kNone, r.closest, s_.threads, order);
   r.e.assign(subset.size(), std::numeric_limits<double>::quiet_NaN());
   r.w.assign(subset.size(), 0.0);
   std::vector<double> abs_e;
@@ -414,7 +415,7 @@ void wholeSweepResiduals(const detail::IcpState& icp, const MeshIndex& mesh, std
                          const LevelsDone& levels, detail::Residuals& r) {
   const auto all = detail::spreadSubset(count, 0);
   if (levels.last_count != all.size()) {
-    icp.evaluate(T, all, nullptr, false, r);
+    icp.evaluate(T, all, nullptr, false, r, 0.0, BatchOrder::kSpatial);  // input order
     return;
   }
   toInputOrder(levels.last_subset, r);

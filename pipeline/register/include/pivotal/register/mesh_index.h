@@ -69,6 +69,20 @@ struct MeshIndexOptions {
   std::optional<MeshIndexBackend> backend;
 };
 
+/// The order a batch query answers its queries in (the answers come back in
+/// the queries' order either way, and are the same).
+enum class BatchOrder {
+  /// Sorted by position first (a Morton curve) when the batch is large
+  /// (4096 queries or more): the queries that share triangles are answered
+  /// together, which on a large mesh saves most of the cache misses. A
+  /// sweep in stroke order was answered about 1.3x faster so, random order
+  /// about 2x (BENCHMARK.md, "Closest points").
+  kSpatial,
+  /// As given: for a caller whose queries are in a spatial order already
+  /// (the surface registration sorts each level's points once).
+  kAsGiven,
+};
+
 class MeshIndex {
  public:
   /// Builds the BVH (copies what it needs; `mesh` may go away afterwards).
@@ -90,7 +104,7 @@ class MeshIndex {
   /// `max_distance` empty: unbounded; else one bound per query, beyond which
   /// nothing is found.
   void closest(const std::vector<Eigen::Vector3d>& queries, const std::vector<double>& max_distance,
-               std::vector<ClosestPoint>& out, int threads = 0) const;
+               std::vector<ClosestPoint>& out, int threads = 0, BatchOrder order = BatchOrder::kSpatial) const;
 
   /// Batch query with one search-radius hint per query (`hints` empty: none).
   /// The search first looks within the hint; when nothing lies there, it
@@ -101,7 +115,8 @@ class MeshIndex {
   /// negative or infinite hint means unbounded. Returns how many queries
   /// found nothing within their hint and were searched again.
   std::size_t closestWithHints(const std::vector<Eigen::Vector3d>& queries, const std::vector<double>& hints,
-                               std::vector<ClosestPoint>& out, int threads = 0) const;
+                               std::vector<ClosestPoint>& out, int threads = 0,
+                               BatchOrder order = BatchOrder::kSpatial) const;
 
   [[nodiscard]] std::size_t triangleCount() const;
   /// Every edge shared by exactly two triangles.
