@@ -14,6 +14,14 @@ pivotal_add_bench(bench_match SOURCES bench_match.cpp LIBS pivotal::register)
 # Closest points on a 1M-triangle mesh, per mesh-index backend.
 pivotal_add_bench(bench_closest SOURCES bench_closest.cpp LIBS pivotal::pipeline)
 target_include_directories(bench_closest PRIVATE ${PROJECT_SOURCE_DIR}/pipeline/simulate/src ${PROJECT_SOURCE_DIR}/pipeline/register/src)
+# Its reference row: a bare Embree BVH build of the same triangles.
+if(PIVOTAL_WITH_EMBREE)
+  find_package(embree 3 QUIET)
+  if(embree_FOUND)
+    target_link_libraries(bench_closest PRIVATE embree)
+    target_compile_definitions(bench_closest PRIVATE PIVOTAL_BENCH_BARE_EMBREE=1)
+  endif()
+endif()
 # The whole registration job on a 1M-triangle STL: reading, index, ICP.
 pivotal_add_bench(bench_job SOURCES bench_job.cpp LIBS pivotal::pipeline)
 target_include_directories(bench_job PRIVATE ${PROJECT_SOURCE_DIR}/pipeline/simulate/src)

@@ -1,6 +1,7 @@
 // Closest-point queries per second on a 1M-triangle mesh with 2 threads, by
 // wall-clock time (UseRealTime: items/s is queries over the batch's wall
-// time, both threads together), for each mesh-index backend:
+// time, both threads together; the CPU column is every thread's CPU time,
+// the steadier figure on a shared machine), for each mesh-index backend:
 // - sweep order, each search radius hinted as ICP hints it
 //   (MeshIndex::closestWithHints): the distance at the previous iteration's
 //   pose plus how far the point moved since;
@@ -15,6 +16,9 @@
 // apart over the surface, 0.1 mm noise per axis, as a digitized sweep.
 
 #include <benchmark/benchmark.h>
+#if PIVOTAL_BENCH_BARE_EMBREE
+#include <embree3/rtcore.h>
+#endif
 
 #include <algorithm>
 #include <random>
@@ -163,7 +167,8 @@ BENCHMARK(BM_Closest1M)
     ->Args({1, 1, 0, kThreads})
     ->Args({1, 0, 1, 1})
     ->Unit(benchmark::kMillisecond)
-    ->UseRealTime();
+    ->UseRealTime()
+    ->MeasureProcessCPUTime();
 
 void BM_IndexBuild1M(benchmark::State& state) {
   const QueryScene& q = queryScene();
@@ -174,7 +179,46 @@ void BM_IndexBuild1M(benchmark::State& state) {
   }
   state.SetLabel(pipeline::meshIndexBackendName(backend));
 }
-BENCHMARK(BM_IndexBuild1M)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(2);
+BENCHMARK(BM_IndexBuild1M)
+    ->Arg(0)
+    ->Arg(1)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime()
+    ->MeasureProcessCPUTime()
+    ->Iterations(2);
+
+#if PIVOTAL_BENCH_BARE_EMBREE
+// The floor of the Embree index build: what a program that only wants
+// Embree's BVH of these triangles does (float vertices, the triangles'
+// indices shared, the build quality MeshIndex uses), with no topology,
+// normals or spatial order. Device creation is inside, as in MeshIndex.
+void BM_BareEmbreeBuild1M(benchmark::State& state) {
+  const QueryScene& q = queryScene();
+  for (auto _ : state) {
+    std::vector<float> vertices(3 * q.mesh.vertices.size() + 1);
+    for (std::size_t i = 0; i < q.mesh.vertices.size(); ++i)
+      for (int k = 0; k < 3; ++k)
+        vertices[3 * i + static_cast<std::size_t>(k)] = static_cast<float>(q.mesh.vertices[i][k]);
+    RTCDevice device = rtcNewDevice(nullptr);
+    RTCScene scene = rtcNewScene(device);
+    rtcSetSceneBuildQuality(scene, RTC_BUILD_QUALITY_LOW);
+    RTCGeometry geom = rtcNewGeometry(device, RTC_GEOMETRY_TYPE_TRIANGLE);
+    rtcSetSharedGeometryBuffer(geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, vertices.data(), 0,
+                               3 * sizeof(float), q.mesh.vertices.size());
+    rtcSetSharedGeometryBuffer(geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, q.mesh.triangles.data(), 0,
+                               3 * sizeof(unsigned), q.mesh.triangles.size());
+    rtcCommitGeometry(geom);
+    rtcAttachGeometry(scene, geom);
+    rtcReleaseGeometry(geom);
+    rtcCommitScene(scene);
+    benchmark::DoNotOptimize(scene);
+    rtcReleaseScene(scene);
+    rtcReleaseDevice(device);
+  }
+  state.SetLabel("bare Embree BVH, low quality");
+}
+BENCHMARK(BM_BareEmbreeBuild1M)->Unit(benchmark::kMillisecond)->UseRealTime()->MeasureProcessCPUTime()->Iterations(2);
+#endif
 
 }  // namespace
 

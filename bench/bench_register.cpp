@@ -154,7 +154,7 @@ void BM_Register_Pivotal(benchmark::State& state) {
   }
   report(state, s, est);
 }
-BENCHMARK(BM_Register_Pivotal)->Unit(benchmark::kMillisecond)->Iterations(3);
+BENCHMARK(BM_Register_Pivotal)->Unit(benchmark::kMillisecond)->MeasureProcessCPUTime()->UseRealTime()->Iterations(3);
 
 // The index build alone, and the ICP alone on a prebuilt index.
 void BM_Register_PivotalIndexOnly(benchmark::State& state) {
@@ -164,7 +164,11 @@ void BM_Register_PivotalIndexOnly(benchmark::State& state) {
     benchmark::DoNotOptimize(&index);
   }
 }
-BENCHMARK(BM_Register_PivotalIndexOnly)->Unit(benchmark::kMillisecond)->Iterations(3);
+BENCHMARK(BM_Register_PivotalIndexOnly)
+    ->Unit(benchmark::kMillisecond)
+    ->MeasureProcessCPUTime()
+    ->UseRealTime()
+    ->Iterations(3);
 
 void BM_Register_PivotalIcpOnly(benchmark::State& state) {
   const Scene& s = scene().s;
@@ -176,7 +180,11 @@ void BM_Register_PivotalIcpOnly(benchmark::State& state) {
   }
   report(state, s, est);
 }
-BENCHMARK(BM_Register_PivotalIcpOnly)->Unit(benchmark::kMillisecond)->Iterations(3);
+BENCHMARK(BM_Register_PivotalIcpOnly)
+    ->Unit(benchmark::kMillisecond)
+    ->MeasureProcessCPUTime()
+    ->UseRealTime()
+    ->Iterations(3);
 
 void BM_Register_PclIcp(benchmark::State& state) {
   Eigen::Matrix4d est;

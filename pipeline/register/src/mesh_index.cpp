@@ -10,6 +10,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <boost/sort/spreadsort/integer_sort.hpp>
 #include <cmath>
 #include <mutex>
 #include <stdexcept>
@@ -60,8 +61,10 @@ struct MeshIndex::Impl {
   detail::SearchMesh mesh;
   IndexVector<std::uint32_t> original_triangle;  // internal -> the caller's index
   IndexVector<std::uint32_t> internal_triangle;  // the caller's index -> internal
-  IndexVector<Eigen::Vector3d> face_normal;      // unit, outward
-  IndexVector<double> face_area;
+  // A face's outward normal is its corner record's unit normal, negated
+  // when the winding is flipped, +z (or -z) for zero area (faceNormal
+  // below); its area comes from the corners when asked for. (Both were
+  // arrays of their own, written at every build: a tenth of its time.)
   // The triangles of each vertex: for the edges' partners, and for a
   // vertex's angle-weighted pseudo-normal, formed when a query lands on the
   // vertex (few do; forming them all was a third of the build).
@@ -86,6 +89,13 @@ struct MeshIndex::Impl {
 
 namespace {
 
+// Triangle t's unit outward normal.
+Eigen::Vector3d outwardNormal(const MeshIndex::Impl& impl, std::size_t t) {
+  const Eigen::Vector3d& n = impl.mesh.corners[t].n;
+  const Eigen::Vector3d unit = n.isZero(0.0) ? Eigen::Vector3d::UnitZ() : n;
+  return impl.flipped ? Eigen::Vector3d(-unit) : unit;
+}
+
 // Angle-weighted vertex pseudo-normal (Thürmer & Wüthrich 1998), outward,
 // unnormalised: the face normals of the vertex's triangles weighted by their
 // angles at it, in ascending triangle order.
@@ -93,14 +103,14 @@ Eigen::Vector3d vertexPseudoNormal(const MeshIndex::Impl& impl, std::size_t v) {
   Eigen::Vector3d sum = Eigen::Vector3d::Zero();
   for (std::uint32_t i = impl.rows.start[v]; i != impl.rows.start[v + 1]; ++i) {
     const std::uint32_t t = impl.rows.triangle[i];
-    if (!(impl.face_area[t] > 0.0)) continue;
+    if (impl.mesh.corners[t].n.isZero(0.0)) continue;  // zero area
     const auto& tri = impl.mesh.triangles[t];
     const auto& c = impl.mesh.corners[t];
     const Eigen::Vector3d* p[3] = {&c.a, &c.b, &c.c};
     for (int k = 0; k < 3; ++k) {
       if (static_cast<std::size_t>(tri[k]) != v) continue;
       const Eigen::Vector3d u = *p[(k + 1) % 3] - *p[k], w = *p[(k + 2) % 3] - *p[k];
-      sum += std::atan2(u.cross(w).norm(), u.dot(w)) * impl.face_normal[t];  // already outward
+      sum += std::atan2(u.cross(w).norm(), u.dot(w)) * outwardNormal(impl, t);
     }
   }
   return sum;
@@ -111,7 +121,7 @@ ClosestPoint finish(const MeshIndex::Impl& impl, const Eigen::Vector3d& query, c
   const std::size_t t = s.triangle;
   out.triangle = static_cast<std::int64_t>(impl.original_triangle[t]);
   out.point = s.hit.point + impl.origin;
-  out.normal = impl.face_normal[t];
+  out.normal = outwardNormal(impl, t);
   out.distance = std::sqrt(s.d2);
   Eigen::Vector3d pseudo = out.normal;
   const auto& tri = impl.mesh.triangles[t];
@@ -132,7 +142,7 @@ ClosestPoint finish(const MeshIndex::Impl& impl, const Eigen::Vector3d& query, c
                                          [](const auto& x, std::size_t slot) { return x.first < slot; });
         pseudo = it->second;
       } else {
-        pseudo = impl.face_normal[t] + impl.face_normal[across];
+        pseudo = outwardNormal(impl, t) + outwardNormal(impl, across);
       }
       break;
     }
@@ -272,8 +282,15 @@ void runBatch(const MeshIndex::Impl& impl, const std::vector<Eigen::Vector3d>& q
 void spatialOrder(const io::Mesh& mesh, const Eigen::Vector3d& lo, const Eigen::Vector3d& hi, MeshIndex::Impl& impl) {
   const std::size_t nt = mesh.triangles.size();
   const Eigen::Vector3d scale = detail::mortonScale(lo, hi);
-  // (code, caller's index): unique, so the parallel sort is deterministic.
-  IndexVector<std::pair<std::uint64_t, std::uint32_t>> keys(nt);
+  // One 64-bit key per triangle: the top bits of its Morton code above the
+  // caller's index (unique keys: the order is the same every run). Plain
+  // integers sort by radix (Boost's spreadsort, one thread): for 10^6 keys
+  // 27 ms and 30 ms of CPU, where oneTBB's parallel sort of (code, index)
+  // pairs took 38 ms and 72 ms of CPU on two threads.
+  int index_bits = 1;
+  while (index_bits < 32 && (std::uint64_t{1} << index_bits) < nt) ++index_bits;
+  const int code_shift = 63 - (64 - index_bits);  // keep 64 - index_bits of the 63 code bits
+  IndexVector<std::uint64_t> keys(nt);
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nt, 4096), [&](const tbb::blocked_range<std::size_t>& r) {
     for (std::size_t t = r.begin(); t != r.end(); ++t) {
       const auto& tri = mesh.triangles[t];
@@ -281,32 +298,30 @@ void spatialOrder(const io::Mesh& mesh, const Eigen::Vector3d& lo, const Eigen::
           (mesh.vertices[static_cast<std::size_t>(tri[0])] + mesh.vertices[static_cast<std::size_t>(tri[1])] +
            mesh.vertices[static_cast<std::size_t>(tri[2])]) /
           3.0;
-      keys[t] = {detail::mortonCode(c, lo, scale), static_cast<std::uint32_t>(t)};
+      keys[t] = (detail::mortonCode(c, lo, scale) >> code_shift) << index_bits | t;
     }
   });
-  tbb::parallel_sort(keys.begin(), keys.end());
+  boost::sort::spreadsort::integer_sort(keys.begin(), keys.end());
+  const std::uint64_t index_mask = (std::uint64_t{1} << index_bits) - 1;
   impl.original_triangle.resize(nt);
   impl.internal_triangle.resize(nt);
   impl.mesh.triangles.resize(nt);
-  IndexVector<int> vertex_map(mesh.vertices.size(), -1);
-  impl.mesh.vertices.clear();
-  for (std::size_t t = 0; t < nt; ++t) {
-    const std::uint32_t original = keys[t].second;
-    impl.original_triangle[t] = original;
-    impl.internal_triangle[original] = static_cast<std::uint32_t>(t);
-    for (int k = 0; k < 3; ++k) {
-      const auto v = static_cast<std::size_t>(mesh.triangles[original][k]);
-      if (vertex_map[v] < 0) {
-        vertex_map[v] = static_cast<int>(impl.mesh.vertices.size());
-        impl.mesh.vertices.push_back(mesh.vertices[v] - impl.origin);
-      }
-      impl.mesh.triangles[t][k] = vertex_map[v];
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nt, 4096), [&](const tbb::blocked_range<std::size_t>& r) {
+    for (std::size_t t = r.begin(); t != r.end(); ++t) {
+      const auto original = static_cast<std::uint32_t>(keys[t] & index_mask);
+      impl.original_triangle[t] = original;
+      impl.internal_triangle[original] = static_cast<std::uint32_t>(t);
+      impl.mesh.triangles[t] = mesh.triangles[original];
     }
-  }
-  // Each triangle's corners, unit normal and area, from one cross product.
+  });
+  impl.mesh.vertices.resize(mesh.vertices.size());
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, mesh.vertices.size(), 4096),
+                    [&](const tbb::blocked_range<std::size_t>& r) {
+                      for (std::size_t v = r.begin(); v != r.end(); ++v)
+                        impl.mesh.vertices[v] = mesh.vertices[v] - impl.origin;
+                    });
+  // Each triangle's corners and unit normal, from one cross product.
   impl.mesh.corners.resize(nt);
-  impl.face_normal.resize(nt);
-  impl.face_area.resize(nt);
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nt, 4096), [&](const tbb::blocked_range<std::size_t>& r) {
     for (std::size_t t = r.begin(); t != r.end(); ++t) {
       const auto& tri = impl.mesh.triangles[t];
@@ -317,8 +332,6 @@ void spatialOrder(const io::Mesh& mesh, const Eigen::Vector3d& lo, const Eigen::
       const double len = n2.norm();
       const Eigen::Vector3d n = len > 0.0 ? Eigen::Vector3d(n2 / len) : Eigen::Vector3d::Zero();
       impl.mesh.corners[t] = {a, b, c, n};
-      impl.face_area[t] = 0.5 * len;
-      impl.face_normal[t] = len > 0.0 ? n : Eigen::Vector3d::UnitZ();
     }
   });
 }
@@ -374,7 +387,7 @@ void buildTopology(MeshIndex::Impl& impl) {
                                                   : MeshIndex::Impl::kNonManifold;
         if (h - g > 2) {  // rare: its pseudo-normal goes in the table
           Eigen::Vector3d sum = Eigen::Vector3d::Zero();
-          for (std::size_t k = g; k < h; ++k) sum += impl.face_normal[slots[k].slot / 3];
+          for (std::size_t k = g; k < h; ++k) sum += outwardNormal(impl, slots[k].slot / 3);
           for (std::size_t k = g; k < h; ++k) nonmanifold.emplace_back(slots[k].slot, sum);
         }
         g = h;
@@ -399,9 +412,6 @@ void buildTopology(MeshIndex::Impl& impl) {
         }
   }
   impl.flipped = impl.closed && volume < 0.0;
-  if (impl.flipped) {
-    for (auto& n : impl.face_normal) n = -n;
-  }
 }
 
 }  // namespace
@@ -428,7 +438,6 @@ MeshIndex::MeshIndex(const io::Mesh& mesh, const MeshIndexOptions& options) : im
     throw std::invalid_argument(std::string("mesh index: this build has no ") + meshIndexBackendName(impl.backend) +
                                 " backend");
   impl.origin = 0.5 * (lo + hi);
-  impl.mesh.vertices.reserve(mesh.vertices.size());
   spatialOrder(mesh, lo, hi, impl);
   impl.mesh.extent = std::max(1.0, (hi - lo).norm());
   buildTopology(impl);
@@ -467,10 +476,11 @@ Eigen::Vector3d MeshIndex::vertex(std::size_t triangle, int corner) const {
   return impl_->mesh.vertices[static_cast<std::size_t>(impl_->mesh.triangles[t][corner])] + impl_->origin;
 }
 Eigen::Vector3d MeshIndex::faceNormal(std::size_t triangle) const {
-  return impl_->face_normal[impl_->internal_triangle.at(triangle)];
+  return outwardNormal(*impl_, impl_->internal_triangle.at(triangle));
 }
 double MeshIndex::triangleArea(std::size_t triangle) const {
-  return impl_->face_area[impl_->internal_triangle.at(triangle)];
+  const auto& c = impl_->mesh.corners[impl_->internal_triangle.at(triangle)];
+  return 0.5 * (c.b - c.a).cross(c.c - c.a).norm();
 }
 MeshIndexBackend MeshIndex::backend() const { return impl_->backend; }
 
