@@ -30,8 +30,10 @@ for tool in "$pivotal" "$job" "$digitize"; do
   [ -x "$tool" ] || { echo "missing $tool: build with -DPIVOTAL_BUILD_BENCH=ON" >&2; exit 1; }
 done
 
-# median of the numbers on stdin
-median() { sort -g | awk '{v[NR] = $1} END {print (NR % 2) ? v[(NR + 1) / 2] : (v[NR / 2] + v[NR / 2 + 1]) / 2}'; }
+# median of the numbers on stdin, one a line; empty lines are not numbers (the
+# lists below end in one, which once counted as a zero: the mean of the two
+# smallest of 3 runs, and half the run of 1)
+median() { sort -g | awk 'NF {v[++n] = $1} END {print (n % 2) ? v[(n + 1) / 2] : (v[n / 2] + v[n / 2 + 1]) / 2}'; }
 
 row() {  # triangles points
   local d="$dir/t$1-s$2"
