@@ -87,6 +87,14 @@ pivotal_add_test(test_numeric SOURCES test_numeric.cpp LIBS pivotal::digitize pi
 # The layering check itself: planted upward includes are each named.
 add_test(NAME LayeringCheck.NamesPlantedUpwardIncludes
   COMMAND bash ${CMAKE_SOURCE_DIR}/scripts/check-layering.sh --self-test)
+# The growth plots in docs/images are what the committed rows in
+# docs/images/growth-data draw (scripts/plot-growth.py --check: each SVG parses,
+# has its series, and equals a fresh drawing). Debian's python3 first.
+find_program(PIVOTAL_PYTHON3 python3 HINTS /usr/bin)
+if(PIVOTAL_PYTHON3)
+  add_test(NAME GrowthPlot.CommittedSvgsAreWhatTheDataDraws
+    COMMAND ${PIVOTAL_PYTHON3} ${CMAKE_SOURCE_DIR}/scripts/plot-growth.py --check)
+endif()
 # Estimating the time offset between the pointer's and the reference's streams.
 pivotal_add_test(test_time_offset SOURCES test_time_offset.cpp LIBS pivotal::calibrate nlohmann_json::nlohmann_json)
 add_dependencies(test_time_offset pivotal)
