@@ -64,7 +64,7 @@ CURVES = {
 }
 
 COLOURS = ["#1f5fa8", "#d4562a"]
-FONT = "DejaVu Sans, Verdana, Helvetica, Arial, sans-serif"
+FONT = "DejaVu Sans, Helvetica, Arial, sans-serif"
 W, PW, PH = 860, 300, 230  # the image's width, each panel's plot area
 LEFT = [80, 510]  # each panel's left edge
 TOP = 72
