@@ -19,6 +19,7 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <optional>
+#include <set>
 #include <string>
 #include <thread>
 #include <vector>
@@ -498,6 +499,26 @@ TEST(CrashLeftovers, TemporaryFilesOfDeadProcessesAreCleanedNotThoseOfLiveOnes) 
   writeFile(dead, "left again");
   EXPECT_EQ(io::removeStaleTemporaries(out), 1);
   EXPECT_TRUE(fs::exists(live));
+}
+
+// A binary PLY is written by PCL under one temporary name and copied with its
+// metadata under another, both asked for while the first exists: names of
+// random digits alone met once in 65 536 writes ("cannot write: File
+// exists"). A process's names never repeat, and each is one that
+// removeStaleTemporaries recognises as this process's (so it is never
+// removed while the process lives).
+TEST(CrashLeftovers, TemporaryNamesNeverRepeatInAProcess) {
+  TempDir dir;
+  const std::string out = dir.file("t.ply");
+  std::set<std::string> names;
+  for (int i = 0; i < 200000; ++i) ASSERT_TRUE(names.insert(io::temporaryPathFor(out)).second) << i;
+  const std::string name = *names.begin();
+  const std::string prefix = out + ".tmp." + std::to_string(getpid()) + ".";
+  ASSERT_EQ(name.compare(0, prefix.size(), prefix), 0) << name;
+  EXPECT_EQ(name.find_first_not_of("0123456789", prefix.size()), std::string::npos) << name;
+  writeFile(name, "ours");
+  EXPECT_EQ(io::removeStaleTemporaries(out), 0);
+  EXPECT_TRUE(fs::exists(name));
 }
 
 // The real thing: a simulation killed with SIGKILL while its temporary file

@@ -117,7 +117,14 @@ bool sameOutput(const std::string& a, const std::string& b) {
 }
 
 std::string temporaryPathFor(const std::string& target) {
-  return target + kTmpMark + std::to_string(::getpid()) + "." + std::to_string(std::random_device{}() & 0xffffu);
+  // A count of this process's names, then random digits: two names asked
+  // for at once never meet (a binary PLY is written by PCL under one such
+  // name and copied with its metadata under another; with random digits
+  // alone, 1 write in 65 536 failed with "File exists"), and another process
+  // of the same id (a reused pid) is unlikely to have left the same name.
+  static std::atomic<std::uint64_t> count{0};
+  const std::uint64_t n = (count.fetch_add(1) << 16) | (std::random_device{}() & 0xffffu);
+  return target + kTmpMark + std::to_string(::getpid()) + "." + std::to_string(n);
 }
 
 int removeStaleTemporaries(const std::string& target) {
@@ -152,8 +159,13 @@ long long writeFaultForTesting() { return write_fault_after.load(); }
 AtomicFileWriter::AtomicFileWriter(const std::string& path) : path_(path), fail_after_(writeFaultForTesting()) {
   target_ = outputTarget(path);
   removeStaleTemporaries(target_);
-  tmp_ = temporaryPathFor(target_);
-  fd_ = ::open(tmp_.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
+  // A name taken already can only be a leftover of a dead process that had
+  // this one's id: another name then.
+  for (int attempt = 0; attempt < 4; ++attempt) {
+    tmp_ = temporaryPathFor(target_);
+    fd_ = ::open(tmp_.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
+    if (fd_ >= 0 || errno != EEXIST) break;
+  }
   if (fd_ < 0) throwInputError(path, 0, std::string("cannot write: ") + std::strerror(errno));
   // A file rewritten keeps its permissions (a link's target too).
   if (struct stat st{}; ::stat(target_.c_str(), &st) == 0) (void)::fchmod(fd_, st.st_mode & 07777);
