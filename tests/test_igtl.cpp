@@ -272,6 +272,20 @@ TEST(IgtlSource, RetriesAServerThatIsNotUpYet) {
   expectSequence(readAll(source), range(0, 5));
 }
 
+// The idle timeout and the duration count from the connection: a tracker
+// that starts after both have passed is waited for (up to the connect
+// timeout), not given up on at once.
+TEST(IgtlSource, ATrackerThatStartsLateIsNotIdle) {
+  std::vector<IgtlStep> script;
+  for (int i = 0; i < 5; ++i) script.push_back(transform(i));
+  IgtlTestServer server(script, 900);
+  IgtlOptions o = options(server);
+  o.idle_timeout_s = 0.3;
+  o.duration_s = 0.6;
+  IgtlSource source(o);
+  expectSequence(readAll(source), range(0, 5));
+}
+
 TEST(IgtlSource, NoServerIsAnInputErrorNamingTheAddress) {
   IgtlOptions o;
   o.port = unusedPort();

@@ -128,8 +128,10 @@ struct IgtlSource::Impl {
   }
 
   // Connects, retrying with backoff (50 ms doubling to 1 s) until `limit_s`
-  // or a stop condition; false when it gave up.
-  bool connect(double limit_s) {
+  // or a stop condition; false when it gave up. The first connection
+  // (`first`) waits its whole limit unless stopped: the idle timeout and the
+  // duration count from it (a tracker that starts late is not idle).
+  bool connect(double limit_s, bool first = false) {
     const Clock::time_point start = Clock::now();
     int backoff_ms = 50;
     while (true) {
@@ -137,7 +139,8 @@ struct IgtlSource::Impl {
         if (options.request_tdata) link.requestTrackingData();
         return true;
       }
-      if (!stopReason().empty() || secondsSince(start) >= limit_s) return false;
+      const bool stopped = first ? options.stop != nullptr && options.stop->load() : !stopReason().empty();
+      if (stopped || secondsSince(start) >= limit_s) return false;
       std::this_thread::sleep_for(std::chrono::milliseconds(backoff_ms));
       backoff_ms = std::min(backoff_ms * 2, 1000);
     }
@@ -282,7 +285,7 @@ IgtlSource::IgtlSource(IgtlOptions options) : impl_(std::make_unique<Impl>()) {
   if (sigaction(SIGPIPE, nullptr, &old) == 0 && old.sa_handler == SIG_DFL) std::signal(SIGPIPE, SIG_IGN);
   impl_->options = std::move(options);
   impl_->address = address_;
-  if (!impl_->connect(impl_->options.connect_timeout_s)) {
+  if (!impl_->connect(impl_->options.connect_timeout_s, true)) {
     if (impl_->stopReason() == "stopped") return;  // interrupted while waiting: an empty stream
     char tried[32];
     std::snprintf(tried, sizeof tried, "%.1f", impl_->options.connect_timeout_s);
