@@ -1,4 +1,5 @@
 // pivotal: one binary, one subcommand per stage (COLMAP-style dispatch table).
+#include <algorithm>
 #include <cstdlib>
 #include <cstring>
 #include <iostream>
@@ -7,6 +8,7 @@
 #include "cli_common.h"
 #include "pivotal/batch/run_config.h"
 #include "pivotal/io/atomic_file.h"
+#include "pivotal/io/frame_source.h"
 #include "pivotal/io/version.h"
 
 namespace pivotal::app {
@@ -52,6 +54,9 @@ int main(int argc, char** argv) {
   // at the program's edge, never read from the environment by the library.
   if (const char* v = std::getenv("PIVOTAL_TEST_FAIL_WRITES_AFTER"); v != nullptr && *v != '\0')
     pivotal::io::setWriteFaultForTesting(std::atoll(v));
+  // Reader tests reach the parallel parse with small files.
+  if (const char* v = std::getenv("PIVOTAL_TEST_READ_CHUNK"); v != nullptr && *v != '\0')
+    pivotal::io::setParallelReadForTesting(static_cast<std::size_t>(std::max(0LL, std::atoll(v))));
   if (argc < 2) {
     usage(std::cerr);
     return pivotal::app::kExitBadInput;

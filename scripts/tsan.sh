@@ -7,7 +7,9 @@
 # the page server of --serve with its Beast clients (test_serve), and
 # the batch runner's subjects in parallel on oneTBB (`pivotal run --jobs 2`,
 # run by test_run as a child process that inherits TSAN_OPTIONS: a race
-# there ends it with TSan's exit code and fails the test).
+# there ends it with TSan's exit code and fails the test), and the readers'
+# parallel parse of large files (test_io, ParallelRead.*: small files cut
+# into pieces of a few bytes).
 # Uninstrumented libraries are suppressed in scripts/tsan.supp.
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
@@ -15,7 +17,7 @@ build="${PIVOTAL_TSAN_BUILD_DIR:-$root/build-tsan}"
 bash "$root/scripts/clang-tree.sh" "$build" -DPIVOTAL_TSAN=ON -DPIVOTAL_BUILD_FUZZERS=OFF
 # Set before building: gtest's test discovery runs the binaries at build time.
 export TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1 suppressions=$root/scripts/tsan.supp"
-ninja -C "$build" -j "${PIVOTAL_JOBS:-2}" test_cal test_record test_igtl test_serve test_run pivotal
+ninja -C "$build" -j "${PIVOTAL_JOBS:-2}" test_cal test_io test_record test_igtl test_serve test_run pivotal
 export PIVOTAL_TEST_SCALE="${PIVOTAL_TEST_SCALE:-0.25}"
 status=0
 run() {  # binary [gtest filter]
@@ -27,6 +29,7 @@ run() {  # binary [gtest filter]
   echo "== $1 ${2:-}: $(grep -c '^\[       OK' "$build/tsan_$1.log" || true) tests, $(( $(date +%s) - started )) s"
 }
 run test_cal 'PivotLsq.*'
+run test_io 'ParallelRead.*'
 run test_record
 # Less the guided sweep: its pivotal builds a mesh index with oneTBB on the
 # main thread, and TSan sees the task bodies handed to TBB's workers without

@@ -32,7 +32,7 @@ pivotal_add_test(test_tool_check SOURCES test_tool_check.cpp LIBS pivotal::calib
 add_dependencies(test_tool_check pivotal)
 pivotal_add_test(test_io SOURCES
   test_plus_reader.cpp test_plus_writer.cpp test_table_reader.cpp test_matrix_reader.cpp
-  test_open_source.cpp test_text_scan.cpp
+  test_open_source.cpp test_text_scan.cpp test_parallel_read.cpp
   LIBS pivotal::io)
 # test_text_scan reads the readers' own number parsing (a private header).
 target_include_directories(test_io PRIVATE ${CMAKE_SOURCE_DIR}/pipeline/io/src)

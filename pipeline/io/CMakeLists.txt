@@ -8,6 +8,7 @@ pivotal_add_stage(io
   SOURCES
     src/common/error.cpp
     src/common/text_scan.cpp
+    src/common/chunk_pipeline.cpp
     src/common/atomic_file.cpp
     src/common/file_hash.cpp
     src/common/input_file.cpp

@@ -145,7 +145,10 @@ void LineReader::open(const std::string& path) {
   }
 }
 
-void LineReader::fail(const std::string& what) const { throwInputError(path_, line_number_, what); }
+void LineReader::fail(const std::string& what) const {
+  failure_ = {line_number_, what};
+  throwInputError(path_, line_number_, what);
+}
 
 // Lines are bounded so that memory is: a file without newlines is not text.
 void LineReader::failLongLine() {

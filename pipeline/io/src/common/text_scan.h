@@ -63,6 +63,15 @@ class LineReader {
   [[nodiscard]] std::uint64_t fileSize() const { return file_size_; }
   [[nodiscard]] const std::string& path() const { return path_; }
 
+  /// The line and the message of the last InputError this reader threw
+  /// (after open), so that a caller reading ahead can report it later, at
+  /// the line it would have had.
+  struct Failure {
+    std::int64_t line = 0;
+    std::string what;
+  };
+  [[nodiscard]] const Failure& failure() const { return failure_; }
+
  private:
   struct Prefetch;
 
@@ -89,6 +98,7 @@ class LineReader {
   bool eof_ = false;
   bool at_start_ = true;
   bool terminated_ = true;
+  mutable Failure failure_;
 };
 
 inline bool isBlank(char c) { return c == ' ' || c == '\t'; }

@@ -62,7 +62,17 @@ class PlusFrameAssembler {
     lines_fed_ = 0;
   }
 
+  /// Back to the state of a new assembler (its storage kept), for the next
+  /// piece of a file parsed in parallel.
+  void reset() {
+    number_ = -1;
+    clearOutput();
+    unknown_.clear();
+  }
+  void clearUnknown() { unknown_.clear(); }
+
   [[nodiscard]] bool inFrame() const { return number_ >= 0; }
+  [[nodiscard]] std::int64_t frameNumber() const { return number_; }       ///< of the frame in progress
   [[nodiscard]] std::int64_t progressLine() const { return frame_.line; }  ///< first line of the frame in progress
   [[nodiscard]] std::int64_t linesFed() const { return lines_fed_; }
 

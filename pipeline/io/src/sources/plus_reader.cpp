@@ -2,7 +2,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
+#include <exception>
 
+#include "chunk_pipeline.h"
 #include "pivotal/io/error.h"
 #include "plus_fields.h"
 #include "plus_frames.h"
@@ -16,6 +19,90 @@ using detail::FrameFieldLine;
 using detail::SplitResult;
 
 using detail::HeldField;
+using detail::LineError;
+using detail::PlusFrameAssembler;
+
+namespace {
+
+constexpr std::size_t kChunksInFlight = 4;
+
+// A piece of a large file parsed on a worker thread. Its first lines, up to
+// the first frame field of another frame than the piece's first one (the
+// head), may continue the frame of the piece before: the reader feeds them
+// to that frame itself. The rest (the body) starts a frame, which a new
+// assembler parses as the reader would. Lines count from 1 at the piece's
+// first line.
+struct PlusChunk final : detail::TextChunk {
+  PlusChunk(const std::vector<FieldSpec>* fields, std::size_t tools)
+      : body(std::make_unique<PlusFrameAssembler>(fields, tools)) {}
+
+  std::unique_ptr<PlusFrameAssembler> body;
+  std::size_t head_bytes = 0;
+  std::int64_t head_lines = 0;
+  std::int64_t lines = 0;         // lines of the piece, when it was parsed to its end
+  std::int64_t body_number = -1;  // the frame number the body starts with (-1: no body)
+  std::int64_t cut_line = 0;      // an unterminated last line, not used
+  bool ended = false;             // the body reached ElementDataFile
+  bool failed = false;            // the body failed at error_line
+  std::int64_t error_line = 0;
+  std::string error;
+  std::exception_ptr other;  // anything but a LineError (no memory...)
+
+  void parse() noexcept override {
+    body->reset();
+    failed = ended = false;
+    other = nullptr;
+    body_number = -1;
+    cut_line = head_lines = lines = 0;
+    std::string_view text = this->text();
+    if (!terminated()) {  // as readBlock: a last line cut by a crash, unless ElementDataFile
+      const std::size_t nl = text.rfind('\n');
+      const std::size_t tail = nl == std::string_view::npos ? 0 : nl + 1;
+      if (!detail::startsWith(detail::trim(text.substr(tail)), "ElementDataFile")) {
+        text = text.substr(0, tail);
+        cut_line = 1 + static_cast<std::int64_t>(std::count(text.begin(), text.end(), '\n'));
+      }
+    }
+    const char* p = text.data();
+    const char* const end = p + text.size();
+    std::int64_t first = -1;
+    while (p < end) {
+      const void* nl = std::memchr(p, '\n', static_cast<std::size_t>(end - p));
+      const char* stop = nl != nullptr ? static_cast<const char*>(nl) : end;
+      const char* next = nl != nullptr ? stop + 1 : end;
+      while (stop > p && (stop[-1] == '\r' || detail::isBlank(stop[-1]))) --stop;
+      FrameFieldLine f;
+      if (detail::splitFrameField(std::string_view(p, static_cast<std::size_t>(stop - p)), f) == SplitResult::kOk) {
+        if (first < 0) {
+          first = f.number;
+        } else if (f.number != first) {
+          body_number = f.number;
+          break;
+        }
+      }
+      ++head_lines;
+      p = next;
+    }
+    head_bytes = static_cast<std::size_t>(p - text.data());
+    lines = head_lines;
+    if (body_number < 0) return;
+    try {
+      if (!body->feedBlock(text.substr(head_bytes), head_lines + 1)) {
+        body->finish(false);
+        ended = true;
+      }
+      lines += body->linesFed();
+    } catch (const LineError& e) {
+      failed = true;
+      error_line = e.line;
+      error = e.what();
+    } catch (...) {
+      other = std::current_exception();
+    }
+  }
+};
+
+}  // namespace
 
 struct PlusSequenceReader::Impl {
   std::string path;
@@ -34,6 +121,18 @@ struct PlusSequenceReader::Impl {
   std::int64_t cut_line = 0;      // an unterminated last line, not used
   std::int64_t dropped_line = 0;  // first line of an incomplete last frame, dropped
 
+  // The parallel parse of a large file (detail::ChunkPipeline): `frames`
+  // holds the frame that runs on into the next piece, its line numbers
+  // counted after frames_offset; next_frames, the body of the piece taken
+  // last, whose frames come after those of `frames`.
+  std::unique_ptr<PlusFrameAssembler> next_frames;
+  std::int64_t frames_offset = 0, next_offset = 0;
+  bool switch_pending = false;                      // next_frames' frames are to be handed out next
+  bool parallel_checked = false;                    // the choice of the parallel parse was made
+  std::int64_t lines_done = 0;                      // the last line of the pieces taken so far
+  std::vector<detail::UnknownField> unknown;        // of the pieces taken so far, lines in the file
+  std::unique_ptr<detail::ChunkPipeline> pipeline;  // last: its threads stop first
+
   [[noreturn]] void fail(std::int64_t line, const std::string& what) const { throwInputError(path, line, what); }
 
   // Nothing more is read: with ElementDataFile reached, the image bytes after
@@ -41,7 +140,17 @@ struct PlusSequenceReader::Impl {
   void stopReading(bool at_element_data) {
     element_data = element_data || at_element_data;
     done = true;
+    pipeline.reset();
     lines.close();
+  }
+
+  // The fields `a` did not know, in the order of the file, once each.
+  void takeUnknown(PlusFrameAssembler& a, std::int64_t offset) {
+    for (const detail::UnknownField& u : a.unknownFields()) {
+      const auto same = [&u](const detail::UnknownField& v) { return v.name == u.name; };
+      if (std::none_of(unknown.begin(), unknown.end(), same)) unknown.push_back({u.name, u.line + offset});
+    }
+    a.clearUnknown();
   }
 
   void feedLine(std::string_view line, std::int64_t line_no) {
@@ -67,6 +176,7 @@ struct PlusSequenceReader::Impl {
 
   void readHeader();
   void readBlock();
+  void readPiece();
   bool next(Frame& out);
   [[nodiscard]] std::string endNote() const;
 };
@@ -127,8 +237,24 @@ void PlusSequenceReader::Impl::readHeader() {
 
 // Parses the next block of lines into a batch of frames.
 void PlusSequenceReader::Impl::readBlock() {
+  if (!parallel_checked) {
+    parallel_checked = true;
+    const detail::ParallelReadConfig config = detail::parallelReadConfig();
+    if (lines.fileSize() >= config.min_file_bytes) {
+      std::vector<std::unique_ptr<detail::TextChunk>> slots;
+      for (std::size_t i = 0; i < kChunksInFlight; ++i)
+        slots.push_back(std::make_unique<PlusChunk>(&fields, tools.size()));
+      next_frames = std::make_unique<PlusFrameAssembler>(&fields, tools.size());
+      lines_done = lines.lineNumber();
+      pipeline = std::make_unique<detail::ChunkPipeline>(lines, std::move(slots), config.chunk_bytes);
+    }
+  }
   frames->clearOutput();
   taken = 0;
+  if (pipeline) {
+    readPiece();
+    return;
+  }
   std::string_view block;
   const std::int64_t base = lines.lineNumber() + 1;
   if (!lines.nextBlock(block)) {
@@ -160,8 +286,56 @@ void PlusSequenceReader::Impl::readBlock() {
   lines.countLines(frames->linesFed());
 }
 
+// The next piece parsed by the pipeline: its head completes the frame in
+// progress, as readBlock would, then its body's frames follow. Errors and
+// unknown fields come in the order of the file: the head's, a frame number
+// going backwards where the body starts, then the body's.
+void PlusSequenceReader::Impl::readPiece() {
+  auto* c = static_cast<PlusChunk*>(pipeline->next(lines_done));
+  if (c == nullptr) {  // end of file without ElementDataFile, as in readBlock
+    const std::int64_t at = frames->progressLine() + frames_offset;
+    if (frames->inFrame() && !frames->finish(true)) dropped_line = at;
+    stopReading(false);
+    return;
+  }
+  const std::int64_t base = lines_done;
+  if (c->cut_line > 0) cut_line = base + c->cut_line;
+  try {
+    if (!frames->feedBlock(c->text().substr(0, c->head_bytes), base + 1 - frames_offset)) {
+      frames->finish(false);
+      takeUnknown(*frames, frames_offset);
+      stopReading(true);
+      return;
+    }
+  } catch (const LineError& e) {
+    takeUnknown(*frames, frames_offset);
+    fail(e.line + frames_offset, e.what());
+  }
+  takeUnknown(*frames, frames_offset);
+  lines_done = base + c->lines;
+  if (c->body_number < 0) return;  // the frame in progress goes on
+  if (frames->inFrame() && c->body_number < frames->frameNumber())
+    fail(base + c->head_lines + 1, "frame numbers go backwards (frame " + std::to_string(c->body_number) +
+                                       " after frame " + std::to_string(frames->frameNumber()) + ")");
+  frames->finish(false);
+  if (c->other) std::rethrow_exception(c->other);
+  takeUnknown(*c->body, base);
+  if (c->failed) fail(base + c->error_line, c->error);
+  std::swap(next_frames, c->body);
+  next_offset = base;
+  switch_pending = true;
+  if (c->ended) stopReading(true);
+}
+
 bool PlusSequenceReader::Impl::next(Frame& out) {
   while (taken == frames->count()) {
+    if (switch_pending) {
+      std::swap(frames, next_frames);
+      frames_offset = next_offset;
+      switch_pending = false;
+      taken = 0;
+      continue;
+    }
     if (done) {
       noted = true;
       return false;
@@ -169,6 +343,7 @@ bool PlusSequenceReader::Impl::next(Frame& out) {
     readBlock();
   }
   std::swap(out, frames->frame(taken));
+  out.line += frames_offset;
   if (!frames->timed(taken)) out.timestamp_s = static_cast<double>(emitted);
   ++taken;
   out.index = emitted++;
@@ -207,8 +382,12 @@ std::optional<std::int64_t> PlusSequenceReader::declaredFrames() const { return 
 std::vector<std::string> PlusSequenceReader::warnings() const {
   const Impl& m = *impl_;
   std::vector<std::string> out = m.warnings;
-  for (const detail::UnknownField& u : m.frames->unknownFields())
-    out.push_back(m.path + ":" + std::to_string(u.line) + ": field " + u.name + " is not in the first frame; ignored");
+  const auto unknown = [&](const detail::UnknownField& u, std::int64_t offset) {
+    out.push_back(m.path + ":" + std::to_string(u.line + offset) + ": field " + u.name +
+                  " is not in the first frame; ignored");
+  };
+  for (const detail::UnknownField& u : m.unknown) unknown(u, 0);
+  for (const detail::UnknownField& u : m.frames->unknownFields()) unknown(u, m.frames_offset);
   if (m.noted) {
     std::string end = m.endNote();
     if (!end.empty()) out.push_back(std::move(end));

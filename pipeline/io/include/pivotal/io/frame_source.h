@@ -1,6 +1,7 @@
 #pragma once
 // The one interface every input implements: pull-based and streaming.
 
+#include <cstddef>
 #include <cstdint>
 #include <memory>
 #include <optional>
@@ -61,5 +62,13 @@ class FrameSource {
   /// used to size memory.
   [[nodiscard]] virtual std::optional<std::int64_t> declaredFrames() const { return std::nullopt; }
 };
+
+/// Test hook: with `chunk_bytes` > 0, the text readers that parse large files
+/// on two worker threads (PLUS .mha) do so for every file,
+/// in pieces of about that many bytes, so that tests reach the parallel path
+/// with small files; 0 restores the defaults (files of 8 MiB and more, pieces
+/// of 1 MiB). The pivotal program sets it from PIVOTAL_TEST_READ_CHUNK
+/// (apps/main.cpp); results and errors are the same either way.
+void setParallelReadForTesting(std::size_t chunk_bytes);
 
 }  // namespace pivotal::io

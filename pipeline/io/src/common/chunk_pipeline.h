@@ -1,0 +1,111 @@
+#pragma once
+// Parsing the rest of a large text file on two worker threads, in pieces cut
+// at line ends and handed back in file order.
+//
+// Written here rather than taken from oneTBB: its parallel_pipeline pushes
+// every piece through to the end stage at its own pace, while a FrameSource is
+// pulled one frame at a time by its caller (who may stop early or throw), so
+// the last stage would have to block a TBB worker until the caller asks for
+// more. A pair of std::threads with one mutex is small, bounded and visible
+// to ThreadSanitizer.
+
+#include <condition_variable>
+#include <cstddef>
+#include <cstdint>
+#include <deque>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <string_view>
+#include <thread>
+#include <vector>
+
+#include "text_scan.h"
+
+namespace pivotal::io::detail {
+
+/// When the readers parse in parallel, and in what pieces.
+struct ParallelReadConfig {
+  std::uint64_t min_file_bytes = 0;  ///< smaller files are parsed by the calling thread alone
+  std::size_t chunk_bytes = 0;       ///< [bytes] per piece (a piece always holds whole lines)
+};
+/// The defaults (files of 8 MiB and more, pieces of 1 MiB), or the test
+/// setting of io::setParallelReadForTesting.
+ParallelReadConfig parallelReadConfig();
+/// Pieces parsed by worker threads since the program started (tests check
+/// that the parallel path ran).
+std::uint64_t parallelChunksParsed();
+
+/// A piece of the file and what a worker made of it. A reader derives its own
+/// piece: parse() runs on a worker thread, reads only text() and what the
+/// reader fixed before the pipeline started, and keeps its errors (it must
+/// not throw); the reader then takes the results on its own thread, in file
+/// order. Line numbers inside a piece count from 1 at its first line.
+class TextChunk {
+ public:
+  TextChunk() = default;
+  TextChunk(const TextChunk&) = delete;
+  TextChunk& operator=(const TextChunk&) = delete;
+  virtual ~TextChunk() = default;
+
+  virtual void parse() noexcept = 0;
+
+  /// Whole lines, each ending in '\n', except that the last piece of a file
+  /// whose last line has no newline ends without one (terminated() false).
+  [[nodiscard]] std::string_view text() const { return {buffer_.data(), size_}; }
+  [[nodiscard]] bool terminated() const { return terminated_; }
+
+ private:
+  friend class ChunkPipeline;
+  std::vector<char> buffer_;  // reused: it grows to the largest piece, which is bounded
+  std::size_t size_ = 0;
+  bool terminated_ = true;
+  bool parsed_ = false;  // guarded by the pipeline's mutex
+};
+
+/// Reads the rest of `lines` (LineReader::nextBlock, so that its checks, NUL
+/// bytes and overlong lines, stay the same) into at most `slots.size()`
+/// pieces in flight, which two worker threads parse while the caller takes
+/// the earliest one. Memory is bounded by the pieces and the reader's buffers.
+class ChunkPipeline {
+ public:
+  ChunkPipeline(LineReader& lines, std::vector<std::unique_ptr<TextChunk>> slots, std::size_t chunk_bytes);
+  ~ChunkPipeline();
+  ChunkPipeline(const ChunkPipeline&) = delete;
+  ChunkPipeline& operator=(const ChunkPipeline&) = delete;
+
+  /// The next piece in file order, parsed; nullptr at the end of the file.
+  /// The piece returned before goes back to be refilled. When reading failed
+  /// (a NUL byte, an overlong line, a read error) after the pieces handed out
+  /// so far, throws the InputError the reader would have thrown, its line
+  /// counted after `lines_before`, the number of the last line of those
+  /// pieces.
+  TextChunk* next(std::int64_t lines_before);
+
+ private:
+  bool fill(TextChunk& chunk);
+  void work();
+
+  LineReader& lines_;
+  std::size_t chunk_bytes_;
+  std::int64_t first_line_;  // lines.lineNumber() when the pipeline started
+  std::string_view block_;   // the reader's block being cut into pieces
+  std::size_t block_pos_ = 0;
+  bool block_terminated_ = true;
+  bool reading_done_ = false;
+  bool failed_ = false;
+  LineReader::Failure failure_;
+
+  std::vector<std::unique_ptr<TextChunk>> slots_;
+  std::vector<TextChunk*> free_;  // main thread only
+  TextChunk* handed_ = nullptr;   // main thread only
+
+  std::mutex mutex_;
+  std::condition_variable work_ready_, chunk_parsed_;
+  std::deque<TextChunk*> queue_;     // to parse, in file order
+  std::deque<TextChunk*> in_order_;  // every piece in flight, in file order
+  bool stop_ = false;
+  std::vector<std::thread> workers_;  // last: they start once the members above exist
+};
+
+}  // namespace pivotal::io::detail

@@ -1,0 +1,370 @@
+// The parallel parse of large text recordings (pipeline/io/src/common/
+// chunk_pipeline.h): with io::setParallelReadForTesting, small files are cut
+// into pieces of a few bytes and parsed by the worker threads. Every result
+// must be the one of the reader alone: frames bit for bit, warnings in the
+// same order, and the same first error (file, line, message), also when a
+// later piece fails first. Checked on hand-made files with known answers and
+// on seeded mutations of valid files (differential: one thread against the
+// pipeline at several piece sizes).
+
+#include <gtest/gtest.h>
+
+#include <cstring>
+#include <functional>
+#include <memory>
+#include <optional>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "common/chunk_pipeline.h"
+#include "io_test_util.h"
+#include "pivotal/io/ndi_csv_reader.h"
+#include "pivotal/io/plus_reader.h"
+#include "test_util.h"
+
+namespace pivotal::io {
+namespace {
+
+using test::TempDir;
+using test::writeFile;
+
+// Piece sizes for the test; 0 restores the defaults at the end of a test.
+class ParallelRead {
+ public:
+  explicit ParallelRead(std::size_t chunk_bytes) { setParallelReadForTesting(chunk_bytes); }
+  ~ParallelRead() { setParallelReadForTesting(0); }
+  ParallelRead(const ParallelRead&) = delete;
+  ParallelRead& operator=(const ParallelRead&) = delete;
+};
+
+using Open = std::function<std::unique_ptr<FrameSource>(const std::string&)>;
+
+// Everything a reader says about a file.
+struct Outcome {
+  std::vector<Frame> frames;
+  std::vector<std::string> warnings;
+  std::vector<std::string> tools;
+  std::string describe;
+  std::string error;  // the InputError's message, if any
+};
+
+Outcome readOutcome(const Open& open, const std::string& path) {
+  Outcome o;
+  std::unique_ptr<FrameSource> source;
+  try {
+    source = open(path);
+    Frame f;
+    while (source->next(f)) o.frames.push_back(f);
+  } catch (const InputError& e) {
+    o.error = e.what();
+  }
+  if (source) {
+    o.warnings = source->warnings();
+    o.tools = source->tools();
+    o.describe = source->describe();
+  }
+  return o;
+}
+
+bool sameBits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
+
+// Frames bit for bit; frames before an error are not compared (the reader
+// alone drops those of its last 4 MiB block, the pipeline those of its piece).
+void expectSame(const Outcome& want, const Outcome& got, const std::string& what) {
+  EXPECT_EQ(want.error, got.error) << what;
+  EXPECT_EQ(want.warnings, got.warnings) << what;
+  EXPECT_EQ(want.tools, got.tools) << what;
+  EXPECT_EQ(want.describe, got.describe) << what;
+  if (!want.error.empty()) return;
+  ASSERT_EQ(want.frames.size(), got.frames.size()) << what;
+  for (std::size_t i = 0; i < want.frames.size(); ++i) {
+    const Frame& a = want.frames[i];
+    const Frame& b = got.frames[i];
+    ASSERT_EQ(a.index, b.index) << what << " frame " << i;
+    ASSERT_EQ(a.line, b.line) << what << " frame " << i;
+    ASSERT_TRUE(sameBits(a.timestamp_s, b.timestamp_s)) << what << " frame " << i;
+    ASSERT_EQ(a.trigger.has_value(), b.trigger.has_value()) << what << " frame " << i;
+    if (a.trigger) {
+      ASSERT_TRUE(sameBits(*a.trigger, *b.trigger)) << what << " frame " << i;
+    }
+    ASSERT_EQ(a.tools.size(), b.tools.size()) << what << " frame " << i;
+    for (std::size_t t = 0; t < a.tools.size(); ++t) {
+      ASSERT_EQ(a.tools[t].status, b.tools[t].status) << what << " frame " << i << " tool " << t;
+      ASSERT_EQ(std::memcmp(a.tools[t].tracker_from_tool.matrix().data(), b.tools[t].tracker_from_tool.matrix().data(),
+                            16 * sizeof(double)),
+                0)
+          << what << " frame " << i << " tool " << t;
+    }
+  }
+}
+
+// The reader alone (a small file stays below the parallel threshold), then
+// the pipeline with each piece size; returns the reader's outcome.
+Outcome expectSameInParallel(const Open& open, const std::string& path, const std::vector<std::size_t>& chunks,
+                             const std::string& what) {
+  const Outcome alone = readOutcome(open, path);
+  for (const std::size_t chunk : chunks) {
+    const ParallelRead parallel(chunk);
+    const std::uint64_t before = detail::parallelChunksParsed();
+    const Outcome piecewise = readOutcome(open, path);
+    expectSame(alone, piecewise, what + ", pieces of " + std::to_string(chunk) + " bytes");
+    // A file that opens and has lines after its first frames goes through the pipeline.
+    if (alone.frames.size() > 2) {
+      EXPECT_GT(detail::parallelChunksParsed(), before) << what;
+    }
+  }
+  return alone;
+}
+
+std::unique_ptr<FrameSource> openPlus(const std::string& path) { return std::make_unique<PlusSequenceReader>(path); }
+
+// A PLUS file of `frames` frames with two tools, 6-digit numbers, statuses,
+// timestamps and the fields PLUS adds, as its tracker buffers are written.
+std::string plusText(int frames, std::mt19937_64& rng, bool element_data = true) {
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  std::string s =
+      "ObjectType = Image\nNDims = 3\nDimSize = 0 0 " + std::to_string(frames) + "\nElementType = MET_OTHER\n";
+  char buf[512];
+  for (int i = 0; i < frames; ++i) {
+    std::snprintf(buf, sizeof buf, "Seq_Frame%04d_FrameNumber = %d\n", i, 1000 + i);
+    s += buf;
+    for (const char* tool : {"Reference", "Stylus"}) {
+      // A rotation about z, 6 digits, as PLUS writes them.
+      const double a = u(rng) * 3.0;
+      std::snprintf(buf, sizeof buf,
+                    "Seq_Frame%04d_%sToTrackerTransform = %g %g 0 %g %g %g 0 %g 0 0 1 %g 0 0 0 1\n"
+                    "Seq_Frame%04d_%sToTrackerTransformStatus = %s\n",
+                    i, tool, std::cos(a), -std::sin(a), 100 * u(rng), std::sin(a), std::cos(a), 100 * u(rng),
+                    -1000 + u(rng), i, tool, u(rng) < -0.8 ? "INVALID" : "OK");
+      s += buf;
+    }
+    std::snprintf(buf, sizeof buf, "Seq_Frame%04d_Timestamp = %.6f\nSeq_Frame%04d_ImageStatus = INVALID\n", i,
+                  7415.68 + 0.02 * i, i);
+    s += buf;
+  }
+  if (element_data) s += "ElementDataFile = LOCAL\n";
+  return s;
+}
+
+std::vector<std::string> splitLines(const std::string& text) {
+  std::vector<std::string> lines;
+  std::size_t p = 0;
+  while (p < text.size()) {
+    const std::size_t nl = text.find('\n', p);
+    const std::size_t end = nl == std::string::npos ? text.size() : nl + 1;
+    lines.push_back(text.substr(p, end - p));
+    p = end;
+  }
+  return lines;
+}
+
+std::string joinLines(const std::vector<std::string>& lines) {
+  std::string s;
+  for (const std::string& l : lines) s += l;
+  return s;
+}
+
+std::vector<std::string> plusLines(int frames, std::uint64_t seed, bool element_data = true) {
+  std::mt19937_64 rng(seed);
+  return splitLines(plusText(frames, rng, element_data));
+}
+
+// One to three of: a byte changed, a line deleted, duplicated, swapped with
+// the next, a frame field line or its frame number changed, a line of
+// another frame's fields, the file cut short.
+std::string mutate(const std::string& text, std::mt19937_64& rng) {
+  std::string s = text;
+  const auto pick = [&rng](std::size_t n) { return std::uniform_int_distribution<std::size_t>(0, n - 1)(rng); };
+  const int n = 1 + static_cast<int>(pick(3));
+  for (int k = 0; k < n && !s.empty(); ++k) {
+    std::vector<std::string> lines = splitLines(s);
+    const std::size_t i = pick(lines.size());
+    switch (pick(8)) {
+      case 0: {
+        static const char kBytes[] = "0123456789-.e =_x\n\r#\t";
+        s[pick(s.size())] = pick(10) == 0 ? '\0' : kBytes[pick(sizeof kBytes - 1)];
+        continue;
+      }
+      case 1:
+        lines.erase(lines.begin() + static_cast<std::ptrdiff_t>(i));
+        break;
+      case 2:
+        lines.insert(lines.begin() + static_cast<std::ptrdiff_t>(i), lines[i]);
+        break;
+      case 3:
+        if (i + 1 < lines.size()) std::swap(lines[i], lines[i + 1]);
+        break;
+      case 4:
+        lines.insert(lines.begin() + static_cast<std::ptrdiff_t>(i),
+                     "Seq_Frame" + std::to_string(pick(40)) + "_Extra" + std::to_string(pick(3)) + " = 1\n");
+        break;
+      case 5:
+        if (lines[i].rfind("Seq_Frame", 0) == 0) lines[i].replace(9, 4, std::to_string(1000 + pick(40)).substr(1));
+        break;
+      case 6:
+        lines.insert(lines.begin() + static_cast<std::ptrdiff_t>(i), pick(2) == 0 ? "\n" : "Comment = x\n");
+        break;
+      default:
+        s.resize(pick(s.size()));
+        continue;
+    }
+    s = joinLines(lines);
+  }
+  return s;
+}
+
+// Expects the same error, starting with `where`, with the reader alone and
+// with pieces of each size.
+void expectErrorInPieces(const Open& open, const std::string& path, const std::vector<std::size_t>& chunks,
+                         const std::string& where, const std::string& what) {
+  PIVOTAL_EXPECT_INPUT_ERROR(test::readAll(*open(path)), where, what);
+  for (const std::size_t chunk : chunks) {
+    const ParallelRead parallel(chunk);
+    PIVOTAL_EXPECT_INPUT_ERROR(test::readAll(*open(path)), where, what);
+  }
+}
+
+// Bytes of lines [from, to).
+std::size_t bytesOf(const std::vector<std::string>& lines, std::size_t from, std::size_t to) {
+  std::size_t n = 0;
+  for (std::size_t i = from; i < to; ++i) n += lines[i].size();
+  return n;
+}
+
+// ---------------------------------------------------------------- PLUS .mha
+
+TEST(ParallelRead, PlusFramesCutAcrossPiecesComeOutWhole) {
+  TempDir dir;
+  const std::string path = dir.file("cut.igs.mha");
+  std::mt19937_64 rng(1);
+  writeFile(path, plusText(40, rng));
+  const Outcome alone = expectSameInParallel(openPlus, path, {1, 37, 200, 1000, 5000}, "40 frames");
+  // Known answers: 40 frames, their time and lines (each frame 7 lines after
+  // a header of 4), none lost or doubled at a piece boundary.
+  ASSERT_EQ(alone.frames.size(), 40u);
+  for (int i = 0; i < 40; ++i) {
+    EXPECT_EQ(alone.frames[i].index, i);
+    EXPECT_EQ(alone.frames[i].line, 5 + 7 * i);
+    EXPECT_DOUBLE_EQ(alone.frames[i].timestamp_s, 7415.68 + 0.02 * i);
+  }
+  EXPECT_TRUE(alone.warnings.empty());
+  EXPECT_TRUE(alone.error.empty());
+}
+
+TEST(ParallelRead, PlusErrorInTheSecondPieceNamesItsLine) {
+  TempDir dir;
+  const std::string path = dir.file("bad.igs.mha");
+  std::vector<std::string> lines = plusLines(30, 2);
+  // Line 155: frame 21's stylus pose.
+  ASSERT_EQ(lines[154].rfind("Seq_Frame0021_StylusToTrackerTransform = ", 0), 0u);
+  lines[154] = "Seq_Frame0021_StylusToTrackerTransform = 1 0 0 abc 0 1 0 0 0 0 1 0 0 0 0 1\n";
+  writeFile(path, joinLines(lines));
+  // The pipeline starts at line 13 (the header and frame 0 are read first);
+  // pieces of 3/4 of the way to line 155 put it in the second piece.
+  std::size_t start = 0, at = 0;
+  for (std::size_t i = 0; i < 154; ++i) (i < 12 ? start : at) += lines[i].size();
+  for (const std::size_t chunk : {at * 3 / 4, std::size_t{100}, std::size_t{1}}) {
+    const ParallelRead parallel(chunk);
+    PIVOTAL_EXPECT_INPUT_ERROR(test::readAll(*openPlus(path)),
+                               path + ":155: ", "StylusToTrackerTransform: 'abc' is not a number");
+  }
+  EXPECT_GT(start, 0u);
+}
+
+TEST(ParallelRead, PlusFirstErrorInFileOrderWinsOverALaterPiece) {
+  TempDir dir;
+  const std::string path = dir.file("two.igs.mha");
+  std::vector<std::string> lines = plusLines(200, 3);
+  // Two errors, in different pieces: the worker of the later piece may well
+  // find its error first; the earlier one is the one reported.
+  lines[1300] = "Seq_Frame0185_Timestamp = soon\n";
+  writeFile(path, joinLines(lines));
+  expectErrorInPieces(openPlus, path, {3000}, path + ":1301: ", "Timestamp: expected one number, found 'soon'");
+  lines[600] = "Seq_Frame0085_Bad\n";
+  writeFile(path, joinLines(lines));
+  expectErrorInPieces(openPlus, path, {50000, 3000, 64}, path + ":601: ", "malformed frame field");
+}
+
+TEST(ParallelRead, PlusFramesGoingBackwardsAtAPieceBoundary) {
+  TempDir dir;
+  const std::string path = dir.file("back.igs.mha");
+  std::vector<std::string> lines = plusLines(20, 4);
+  // Frame 12 renumbered 0003: the error is at its first line, 5 + 7 * 12.
+  for (std::size_t i = 4 + 7 * 12; i < 4 + 7 * 13; ++i) lines[i].replace(9, 4, "0003");
+  writeFile(path, joinLines(lines));
+  const std::string want = path + ":89: frame numbers go backwards (frame 3 after frame 11)";
+  EXPECT_EQ(test::inputErrorOf([&] { test::readAll(*openPlus(path)); }), want);
+  // The pipeline starts at line 13 (the header and frame 0 are read first):
+  // a piece that starts exactly at line 89, and others.
+  const std::size_t to = bytesOf(lines, 12, 88);
+  for (const std::size_t chunk : {to, to - 60, to / 2, std::size_t{1}}) {
+    const ParallelRead parallel(chunk);
+    EXPECT_EQ(test::inputErrorOf([&] { test::readAll(*openPlus(path)); }), want) << chunk;
+  }
+}
+
+TEST(ParallelRead, PlusNulByteAfterManyPiecesNamesItsLine) {
+  TempDir dir;
+  const std::string path = dir.file("nul.igs.mha");
+  std::vector<std::string> lines = plusLines(100, 5);
+  lines[500][20] = '\0';
+  writeFile(path, joinLines(lines));
+  expectErrorInPieces(openPlus, path, {512, 7}, path + ":501: ", "holds a NUL byte");
+}
+
+TEST(ParallelRead, PlusUnknownFieldsAndEndNotesInFileOrder) {
+  TempDir dir;
+  const std::string path = dir.file("notes.igs.mha");
+  std::vector<std::string> lines = plusLines(30, 6, false);
+  lines.insert(lines.begin() + 150, "Seq_Frame0020_Later = 2\n");
+  lines.insert(lines.begin() + 40, "Seq_Frame0005_Sooner = 1\n");
+  lines.insert(lines.begin() + 100, "Seq_Frame0013_Later = 2\n");
+  std::string text = joinLines(lines);
+  text.resize(text.size() - 20);  // the last frame cut short
+  writeFile(path, text);
+  const Outcome alone = expectSameInParallel(openPlus, path, {1, 300, 2000}, "notes");
+  ASSERT_EQ(alone.warnings.size(), 3u);
+  EXPECT_EQ(alone.warnings[0], path + ":41: field Sooner is not in the first frame; ignored");
+  EXPECT_EQ(alone.warnings[1], path + ":101: field Later is not in the first frame; ignored");
+  EXPECT_NE(alone.warnings[2].find("ends after 29 of 30 declared frames"), std::string::npos) << alone.warnings[2];
+  EXPECT_NE(alone.warnings[2].find("its last line (217) was cut off"), std::string::npos) << alone.warnings[2];
+  EXPECT_NE(alone.warnings[2].find("the incomplete last frame (from line 211) was dropped"), std::string::npos)
+      << alone.warnings[2];
+  EXPECT_EQ(alone.frames.size(), 29u);
+}
+
+TEST(ParallelRead, PlusStopsAtElementDataFileWhateverFollows) {
+  TempDir dir;
+  const std::string path = dir.file("image.igs.mha");
+  std::mt19937_64 rng(7);
+  std::string text = plusText(25, rng);
+  text += std::string("\x01\x00\xff\n", 4) + "Seq_Frame0001_Garbage\n" + std::string(5000, '\0');
+  writeFile(path, text);
+  const Outcome alone = expectSameInParallel(openPlus, path, {1, 100, 3000}, "image bytes");
+  EXPECT_EQ(alone.frames.size(), 25u);
+  EXPECT_TRUE(alone.error.empty()) << alone.error;
+}
+
+TEST(ParallelRead, PlusMutatedFilesGiveTheSameOutcome) {
+  TempDir dir;
+  const std::string path = dir.file("fuzz.igs.mha");
+  std::mt19937_64 rng(20261224);
+  const int files = std::max(40, static_cast<int>(300 * test::testScale()));
+  int errors = 0, clean = 0;
+  for (int k = 0; k < files; ++k) {
+    const int frames = 2 + static_cast<int>(rng() % 30);
+    const std::string text = mutate(plusText(frames, rng, rng() % 2 == 0), rng);
+    writeFile(path, text);
+    const Outcome alone =
+        expectSameInParallel(openPlus, path, {1, 1 + rng() % 300, 1 + rng() % 3000}, "mutation " + std::to_string(k));
+    (alone.error.empty() ? clean : errors) += 1;
+    if (HasFatalFailure()) return;
+  }
+  // The mutations reach both outcomes often.
+  EXPECT_GT(errors, files / 5);
+  EXPECT_GT(clean, files / 5);
+}
+
+}  // namespace
+}  // namespace pivotal::io
