@@ -9,6 +9,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstring>
 #include <functional>
 #include <memory>
@@ -362,6 +363,147 @@ TEST(ParallelRead, PlusMutatedFilesGiveTheSameOutcome) {
     if (HasFatalFailure()) return;
   }
   // The mutations reach both outcomes often.
+  EXPECT_GT(errors, files / 5);
+  EXPECT_GT(clean, files / 5);
+}
+
+// ------------------------------------------------------------ NDI Track CSV
+
+std::unique_ptr<FrameSource> openNdi(const std::string& path) { return std::make_unique<NdiCsvReader>(path); }
+
+// An NDI Track CSV export of `rows` rows: 3 tools with 2 markers each, about
+// a tenth of the poses missing (NDI's sentinels), CRLF now and then, blank
+// lines, rows of fewer tools and rows of none (which keep the time before).
+std::string ndiText(int rows, std::mt19937_64& rng, bool timed = true) {
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  std::string s = std::string("Tools,Port 0x01: Probe s/n:3E4C880C,Frame,") + (timed ? "Time [sec]," : "") +
+                  "Face,State,Q0,Qx,Qy,Qz,Tx,Ty,Tz,Error,Markers,State,Tx,Ty,Tz,State,Tx,Ty,Tz\n";
+  const char* labels[3] = {"Port 0x01: Probe s/n:3E4C880C", "Port 0x02: Reference s/n:3E4C8811",
+                           "Port 0x03: Pointer s/n:3E4C8812"};
+  char buf[512];
+  for (int i = 0; i < rows; ++i) {
+    const double r = u(rng);
+    const int tools = r < -0.95 ? 0 : r < -0.85 ? 2 : 3;
+    s += std::to_string(tools);
+    for (int t = 0; t < tools; ++t) {
+      const std::string time = timed ? "," + std::to_string(1778067471.318767 + i / 60.0) : std::string();
+      if (u(rng) < -0.8) {
+        std::snprintf(buf, sizeof buf,
+                      ",%s,%d%s,0,Missing,-3.697314E28,-3.697314E28,-3.697314E28,-3.697314E28,-3.697314E28,"
+                      "-3.697314E28,-3.697314E28,0,2,Missing,,,,Missing,,,",
+                      labels[t], 650512279 + i, time.c_str());
+      } else {
+        const double a = u(rng), b = u(rng), c = u(rng), d = u(rng);
+        const double n = std::sqrt(a * a + b * b + c * c + d * d);
+        std::snprintf(buf, sizeof buf, ",%s,%d%s,1,OK,%.7f,%.7f,%.7f,%.7f,%.2f,%.2f,%.2f,0.1234,2,OK,1.5,2.5,3.5,OK,,,",
+                      labels[t], 650512279 + i, time.c_str(), a / n, b / n, c / n, d / n, 100 * u(rng), 100 * u(rng),
+                      -1000 + u(rng));
+      }
+      s += buf;
+    }
+    s += u(rng) < -0.9 ? "\r\n" : "\n";
+    if (u(rng) < -0.95) s += "\n";
+  }
+  return s;
+}
+
+std::vector<std::string> ndiLines(int rows, std::uint64_t seed, bool timed = true) {
+  std::mt19937_64 rng(seed);
+  return splitLines(ndiText(rows, rng, timed));
+}
+
+TEST(ParallelRead, NdiRowsAcrossPiecesComeOutWhole) {
+  TempDir dir;
+  const std::string path = dir.file("track.csv");
+  const std::vector<std::string> lines = ndiLines(60, 11);
+  writeFile(path, joinLines(lines));
+  const Outcome alone = expectSameInParallel(openNdi, path, {1, 150, 1000, 20000}, "60 rows");
+  // Known answers: one frame per line that is not blank, numbered in order.
+  std::vector<std::int64_t> rows;
+  for (std::size_t i = 1; i < lines.size(); ++i)
+    if (lines[i] != "\n") rows.push_back(static_cast<std::int64_t>(i) + 1);
+  ASSERT_EQ(rows.size(), 60u);
+  ASSERT_EQ(alone.frames.size(), 60u);
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    EXPECT_EQ(alone.frames[i].index, static_cast<std::int64_t>(i));
+    EXPECT_EQ(alone.frames[i].line, rows[i]);
+    EXPECT_EQ(alone.frames[i].tools.size(), 3u);
+  }
+  EXPECT_TRUE(alone.error.empty()) << alone.error;
+}
+
+TEST(ParallelRead, NdiErrorInALaterPieceNamesItsLineAndTheFirstWins) {
+  TempDir dir;
+  const std::string path = dir.file("bad.csv");
+  std::vector<std::string> lines = ndiLines(80, 12);
+  lines[70] = "3,Port 0x01: Probe s/n:3E4C880C,12,oops\n";
+  writeFile(path, joinLines(lines));
+  const Outcome later = expectSameInParallel(openNdi, path, {1, 400, 5000}, "error at line 71");
+  EXPECT_EQ(later.error.rfind(path + ":71: ", 0), 0u) << later.error;
+  lines[30] = "3,Port 0x01: Probe s/n:3E4C880C,x\n";
+  writeFile(path, joinLines(lines));
+  const Outcome first = expectSameInParallel(openNdi, path, {1, 400, 5000}, "errors at lines 31 and 71");
+  EXPECT_EQ(first.error.rfind(path + ":31: ", 0), 0u) << first.error;
+}
+
+TEST(ParallelRead, NdiUnknownPortsAndACutLastLineInFileOrder) {
+  TempDir dir;
+  const std::string path = dir.file("ports.csv");
+  std::vector<std::string> lines = ndiLines(50, 13);
+  for (const std::size_t i : {std::size_t{45}, std::size_t{12}, std::size_t{30}}) {
+    const std::string port = i == 12 ? "0x07" : "0x09";
+    lines[i].replace(lines[i].find("Port 0x02"), 9, "Port " + port);
+  }
+  std::string text = joinLines(lines);
+  text.resize(text.size() - 40);  // the last row cut off by the end of the export
+  writeFile(path, text);
+  const Outcome alone = expectSameInParallel(openNdi, path, {1, 300, 3000}, "unknown ports");
+  ASSERT_EQ(alone.warnings.size(), 3u);
+  EXPECT_EQ(alone.warnings[0].rfind(path + ":13: port 'Port 0x07: Reference s/n:3E4C8811' was not in the first row", 0),
+            0u)
+      << alone.warnings[0];
+  EXPECT_EQ(alone.warnings[1].rfind(path + ":31: port 'Port 0x09: Reference s/n:3E4C8811' was not in the first row", 0),
+            0u)
+      << alone.warnings[1];
+  EXPECT_EQ(alone.warnings[2].rfind(path + ":" + std::to_string(lines.size()) + ": the last line was cut off", 0), 0u)
+      << alone.warnings[2];
+}
+
+TEST(ParallelRead, NdiNulByteAndOverlongLineNameTheirLines) {
+  TempDir dir;
+  const std::string path = dir.file("nul.csv");
+  std::vector<std::string> lines = ndiLines(60, 14);
+  lines[40][10] = '\0';
+  writeFile(path, joinLines(lines));
+  expectErrorInPieces(openNdi, path, {700, 3}, path + ":41: ", "holds a NUL byte");
+  // A line of 1.5 MiB between two short ones: a piece holds it whole.
+  lines[40] = std::string(3 << 19, ',') + "\n";
+  writeFile(path, joinLines(lines));
+  expectErrorInPieces(openNdi, path, {700, 3, 4 << 20}, path + ":41: ", "line longer than 1 MiB");
+}
+
+TEST(ParallelRead, NdiMutatedFilesGiveTheSameOutcome) {
+  TempDir dir;
+  const std::string path = dir.file("fuzz.csv");
+  std::mt19937_64 rng(20261225);
+  const int files = std::max(40, static_cast<int>(300 * test::testScale()));
+  int errors = 0, clean = 0;
+  for (int k = 0; k < files; ++k) {
+    const int rows = 2 + static_cast<int>(rng() % 40);
+    std::string text = ndiText(rows, rng, rng() % 4 != 0);
+    if (rng() % 4 == 0) {  // a port of another row
+      std::vector<std::string> lines = splitLines(text);
+      std::string& line = lines[1 + rng() % (lines.size() - 1)];
+      const std::size_t at = line.find("Port 0x03");
+      if (at != std::string::npos) line.replace(at, 9, "Port 0x0" + std::to_string(4 + rng() % 5));
+      text = joinLines(lines);
+    }
+    writeFile(path, mutate(text, rng));
+    const Outcome alone =
+        expectSameInParallel(openNdi, path, {1, 1 + rng() % 300, 1 + rng() % 3000}, "mutation " + std::to_string(k));
+    (alone.error.empty() ? clean : errors) += 1;
+    if (HasFatalFailure()) return;
+  }
   EXPECT_GT(errors, files / 5);
   EXPECT_GT(clean, files / 5);
 }

@@ -153,7 +153,7 @@ void LineReader::fail(const std::string& what) const {
 // Lines are bounded so that memory is: a file without newlines is not text.
 void LineReader::failLongLine() {
   ++line_number_;
-  fail("line longer than " + std::to_string(max_line_limit_ >> 20) + " MiB: not a text recording?");
+  fail(longLineMessage(max_line_limit_));
 }
 
 // Moves on to the other buffer: its chunk is read (or waited for), the
@@ -258,6 +258,10 @@ bool LineReader::nextBlock(std::string_view& block) {
     }
     refill();
   }
+}
+
+std::string longLineMessage(std::size_t max_line) {
+  return "line longer than " + std::to_string(max_line >> 20) + " MiB: not a text recording?";
 }
 
 double parseOutOfRange(const char* p, const char* end) {

@@ -61,6 +61,8 @@ class LineReader {
   /// (no newline after it): the sign of a recording that was interrupted.
   [[nodiscard]] bool lastLineTerminated() const { return terminated_; }
   [[nodiscard]] std::uint64_t fileSize() const { return file_size_; }
+  /// The longest line next() takes for the open file, in bytes before its '\n'.
+  [[nodiscard]] std::size_t maxLine() const { return max_line_; }
   [[nodiscard]] const std::string& path() const { return path_; }
 
   /// The line and the message of the last InputError this reader threw
@@ -100,6 +102,9 @@ class LineReader {
   bool terminated_ = true;
   mutable Failure failure_;
 };
+
+/// What LineReader says of a line longer than `max_line` bytes.
+std::string longLineMessage(std::size_t max_line = LineReader::kDefaultMaxLine);
 
 inline bool isBlank(char c) { return c == ' ' || c == '\t'; }
 

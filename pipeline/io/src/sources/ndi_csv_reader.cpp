@@ -2,7 +2,10 @@
 
 #include <algorithm>
 #include <cstdlib>
+#include <cstring>
+#include <exception>
 
+#include "chunk_pipeline.h"
 #include "ndi_csv_row.h"
 #include "pivotal/io/error.h"
 #include "text_scan.h"
@@ -32,6 +35,130 @@ std::string portName(const std::string& port) {
   return "Port" + alnum(port);
 }
 
+std::size_t toolOf(const std::vector<std::string>& labels, std::string_view label, std::size_t expected) {
+  if (expected < labels.size() && labels[expected] == label) return expected;
+  for (std::size_t i = 0; i < labels.size(); ++i)
+    if (labels[i] == label) return i;
+  return labels.size();
+}
+
+// A row's poses into `frame` by port label (`labels`: the first row's);
+// `unknown(label)` hears of a port not among them. Returns whether the row
+// had a time (DESIGN.md: without a time column, NDI poses pair by frame number).
+template <class Unknown>
+bool rowToFrame(const std::vector<detail::NdiGroup>& groups, const detail::NdiGroupLayout& layout,
+                const std::vector<std::string>& labels, Frame& frame, Unknown&& unknown) {
+  frame.tools.assign(labels.size(), ToolSample{});
+  bool timed = false;
+  for (std::size_t k = 0; k < groups.size(); ++k) {
+    const detail::NdiGroup& g = groups[k];
+    const bool has = layout.time >= 0 ? g.has_time : g.has_frame;
+    if (!timed && has) {
+      frame.timestamp_s = layout.time >= 0 ? g.time_s : g.frame_number;
+      timed = true;
+    }
+    const std::size_t t = toolOf(labels, g.label, k);
+    if (t == labels.size()) {
+      unknown(g.label);
+      continue;
+    }
+    frame.tools[t].status = g.status;
+    frame.tools[t].tracker_from_tool = g.tracker_from_tool;
+  }
+  return timed;
+}
+
+constexpr std::size_t kChunksInFlight = 4;
+
+// A piece of a large export parsed on a worker thread: every row is one
+// frame, so a piece stands alone but for the time of rows without one, the
+// frame index and the warnings, which the reader adds in order. Lines count
+// from 1 at the piece's first line.
+struct NdiChunk final : detail::TextChunk {
+  struct Unknown {
+    std::string label;
+    std::int64_t line = 0;
+  };
+
+  NdiChunk(const detail::NdiGroupLayout* layout_, const std::vector<std::string>* labels_, std::size_t max_line_)
+      : layout(layout_), labels(labels_), max_line(max_line_) {}
+
+  const detail::NdiGroupLayout* layout;
+  const std::vector<std::string>* labels;
+  std::size_t max_line;
+  std::vector<Frame> rows;  // reused
+  std::vector<std::uint8_t> timed;
+  std::size_t count = 0;
+  std::vector<Unknown> unknown;  // first sight of each port not in the first row, at most kMaxUnknownPorts
+  std::int64_t lines = 0;
+  bool failed = false;  // at error_line, after the rows
+  std::int64_t error_line = 0;
+  std::string error;
+  std::int64_t cut_line = 0;  // a last line cut off by the end of the file, not used
+  std::string cut;            // why it does not parse
+  std::exception_ptr other;
+  std::vector<detail::NdiGroup> groups;
+
+  void parse() noexcept override {
+    count = 0;
+    unknown.clear();
+    lines = 0;
+    failed = false;
+    cut_line = 0;
+    other = nullptr;
+    try {
+      parseRows();
+    } catch (...) {
+      other = std::current_exception();
+    }
+  }
+
+  void parseRows() {
+    const std::string_view text = this->text();
+    const char* p = text.data();
+    const char* const end = p + text.size();
+    while (p < end) {
+      const void* nl = std::memchr(p, '\n', static_cast<std::size_t>(end - p));
+      const char* stop = nl != nullptr ? static_cast<const char*>(nl) : end;
+      const char* next = nl != nullptr ? stop + 1 : end;
+      ++lines;
+      if (static_cast<std::size_t>(stop - p) > max_line) return fail(detail::longLineMessage());
+      while (stop > p && (stop[-1] == '\r' || detail::isBlank(stop[-1]))) --stop;  // as LineReader::next
+      const std::string_view line(p, static_cast<std::size_t>(stop - p));
+      p = next;
+      if (detail::trim(line).empty()) continue;
+      try {
+        detail::parseNdiRow(line, *layout, groups);
+      } catch (const detail::NdiRowError& e) {
+        if (p == end && !terminated()) {
+          cut_line = lines;
+          cut = e.what();
+          return;
+        }
+        return fail(e.what());
+      }
+      if (count == rows.size()) {
+        rows.emplace_back();
+        timed.push_back(0);
+      }
+      Frame& frame = rows[count];
+      frame.line = lines;
+      timed[count] = rowToFrame(groups, *layout, *labels, frame, [this](std::string_view label) {
+        const auto same = [label](const Unknown& u) { return u.label == label; };
+        if (unknown.size() < kMaxUnknownPorts && std::none_of(unknown.begin(), unknown.end(), same))
+          unknown.push_back({std::string(label), lines});
+      });
+      ++count;
+    }
+  }
+
+  void fail(const std::string& what) {
+    failed = true;
+    error_line = lines;
+    error = what;
+  }
+};
+
 }  // namespace
 
 std::string ndiPoseName(const std::string& port_label) {
@@ -54,7 +181,19 @@ struct NdiCsvReader::Impl {
   bool have_row = false;  // the first row, read while opening, is still to be handed out
   std::int64_t row_line = 0;
 
+  // The parallel parse of a large export (detail::ChunkPipeline).
+  bool parallel_checked = false;
+  bool ended = false;                               // the pipeline handed out its last piece
+  NdiChunk* piece = nullptr;                        // the piece whose rows are handed out
+  std::size_t taken = 0;                            // of its rows
+  std::int64_t lines_done = 0;                      // the last line of the pieces before it
+  std::unique_ptr<detail::ChunkPipeline> pipeline;  // last: its threads stop first
+
   [[noreturn]] void fail(std::int64_t line, const std::string& what) const { throwInputError(path, line, what); }
+
+  void cutOff(std::int64_t line, const std::string& why) {
+    warnings.push_back(path + ":" + std::to_string(line) + ": the last line was cut off and is ignored (" + why + ")");
+  }
 
   // Reads the next data row into `groups`; false at the end. A last line cut
   // off by the end of the file (no newline) that does not parse is the trace
@@ -67,8 +206,7 @@ struct NdiCsvReader::Impl {
         detail::parseNdiRow(line, layout, groups);
       } catch (const detail::NdiRowError& e) {
         if (!lines.lastLineTerminated()) {
-          warnings.push_back(path + ":" + std::to_string(lines.lineNumber()) +
-                             ": the last line was cut off and is ignored (" + e.what() + ")");
+          cutOff(lines.lineNumber(), e.what());
           return false;
         }
         fail(lines.lineNumber(), e.what());
@@ -94,42 +232,71 @@ struct NdiCsvReader::Impl {
     }
   }
 
-  std::size_t toolOf(std::string_view label, std::size_t expected) const {
-    if (expected < labels.size() && labels[expected] == label) return expected;
-    for (std::size_t i = 0; i < labels.size(); ++i)
-      if (labels[i] == label) return i;
-    return labels.size();
+  void unknownPort(std::string_view port, std::int64_t line) {
+    const std::string label(port);
+    if (unknown.size() < kMaxUnknownPorts && std::find(unknown.begin(), unknown.end(), label) == unknown.end()) {
+      unknown.push_back(label);
+      warnings.push_back(path + ":" + std::to_string(line) + ": port '" + label +
+                         "' was not in the first row; its poses are ignored");
+    }
+  }
+
+  // The frame index and the time of a row without one: a row with no time
+  // (no tools in it) keeps the previous time, so that frames stay in order.
+  void finishFrame(Frame& frame, bool timed) {
+    frame.index = emitted++;
+    if (!timed) frame.timestamp_s = last_time;
+    last_time = frame.timestamp_s;
   }
 
   void fill(Frame& frame) {
-    frame.tools.assign(tools.size(), ToolSample{});
-    frame.index = emitted++;
     frame.line = row_line;
-    bool timed = false;
-    for (std::size_t k = 0; k < groups.size(); ++k) {
-      const detail::NdiGroup& g = groups[k];
-      // Without a time column, DESIGN.md pairs NDI poses by frame number.
-      const bool has = layout.time >= 0 ? g.has_time : g.has_frame;
-      if (!timed && has) {
-        frame.timestamp_s = layout.time >= 0 ? g.time_s : g.frame_number;
-        timed = true;
-      }
-      const std::size_t t = toolOf(g.label, k);
-      if (t == labels.size()) {
-        const std::string label(g.label);
-        if (unknown.size() < kMaxUnknownPorts && std::find(unknown.begin(), unknown.end(), label) == unknown.end()) {
-          unknown.push_back(label);
-          warnings.push_back(path + ":" + std::to_string(row_line) + ": port '" + label +
-                             "' was not in the first row; its poses are ignored");
+    const bool timed =
+        rowToFrame(groups, layout, labels, frame, [this](std::string_view label) { unknownPort(label, row_line); });
+    finishFrame(frame, timed);
+  }
+
+  bool startPipeline() {
+    parallel_checked = true;
+    const detail::ParallelReadConfig config = detail::parallelReadConfig();
+    if (lines.fileSize() < config.min_file_bytes) return false;
+    std::vector<std::unique_ptr<detail::TextChunk>> slots;
+    for (std::size_t i = 0; i < kChunksInFlight; ++i)
+      slots.push_back(std::make_unique<NdiChunk>(&layout, &labels, lines.maxLine()));
+    lines_done = lines.lineNumber();
+    pipeline = std::make_unique<detail::ChunkPipeline>(lines, std::move(slots), config.chunk_bytes);
+    return true;
+  }
+
+  // The next row of the pieces, in order; a piece's error or its cut-off last
+  // line comes after its rows, as readRow finds them.
+  bool nextParallel(Frame& frame) {
+    while (piece == nullptr || taken == piece->count) {
+      if (piece != nullptr) {
+        if (piece->failed) fail(lines_done + piece->error_line, piece->error);
+        if (piece->cut_line > 0) {
+          cutOff(lines_done + piece->cut_line, piece->cut);
+          ended = true;
         }
-        continue;
+        lines_done += piece->lines;
       }
-      frame.tools[t].status = g.status;
-      frame.tools[t].tracker_from_tool = g.tracker_from_tool;
+      if (ended) return false;
+      piece = static_cast<NdiChunk*>(pipeline->next(lines_done));
+      taken = 0;
+      if (piece == nullptr) {
+        ended = true;
+        return false;
+      }
+      if (piece->other) std::rethrow_exception(piece->other);
+      // Reported as the reader alone would when it reaches the rows (the line
+      // in the piece's own count until then).
+      for (const NdiChunk::Unknown& u : piece->unknown) unknownPort(u.label, lines_done + u.line);
     }
-    // A row with no time (no tools in it) keeps the previous time: frames stay in order.
-    if (!timed) frame.timestamp_s = last_time;
-    last_time = frame.timestamp_s;
+    std::swap(frame, piece->rows[taken]);
+    frame.line += lines_done;
+    finishFrame(frame, piece->timed[taken] != 0);
+    ++taken;
+    return true;
   }
 };
 
@@ -159,6 +326,8 @@ bool NdiCsvReader::next(Frame& frame) {
   Impl& m = *impl_;
   if (m.have_row) {
     m.have_row = false;
+  } else if (m.pipeline || (!m.parallel_checked && m.startPipeline())) {
+    return m.nextParallel(frame);
   } else if (!m.readRow()) {
     return false;
   }

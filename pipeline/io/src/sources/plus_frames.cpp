@@ -154,8 +154,7 @@ bool PlusFrameAssembler::feedBlock(std::string_view text, std::int64_t first_lin
     const char* next = nl != nullptr ? stop + 1 : end;
     while (stop > p && (stop[-1] == '\r' || isBlank(stop[-1]))) --stop;
     ++lines_fed_;
-    if (static_cast<std::size_t>(stop - p) > kMaxLine)
-      throw LineError(line_no, "line longer than " + std::to_string(kMaxLine >> 20) + " MiB: not a text recording?");
+    if (static_cast<std::size_t>(stop - p) > kMaxLine) throw LineError(line_no, longLineMessage(kMaxLine));
     if (!feed(std::string_view(p, static_cast<std::size_t>(stop - p)), line_no)) return false;
     p = next;
     ++line_no;
