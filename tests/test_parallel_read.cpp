@@ -21,6 +21,7 @@
 #include "common/chunk_pipeline.h"
 #include "io_test_util.h"
 #include "pivotal/io/ndi_csv_reader.h"
+#include "pivotal/io/nrrd_reader.h"
 #include "pivotal/io/plus_reader.h"
 #include "test_util.h"
 
@@ -501,6 +502,121 @@ TEST(ParallelRead, NdiMutatedFilesGiveTheSameOutcome) {
     writeFile(path, mutate(text, rng));
     const Outcome alone =
         expectSameInParallel(openNdi, path, {1, 1 + rng() % 300, 1 + rng() % 3000}, "mutation " + std::to_string(k));
+    (alone.error.empty() ? clean : errors) += 1;
+    if (HasFatalFailure()) return;
+  }
+  EXPECT_GT(errors, files / 5);
+  EXPECT_GT(clean, files / 5);
+}
+
+// ------------------------------------------------------------ PLUS .seq.nrrd
+
+std::unique_ptr<FrameSource> openNrrd(const std::string& path) { return std::make_unique<NrrdSequenceReader>(path); }
+
+// A .seq.nrrd of `frames` frames: plusText's fields as `key:=value` header
+// lines, comments and other fields between them now and then, the blank
+// line and gzip bytes (or, without `closed`, the header cut short).
+std::string nrrdText(int frames, std::mt19937_64& rng, bool closed = true) {
+  std::string s = "NRRD0004\ntype: unsigned char\ndimension: 3\nsizes: 1 1 " + std::to_string(frames) +
+                  "\nkinds: domain domain list\nencoding: gzip\n";
+  for (std::string line : splitLines(plusText(frames, rng, false))) {
+    if (line.rfind("Seq_Frame", 0) != 0) continue;
+    line.replace(line.find(" = "), 3, ":=");
+    s += line;
+    const std::uint64_t r = rng() % 40;
+    if (r == 0) s += "# a comment\n";
+    if (r == 1) s += "space directions: none (1,0,0) (0,1,0)\n";
+    if (r == 2) s += "Other:=value\n";
+  }
+  if (closed) s += std::string("\n\x1f\x8b\x08\x00", 5) + std::string(300, '\0') + "\n\n";
+  return s;
+}
+
+std::vector<std::string> nrrdLines(int frames, std::uint64_t seed, bool closed = true) {
+  std::mt19937_64 rng(seed);
+  return splitLines(nrrdText(frames, rng, closed));
+}
+
+TEST(ParallelRead, NrrdFramesAcrossPiecesComeOutWhole) {
+  TempDir dir;
+  const std::string path = dir.file("seq.seq.nrrd");
+  const std::vector<std::string> lines = nrrdLines(40, 21);
+  writeFile(path, joinLines(lines));
+  const Outcome alone = expectSameInParallel(openNrrd, path, {1, 37, 200, 1000, 5000}, "40 frames");
+  ASSERT_EQ(alone.frames.size(), 40u);
+  // Known answers: each frame starts at its FrameNumber line.
+  std::size_t k = 0;
+  for (std::size_t i = 0; i < lines.size() && k < 40; ++i) {
+    if (lines[i].find("_FrameNumber:=") == std::string::npos) continue;
+    EXPECT_EQ(alone.frames[k].line, static_cast<std::int64_t>(i) + 1) << k;
+    EXPECT_DOUBLE_EQ(alone.frames[k].timestamp_s, 7415.68 + 0.02 * static_cast<double>(k));
+    ++k;
+  }
+  EXPECT_EQ(k, 40u);
+  EXPECT_TRUE(alone.warnings.empty());
+  EXPECT_TRUE(alone.error.empty()) << alone.error;
+}
+
+TEST(ParallelRead, NrrdErrorsInFileOrderAcrossPieces) {
+  TempDir dir;
+  const std::string path = dir.file("bad.seq.nrrd");
+  std::vector<std::string> lines = nrrdLines(60, 22);
+  lines[300] = "Seq_Frame0042_StylusToTrackerTransform:=1 2 3\n";
+  writeFile(path, joinLines(lines));
+  expectErrorInPieces(openNrrd, path, {bytesOf(lines, 0, 300) * 3 / 4, 100, 1},
+                      path + ":301: ", "StylusToTrackerTransform: expected 16 numbers");
+  lines[150] = "sizes: 1 1 many\n";  // a field the reader itself reads, earlier
+  writeFile(path, joinLines(lines));
+  expectErrorInPieces(openNrrd, path, {5000, 100, 1}, path + ":151: ", "sizes: expected up to 16 numbers");
+  lines[100] = "not a header line\n";
+  writeFile(path, joinLines(lines));
+  expectErrorInPieces(openNrrd, path, {5000, 100, 1}, path + ":101: ", "expected 'field: value' or 'key:=value'");
+}
+
+TEST(ParallelRead, NrrdCutShortAndUnknownFieldsInFileOrder) {
+  TempDir dir;
+  const std::string path = dir.file("cut.seq.nrrd");
+  std::vector<std::string> lines = nrrdLines(30, 23, false);
+  // Fields of the frame of the line before.
+  const auto field = [&lines](std::size_t at, const std::string& name) {
+    std::size_t i = at - 1;
+    while (lines[i].rfind("Seq_Frame", 0) != 0) --i;
+    lines.insert(lines.begin() + static_cast<std::ptrdiff_t>(at), lines[i].substr(0, 14) + name + ":=1\n");
+  };
+  field(120, "Later");
+  field(60, "Sooner");
+  std::string text = joinLines(lines);
+  text.resize(text.size() - 10);
+  writeFile(path, text);
+  const Outcome alone = expectSameInParallel(openNrrd, path, {1, 300, 2000}, "cut short");
+  ASSERT_EQ(alone.warnings.size(), 3u);
+  EXPECT_EQ(alone.warnings[0], path + ":61: field Sooner is not in the first frame; ignored");
+  EXPECT_EQ(alone.warnings[1], path + ":122: field Later is not in the first frame; ignored");
+  EXPECT_NE(alone.warnings[2].find("header ends after 29 of 30 declared frames"), std::string::npos)
+      << alone.warnings[2];
+  EXPECT_NE(alone.warnings[2].find("its last line (" + std::to_string(lines.size()) + ") was cut off"),
+            std::string::npos)
+      << alone.warnings[2];
+}
+
+TEST(ParallelRead, NrrdMutatedFilesGiveTheSameOutcome) {
+  TempDir dir;
+  const std::string path = dir.file("fuzz.seq.nrrd");
+  std::mt19937_64 rng(20261226);
+  const int files = std::max(40, static_cast<int>(300 * test::testScale()));
+  int errors = 0, clean = 0;
+  for (int k = 0; k < files; ++k) {
+    const int frames = 2 + static_cast<int>(rng() % 30);
+    std::string text = nrrdText(frames, rng, rng() % 3 != 0);
+    if (rng() % 3 == 0) {  // a field of the frames' own kind, but unknown or misplaced
+      std::vector<std::string> lines = splitLines(text);
+      lines.insert(lines.begin() + static_cast<std::ptrdiff_t>(7 + rng() % (lines.size() - 7)),
+                   rng() % 2 == 0 ? "Seq_Frame0003_Extra:=1\n" : "sizes: 1 1 3\n");
+      text = joinLines(lines);
+    }
+    writeFile(path, mutate(text, rng));
+    const Outcome alone =
+        expectSameInParallel(openNrrd, path, {1, 1 + rng() % 300, 1 + rng() % 3000}, "mutation " + std::to_string(k));
     (alone.error.empty() ? clean : errors) += 1;
     if (HasFatalFailure()) return;
   }

@@ -2,7 +2,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
+#include <exception>
 
+#include "chunk_pipeline.h"
 #include "pivotal/io/error.h"
 #include "plus_fields.h"
 #include "plus_frames.h"
@@ -29,6 +32,134 @@ LineKind split(std::string_view line, std::string_view& key, std::string_view& v
   return kv ? LineKind::kKeyValue : LineKind::kField;
 }
 
+// A `Seq_FrameNNNN_Name:=value` field as the frame assembler reads it.
+const std::string& frameLine(std::string_view key, std::string_view value, std::string& scratch) {
+  scratch.assign(key);
+  scratch += " = ";
+  scratch += value;
+  return scratch;
+}
+
+// One line of a piece: where it ends, the next one starts, and the line as
+// LineReader::next gives it (without its end and trailing blanks).
+struct PieceLine {
+  std::string_view line;
+  std::size_t raw = 0;  // its length before trimming, '\r' included
+  const char* next = nullptr;
+};
+
+PieceLine pieceLine(const char* p, const char* end) {
+  const void* nl = std::memchr(p, '\n', static_cast<std::size_t>(end - p));
+  const char* stop = nl != nullptr ? static_cast<const char*>(nl) : end;
+  PieceLine l;
+  l.next = nl != nullptr ? stop + 1 : end;
+  l.raw = static_cast<std::size_t>(stop - p);
+  while (stop > p && (stop[-1] == '\r' || detail::isBlank(stop[-1]))) --stop;
+  l.line = std::string_view(p, static_cast<std::size_t>(stop - p));
+  return l;
+}
+
+constexpr std::size_t kChunksInFlight = 4;
+
+// A piece of a large .seq.nrrd header parsed on a worker thread, as
+// PlusChunk in plus_reader.cpp: its head (up to the first frame field of
+// another frame than its first one) may continue the frame before; its
+// body, parsed by a new assembler, runs up to the first line that is
+// anything but a frame field, a comment or another `key:=value` (a blank
+// line, a `field: value`, a malformed or overlong line, a cut-off last
+// line): from there on (the tail), and for the head, the reader reads the
+// lines itself. Lines count from 1 at the piece's first line.
+struct NrrdChunk final : detail::TextChunk {
+  NrrdChunk(const std::vector<detail::FieldSpec>* fields, std::size_t tools, std::size_t max_line_)
+      : body(std::make_unique<detail::PlusFrameAssembler>(fields, tools)), max_line(max_line_) {}
+
+  std::unique_ptr<detail::PlusFrameAssembler> body;
+  std::size_t max_line;
+  std::size_t head_bytes = 0, tail_at = 0;  // the body is text()[head_bytes, tail_at)
+  std::int64_t head_lines = 0, body_lines = 0;
+  std::int64_t lines = 0;         // of the piece
+  std::int64_t body_number = -1;  // the frame number the body starts with (-1: no body)
+  bool failed = false;            // the body failed at error_line
+  std::int64_t error_line = 0;
+  std::string error;
+  std::exception_ptr other;
+  std::string scratch;
+
+  // Lines the body does not read.
+  [[nodiscard]] bool special(const PieceLine& l, LineKind kind) const {
+    return l.raw > max_line || (l.next == text().data() + text().size() && !terminated() && !l.line.empty()) ||
+           kind == LineKind::kEnd || kind == LineKind::kField || kind == LineKind::kMalformed;
+  }
+
+  void parse() noexcept override {
+    body->reset();
+    failed = false;
+    other = nullptr;
+    body_number = -1;
+    head_lines = body_lines = lines = 0;
+    try {
+      parseLines();
+    } catch (...) {
+      other = std::current_exception();
+    }
+  }
+
+  void parseLines() {
+    const std::string_view text = this->text();
+    const char* p = text.data();
+    const char* const end = p + text.size();
+    std::int64_t first = -1;
+    std::string_view key, value;
+    for (; p < end; ++head_lines) {
+      const PieceLine l = pieceLine(p, end);
+      const LineKind kind = split(l.line, key, value);
+      if (special(l, kind)) break;
+      detail::FrameFieldLine f;
+      if (kind == LineKind::kKeyValue && detail::startsWith(key, detail::kFramePrefix) &&
+          detail::splitFrameField(frameLine(key, value, scratch), f) == detail::SplitResult::kOk) {
+        if (first < 0) {
+          first = f.number;
+        } else if (f.number != first) {
+          body_number = f.number;
+          break;
+        }
+      }
+      p = l.next;
+    }
+    head_bytes = static_cast<std::size_t>(p - text.data());
+    if (body_number < 0) {  // no body: the rest is the reader's
+      lines = head_lines + countLines(text.substr(head_bytes));
+      head_bytes = tail_at = text.size();
+      return;
+    }
+    std::int64_t line_no = head_lines;
+    while (p < end) {
+      const PieceLine l = pieceLine(p, end);
+      const LineKind kind = split(l.line, key, value);
+      if (special(l, kind)) break;
+      ++line_no;
+      p = l.next;
+      if (kind == LineKind::kKeyValue && detail::startsWith(key, detail::kFramePrefix)) {
+        try {
+          body->feed(frameLine(key, value, scratch), line_no);
+        } catch (const detail::LineError& e) {
+          failed = true;
+          error_line = e.line;
+          error = e.what();
+          return;
+        }
+      }
+    }
+    tail_at = static_cast<std::size_t>(p - text.data());
+    body_lines = line_no - head_lines;
+    lines = line_no + countLines(text.substr(tail_at));
+  }
+
+  static std::int64_t countLines(std::string_view t) {
+    return static_cast<std::int64_t>(std::count(t.begin(), t.end(), '\n')) + (!t.empty() && t.back() != '\n' ? 1 : 0);
+  }
+};
+
 }  // namespace
 
 struct NrrdSequenceReader::Impl {
@@ -49,6 +180,8 @@ struct NrrdSequenceReader::Impl {
   bool done = false;
   bool noted = false;
   std::int64_t cut_line = 0, dropped_line = 0;
+  detail::PieceFrames pieces;                       // the parallel parse of a large file
+  std::unique_ptr<detail::ChunkPipeline> pipeline;  // last: its threads stop first
 
   [[noreturn]] void fail(std::int64_t line, const std::string& what) const { throwInputError(path, line, what); }
 
@@ -64,16 +197,16 @@ struct NrrdSequenceReader::Impl {
     kind = split(line, key, value);
     if (kind == LineKind::kMalformed)
       fail(lines.lineNumber(), "expected 'field: value' or 'key:=value': not a NRRD header line");
-    if (kind == LineKind::kField) standardField(key, value);
+    if (kind == LineKind::kField) standardField(key, value, lines.lineNumber());
     return true;
   }
 
-  void standardField(std::string_view key, std::string_view value) {
+  void standardField(std::string_view key, std::string_view value, std::int64_t line_no) {
     const std::string k = detail::toLower(key);
     if (k == "sizes") {
       double v[16];
       const detail::NumberList n = detail::parseNumbers(value, v, 16, false);
-      if (!n.bad.empty() || n.count > 16) fail(lines.lineNumber(), "sizes: expected up to 16 numbers");
+      if (!n.bad.empty() || n.count > 16) fail(line_no, "sizes: expected up to 16 numbers");
       sizes.assign(v, v + n.count);
     } else if (k == "kinds") {
       kinds.clear();
@@ -90,34 +223,103 @@ struct NrrdSequenceReader::Impl {
     }
   }
 
-  const std::string& frameLine(std::string_view key, std::string_view value) {
-    scratch.assign(key);
-    scratch += " = ";
-    scratch += value;
-    return scratch;
-  }
-
-  void feed(const std::string& text, std::int64_t line_no) {
+  // Feeds a frame field line to `a`, whose lines count after `offset`.
+  void feed(detail::PlusFrameAssembler& a, std::int64_t offset, const std::string& text, std::int64_t line_no) {
     try {
-      frames->feed(text, line_no);
+      a.feed(text, line_no - offset);
     } catch (const detail::LineError& e) {
-      fail(e.line, e.what());
+      fail(e.line + offset, e.what());
     }
   }
+  void feed(const std::string& text, std::int64_t line_no) { feed(*frames, 0, text, line_no); }
 
   // The header is over: at the blank line every frame is complete; at the end
   // of the file a detached header is complete too, an attached one was cut.
-  void end(bool blank) {
+  void end(bool blank, detail::PlusFrameAssembler& a, std::int64_t offset) {
     header_end = blank || !data_file.empty();
-    const std::int64_t at = frames->progressLine();
-    if (frames->inFrame() && !frames->finish(!header_end)) dropped_line = at;
+    const std::int64_t at = a.progressLine() + offset;
+    if (a.inFrame() && !a.finish(!header_end)) dropped_line = at;
     done = true;
     lines.close();  // the image data after the header is never read
   }
+  void end(bool blank) { end(blank, *frames, pieces.current_offset); }
 
+  // Lines of a piece read here, as nextLine and next() read them, into `a`;
+  // `first` is the line number of the first. False once the header ended.
+  bool readLines(std::string_view text, bool unterminated, std::int64_t first, detail::PlusFrameAssembler& a,
+                 std::int64_t offset) {
+    const char* p = text.data();
+    const char* const end_of_text = p + text.size();
+    for (std::int64_t line_no = first; p < end_of_text; ++line_no) {
+      const PieceLine l = pieceLine(p, end_of_text);
+      p = l.next;
+      if (l.raw > lines.maxLine()) fail(line_no, detail::longLineMessage());
+      if (p == end_of_text && unterminated && !l.line.empty()) {
+        cut_line = line_no;
+        end(false, a, offset);
+        return false;
+      }
+      std::string_view key, value;
+      const LineKind kind = split(l.line, key, value);
+      if (kind == LineKind::kMalformed)
+        fail(line_no, "expected 'field: value' or 'key:=value': not a NRRD header line");
+      if (kind == LineKind::kField) standardField(key, value, line_no);
+      if (kind == LineKind::kEnd) {
+        end(true, a, offset);
+        return false;
+      }
+      if (kind == LineKind::kKeyValue && detail::startsWith(key, detail::kFramePrefix))
+        feed(a, offset, frameLine(key, value, scratch), line_no);
+    }
+    return true;
+  }
+
+  void startPipeline();
+  void readPiece();
   void open();
   bool next(Frame& out);
 };
+
+void NrrdSequenceReader::Impl::startPipeline() {
+  pieces.checked = true;
+  const detail::ParallelReadConfig config = detail::parallelReadConfig();
+  if (lines.fileSize() < config.min_file_bytes) return;
+  std::vector<std::unique_ptr<detail::TextChunk>> slots;
+  for (std::size_t i = 0; i < kChunksInFlight; ++i)
+    slots.push_back(std::make_unique<NrrdChunk>(&fields, tools.size(), lines.maxLine()));
+  pieces.next = std::make_unique<detail::PlusFrameAssembler>(&fields, tools.size());
+  pieces.lines_done = lines.lineNumber();
+  pipeline = std::make_unique<detail::ChunkPipeline>(lines, std::move(slots), config.chunk_bytes);
+}
+
+// The next piece parsed by the pipeline, in the order of the file: its head
+// read here, into the frame in progress; the body's first frame number; the
+// body's error, else its frames; then its tail, read here after them.
+void NrrdSequenceReader::Impl::readPiece() {
+  auto* c = static_cast<NrrdChunk*>(pipeline->next(pieces.lines_done));
+  if (c == nullptr) {
+    end(false);
+    return;
+  }
+  if (c->other) std::rethrow_exception(c->other);
+  const std::int64_t base = pieces.lines_done;
+  const std::string_view text = c->text();
+  const bool unterminated = !c->terminated();
+  pieces.lines_done = base + c->lines;
+  const bool going_on = readLines(text.substr(0, c->head_bytes), unterminated && c->head_bytes == text.size(), base + 1,
+                                  *frames, pieces.current_offset);
+  pieces.takeUnknown(*frames, pieces.current_offset);
+  if (going_on && c->body_number >= 0) {
+    pieces.startBody(*frames, c->body_number, base + c->head_lines + 1, path);
+    pieces.takeUnknown(*c->body, base);
+    if (c->failed) fail(base + c->error_line, c->error);
+    pieces.queueBody(c->body, base);
+    readLines(text.substr(c->tail_at), unterminated, base + c->head_lines + c->body_lines + 1, *pieces.next,
+              pieces.next_offset);
+    pieces.takeUnknown(*pieces.next, pieces.next_offset);
+  }
+  if (done) pipeline.reset();  // the image data after the header is never read
+}
 
 // Header fields up to the first frame and the lines of frame 0 are held;
 // frame 0 decides the fields (classifyFields), then its lines are replayed.
@@ -138,7 +340,7 @@ void NrrdSequenceReader::Impl::open() {
   while ((more = nextLine(kind, key, value))) {
     if (kind == LineKind::kEnd) break;
     if (kind != LineKind::kKeyValue || !detail::startsWith(key, detail::kFramePrefix)) continue;
-    const std::string& text = frameLine(key, value);
+    const std::string& text = frameLine(key, value, scratch);
     detail::FrameFieldLine f;
     if (detail::splitFrameField(text, f) != detail::SplitResult::kOk)
       fail(lines.lineNumber(), "malformed frame field (expected Seq_FrameNNNN_Name:=value)");
@@ -168,12 +370,21 @@ void NrrdSequenceReader::Impl::open() {
 
 bool NrrdSequenceReader::Impl::next(Frame& out) {
   while (taken == frames->count()) {
+    if (pieces.switchTo(frames)) {
+      taken = 0;
+      continue;
+    }
     if (done) {
       noted = true;
       return false;
     }
+    if (!pieces.checked) startPipeline();
     frames->clearOutput();
     taken = 0;
+    if (pipeline) {
+      readPiece();
+      continue;
+    }
     LineKind kind = LineKind::kEnd;
     std::string_view key, value;
     while (frames->count() == 0) {
@@ -186,10 +397,11 @@ bool NrrdSequenceReader::Impl::next(Frame& out) {
         break;
       }
       if (kind == LineKind::kKeyValue && detail::startsWith(key, detail::kFramePrefix))
-        feed(frameLine(key, value), lines.lineNumber());
+        feed(frameLine(key, value, scratch), lines.lineNumber());
     }
   }
   std::swap(out, frames->frame(taken));
+  out.line += pieces.current_offset;
   if (!frames->timed(taken)) out.timestamp_s = static_cast<double>(emitted);
   ++taken;
   out.index = emitted++;
@@ -218,8 +430,7 @@ std::optional<std::int64_t> NrrdSequenceReader::declaredFrames() const {
 std::vector<std::string> NrrdSequenceReader::warnings() const {
   const Impl& m = *impl_;
   std::vector<std::string> out = m.warnings;
-  for (const detail::UnknownField& u : m.frames->unknownFields())
-    out.push_back(m.path + ":" + std::to_string(u.line) + ": field " + u.name + " is not in the first frame; ignored");
+  m.pieces.unknownWarnings(m.path, *m.frames, out);
   if (!m.noted) return out;
   const std::string n = std::to_string(m.emitted);
   const auto declared = declaredFrames();

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstring>
 
+#include "pivotal/io/error.h"
 #include "text_scan.h"
 
 namespace pivotal::io::detail {
@@ -184,6 +185,48 @@ bool PlusFrameAssembler::finish(bool require_all) {
   out_timed_[count_] = have_time_ ? 1 : 0;
   ++count_;
   return true;
+}
+
+void PieceFrames::takeUnknown(PlusFrameAssembler& a, std::int64_t offset) {
+  for (const UnknownField& u : a.unknownFields()) {
+    const auto same = [&u](const UnknownField& v) { return v.name == u.name; };
+    if (std::none_of(unknown.begin(), unknown.end(), same)) unknown.push_back({u.name, u.line + offset});
+  }
+  a.clearUnknown();
+}
+
+void PieceFrames::startBody(PlusFrameAssembler& current, std::int64_t number, std::int64_t line,
+                            const std::string& path) const {
+  if (current.inFrame() && number < current.frameNumber())
+    throwInputError(path, line,
+                    "frame numbers go backwards (frame " + std::to_string(number) + " after frame " +
+                        std::to_string(current.frameNumber()) + ")");
+  current.finish(false);
+}
+
+void PieceFrames::queueBody(std::unique_ptr<PlusFrameAssembler>& body, std::int64_t offset) {
+  takeUnknown(*body, offset);
+  std::swap(next, body);
+  next_offset = offset;
+  switch_pending = true;
+}
+
+bool PieceFrames::switchTo(std::unique_ptr<PlusFrameAssembler>& current) {
+  if (!switch_pending) return false;
+  std::swap(current, next);
+  current_offset = next_offset;
+  switch_pending = false;
+  return true;
+}
+
+void PieceFrames::unknownWarnings(const std::string& path, const PlusFrameAssembler& current,
+                                  std::vector<std::string>& out) const {
+  const auto say = [&](const UnknownField& u, std::int64_t offset) {
+    out.push_back(path + ":" + std::to_string(u.line + offset) + ": field " + u.name +
+                  " is not in the first frame; ignored");
+  };
+  for (const UnknownField& u : unknown) say(u, 0);
+  for (const UnknownField& u : current.unknownFields()) say(u, current_offset);
 }
 
 }  // namespace pivotal::io::detail

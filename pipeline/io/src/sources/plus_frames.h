@@ -4,6 +4,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <memory>
 #include <stdexcept>
 #include <string>
 #include <string_view>
@@ -106,6 +107,37 @@ class PlusFrameAssembler {
   std::size_t count_ = 0;
   std::vector<UnknownField> unknown_;
   std::int64_t lines_fed_ = 0;
+};
+
+/// What a reader keeps while a PLUS recording is parsed in pieces (.mha and
+/// .seq.nrrd, on the threads of a ChunkPipeline). The reader's own assembler
+/// (`current`) holds the frame that runs on into the next piece, its line
+/// numbers counted after current_offset; `next` is the body of the piece
+/// taken last, whose frames come after those of `current`. Unknown fields
+/// are gathered in file order, once each, with their lines in the file.
+struct PieceFrames {
+  std::unique_ptr<PlusFrameAssembler> next;
+  std::int64_t current_offset = 0, next_offset = 0;
+  bool switch_pending = false;
+  bool checked = false;         // the choice of the parallel parse was made
+  std::int64_t lines_done = 0;  // the last line of the pieces taken so far
+  std::vector<UnknownField> unknown;
+
+  /// Moves the unknown fields of `a` (lines counted after `offset`) here.
+  void takeUnknown(PlusFrameAssembler& a, std::int64_t offset);
+  /// Where a piece's body starts (its first frame number `number`, at `line`
+  /// in the file): a frame number going backwards is the reader's error, as
+  /// PlusFrameAssembler::feed says it; else the frame in progress is complete.
+  void startBody(PlusFrameAssembler& current, std::int64_t number, std::int64_t line, const std::string& path) const;
+  /// A piece's body (lines counted after `offset`) becomes `next`; the piece
+  /// keeps the assembler `next` held, for its next parse.
+  void queueBody(std::unique_ptr<PlusFrameAssembler>& body, std::int64_t offset);
+  /// Once `current`'s frames are handed out: the body's follow (true), or
+  /// there is none.
+  bool switchTo(std::unique_ptr<PlusFrameAssembler>& current);
+  /// "FILE:LINE: field NAME is not in the first frame; ignored", for those
+  /// gathered and those of `current` not yet gathered.
+  void unknownWarnings(const std::string& path, const PlusFrameAssembler& current, std::vector<std::string>& out) const;
 };
 
 }  // namespace pivotal::io::detail

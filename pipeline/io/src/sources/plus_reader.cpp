@@ -121,16 +121,7 @@ struct PlusSequenceReader::Impl {
   std::int64_t cut_line = 0;      // an unterminated last line, not used
   std::int64_t dropped_line = 0;  // first line of an incomplete last frame, dropped
 
-  // The parallel parse of a large file (detail::ChunkPipeline): `frames`
-  // holds the frame that runs on into the next piece, its line numbers
-  // counted after frames_offset; next_frames, the body of the piece taken
-  // last, whose frames come after those of `frames`.
-  std::unique_ptr<PlusFrameAssembler> next_frames;
-  std::int64_t frames_offset = 0, next_offset = 0;
-  bool switch_pending = false;                      // next_frames' frames are to be handed out next
-  bool parallel_checked = false;                    // the choice of the parallel parse was made
-  std::int64_t lines_done = 0;                      // the last line of the pieces taken so far
-  std::vector<detail::UnknownField> unknown;        // of the pieces taken so far, lines in the file
+  detail::PieceFrames pieces;                       // the parallel parse of a large file
   std::unique_ptr<detail::ChunkPipeline> pipeline;  // last: its threads stop first
 
   [[noreturn]] void fail(std::int64_t line, const std::string& what) const { throwInputError(path, line, what); }
@@ -142,15 +133,6 @@ struct PlusSequenceReader::Impl {
     done = true;
     pipeline.reset();
     lines.close();
-  }
-
-  // The fields `a` did not know, in the order of the file, once each.
-  void takeUnknown(PlusFrameAssembler& a, std::int64_t offset) {
-    for (const detail::UnknownField& u : a.unknownFields()) {
-      const auto same = [&u](const detail::UnknownField& v) { return v.name == u.name; };
-      if (std::none_of(unknown.begin(), unknown.end(), same)) unknown.push_back({u.name, u.line + offset});
-    }
-    a.clearUnknown();
   }
 
   void feedLine(std::string_view line, std::int64_t line_no) {
@@ -237,15 +219,15 @@ void PlusSequenceReader::Impl::readHeader() {
 
 // Parses the next block of lines into a batch of frames.
 void PlusSequenceReader::Impl::readBlock() {
-  if (!parallel_checked) {
-    parallel_checked = true;
+  if (!pieces.checked) {
+    pieces.checked = true;
     const detail::ParallelReadConfig config = detail::parallelReadConfig();
     if (lines.fileSize() >= config.min_file_bytes) {
       std::vector<std::unique_ptr<detail::TextChunk>> slots;
       for (std::size_t i = 0; i < kChunksInFlight; ++i)
         slots.push_back(std::make_unique<PlusChunk>(&fields, tools.size()));
-      next_frames = std::make_unique<PlusFrameAssembler>(&fields, tools.size());
-      lines_done = lines.lineNumber();
+      pieces.next = std::make_unique<PlusFrameAssembler>(&fields, tools.size());
+      pieces.lines_done = lines.lineNumber();
       pipeline = std::make_unique<detail::ChunkPipeline>(lines, std::move(slots), config.chunk_bytes);
     }
   }
@@ -291,48 +273,41 @@ void PlusSequenceReader::Impl::readBlock() {
 // unknown fields come in the order of the file: the head's, a frame number
 // going backwards where the body starts, then the body's.
 void PlusSequenceReader::Impl::readPiece() {
-  auto* c = static_cast<PlusChunk*>(pipeline->next(lines_done));
+  auto* c = static_cast<PlusChunk*>(pipeline->next(pieces.lines_done));
+  const std::int64_t offset = pieces.current_offset;
   if (c == nullptr) {  // end of file without ElementDataFile, as in readBlock
-    const std::int64_t at = frames->progressLine() + frames_offset;
+    const std::int64_t at = frames->progressLine() + offset;
     if (frames->inFrame() && !frames->finish(true)) dropped_line = at;
     stopReading(false);
     return;
   }
-  const std::int64_t base = lines_done;
+  const std::int64_t base = pieces.lines_done;
   if (c->cut_line > 0) cut_line = base + c->cut_line;
   try {
-    if (!frames->feedBlock(c->text().substr(0, c->head_bytes), base + 1 - frames_offset)) {
+    if (!frames->feedBlock(c->text().substr(0, c->head_bytes), base + 1 - offset)) {
       frames->finish(false);
-      takeUnknown(*frames, frames_offset);
+      pieces.takeUnknown(*frames, offset);
       stopReading(true);
       return;
     }
   } catch (const LineError& e) {
-    takeUnknown(*frames, frames_offset);
-    fail(e.line + frames_offset, e.what());
+    pieces.takeUnknown(*frames, offset);
+    fail(e.line + offset, e.what());
   }
-  takeUnknown(*frames, frames_offset);
-  lines_done = base + c->lines;
+  pieces.takeUnknown(*frames, offset);
+  pieces.lines_done = base + c->lines;
   if (c->body_number < 0) return;  // the frame in progress goes on
-  if (frames->inFrame() && c->body_number < frames->frameNumber())
-    fail(base + c->head_lines + 1, "frame numbers go backwards (frame " + std::to_string(c->body_number) +
-                                       " after frame " + std::to_string(frames->frameNumber()) + ")");
-  frames->finish(false);
+  pieces.startBody(*frames, c->body_number, base + c->head_lines + 1, path);
   if (c->other) std::rethrow_exception(c->other);
-  takeUnknown(*c->body, base);
+  pieces.takeUnknown(*c->body, base);
   if (c->failed) fail(base + c->error_line, c->error);
-  std::swap(next_frames, c->body);
-  next_offset = base;
-  switch_pending = true;
+  pieces.queueBody(c->body, base);
   if (c->ended) stopReading(true);
 }
 
 bool PlusSequenceReader::Impl::next(Frame& out) {
   while (taken == frames->count()) {
-    if (switch_pending) {
-      std::swap(frames, next_frames);
-      frames_offset = next_offset;
-      switch_pending = false;
+    if (pieces.switchTo(frames)) {
       taken = 0;
       continue;
     }
@@ -343,7 +318,7 @@ bool PlusSequenceReader::Impl::next(Frame& out) {
     readBlock();
   }
   std::swap(out, frames->frame(taken));
-  out.line += frames_offset;
+  out.line += pieces.current_offset;
   if (!frames->timed(taken)) out.timestamp_s = static_cast<double>(emitted);
   ++taken;
   out.index = emitted++;
@@ -382,12 +357,7 @@ std::optional<std::int64_t> PlusSequenceReader::declaredFrames() const { return 
 std::vector<std::string> PlusSequenceReader::warnings() const {
   const Impl& m = *impl_;
   std::vector<std::string> out = m.warnings;
-  const auto unknown = [&](const detail::UnknownField& u, std::int64_t offset) {
-    out.push_back(m.path + ":" + std::to_string(u.line + offset) + ": field " + u.name +
-                  " is not in the first frame; ignored");
-  };
-  for (const detail::UnknownField& u : m.unknown) unknown(u, 0);
-  for (const detail::UnknownField& u : m.frames->unknownFields()) unknown(u, m.frames_offset);
+  m.pieces.unknownWarnings(m.path, *m.frames, out);
   if (m.noted) {
     std::string end = m.endNote();
     if (!end.empty()) out.push_back(std::move(end));
