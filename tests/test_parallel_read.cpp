@@ -20,6 +20,7 @@
 
 #include "common/chunk_pipeline.h"
 #include "io_test_util.h"
+#include "pivotal/io/matrix_reader.h"
 #include "pivotal/io/ndi_csv_reader.h"
 #include "pivotal/io/nrrd_reader.h"
 #include "pivotal/io/plus_reader.h"
@@ -234,6 +235,27 @@ std::size_t bytesOf(const std::vector<std::string>& lines, std::size_t from, std
   return n;
 }
 
+// `files` seeded files from `make(rng)` (mutated or not), each read alone and
+// in pieces of 1 byte and of two random sizes: the same outcome each time.
+// Both outcomes must be common: more than `files / min_share` files fail and
+// as many read cleanly.
+template <class Make>
+void expectMutatedFilesAgree(const Open& open, const std::string& path, std::uint64_t seed, int min_share,
+                             Make&& make) {
+  std::mt19937_64 rng(seed);
+  const int files = std::max(40, static_cast<int>(300 * test::testScale()));
+  int errors = 0, clean = 0;
+  for (int k = 0; k < files; ++k) {
+    writeFile(path, make(rng));
+    const Outcome alone =
+        expectSameInParallel(open, path, {1, 1 + rng() % 300, 1 + rng() % 3000}, "mutation " + std::to_string(k));
+    (alone.error.empty() ? clean : errors) += 1;
+    if (::testing::Test::HasFatalFailure()) return;
+  }
+  EXPECT_GT(errors, files / min_share);
+  EXPECT_GT(clean, files / min_share);
+}
+
 // ---------------------------------------------------------------- PLUS .mha
 
 TEST(ParallelRead, PlusFramesCutAcrossPiecesComeOutWhole) {
@@ -350,22 +372,10 @@ TEST(ParallelRead, PlusStopsAtElementDataFileWhateverFollows) {
 
 TEST(ParallelRead, PlusMutatedFilesGiveTheSameOutcome) {
   TempDir dir;
-  const std::string path = dir.file("fuzz.igs.mha");
-  std::mt19937_64 rng(20261224);
-  const int files = std::max(40, static_cast<int>(300 * test::testScale()));
-  int errors = 0, clean = 0;
-  for (int k = 0; k < files; ++k) {
+  expectMutatedFilesAgree(openPlus, dir.file("fuzz.igs.mha"), 20261224, 5, [](std::mt19937_64& rng) {
     const int frames = 2 + static_cast<int>(rng() % 30);
-    const std::string text = mutate(plusText(frames, rng, rng() % 2 == 0), rng);
-    writeFile(path, text);
-    const Outcome alone =
-        expectSameInParallel(openPlus, path, {1, 1 + rng() % 300, 1 + rng() % 3000}, "mutation " + std::to_string(k));
-    (alone.error.empty() ? clean : errors) += 1;
-    if (HasFatalFailure()) return;
-  }
-  // The mutations reach both outcomes often.
-  EXPECT_GT(errors, files / 5);
-  EXPECT_GT(clean, files / 5);
+    return mutate(plusText(frames, rng, rng() % 2 == 0), rng);
+  });
 }
 
 // ------------------------------------------------------------ NDI Track CSV
@@ -485,11 +495,7 @@ TEST(ParallelRead, NdiNulByteAndOverlongLineNameTheirLines) {
 
 TEST(ParallelRead, NdiMutatedFilesGiveTheSameOutcome) {
   TempDir dir;
-  const std::string path = dir.file("fuzz.csv");
-  std::mt19937_64 rng(20261225);
-  const int files = std::max(40, static_cast<int>(300 * test::testScale()));
-  int errors = 0, clean = 0;
-  for (int k = 0; k < files; ++k) {
+  expectMutatedFilesAgree(openNdi, dir.file("fuzz.csv"), 20261225, 5, [](std::mt19937_64& rng) {
     const int rows = 2 + static_cast<int>(rng() % 40);
     std::string text = ndiText(rows, rng, rng() % 4 != 0);
     if (rng() % 4 == 0) {  // a port of another row
@@ -499,14 +505,8 @@ TEST(ParallelRead, NdiMutatedFilesGiveTheSameOutcome) {
       if (at != std::string::npos) line.replace(at, 9, "Port 0x0" + std::to_string(4 + rng() % 5));
       text = joinLines(lines);
     }
-    writeFile(path, mutate(text, rng));
-    const Outcome alone =
-        expectSameInParallel(openNdi, path, {1, 1 + rng() % 300, 1 + rng() % 3000}, "mutation " + std::to_string(k));
-    (alone.error.empty() ? clean : errors) += 1;
-    if (HasFatalFailure()) return;
-  }
-  EXPECT_GT(errors, files / 5);
-  EXPECT_GT(clean, files / 5);
+    return mutate(text, rng);
+  });
 }
 
 // ------------------------------------------------------------ PLUS .seq.nrrd
@@ -601,11 +601,7 @@ TEST(ParallelRead, NrrdCutShortAndUnknownFieldsInFileOrder) {
 
 TEST(ParallelRead, NrrdMutatedFilesGiveTheSameOutcome) {
   TempDir dir;
-  const std::string path = dir.file("fuzz.seq.nrrd");
-  std::mt19937_64 rng(20261226);
-  const int files = std::max(40, static_cast<int>(300 * test::testScale()));
-  int errors = 0, clean = 0;
-  for (int k = 0; k < files; ++k) {
+  expectMutatedFilesAgree(openNrrd, dir.file("fuzz.seq.nrrd"), 20261226, 5, [](std::mt19937_64& rng) {
     const int frames = 2 + static_cast<int>(rng() % 30);
     std::string text = nrrdText(frames, rng, rng() % 3 != 0);
     if (rng() % 3 == 0) {  // a field of the frames' own kind, but unknown or misplaced
@@ -614,14 +610,123 @@ TEST(ParallelRead, NrrdMutatedFilesGiveTheSameOutcome) {
                    rng() % 2 == 0 ? "Seq_Frame0003_Extra:=1\n" : "sizes: 1 1 3\n");
       text = joinLines(lines);
     }
-    writeFile(path, mutate(text, rng));
-    const Outcome alone =
-        expectSameInParallel(openNrrd, path, {1, 1 + rng() % 300, 1 + rng() % 3000}, "mutation " + std::to_string(k));
-    (alone.error.empty() ? clean : errors) += 1;
-    if (HasFatalFailure()) return;
+    return mutate(text, rng);
+  });
+}
+
+// ------------------------------------------------------------ 4x4 matrix text
+
+std::unique_ptr<FrameSource> openMatrix(const std::string& path) {
+  return std::make_unique<MatrixReader>(path, "Pointer");
+}
+
+// `count` 4x4 poses with 9 digits: rotations about z, with a blank line
+// between them (`blank`) or not, comments, commas and CRLF now and then.
+std::string matrixText(int count, std::mt19937_64& rng, bool blank = true) {
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  std::string s = "# poses\n";
+  char buf[256];
+  for (int i = 0; i < count; ++i) {
+    const double a = 3 * u(rng);
+    const char* sep = u(rng) < -0.8 ? "," : " ";
+    std::snprintf(buf, sizeof buf, "%.9g%s%.9g%s0%s%.9g\n%.9g%s%.9g%s0%s%.9g\n0%s0%s1%s%.9g\n0%s0%s0%s1%s", std::cos(a),
+                  sep, -std::sin(a), sep, sep, 100 * u(rng), std::sin(a), sep, std::cos(a), sep, sep, 100 * u(rng), sep,
+                  sep, sep, -1000 + u(rng), sep, sep, sep, u(rng) < -0.9 ? "\r\n" : "\n");
+    s += buf;
+    if (blank) s += "\n";
+    if (u(rng) < -0.9) s += "# next\n";
   }
-  EXPECT_GT(errors, files / 5);
-  EXPECT_GT(clean, files / 5);
+  return s;
+}
+
+std::vector<std::string> matrixLines(int count, std::uint64_t seed, bool blank = true) {
+  std::mt19937_64 rng(seed);
+  return splitLines(matrixText(count, rng, blank));
+}
+
+TEST(ParallelRead, MatrixPosesAcrossPiecesComeOutWhole) {
+  TempDir dir;
+  const std::string path = dir.file("m.txt");
+  for (const bool blank : {true, false}) {
+    const std::vector<std::string> lines = matrixLines(50, blank ? 31 : 32, blank);
+    writeFile(path, joinLines(lines));
+    const Outcome alone = expectSameInParallel(openMatrix, path, {1, 37, 200, 1000, 5000}, "50 poses");
+    // Known answers: a pose at every fourth line that is neither blank nor a comment.
+    std::vector<std::int64_t> first;
+    int rows = 0;
+    for (std::size_t i = 0; i < lines.size(); ++i)
+      if (lines[i] != "\n" && lines[i][0] != '#' && rows++ % 4 == 0) first.push_back(static_cast<std::int64_t>(i) + 1);
+    ASSERT_EQ(first.size(), 50u);
+    ASSERT_EQ(alone.frames.size(), 50u);
+    for (std::size_t k = 0; k < first.size(); ++k) {
+      EXPECT_EQ(alone.frames[k].line, first[k]);
+      EXPECT_EQ(alone.frames[k].timestamp_s, static_cast<double>(k));
+      EXPECT_EQ(alone.frames[k].tools[0].status, PoseStatus::kOk);
+    }
+  }
+}
+
+TEST(ParallelRead, MatrixRowsThatLookLikeALastRowDoNotMisalignPoses) {
+  TempDir dir;
+  const std::string path = dir.file("odd.txt");
+  // Poses whose third row reads 0 0 0 1 (not rigid, so not kOk): a worker
+  // that takes it for a last row guesses wrong, and the reader groups the
+  // rows itself.
+  std::string text;
+  for (int i = 0; i < 40; ++i)
+    text += i % 3 == 0 ? "1 0 0 1\n0 1 0 2\n0 0 0 1\n0 0 0 1\n" : "1 0 0 1\n0 1 0 2\n0 0 1 3\n0 0 0 1\n";
+  writeFile(path, text);
+  const Outcome alone = expectSameInParallel(openMatrix, path, {1, 17, 50, 300}, "odd rows");
+  ASSERT_EQ(alone.frames.size(), 40u);
+  for (int i = 0; i < 40; ++i) {
+    EXPECT_EQ(alone.frames[i].line, 1 + 4 * i);
+    EXPECT_EQ(alone.frames[i].tools[0].status == PoseStatus::kOk, i % 3 != 0) << i;
+  }
+}
+
+TEST(ParallelRead, MatrixErrorsInFileOrderAcrossPieces) {
+  TempDir dir;
+  const std::string path = dir.file("bad.txt");
+  std::vector<std::string> lines = matrixLines(60, 33);
+  const auto rowAt = [&lines](std::size_t from, int row) {  // the line index of row `row` of the pose after `from`
+    std::size_t i = from;
+    while (lines[i] == "\n" || lines[i][0] == '#') ++i;
+    return i + static_cast<std::size_t>(row);
+  };
+  const std::size_t late = rowAt(250, 0), last = rowAt(150, 3), early = rowAt(60, 1);
+  lines[late] = "1 2 x 4\n";
+  writeFile(path, joinLines(lines));
+  expectErrorInPieces(openMatrix, path, {bytesOf(lines, 0, late) * 3 / 4, 100, 1},
+                      path + ":" + std::to_string(late + 1) + ": ", "'x' is not a number");
+  lines[last] = "0 0 0.5 1\n";  // a last row that is not 0 0 0 1, earlier
+  writeFile(path, joinLines(lines));
+  expectErrorInPieces(openMatrix, path, {5000, 100, 1}, path + ":" + std::to_string(last + 1) + ": ",
+                      "last row of a 4x4 pose must be 0 0 0 1, found '0 0 0.5 1'");
+  lines[early] = "1 2 3\n";
+  writeFile(path, joinLines(lines));
+  expectErrorInPieces(openMatrix, path, {5000, 100, 1}, path + ":" + std::to_string(early + 1) + ": ",
+                      "expected 4 numbers (a row of a 4x4 matrix), found 3");
+}
+
+TEST(ParallelRead, MatrixFileEndingInsideAPoseNamesTheLastLine) {
+  TempDir dir;
+  const std::string path = dir.file("cut.txt");
+  std::vector<std::string> lines = matrixLines(30, 34, false);
+  lines.resize(lines.size() - 2);
+  lines.push_back("# end\n");
+  writeFile(path, joinLines(lines));
+  expectErrorInPieces(openMatrix, path, {1, 100, 2000}, path + ":" + std::to_string(lines.size()) + ": ",
+                      "file ends inside a 4x4 matrix (2 of its 4 rows)");
+}
+
+TEST(ParallelRead, MatrixMutatedFilesGiveTheSameOutcome) {
+  TempDir dir;
+  expectMutatedFilesAgree(openMatrix, dir.file("fuzz.txt"), 20261227, 10, [](std::mt19937_64& rng) {
+    std::vector<std::string> lines = splitLines(matrixText(2 + static_cast<int>(rng() % 30), rng, rng() % 2 == 0));
+    const std::uint64_t kind = rng() % 3;  // 0: as written (a pose breaks at any mutation)
+    if (kind == 1) lines.insert(lines.begin() + static_cast<std::ptrdiff_t>(rng() % lines.size()), "0 0 0 1\n");
+    return kind == 0 ? joinLines(lines) : mutate(joinLines(lines), rng);
+  });
 }
 
 }  // namespace

@@ -60,7 +60,12 @@ void ChunkPipeline::work() {
     TextChunk* chunk = queue_.front();
     queue_.pop_front();
     lock.unlock();
-    chunk->parse();
+    chunk->exception_ = nullptr;
+    try {
+      chunk->parse();
+    } catch (...) {
+      chunk->exception_ = std::current_exception();
+    }
     chunks_parsed.fetch_add(1, std::memory_order_relaxed);
     lock.lock();
     chunk->parsed_ = true;

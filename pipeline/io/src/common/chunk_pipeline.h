@@ -12,7 +12,9 @@
 #include <condition_variable>
 #include <cstddef>
 #include <cstdint>
+#include <cstring>
 #include <deque>
+#include <exception>
 #include <memory>
 #include <mutex>
 #include <string>
@@ -38,8 +40,9 @@ std::uint64_t parallelChunksParsed();
 
 /// A piece of the file and what a worker made of it. A reader derives its own
 /// piece: parse() runs on a worker thread, reads only text() and what the
-/// reader fixed before the pipeline started, and keeps its errors (it must
-/// not throw); the reader then takes the results on its own thread, in file
+/// reader fixed before the pipeline started, and keeps the input errors it
+/// finds with their lines; anything it throws (no memory...) is kept in
+/// exception(). The reader then takes the results on its own thread, in file
 /// order. Line numbers inside a piece count from 1 at its first line.
 class TextChunk {
  public:
@@ -48,25 +51,50 @@ class TextChunk {
   TextChunk& operator=(const TextChunk&) = delete;
   virtual ~TextChunk() = default;
 
-  virtual void parse() noexcept = 0;
+  virtual void parse() = 0;
 
   /// Whole lines, each ending in '\n', except that the last piece of a file
   /// whose last line has no newline ends without one (terminated() false).
   [[nodiscard]] std::string_view text() const { return {buffer_.data(), size_}; }
   [[nodiscard]] bool terminated() const { return terminated_; }
+  /// What parse() threw, if anything.
+  [[nodiscard]] const std::exception_ptr& exception() const { return exception_; }
 
  private:
   friend class ChunkPipeline;
   std::vector<char> buffer_;  // reused: it grows to the largest piece, which is bounded
   std::size_t size_ = 0;
   bool terminated_ = true;
+  std::exception_ptr exception_;
   bool parsed_ = false;  // guarded by the pipeline's mutex
 };
+
+/// Pieces in flight: two being parsed, one handed out, one read ahead.
+inline constexpr std::size_t kChunksInFlight = 4;
 
 /// Reads the rest of `lines` (LineReader::nextBlock, so that its checks, NUL
 /// bytes and overlong lines, stay the same) into at most `slots.size()`
 /// pieces in flight, which two worker threads parse while the caller takes
 /// the earliest one. Memory is bounded by the pieces and the reader's buffers.
+/// One line of a piece: the line as LineReader::next gives it (without its
+/// end and trailing blanks), its length before that ('\r' included), and
+/// where the next one starts.
+struct PieceLine {
+  std::string_view line;
+  std::size_t raw = 0;
+  const char* next = nullptr;
+};
+inline PieceLine pieceLine(const char* p, const char* end) {
+  const void* nl = std::memchr(p, '\n', static_cast<std::size_t>(end - p));
+  const char* stop = nl != nullptr ? static_cast<const char*>(nl) : end;
+  PieceLine l;
+  l.next = nl != nullptr ? stop + 1 : end;
+  l.raw = static_cast<std::size_t>(stop - p);
+  while (stop > p && (stop[-1] == '\r' || isBlank(stop[-1]))) --stop;
+  l.line = std::string_view(p, static_cast<std::size_t>(stop - p));
+  return l;
+}
+
 class ChunkPipeline {
  public:
   ChunkPipeline(LineReader& lines, std::vector<std::unique_ptr<TextChunk>> slots, std::size_t chunk_bytes);
@@ -107,5 +135,16 @@ class ChunkPipeline {
   bool stop_ = false;
   std::vector<std::thread> workers_;  // last: they start once the members above exist
 };
+
+/// The pipeline for the rest of `lines` when its file is large enough for
+/// one (parallelReadConfig), else null; `make()` makes one empty piece.
+template <class Make>
+std::unique_ptr<ChunkPipeline> startChunkPipeline(LineReader& lines, Make&& make) {
+  const ParallelReadConfig config = parallelReadConfig();
+  if (lines.fileSize() < config.min_file_bytes) return nullptr;
+  std::vector<std::unique_ptr<TextChunk>> slots;
+  for (std::size_t i = 0; i < kChunksInFlight; ++i) slots.push_back(make());
+  return std::make_unique<ChunkPipeline>(lines, std::move(slots), config.chunk_bytes);
+}
 
 }  // namespace pivotal::io::detail

@@ -2,8 +2,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
+#include <exception>
 #include <filesystem>
 
+#include "chunk_pipeline.h"
 #include "pivotal/io/error.h"
 #include "text_scan.h"
 
@@ -26,35 +29,161 @@ double secondsFromNanoseconds(const std::string& digits) {
   return std::stod(whole) + std::stod(frac) * 1e-9;
 }
 
+// The numbers of one row of a 4x4 (`text`: neither blank nor a comment);
+// false with what is wrong with it.
+bool parseRow(std::string_view text, double (&v)[5], std::string& error) {
+  const detail::NumberList n = detail::parseNumbers(text, v, 4, true);
+  if (!n.bad.empty()) {
+    error = "'" + std::string(n.bad) + "' is not a number";
+  } else if (n.count != 4) {
+    error = "expected 4 numbers (a row of a 4x4 matrix), found " +
+            (n.count > 4 ? std::string("more") : std::to_string(n.count));
+  }
+  return n.bad.empty() && n.count == 4;
+}
+
+// The rows of the 4x4 in progress.
+struct MatrixRows {
+  int rows = 0;
+  std::int64_t first_line = 0;
+
+  // Adds a row to `pose`; true once its 4x4 is complete. Its last row must
+  // be 0 0 0 1: else `error` says so.
+  bool add(Pose& pose, const double* v, std::int64_t line, std::string_view text, std::string& error) {
+    if (rows == 0) first_line = line;
+    for (int c = 0; c < 4; ++c) pose.matrix()(rows, c) = v[c];
+    if (++rows < 4) return false;
+    rows = 0;
+    if (!isLastRow(v)) error = "last row of a 4x4 pose must be 0 0 0 1, found '" + std::string(text) + "'";
+    return true;
+  }
+
+  static bool isLastRow(const double* v) {
+    const double off = std::abs(v[0]) + std::abs(v[1]) + std::abs(v[2]) + std::abs(v[3] - 1.0);
+    return off <= 1e-6;
+  }
+};
+
 // Reads the next 4x4 matrix: false at a clean end of file.
 bool readMatrix(detail::LineReader& lines, Pose& pose, std::int64_t& first_line) {
-  int rows = 0;
+  MatrixRows m;
   std::string_view line;
+  std::string error;
   double v[5];
   while (lines.next(line)) {
     const std::string_view text = detail::trim(line);
     if (text.empty() || text.front() == '#') continue;
-    const detail::NumberList n = detail::parseNumbers(text, v, 4, true);
-    if (!n.bad.empty())
-      throwInputError(lines.path(), lines.lineNumber(), "'" + std::string(n.bad) + "' is not a number");
-    if (n.count != 4)
-      throwInputError(lines.path(), lines.lineNumber(),
-                      "expected 4 numbers (a row of a 4x4 matrix), found " +
-                          (n.count > 4 ? std::string("more") : std::to_string(n.count)));
-    if (rows == 0) first_line = lines.lineNumber();
-    for (int c = 0; c < 4; ++c) pose.matrix()(rows, c) = v[c];
-    if (++rows < 4) continue;
-    const double off = std::abs(v[0]) + std::abs(v[1]) + std::abs(v[2]) + std::abs(v[3] - 1.0);
-    if (!(off <= 1e-6))
-      throwInputError(lines.path(), lines.lineNumber(),
-                      "last row of a 4x4 pose must be 0 0 0 1, found '" + std::string(text) + "'");
+    if (!parseRow(text, v, error)) throwInputError(lines.path(), lines.lineNumber(), error);
+    if (!m.add(pose, v, lines.lineNumber(), text, error)) continue;
+    if (!error.empty()) throwInputError(lines.path(), lines.lineNumber(), error);
+    first_line = m.first_line;
     return true;
   }
-  if (rows > 0)
+  if (m.rows > 0)
     throwInputError(lines.path(), lines.lineNumber(),
-                    "file ends inside a 4x4 matrix (" + std::to_string(rows) + " of its 4 rows)");
+                    "file ends inside a 4x4 matrix (" + std::to_string(m.rows) + " of its 4 rows)");
   return false;
 }
+
+// A row of a piece, parsed.
+struct Row {
+  double v[5];
+  std::int64_t line = 0;  // in the piece
+  std::string_view text;  // into the piece
+};
+
+// A piece of a large matrix file parsed on a worker thread. Which row of a
+// 4x4 a piece starts with depends on every row before it, so the worker
+// parses all rows (the numbers: most of the time), then guesses: the row
+// after the first that reads 0 0 0 1 starts a 4x4 (the body), and it
+// groups the body's rows into poses from there. The reader checks the
+// guess, taking the rows before (the head) into the 4x4 in progress: when
+// that 4x4 is then complete, the guess was right and the body's poses are
+// used; else it groups the rows itself. Lines count from 1 at the piece's
+// first line.
+struct MatrixChunk final : detail::TextChunk {
+  explicit MatrixChunk(std::size_t max_line_) : max_line(max_line_) {}
+
+  std::size_t max_line;
+  std::vector<Row> rows;  // reused; up to a row that does not parse
+  std::size_t count = 0;
+  std::size_t body = 0;      // first row of the body (count: none)
+  std::size_t leftover = 0;  // first row of an incomplete 4x4 at the end of the body
+  std::vector<Frame> frames;
+  std::size_t frame_count = 0;
+  std::int64_t lines = 0;
+  bool row_failed = false;  // after the rows, at row_line
+  std::int64_t row_line = 0;
+  std::string row_error;
+  bool body_failed = false;  // after the body's poses, at body_line
+  std::int64_t body_line = 0;
+  std::string body_error;
+
+  void parse() override {
+    count = frame_count = 0;
+    lines = 0;
+    row_failed = body_failed = false;
+    parseRows();
+    groupBody();
+  }
+
+  void parseRows() {
+    const std::string_view text = this->text();
+    const char* p = text.data();
+    const char* const end = p + text.size();
+    std::string error;
+    while (p < end) {
+      const detail::PieceLine l = detail::pieceLine(p, end);
+      ++lines;
+      const bool too_long = l.raw > max_line;
+      const std::string_view line = detail::trim(l.line);
+      p = l.next;
+      if (too_long) error = detail::longLineMessage();
+      if (!too_long && (line.empty() || line.front() == '#')) continue;
+      if (count == rows.size()) rows.emplace_back();
+      Row& r = rows[count];
+      if (too_long || !parseRow(line, r.v, error)) {
+        row_failed = true;
+        row_line = lines;
+        row_error = error;
+        return;
+      }
+      r.line = lines;
+      r.text = line;
+      ++count;
+    }
+  }
+
+  void groupBody() {
+    body = count;
+    for (std::size_t i = 0; i < count; ++i) {
+      if (MatrixRows::isLastRow(rows[i].v)) {
+        body = i + 1;
+        break;
+      }
+    }
+    MatrixRows m;
+    std::string error;
+    leftover = body;
+    for (std::size_t i = body; i < count; ++i) {
+      if (frame_count == frames.size()) frames.emplace_back();
+      Frame& f = frames[frame_count];
+      if (m.rows == 0) f.tools.assign(1, ToolSample{});
+      Pose& pose = f.tools[0].tracker_from_tool;
+      if (!m.add(pose, rows[i].v, rows[i].line, rows[i].text, error)) continue;
+      if (!error.empty()) {
+        body_failed = true;
+        body_line = rows[i].line;
+        body_error = error;
+        return;
+      }
+      f.tools[0].status = sanitizePose(pose);
+      f.line = m.first_line;
+      ++frame_count;
+      leftover = i + 1;
+    }
+  }
+};
 
 }  // namespace
 
@@ -94,6 +223,19 @@ struct MatrixReader::Impl {
   std::size_t next_file = 0;
   std::int64_t emitted = 0;
 
+  // The parallel parse of a large file (detail::ChunkPipeline).
+  bool parallel_checked = false;
+  bool parallel = false;
+  MatrixRows partial;  // the 4x4 in progress across pieces, in `partial_pose`
+  Pose partial_pose = Pose::Identity();
+  std::vector<Frame> ready;  // poses of the pieces taken, to hand out
+  std::size_t ready_taken = 0;
+  bool failed = false;  // once `ready` is handed out: failure_line, failure
+  std::int64_t failure_line = 0;
+  std::string failure;
+  std::int64_t lines_done = 0;                      // the last line of the pieces taken so far
+  std::unique_ptr<detail::ChunkPipeline> pipeline;  // last: its threads stop first
+
   void listFolder() {
     for (const fs::directory_entry& e : fs::directory_iterator(path)) {
       const std::string name = e.path().filename().string();
@@ -109,7 +251,87 @@ struct MatrixReader::Impl {
     });
   }
 
+  bool startPipeline() {
+    parallel_checked = true;
+    if (folder) return false;
+    lines_done = lines.lineNumber();
+    pipeline = detail::startChunkPipeline(lines, [this] { return std::make_unique<MatrixChunk>(lines.maxLine()); });
+    parallel = pipeline != nullptr;
+    return parallel;
+  }
+
+  // A row of a piece (lines counted after `base`) into the 4x4 in progress,
+  // as readMatrix takes it; false when it failed (the failure waits until
+  // the poses before it are handed out).
+  bool addRow(const Row& r, std::int64_t base) {
+    std::string error;
+    if (!partial.add(partial_pose, r.v, base + r.line, r.text, error)) return true;
+    if (!error.empty()) return deferFailure(base + r.line, error);
+    ready.emplace_back();
+    Frame& f = ready.back();
+    f.tools.assign(1, ToolSample{});
+    f.tools[0].tracker_from_tool = partial_pose;
+    f.tools[0].status = sanitizePose(f.tools[0].tracker_from_tool);
+    f.line = partial.first_line;
+    return true;
+  }
+
+  bool deferFailure(std::int64_t line, const std::string& what) {
+    failed = true;
+    failure_line = line;
+    failure = what;
+    return false;
+  }
+
+  // The poses of the next piece, in file order, into `ready`.
+  void takePiece() {
+    ready.clear();
+    ready_taken = 0;
+    auto* c = static_cast<MatrixChunk*>(pipeline->next(lines_done));
+    if (c == nullptr) {
+      if (partial.rows > 0)
+        deferFailure(lines_done, "file ends inside a 4x4 matrix (" + std::to_string(partial.rows) + " of its 4 rows)");
+      pipeline.reset();
+      return;
+    }
+    if (c->exception()) std::rethrow_exception(c->exception());
+    const std::int64_t base = lines_done;
+    lines_done += c->lines;
+    const std::size_t head = std::min(c->body, c->count);
+    for (std::size_t i = 0; i < head; ++i)
+      if (!addRow(c->rows[i], base)) return;
+    if (partial.rows == 0 && c->body < c->count) {  // the guess was right
+      for (std::size_t i = 0; i < c->frame_count; ++i) {
+        ready.emplace_back();
+        std::swap(ready.back(), c->frames[i]);
+        ready.back().line += base;
+      }
+      if (c->body_failed) {
+        deferFailure(base + c->body_line, c->body_error);
+        return;
+      }
+      for (std::size_t i = c->leftover; i < c->count; ++i) addRow(c->rows[i], base);  // fewer than 4
+    } else {
+      for (std::size_t i = head; i < c->count; ++i)
+        if (!addRow(c->rows[i], base)) return;
+    }
+    if (c->row_failed) deferFailure(base + c->row_line, c->row_error);
+  }
+
+  bool nextParallel(Frame& frame) {
+    while (ready_taken == ready.size()) {
+      if (failed) throwInputError(path, failure_line, failure);
+      if (!pipeline) return false;
+      takePiece();
+    }
+    std::swap(frame, ready[ready_taken++]);
+    frame.timestamp_s = static_cast<double>(emitted);
+    frame.index = emitted++;
+    return true;
+  }
+
   bool next(Frame& frame) {
+    if (parallel || (!parallel_checked && startPipeline())) return nextParallel(frame);
     frame.tools.assign(1, ToolSample{});
     Pose& pose = frame.tools[0].tracker_from_tool;
     if (folder) {

@@ -68,8 +68,6 @@ bool rowToFrame(const std::vector<detail::NdiGroup>& groups, const detail::NdiGr
   return timed;
 }
 
-constexpr std::size_t kChunksInFlight = 4;
-
 // A piece of a large export parsed on a worker thread: every row is one
 // frame, so a piece stands alone but for the time of rows without one, the
 // frame index and the warnings, which the reader adds in order. Lines count
@@ -96,36 +94,23 @@ struct NdiChunk final : detail::TextChunk {
   std::string error;
   std::int64_t cut_line = 0;  // a last line cut off by the end of the file, not used
   std::string cut;            // why it does not parse
-  std::exception_ptr other;
   std::vector<detail::NdiGroup> groups;
 
-  void parse() noexcept override {
+  void parse() override {
     count = 0;
     unknown.clear();
     lines = 0;
     failed = false;
     cut_line = 0;
-    other = nullptr;
-    try {
-      parseRows();
-    } catch (...) {
-      other = std::current_exception();
-    }
-  }
-
-  void parseRows() {
     const std::string_view text = this->text();
     const char* p = text.data();
     const char* const end = p + text.size();
     while (p < end) {
-      const void* nl = std::memchr(p, '\n', static_cast<std::size_t>(end - p));
-      const char* stop = nl != nullptr ? static_cast<const char*>(nl) : end;
-      const char* next = nl != nullptr ? stop + 1 : end;
+      const detail::PieceLine l = detail::pieceLine(p, end);
       ++lines;
-      if (static_cast<std::size_t>(stop - p) > max_line) return fail(detail::longLineMessage());
-      while (stop > p && (stop[-1] == '\r' || detail::isBlank(stop[-1]))) --stop;  // as LineReader::next
-      const std::string_view line(p, static_cast<std::size_t>(stop - p));
-      p = next;
+      if (l.raw > max_line) return fail(detail::longLineMessage());
+      const std::string_view line = l.line;
+      p = l.next;
       if (detail::trim(line).empty()) continue;
       try {
         detail::parseNdiRow(line, *layout, groups);
@@ -258,14 +243,10 @@ struct NdiCsvReader::Impl {
 
   bool startPipeline() {
     parallel_checked = true;
-    const detail::ParallelReadConfig config = detail::parallelReadConfig();
-    if (lines.fileSize() < config.min_file_bytes) return false;
-    std::vector<std::unique_ptr<detail::TextChunk>> slots;
-    for (std::size_t i = 0; i < kChunksInFlight; ++i)
-      slots.push_back(std::make_unique<NdiChunk>(&layout, &labels, lines.maxLine()));
     lines_done = lines.lineNumber();
-    pipeline = std::make_unique<detail::ChunkPipeline>(lines, std::move(slots), config.chunk_bytes);
-    return true;
+    pipeline = detail::startChunkPipeline(
+        lines, [this] { return std::make_unique<NdiChunk>(&layout, &labels, lines.maxLine()); });
+    return pipeline != nullptr;
   }
 
   // The next row of the pieces, in order; a piece's error or its cut-off last
@@ -287,7 +268,7 @@ struct NdiCsvReader::Impl {
         ended = true;
         return false;
       }
-      if (piece->other) std::rethrow_exception(piece->other);
+      if (piece->exception()) std::rethrow_exception(piece->exception());
       // Reported as the reader alone would when it reaches the rows (the line
       // in the piece's own count until then).
       for (const NdiChunk::Unknown& u : piece->unknown) unknownPort(u.label, lines_done + u.line);

@@ -40,27 +40,6 @@ const std::string& frameLine(std::string_view key, std::string_view value, std::
   return scratch;
 }
 
-// One line of a piece: where it ends, the next one starts, and the line as
-// LineReader::next gives it (without its end and trailing blanks).
-struct PieceLine {
-  std::string_view line;
-  std::size_t raw = 0;  // its length before trimming, '\r' included
-  const char* next = nullptr;
-};
-
-PieceLine pieceLine(const char* p, const char* end) {
-  const void* nl = std::memchr(p, '\n', static_cast<std::size_t>(end - p));
-  const char* stop = nl != nullptr ? static_cast<const char*>(nl) : end;
-  PieceLine l;
-  l.next = nl != nullptr ? stop + 1 : end;
-  l.raw = static_cast<std::size_t>(stop - p);
-  while (stop > p && (stop[-1] == '\r' || detail::isBlank(stop[-1]))) --stop;
-  l.line = std::string_view(p, static_cast<std::size_t>(stop - p));
-  return l;
-}
-
-constexpr std::size_t kChunksInFlight = 4;
-
 // A piece of a large .seq.nrrd header parsed on a worker thread, as
 // PlusChunk in plus_reader.cpp: its head (up to the first frame field of
 // another frame than its first one) may continue the frame before; its
@@ -82,36 +61,26 @@ struct NrrdChunk final : detail::TextChunk {
   bool failed = false;            // the body failed at error_line
   std::int64_t error_line = 0;
   std::string error;
-  std::exception_ptr other;
   std::string scratch;
 
   // Lines the body does not read.
-  [[nodiscard]] bool special(const PieceLine& l, LineKind kind) const {
+  [[nodiscard]] bool special(const detail::PieceLine& l, LineKind kind) const {
     return l.raw > max_line || (l.next == text().data() + text().size() && !terminated() && !l.line.empty()) ||
            kind == LineKind::kEnd || kind == LineKind::kField || kind == LineKind::kMalformed;
   }
 
-  void parse() noexcept override {
+  void parse() override {
     body->reset();
     failed = false;
-    other = nullptr;
     body_number = -1;
     head_lines = body_lines = lines = 0;
-    try {
-      parseLines();
-    } catch (...) {
-      other = std::current_exception();
-    }
-  }
-
-  void parseLines() {
     const std::string_view text = this->text();
     const char* p = text.data();
     const char* const end = p + text.size();
     std::int64_t first = -1;
     std::string_view key, value;
     for (; p < end; ++head_lines) {
-      const PieceLine l = pieceLine(p, end);
+      const detail::PieceLine l = detail::pieceLine(p, end);
       const LineKind kind = split(l.line, key, value);
       if (special(l, kind)) break;
       detail::FrameFieldLine f;
@@ -134,7 +103,7 @@ struct NrrdChunk final : detail::TextChunk {
     }
     std::int64_t line_no = head_lines;
     while (p < end) {
-      const PieceLine l = pieceLine(p, end);
+      const detail::PieceLine l = detail::pieceLine(p, end);
       const LineKind kind = split(l.line, key, value);
       if (special(l, kind)) break;
       ++line_no;
@@ -251,7 +220,7 @@ struct NrrdSequenceReader::Impl {
     const char* p = text.data();
     const char* const end_of_text = p + text.size();
     for (std::int64_t line_no = first; p < end_of_text; ++line_no) {
-      const PieceLine l = pieceLine(p, end_of_text);
+      const detail::PieceLine l = detail::pieceLine(p, end_of_text);
       p = l.next;
       if (l.raw > lines.maxLine()) fail(line_no, detail::longLineMessage());
       if (p == end_of_text && unterminated && !l.line.empty()) {
@@ -282,14 +251,10 @@ struct NrrdSequenceReader::Impl {
 
 void NrrdSequenceReader::Impl::startPipeline() {
   pieces.checked = true;
-  const detail::ParallelReadConfig config = detail::parallelReadConfig();
-  if (lines.fileSize() < config.min_file_bytes) return;
-  std::vector<std::unique_ptr<detail::TextChunk>> slots;
-  for (std::size_t i = 0; i < kChunksInFlight; ++i)
-    slots.push_back(std::make_unique<NrrdChunk>(&fields, tools.size(), lines.maxLine()));
+  pipeline = detail::startChunkPipeline(
+      lines, [this] { return std::make_unique<NrrdChunk>(&fields, tools.size(), lines.maxLine()); });
   pieces.next = std::make_unique<detail::PlusFrameAssembler>(&fields, tools.size());
   pieces.lines_done = lines.lineNumber();
-  pipeline = std::make_unique<detail::ChunkPipeline>(lines, std::move(slots), config.chunk_bytes);
 }
 
 // The next piece parsed by the pipeline, in the order of the file: its head
@@ -301,7 +266,7 @@ void NrrdSequenceReader::Impl::readPiece() {
     end(false);
     return;
   }
-  if (c->other) std::rethrow_exception(c->other);
+  if (c->exception()) std::rethrow_exception(c->exception());
   const std::int64_t base = pieces.lines_done;
   const std::string_view text = c->text();
   const bool unterminated = !c->terminated();

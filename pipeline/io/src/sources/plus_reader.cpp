@@ -24,8 +24,6 @@ using detail::PlusFrameAssembler;
 
 namespace {
 
-constexpr std::size_t kChunksInFlight = 4;
-
 // A piece of a large file parsed on a worker thread. Its first lines, up to
 // the first frame field of another frame than the piece's first one (the
 // head), may continue the frame of the piece before: the reader feeds them
@@ -46,12 +44,10 @@ struct PlusChunk final : detail::TextChunk {
   bool failed = false;            // the body failed at error_line
   std::int64_t error_line = 0;
   std::string error;
-  std::exception_ptr other;  // anything but a LineError (no memory...)
 
-  void parse() noexcept override {
+  void parse() override {
     body->reset();
     failed = ended = false;
-    other = nullptr;
     body_number = -1;
     cut_line = head_lines = lines = 0;
     std::string_view text = this->text();
@@ -67,12 +63,9 @@ struct PlusChunk final : detail::TextChunk {
     const char* const end = p + text.size();
     std::int64_t first = -1;
     while (p < end) {
-      const void* nl = std::memchr(p, '\n', static_cast<std::size_t>(end - p));
-      const char* stop = nl != nullptr ? static_cast<const char*>(nl) : end;
-      const char* next = nl != nullptr ? stop + 1 : end;
-      while (stop > p && (stop[-1] == '\r' || detail::isBlank(stop[-1]))) --stop;
+      const detail::PieceLine l = detail::pieceLine(p, end);
       FrameFieldLine f;
-      if (detail::splitFrameField(std::string_view(p, static_cast<std::size_t>(stop - p)), f) == SplitResult::kOk) {
+      if (detail::splitFrameField(l.line, f) == SplitResult::kOk) {
         if (first < 0) {
           first = f.number;
         } else if (f.number != first) {
@@ -81,7 +74,7 @@ struct PlusChunk final : detail::TextChunk {
         }
       }
       ++head_lines;
-      p = next;
+      p = l.next;
     }
     head_bytes = static_cast<std::size_t>(p - text.data());
     lines = head_lines;
@@ -96,8 +89,6 @@ struct PlusChunk final : detail::TextChunk {
       failed = true;
       error_line = e.line;
       error = e.what();
-    } catch (...) {
-      other = std::current_exception();
     }
   }
 };
@@ -221,14 +212,10 @@ void PlusSequenceReader::Impl::readHeader() {
 void PlusSequenceReader::Impl::readBlock() {
   if (!pieces.checked) {
     pieces.checked = true;
-    const detail::ParallelReadConfig config = detail::parallelReadConfig();
-    if (lines.fileSize() >= config.min_file_bytes) {
-      std::vector<std::unique_ptr<detail::TextChunk>> slots;
-      for (std::size_t i = 0; i < kChunksInFlight; ++i)
-        slots.push_back(std::make_unique<PlusChunk>(&fields, tools.size()));
+    pipeline = detail::startChunkPipeline(lines, [this] { return std::make_unique<PlusChunk>(&fields, tools.size()); });
+    if (pipeline) {
       pieces.next = std::make_unique<PlusFrameAssembler>(&fields, tools.size());
       pieces.lines_done = lines.lineNumber();
-      pipeline = std::make_unique<detail::ChunkPipeline>(lines, std::move(slots), config.chunk_bytes);
     }
   }
   frames->clearOutput();
@@ -281,6 +268,7 @@ void PlusSequenceReader::Impl::readPiece() {
     stopReading(false);
     return;
   }
+  if (c->exception()) std::rethrow_exception(c->exception());
   const std::int64_t base = pieces.lines_done;
   if (c->cut_line > 0) cut_line = base + c->cut_line;
   try {
@@ -298,7 +286,6 @@ void PlusSequenceReader::Impl::readPiece() {
   pieces.lines_done = base + c->lines;
   if (c->body_number < 0) return;  // the frame in progress goes on
   pieces.startBody(*frames, c->body_number, base + c->head_lines + 1, path);
-  if (c->other) std::rethrow_exception(c->other);
   pieces.takeUnknown(*c->body, base);
   if (c->failed) fail(base + c->error_line, c->error);
   pieces.queueBody(c->body, base);
