@@ -7,7 +7,10 @@
 // Track CSV export (3 tools, 4 markers each) and a PLUS .seq.nrrd. Every reader
 // benchmark reports MB/s, frames/s and `vs_wc`: the time `wc -l` takes on the
 // same file (best of 3, timed right after the reading, as the machine's speed
-// drifts) divided by the reader's mean time (the target for PLUS is >= 0.25).
+// drifts) divided by the reader's mean time (the target is >= 0.25). Each
+// reader runs twice: as it reads a large file (two worker threads, 1 MiB
+// pieces) and, in the `OneThread` rows, with its parallel parse turned off
+// (io::setParallelReadForTesting(io::kReadOnOneThread)), side by side.
 // $PIVOTAL_BENCH_DIR, when set, names a folder where the files are kept (and
 // reused when present) instead of a temporary one, e.g. for profiling.
 
@@ -242,7 +245,8 @@ class Corpus {
   bool keep_ = false;
 };
 
-void readAll(benchmark::State& state, const BenchFile& file) {
+void readAll(benchmark::State& state, const BenchFile& file, bool one_thread = false) {
+  pivotal::io::setParallelReadForTesting(one_thread ? pivotal::io::kReadOnOneThread : 0);
   pivotal::io::SourceSpec spec;
   spec.path = file.path;
   spec.columns = file.columns;
@@ -258,6 +262,7 @@ void readAll(benchmark::State& state, const BenchFile& file) {
     seconds += std::chrono::duration<double>(Clock::now() - t0).count();
     frames = n;
   }
+  pivotal::io::setParallelReadForTesting(0);
   const double wc_s = timeWc(file.path);
   const auto iterations = static_cast<double>(state.iterations());
   state.SetBytesProcessed(static_cast<std::int64_t>(file.bytes * iterations));
@@ -276,29 +281,39 @@ void runWc(benchmark::State& state, const BenchFile& file) {
 }
 
 void BM_PlusRead(benchmark::State& state) { readAll(state, Corpus::get().plus); }
+void BM_PlusReadOneThread(benchmark::State& state) { readAll(state, Corpus::get().plus, true); }
 void BM_PlusWcL(benchmark::State& state) { runWc(state, Corpus::get().plus); }
 void BM_PlusShortRead(benchmark::State& state) { readAll(state, Corpus::get().plus_short); }
+void BM_PlusShortReadOneThread(benchmark::State& state) { readAll(state, Corpus::get().plus_short, true); }
 void BM_PlusShortWcL(benchmark::State& state) { runWc(state, Corpus::get().plus_short); }
 void BM_TableRead(benchmark::State& state) { readAll(state, Corpus::get().table); }
 void BM_TableWcL(benchmark::State& state) { runWc(state, Corpus::get().table); }
 void BM_MatrixRead(benchmark::State& state) { readAll(state, Corpus::get().matrix); }
+void BM_MatrixReadOneThread(benchmark::State& state) { readAll(state, Corpus::get().matrix, true); }
 void BM_MatrixWcL(benchmark::State& state) { runWc(state, Corpus::get().matrix); }
 void BM_NdiCsvRead(benchmark::State& state) { readAll(state, Corpus::get().ndi); }
+void BM_NdiCsvReadOneThread(benchmark::State& state) { readAll(state, Corpus::get().ndi, true); }
 void BM_NdiCsvWcL(benchmark::State& state) { runWc(state, Corpus::get().ndi); }
 void BM_NrrdRead(benchmark::State& state) { readAll(state, Corpus::get().nrrd); }
+void BM_NrrdReadOneThread(benchmark::State& state) { readAll(state, Corpus::get().nrrd, true); }
 void BM_NrrdWcL(benchmark::State& state) { runWc(state, Corpus::get().nrrd); }
 
 BENCHMARK(BM_PlusRead)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(2.0);
+BENCHMARK(BM_PlusReadOneThread)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(2.0);
 BENCHMARK(BM_PlusWcL)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_PlusShortRead)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(2.0);
+BENCHMARK(BM_PlusShortReadOneThread)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(2.0);
 BENCHMARK(BM_PlusShortWcL)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_TableRead)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(2.0);
 BENCHMARK(BM_TableWcL)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_MatrixRead)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(2.0);
+BENCHMARK(BM_MatrixReadOneThread)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(2.0);
 BENCHMARK(BM_MatrixWcL)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_NdiCsvRead)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(2.0);
+BENCHMARK(BM_NdiCsvReadOneThread)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(2.0);
 BENCHMARK(BM_NdiCsvWcL)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_NrrdRead)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(2.0);
+BENCHMARK(BM_NrrdReadOneThread)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(2.0);
 BENCHMARK(BM_NrrdWcL)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 }  // namespace

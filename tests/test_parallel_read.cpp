@@ -276,6 +276,19 @@ TEST(ParallelRead, PlusFramesCutAcrossPiecesComeOutWhole) {
   EXPECT_TRUE(alone.error.empty());
 }
 
+TEST(ParallelRead, OneThreadSettingKeepsEveryFileOnTheCallingThread) {
+  TempDir dir;
+  const std::string path = dir.file("one.igs.mha");
+  std::mt19937_64 rng(8);
+  writeFile(path, plusText(30, rng));
+  const ParallelRead one_thread(kReadOnOneThread);
+  const std::uint64_t before = detail::parallelChunksParsed();
+  EXPECT_EQ(readOutcome(openPlus, path).frames.size(), 30u);
+  EXPECT_EQ(detail::parallelChunksParsed(), before);
+  const detail::ParallelReadConfig config = detail::parallelReadConfig();
+  EXPECT_EQ(config.min_file_bytes, UINT64_MAX);
+}
+
 TEST(ParallelRead, PlusErrorInTheSecondPieceNamesItsLine) {
   TempDir dir;
   const std::string path = dir.file("bad.igs.mha");

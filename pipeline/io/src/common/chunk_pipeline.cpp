@@ -28,6 +28,7 @@ namespace detail {
 
 ParallelReadConfig parallelReadConfig() {
   const std::size_t test = test_chunk_bytes.load();
+  if (test == kReadOnOneThread) return {UINT64_MAX, kDefaultChunk};
   if (test > 0) return {0, test};
   return {kDefaultMinFile, kDefaultChunk};
 }

@@ -228,8 +228,8 @@ struct MatrixReader::Impl {
   bool parallel = false;
   MatrixRows partial;  // the 4x4 in progress across pieces, in `partial_pose`
   Pose partial_pose = Pose::Identity();
-  std::vector<Frame> ready;  // poses of the pieces taken, to hand out
-  std::size_t ready_taken = 0;
+  std::vector<Frame> ready;  // poses of the piece taken, to hand out: the first ready_count
+  std::size_t ready_count = 0, ready_taken = 0;
   bool failed = false;  // once `ready` is handed out: failure_line, failure
   std::int64_t failure_line = 0;
   std::string failure;
@@ -267,8 +267,7 @@ struct MatrixReader::Impl {
     std::string error;
     if (!partial.add(partial_pose, r.v, base + r.line, r.text, error)) return true;
     if (!error.empty()) return deferFailure(base + r.line, error);
-    ready.emplace_back();
-    Frame& f = ready.back();
+    Frame& f = nextReady();
     f.tools.assign(1, ToolSample{});
     f.tools[0].tracker_from_tool = partial_pose;
     f.tools[0].status = sanitizePose(f.tools[0].tracker_from_tool);
@@ -283,10 +282,16 @@ struct MatrixReader::Impl {
     return false;
   }
 
+  // The next slot of `ready`: frames are swapped, never freed, so that their
+  // storage goes round between the pieces, the reader and its caller.
+  Frame& nextReady() {
+    if (ready_count == ready.size()) ready.emplace_back();
+    return ready[ready_count++];
+  }
+
   // The poses of the next piece, in file order, into `ready`.
   void takePiece() {
-    ready.clear();
-    ready_taken = 0;
+    ready_count = ready_taken = 0;
     auto* c = static_cast<MatrixChunk*>(pipeline->next(lines_done));
     if (c == nullptr) {
       if (partial.rows > 0)
@@ -302,9 +307,9 @@ struct MatrixReader::Impl {
       if (!addRow(c->rows[i], base)) return;
     if (partial.rows == 0 && c->body < c->count) {  // the guess was right
       for (std::size_t i = 0; i < c->frame_count; ++i) {
-        ready.emplace_back();
-        std::swap(ready.back(), c->frames[i]);
-        ready.back().line += base;
+        Frame& f = nextReady();
+        std::swap(f, c->frames[i]);
+        f.line += base;
       }
       if (c->body_failed) {
         deferFailure(base + c->body_line, c->body_error);
@@ -319,7 +324,7 @@ struct MatrixReader::Impl {
   }
 
   bool nextParallel(Frame& frame) {
-    while (ready_taken == ready.size()) {
+    while (ready_taken == ready_count) {
       if (failed) throwInputError(path, failure_line, failure);
       if (!pipeline) return false;
       takePiece();

@@ -64,11 +64,14 @@ class FrameSource {
 };
 
 /// Test hook: with `chunk_bytes` > 0, the text readers that parse large files
-/// on two worker threads (PLUS .mha and .seq.nrrd, NDI Track CSV, 4x4 matrix text) do so for every file,
-/// in pieces of about that many bytes, so that tests reach the parallel path
-/// with small files; 0 restores the defaults (files of 8 MiB and more, pieces
-/// of 1 MiB). The pivotal program sets it from PIVOTAL_TEST_READ_CHUNK
-/// (apps/main.cpp); results and errors are the same either way.
+/// on two worker threads (PLUS .mha and .seq.nrrd, NDI Track CSV, 4x4 matrix
+/// text) do so for every file, in pieces of about that many bytes, so that
+/// tests reach the parallel path with small files; with kReadOnOneThread
+/// they never do (benchmarks compare the two); 0 restores the defaults
+/// (files of 8 MiB and more, pieces of 1 MiB). The pivotal program sets it
+/// from PIVOTAL_TEST_READ_CHUNK (apps/main.cpp); results and errors are the
+/// same either way.
+inline constexpr std::size_t kReadOnOneThread = static_cast<std::size_t>(-1);
 void setParallelReadForTesting(std::size_t chunk_bytes);
 
 }  // namespace pivotal::io
