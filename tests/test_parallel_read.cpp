@@ -8,6 +8,9 @@
 // pipeline at several piece sizes).
 
 #include <gtest/gtest.h>
+#include <sys/resource.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include <cmath>
 #include <cstring>
@@ -15,6 +18,7 @@
 #include <memory>
 #include <optional>
 #include <random>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -504,6 +508,55 @@ TEST(ParallelRead, NdiNulByteAndOverlongLineNameTheirLines) {
   lines[40] = std::string(3 << 19, ',') + "\n";
   writeFile(path, joinLines(lines));
   expectErrorInPieces(openNdi, path, {700, 3, 4 << 20}, path + ":41: ", "line longer than 1 MiB");
+}
+
+// Peak memory [KiB] of a child process running `f`, -1 when it failed.
+long childPeakKiB(const std::function<void()>& f) {
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    try {
+      f();
+    } catch (...) {
+      ::_exit(3);
+    }
+    ::_exit(0);
+  }
+  int status = 0;
+  rusage usage{};
+  if (pid <= 0 || ::wait4(pid, &status, 0, &usage) != pid) return -1;
+  return WIFEXITED(status) && WEXITSTATUS(status) == 0 ? usage.ru_maxrss : -1;
+}
+
+// Not in the ThreadSanitizer pass (ParallelRead.*): it forks.
+TEST(ParallelMemory, NdiRowsOfFewBytesDoNotHoldAFrameOfEveryTool) {
+  TempDir dir;
+  const std::string path = dir.file("wide.csv");
+  // A first row of 64 tools, then 200 000 rows of none: 400 kB, one piece
+  // of 1 MiB. A frame of 64 tools per row held in the piece would be 1.7 GB.
+  std::string text = "Tools,Port 0x01: T,Frame,Face,State,Q0,Qx,Qy,Qz,Tx,Ty,Tz,Error,Markers\n64";
+  for (int t = 0; t < 64; ++t)
+    text += ",Port " + std::to_string(t + 1) + ": T" + std::to_string(t) + ",7,1,OK,1,0,0,0,1,2,3,0.1,0";
+  text += "\n";
+  for (int i = 0; i < 200000; ++i) text += "0\n";
+  writeFile(path, text);
+  const ParallelRead parallel(1 << 20);
+  const auto count = [](const std::string& file) {  // frames, one at a time
+    NdiCsvReader reader(file);
+    Frame f;
+    std::size_t n = 0;
+    while (reader.next(f)) ++n;
+    return n;
+  };
+  const long wide = childPeakKiB([&] {
+    if (count(path) != 200001) throw std::runtime_error("frames lost");
+  });
+  const std::string small = dir.file("small.csv");
+  writeFile(small, text.substr(0, text.find("\n0\n") + 1));
+  const long base = childPeakKiB([&] { (void)count(small); });
+  ASSERT_GT(wide, 0) << "the child failed";
+  ASSERT_GT(base, 0);
+  std::printf("[ memory   ] 200 001 NDI rows of 64 tools: peak %ld KiB (one row: %ld KiB)\n", wide, base);
+  EXPECT_LT(wide, base + 64 * 1024);
 }
 
 TEST(ParallelRead, NdiMutatedFilesGiveTheSameOutcome) {

@@ -42,19 +42,19 @@ std::size_t toolOf(const std::vector<std::string>& labels, std::string_view labe
   return labels.size();
 }
 
-// A row's poses into `frame` by port label (`labels`: the first row's);
-// `unknown(label)` hears of a port not among them. Returns whether the row
-// had a time (DESIGN.md: without a time column, NDI poses pair by frame number).
-template <class Unknown>
-bool rowToFrame(const std::vector<detail::NdiGroup>& groups, const detail::NdiGroupLayout& layout,
-                const std::vector<std::string>& labels, Frame& frame, Unknown&& unknown) {
-  frame.tools.assign(labels.size(), ToolSample{});
+// A row's poses by port label (`labels`: the first row's): `set(tool,
+// sample)` for each, in the row's order; `unknown(label)` hears of a port
+// not among them. Returns whether the row had a time, in `time` (DESIGN.md:
+// without a time column, NDI poses pair by frame number).
+template <class Set, class Unknown>
+bool rowPoses(const std::vector<detail::NdiGroup>& groups, const detail::NdiGroupLayout& layout,
+              const std::vector<std::string>& labels, double& time, Set&& set, Unknown&& unknown) {
   bool timed = false;
   for (std::size_t k = 0; k < groups.size(); ++k) {
     const detail::NdiGroup& g = groups[k];
     const bool has = layout.time >= 0 ? g.has_time : g.has_frame;
     if (!timed && has) {
-      frame.timestamp_s = layout.time >= 0 ? g.time_s : g.frame_number;
+      time = layout.time >= 0 ? g.time_s : g.frame_number;
       timed = true;
     }
     const std::size_t t = toolOf(labels, g.label, k);
@@ -62,16 +62,20 @@ bool rowToFrame(const std::vector<detail::NdiGroup>& groups, const detail::NdiGr
       unknown(g.label);
       continue;
     }
-    frame.tools[t].status = g.status;
-    frame.tools[t].tracker_from_tool = g.tracker_from_tool;
+    ToolSample sample;
+    sample.status = g.status;
+    sample.tracker_from_tool = g.tracker_from_tool;
+    set(t, sample);
   }
   return timed;
 }
 
 // A piece of a large export parsed on a worker thread: every row is one
 // frame, so a piece stands alone but for the time of rows without one, the
-// frame index and the warnings, which the reader adds in order. Lines count
-// from 1 at the piece's first line.
+// frame index and the warnings, which the reader adds in order. A row keeps
+// only the poses it has (a frame of every tool per row of a few bytes would
+// let a piece's memory grow with the first row's tools); the reader makes
+// the frame. Lines count from 1 at the piece's first line.
 struct NdiChunk final : detail::TextChunk {
   struct Unknown {
     std::string label;
@@ -84,8 +88,18 @@ struct NdiChunk final : detail::TextChunk {
   const detail::NdiGroupLayout* layout;
   const std::vector<std::string>* labels;
   std::size_t max_line;
-  std::vector<Frame> rows;  // reused
-  std::vector<std::uint8_t> timed;
+  struct ToolPose {
+    std::size_t tool = 0;
+    ToolSample sample;
+  };
+  struct Row {
+    std::int64_t line = 0;
+    double time = 0.0;
+    bool timed = false;
+    std::size_t first = 0, end = 0;  // its poses in `poses`
+  };
+  std::vector<Row> rows;  // reused
+  std::vector<ToolPose> poses;
   std::size_t count = 0;
   std::vector<Unknown> unknown;  // first sight of each port not in the first row, at most kMaxUnknownPorts
   std::int64_t lines = 0;
@@ -98,6 +112,7 @@ struct NdiChunk final : detail::TextChunk {
 
   void parse() override {
     count = 0;
+    poses.clear();
     unknown.clear();
     lines = 0;
     failed = false;
@@ -122,18 +137,21 @@ struct NdiChunk final : detail::TextChunk {
         }
         return fail(e.what());
       }
-      if (count == rows.size()) {
-        rows.emplace_back();
-        timed.push_back(0);
-      }
-      Frame& frame = rows[count];
-      frame.line = lines;
-      timed[count] = rowToFrame(groups, *layout, *labels, frame, [this](std::string_view label) {
-        const auto same = [label](const Unknown& u) { return u.label == label; };
-        if (unknown.size() < kMaxUnknownPorts && std::none_of(unknown.begin(), unknown.end(), same))
-          unknown.push_back({std::string(label), lines});
-      });
-      ++count;
+      if (count == rows.size()) rows.emplace_back();
+      Row& row = rows[count++];
+      row.line = lines;
+      row.first = poses.size();
+      row.timed = rowPoses(
+          groups, *layout, *labels, row.time,
+          [this](std::size_t t, const ToolSample& s) {
+            poses.push_back({t, s});
+          },
+          [this](std::string_view label) {
+            const auto same = [label](const Unknown& u) { return u.label == label; };
+            if (unknown.size() < kMaxUnknownPorts && std::none_of(unknown.begin(), unknown.end(), same))
+              unknown.push_back({std::string(label), lines});
+          });
+      row.end = poses.size();
     }
   }
 
@@ -236,8 +254,10 @@ struct NdiCsvReader::Impl {
 
   void fill(Frame& frame) {
     frame.line = row_line;
-    const bool timed =
-        rowToFrame(groups, layout, labels, frame, [this](std::string_view label) { unknownPort(label, row_line); });
+    frame.tools.assign(labels.size(), ToolSample{});
+    const bool timed = rowPoses(
+        groups, layout, labels, frame.timestamp_s, [&frame](std::size_t t, const ToolSample& s) { frame.tools[t] = s; },
+        [this](std::string_view label) { unknownPort(label, row_line); });
     finishFrame(frame, timed);
   }
 
@@ -273,10 +293,12 @@ struct NdiCsvReader::Impl {
       // in the piece's own count until then).
       for (const NdiChunk::Unknown& u : piece->unknown) unknownPort(u.label, lines_done + u.line);
     }
-    std::swap(frame, piece->rows[taken]);
-    frame.line += lines_done;
-    finishFrame(frame, piece->timed[taken] != 0);
-    ++taken;
+    const NdiChunk::Row& row = piece->rows[taken++];
+    frame.line = lines_done + row.line;
+    frame.tools.assign(labels.size(), ToolSample{});
+    for (std::size_t k = row.first; k < row.end; ++k) frame.tools[piece->poses[k].tool] = piece->poses[k].sample;
+    if (row.timed) frame.timestamp_s = row.time;
+    finishFrame(frame, row.timed);
     return true;
   }
 };
