@@ -280,6 +280,32 @@ TEST(ParallelRead, PlusFramesCutAcrossPiecesComeOutWhole) {
   EXPECT_TRUE(alone.error.empty());
 }
 
+TEST(ParallelRead, FilesFrom8MiBOnAreParsedInPiecesByDefault) {
+  TempDir dir;
+  const std::string path = dir.file("large.igs.mha");
+  std::mt19937_64 rng(9);
+  std::vector<std::string> lines = splitLines(plusText(20000, rng));
+  const std::size_t total = bytesOf(lines, 0, lines.size());
+  ASSERT_GT(total, std::size_t{8} << 20);
+  writeFile(path, joinLines(lines));
+  std::uint64_t before = detail::parallelChunksParsed();
+  const Outcome pieces = readOutcome(openPlus, path);
+  // About 1 MiB a piece.
+  EXPECT_GE(detail::parallelChunksParsed(), before + total / (std::size_t{1} << 20) - 1);
+  EXPECT_EQ(pieces.frames.size(), 20000u);
+  {
+    const ParallelRead one_thread(kReadOnOneThread);
+    expectSame(readOutcome(openPlus, path), pieces, "8 MiB and more, on one thread");
+  }
+  // Just below 8 MiB: one thread.
+  for (std::size_t size = total; size >= (std::size_t{8} << 20) - 30; lines.pop_back()) size -= lines.back().size();
+  lines.push_back("ElementDataFile = LOCAL\n");
+  writeFile(path, joinLines(lines));
+  before = detail::parallelChunksParsed();
+  EXPECT_TRUE(readOutcome(openPlus, path).error.empty());
+  EXPECT_EQ(detail::parallelChunksParsed(), before);
+}
+
 TEST(ParallelRead, OneThreadSettingKeepsEveryFileOnTheCallingThread) {
   TempDir dir;
   const std::string path = dir.file("one.igs.mha");
