@@ -61,7 +61,18 @@ class LineReader {
   /// (no newline after it): the sign of a recording that was interrupted.
   [[nodiscard]] bool lastLineTerminated() const { return terminated_; }
   [[nodiscard]] std::uint64_t fileSize() const { return file_size_; }
+  /// The longest line next() takes for the open file, in bytes before its '\n'.
+  [[nodiscard]] std::size_t maxLine() const { return max_line_; }
   [[nodiscard]] const std::string& path() const { return path_; }
+
+  /// The line and the message of the last InputError this reader threw
+  /// (after open), so that a caller reading ahead can report it later, at
+  /// the line it would have had.
+  struct Failure {
+    std::int64_t line = 0;
+    std::string what;
+  };
+  [[nodiscard]] const Failure& failure() const { return failure_; }
 
  private:
   struct Prefetch;
@@ -89,7 +100,11 @@ class LineReader {
   bool eof_ = false;
   bool at_start_ = true;
   bool terminated_ = true;
+  mutable Failure failure_;
 };
+
+/// What LineReader says of a line longer than `max_line` bytes.
+std::string longLineMessage(std::size_t max_line = LineReader::kDefaultMaxLine);
 
 inline bool isBlank(char c) { return c == ' ' || c == '\t'; }
 
