@@ -448,6 +448,88 @@ TEST_P(MeshIndexBackends, LargeBatchesAnswerAsSingleQueriesDo) {
   }
 }
 
+// An ICP asks for the same points again and again as they settle:
+// closestTracked keeps a point's triangle without a search when nothing
+// else can have come nearer. Its answers must be the single queries' (or,
+// with limits, the bounded ones') bit for bit, through steps that shrink as
+// an ICP's do, a jump, a point that does not move, ties on edges and
+// vertices, far points and hints or limits of every kind; and what it
+// learnt must hold: every other triangle at least the clearance away.
+TEST_P(MeshIndexBackends, TrackedAsksAnswerAsSingleQueriesDo) {
+  for (const io::Mesh& m : {makePhantomMesh(20, 24), makePatch(12), onEvenIntegers(makePhantomMesh(6, 8), 10.0)}) {
+    const MeshIndex index(m, options());
+    std::mt19937_64 rng(41);
+    std::normal_distribution<double> g(0.0, 1.0);
+    const std::vector<Eigen::Vector3d> start = queries(m, rng, 600);
+    TrackedQueries track;
+    std::size_t skipped_small = 0, asked_small = 0;
+    std::vector<Eigen::Vector3d> qs = start;
+    const double steps[] = {0.0, 0.3, 0.03, 0.003, 3e-4, 0.0, 3e-5, 10.0, 1e-3, 1e-4};
+    int ask = 0;
+    for (const double step : steps) {
+      // A small rigid motion of the whole batch, as an ICP step moves it.
+      const Eigen::Vector3d axis = Eigen::Vector3d(g(rng), g(rng), g(rng)).normalized();
+      const Eigen::Isometry3d T =
+          Eigen::Translation3d(step * axis) * Eigen::AngleAxisd(step / 50.0, axis.unitOrthogonal());
+      for (auto& q : qs) q = T * q;
+      const bool limits = ask % 3 == 2;
+      std::vector<ClosestPoint> single;
+      std::vector<double> radius;
+      for (std::size_t i = 0; i < qs.size(); ++i) {
+        const ClosestPoint c = index.closest(qs[i]);
+        const double scale = i % 4 == 0 ? 0.5 : i % 4 == 1 ? 1.0 : i % 4 == 2 ? 3.0 : -1.0;  // -1: none / NaN
+        radius.push_back(scale > 0.0 ? c.distance * scale : std::numeric_limits<double>::quiet_NaN());
+        single.push_back(limits ? index.closest(qs[i], radius.back()) : c);
+      }
+      std::vector<ClosestPoint> out;
+      const std::size_t searched = index.closestTracked(qs, radius, 0.05, out, track, 2, BatchOrder::kSpatial, limits);
+      ASSERT_EQ(out.size(), qs.size());
+      for (std::size_t i = 0; i < qs.size(); ++i) {
+        SCOPED_TRACE(testing::Message() << "ask " << ask << " (step " << step << " mm" << (limits ? ", limits" : "")
+                                        << "), query " << i);
+        ASSERT_EQ(out[i].found(), single[i].found());
+        if (!single[i].found()) continue;
+        ASSERT_EQ(out[i].triangle, single[i].triangle);
+        ASSERT_EQ(out[i].point, single[i].point);
+        ASSERT_EQ(out[i].signed_distance, single[i].signed_distance);
+        ASSERT_EQ(out[i].gradient, single[i].gradient);
+        ASSERT_EQ(out[i].on_boundary, single[i].on_boundary);
+      }
+      // What the track claims, against every triangle (a sample of points).
+      for (std::size_t i = 0; i < qs.size(); i += 7) {
+        if (!(track.clearance[i] > 0.0)) continue;
+        const ClosestPoint nearest = index.closest(track.point[i]);
+        for (std::size_t t = 0; t < m.triangles.size(); ++t) {
+          if (static_cast<std::int64_t>(t) == nearest.triangle) continue;
+          const auto& tri = m.triangles[t];
+          const double d =
+              bruteTriangle(track.point[i], m.vertices[static_cast<std::size_t>(tri[0])],
+                            m.vertices[static_cast<std::size_t>(tri[1])], m.vertices[static_cast<std::size_t>(tri[2])]);
+          ASSERT_GE(d, track.clearance[i] * (1.0 - 1e-9) - 1e-9) << "query " << i << ", triangle " << t;
+        }
+      }
+      if (step <= 3e-4 && ask > 0) {
+        asked_small += qs.size();
+        skipped_small += qs.size() - searched;
+      }
+      ++ask;
+    }
+    if (index.backend() == MeshIndexBackend::kEmbree) {
+      // Most points keep their triangle through the small steps (the ties on
+      // edges and vertices, a third of these points, never do).
+      EXPECT_GT(skipped_small, asked_small / 3) << skipped_small << " of " << asked_small;
+    } else {
+      EXPECT_EQ(skipped_small, 0u) << "the VTK backend learns no clearance";
+    }
+    // A track of another index (or another batch) counts as empty.
+    const MeshIndex other(m, options());
+    std::vector<ClosestPoint> out;
+    EXPECT_EQ(other.closestTracked(qs, {}, 0.05, out, track, 2), qs.size());
+    std::vector<Eigen::Vector3d> fewer(qs.begin(), qs.begin() + 10);
+    EXPECT_EQ(index.closestTracked(fewer, {}, 0.05, out, track, 2), fewer.size());
+  }
+}
+
 TEST_P(MeshIndexBackends, RejectsBadMeshes) {
   io::Mesh empty;
   EXPECT_THROW((MeshIndex{empty, options()}), std::invalid_argument);

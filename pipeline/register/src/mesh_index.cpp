@@ -180,12 +180,19 @@ enum class Radius { kLimit, kHint };
 // triangle near the query, the answer of the previous query of a batch,
 // which goes in as the search's start (in sweep order the answer, or a
 // neighbour of it, bounds the search to a sphere about as small as the
-// distance itself); the answer is the same with or without it.
+// distance itself); the answer is the same with or without it. `spare`
+// [mm]: look that much farther, and put in `nearest` the nearest triangle
+// (even one beyond a limit) with how far every other triangle is
+// (TriangleSearch::nearest); the answer is the same.
 ClosestPoint queryOne(const MeshIndex::Impl& impl, const Eigen::Vector3d& query, double radius, Radius use,
-                      std::size_t* retried = nullptr, std::uint32_t* seed = nullptr) {
+                      std::size_t* retried = nullptr, std::uint32_t* seed = nullptr, double spare = 0.0,
+                      NearestTriangle* nearest = nullptr) {
+  if (nearest) *nearest = {};
   if (!query.allFinite()) return {};
   if (use == Radius::kHint && !(radius >= 0.0)) radius = std::numeric_limits<double>::infinity();
   if (std::isnan(radius) || radius < 0.0) return {};
+  const double limit = radius;
+  radius += spare;
   const Eigen::Vector3d q = query - impl.origin;
   NearestTriangle start;
   // Only an unbounded query gains by it: a hint or bound is tight already,
@@ -197,15 +204,21 @@ ClosestPoint queryOne(const MeshIndex::Impl& impl, const Eigen::Vector3d& query,
   }
   const auto answer = [&](const NearestTriangle& n) {
     if (seed) *seed = n.triangle;
+    if (nearest) *nearest = n;
     return finish(impl, q, n);
   };
-  NearestTriangle n = impl.search->nearest(q, radius, start);
+  NearestTriangle n = impl.search->nearest(q, radius, start, spare);
   // The search guarantees its answer only within the radius (a triangle it
   // met beyond it need not be the nearest one).
-  if (n.found() && std::sqrt(n.d2) <= radius) return answer(n);
+  if (n.found() && std::sqrt(n.d2) <= radius) {
+    if (use == Radius::kHint || std::sqrt(n.d2) <= limit) return answer(n);
+    if (seed) *seed = n.triangle;  // nothing within the limit; the nearest is known
+    if (nearest) *nearest = n;
+    return {};
+  }
   if (use == Radius::kLimit || !std::isfinite(radius)) return {};
   if (retried) ++*retried;
-  n = impl.search->nearest(q, std::numeric_limits<double>::infinity(), start);
+  n = impl.search->nearest(q, std::numeric_limits<double>::infinity(), start, spare);
   return n.found() ? answer(n) : ClosestPoint{};
 }
 
@@ -242,6 +255,17 @@ std::vector<std::uint32_t> answerOrder(const std::vector<Eigen::Vector3d>& queri
   return order;
 }
 
+// Runs f on `threads` threads (0: all cores).
+template <class F>
+void onThreads(int threads, const F& f) {
+  if (threads <= 0) {
+    f();
+  } else {
+    tbb::task_arena arena(threads);
+    arena.execute(f);
+  }
+}
+
 void runBatch(const MeshIndex::Impl& impl, const std::vector<Eigen::Vector3d>& queries,
               const std::vector<double>& radius, Radius use, std::vector<ClosestPoint>& out, int threads,
               BatchOrder how, std::atomic<std::size_t>& retried) {
@@ -264,12 +288,73 @@ void runBatch(const MeshIndex::Impl& impl, const std::vector<Eigen::Vector3d>& q
           if (again) retried += again;
         });
   };
-  if (threads <= 0) {
-    run();
-  } else {
-    tbb::task_arena arena(threads);
-    arena.execute(run);
+  onThreads(threads, run);
+}
+
+// The batch of closestTracked: a query whose previous triangle is nearer
+// than its clearance less how far it moved keeps that triangle without a
+// search (no other triangle can have come nearer); the rest are searched
+// with `spare` and get a clearance for the next ask.
+std::size_t runTracked(const MeshIndex::Impl& impl, const std::vector<Eigen::Vector3d>& queries,
+                       const std::vector<double>& hints, Radius use, double spare, std::vector<ClosestPoint>& out,
+                       TrackedQueries& track, int threads, BatchOrder how) {
+  if (!hints.empty() && hints.size() != queries.size())
+    throw std::invalid_argument("mesh index: " + std::to_string(hints.size()) + " hints for " +
+                                std::to_string(queries.size()) + " queries");
+  if (!(spare >= 0.0) || !std::isfinite(spare)) spare = 0.0;
+  const std::size_t n = queries.size();
+  const bool known =
+      track.owner == &impl && track.point.size() == n && track.triangle.size() == n && track.clearance.size() == n;
+  if (!known) {
+    track.owner = &impl;
+    track.point.assign(n, Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN()));
+    track.triangle.assign(n, NearestTriangle::kNone);
+    track.clearance.assign(n, 0.0);
   }
+  // What rounding may add to a distance and a motion: the test below keeps
+  // the previous triangle only when it is nearer by more than that.
+  const double margin = 1e-12 * impl.mesh.extent;
+  out.resize(n);
+  std::atomic<std::size_t> searched{0};
+  const auto run = [&] {
+    const std::vector<std::uint32_t> order = answerOrder(queries, how);
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 256), [&](const tbb::blocked_range<std::size_t>& r) {
+      std::size_t searches = 0;
+      std::uint32_t seed = NearestTriangle::kNone;
+      for (std::size_t k = r.begin(); k != r.end(); ++k) {
+        const std::size_t i = order.empty() ? k : order[k];
+        const Eigen::Vector3d& query = queries[i];
+        const std::uint32_t t = track.triangle[i];
+        if (t != NearestTriangle::kNone && track.clearance[i] > 0.0 && query.allFinite()) {
+          const double moved = (query - track.point[i]).norm() + margin;
+          const Eigen::Vector3d q = query - impl.origin;
+          NearestTriangle keep;
+          keep.triangle = t;
+          keep.hit = detail::closestOn(impl.mesh, t, q);
+          keep.d2 = (keep.hit.point - q).squaredNorm();
+          const double limit = hints.empty() ? std::numeric_limits<double>::infinity() : hints[i];
+          if (std::sqrt(keep.d2) + moved + margin < track.clearance[i] &&
+              (use == Radius::kHint || limit >= std::sqrt(keep.d2))) {
+            out[i] = finish(impl, q, keep);
+            track.point[i] = query;
+            track.clearance[i] -= moved;
+            seed = t;
+            continue;
+          }
+        }
+        ++searches;
+        NearestTriangle nearest;
+        out[i] = queryOne(impl, query, hints.empty() ? std::numeric_limits<double>::infinity() : hints[i], use, nullptr,
+                          &seed, spare, &nearest);
+        track.point[i] = query;
+        track.triangle[i] = nearest.triangle;
+        track.clearance[i] = nearest.found() ? nearest.clearance : 0.0;
+      }
+      if (searches) searched += searches;
+    });
+  };
+  onThreads(threads, run);
+  return searched.load();
 }
 
 // The internal order: triangles sorted by the Morton code of their centroid
@@ -466,6 +551,13 @@ std::size_t MeshIndex::closestWithHints(const std::vector<Eigen::Vector3d>& quer
   std::atomic<std::size_t> retried{0};
   runBatch(*impl_, queries, hints, Radius::kHint, out, threads, order, retried);
   return retried.load();
+}
+
+std::size_t MeshIndex::closestTracked(const std::vector<Eigen::Vector3d>& queries, const std::vector<double>& hints,
+                                      double spare_mm, std::vector<ClosestPoint>& out, TrackedQueries& track,
+                                      int threads, BatchOrder order, bool limits) const {
+  return runTracked(*impl_, queries, hints, limits ? Radius::kLimit : Radius::kHint, spare_mm, out, track, threads,
+                    order);
 }
 
 std::size_t MeshIndex::triangleCount() const { return impl_->mesh.triangles.size(); }

@@ -24,8 +24,8 @@ class EmbreeSearch final : public TriangleSearch {
   EmbreeSearch(const EmbreeSearch&) = delete;
   EmbreeSearch& operator=(const EmbreeSearch&) = delete;
 
-  [[nodiscard]] NearestTriangle nearest(const Eigen::Vector3d& q, double radius,
-                                        const NearestTriangle& start) const override;
+  [[nodiscard]] NearestTriangle nearest(const Eigen::Vector3d& q, double radius, const NearestTriangle& start,
+                                        double spare) const override;
 
  private:
   const SearchMesh& mesh_;
@@ -47,11 +47,14 @@ struct QueryState {
   Eigen::Vector3d query;
   float slack;
   double margin;  // [mm]: what rounding may move a squared distance's root by
+  double spare;   // [mm]: how far beyond the best to keep looking
   NearestTriangle best;
-  double skip_above = std::numeric_limits<double>::infinity();  // (|best| + margin)^2
+  double skip_above = std::numeric_limits<double>::infinity();  // (|best| + spare + margin)^2
+  double second_d2 = std::numeric_limits<double>::infinity();   // the nearest other triangle tested
   void take(const NearestTriangle& nearer) {
+    if (best.found()) second_d2 = std::min(second_d2, best.d2);
     best = nearer;
-    const double d = std::sqrt(nearer.d2) + margin;
+    const double d = std::sqrt(nearer.d2) + spare + margin;
     skip_above = d * d;
   }
 };
@@ -77,11 +80,13 @@ bool pointQueryCallback(RTCPointQueryFunctionArguments* args) {
   const NearestTriangle& best = state->best;
   if (d2 < best.d2 || (d2 == best.d2 && args->primID < best.triangle)) {
     state->take({args->primID, d2, hit});
-    const float r = static_cast<float>(std::sqrt(d2)) * (1.0f + 1e-6f) + state->slack;
+    const float r = static_cast<float>(std::sqrt(d2) + state->spare) * (1.0f + 1e-6f) + state->slack;
     if (r < args->query->radius) {
       args->query->radius = r;
       return true;
     }
+  } else if (args->primID != best.triangle) {  // (the start may come again)
+    state->second_d2 = std::min(state->second_d2, d2);
   }
   return false;
 }
@@ -120,20 +125,28 @@ EmbreeSearch::EmbreeSearch(const SearchMesh& mesh) : mesh_(mesh) {
   }
 }
 
-NearestTriangle EmbreeSearch::nearest(const Eigen::Vector3d& q, double radius, const NearestTriangle& start) const {
-  QueryState state{&mesh_, q, slack_, margin_, {}};
+NearestTriangle EmbreeSearch::nearest(const Eigen::Vector3d& q, double radius, const NearestTriangle& start,
+                                      double spare) const {
+  QueryState state{&mesh_, q, slack_, margin_, spare, {}};
   if (start.found()) state.take(start);
   RTCPointQuery query;
   query.x = static_cast<float>(q.x());
   query.y = static_cast<float>(q.y());
   query.z = static_cast<float>(q.z());
   query.time = 0.0f;
-  if (start.found()) radius = std::min(radius, std::sqrt(start.d2));
+  if (start.found()) radius = std::min(radius, std::sqrt(start.d2) + spare);
   query.radius = std::isfinite(radius) && radius < 1e30 ? static_cast<float>(radius) * (1.0f + 1e-6f) + slack_
                                                         : std::numeric_limits<float>::infinity();
   RTCPointQueryContext context;
   rtcInitPointQueryContext(&context);
   rtcPointQuery(scene_, &query, &context, pointQueryCallback, &state);
+  // What the search did not test lies beyond the sphere it ended with, the
+  // best distance + spare (the float slack covers the rounding of Embree's
+  // bounds), or beyond the radius it was given; what it tested and skipped
+  // lies beyond the same; the rest it measured.
+  if (state.best.found() && spare > 0.0)
+    state.best.clearance =
+        std::max(0.0, std::min({std::sqrt(state.second_d2), std::sqrt(state.best.d2) + spare, radius}) - margin_);
   return state.best;
 }
 

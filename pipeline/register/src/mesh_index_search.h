@@ -43,6 +43,9 @@ struct NearestTriangle {
   std::uint32_t triangle = kNone;
   double d2 = std::numeric_limits<double>::infinity();  ///< squared distance to `hit.point`
   TriangleClosest hit;
+  /// [mm] Every other triangle lies at least this far from the query (0:
+  /// nothing known): what the search saw of the runner-up, see `spare`.
+  double clearance = 0.0;
   [[nodiscard]] bool found() const { return triangle != kNone; }
 };
 
@@ -57,9 +60,13 @@ class TriangleSearch {
   /// squared distance and point; none: not found), usually the answer of the
   /// previous query of a sweep: the answer is the nearer of it and what the
   /// search finds; a search may use it to bound its radius, or ignore it.
+  /// `spare` [mm]: a search that can keeps looking `spare` beyond the best
+  /// triangle so far, and sets the answer's clearance to the nearest other
+  /// triangle it met, or to what it did not look at (at most the best
+  /// distance + spare, and at most `radius`); one that cannot leaves it 0.
   /// Safe to call from several threads at once.
-  [[nodiscard]] virtual NearestTriangle nearest(const Eigen::Vector3d& q, double radius,
-                                                const NearestTriangle& start) const = 0;
+  [[nodiscard]] virtual NearestTriangle nearest(const Eigen::Vector3d& q, double radius, const NearestTriangle& start,
+                                                double spare) const = 0;
 };
 
 /// Exact point-triangle test against one triangle of `mesh`.

@@ -28,8 +28,8 @@ namespace {
 class VtkSearch final : public TriangleSearch {
  public:
   explicit VtkSearch(const SearchMesh& mesh);
-  [[nodiscard]] NearestTriangle nearest(const Eigen::Vector3d& q, double radius,
-                                        const NearestTriangle& start) const override;
+  [[nodiscard]] NearestTriangle nearest(const Eigen::Vector3d& q, double radius, const NearestTriangle& start,
+                                        double spare) const override;
 
  private:
   NearestTriangle everyTriangle(const Eigen::Vector3d& q) const;
@@ -82,12 +82,15 @@ NearestTriangle VtkSearch::everyTriangle(const Eigen::Vector3d& q) const {
   return best;
 }
 
-NearestTriangle VtkSearch::nearest(const Eigen::Vector3d& q, double radius, const NearestTriangle& start) const {
+NearestTriangle VtkSearch::nearest(const Eigen::Vector3d& q, double radius, const NearestTriangle& start,
+                                   double spare) const {
   // Not used: VTK picks one of several equally near cells by its bins, and
   // a radius bounded by `start` made it pick another one than an unbounded
   // query picks (the same distance, another triangle). The answer does not
-  // depend on the query's neighbours so.
+  // depend on the query's neighbours so. Its locator tells nothing of the
+  // runner-up either: the clearance stays 0.
   (void)start;
+  (void)spare;
   double x[3] = {q.x(), q.y(), q.z()}, closest[3];
   vtkIdType cell_id = -1;
   int sub_id = 0, inside = 0;

@@ -19,6 +19,10 @@ struct Residuals {
   double scale = 0.0;         ///< robust scale [mm]
   double kernel_scale = 0.0;  ///< scale the weights used: the robust scale or the annealing floor
   std::size_t candidates = 0;
+  /// What the hinted searches of a level learnt for the next one
+  /// (MeshIndex::closestTracked).
+  TrackedQueries track;
+  std::size_t searched = 0;  ///< queries the last tracked ask searched
 };
 
 struct Normal {
@@ -49,9 +53,12 @@ class IcpState {
   /// is found, or with `hints` where each search starts (MeshIndex::
   /// closestWithHints: the answer is the closest point either way). `order`:
   /// the levels' subsets are in Morton order already (mortonOrder); any other
-  /// subset lets the mesh index sort its queries.
+  /// subset lets the mesh index sort its queries. `track_spare_mm` >= 0
+  /// (with `hints`): ask through r.track (MeshIndex::closestTracked) with
+  /// that spare.
   void evaluate(const Eigen::Isometry3d& T, const std::vector<std::size_t>& subset, const std::vector<double>* bounds,
-                bool hints, Residuals& r, double scale_floor = 0.0, BatchOrder order = BatchOrder::kAsGiven) const;
+                bool hints, Residuals& r, double scale_floor = 0.0, BatchOrder order = BatchOrder::kAsGiven,
+                double track_spare_mm = -1.0) const;
   [[nodiscard]] Normal normalEquations(const Residuals& r) const;
   void landmarkTerms(const Eigen::Isometry3d& T, const Eigen::Vector3d& c, Eigen::Matrix<double, 6, 6>& H,
                      Eigen::Matrix<double, 6, 1>& b) const;

@@ -80,11 +80,15 @@ IcpState::IcpState(const MeshIndex& mesh, const std::vector<Eigen::Vector3d>& po
 
 void IcpState::evaluate(const Eigen::Isometry3d& T, const std::vector<std::size_t>& subset,
                         const std::vector<double>* bounds, bool hints, Residuals& r, double scale_floor,
-                        BatchOrder order) const {
+                        BatchOrder order, double track_spare_mm) const {
   r.query.resize(subset.size());
   for (std::size_t j = 0; j < subset.size(); ++j) r.query[j] = T * points_[subset[j]];
   static const std::vector<double> kNone;
-  if (hints)
+  r.searched = subset.size();
+  if (track_spare_mm >= 0.0)
+    r.searched = mesh_.closestTracked(r.query, bounds ? *bounds : kNone, track_spare_mm, r.closest, r.track, s_.threads,
+                                      order, !hints);
+  else if (hints)
     mesh_.closestWithHints(r.query, bounds ? *bounds : kNone, r.closest, s_.threads, order);
   else
     mesh_.closest(r.query, bounds ? *bounds : kNone, r.closest, s_.threads, order);
@@ -216,12 +220,22 @@ LevelOutcome IcpState::runLevel(Eigen::Isometry3d& T, const std::vector<std::siz
   const bool coarse = subset.size() < points_.size();
   constexpr double kCoarseStep2 = 0.01;
   bool settled = false;  // the pose stopped moving under the wide kernel: annealing is over
+  // Each search looks `spare` beyond its answers, so that the next search,
+  // after a step that moves the points by less than half of that, keeps
+  // most triangles without a search (MeshIndex::closestTracked): the step
+  // just taken moved the points by `spare`, and the next one usually moves
+  // them by far less. None while the steps are large against the data's
+  // scale (the coarse level's first steps): a wide spare costs more than it
+  // saves. A finer level's first search takes a quarter of the coarser
+  // level's scale, about its pose's error.
+  r.track = {};
+  double spare = r.scale > 0.0 ? 0.25 * r.scale : -1.0;
   for (int it = 0; it < max_iterations; ++it) {
     // Annealed kernel: wide at first so that a wrong early correspondence is
     // not locked in, narrowing geometrically to the data's robust scale, or
     // at once when the pose has settled under the wide kernel.
     const double floor = settled ? 0.0 : anneal_start_mm * std::pow(s_.anneal_factor, it);
-    evaluate(T, subset, bounded ? &bounds : nullptr, hints, r, floor);
+    evaluate(T, subset, bounded ? &bounds : nullptr, hints, r, floor, BatchOrder::kAsGiven, spare);
     const bool annealed = r.kernel_scale <= r.scale;
     const Normal n = normalEquations(r);
     if (n.used < 6) {
@@ -273,13 +287,14 @@ LevelOutcome IcpState::runLevel(Eigen::Isometry3d& T, const std::vector<std::siz
           r.closest[j].found() ? r.closest[j].distance + 1.01 * move + 1e-6 : std::numeric_limits<double>::infinity();
     }
     bounded = hints = true;
+    spare = extent_move <= 0.5 * r.scale ? extent_move : -1.0;  // see above
     // Settled under the wide kernel: the step moved no point of the sweep by
     // 5% of the kernel's scale. Narrowing further step by step would only
     // re-weight the same correspondences; the kernel goes to the data's
     // scale at the next step (which then converges in a few).
     if (!annealed && extent_move < 0.05 * r.kernel_scale) settled = true;
   }
-  evaluate(T, subset, bounded ? &bounds : nullptr, hints, r);
+  evaluate(T, subset, bounded ? &bounds : nullptr, hints, r, 0.0, BatchOrder::kAsGiven, spare);
   return out;
 }
 

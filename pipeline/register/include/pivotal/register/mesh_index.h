@@ -83,6 +83,17 @@ enum class BatchOrder {
   kAsGiven,
 };
 
+/// What MeshIndex::closestTracked keeps of a batch between two asks: each
+/// query's point, its answer and how far every other triangle was from it.
+/// Filled and read by one index only (another index's, or one of another
+/// size, counts as empty).
+struct TrackedQueries {
+  const void* owner = nullptr;
+  std::vector<Eigen::Vector3d> point;   ///< where each query was when last answered
+  std::vector<std::uint32_t> triangle;  ///< its answer, in the index's own numbering
+  std::vector<double> clearance;        ///< [mm] every other triangle was at least this far; 0: unknown
+};
+
 class MeshIndex {
  public:
   /// Builds the BVH (copies what it needs; `mesh` may go away afterwards).
@@ -117,6 +128,21 @@ class MeshIndex {
   std::size_t closestWithHints(const std::vector<Eigen::Vector3d>& queries, const std::vector<double>& hints,
                                std::vector<ClosestPoint>& out, int threads = 0,
                                BatchOrder order = BatchOrder::kSpatial) const;
+
+  /// closestWithHints for a batch asked again and again while its points
+  /// move a little (the steps of an ICP); the answers are the same, bit for
+  /// bit. `track` carries what the last ask learnt (empty at the first). A
+  /// query whose previous triangle is still nearer than any other triangle
+  /// can have come (its clearance less how far the query moved) keeps it
+  /// without a search. The others are searched, looking `spare_mm` beyond
+  /// their nearest triangle, which gives them a clearance of up to that for
+  /// the next ask: about twice the next motion is what makes the next ask
+  /// cheap. Returns how many queries were searched. The VTK backend learns no
+  /// clearance: it searches every query. `limits`: `hints` are limits, as
+  /// `max_distance` of closest(), and the answers are those of closest().
+  std::size_t closestTracked(const std::vector<Eigen::Vector3d>& queries, const std::vector<double>& hints,
+                             double spare_mm, std::vector<ClosestPoint>& out, TrackedQueries& track, int threads = 0,
+                             BatchOrder order = BatchOrder::kSpatial, bool limits = false) const;
 
   [[nodiscard]] std::size_t triangleCount() const;
   /// Every edge shared by exactly two triangles.
