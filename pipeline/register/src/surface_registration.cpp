@@ -336,6 +336,7 @@ namespace {
 
 // Puts the residuals of `subset` (in its order) back into input order 0..n-1.
 void toInputOrder(const std::vector<std::size_t>& subset, detail::Residuals& r) {
+  r.track = {};  // in the level's order, and of no use after the levels
   detail::Residuals out = r;
   for (std::size_t j = 0; j < subset.size(); ++j) {
     out.query[subset[j]] = r.query[j];
