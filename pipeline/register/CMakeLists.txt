@@ -6,6 +6,7 @@ pivotal_add_stage(register
     src/landmark_matching.cpp
     src/triangle_distance.cpp
     src/mesh_index.cpp
+    src/morton.cpp
     src/mesh_index_vtk.cpp
     src/surface_registration.cpp
     src/surface_init.cpp

@@ -5,7 +5,6 @@
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
-#include <tbb/parallel_sort.h>
 #include <tbb/task_arena.h>
 
 #include <algorithm>
@@ -233,25 +232,9 @@ ClosestPoint queryOne(const MeshIndex::Impl& impl, const Eigen::Vector3d& query,
 std::vector<std::uint32_t> answerOrder(const std::vector<Eigen::Vector3d>& queries, BatchOrder how) {
   constexpr std::size_t kMinBatch = 4096;  // below it the queries' triangles fit in cache anyway
   if (how == BatchOrder::kAsGiven || queries.size() < kMinBatch || queries.size() > std::size_t{0xffffffffu}) return {};
-  Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
-  for (const auto& p : queries)
-    if (p.allFinite()) {
-      lo = lo.cwiseMin(p);
-      hi = hi.cwiseMax(p);
-    }
-  if (!(lo.array() <= hi.array()).all()) return {};
-  const Eigen::Vector3d scale = detail::mortonScale(lo, hi);
-  // (code, index): unique, so the parallel sort is deterministic.
-  std::vector<std::pair<std::uint64_t, std::uint32_t>> keys(queries.size());
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, queries.size(), 4096), [&](const tbb::blocked_range<std::size_t>&
-                                                                                      r) {
-    for (std::size_t i = r.begin(); i != r.end(); ++i)
-      keys[i] = {queries[i].allFinite() ? detail::mortonCode(queries[i], lo, scale) : 0, static_cast<std::uint32_t>(i)};
-  });
-  if (std::is_sorted(keys.begin(), keys.end())) return {};
-  tbb::parallel_sort(keys.begin(), keys.end());
-  std::vector<std::uint32_t> order(keys.size());
-  for (std::size_t i = 0; i < keys.size(); ++i) order[i] = keys[i].second;
+  std::vector<std::uint32_t> order(queries.size());
+  for (std::size_t i = 0; i < order.size(); ++i) order[i] = static_cast<std::uint32_t>(i);
+  if (!detail::sortByMorton(queries, order, true)) return {};
   return order;
 }
 

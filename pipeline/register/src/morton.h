@@ -5,6 +5,7 @@
 
 #include <Eigen/Core>
 #include <cstdint>
+#include <vector>
 
 namespace pivotal::pipeline::detail {
 
@@ -37,5 +38,15 @@ inline std::uint64_t mortonCode(const Eigen::Vector3d& p, const Eigen::Vector3d&
   }
   return code;
 }
+
+/// Sorts `items`, indices of `points`, by the Morton codes of their points
+/// in the bounding box of the finite ones; a point that is not finite goes
+/// last. Ties keep the lower index first, so the order is the same every
+/// run. Returns false, leaving `items` as they are, when they are in that
+/// order already. `parallel`: keys and sort on oneTBB's threads (those of
+/// the caller's task arena), else on the calling thread only. Instantiated
+/// for std::uint32_t and std::size_t (morton.cpp).
+template <class Index>
+bool sortByMorton(const std::vector<Eigen::Vector3d>& points, std::vector<Index>& items, bool parallel);
 
 }  // namespace pivotal::pipeline::detail

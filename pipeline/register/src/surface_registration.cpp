@@ -313,21 +313,7 @@ std::vector<std::size_t> spreadSubset(std::size_t total, int count) {
 
 // See surface_icp.h.
 void mortonOrder(const std::vector<Eigen::Vector3d>& points, std::vector<std::size_t>& subset) {
-  if (subset.size() < 2) return;
-  Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
-  for (const std::size_t i : subset)
-    if (points[i].allFinite()) {
-      lo = lo.cwiseMin(points[i]);
-      hi = hi.cwiseMax(points[i]);
-    }
-  const Eigen::Vector3d scale = mortonScale(lo, hi);
-  std::vector<std::pair<std::uint64_t, std::size_t>> keys(subset.size());
-  for (std::size_t j = 0; j < subset.size(); ++j) {
-    const Eigen::Vector3d& p = points[subset[j]];  // a point that is not finite goes last
-    keys[j] = {p.allFinite() ? mortonCode(p, lo, scale) : std::numeric_limits<std::uint64_t>::max(), subset[j]};
-  }
-  std::sort(keys.begin(), keys.end());
-  for (std::size_t j = 0; j < subset.size(); ++j) subset[j] = keys[j].second;
+  (void)sortByMorton(points, subset, false);
 }
 
 }  // namespace detail
