@@ -9,6 +9,8 @@
 // - random order, unbounded (the reference row: no coherence, no bound);
 // - Morton order, hinted: the sweep sorted by the Morton code of its points,
 //   the order the surface registration queries in.
+// - Morton order, asked again after a small step (MeshIndex::closestTracked):
+//   an ICP's next ask near convergence.
 // Each row checks its answers against one unbounded query at a time
 // (max_diff_mm: the largest distance between the two closest points;
 // other_triangle: answers on another triangle). Plus the index build. The mesh is the procedural phantom at 1.0M
@@ -32,10 +34,26 @@
 namespace {
 
 using namespace pivotal;
+using pipeline::BatchOrder;
 using pipeline::MeshIndex;
 using pipeline::MeshIndexBackend;
 
 constexpr int kThreads = 2;
+
+// The points turned by `deg` about `axis` through their centroid and moved
+// by `t`: one ICP step.
+std::vector<Eigen::Vector3d> rigidStep(const std::vector<Eigen::Vector3d>& points, double deg,
+                                       const Eigen::Vector3d& axis, const Eigen::Vector3d& t) {
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+  for (const auto& p : points) centroid += p;
+  centroid /= static_cast<double>(points.size());
+  Eigen::Isometry3d step = Eigen::Isometry3d::Identity();
+  step.linear() = Eigen::AngleAxisd(deg * 3.14159265358979323846 / 180.0, axis.normalized()).toRotationMatrix();
+  step.translation() = centroid - step.linear() * centroid + t;
+  std::vector<Eigen::Vector3d> out;
+  for (const auto& p : points) out.push_back(step * p);
+  return out;
+}
 
 struct QueryScene {
   io::Mesh mesh;
@@ -73,15 +91,8 @@ const QueryScene& queryScene() {
     // The previous ICP iteration: the sweep 0.05° and 0.05 mm away (a step
     // near convergence). A point that moved by m from where it was d away from
     // the surface is at most d + m away now: that is its bound.
-    Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
-    for (const auto& p : s.sweep) centroid += p;
-    centroid /= static_cast<double>(s.sweep.size());
-    Eigen::Isometry3d step = Eigen::Isometry3d::Identity();
-    step.linear() = Eigen::AngleAxisd(0.05 * 3.14159265358979323846 / 180.0, Eigen::Vector3d(1, 2, 3).normalized())
-                        .toRotationMatrix();
-    step.translation() = centroid - step.linear() * centroid + Eigen::Vector3d(0.03, -0.04, 0.0);
-    std::vector<Eigen::Vector3d> previous;
-    for (const auto& p : s.sweep) previous.push_back(step * p);
+    const std::vector<Eigen::Vector3d> previous =
+        rigidStep(s.sweep, 0.05, Eigen::Vector3d(1, 2, 3), Eigen::Vector3d(0.03, -0.04, 0.0));
     std::vector<pipeline::ClosestPoint> out;
     index.closest(previous, {}, out, kThreads);
     for (std::size_t i = 0; i < previous.size(); ++i)
@@ -119,6 +130,22 @@ const MeshIndex& index(MeshIndexBackend backend) {
   return vtk;
 }
 
+// The answers against one unbounded query at a time, to the last bit: the
+// largest distance between the two closest points, and the answers on
+// another triangle.
+void countDifferences(const MeshIndex& idx, const std::vector<Eigen::Vector3d>& queries,
+                      const std::vector<pipeline::ClosestPoint>& out, benchmark::State& state) {
+  double max_diff = 0.0;
+  std::size_t other_triangle = 0;
+  for (std::size_t i = 0; i < queries.size(); ++i) {
+    const pipeline::ClosestPoint one = idx.closest(queries[i]);
+    max_diff = std::max(max_diff, (one.point - out[i].point).norm());
+    other_triangle += one.triangle != out[i].triangle;
+  }
+  state.counters["max_diff_mm"] = max_diff;
+  state.counters["other_triangle"] = static_cast<double>(other_triangle);
+}
+
 // Args: backend (0 Embree, 1 VTK), order (0 sweep, 1 random), hinted (0, 1),
 // threads.
 void BM_Closest1M(benchmark::State& state) {
@@ -136,16 +163,7 @@ void BM_Closest1M(benchmark::State& state) {
     retried = idx.closestWithHints(queries, bounded ? bounds : none, out, threads);
     benchmark::DoNotOptimize(out.data());
   }
-  // The same answers as one unbounded query at a time, to the last bit.
-  double max_diff = 0.0;
-  std::size_t other_triangle = 0;
-  for (std::size_t i = 0; i < queries.size(); ++i) {
-    const pipeline::ClosestPoint one = idx.closest(queries[i]);
-    max_diff = std::max(max_diff, (one.point - out[i].point).norm());
-    other_triangle += one.triangle != out[i].triangle;
-  }
-  state.counters["max_diff_mm"] = max_diff;
-  state.counters["other_triangle"] = static_cast<double>(other_triangle);
+  countDifferences(idx, queries, out, state);
   state.counters["searched_again"] = static_cast<double>(retried);
   state.SetItemsProcessed(state.iterations() * static_cast<std::int64_t>(queries.size()));
   state.SetLabel(std::string(pipeline::meshIndexBackendName(backend)) +
@@ -166,6 +184,43 @@ BENCHMARK(BM_Closest1M)
     ->Args({1, 0, 0, kThreads})
     ->Args({1, 1, 0, kThreads})
     ->Args({1, 0, 1, 1})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime()
+    ->MeasureProcessCPUTime();
+
+// An ICP's next ask near convergence (MeshIndex::closestTracked): the Morton-
+// ordered sweep was asked with a spare of 0.02 mm, then moved by a step of
+// 0.005° and 0.005 mm (about 0.01 mm at its ends), and is asked again. A
+// point whose triangle is still the nearest for certain keeps it without a
+// search; `searched` is the fraction that was searched. The same answers as
+// one unbounded query at a time, checked as above. Args: threads.
+void BM_ClosestTracked1M(benchmark::State& state) {
+  const QueryScene& q = queryScene();
+  const int threads = static_cast<int>(state.range(0));
+  const MeshIndex& idx = index(MeshIndexBackend::kEmbree);
+  const std::vector<Eigen::Vector3d> moved =
+      rigidStep(q.morton, 0.005, Eigen::Vector3d(3, 1, 2), Eigen::Vector3d(0.003, 0.004, 0.0));
+  std::vector<pipeline::ClosestPoint> first, out;
+  std::vector<double> hints(q.morton.size());
+  std::size_t searched = 0;
+  for (auto _ : state) {
+    state.PauseTiming();
+    pipeline::TrackedQueries track;
+    (void)idx.closestTracked(q.morton, q.morton_bounds, 0.02, first, track, threads, BatchOrder::kAsGiven);
+    for (std::size_t i = 0; i < hints.size(); ++i) hints[i] = first[i].distance + (moved[i] - q.morton[i]).norm();
+    state.ResumeTiming();
+    searched = idx.closestTracked(moved, hints, 0.02, out, track, threads, BatchOrder::kAsGiven);
+    benchmark::DoNotOptimize(out.data());
+  }
+  countDifferences(idx, moved, out, state);
+  state.counters["searched"] = static_cast<double>(searched) / static_cast<double>(moved.size());
+  state.SetItemsProcessed(state.iterations() * static_cast<std::int64_t>(moved.size()));
+  state.SetLabel("embree, Morton order, asked again after a 0.005 mm step, " + std::to_string(threads) +
+                 (threads == 1 ? " thread" : " threads"));
+}
+BENCHMARK(BM_ClosestTracked1M)
+    ->Arg(kThreads)
+    ->Arg(1)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime()
     ->MeasureProcessCPUTime();
