@@ -274,10 +274,11 @@ void runBatch(const MeshIndex::Impl& impl, const std::vector<Eigen::Vector3d>& q
   onThreads(threads, run);
 }
 
-// The batch of closestTracked: a query whose previous triangle is nearer
-// than its clearance less how far it moved keeps that triangle without a
-// search (no other triangle can have come nearer); the rest are searched
-// with `spare` and get a clearance for the next ask.
+// The batch of closestTracked: a query measures its previous triangle and
+// runner-ups again, and when the nearest of them is nearer than its
+// clearance less how far it moved, that one is the answer without a search
+// (no other triangle can have come nearer); the rest are searched with
+// `spare` and get runner-ups and a clearance for the next ask.
 std::size_t runTracked(const MeshIndex::Impl& impl, const std::vector<Eigen::Vector3d>& queries,
                        const std::vector<double>& hints, Radius use, double spare, std::vector<ClosestPoint>& out,
                        TrackedQueries& track, int threads, BatchOrder how) {
@@ -286,12 +287,17 @@ std::size_t runTracked(const MeshIndex::Impl& impl, const std::vector<Eigen::Vec
                                 std::to_string(queries.size()) + " queries");
   if (!(spare >= 0.0) || !std::isfinite(spare)) spare = 0.0;
   const std::size_t n = queries.size();
-  const bool known =
-      track.owner == &impl && track.point.size() == n && track.triangle.size() == n && track.clearance.size() == n;
+  static_assert(std::tuple_size<decltype(TrackedQueries::runner_up)::value_type>::value == NearestTriangle::kRunnerUps,
+                "TrackedQueries keeps the search's runner-ups");
+  constexpr std::array<std::uint32_t, NearestTriangle::kRunnerUps> kNoRunnerUp{
+      NearestTriangle::kNone, NearestTriangle::kNone, NearestTriangle::kNone};
+  const bool known = track.owner == &impl && track.point.size() == n && track.triangle.size() == n &&
+                     track.runner_up.size() == n && track.clearance.size() == n;
   if (!known) {
     track.owner = &impl;
     track.point.assign(n, Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN()));
     track.triangle.assign(n, NearestTriangle::kNone);
+    track.runner_up.assign(n, kNoRunnerUp);
     track.clearance.assign(n, 0.0);
   }
   // What rounding may add to a distance and a motion: the test below keeps
@@ -311,17 +317,34 @@ std::size_t runTracked(const MeshIndex::Impl& impl, const std::vector<Eigen::Vec
         if (t != NearestTriangle::kNone && track.clearance[i] > 0.0 && query.allFinite()) {
           const double moved = (query - track.point[i]).norm() + margin;
           const Eigen::Vector3d q = query - impl.origin;
+          // The nearest of the kept ones, by the search's rule (the lower
+          // internal index among equally near ones).
           NearestTriangle keep;
-          keep.triangle = t;
-          keep.hit = detail::closestOn(impl.mesh, t, q);
-          keep.d2 = (keep.hit.point - q).squaredNorm();
+          std::array<std::uint32_t, 1 + NearestTriangle::kRunnerUps> kept{};
+          kept[0] = t;
+          for (std::size_t u = 0; u < NearestTriangle::kRunnerUps; ++u) kept[u + 1] = track.runner_up[i][u];
+          for (const std::uint32_t c : kept) {
+            if (c == NearestTriangle::kNone) continue;
+            const detail::TriangleClosest hit = detail::closestOn(impl.mesh, c, q);
+            const double d2 = (hit.point - q).squaredNorm();
+            if (d2 < keep.d2 || (d2 == keep.d2 && c < keep.triangle)) {
+              keep.triangle = c;
+              keep.d2 = d2;
+              keep.hit = hit;
+            }
+          }
           const double limit = hints.empty() ? std::numeric_limits<double>::infinity() : hints[i];
           if (std::sqrt(keep.d2) + moved + margin < track.clearance[i] &&
               (use == Radius::kHint || limit >= std::sqrt(keep.d2))) {
             out[i] = finish(impl, q, keep);
             track.point[i] = query;
             track.clearance[i] -= moved;
-            seed = t;
+            if (keep.triangle != t) {  // the same set kept: the answer first, the others as runner-ups
+              for (auto& other : track.runner_up[i])
+                if (other == keep.triangle) other = t;
+              track.triangle[i] = keep.triangle;
+            }
+            seed = keep.triangle;
             continue;
           }
         }
@@ -331,6 +354,7 @@ std::size_t runTracked(const MeshIndex::Impl& impl, const std::vector<Eigen::Vec
                           &seed, spare, &nearest);
         track.point[i] = query;
         track.triangle[i] = nearest.triangle;
+        track.runner_up[i] = nearest.runner_up;
         track.clearance[i] = nearest.found() ? nearest.clearance : 0.0;
       }
       if (searches) searched += searches;

@@ -5,6 +5,7 @@
 #include <embree3/rtcore.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
@@ -50,10 +51,37 @@ struct QueryState {
   double spare;   // [mm]: how far beyond the best to keep looking
   NearestTriangle best;
   double skip_above = std::numeric_limits<double>::infinity();  // (|best| + spare + margin)^2
-  double second_d2 = std::numeric_limits<double>::infinity();   // the nearest other triangle tested
+  // The runner-ups (nearest first) and the nearest of the others measured.
+  static constexpr double kFar = std::numeric_limits<double>::infinity();
+  std::array<double, NearestTriangle::kRunnerUps> runner_d2{kFar, kFar, kFar};
+  double beyond_d2 = kFar;
+  // A measured triangle that is not the best: a runner-up if among the
+  // nearest (the one it pushes out counts in beyond_d2), else in beyond_d2.
+  void runnerUp(std::uint32_t t, double d2) {
+    constexpr std::size_t n = NearestTriangle::kRunnerUps;
+    auto& up = best.runner_up;
+    for (std::size_t k = 0; k < n; ++k)
+      if (up[k] == t) return;  // (the start may come again)
+    std::size_t k = n;
+    while (k > 0 && d2 < runner_d2[k - 1]) --k;
+    if (k == n) {
+      beyond_d2 = std::min(beyond_d2, d2);
+      return;
+    }
+    beyond_d2 = std::min(beyond_d2, runner_d2[n - 1]);
+    for (std::size_t j = n - 1; j > k; --j) {
+      runner_d2[j] = runner_d2[j - 1];
+      up[j] = up[j - 1];
+    }
+    runner_d2[k] = d2;
+    up[k] = t;
+  }
   void take(const NearestTriangle& nearer) {
-    if (best.found()) second_d2 = std::min(second_d2, best.d2);
-    best = nearer;
+    const NearestTriangle old = best;
+    best.triangle = nearer.triangle;
+    best.d2 = nearer.d2;
+    best.hit = nearer.hit;
+    if (old.found()) runnerUp(old.triangle, old.d2);
     const double d = std::sqrt(nearer.d2) + spare + margin;
     skip_above = d * d;
   }
@@ -86,7 +114,7 @@ bool pointQueryCallback(RTCPointQueryFunctionArguments* args) {
       return true;
     }
   } else if (args->primID != best.triangle) {  // (the start may come again)
-    state->second_d2 = std::min(state->second_d2, d2);
+    state->runnerUp(args->primID, d2);
   }
   return false;
 }
@@ -146,7 +174,7 @@ NearestTriangle EmbreeSearch::nearest(const Eigen::Vector3d& q, double radius, c
   // lies beyond the same; the rest it measured.
   if (state.best.found() && spare > 0.0)
     state.best.clearance =
-        std::max(0.0, std::min({std::sqrt(state.second_d2), std::sqrt(state.best.d2) + spare, radius}) - margin_);
+        std::max(0.0, std::min({std::sqrt(state.beyond_d2), std::sqrt(state.best.d2) + spare, radius}) - margin_);
   return state.best;
 }
 

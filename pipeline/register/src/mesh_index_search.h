@@ -7,6 +7,8 @@
 // No Embree or VTK header appears here.
 
 #include <Eigen/Geometry>
+#include <array>
+#include <cstddef>
 #include <cstdint>
 #include <limits>
 #include <memory>
@@ -43,8 +45,12 @@ struct NearestTriangle {
   std::uint32_t triangle = kNone;
   double d2 = std::numeric_limits<double>::infinity();  ///< squared distance to `hit.point`
   TriangleClosest hit;
-  /// [mm] Every other triangle lies at least this far from the query (0:
-  /// nothing known): what the search saw of the runner-up, see `spare`.
+  /// The runner-ups: the nearest other triangles the search measured, up to
+  /// kRunnerUps of them, nearest first (kNone: none).
+  static constexpr std::size_t kRunnerUps = 3;
+  std::array<std::uint32_t, kRunnerUps> runner_up{kNone, kNone, kNone};
+  /// [mm] Every triangle but this one and its runner-ups lies at least this
+  /// far from the query (0: nothing known); see `spare`.
   double clearance = 0.0;
   [[nodiscard]] bool found() const { return triangle != kNone; }
 };
@@ -61,9 +67,10 @@ class TriangleSearch {
   /// previous query of a sweep: the answer is the nearer of it and what the
   /// search finds; a search may use it to bound its radius, or ignore it.
   /// `spare` [mm]: a search that can keeps looking `spare` beyond the best
-  /// triangle so far, and sets the answer's clearance to the nearest other
-  /// triangle it met, or to what it did not look at (at most the best
-  /// distance + spare, and at most `radius`); one that cannot leaves it 0.
+  /// triangle so far, keeps the nearest others it measured as runner-ups,
+  /// and sets the answer's clearance to the nearest of the rest it measured,
+  /// or to what it did not look at (at most the best distance + spare, and
+  /// at most `radius`); one that cannot leaves it 0.
   /// Safe to call from several threads at once.
   [[nodiscard]] virtual NearestTriangle nearest(const Eigen::Vector3d& q, double radius, const NearestTriangle& start,
                                                 double spare) const = 0;

@@ -22,6 +22,7 @@
 // `on_boundary` (it lies beyond the patch, off the mesh).
 
 #include <Eigen/Geometry>
+#include <array>
 #include <cstdint>
 #include <limits>
 #include <memory>
@@ -84,14 +85,18 @@ enum class BatchOrder {
 };
 
 /// What MeshIndex::closestTracked keeps of a batch between two asks: each
-/// query's point, its answer and how far every other triangle was from it.
+/// query's point, its answer, the runner-ups, and how far every other
+/// triangle was from it.
 /// Filled and read by one index only (another index's, or one of another
 /// size, counts as empty).
 struct TrackedQueries {
   const void* owner = nullptr;
   std::vector<Eigen::Vector3d> point;   ///< where each query was when last answered
   std::vector<std::uint32_t> triangle;  ///< its answer, in the index's own numbering
-  std::vector<double> clearance;        ///< [mm] every other triangle was at least this far; 0: unknown
+  /// The nearest other triangles the search measured (up to 3; 0xffffffff: none).
+  std::vector<std::array<std::uint32_t, 3>> runner_up;
+  /// [mm] every triangle but the answer and its runner-ups was at least this far; 0: unknown
+  std::vector<double> clearance;
 };
 
 class MeshIndex {
@@ -132,9 +137,10 @@ class MeshIndex {
   /// closestWithHints for a batch asked again and again while its points
   /// move a little (the steps of an ICP); the answers are the same, bit for
   /// bit. `track` carries what the last ask learnt (empty at the first). A
-  /// query whose previous triangle is still nearer than any other triangle
-  /// can have come (its clearance less how far the query moved) keeps it
-  /// without a search. The others are searched, looking `spare_mm` beyond
+  /// query measures its previous triangle and runner-ups again; when the
+  /// nearest of them is nearer than any other triangle can have come (the
+  /// clearance less how far the query moved), it is the answer, without a
+  /// search. The others are searched, looking `spare_mm` beyond
   /// their nearest triangle, which gives them a clearance of up to that for
   /// the next ask: about twice the next motion is what makes the next ask
   /// cheap. Returns how many queries were searched. The VTK backend learns no
