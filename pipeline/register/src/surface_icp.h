@@ -22,7 +22,8 @@ struct Residuals {
   /// What the hinted searches of a level learnt for the next one
   /// (MeshIndex::closestTracked).
   TrackedQueries track;
-  std::size_t searched = 0;  ///< queries the last tracked ask searched
+  std::vector<std::size_t> track_subset;  ///< the sweep points `track` is of, in its order
+  std::size_t searched = 0;               ///< queries the last tracked ask searched
 };
 
 struct Normal {

@@ -78,6 +78,43 @@ IcpState::IcpState(const MeshIndex& mesh, const std::vector<Eigen::Vector3d>& po
                    const SurfaceRegistrationSettings& settings, const std::vector<LandmarkPair>& landmarks)
     : mesh_(mesh), points_(points), s_(settings), landmarks_(landmarks), open_(!mesh.closed()) {}
 
+namespace {
+
+// Puts r.track in the order of `subset`: a point that r.track_subset holds
+// too keeps what was learnt of it (a finer level starts at the pose the
+// coarser one ended at, so its points there are where they were), the
+// others start with nothing.
+void carryTrack(Residuals& r, const std::vector<std::size_t>& subset) {
+  TrackedQueries carried;
+  const std::size_t n = subset.size();
+  carried.owner = r.track.owner;
+  carried.point.assign(n, Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN()));
+  carried.triangle.assign(n, 0xffffffffu);
+  carried.runner_up.assign(n, {0xffffffffu, 0xffffffffu, 0xffffffffu});
+  carried.clearance.assign(n, 0.0);
+  const TrackedQueries& old = r.track;
+  if (old.point.size() == r.track_subset.size() && old.triangle.size() == r.track_subset.size() &&
+      old.runner_up.size() == r.track_subset.size() && old.clearance.size() == r.track_subset.size()) {
+    std::size_t top = 0;
+    for (const std::size_t i : r.track_subset) top = std::max(top, i + 1);
+    for (const std::size_t i : subset) top = std::max(top, i + 1);
+    std::vector<std::size_t> at(top, std::numeric_limits<std::size_t>::max());
+    for (std::size_t j = 0; j < r.track_subset.size(); ++j) at[r.track_subset[j]] = j;
+    for (std::size_t j = 0; j < n; ++j) {
+      const std::size_t k = at[subset[j]];
+      if (k == std::numeric_limits<std::size_t>::max()) continue;
+      carried.point[j] = old.point[k];
+      carried.triangle[j] = old.triangle[k];
+      carried.runner_up[j] = old.runner_up[k];
+      carried.clearance[j] = old.clearance[k];
+    }
+  }
+  r.track = std::move(carried);
+  r.track_subset = subset;
+}
+
+}  // namespace
+
 void IcpState::evaluate(const Eigen::Isometry3d& T, const std::vector<std::size_t>& subset,
                         const std::vector<double>* bounds, bool hints, Residuals& r, double scale_floor,
                         BatchOrder order, double track_spare_mm) const {
@@ -85,10 +122,11 @@ void IcpState::evaluate(const Eigen::Isometry3d& T, const std::vector<std::size_
   for (std::size_t j = 0; j < subset.size(); ++j) r.query[j] = T * points_[subset[j]];
   static const std::vector<double> kNone;
   r.searched = subset.size();
-  if (track_spare_mm >= 0.0)
+  if (track_spare_mm >= 0.0) {
+    if (r.track_subset != subset) carryTrack(r, subset);
     r.searched = mesh_.closestTracked(r.query, bounds ? *bounds : kNone, track_spare_mm, r.closest, r.track, s_.threads,
                                       order, !hints);
-  else if (hints)
+  } else if (hints)
     mesh_.closestWithHints(r.query, bounds ? *bounds : kNone, r.closest, s_.threads, order);
   else
     mesh_.closest(r.query, bounds ? *bounds : kNone, r.closest, s_.threads, order);
@@ -220,15 +258,15 @@ LevelOutcome IcpState::runLevel(Eigen::Isometry3d& T, const std::vector<std::siz
   const bool coarse = subset.size() < points_.size();
   constexpr double kCoarseStep2 = 0.01;
   bool settled = false;  // the pose stopped moving under the wide kernel: annealing is over
-  // Each search looks `spare` beyond its answers, so that the next search,
-  // after a step that moves the points by less than half of that, keeps
-  // most triangles without a search (MeshIndex::closestTracked): the step
-  // just taken moved the points by `spare`, and the next one usually moves
-  // them by far less. None while the steps are large against the data's
-  // scale (the coarse level's first steps): a wide spare costs more than it
-  // saves. A finer level's first search takes a quarter of the coarser
-  // level's scale, about its pose's error.
-  r.track = {};
+                         // Each search looks `spare` beyond its answers, so that the next search,
+                         // after a step that moves the points by less than half of that, keeps
+                         // most triangles without a search (MeshIndex::closestTracked): the step
+                         // just taken moved the points by `spare`, and the next one usually moves
+                         // them by far less. None while the steps are large against the data's
+                         // scale (the coarse level's first steps): a wide spare costs more than it
+                         // saves. A finer level's first search takes a quarter of the coarser
+  // level's scale, about its pose's error; the points it shares with the
+  // coarser level keep what that one learnt (carryTrack).
   double spare = r.scale > 0.0 ? 0.25 * r.scale : -1.0;
   for (int it = 0; it < max_iterations; ++it) {
     // Annealed kernel: wide at first so that a wrong early correspondence is
@@ -322,7 +360,8 @@ namespace {
 
 // Puts the residuals of `subset` (in its order) back into input order 0..n-1.
 void toInputOrder(const std::vector<std::size_t>& subset, detail::Residuals& r) {
-  r.track = {};  // in the level's order, and of no use after the levels
+  r.track = {};  // of no use after the levels
+  r.track_subset.clear();
   detail::Residuals out = r;
   for (std::size_t j = 0; j < subset.size(); ++j) {
     out.query[subset[j]] = r.query[j];
