@@ -23,6 +23,7 @@
 #endif
 
 #include <algorithm>
+#include <limits>
 #include <random>
 #include <vector>
 
@@ -165,6 +166,7 @@ void BM_Closest1M(benchmark::State& state) {
   }
   countDifferences(idx, queries, out, state);
   state.counters["searched_again"] = static_cast<double>(retried);
+  state.counters["searched"] = 1.0;  // every query (the CSV output wants the same counters in every row)
   state.SetItemsProcessed(state.iterations() * static_cast<std::int64_t>(queries.size()));
   state.SetLabel(std::string(pipeline::meshIndexBackendName(backend)) +
                  (random   ? ", random order"
@@ -214,6 +216,7 @@ void BM_ClosestTracked1M(benchmark::State& state) {
   }
   countDifferences(idx, moved, out, state);
   state.counters["searched"] = static_cast<double>(searched) / static_cast<double>(moved.size());
+  state.counters["searched_again"] = std::numeric_limits<double>::quiet_NaN();  // not counted by closestTracked
   state.SetItemsProcessed(state.iterations() * static_cast<std::int64_t>(moved.size()));
   state.SetLabel("embree, Morton order, asked again after a 0.005 mm step, " + std::to_string(threads) +
                  (threads == 1 ? " thread" : " threads"));

@@ -57,6 +57,7 @@ struct QueryState {
   double beyond_d2 = kFar;
   // A measured triangle that is not the best: a runner-up if among the
   // nearest (the one it pushes out counts in beyond_d2), else in beyond_d2.
+  // Kept only for a search with a spare: no one reads them otherwise.
   void runnerUp(std::uint32_t t, double d2) {
     constexpr std::size_t n = NearestTriangle::kRunnerUps;
     auto& up = best.runner_up;
@@ -81,7 +82,7 @@ struct QueryState {
     best.triangle = nearer.triangle;
     best.d2 = nearer.d2;
     best.hit = nearer.hit;
-    if (old.found()) runnerUp(old.triangle, old.d2);
+    if (spare > 0.0 && old.found()) runnerUp(old.triangle, old.d2);
     const double d = std::sqrt(nearer.d2) + spare + margin;
     skip_above = d * d;
   }
@@ -113,7 +114,7 @@ bool pointQueryCallback(RTCPointQueryFunctionArguments* args) {
       args->query->radius = r;
       return true;
     }
-  } else if (args->primID != best.triangle) {  // (the start may come again)
+  } else if (state->spare > 0.0 && args->primID != best.triangle) {  // (the start may come again)
     state->runnerUp(args->primID, d2);
   }
   return false;
