@@ -33,7 +33,9 @@ PoseStatus sanitizeRotation(Eigen::Matrix3d& rotation, double tolerance, double*
     if (error_out != nullptr) *error_out = std::numeric_limits<double>::infinity();
     return PoseStatus::kNonFinite;
   }
-  const double error = (rotation.transpose() * rotation - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
+  // RᵀR is formed once per step: the error test and the next step share it.
+  Eigen::Matrix3d rtr = rotation.transpose() * rotation;
+  const double error = (rtr - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
   if (error_out != nullptr) *error_out = error;
   if (error > tolerance || rotation.determinant() <= 0.0) return PoseStatus::kNotOrthonormal;
   // Nearest rotation in the Frobenius norm (the polar factor), by Björck's
@@ -41,9 +43,9 @@ PoseStatus sanitizeRotation(Eigen::Matrix3d& rotation, double tolerance, double*
   // tolerance, a few 3×3 products instead of an SVD per pose.
   double e = error;
   for (int iter = 0; iter < 8 && e > 1e-15; ++iter) {
-    const Eigen::Matrix3d rtr = rotation.transpose() * rotation;
     rotation = rotation * (1.5 * Eigen::Matrix3d::Identity() - 0.5 * rtr);
-    e = (rotation.transpose() * rotation - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
+    rtr = rotation.transpose() * rotation;
+    e = (rtr - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
   }
   return PoseStatus::kOk;
 }
