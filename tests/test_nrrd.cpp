@@ -124,6 +124,22 @@ TEST(Nrrd, BadInputNamesFileAndLine) {
   fails(kHead + frame(0, "OK", 1) + f1 + "\n", ":17: ", "expected 16 numbers");
   fails(kHead + frame(1, "OK", 1) + frame(0, "OK", 1) + "\n", ":17: ", "frame numbers go backwards");
   fails(kHead + "Seq_Frame00x_Timestamp:=1\n\n", ":11: ", "malformed frame field");
+  // A key with a blank or a '=' in its name reads as the line `KEY = VALUE`
+  // would in a .mha file.
+  std::string blank = frame(1, "OK", 2);
+  blank.replace(blank.find("StylusToTrackerTransform:"), 6, "Stylus ");
+  fails(kHead + frame(0, "OK", 1) + blank + "\n", ":19: ", "malformed frame field");
+  std::string equals = frame(1, "OK", 2);
+  equals.replace(equals.find("Timestamp:="), 11, "Timestamp=5:=");
+  fails(kHead + frame(0, "OK", 1) + equals + "\n", ":21: ", "Timestamp: expected one number, found '5 = 281.25'");
+  std::string equals3 = frame(3, "OK", 2);
+  equals3.replace(equals3.find("Timestamp:="), 11, "Timestamp=5:=");
+  for (const std::size_t chunk : {std::size_t{64}, std::size_t{200}}) {
+    setParallelReadForTesting(chunk);
+    fails(kHead + frame(0, "OK", 1) + frame(1, "OK", 1) + frame(2, "OK", 1) + equals3 + "\n",
+          ":33: ", "Timestamp: expected one number");
+    setParallelReadForTesting(0);
+  }
 }
 
 }  // namespace

@@ -40,6 +40,18 @@ const std::string& frameLine(std::string_view key, std::string_view value, std::
   return scratch;
 }
 
+// A `Seq_FrameNNNN_Name:=value` field into `a`, as feed(frameLine(...))
+// takes it, without writing the line when it need not be.
+void feedFrameField(detail::PlusFrameAssembler& a, std::string_view key, std::string_view value, std::int64_t line_no,
+                    std::string& scratch) {
+  detail::FrameFieldLine f;
+  if (detail::splitFrameField(key, value, f, scratch) != detail::SplitResult::kOk) {
+    a.feed(frameLine(key, value, scratch), line_no);  // its error, or a line that is no frame field
+    return;
+  }
+  a.feedField(f, line_no);
+}
+
 // A piece of a large .seq.nrrd header parsed on a worker thread, as
 // PlusChunk in plus_reader.cpp: its head (up to the first frame field of
 // another frame than its first one) may continue the frame before; its
@@ -85,7 +97,7 @@ struct NrrdChunk final : detail::TextChunk {
       if (special(l, kind)) break;
       detail::FrameFieldLine f;
       if (kind == LineKind::kKeyValue && detail::startsWith(key, detail::kFramePrefix) &&
-          detail::splitFrameField(frameLine(key, value, scratch), f) == detail::SplitResult::kOk) {
+          detail::splitFrameField(key, value, f, scratch) == detail::SplitResult::kOk) {
         if (first < 0) {
           first = f.number;
         } else if (f.number != first) {
@@ -110,7 +122,7 @@ struct NrrdChunk final : detail::TextChunk {
       p = l.next;
       if (kind == LineKind::kKeyValue && detail::startsWith(key, detail::kFramePrefix)) {
         try {
-          body->feed(frameLine(key, value, scratch), line_no);
+          feedFrameField(*body, key, value, line_no, scratch);
         } catch (const detail::LineError& e) {
           failed = true;
           error_line = e.line;
@@ -201,6 +213,15 @@ struct NrrdSequenceReader::Impl {
     }
   }
   void feed(const std::string& text, std::int64_t line_no) { feed(*frames, 0, text, line_no); }
+  // The same for a `key:=value` frame field, split.
+  void feed(detail::PlusFrameAssembler& a, std::int64_t offset, std::string_view key, std::string_view value,
+            std::int64_t line_no) {
+    try {
+      feedFrameField(a, key, value, line_no - offset, scratch);
+    } catch (const detail::LineError& e) {
+      fail(e.line + offset, e.what());
+    }
+  }
 
   // The header is over: at the blank line every frame is complete; at the end
   // of the file a detached header is complete too, an attached one was cut.
@@ -238,7 +259,7 @@ struct NrrdSequenceReader::Impl {
         return false;
       }
       if (kind == LineKind::kKeyValue && detail::startsWith(key, detail::kFramePrefix))
-        feed(a, offset, frameLine(key, value, scratch), line_no);
+        feed(a, offset, key, value, line_no);
     }
     return true;
   }
@@ -362,7 +383,7 @@ bool NrrdSequenceReader::Impl::next(Frame& out) {
         break;
       }
       if (kind == LineKind::kKeyValue && detail::startsWith(key, detail::kFramePrefix))
-        feed(frameLine(key, value, scratch), lines.lineNumber());
+        feed(*frames, 0, key, value, lines.lineNumber());
     }
   }
   std::swap(out, frames->frame(taken));

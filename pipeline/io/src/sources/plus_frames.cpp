@@ -132,6 +132,11 @@ bool PlusFrameAssembler::feed(std::string_view line, std::int64_t line_no) {
     std::string_view key, value;
     return !(splitKeyValue(line, key, value) && key == "ElementDataFile");
   }
+  feedField(f, line_no);
+  return true;
+}
+
+void PlusFrameAssembler::feedField(const FrameFieldLine& f, std::int64_t line_no) {
   if (number_ < 0) {
     startFrame(f.number, line_no);
   } else if (f.number < number_) {
@@ -142,7 +147,6 @@ bool PlusFrameAssembler::feed(std::string_view line, std::int64_t line_no) {
     startFrame(f.number, line_no);
   }
   field(f, line_no);
-  return true;
 }
 
 bool PlusFrameAssembler::feedBlock(std::string_view text, std::int64_t first_line) {

@@ -47,6 +47,8 @@ class PlusFrameAssembler {
   /// Feeds one line (trimmed on the right), numbered `line_no`. Returns false
   /// when it is the ElementDataFile line, which ends the data. Throws LineError.
   bool feed(std::string_view line, std::int64_t line_no);
+  /// Feeds one frame field, split (feed's work after splitFrameField).
+  void feedField(const FrameFieldLine& f, std::int64_t line_no);
   /// Feeds every line of `text`; the first is numbered `first_line`. Stops
   /// after ElementDataFile (returns false). linesFed() counts what it took.
   bool feedBlock(std::string_view text, std::int64_t first_line);
