@@ -287,6 +287,7 @@ void BM_PlusShortRead(benchmark::State& state) { readAll(state, Corpus::get().pl
 void BM_PlusShortReadOneThread(benchmark::State& state) { readAll(state, Corpus::get().plus_short, true); }
 void BM_PlusShortWcL(benchmark::State& state) { runWc(state, Corpus::get().plus_short); }
 void BM_TableRead(benchmark::State& state) { readAll(state, Corpus::get().table); }
+void BM_TableReadOneThread(benchmark::State& state) { readAll(state, Corpus::get().table, true); }
 void BM_TableWcL(benchmark::State& state) { runWc(state, Corpus::get().table); }
 void BM_MatrixRead(benchmark::State& state) { readAll(state, Corpus::get().matrix); }
 void BM_MatrixReadOneThread(benchmark::State& state) { readAll(state, Corpus::get().matrix, true); }
@@ -305,6 +306,7 @@ BENCHMARK(BM_PlusShortRead)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTi
 BENCHMARK(BM_PlusShortReadOneThread)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(2.0);
 BENCHMARK(BM_PlusShortWcL)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_TableRead)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(2.0);
+BENCHMARK(BM_TableReadOneThread)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(2.0);
 BENCHMARK(BM_TableWcL)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_MatrixRead)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(2.0);
 BENCHMARK(BM_MatrixReadOneThread)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(2.0);

@@ -28,6 +28,7 @@
 #include "pivotal/io/ndi_csv_reader.h"
 #include "pivotal/io/nrrd_reader.h"
 #include "pivotal/io/plus_reader.h"
+#include "pivotal/io/table_reader.h"
 #include "test_util.h"
 
 namespace pivotal::io {
@@ -819,6 +820,202 @@ TEST(ParallelRead, MatrixMutatedFilesGiveTheSameOutcome) {
     if (kind == 1) lines.insert(lines.begin() + static_cast<std::ptrdiff_t>(rng() % lines.size()), "0 0 0 1\n");
     return kind == 0 ? joinLines(lines) : mutate(joinLines(lines), rng);
   });
+}
+
+// ----------------------------------------------------------------- pose table
+
+// The layouts of the table tests: a plain one, a Polhemus station log, clock
+// columns with two tool groups, and clock text with a trigger column.
+const char* const kTableLayouts[] = {
+    "x,y,z,qx,qy,qz,qw",
+    "station,x,y,z,azimuth,elevation,roll",
+    "frame,hour,minute,second,ms,a:x,a:y,a:z,a:qw,a:qx,a:qy,a:qz,b:x,b:y,b:z,b:qw,b:qx,b:qy,b:qz",
+    "time,x,y,z,qw,qx,qy,qz,trigger",
+};
+
+Open openTable(int kind) {
+  return [kind](const std::string& path) -> std::unique_ptr<FrameSource> {
+    TableOptions o;
+    o.columns = kTableLayouts[kind];
+    o.tool_name = "Pointer";
+    return std::make_unique<TableReader>(path, o);
+  };
+}
+
+// `rows` rows of layout `kind`: round-trip or short numbers, comments and
+// blank lines, rows of a tool that is not seen (all zero, empty fields),
+// stations that skip a frame or were not in the first one, a clock that
+// passes midnight, clock text with and without a date.
+std::string tableText(int kind, int rows, std::mt19937_64& rng) {
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  const auto num = [&](double x) {
+    char b[40];
+    std::snprintf(b, sizeof b, u(rng) < 0 ? "%.17g" : "%.6g", x);
+    return std::string(b);
+  };
+  const auto quat = [&](bool w_first) {
+    double q[4] = {u(rng), u(rng), u(rng), u(rng)};
+    const double n = std::sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
+    std::string out;
+    for (int i = 0; i < 4; ++i) out += (i == 0 ? "" : ",") + num(q[(i + (w_first ? 0 : 1)) % 4] / n);
+    return out;
+  };
+  std::string s = "# a pose table\n";
+  // Clock text with a date runs from noon, else from two seconds before midnight.
+  const bool dated = kind == 3 && rng() % 2 == 0;
+  double clock = (dated ? 43200.0 : 86398.0) + u(rng);
+  const char* const sep = kind == 1 ? " " : ",";
+  for (int i = 0; i < rows; ++i) {
+    const double r = u(rng);
+    if (r < -0.9) s += "# note\n";
+    if (r > 0.95) s += "\n";
+    const std::string pos = num(100 * u(rng)) + sep + num(100 * u(rng)) + sep + num(-1000 + u(rng));
+    switch (kind) {
+      case 0:
+        s += r < -0.85 ? "0,0,0,0,0,0,0" : pos + "," + quat(false);
+        break;
+      case 1: {
+        const int station = r < -0.95 ? 7 : 1 + i % 3;  // 7: not in the first frame
+        if (i > 3 && r > 0.85) continue;                // a station missing from a frame
+        s += std::to_string(station) + " " + pos + " " + num(180 * u(rng)) + " " + num(90 * u(rng)) + " " +
+             num(180 * u(rng));
+        break;
+      }
+      case 2: {
+        clock += 0.02 + 0.01 * u(rng);
+        const double t = std::fmod(clock, 86400.0);
+        char c[64];
+        std::snprintf(c, sizeof c, "%d,%d,%d,%d,%d,", i, static_cast<int>(t / 3600), static_cast<int>(t / 60) % 60,
+                      static_cast<int>(t) % 60, static_cast<int>((t - std::floor(t)) * 1000));
+        s += c + pos + "," + quat(true) + ",";
+        s += r < -0.7 ? ",,,,,," : r > 0.8 ? "0,0,0,0,0,0,0" : pos + "," + quat(true);
+        break;
+      }
+      default: {
+        clock += 0.02 + 0.01 * u(rng);
+        const double t = std::fmod(clock, 86400.0);
+        char c[64];
+        std::snprintf(c, sizeof c, "%s%02d:%02d:%06.3f", dated ? "2026-12-24T" : "", static_cast<int>(t / 3600),
+                      static_cast<int>(t / 60) % 60, std::fmod(t, 60.0));
+        s += std::string(c) + "," + pos + "," + quat(true) + "," + (r > 0.5 ? "1" : "0");
+        break;
+      }
+    }
+    s += u(rng) < -0.9 ? "\r\n" : "\n";
+  }
+  return s;
+}
+
+std::vector<std::string> tableLines(int kind, int rows, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  return splitLines(tableText(kind, rows, rng));
+}
+
+TEST(ParallelRead, TableRowsAcrossPiecesComeOutWhole) {
+  TempDir dir;
+  const std::string path = dir.file("t.txt");
+  for (int kind = 0; kind < 4; ++kind) {
+    const std::vector<std::string> lines = tableLines(kind, 300, 40 + static_cast<std::uint64_t>(kind));
+    writeFile(path, joinLines(lines));
+    const Outcome alone =
+        expectSameInParallel(openTable(kind), path, {1, 37, 200, 1000, 5000}, std::string(kTableLayouts[kind]));
+    EXPECT_TRUE(alone.error.empty()) << alone.error;
+    EXPECT_GT(alone.frames.size(), kind == 1 ? 50u : 250u) << kTableLayouts[kind];
+  }
+  // Known answers: the clock columns pass midnight and run on.
+  const std::vector<std::string> lines = tableLines(2, 300, 42);
+  writeFile(path, joinLines(lines));
+  const Outcome clocked = readOutcome(openTable(2), path);
+  ASSERT_EQ(clocked.frames.size(), 300u);
+  EXPECT_GT(clocked.frames.back().timestamp_s, 86400.0);
+  for (std::size_t i = 1; i < clocked.frames.size(); ++i)
+    EXPECT_GT(clocked.frames[i].timestamp_s, clocked.frames[i - 1].timestamp_s) << i;
+}
+
+TEST(ParallelRead, TableErrorsInFileOrderAcrossPieces) {
+  TempDir dir;
+  const std::string path = dir.file("bad.txt");
+  const Open open = openTable(2);
+  std::vector<std::string> lines = tableLines(2, 200, 43);
+  const auto dataAt = [](const std::vector<std::string>& in, std::size_t from) {  // the first data line from `from`
+    std::size_t i = from;
+    while (in[i] == "\n" || in[i][0] == '#') ++i;
+    return i;
+  };
+  const std::size_t late = dataAt(lines, 180), backwards = dataAt(lines, 120), early = dataAt(lines, 60);
+  lines[late] = "1,2,x\n";
+  writeFile(path, joinLines(lines));
+  expectErrorInPieces(open, path, {bytesOf(lines, 0, late) * 3 / 4, 100, 1},
+                      path + ":" + std::to_string(late + 1) + ": ", "'x' is not a number");
+  // The clock running back (the reader's own check, on its thread) before it.
+  lines[backwards] = lines[dataAt(lines, 100)];  // half a second back
+  writeFile(path, joinLines(lines));
+  expectErrorInPieces(open, path, {5000, 100, 1}, path + ":" + std::to_string(backwards + 1) + ": ",
+                      "the clock runs backwards");
+  // A clock column that is no clock value, before that.
+  std::string row = lines[early];
+  row.replace(row.find(',') + 1, row.find(',', row.find(',') + 1) - row.find(',') - 1, "25");
+  lines[early] = row;
+  writeFile(path, joinLines(lines));
+  expectErrorInPieces(open, path, {5000, 100, 1}, path + ":" + std::to_string(early + 1) + ": ",
+                      "hour '25.000000' is not a clock value");
+  // A station that is no whole number comes after the clock's own check of
+  // its row, and after every row before it.
+  std::vector<std::string> st = tableLines(1, 120, 44);
+  const std::size_t at = dataAt(st, 90);
+  st[at].replace(0, 1, "1.5");
+  writeFile(path, joinLines(st));
+  expectErrorInPieces(openTable(1), path, {5000, 100, 1}, path + ":" + std::to_string(at + 1) + ": ",
+                      "station '1.500000' is not a whole number");
+}
+
+TEST(ParallelRead, TableCutLastLineUnknownStationsAndLongLines) {
+  TempDir dir;
+  const std::string path = dir.file("cut.txt");
+  std::vector<std::string> lines = tableLines(1, 200, 45);
+  std::string text = joinLines(lines) + "2 1.5 2.5";  // cut short: no newline, too few numbers
+  writeFile(path, text);
+  const Outcome alone = expectSameInParallel(openTable(1), path, {1, 100, 2000}, "cut last line");
+  ASSERT_FALSE(alone.warnings.empty());
+  EXPECT_EQ(alone.warnings.back(),
+            path + ":" + std::to_string(lines.size() + 1) + ": the last line was cut off and is ignored");
+  // An overlong line in a later piece, after every row before it.
+  lines.insert(lines.begin() + 150, std::string(std::size_t{1} << 21, '1') + "\n");
+  writeFile(path, joinLines(lines));
+  expectErrorInPieces(openTable(1), path, {1000, 100000}, path + ":151: ", "line longer than 1 MiB");
+  // A NUL byte after many pieces.
+  lines.erase(lines.begin() + 150);
+  ASSERT_GT(lines.size(), 171u);
+  lines[170] = std::string("1 2 3\0 4 5 6\n", 13);
+  writeFile(path, joinLines(lines));
+  expectErrorInPieces(openTable(1), path, {1, 300}, path + ":171: ", "NUL byte");
+}
+
+TEST(ParallelRead, TableOf8MiBGoesThroughThePiecesByDefault) {
+  TempDir dir;
+  const std::string path = dir.file("large.txt");
+  std::mt19937_64 rng(46);
+  std::string text;
+  while (text.size() <= (std::size_t{9} << 20)) text += tableText(0, 1000, rng);
+  writeFile(path, text);
+  const std::uint64_t before = detail::parallelChunksParsed();
+  const Outcome pieces = readOutcome(openTable(0), path);
+  EXPECT_GE(detail::parallelChunksParsed(), before + 8);  // about 1 MiB a piece
+  EXPECT_TRUE(pieces.error.empty()) << pieces.error;
+  const ParallelRead one_thread(kReadOnOneThread);
+  expectSame(readOutcome(openTable(0), path), pieces, "9 MiB table, on one thread");
+}
+
+TEST(ParallelRead, TableMutatedFilesGiveTheSameOutcome) {
+  TempDir dir;
+  int kind = 0;
+  expectMutatedFilesAgree([&kind](const std::string& path) { return openTable(kind)(path); }, dir.file("fuzz.txt"),
+                          20261228, 10,
+                          [&kind](std::mt19937_64& rng) {
+                            kind = static_cast<int>(rng() % 4);
+                            const std::string text = tableText(kind, 2 + static_cast<int>(rng() % 40), rng);
+                            return rng() % 3 == 0 ? text : mutate(text, rng);
+                          });
 }
 
 }  // namespace

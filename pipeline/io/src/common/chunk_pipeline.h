@@ -95,6 +95,28 @@ inline PieceLine pieceLine(const char* p, const char* end) {
   return l;
 }
 
+/// The lines of a piece one at a time (pieceLine), counted from 1.
+class PieceLines {
+ public:
+  explicit PieceLines(std::string_view text) : p_(text.data()), end_(text.data() + text.size()) {}
+  bool next(PieceLine& line) {
+    if (p_ == end_) return false;
+    line = pieceLine(p_, end_);
+    p_ = line.next;
+    ++count_;
+    return true;
+  }
+  /// The number of the line last given.
+  [[nodiscard]] std::int64_t count() const { return count_; }
+  /// Whether the line last given was the last of the piece.
+  [[nodiscard]] bool atEnd() const { return p_ == end_; }
+
+ private:
+  const char* p_;
+  const char* end_;
+  std::int64_t count_ = 0;
+};
+
 class ChunkPipeline {
  public:
   ChunkPipeline(LineReader& lines, std::vector<std::unique_ptr<TextChunk>> slots, std::size_t chunk_bytes);

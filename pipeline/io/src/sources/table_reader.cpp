@@ -3,8 +3,10 @@
 #include <algorithm>
 #include <cmath>
 #include <deque>
+#include <exception>
 #include <limits>
 
+#include "chunk_pipeline.h"
 #include "pivotal/cal/numbers.h"
 #include "pivotal/io/error.h"
 #include "text_scan.h"
@@ -29,6 +31,34 @@ struct Row {
   std::optional<double> trigger;  // the trigger column, if any
   ToolSample sample;
   std::int64_t line = 0;
+};
+
+// A data line as far as it goes without the rows before it: its numbers,
+// poses and stateless checks. What depends on earlier rows (the clock that
+// must not run back, the row count, the stations' frames) is the reader's,
+// in file order, so that a line parsed on a worker thread gives what the
+// reader alone would.
+struct ParsedRow {
+  enum class Fail : std::uint8_t {
+    kNone,
+    kLine,     // not a data row of the layout (a cut last line: the end, with a warning)
+    kClock,    // the clock columns are no clock (after the row is counted)
+    kStation,  // the station is no whole number (after the clock's own check)
+  };
+  Row row;                   // its time waits for the clock when `clock`
+  double clock_value = 0.0;  // the clock's reading (clock columns or clock text)
+  bool clock = false;        // the time is `clock_value`, taken by the reader's clock
+  bool of_day = false;       // that reading is a time of day (wraps at midnight)
+  std::uint64_t unseen = 0;  // bit g: tool group g not seen in this row
+  Fail fail = Fail::kNone;
+};
+
+// The scratch state of one line's parse (one per thread).
+struct LineScratch {
+  std::vector<std::string_view> fields;  // the field-by-field parse
+  std::uint64_t empty = 0;               // the line's empty fields (bit per column)
+  bool dated = false;                    // the time column held a date
+  bool clock_text = false;               // the time column was a clock, not seconds
 };
 
 // Polhemus attitude (FORMATS.md): R = Rz(azimuth)·Ry(elevation)·Rx(roll),
@@ -201,7 +231,9 @@ struct TableReader::Impl {
   std::vector<std::int64_t> stations;  // station number of each tool (one-tool layouts)
   std::vector<std::string> warnings;
   std::vector<std::int64_t> unknown_stations;
-  std::deque<Row> queue;                  // rows read ahead while learning the stations
+  std::deque<Row> queue;  // rows read ahead while learning the stations
+  Row ahead;              // the row read past a frame's end, taken before the queue
+  bool has_ahead = false;
   std::vector<ToolSample> group_samples;  // the last row's pose of each tool group
   std::vector<std::int64_t> not_seen;     // per tool group: rows where the tool was not seen
   std::int64_t rows = 0;
@@ -211,54 +243,64 @@ struct TableReader::Impl {
   std::string pending;
   std::int64_t pending_line = 0;
   bool has_pending = false;
-  // Clock state (clockTime).
+  // Clock state (clockStep).
   bool have_clock = false;
   double last_clock = 0.0;
   double day_offset = 0.0;
-  std::vector<std::string_view> fields;  // reused by the field-by-field parse
-  std::uint64_t empty = 0;               // the last parsed line's empty fields (bit per column)
-  bool dated = false;                    // the last parsed time column held a date
-  bool clock_text = false;               // the last parsed time column was a clock, not seconds
+  std::vector<std::string_view> fields;  // header rows split into fields
+  LineScratch scratch;                   // the reader's own line parse
+  std::vector<ToolSample> row_samples;   // the reader's own line parse: a pose per tool group
+  std::string row_error;                 // the reader's own line parse: why it failed
+  // The parallel parse of a large file (detail::ChunkPipeline).
+  struct Chunk;
+  bool parallel_checked = false;
+  bool pieces_done = false;
+  Chunk* piece = nullptr;  // the piece taken, its rows from piece_row on still to take
+  std::size_t piece_row = 0;
+  std::int64_t piece_base = 0;                      // lines before the piece taken
+  std::int64_t lines_done = 0;                      // the last line of the pieces taken so far
+  std::unique_ptr<detail::ChunkPipeline> pipeline;  // last: its threads stop first
 
   // The line's values into v; false with `error` set when it is not a data
   // row of the layout. Plain numbers go the fast way; empty fields and clock
   // text go field by field.
-  bool parseLine(std::string_view text, double* v, std::string& error) {
-    empty = 0;
-    dated = false;
-    clock_text = false;
+  bool parseLine(std::string_view text, double* v, std::string& error, LineScratch& s) const {
+    s.empty = 0;
+    s.dated = false;
+    s.clock_text = false;
     const detail::NumberList n = detail::parseNumbers(text, v, kMaxColumns, true);
     if (n.bad.empty() && n.count == layout.columns) return true;
     // A trailing comma ends a row; an empty last field is a field.
-    splitFields(text, fields, false);
-    if (fields.size() == static_cast<std::size_t>(layout.columns) + 1 && fields.back().empty()) fields.pop_back();
-    if (fields.size() != static_cast<std::size_t>(layout.columns)) {
-      if (!n.bad.empty() && fields.size() < static_cast<std::size_t>(layout.columns)) {
+    std::vector<std::string_view>& split = s.fields;
+    splitFields(text, split, false);
+    if (split.size() == static_cast<std::size_t>(layout.columns) + 1 && split.back().empty()) split.pop_back();
+    if (split.size() != static_cast<std::size_t>(layout.columns)) {
+      if (!n.bad.empty() && split.size() < static_cast<std::size_t>(layout.columns)) {
         error = "'" + std::string(n.bad) + "' is not a number";
       } else {
         error = "expected " + std::to_string(layout.columns) + " numbers (layout " + columns + "), found " +
-                (fields.size() > kMaxColumns ? "more" : std::to_string(fields.size()));
+                (split.size() > kMaxColumns ? "more" : std::to_string(split.size()));
       }
       return false;
     }
-    for (std::size_t i = 0; i < fields.size(); ++i) {
-      const std::string_view f = fields[i];
+    for (std::size_t i = 0; i < split.size(); ++i) {
+      const std::string_view f = split[i];
       const std::string& token = layout.tokens[i];
       if (f.empty()) {
         if (pose_column[i] == 0 && !token.empty()) {
           error = "column " + std::to_string(i + 1) + " (" + token + ") is empty";
           return false;
         }
-        empty |= std::uint64_t{1} << i;
+        s.empty |= std::uint64_t{1} << i;
         v[i] = kNaN;
         continue;
       }
       if (static_cast<int>(i) == layout.time && f.find(':') != std::string_view::npos) {
-        if (!parseClock(f, v[i], dated)) {
+        if (!parseClock(f, v[i], s.dated)) {
           error = "'" + std::string(f) + "' is not a time (HH:MM:SS.fff or YYYY-MM-DDTHH:MM:SS.fff)";
           return false;
         }
-        clock_text = true;
+        s.clock_text = true;
         continue;
       }
       const char* end = f.data() + f.size();
@@ -276,7 +318,7 @@ struct TableReader::Impl {
 
   // A tool's fields say "not seen": all zero, all empty, or every position
   // field the --missing value.
-  bool notSeen(std::size_t group, const double* v) const {
+  bool notSeen(std::size_t group, const double* v, std::uint64_t empty) const {
     const TablePoseColumns& p = layout.poses[group];
     const std::vector<int>& f = group_fields[group];
     const auto isEmpty = [&](int c) { return ((empty >> c) & 1U) != 0; };
@@ -287,29 +329,42 @@ struct TableReader::Impl {
     return isMissing(p.x) && isMissing(p.y) && isMissing(p.z);
   }
 
-  // Time of a row from its clock columns or clock text; a time of day
-  // wraps at midnight, and no clock runs back.
-  double clockTime(const double* v, std::int64_t at) {
-    double t = 0.0;
-    bool of_day = false;
-    if (clock_text) {
+  // A row's clock reading from its clock columns or clock text; false with
+  // `error` set when it is none.
+  bool clockReading(const double* v, const LineScratch& s, double& t, bool& of_day, std::string& error) const {
+    t = 0.0;
+    of_day = false;
+    if (s.clock_text) {
       t = v[layout.time];
-      of_day = !dated;
+      of_day = !s.dated;
     } else {
+      bool ok = true;
       const auto part = [&](int c, double limit, const char* name, bool bounded) {
-        if (c < 0) return 0.0;
+        if (c < 0 || !ok) return 0.0;
         const double x = v[c];
-        if (!(x >= 0.0) || !std::isfinite(x) || (bounded && x >= limit))
-          throwInputError(path, at, std::string(name) + " '" + std::to_string(x) + "' is not a clock value");
+        if (!(x >= 0.0) || !std::isfinite(x) || (bounded && x >= limit)) {
+          error = std::string(name) + " '" + std::to_string(x) + "' is not a clock value";
+          ok = false;
+        }
         return x;
       };
       t = part(layout.hour, 24.0, "hour", true) * 3600.0 +
           part(layout.minute, 60.0, "minute", layout.hour >= 0) * 60.0 +
           part(layout.second, 61.0, "second", layout.minute >= 0) +
           part(layout.ms, 1000.0, "ms", layout.second >= 0) * 1e-3 + part(layout.us, 1e6, "us", layout.ms >= 0) * 1e-6;
+      if (!ok) return false;
       of_day = layout.hour >= 0;
     }
-    if (!std::isfinite(t)) throwInputError(path, at, "the time is not a finite number");
+    if (!std::isfinite(t)) {
+      error = "the time is not a finite number";
+      return false;
+    }
+    return true;
+  }
+
+  // The time of a row from its clock reading, in file order: a time of day
+  // wraps at midnight, and no clock runs back.
+  double clockStep(double t, bool of_day, std::int64_t at) {
     if (of_day && have_clock && t + day_offset < last_clock - kDay / 2) day_offset += kDay;  // past midnight
     t += day_offset;
     if (have_clock && t < last_clock) {
@@ -343,51 +398,100 @@ struct TableReader::Impl {
     return false;
   }
 
-  bool readRow(Row& row) {
-    std::string_view text;
+  // The part of a data line that needs no earlier row, into `p` (and the
+  // poses of the tool groups into `samples`, one per group); `error` says
+  // why it failed. Const: worker threads run it on their pieces.
+  void parseRow(std::string_view text, std::int64_t at, ParsedRow& p, ToolSample* samples, LineScratch& s,
+                std::string& error) const {
     double v[kMaxColumns + 1];
-    std::string error;
-    std::int64_t at = 0;
-    const bool was_pending = has_pending;
-    if (!nextLine(text, at)) return false;
-    if (!parseLine(text, v, error)) {
+    p.fail = ParsedRow::Fail::kNone;
+    p.clock = false;
+    p.unseen = 0;
+    Row& row = p.row;
+    row.line = at;
+    if (!parseLine(text, v, error, s)) {
+      p.fail = ParsedRow::Fail::kLine;
+      return;
+    }
+    row.timed = layout.timed() || layout.frame >= 0;
+    row.frame_value = layout.frame >= 0 ? v[layout.frame] : 0.0;
+    row.time = 0.0;
+    if (layout.hasClockParts() || s.clock_text) {
+      if (!clockReading(v, s, p.clock_value, p.of_day, error)) {
+        p.fail = ParsedRow::Fail::kClock;
+        return;
+      }
+      p.clock = true;
+    } else {
+      row.time = layout.time >= 0 ? v[layout.time] : row.frame_value;
+    }
+    row.trigger.reset();
+    if (layout.trigger >= 0) row.trigger = v[layout.trigger];
+    row.station = 0;
+    if (layout.station >= 0) {
+      const double st = v[layout.station];
+      if (!(st == std::floor(st)) || std::abs(st) > 1e9) {
+        error = "station '" + std::to_string(st) + "' is not a whole number";
+        p.fail = ParsedRow::Fail::kStation;
+        return;
+      }
+      row.station = static_cast<std::int64_t>(st);
+    }
+    for (std::size_t g = 0; g < layout.poses.size(); ++g) {
+      ToolSample sample;
+      if (notSeen(g, v, s.empty)) {
+        p.unseen |= std::uint64_t{1} << g;
+        sample.status = PoseStatus::kMissing;
+      } else {
+        sample = makeSample(layout.poses[g], v, mm_per_unit);
+      }
+      if (g == 0) row.sample = sample;
+      if (layout.poses.size() > 1) samples[g] = sample;
+    }
+  }
+
+  // A parsed row taken in file order: the row count, the clock, the
+  // not-seen counts and the tool groups' poses; throws its error. False at
+  // a cut last line (`cut`: no newline after it), which is dropped with a
+  // warning.
+  bool takeRow(const ParsedRow& p, const ToolSample* samples, const std::string& error, bool cut, Row& row) {
+    const std::int64_t at = p.row.line;
+    if (p.fail == ParsedRow::Fail::kLine) {
       // A last line without newline that does not parse was cut by an
       // interrupted recording: dropped with a warning, not an error.
-      if (!was_pending && !lines.lastLineTerminated()) {
+      if (cut) {
         warnings.push_back(path + ":" + std::to_string(at) + ": the last line was cut off and is ignored");
         return false;
       }
       throwInputError(path, at, error);
     }
     ++rows;
-    row.line = at;
-    row.timed = layout.timed() || layout.frame >= 0;
-    row.frame_value = layout.frame >= 0 ? v[layout.frame] : 0.0;
-    row.time = layout.hasClockParts() || clock_text ? clockTime(v, at)
-               : layout.time >= 0                   ? v[layout.time]
-                                                    : row.frame_value;
-    row.trigger.reset();
-    if (layout.trigger >= 0) row.trigger = v[layout.trigger];
-    row.station = 0;
-    if (layout.station >= 0) {
-      const double st = v[layout.station];
-      if (!(st == std::floor(st)) || std::abs(st) > 1e9)
-        throwInputError(path, at, "station '" + std::to_string(st) + "' is not a whole number");
-      row.station = static_cast<std::int64_t>(st);
-    }
+    if (p.fail == ParsedRow::Fail::kClock) throwInputError(path, at, error);
+    row = p.row;
+    if (p.clock) row.time = clockStep(p.clock_value, p.of_day, at);
+    if (p.fail == ParsedRow::Fail::kStation) throwInputError(path, at, error);
     for (std::size_t g = 0; g < layout.poses.size(); ++g) {
-      ToolSample s;
-      if (notSeen(g, v)) {
-        ++not_seen[g];
-        s.status = PoseStatus::kMissing;
-      } else {
-        s = makeSample(layout.poses[g], v, mm_per_unit);
-      }
-      if (g == 0) row.sample = s;
-      if (layout.poses.size() > 1) group_samples[g] = s;
+      if (((p.unseen >> g) & 1U) != 0) ++not_seen[g];
+      if (layout.poses.size() > 1) group_samples[g] = samples[g];
     }
     return true;
   }
+
+  bool readRow(Row& row) {
+    if (!has_pending && !parallel_checked) startPipeline();
+    if (parallel_checked && (pipeline || pieces_done)) return readPieceRow(row);
+    std::string_view text;
+    std::int64_t at = 0;
+    const bool was_pending = has_pending;
+    if (!nextLine(text, at)) return false;
+    ParsedRow p;
+    row_samples.resize(layout.poses.size());
+    parseRow(text, at, p, row_samples.data(), scratch, row_error);
+    return takeRow(p, row_samples.data(), row_error, !was_pending && !lines.lastLineTerminated(), row);
+  }
+
+  void startPipeline();
+  bool readPieceRow(Row& row);
 
   std::size_t toolOf(std::int64_t station) const {
     return static_cast<std::size_t>(std::find(stations.begin(), stations.end(), station) - stations.begin());
@@ -397,7 +501,10 @@ struct TableReader::Impl {
   // have are skipped (tools are fixed once the source is open), with a warning.
   bool pullRow(Row& row) {
     for (;;) {
-      if (!queue.empty()) {
+      if (has_ahead) {
+        row = ahead;
+        has_ahead = false;
+      } else if (!queue.empty()) {
         row = queue.front();
         queue.pop_front();
       } else if (!readRow(row)) {
@@ -464,7 +571,8 @@ struct TableReader::Impl {
     while (pullRow(row)) {
       const std::size_t t = toolOf(row.station);
       if (t <= last || row.frame_value != frame_value) {
-        queue.push_front(row);
+        ahead = row;  // a deque's push_front and pop_front would allocate and free for every row
+        has_ahead = true;
         break;
       }
       frame.tools[t] = row.sample;
@@ -527,7 +635,7 @@ struct TableReader::Impl {
         continue;
       }
       std::string error;
-      if (parseLine(text, v, error)) {
+      if (parseLine(text, v, error, scratch)) {
         if (!header.empty()) checkHeader(header, header_line, first_bad, first_bad_line);
         if (at > skip_lines + 1)
           skipped_note =
@@ -596,6 +704,89 @@ struct TableReader::Impl {
                           "): check --columns, or give --skip-lines " + std::to_string(header_line));
   }
 };
+
+// A piece of a large table parsed on a worker thread: its data lines to
+// ParsedRow (numbers, poses, stateless checks), up to the first that fails
+// or is too long; the reader takes them in file order (Impl::takeRow). Lines
+// count from 1 at the piece's first line.
+struct TableReader::Impl::Chunk final : detail::TextChunk {
+  Chunk(const Impl* impl_, std::size_t max_line_)
+      : impl(impl_), max_line(max_line_), groups(impl_->layout.poses.size() > 1 ? impl_->layout.poses.size() : 0) {}
+
+  const Impl* impl;  // read only: the layout and options, fixed before the pipeline started
+  std::size_t max_line;
+  std::size_t groups;  // poses kept per row (several tool groups), else 0
+  LineScratch scratch;
+  std::vector<ParsedRow> rows;      // reused; the first `count`, the last of them maybe failed
+  std::vector<ToolSample> samples;  // `groups` per row
+  std::size_t count = 0;
+  std::int64_t lines = 0;
+  std::string error;      // why the last row failed
+  bool cut = false;       // the last row failed and is a last line cut off by the end of the file
+  bool too_long = false;  // after the rows: an overlong line at too_long_line
+  std::int64_t too_long_line = 0;
+
+  void parse() override {
+    count = 0;
+    lines = 0;
+    cut = too_long = false;
+    detail::PieceLines in(text());
+    detail::PieceLine l;
+    while (in.next(l)) {
+      lines = in.count();
+      if (l.raw > max_line) {
+        too_long = true;
+        too_long_line = lines;
+        return;
+      }
+      const std::string_view line = detail::trim(l.line);
+      if (line.empty() || line.front() == '#') continue;
+      if (count == rows.size()) {
+        rows.emplace_back();
+        samples.resize(rows.size() * groups);
+      }
+      ParsedRow& r = rows[count];
+      impl->parseRow(line, lines, r, samples.data() + count * groups, scratch, error);
+      ++count;
+      if (r.fail != ParsedRow::Fail::kNone) {
+        cut = r.fail == ParsedRow::Fail::kLine && in.atEnd() && !terminated();
+        return;
+      }
+    }
+  }
+};
+
+void TableReader::Impl::startPipeline() {
+  parallel_checked = true;
+  lines_done = lines.lineNumber();
+  pipeline = detail::startChunkPipeline(lines, [this] { return std::make_unique<Chunk>(this, lines.maxLine()); });
+}
+
+// The next row of the pieces, in file order, as readRow reads it alone.
+bool TableReader::Impl::readPieceRow(Row& row) {
+  for (;;) {
+    if (piece != nullptr && piece_row < piece->count) {
+      const std::size_t i = piece_row++;
+      ParsedRow& p = piece->rows[i];
+      p.row.line += piece_base;
+      return takeRow(p, piece->samples.data() + i * piece->groups, piece->error, i + 1 == piece->count && piece->cut,
+                     row);
+    }
+    if (piece != nullptr && piece->too_long)
+      throwInputError(path, piece_base + piece->too_long_line, detail::longLineMessage());
+    if (!pipeline) return false;
+    piece = static_cast<Chunk*>(pipeline->next(lines_done));
+    piece_row = 0;
+    if (piece == nullptr) {
+      pipeline.reset();
+      pieces_done = true;
+      return false;
+    }
+    if (piece->exception()) std::rethrow_exception(piece->exception());
+    piece_base = lines_done;
+    lines_done += piece->lines;
+  }
+}
 
 TableReader::TableReader(const std::string& path, const TableOptions& options) : impl_(std::make_unique<Impl>()) {
   Impl& m = *impl_;

@@ -65,7 +65,7 @@ class FrameSource {
 
 /// Test hook: with `chunk_bytes` > 0, the text readers that parse large files
 /// on two worker threads (PLUS .mha and .seq.nrrd, NDI Track CSV, 4x4 matrix
-/// text) do so for every file, in pieces of about that many bytes, so that
+/// text, pose tables) do so for every file, in pieces of about that many bytes, so that
 /// tests reach the parallel path with small files; with kReadOnOneThread
 /// they never do (benchmarks compare the two); 0 restores the defaults
 /// (files of 8 MiB and more, pieces of 1 MiB). The pivotal program sets it
