@@ -991,6 +991,64 @@ TEST(ParallelRead, TableCutLastLineUnknownStationsAndLongLines) {
   expectErrorInPieces(openTable(1), path, {1, 300}, path + ":171: ", "NUL byte");
 }
 
+TEST(ParallelRead, TablePiecesOfShortRowsAreParsedOnByTheReader) {
+  // A piece holds more short rows than one parse keeps: the reader parses
+  // the rest of it itself, with the same lines, errors and poses.
+  TempDir dir;
+  const std::string path = dir.file("short.txt");
+  const Open open = [](const std::string& p) -> std::unique_ptr<FrameSource> {
+    return std::make_unique<TableReader>(p, TableOptions("x,y,z,azimuth,elevation,roll"));
+  };
+  std::vector<std::string> lines;
+  for (int i = 0; i < 100000; ++i) {
+    lines.push_back(std::to_string(i % 10) + " " + std::to_string(i % 7) + " 0 " + std::to_string(i % 90) + " 0 0\n");
+    if (i % 997 == 0) lines.push_back(i % 2 == 0 ? "# note\n" : "\n");
+  }
+  writeFile(path, joinLines(lines));
+  const Outcome alone = expectSameInParallel(open, path, {250000, 1000000}, "short rows");
+  EXPECT_EQ(alone.frames.size(), 100000u);
+  const std::size_t late = lines.size() - 10;
+  lines[late] = "1 2 3 x 5 6\n";
+  writeFile(path, joinLines(lines));
+  expectErrorInPieces(open, path, {250000, 1000000}, path + ":" + std::to_string(late + 1) + ": ",
+                      "'x' is not a number");
+  lines[late] = std::string(std::size_t{1} << 21, '1') + "\n";
+  writeFile(path, joinLines(lines));
+  expectErrorInPieces(open, path, {250000, 1000000}, path + ":" + std::to_string(late + 1) + ": ",
+                      "line longer than 1 MiB");
+}
+
+// Not in the ThreadSanitizer pass (ParallelRead.*): it forks.
+TEST(ParallelMemory, TablePiecesOfShortRowsStayBounded) {
+  TempDir dir;
+  const std::string path = dir.file("zeros.txt");
+  // 9.6 MB of 12-byte rows, pieces of 1 MiB: every row kept as parsed
+  // (216 bytes) would hold 19 MB a piece, 75 MB for the four in flight
+  // (147 MB more than one thread, measured); one parse keeps 16 384 rows.
+  std::string text;
+  for (int i = 0; i < 800000; ++i) text += i % 2 == 0 ? "0 0 0 0 0 0\n" : "1 2 3 4 5 6\n";
+  writeFile(path, text);
+  const auto count = [](const std::string& file) {
+    TableReader reader(file, TableOptions("x,y,z,azimuth,elevation,roll"));
+    Frame f;
+    std::size_t n = 0;
+    while (reader.next(f)) ++n;
+    return n;
+  };
+  const long pieces = childPeakKiB([&] {
+    if (count(path) != 800000) throw std::runtime_error("frames lost");
+  });
+  const long alone = childPeakKiB([&] {
+    const ParallelRead one_thread(kReadOnOneThread);
+    (void)count(path);
+  });
+  ASSERT_GT(pieces, 0) << "the child failed";
+  ASSERT_GT(alone, 0);
+  std::printf("[ memory   ] 800 000 table rows of 12 bytes: peak %ld KiB in pieces, %ld KiB on one thread\n", pieces,
+              alone);
+  EXPECT_LT(pieces, alone + 64 * 1024);
+}
+
 TEST(ParallelRead, TableOf8MiBGoesThroughThePiecesByDefault) {
   TempDir dir;
   const std::string path = dir.file("large.txt");

@@ -258,7 +258,7 @@ struct TableReader::Impl {
   Chunk* piece = nullptr;  // the piece taken, its rows from piece_row on still to take
   std::size_t piece_row = 0;
   std::int64_t piece_base = 0;                      // lines before the piece taken
-  std::int64_t lines_done = 0;                      // the last line of the pieces taken so far
+  std::int64_t lines_done = 0;                      // the last line of the pieces before the one taken
   std::unique_ptr<detail::ChunkPipeline> pipeline;  // last: its threads stop first
 
   // The line's values into v; false with `error` set when it is not a data
@@ -708,32 +708,51 @@ struct TableReader::Impl {
 // A piece of a large table parsed on a worker thread: its data lines to
 // ParsedRow (numbers, poses, stateless checks), up to the first that fails
 // or is too long; the reader takes them in file order (Impl::takeRow). Lines
-// count from 1 at the piece's first line.
+// count from 1 at the piece's first line. A parse keeps at most `cap` rows
+// (about 16 384 poses: 3.5 MB), so that a piece of short rows (12 bytes
+// give a row of 216) holds no more than that; the reader parses the rest of
+// such a piece itself, once it has taken those rows.
 struct TableReader::Impl::Chunk final : detail::TextChunk {
+  static constexpr std::size_t kPoses = 16384;
+
   Chunk(const Impl* impl_, std::size_t max_line_)
-      : impl(impl_), max_line(max_line_), groups(impl_->layout.poses.size() > 1 ? impl_->layout.poses.size() : 0) {}
+      : impl(impl_),
+        max_line(max_line_),
+        groups(impl_->layout.poses.size() > 1 ? impl_->layout.poses.size() : 0),
+        cap(std::max<std::size_t>(256, kPoses / (1 + groups))) {}
 
   const Impl* impl;  // read only: the layout and options, fixed before the pipeline started
   std::size_t max_line;
   std::size_t groups;  // poses kept per row (several tool groups), else 0
+  std::size_t cap;     // rows kept by one parse
   LineScratch scratch;
   std::vector<ParsedRow> rows;      // reused; the first `count`, the last of them maybe failed
   std::vector<ToolSample> samples;  // `groups` per row
   std::size_t count = 0;
-  std::int64_t lines = 0;
-  std::string error;      // why the last row failed
-  bool cut = false;       // the last row failed and is a last line cut off by the end of the file
-  bool too_long = false;  // after the rows: an overlong line at too_long_line
+  std::int64_t lines = 0;  // the last line looked at
+  std::size_t rest = 0;    // where the lines not yet parsed start (text().size(): none)
+  std::string error;       // why the last row failed
+  bool cut = false;        // the last row failed and is a last line cut off by the end of the file
+  bool too_long = false;   // after the rows: an overlong line at too_long_line
   std::int64_t too_long_line = 0;
 
   void parse() override {
-    count = 0;
     lines = 0;
     cut = too_long = false;
-    detail::PieceLines in(text());
+    parseFrom(0);
+  }
+
+  // The rows from byte `from` on (lines counted on from `lines`), up to
+  // `cap` of them, into rows[0, count).
+  void parseFrom(std::size_t from) {
+    count = 0;
+    const std::string_view text = this->text();
+    rest = text.size();
+    detail::PieceLines in(text.substr(from));
     detail::PieceLine l;
+    const std::int64_t before = lines;
     while (in.next(l)) {
-      lines = in.count();
+      lines = before + in.count();
       if (l.raw > max_line) {
         too_long = true;
         too_long_line = lines;
@@ -741,6 +760,11 @@ struct TableReader::Impl::Chunk final : detail::TextChunk {
       }
       const std::string_view line = detail::trim(l.line);
       if (line.empty() || line.front() == '#') continue;
+      if (count == cap) {  // the reader parses on from this line
+        rest = static_cast<std::size_t>(l.line.data() - text.data());
+        lines -= 1;
+        return;
+      }
       if (count == rows.size()) {
         rows.emplace_back();
         samples.resize(rows.size() * groups);
@@ -774,7 +798,13 @@ bool TableReader::Impl::readPieceRow(Row& row) {
     }
     if (piece != nullptr && piece->too_long)
       throwInputError(path, piece_base + piece->too_long_line, detail::longLineMessage());
+    if (piece != nullptr && piece->rest < piece->text().size()) {  // rows beyond what one parse keeps
+      piece->parseFrom(piece->rest);
+      piece_row = 0;
+      continue;
+    }
     if (!pipeline) return false;
+    if (piece != nullptr) lines_done = piece_base + piece->lines;
     piece = static_cast<Chunk*>(pipeline->next(lines_done));
     piece_row = 0;
     if (piece == nullptr) {
@@ -784,7 +814,6 @@ bool TableReader::Impl::readPieceRow(Row& row) {
     }
     if (piece->exception()) std::rethrow_exception(piece->exception());
     piece_base = lines_done;
-    lines_done += piece->lines;
   }
 }
 
