@@ -232,8 +232,9 @@ struct TableReader::Impl {
   std::vector<std::string> warnings;
   std::vector<std::int64_t> unknown_stations;
   std::deque<Row> queue;  // rows read ahead while learning the stations
-  Row ahead;              // the row read past a frame's end, taken before the queue
+  Row ahead;              // next()'s row: the one read past a frame's end when has_ahead
   bool has_ahead = false;
+  ParsedRow parsed;                       // the reader's own line parse
   std::vector<ToolSample> group_samples;  // the last row's pose of each tool group
   std::vector<std::int64_t> not_seen;     // per tool group: rows where the tool was not seen
   std::int64_t rows = 0;
@@ -484,10 +485,9 @@ struct TableReader::Impl {
     std::int64_t at = 0;
     const bool was_pending = has_pending;
     if (!nextLine(text, at)) return false;
-    ParsedRow p;
     row_samples.resize(layout.poses.size());
-    parseRow(text, at, p, row_samples.data(), scratch, row_error);
-    return takeRow(p, row_samples.data(), row_error, !was_pending && !lines.lastLineTerminated(), row);
+    parseRow(text, at, parsed, row_samples.data(), scratch, row_error);
+    return takeRow(parsed, row_samples.data(), row_error, !was_pending && !lines.lastLineTerminated(), row);
   }
 
   void startPipeline();
@@ -501,10 +501,7 @@ struct TableReader::Impl {
   // have are skipped (tools are fixed once the source is open), with a warning.
   bool pullRow(Row& row) {
     for (;;) {
-      if (has_ahead) {
-        row = ahead;
-        has_ahead = false;
-      } else if (!queue.empty()) {
+      if (!queue.empty()) {
         row = queue.front();
         queue.pop_front();
       } else if (!readRow(row)) {
@@ -558,8 +555,10 @@ struct TableReader::Impl {
   // starts the next frame, so a station missing from a frame is kMissing.
   bool next(Frame& frame) {
     if (layout.poses.size() > 1) return nextGroups(frame);
-    Row row;
-    if (!pullRow(row)) return false;
+    // Rows are read into `ahead` and used from there, not copied about.
+    Row& row = ahead;
+    if (!has_ahead && !pullRow(row)) return false;
+    has_ahead = false;
     frame.tools.assign(tools.size(), ToolSample{});
     frame.index = emitted++;
     frame.line = row.line;
@@ -571,8 +570,7 @@ struct TableReader::Impl {
     while (pullRow(row)) {
       const std::size_t t = toolOf(row.station);
       if (t <= last || row.frame_value != frame_value) {
-        ahead = row;  // a deque's push_front and pop_front would allocate and free for every row
-        has_ahead = true;
+        has_ahead = true;  // the next frame's first row (a deque's push_front would allocate for every row)
         break;
       }
       frame.tools[t] = row.sample;
