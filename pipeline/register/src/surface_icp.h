@@ -23,7 +23,6 @@ struct Residuals {
   /// (MeshIndex::closestTracked).
   TrackedQueries track;
   std::vector<std::size_t> track_subset;  ///< the sweep points `track` is of, in its order
-  std::size_t searched = 0;               ///< queries the last tracked ask searched
 };
 
 struct Normal {

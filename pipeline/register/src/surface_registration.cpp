@@ -89,8 +89,9 @@ void carryTrack(Residuals& r, const std::vector<std::size_t>& subset) {
   const std::size_t n = subset.size();
   carried.owner = r.track.owner;
   carried.point.assign(n, Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN()));
-  carried.triangle.assign(n, 0xffffffffu);
-  carried.runner_up.assign(n, {0xffffffffu, 0xffffffffu, 0xffffffffu});
+  constexpr std::uint32_t kNoTriangle = std::numeric_limits<std::uint32_t>::max();
+  carried.triangle.assign(n, kNoTriangle);
+  carried.runner_up.assign(n, {kNoTriangle, kNoTriangle, kNoTriangle});
   carried.clearance.assign(n, 0.0);
   const TrackedQueries& old = r.track;
   if (old.point.size() == r.track_subset.size() && old.triangle.size() == r.track_subset.size() &&
@@ -121,11 +122,10 @@ void IcpState::evaluate(const Eigen::Isometry3d& T, const std::vector<std::size_
   r.query.resize(subset.size());
   for (std::size_t j = 0; j < subset.size(); ++j) r.query[j] = T * points_[subset[j]];
   static const std::vector<double> kNone;
-  r.searched = subset.size();
   if (track_spare_mm >= 0.0) {
     if (r.track_subset != subset) carryTrack(r, subset);
-    r.searched = mesh_.closestTracked(r.query, bounds ? *bounds : kNone, track_spare_mm, r.closest, r.track, s_.threads,
-                                      order, !hints);
+    (void)mesh_.closestTracked(r.query, bounds ? *bounds : kNone, track_spare_mm, r.closest, r.track, s_.threads, order,
+                               !hints);
   } else if (hints)
     mesh_.closestWithHints(r.query, bounds ? *bounds : kNone, r.closest, s_.threads, order);
   else
